@@ -1,0 +1,12 @@
+# contact_core: the pure estimation library.  No LCM, clocks or threads; file
+# reading only in the start-up loaders (URDF, meshes).
+file(GLOB CONTACT_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(contact_core STATIC ${CONTACT_CORE_SOURCES})
+target_include_directories(contact_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(contact_core
+  PUBLIC Eigen3::Eigen
+  PRIVATE PkgConfig::URDFDOM PkgConfig::BULLET)
+# Bullet's double-precision define must reach every unit that sees its headers;
+# none of core's public headers include Bullet, so PRIVATE is enough.
+target_compile_options(contact_core PRIVATE ${CONTACT_WARNINGS})
+set_target_properties(contact_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

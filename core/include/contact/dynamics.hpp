@@ -1,0 +1,86 @@
+#pragma once
+/// \file dynamics.hpp
+/// Rigid-body kinematics and dynamics of a serial chain, in the base frame B.
+///
+/// Model / workspace split: the RobotModel is immutable; DynamicsWorkspace is
+/// built once from it and reused every cycle.  No call here allocates.
+/// Spatial vectors are (angular; linear) about the base origin, so composite
+/// quantities of a subtree are plain sums and no frame changes are needed.
+
+#include "contact/robot_model.hpp"
+#include "contact/types.hpp"
+
+namespace contact {
+
+/// Viscous and Coulomb joint friction, tau_fric = Fv qdot + Fc tanh(qdot / v_eps).
+struct FrictionConfig {
+  VecN viscous;        ///< Fv per joint, N m s/rad (size n; empty = none)
+  VecN coulomb;        ///< Fc per joint, N m (size n; empty = none)
+  double smoothing_velocity = 0.01;  ///< v_eps, rad/s
+};
+
+/// Per-cycle kinematic and dynamic state of the chain.
+struct DynamicsWorkspace {
+  explicit DynamicsWorkspace(const RobotModel& model);
+
+  int n = 0;
+  // Forward kinematics (after forwardKinematics()).
+  Pose T_B_L[kMaxJoints];     ///< link frames in base frame
+  Vec3 z_B[kMaxJoints];       ///< joint axes, base frame (unit)
+  Vec3 com_B[kMaxJoints];     ///< link centres of mass, base frame
+  Mat3 I_B[kMaxJoints];       ///< link inertia about com, base-frame axes
+  // Velocity-dependent terms (after velocities()).
+  Vec6 S[kMaxJoints];         ///< joint motion subspace, spatial about base origin
+  Vec6 v[kMaxJoints];         ///< link spatial velocity
+  // Scratch.
+  Vec6 F[kMaxJoints];
+  double m_c[kMaxJoints];
+  Vec3 h_c[kMaxJoints];
+  Mat3 K_c[kMaxJoints];
+};
+
+/// Forward kinematics: link poses, joint axes and inertias in the base frame.
+/// q: size n, rad.
+void forwardKinematics(const RobotModel& model, const VecN& q, DynamicsWorkspace& ws);
+
+/// Geometric Jacobian of link i's frame origin in base coordinates (6 x n:
+/// linear rows, then angular).  Needs forwardKinematics().
+void linkJacobian(const RobotModel& model, const DynamicsWorkspace& ws, int link, Mat6N& J);
+
+/// Linear Jacobian J_c^L of a point fixed on link i, given in base coordinates
+/// (3 x n, m/rad).  Needs forwardKinematics().
+void pointJacobian(const RobotModel& model, const DynamicsWorkspace& ws, int link, const Vec3& p_B, Mat3N& J);
+
+/// Joint-space inertia matrix M(q) (n x n, kg m^2), composite rigid bodies.
+/// Needs forwardKinematics().
+void inertiaMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& M);
+
+/// Gravity torque g(q) (size n, N m), for model.gravity_B.  Needs forwardKinematics().
+void gravityTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& g);
+
+/// Spatial velocities of all links.  qdot: size n, rad/s.  Needs forwardKinematics().
+void velocities(const RobotModel& model, const VecN& qdot, DynamicsWorkspace& ws);
+
+/// Coriolis and centrifugal torque C(q, qdot) qdot (size n, N m).  Needs velocities().
+void coriolisTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& Cqd);
+
+/// C^T(q, qdot) qdot (size n, N m) for the factorisation with Mdot - 2C skew
+/// (the term the momentum residual needs, eq. 2).  O(n): (C^T qdot)_j =
+/// (v_j x S_j) . H_j with H_j the momentum of the subtree at j.  Needs velocities().
+void coriolisTransposeTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& CTqd);
+
+/// The Coriolis matrix C(q, qdot) (n x n) with Mdot - 2C skew-symmetric,
+/// C = sum_b J_b^T (I_b Jdot_b + B(I_b, v_b) J_b) (Echeandia and Wensing's
+/// body Coriolis matrix).  O(n^2); for tests and analysis, not the hot loop.
+/// Needs velocities().
+void coriolisMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& C);
+
+/// Friction torque tau_fric (size n, N m) for the model in `cfg`.
+void frictionTorque(const FrictionConfig& cfg, const VecN& qdot, VecN& tau_fric);
+
+/// Everything the momentum residual needs in one pass: M(q) and
+/// beta(q, qdot) = g(q) - C^T(q, qdot) qdot + tau_fric (eq. 2).
+void residualTerms(const RobotModel& model, const FrictionConfig& friction, const VecN& q, const VecN& qdot,
+                   DynamicsWorkspace& ws, MatN& M, VecN& beta);
+
+}  // namespace contact

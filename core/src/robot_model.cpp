@@ -1,0 +1,232 @@
+#include "contact/robot_model.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <urdf_model/model.h>
+#include <urdf_parser/urdf_parser.h>
+
+namespace contact {
+namespace {
+
+namespace fs = std::filesystem;
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw ModelError(file + ": " + what);
+}
+
+Pose toPose(const urdf::Pose& u) {
+  Pose T;
+  Eigen::Quaterniond q(u.rotation.w, u.rotation.x, u.rotation.y, u.rotation.z);
+  T.R = q.normalized().toRotationMatrix();
+  T.p = Vec3(u.position.x, u.position.y, u.position.z);
+  return T;
+}
+
+/// Resolve a URDF mesh filename: package://, file://, absolute, or relative
+/// to the URDF's folder.
+std::string resolveMesh(const std::string& urdf_path, const std::string& link,
+                        const std::string& filename, const PackageMap& packages) {
+  const std::string where = "link '" + link + "' mesh '" + filename + "'";
+  fs::path candidate;
+  const std::string kPackage = "package://";
+  const std::string kFile = "file://";
+  if (filename.rfind(kPackage, 0) == 0) {
+    const std::string rest = filename.substr(kPackage.size());
+    const auto slash = rest.find('/');
+    if (slash == std::string::npos) fail(urdf_path, where + ": package URI has no path");
+    const std::string pkg = rest.substr(0, slash);
+    const std::string rel = rest.substr(slash + 1);
+    auto it = packages.find(pkg);
+    if (it != packages.end()) {
+      candidate = fs::path(it->second) / rel;
+    } else if (const char* rpp = std::getenv("ROS_PACKAGE_PATH")) {
+      std::stringstream ss(rpp);
+      std::string dir;
+      while (std::getline(ss, dir, ':')) {
+        if (fs::exists(fs::path(dir) / pkg / rel)) {
+          candidate = fs::path(dir) / pkg / rel;
+          break;
+        }
+      }
+    }
+    if (candidate.empty())
+      fail(urdf_path, where + ": package '" + pkg + "' is not in the package map or ROS_PACKAGE_PATH");
+  } else if (filename.rfind(kFile, 0) == 0) {
+    candidate = filename.substr(kFile.size());
+  } else {
+    candidate = fs::path(filename);
+    if (candidate.is_relative()) candidate = fs::path(urdf_path).parent_path() / candidate;
+  }
+  std::error_code ec;
+  if (!fs::is_regular_file(candidate, ec)) fail(urdf_path, where + ": file not found: " + candidate.string());
+  return fs::absolute(candidate).lexically_normal().string();
+}
+
+/// Mass properties accumulated while folding fixed links into a body.
+struct MassAccumulator {
+  double m = 0.0;
+  Vec3 mc = Vec3::Zero();      // first moment, body frame
+  Mat3 K = Mat3::Zero();       // rotational inertia about the body origin
+
+  void add(double mass, const Vec3& com, const Mat3& I_com) {
+    m += mass;
+    mc += mass * com;
+    K += I_com - mass * skew(com) * skew(com);
+  }
+  void store(Body* b) const {
+    b->mass = m;
+    b->com = m > 0.0 ? Vec3(mc / m) : Vec3::Zero();
+    b->inertia = K + m * skew(b->com) * skew(b->com);
+  }
+};
+
+class Loader {
+ public:
+  Loader(const std::string& path, const PackageMap& packages) : path_(path), packages_(packages) {}
+
+  RobotModel load() {
+    std::error_code ec;
+    if (!fs::is_regular_file(path_, ec)) fail(path_, "file not found");
+    urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDFFile(path_);
+    if (!urdf) fail(path_, "not a valid URDF (urdfdom could not parse it)");
+    RobotModel model;
+    model.urdf_path = fs::absolute(path_).lexically_normal().string();
+    model.name = urdf->getName();
+    urdf::LinkConstSharedPtr root = urdf->getRoot();
+    if (!root) fail(path_, "no root link");
+    model.root_link = root->name;
+
+    MassAccumulator root_mass;  // the base's mass does not enter the dynamics
+    urdf::JointConstSharedPtr next = foldLink(root, Pose(), &root_mass, &model.root_meshes);
+    while (next) {
+      if (model.n() >= kMaxJoints)
+        fail(path_, "more than " + std::to_string(kMaxJoints) + " revolute joints (kMaxJoints)");
+      Body b;
+      b.joint_name = next->name;
+      b.link_name = next->child_link_name;
+      b.T_parent_joint = pending_ * toPose(next->parent_to_joint_origin_transform);
+      Vec3 axis(next->axis.x, next->axis.y, next->axis.z);
+      if (!(axis.norm() > 1e-12)) fail(path_, "joint '" + next->name + "': <axis> is zero");
+      b.axis = axis.normalized();
+      if (next->type == urdf::Joint::REVOLUTE) {
+        if (!next->limits) fail(path_, "joint '" + next->name + "': revolute joint without <limit>");
+        b.lower = next->limits->lower;
+        b.upper = next->limits->upper;
+        b.effort = next->limits->effort;
+        b.velocity = next->limits->velocity;
+        if (!(b.lower <= b.upper)) fail(path_, "joint '" + next->name + "': <limit> lower > upper");
+      } else {  // continuous
+        b.lower = -std::numeric_limits<double>::infinity();
+        b.upper = std::numeric_limits<double>::infinity();
+        if (next->limits) {
+          b.effort = next->limits->effort;
+          b.velocity = next->limits->velocity;
+        }
+      }
+      urdf::LinkConstSharedPtr child = urdf->getLink(next->child_link_name);
+      if (!child) fail(path_, "joint '" + next->name + "': child link missing");
+      MassAccumulator acc;
+      next = foldLink(child, Pose(), &acc, &b.meshes);
+      acc.store(&b);
+      model.bodies.push_back(b);
+    }
+    if (model.n() == 0) fail(path_, "no revolute joint: nothing to estimate");
+    for (const Body& b : model.bodies) {
+      Eigen::SelfAdjointEigenSolver<Mat3> es(b.inertia);
+      if (b.mass < 0.0 || es.eigenvalues().minCoeff() < -1e-12)
+        fail(path_, "link '" + b.link_name + "': <inertial> is not physically consistent");
+    }
+    return model;
+  }
+
+ private:
+  /// Add link `link` (at T_B_link in the current body's frame) and every link
+  /// hanging from it by fixed joints to the current body.  Returns the one
+  /// moving joint below them (or null at the end of the chain), with
+  /// pending_ set to that joint's parent link frame in the body frame.
+  urdf::JointConstSharedPtr foldLink(const urdf::LinkConstSharedPtr& link, const Pose& T_B_link,
+                                     MassAccumulator* acc, std::vector<LinkMesh>* meshes) {
+    if (link->inertial) {
+      const urdf::Inertial& in = *link->inertial;
+      const Pose T_B_I = T_B_link * toPose(in.origin);
+      Mat3 I;
+      I << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
+      if (!(in.mass >= 0.0) || !std::isfinite(in.mass))
+        fail(path_, "link '" + link->name + "': <mass> must be >= 0");
+      acc->add(in.mass, T_B_I.p, T_B_I.R * I * T_B_I.R.transpose());
+    }
+    addMeshes(link, T_B_link, meshes);
+    urdf::JointConstSharedPtr moving;
+    Pose moving_parent;
+    for (const urdf::JointSharedPtr& j : link->child_joints) {
+      switch (j->type) {
+        case urdf::Joint::FIXED: {
+          urdf::LinkConstSharedPtr child;
+          for (const auto& c : link->child_links)
+            if (c->name == j->child_link_name) child = c;
+          if (!child) fail(path_, "joint '" + j->name + "': child link missing");
+          const Pose T_B_child = T_B_link * toPose(j->parent_to_joint_origin_transform);
+          urdf::JointConstSharedPtr below = foldLink(child, T_B_child, acc, meshes);
+          if (below) {
+            if (moving) fail(path_, "link '" + link->name + "': the tree branches (joints '" +
+                                        moving->name + "' and '" + below->name + "'); only serial chains are supported");
+            moving = below;
+            moving_parent = pending_;
+          }
+          break;
+        }
+        case urdf::Joint::REVOLUTE:
+        case urdf::Joint::CONTINUOUS:
+          if (moving) fail(path_, "link '" + link->name + "': the tree branches (joints '" + moving->name +
+                                      "' and '" + j->name + "'); only serial chains are supported");
+          moving = j;
+          moving_parent = T_B_link;
+          break;
+        default:
+          fail(path_, "joint '" + j->name + "': only revolute, continuous and fixed joints are supported");
+      }
+    }
+    pending_ = moving_parent;
+    return moving;
+  }
+
+  void addMeshes(const urdf::LinkConstSharedPtr& link, const Pose& T_B_link, std::vector<LinkMesh>* meshes) {
+    auto take = [&](const urdf::GeometrySharedPtr& g, const urdf::Pose& origin) {
+      if (!g || g->type != urdf::Geometry::MESH) return false;
+      const auto* mesh = static_cast<const urdf::Mesh*>(g.get());
+      LinkMesh lm;
+      lm.path = resolveMesh(path_, link->name, mesh->filename, packages_);
+      lm.T_L_M = T_B_link * toPose(origin);
+      lm.scale = Vec3(mesh->scale.x, mesh->scale.y, mesh->scale.z);
+      meshes->push_back(lm);
+      return true;
+    };
+    bool any = false;
+    for (const auto& c : link->collision_array) any |= take(c->geometry, c->origin);
+    if (!any)
+      for (const auto& v : link->visual_array) take(v->geometry, v->origin);
+  }
+
+  std::string path_;
+  const PackageMap& packages_;
+  Pose pending_;
+};
+
+}  // namespace
+
+int RobotModel::bodyIndex(const std::string& link_name) const {
+  for (int i = 0; i < n(); ++i)
+    if (bodies[i].link_name == link_name) return i;
+  return -1;
+}
+
+RobotModel loadUrdf(const std::string& path, const PackageMap& packages) {
+  return Loader(path, packages).load();
+}
+
+}  // namespace contact

@@ -1,0 +1,166 @@
+// Dynamics: internal consistency (finite differences, energy, skew symmetry).
+// The cross-check against Pinocchio is tests/python/test_dynamics_pinocchio.py.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include <Eigen/Eigenvalues>
+
+#include "contact/dynamics.hpp"
+
+namespace contact {
+namespace {
+
+const std::string kUrdf = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus/lwr4plus.urdf";
+
+class DynamicsTest : public ::testing::Test {
+ protected:
+  DynamicsTest() : model_(loadUrdf(kUrdf)), ws_(model_), rng_(42) {}
+  VecN randomVec(double lo, double hi) {
+    std::uniform_real_distribution<double> u(lo, hi);
+    VecN x(model_.n());
+    for (int i = 0; i < model_.n(); ++i) x[i] = u(rng_);
+    return x;
+  }
+  MatN inertia(const VecN& q) {
+    forwardKinematics(model_, q, ws_);
+    MatN M;
+    inertiaMatrix(model_, ws_, M);
+    return M;
+  }
+  RobotModel model_;
+  DynamicsWorkspace ws_;
+  std::mt19937 rng_;
+};
+
+TEST_F(DynamicsTest, LoadsTheReferenceChain) {
+  ASSERT_EQ(model_.n(), 7);
+  EXPECT_EQ(model_.root_link, "lwr_base");
+  EXPECT_EQ(model_.bodies[0].link_name, "lwr_link_1");
+  EXPECT_EQ(model_.bodies[6].joint_name, "lwr_joint_7");
+  EXPECT_NEAR(model_.bodies[1].axis.y(), -1.0, 1e-15);
+  double total = 0.0;
+  for (const Body& b : model_.bodies) total += b.mass;
+  EXPECT_NEAR(total, 14.2, 1e-9);  // links 1..7 of the generated model
+  // The fixed flange is folded into link 7, which keeps its one mesh.
+  EXPECT_EQ(model_.bodies[6].meshes.size(), 1u);
+}
+
+TEST_F(DynamicsTest, ForwardKinematicsAtZeroIsTheStraightArm) {
+  forwardKinematics(model_, VecN::Zero(7), ws_);
+  EXPECT_NEAR(ws_.T_B_L[1].p.z(), 0.3105, 1e-12);          // shoulder
+  EXPECT_NEAR(ws_.T_B_L[3].p.z(), 0.3105 + 0.40, 1e-12);   // elbow
+  EXPECT_NEAR(ws_.T_B_L[5].p.z(), 0.3105 + 0.79, 1e-12);   // wrist
+  EXPECT_NEAR(ws_.T_B_L[6].p.z(), 0.3105 + 0.868, 1e-12);  // flange
+}
+
+TEST_F(DynamicsTest, PointJacobianMatchesFiniteDifferences) {
+  for (int trial = 0; trial < 50; ++trial) {
+    const VecN q = randomVec(-2.0, 2.0);
+    const int link = trial % 7;
+    const Vec3 p_L(0.03, -0.05, 0.1);
+    forwardKinematics(model_, q, ws_);
+    Mat3N J;
+    pointJacobian(model_, ws_, link, ws_.T_B_L[link] * p_L, J);
+    Mat6N J6;
+    linkJacobian(model_, ws_, link, J6);
+    const double h = 1e-7;
+    for (int j = 0; j < 7; ++j) {
+      VecN qp = q, qm = q;
+      qp[j] += h;
+      qm[j] -= h;
+      forwardKinematics(model_, qp, ws_);
+      const Vec3 pp = ws_.T_B_L[link] * p_L, op = ws_.T_B_L[link].p;
+      forwardKinematics(model_, qm, ws_);
+      const Vec3 pm = ws_.T_B_L[link] * p_L, om = ws_.T_B_L[link].p;
+      EXPECT_LT((J.col(j) - (pp - pm) / (2 * h)).norm(), 1e-8);
+      EXPECT_LT((J6.col(j).head<3>() - (op - om) / (2 * h)).norm(), 1e-8);
+    }
+  }
+}
+
+TEST_F(DynamicsTest, InertiaMatrixIsSymmetricPositiveDefiniteAndGivesKineticEnergy) {
+  for (int trial = 0; trial < 100; ++trial) {
+    const VecN q = randomVec(-2.5, 2.5), qd = randomVec(-1.0, 1.0);
+    const MatN M = inertia(q);
+    EXPECT_LT((M - M.transpose()).norm(), 1e-14);
+    Eigen::SelfAdjointEigenSolver<MatN> es(M);
+    EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
+    // Kinetic energy summed body by body from the link Jacobians.
+    double T = 0.0;
+    for (int b = 0; b < 7; ++b) {
+      Mat3N Jc;
+      pointJacobian(model_, ws_, b, ws_.com_B[b], Jc);
+      Mat6N J6;
+      linkJacobian(model_, ws_, b, J6);
+      const Vec3 vc = Jc * qd, w = J6.bottomRows<3>() * qd;
+      T += 0.5 * model_.bodies[b].mass * vc.squaredNorm() + 0.5 * w.dot(ws_.I_B[b] * w);
+    }
+    EXPECT_NEAR(0.5 * qd.dot(M * qd), T, 1e-12 * (1.0 + T));
+  }
+}
+
+TEST_F(DynamicsTest, GravityIsTheGradientOfPotentialEnergy) {
+  auto potential = [&](const VecN& q) {
+    forwardKinematics(model_, q, ws_);
+    double U = 0.0;
+    for (int b = 0; b < 7; ++b) U -= model_.bodies[b].mass * model_.gravity_B.dot(ws_.com_B[b]);
+    return U;
+  };
+  for (int trial = 0; trial < 50; ++trial) {
+    const VecN q = randomVec(-2.5, 2.5);
+    forwardKinematics(model_, q, ws_);
+    VecN g;
+    gravityTorque(model_, ws_, g);
+    for (int j = 0; j < 7; ++j) {
+      VecN qp = q, qm = q;
+      qp[j] += 1e-6;
+      qm[j] -= 1e-6;
+      EXPECT_NEAR(g[j], (potential(qp) - potential(qm)) / 2e-6, 1e-7);
+    }
+  }
+}
+
+TEST_F(DynamicsTest, CoriolisMatrixIsConsistentAndMdotMinus2CIsSkew) {
+  for (int trial = 0; trial < 50; ++trial) {
+    const VecN q = randomVec(-2.5, 2.5), qd = randomVec(-1.5, 1.5);
+    forwardKinematics(model_, q, ws_);
+    velocities(model_, qd, ws_);
+    MatN C;
+    coriolisMatrix(model_, ws_, C);
+    VecN Cqd, CTqd;
+    coriolisTorque(model_, ws_, Cqd);
+    coriolisTransposeTorque(model_, ws_, CTqd);
+    const double scale = 1.0 + Cqd.norm();
+    EXPECT_LT((C * qd - Cqd).norm(), 1e-12 * scale);
+    EXPECT_LT((C.transpose() * qd - CTqd).norm(), 1e-12 * scale);
+    // Mdot along qdot by central differences.
+    const double h = 1e-6;
+    const MatN Mdot = (inertia(q + h * qd) - inertia(q - h * qd)) / (2 * h);
+    const MatN N = Mdot - 2.0 * C;
+    EXPECT_LT((N + N.transpose()).norm(), 1e-7 * (1.0 + Mdot.norm()));
+  }
+}
+
+TEST_F(DynamicsTest, ResidualTermsMatchTheSeparateCalls) {
+  FrictionConfig fr;
+  fr.viscous = VecN::Constant(7, 0.5);
+  fr.coulomb = VecN::Constant(7, 0.2);
+  for (int trial = 0; trial < 50; ++trial) {
+    const VecN q = randomVec(-2.5, 2.5), qd = randomVec(-1.5, 1.5);
+    MatN M;
+    VecN beta;
+    residualTerms(model_, fr, q, qd, ws_, M, beta);
+    const MatN M2 = inertia(q);
+    velocities(model_, qd, ws_);
+    VecN g, CTqd, tf;
+    gravityTorque(model_, ws_, g);
+    coriolisTransposeTorque(model_, ws_, CTqd);
+    frictionTorque(fr, qd, tf);
+    EXPECT_LT((M - M2).norm(), 1e-14);
+    EXPECT_LT((beta - (g - CTqd + tf)).norm(), 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace contact

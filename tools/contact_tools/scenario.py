@@ -1,0 +1,418 @@
+"""Simulation scenarios: strict YAML loading and the reference trajectories.
+
+A scenario file (config/scenarios/*.yaml) names the robot model, the
+trajectory the controller tracks, the controller gains, the integration and
+measurement settings, optional plant/model mismatch and an optional scripted
+contact force. Every key is documented in the shipped scenario files. Unknown
+keys and out-of-range values are errors that name the key.
+"""
+
+import dataclasses
+import math
+import pathlib
+from typing import Optional, Tuple, Union
+
+import numpy as np
+import yaml
+
+#: The paper's start configuration (eq. 13) in URDF convention, rad.
+PAPER_Q0 = (0.0, 0.0, 0.0, math.pi / 2.0, 0.0, 0.0, math.pi / 4.0)
+#: The paper's trajectory amplitude, rad, and angular frequency, rad/s.
+PAPER_AMPLITUDE = 0.1
+PAPER_OMEGA = 1.0
+#: The paper's trajectory length, s.
+PAPER_DURATION = 12.6
+
+#: A joint parameter: one value for every joint, or one per joint.
+JointValue = Union[float, Tuple[float, ...]]
+
+
+class ScenarioError(ValueError):
+    """A scenario file that is malformed; the message names the key."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TrajectoryConfig:
+    """q(t) = q0 + amplitude * (1 - cos(omega t)), per joint.
+
+    kind is "paper" (eq. 13), "hold" (amplitude 0) or "cosine" (from YAML).
+    """
+
+    kind: str = "paper"
+    q0: JointValue = PAPER_Q0            # rad
+    amplitude: JointValue = PAPER_AMPLITUDE  # rad
+    omega: JointValue = PAPER_OMEGA      # rad/s
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """Joint-space computed torque: tau = RNEA(q, v, qdd_d + kp e + kd e_dot)."""
+
+    kp: JointValue = 400.0       # 1/s^2 (omega_n = 20 rad/s)
+    kd: JointValue = 40.0        # 1/s (critically damped with kp = 400)
+    feedback: str = "measured"   # "measured" (quantised q, noisy v) or "true"
+
+
+@dataclasses.dataclass(frozen=True)
+class IntegrationConfig:
+    """Fixed-step RK4; the step is shortened so it divides the sample period."""
+
+    substep: float = 0.25e-3     # s, upper bound of the RK4 step
+
+
+@dataclasses.dataclass(frozen=True)
+class MeasurementConfig:
+    """What the simulated sensors report at every sample."""
+
+    sample_period: float = 1e-3          # s
+    torque_noise_std: float = 0.1        # N m, Gaussian, on tau_m
+    velocity_noise_std: float = 1e-3     # rad/s, Gaussian, on qdot
+    position_quantum: float = 1e-5       # rad, q rounded to a multiple; 0 = off
+    torque_offset_joint: int = 0         # 1-based joint with a bias; 0 = none
+    torque_offset: float = 0.0           # N m, constant bias on that joint
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantConfig:
+    """Differences between the simulated plant and the nominal model."""
+
+    inertia_scale: float = 1.0            # factor on every link mass/inertia
+    viscous_friction: JointValue = 0.0    # N m s/rad
+    coulomb_friction: JointValue = 0.0    # N m
+    coulomb_smoothing: float = 0.05       # rad/s, tanh(v / this) for sign(v)
+
+
+@dataclasses.dataclass(frozen=True)
+class ForceConfig:
+    """A scripted pure force at a point of one link.
+
+    The magnitude ramps linearly from 0 at `onset` to `magnitude` at
+    onset + ramp, stays there, and ramps back to 0 between end - ramp and end.
+    """
+
+    link: str
+    point: Tuple[float, float, float]     # m, link frame
+    magnitude: float                      # N
+    onset: float                          # s
+    ramp: float                           # s
+    end: float                            # s
+    project_to_surface: bool = False
+    direction: str = "normal_tilt"        # "normal_tilt", "base" or "link"
+    vector: Optional[Tuple[float, float, float]] = None  # for base / link
+    tilt_deg: float = 0.0                 # deg, for normal_tilt
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A loaded scenario, with paths resolved."""
+
+    name: str
+    path: Optional[pathlib.Path]
+    description: str
+    urdf: pathlib.Path
+    duration: float                       # s
+    seed: int
+    trajectory: TrajectoryConfig
+    controller: ControllerConfig
+    integration: IntegrationConfig
+    measurement: MeasurementConfig
+    plant: PlantConfig
+    force: Optional[ForceConfig]
+
+
+class CosineTrajectory:
+    """q_d(t) = q0 + a (1 - cos(w t)) per joint, with its derivatives.
+
+    Starts at rest: q_d(0) = q0, qdot_d(0) = 0.
+    """
+
+    def __init__(self, q0, amplitude, omega):
+        self.q0 = np.array(q0, dtype=float)
+        n = self.q0.size
+        self.amplitude = _broadcast(amplitude, n, "trajectory.amplitude")
+        self.omega = _broadcast(omega, n, "trajectory.omega")
+
+    def evaluate(self, t):
+        """(q_d, qdot_d, qddot_d), each of size n, rad, rad/s, rad/s^2."""
+        wt = self.omega * t
+        a = self.amplitude
+        return (self.q0 + a * (1.0 - np.cos(wt)),
+                a * self.omega * np.sin(wt),
+                a * self.omega ** 2 * np.cos(wt))
+
+    def position(self, t):
+        """q_d at the times t (shape (k,)): (k, n), rad."""
+        t = np.asarray(t, dtype=float)[..., None]
+        return self.q0 + self.amplitude * (1.0 - np.cos(self.omega * t))
+
+
+def build_trajectory(config, nq):
+    """The CosineTrajectory of a TrajectoryConfig for a robot with nq joints."""
+    q0 = _broadcast(config.q0, nq, "trajectory.q0")
+    if config.kind == "hold":
+        return CosineTrajectory(q0, 0.0, 0.0)
+    return CosineTrajectory(q0, config.amplitude, config.omega)
+
+
+def joint_vector(value, n, key):
+    """A JointValue as an array of size n; the error names `key`."""
+    return _broadcast(value, n, key)
+
+
+def _broadcast(value, n, key):
+    arr = np.array(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ScenarioError(f"{key}: expected one value or {n}, got {arr.size}")
+    return arr
+
+
+# --------------------------------------------------------------------------
+# Strict YAML loading.
+
+class _Section:
+    """One mapping of the YAML file; every key read is ticked off."""
+
+    def __init__(self, data, name):
+        if data is None:
+            data = {}
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{name or 'scenario'}: expected a mapping")
+        self._data = data
+        self._name = name
+        self._used = set()
+
+    def key(self, key):
+        return f"{self._name}.{key}" if self._name else key
+
+    def has(self, key):
+        return key in self._data
+
+    def raw(self, key, default=None):
+        self._used.add(key)
+        return self._data.get(key, default)
+
+    def section(self, key):
+        return _Section(self.raw(key), self.key(key))
+
+    def number(self, key, default, low=None, high=None, low_open=False):
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{self.key(key)}: expected a number, "
+                                f"got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ScenarioError(f"{self.key(key)}: must be finite")
+        if low is not None and (value < low or (low_open and value == low)):
+            bound = ">" if low_open else ">="
+            raise ScenarioError(f"{self.key(key)}: must be {bound} {low}, "
+                                f"got {value}")
+        if high is not None and value > high:
+            raise ScenarioError(f"{self.key(key)}: must be <= {high}, "
+                                f"got {value}")
+        return value
+
+    def integer(self, key, default, low=None):
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{self.key(key)}: expected an integer, "
+                                f"got {value!r}")
+        if low is not None and value < low:
+            raise ScenarioError(f"{self.key(key)}: must be >= {low}")
+        return value
+
+    def boolean(self, key, default):
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{self.key(key)}: expected true or false")
+        return value
+
+    def string(self, key, default, choices=None):
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            raise ScenarioError(f"{self.key(key)}: expected a string")
+        if choices is not None and value not in choices:
+            raise ScenarioError(f"{self.key(key)}: {value!r} is not one of "
+                                f"{', '.join(choices)}")
+        return value
+
+    def joint_value(self, key, default, low=None):
+        """A number or a list of numbers, returned as float or tuple."""
+        value = self.raw(key, default)
+        values = value if isinstance(value, (list, tuple)) else [value]
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) \
+                    or not math.isfinite(v):
+                raise ScenarioError(f"{self.key(key)}: expected a number or "
+                                    f"a list of numbers, got {value!r}")
+            if low is not None and v < low:
+                raise ScenarioError(f"{self.key(key)}: values must be "
+                                    f">= {low}")
+        if isinstance(value, (list, tuple)):
+            if not value:
+                raise ScenarioError(f"{self.key(key)}: empty list")
+            return tuple(float(v) for v in value)
+        return float(value)
+
+    def vector3(self, key, default=None):
+        value = self.raw(key, default)
+        if value is None:
+            return None
+        if not isinstance(value, (list, tuple)) or len(value) != 3 or any(
+                isinstance(v, bool) or not isinstance(v, (int, float))
+                for v in value):
+            raise ScenarioError(f"{self.key(key)}: expected [x, y, z]")
+        return tuple(float(v) for v in value)
+
+    def finish(self):
+        unknown = sorted(set(self._data) - self._used, key=str)
+        if unknown:
+            names = ", ".join(self.key(str(k)) for k in unknown)
+            raise ScenarioError(f"unknown key(s): {names}")
+
+
+def load_scenario(path):
+    """Load and validate a scenario YAML file; paths relative to the file."""
+    path = pathlib.Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
+    try:
+        return scenario_from_dict(data, base_dir=path.parent,
+                                  name=path.stem, path=path)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+
+
+def scenario_from_dict(data, base_dir, name="scenario", path=None):
+    """Build a Scenario from a parsed YAML mapping (see load_scenario)."""
+    top = _Section(data, "")
+    description = top.string("description", "")
+
+    model = top.section("model")
+    urdf_text = model.string("urdf", None) if model.has("urdf") else None
+    if urdf_text is None:
+        raise ScenarioError("model.urdf: required")
+    urdf = (pathlib.Path(base_dir) / urdf_text).resolve()
+    model.finish()
+
+    traj = top.section("trajectory")
+    kind = traj.string("type", "paper", ("paper", "hold", "cosine"))
+    if kind == "paper":
+        trajectory = TrajectoryConfig()
+    elif kind == "hold":
+        trajectory = TrajectoryConfig(
+            kind="hold", q0=traj.joint_value("q0", PAPER_Q0),
+            amplitude=0.0, omega=0.0)
+    else:
+        trajectory = TrajectoryConfig(
+            kind="cosine", q0=traj.joint_value("q0", PAPER_Q0),
+            amplitude=traj.joint_value("amplitude", PAPER_AMPLITUDE),
+            omega=traj.joint_value("omega", PAPER_OMEGA))
+    traj.finish()
+
+    duration = top.number("duration", PAPER_DURATION, low=0.0, low_open=True)
+    seed = top.integer("seed", 0, low=0)
+
+    ctl = top.section("controller")
+    controller = ControllerConfig(
+        kp=ctl.joint_value("kp", 400.0, low=0.0),
+        kd=ctl.joint_value("kd", 40.0, low=0.0),
+        feedback=ctl.string("feedback", "measured", ("measured", "true")))
+    ctl.finish()
+
+    integ = top.section("integration")
+    integration = IntegrationConfig(
+        substep=integ.number("substep", 0.25e-3, low=0.0, low_open=True,
+                             high=0.1))
+    integ.finish()
+
+    meas = top.section("measurement")
+    measurement = MeasurementConfig(
+        sample_period=meas.number("sample_period", 1e-3, low=0.0,
+                                  low_open=True, high=1.0),
+        torque_noise_std=meas.number("torque_noise_std", 0.1, low=0.0),
+        velocity_noise_std=meas.number("velocity_noise_std", 1e-3, low=0.0),
+        position_quantum=meas.number("position_quantum", 1e-5, low=0.0,
+                                     high=0.1),
+        torque_offset_joint=meas.integer("torque_offset_joint", 0, low=0),
+        torque_offset=meas.number("torque_offset", 0.0))
+    meas.finish()
+    if measurement.sample_period > duration:
+        raise ScenarioError("measurement.sample_period: longer than duration")
+
+    pl = top.section("plant")
+    plant = PlantConfig(
+        inertia_scale=pl.number("inertia_scale", 1.0, low=0.0, low_open=True,
+                                high=10.0),
+        viscous_friction=pl.joint_value("viscous_friction", 0.0, low=0.0),
+        coulomb_friction=pl.joint_value("coulomb_friction", 0.0, low=0.0),
+        coulomb_smoothing=pl.number("coulomb_smoothing", 0.05, low=0.0,
+                                    low_open=True))
+    pl.finish()
+
+    force = None
+    if top.raw("force") is not None:
+        force = _force_from_section(top.section("force"))
+    top.finish()
+
+    return Scenario(name=name, path=path, description=description, urdf=urdf,
+                    duration=duration, seed=seed, trajectory=trajectory,
+                    controller=controller, integration=integration,
+                    measurement=measurement, plant=plant, force=force)
+
+
+def _force_from_section(sec):
+    for key in ("link", "point", "magnitude", "onset", "ramp", "end"):
+        if not sec.has(key):
+            raise ScenarioError(f"{sec.key(key)}: required")
+    link = sec.string("link", None)
+    point = sec.vector3("point")
+    magnitude = sec.number("magnitude", None, low=0.0)
+    onset = sec.number("onset", None, low=0.0)
+    ramp = sec.number("ramp", None, low=0.0)
+    end = sec.number("end", None, low=0.0)
+    if end < onset + 2.0 * ramp:
+        raise ScenarioError(f"{sec.key('end')}: must be >= onset + 2 ramp")
+    project = sec.boolean("project_to_surface", False)
+
+    d = sec.section("direction")
+    kind = d.string("type", "normal_tilt", ("normal_tilt", "base", "link"))
+    vector = None
+    tilt_deg = 0.0
+    if kind == "normal_tilt":
+        tilt_deg = d.number("tilt_deg", 0.0, low=-89.0, high=89.0)
+    else:
+        if not d.has("vector"):
+            raise ScenarioError(f"{d.key('vector')}: required for {kind}")
+        vector = d.vector3("vector")
+        if np.linalg.norm(vector) < 1e-9:
+            raise ScenarioError(f"{d.key('vector')}: zero vector")
+    d.finish()
+    sec.finish()
+    return ForceConfig(link=link, point=point, magnitude=magnitude,
+                       onset=onset, ramp=ramp, end=end,
+                       project_to_surface=project, direction=kind,
+                       vector=vector, tilt_deg=tilt_deg)
+
+
+def with_overrides(scenario, duration=None, seed=None, noise=True):
+    """A copy of the scenario with the command-line overrides applied.
+
+    noise=False turns off the torque and velocity noise and the position
+    quantisation (the torque offset and plant mismatch stay).
+    """
+    changes = {}
+    if duration is not None:
+        if not duration > 0.0:
+            raise ScenarioError("duration: must be > 0")
+        changes["duration"] = float(duration)
+    if seed is not None:
+        changes["seed"] = int(seed)
+    if not noise:
+        changes["measurement"] = dataclasses.replace(
+            scenario.measurement, torque_noise_std=0.0,
+            velocity_noise_std=0.0, position_quantum=0.0)
+    return dataclasses.replace(scenario, **changes)
