@@ -1,4 +1,4 @@
-"""Link surface meshes for the simulator: binary STL reading and closest points.
+"""Link surface meshes for the simulator: binary STL and closest points.
 
 Only what the scripted contact force needs: read a link's mesh (binary STL),
 find the closest point on it to a given point by brute force over all
@@ -57,7 +57,8 @@ class TriangleMesh:
         closest = closest_points_on_triangles(p, self.triangles)
         dist2 = np.einsum("ij,ij->i", closest - p, closest - p)
         k = int(np.argmin(dist2))
-        return closest[k].copy(), self.normals[k].copy(), float(np.sqrt(dist2[k]))
+        return (closest[k].copy(), self.normals[k].copy(),
+                float(np.sqrt(dist2[k])))
 
 
 def closest_points_on_triangles(p, tri):

@@ -46,16 +46,16 @@ class TrajectoryConfig:
 
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
-    """Joint-space computed torque: tau = RNEA(q, v, qdd_d + kp e + kd e_dot)."""
+    """Joint-space computed torque: RNEA(q, v, qdd_d + kp e + kd e_dot)."""
 
-    kp: JointValue = 400.0       # 1/s^2 (omega_n = 20 rad/s)
-    kd: JointValue = 40.0        # 1/s (critically damped with kp = 400)
+    kp: JointValue = 4000.0      # 1/s^2 (omega_n = 63.2 rad/s = 10.1 Hz)
+    kd: JointValue = 126.5       # 1/s (critically damped: 2 sqrt(kp))
     feedback: str = "measured"   # "measured" (quantised q, noisy v) or "true"
 
 
 @dataclasses.dataclass(frozen=True)
 class IntegrationConfig:
-    """Fixed-step RK4; the step is shortened so it divides the sample period."""
+    """Fixed-step RK4; the step is shortened to divide the sample period."""
 
     substep: float = 0.25e-3     # s, upper bound of the RK4 step
 
@@ -67,7 +67,7 @@ class MeasurementConfig:
     sample_period: float = 1e-3          # s
     torque_noise_std: float = 0.1        # N m, Gaussian, on tau_m
     velocity_noise_std: float = 1e-3     # rad/s, Gaussian, on qdot
-    position_quantum: float = 1e-5       # rad, q rounded to a multiple; 0 = off
+    position_quantum: float = 1e-5       # rad, q rounded to it; 0 = off
     torque_offset_joint: int = 0         # 1-based joint with a bias; 0 = none
     torque_offset: float = 0.0           # N m, constant bias on that joint
 
@@ -147,7 +147,7 @@ class CosineTrajectory:
 
 
 def build_trajectory(config, nq):
-    """The CosineTrajectory of a TrajectoryConfig for a robot with nq joints."""
+    """The CosineTrajectory of a TrajectoryConfig for nq joints."""
     q0 = _broadcast(config.q0, nq, "trajectory.q0")
     if config.kind == "hold":
         return CosineTrajectory(q0, 0.0, 0.0)
@@ -164,7 +164,8 @@ def _broadcast(value, n, key):
     if arr.ndim == 0:
         return np.full(n, float(arr))
     if arr.shape != (n,):
-        raise ScenarioError(f"{key}: expected one value or {n}, got {arr.size}")
+        raise ScenarioError(f"{key}: expected one value or {n}, "
+                            f"got {arr.size}")
     return arr
 
 
@@ -318,8 +319,8 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
 
     ctl = top.section("controller")
     controller = ControllerConfig(
-        kp=ctl.joint_value("kp", 400.0, low=0.0),
-        kd=ctl.joint_value("kd", 40.0, low=0.0),
+        kp=ctl.joint_value("kp", ControllerConfig.kp, low=0.0),
+        kd=ctl.joint_value("kd", ControllerConfig.kd, low=0.0),
         feedback=ctl.string("feedback", "measured", ("measured", "true")))
     ctl.finish()
 

@@ -1,0 +1,48 @@
+# The paper's trajectory (13) without contact: for the residual's noise floor,
+# false-alarm rates and model-mismatch studies.
+# Units are given beside every key. Paths are relative to this file.
+# description: free text about the scenario (no effect on the run)
+description: "paper trajectory, no contact"
+
+model:
+  urdf: ../lwr4plus/lwr4plus.urdf    # robot model (URDF; meshes resolved next to it)
+
+duration: 12.6        # s, simulated time (samples at 0, dt, ..., duration)
+seed: 1               # seed of the measurement noise (contact-sim --seed overrides)
+
+trajectory:
+  # paper: q(t) = q0 + 0.1 (1 - cos t) rad on every joint (eq. 13), with
+  #   q0 = (0, 0, 0, pi/2, 0, 0, pi/4) rad in URDF convention.
+  # hold: constant q0 (key q0, rad).
+  # cosine: q0 + amplitude (1 - cos(omega t)) (keys q0 rad, amplitude rad,
+  #   omega rad/s; each one number for every joint or a list of 7).
+  type: paper
+
+controller:           # computed torque: tau = RNEA(q, v, qdd_d + kp e + kd e_dot)
+  # The gains act on accelerations, so the joint stiffness is M(q) kp: in
+  # low-inertia directions (link 2 spinning about the aligned axes 1 and 3)
+  # it is small, and a 20-30 N push moves the arm by ~1e-2 rad with these
+  # gains (by ~0.1-0.25 rad with kp = 400, kd = 40).
+  kp: 4000.0          # 1/s^2 (one number or 7): omega_n = 63.2 rad/s = 10.1 Hz
+  kd: 126.5           # 1/s (one number or 7): critically damped, 2 sqrt(kp)
+  feedback: measured  # measured (quantised q, noisy v, as a real robot) or true (plant state)
+
+integration:
+  substep: 0.00025    # s, largest RK4 step (shortened to divide the sample period
+                      #   and, with plant friction, to resolve its time constant)
+
+measurement:
+  sample_period: 0.001        # s (1 kHz)
+  torque_noise_std: 0.1       # N m, Gaussian noise on the measured torque tau_m
+  velocity_noise_std: 0.001   # rad/s, Gaussian noise on the measured velocity
+  position_quantum: 1.0e-5    # rad, the measured position is rounded to a multiple (0: off)
+  torque_offset_joint: 0      # 1-based joint whose torque sensor has a bias (0: none)
+  torque_offset: 0.0          # N m, that bias
+
+plant:                        # plant/model mismatch for robustness studies
+  inertia_scale: 1.0          # factor on every link mass and inertia of the PLANT (controller keeps the URDF's)
+  viscous_friction: 0.0       # N m s/rad (one number or 7), plant only; tau_m stays the motor torque
+  coulomb_friction: 0.0       # N m (one number or 7), plant only
+  coulomb_smoothing: 0.05     # rad/s, sign(v) is replaced by tanh(v / this)
+
+force: null                   # no contact (see paper_link6.yaml for the keys of a force)

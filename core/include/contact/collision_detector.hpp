@@ -1,0 +1,52 @@
+#pragma once
+/// \file collision_detector.hpp
+/// Collision detection and link isolation from the residual.
+
+#include <cstdint>
+
+#include "contact/types.hpp"
+
+namespace contact {
+
+/// Detection settings.  The threshold of joint j for one sample is
+///   thr_j = base_j + k_sigma * sigma_j,
+///   sigma_j^2 = (K_j dt / 2) sigma_tau^2 + (K_j M_jj sigma_qd)^2,
+/// the residual's noise from white torque noise (low-passed by the residual)
+/// plus velocity noise (which enters r through p = M qdot, scaled by K_j).
+struct DetectorConfig {
+  VecN base_threshold;            ///< base_j, N m (size n): model error allowance
+  double k_sigma = 5.0;           ///< noise multiple
+  double torque_noise = 0.1;      ///< sigma_tau, N m
+  double velocity_noise = 1e-3;   ///< sigma_qd, rad/s
+  double release_ratio = 0.5;     ///< contact ends when every |r_j| < ratio * thr_j ...
+  int min_on_samples = 3;         ///< ... consecutive samples over threshold to start a contact
+  int min_off_samples = 50;       ///< ... consecutive samples under release to end it
+  double significance = 1.0;      ///< isolation: |r_j| > significance * thr_j is significant
+};
+
+/// Detector state and its output for the last sample.
+struct DetectorState {
+  bool in_contact = false;
+  int on_count = 0;
+  int off_count = 0;
+  VecN threshold;                 ///< thr_j for the last sample, N m
+  VecN noise;                     ///< sigma_j, the residual's predicted noise std for the last sample, N m
+  int last_significant = -1;      ///< 0-based joint, -1 none (the paper's isolation rule)
+  int isolated_link = -1;         ///< 0-based body, -1 when not in contact
+  std::uint32_t candidates = 0;   ///< bit b set: body b cannot be ruled out
+  bool started = false;           ///< a contact began at this sample
+  bool ended = false;             ///< a contact ended at this sample
+};
+
+void resetDetector(DetectorState& state);
+
+/// Update detection and isolation for one residual sample.  r: residual, N m;
+/// M_diag: diagonal of M(q); gain: K_O; dt: sample period, s.  A contact on
+/// link i moves only joints 1..i, so the last joint k with a significant
+/// residual bounds the contact link from below; links k..n stay candidates
+/// (a push with little moment about the distal axes leaves their residuals in
+/// the noise, so "k" alone can be too proximal).
+void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_diag, const VecN& gain, double dt,
+                  DetectorState& state);
+
+}  // namespace contact

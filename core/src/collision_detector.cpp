@@ -1,0 +1,64 @@
+#include "contact/collision_detector.hpp"
+
+#include <cmath>
+
+namespace contact {
+
+void resetDetector(DetectorState& state) {
+  state.in_contact = false;
+  state.on_count = 0;
+  state.off_count = 0;
+  state.last_significant = -1;
+  state.isolated_link = -1;
+  state.candidates = 0;
+  state.started = false;
+  state.ended = false;
+}
+
+void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_diag, const VecN& gain, double dt,
+                  DetectorState& state) {
+  const int n = static_cast<int>(r.size());
+  state.threshold.resize(n);
+  state.noise.resize(n);
+  bool over = false, all_released = true;
+  int last = -1;
+  for (int j = 0; j < n; ++j) {
+    const double s_tau = cfg.torque_noise * std::sqrt(0.5 * gain[j] * dt);
+    const double s_qd = gain[j] * M_diag[j] * cfg.velocity_noise;
+    state.noise[j] = std::sqrt(s_tau * s_tau + s_qd * s_qd);
+    const double thr = cfg.base_threshold[j] + cfg.k_sigma * state.noise[j];
+    state.threshold[j] = thr;
+    const double a = std::abs(r[j]);
+    if (a > thr) over = true;
+    if (a >= cfg.release_ratio * thr) all_released = false;
+    if (a > cfg.significance * thr) last = j;
+  }
+  state.started = state.ended = false;
+  if (!state.in_contact) {
+    state.on_count = over ? state.on_count + 1 : 0;
+    if (state.on_count >= cfg.min_on_samples) {
+      state.in_contact = true;
+      state.started = true;
+      state.off_count = 0;
+    }
+  } else {
+    state.off_count = all_released ? state.off_count + 1 : 0;
+    if (state.off_count >= cfg.min_off_samples) {
+      state.in_contact = false;
+      state.ended = true;
+      state.on_count = 0;
+    }
+  }
+  if (last >= 0) state.last_significant = last;
+  if (state.in_contact && state.last_significant >= 0) {
+    state.isolated_link = state.last_significant;
+    state.candidates = 0;
+    for (int b = state.last_significant; b < n; ++b) state.candidates |= (1u << b);
+  } else if (!state.in_contact) {
+    state.isolated_link = -1;
+    state.candidates = 0;
+    state.last_significant = -1;
+  }
+}
+
+}  // namespace contact

@@ -1,0 +1,82 @@
+#include "contact/contact_estimator.hpp"
+
+namespace contact {
+
+ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& surfaces, const EstimatorConfig& cfg)
+    : model_(model), surfaces_(surfaces), cfg_(cfg), ws_(model), cpf_(model, surfaces, cfg.cpf) {
+  const int n = model.n();
+  observer_.r.setZero(n);
+  observer_.p.setZero(n);
+  observer_.u.setZero(n);
+  observer_.M.setZero(n, n);
+  observer_.beta.setZero(n);
+  detector_.threshold.setZero(n);
+  detector_.noise.setZero(n);
+  reset();
+}
+
+void ContactEstimator::reset() {
+  resetObserver(observer_);
+  resetDetector(detector_);
+  cpf_.reset();
+  have_last_ = false;
+}
+
+void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
+  const int n = model_.n();
+  out.utime = sample.utime;
+  out.restarted = false;
+  double dt = 0.0;
+  if (have_last_) {
+    dt = 1e-6 * static_cast<double>(sample.utime - last_utime_);
+    if (dt > cfg_.max_gap) {
+      reset();
+      ++restarts_;
+    }
+  }
+  if (!have_last_) out.restarted = true;
+  last_utime_ = sample.utime;
+  have_last_ = true;
+
+  observerStep(model_, cfg_.observer, sample, ws_, observer_);  // leaves ws_ at this sample's q, qd
+  out.residual = observer_.r;
+  if (out.restarted) {
+    out.threshold = detector_.threshold;
+    out.sigma.setZero(n);
+    out.in_contact = false;
+    out.isolated_link = -1;
+    out.candidates = 0;
+    out.pinv = PinvResult();
+    out.cpf = CpfOutput();
+    return;
+  }
+  detectorStep(cfg_.detector, observer_.r, observer_.M.diagonal(), cfg_.observer.gain, dt, detector_);
+  out.threshold = detector_.threshold;
+  out.sigma = detector_.noise;
+  out.in_contact = detector_.in_contact;
+  out.isolated_link = detector_.isolated_link;
+  out.candidates = detector_.candidates;
+  if (detector_.ended) cpf_.reset();
+  if (!detector_.in_contact) {
+    out.pinv = PinvResult();
+    out.cpf = CpfOutput();
+    return;
+  }
+  pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, observer_.r, detector_.candidates, out.pinv);
+  if (!cfg_.enable_cpf) {
+    out.cpf = CpfOutput();
+    return;
+  }
+  CpfInput in;
+  in.utime = sample.utime;
+  in.r = &observer_.r;
+  in.sigma = &out.sigma;
+  in.candidates = detector_.candidates;
+  in.isolated = detector_.isolated_link;
+  in.have_seed = out.pinv.valid;
+  in.seed_body = out.pinv.body;
+  in.seed_p_L = out.pinv.p_L;
+  cpf_.step(ws_, in, out.cpf);
+}
+
+}  // namespace contact

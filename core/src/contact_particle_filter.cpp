@@ -1,0 +1,587 @@
+#include "contact/contact_particle_filter.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+namespace contact {
+namespace {
+
+constexpr int kMaxClusters = kMaxModes * 4;
+constexpr int kMaxHits = 16;
+
+/// Minimum of f^T A f - 2 c^T f (A symmetric PSD) by a truncated
+/// eigen-decomposition: the minimum-norm solution when A is singular.
+Vec3 solvePsd(const Mat3& A, const Vec3& c) {
+  Eigen::SelfAdjointEigenSolver<Mat3> es;
+  es.computeDirect(A);
+  const Vec3 lam = es.eigenvalues();
+  const double tol = 1e-9 * std::max(lam.maxCoeff(), 1e-300);
+  const Vec3 y = es.eigenvectors().transpose() * c;
+  Vec3 z = Vec3::Zero();
+  for (int k = 0; k < 3; ++k)
+    if (lam[k] > tol) z[k] = y[k] / lam[k];
+  return es.eigenvectors() * z;
+}
+
+/// Same on the plane f . n = 0 (n unit).
+Vec3 solveOnPlane(const Mat3& A, const Vec3& c, const Vec3& n) {
+  Vec3 t1 = n.unitOrthogonal();
+  Vec3 t2 = n.cross(t1);
+  Eigen::Matrix<double, 3, 2> T;
+  T << t1, t2;
+  const Eigen::Matrix2d A2 = T.transpose() * A * T;
+  const Eigen::Vector2d c2 = T.transpose() * c;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
+  es.computeDirect(A2);
+  const Eigen::Vector2d lam = es.eigenvalues();
+  const double tol = 1e-9 * std::max(lam.maxCoeff(), 1e-300);
+  const Eigen::Vector2d y = es.eigenvectors().transpose() * c2;
+  Eigen::Vector2d z = Eigen::Vector2d::Zero();
+  for (int k = 0; k < 2; ++k)
+    if (lam[k] > tol) z[k] = y[k] / lam[k];
+  return T * (es.eigenvectors() * z);
+}
+
+/// Projection onto the friction cone about -n: |f_t| <= mu f_n, f_n = -f . n.
+Vec3 projectCone(const Vec3& f, const Vec3& n, double mu) {
+  const double s = -f.dot(n);
+  const Vec3 t = f + s * n;  // tangential part
+  const double tau = t.norm();
+  if (tau <= mu * s) return f;
+  if (mu * tau <= -s) return Vec3::Zero();
+  const double s2 = (s + mu * tau) / (1.0 + mu * mu);
+  return -s2 * n + (tau > 0.0 ? Vec3(t * (mu * s2 / tau)) : Vec3::Zero());
+}
+
+}  // namespace
+
+ContactParticleFilter::ContactParticleFilter(const RobotModel& model, const LinkSurfaces& surfaces,
+                                             const CpfConfig& cfg)
+    : model_(model), surfaces_(surfaces), cfg_(cfg), n_(model.n()), rng_(cfg.seed) {
+  if (cfg_.paper_mode) {
+    cfg_.window = 0.0;
+    cfg_.push_only = false;
+    cfg_.friction_coefficient = 0.0;
+    cfg_.neighbour_links = false;
+    cfg_.uniform_share = 0.0;
+    cfg_.structure_hypotheses = false;
+    cfg_.mode_preserving = false;
+  }
+  const int M = std::max(1, cfg_.num_particles);
+  cfg_.num_particles = M;
+  cfg_.particles_per_cycle = std::clamp(cfg_.particles_per_cycle, 1, M);
+  body_.assign(M, -1);
+  p_.assign(M, Vec3::Zero());
+  n_L_.assign(M, Vec3::UnitZ());
+  logl_.assign(M, 0.0);
+  w_.assign(M, 0.0);
+  f_.assign(M, Vec3::Zero());
+  cluster_.assign(M, 0);
+  order_.assign(M, 0);
+  new_body_.assign(M, -1);
+  new_p_.assign(M, Vec3::Zero());
+  new_n_.assign(M, Vec3::UnitZ());
+  const int W = cfg_.window > 0.0 ? std::max(1, cfg_.window_samples) : 0;
+  window_.resize(W);
+  for (Snapshot& s : window_) {
+    s.r.setZero(n_);
+    s.inv_sigma.setZero(n_);
+  }
+  live_.r.setZero(n_);
+  live_.inv_sigma.setZero(n_);
+  snapshot_period_us_ = W > 0 ? static_cast<std::int64_t>(1e6 * cfg_.window / W) : 0;
+
+  // Where the axes of joints 1..b+1 all pass through one point O, every
+  // point on a line through O explains the same torques (with the force
+  // scaled); find O from the model.  Axis lines at q = 0 suffice: rotations
+  // about axes through O keep O fixed.
+  DynamicsWorkspace ws(model_);
+  forwardKinematics(model_, VecN::Zero(n_), ws);
+  for (int b = 0; b < kMaxJoints; ++b) has_O_[b] = false;
+  for (int b = 1; b < n_; ++b) {
+    Mat3 A = Mat3::Zero();
+    Vec3 y = Vec3::Zero();
+    for (int j = 0; j <= b; ++j) {
+      const Mat3 P = Mat3::Identity() - ws.z_B[j] * ws.z_B[j].transpose();
+      A += P;
+      y += P * ws.T_B_L[j].p;
+    }
+    Eigen::SelfAdjointEigenSolver<Mat3> es(A);
+    if (es.eigenvalues().minCoeff() < 1e-6) continue;  // parallel axes: no single point
+    const Vec3 O = A.ldlt().solve(y);
+    double worst = 0.0;
+    for (int j = 0; j <= b; ++j) {
+      const Vec3 d = O - ws.T_B_L[j].p;
+      worst = std::max(worst, (d - ws.z_B[j] * ws.z_B[j].dot(d)).norm());
+    }
+    if (worst < 1e-6) {
+      has_O_[b] = true;
+      O_L_[b] = ws.T_B_L[b].R.transpose() * (O - ws.T_B_L[b].p);
+    }
+  }
+}
+
+bool ContactParticleFilter::concurrencyPoint(int body, Vec3* O_L) const {
+  if (body < 0 || body >= n_ || !has_O_[body]) return false;
+  *O_L = O_L_[body];
+  return true;
+}
+
+void ContactParticleFilter::reset() {
+  active_ = false;
+  num_ = 0;
+  cursor_ = 0;
+  iteration_ = 0;
+  win_count_ = 0;
+  win_head_ = 0;
+  num_tracks_ = 0;
+  top_id_ = -1;
+  num_clusters_ = 0;
+}
+
+void ContactParticleFilter::pushSnapshot(const DynamicsWorkspace& ws, const CpfInput& in, bool force) {
+  live_.utime = in.utime;
+  for (int b = 0; b < n_; ++b) {
+    live_.R[b] = ws.T_B_L[b].R;
+    live_.o[b] = ws.T_B_L[b].p;
+    live_.z[b] = ws.z_B[b];
+  }
+  live_.r = *in.r;
+  for (int j = 0; j < n_; ++j) {
+    const double s = std::hypot((*in.sigma)[j], cfg_.model_error);
+    live_.inv_sigma[j] = 1.0 / (cfg_.meas_scale * std::max(s, 1e-6));
+  }
+  if (window_.empty()) return;
+  const int W = static_cast<int>(window_.size());
+  const int newest = (win_head_ + W - 1) % W;
+  if (force || win_count_ == 0 || in.utime - window_[newest].utime >= snapshot_period_us_) {
+    window_[win_head_] = live_;
+    win_head_ = (win_head_ + 1) % W;
+    win_count_ = std::min(win_count_ + 1, W);
+  }
+}
+
+double ContactParticleFilter::evaluate(int body, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+  Mat3 A = Mat3::Zero();
+  Vec3 c = Vec3::Zero();
+  double s = 0.0;
+  int K = 0;
+  auto add = [&](const Snapshot& snap) {
+    const Vec3 p_B = snap.R[body] * p_L + snap.o[body];
+    for (int j = 0; j < n_; ++j) {
+      const double y = snap.r[j] * snap.inv_sigma[j];
+      s += y * y;
+      if (j <= body) {
+        const Vec3 a = snap.z[j].cross(p_B - snap.o[j]) * snap.inv_sigma[j];
+        A.noalias() += a * a.transpose();
+        c += a * y;
+      }
+    }
+    ++K;
+  };
+  const int W = static_cast<int>(window_.size());
+  for (int k = 0; k < win_count_; ++k) add(window_[k]);
+  if (W == 0 || window_[(win_head_ + W - 1) % W].utime != live_.utime) add(live_);
+
+  Vec3 f = solvePsd(A, c);
+  const Vec3 n_B = live_.R[body] * n_L;
+  if (cfg_.friction_coefficient > 0.0) {
+    if (-f.dot(n_B) < 0.0 || (f + f.dot(n_B) * n_B * -1.0).norm() > cfg_.friction_coefficient * -f.dot(n_B)) {
+      // Projected gradient on the cone (A is 3 x 3: a few dozen cheap steps).
+      const double L = std::max(A.trace(), 1e-12);
+      Vec3 x = projectCone(f, n_B, cfg_.friction_coefficient);
+      for (int it = 0; it < 60; ++it) x = projectCone(x - (A * x - c) / L, n_B, cfg_.friction_coefficient);
+      f = x;
+    }
+  } else if (cfg_.push_only && f.dot(n_B) > 0.0) {
+    f = solveOnPlane(A, c, n_B);
+  }
+  *f_B = f;
+  const double H = std::max(0.0, f.dot(A * f) - 2.0 * c.dot(f) + s);
+  (void)K;
+  return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
+}
+
+int ContactParticleFilter::drawCandidate(unsigned candidates) {
+  double total = 0.0;
+  for (int b = 0; b < n_; ++b)
+    if ((candidates >> b) & 1u) total += surfaces_.touchableArea(b);
+  double u = uniform() * total;
+  int last = -1;
+  for (int b = 0; b < n_; ++b) {
+    if (!((candidates >> b) & 1u) || surfaces_.touchableArea(b) <= 0.0) continue;
+    last = b;
+    u -= surfaces_.touchableArea(b);
+    if (u <= 0.0) return b;
+  }
+  return last;
+}
+
+void ContactParticleFilter::placeUniform(int i, unsigned candidates) {
+  const int b = drawCandidate(candidates);
+  if (b < 0) return;
+  const double u0 = uniform(), u1 = uniform(), u2 = uniform();
+  const SurfacePoint sp = surfaces_.samplePoint(b, u0, u1, u2);
+  new_body_[i] = b;
+  new_p_[i] = sp.point;
+  new_n_[i] = sp.normal;
+}
+
+void ContactParticleFilter::placeAround(int i, int body, const Vec3& centre, double stdev) {
+  const Vec3 x = centre + stdev * Vec3(gauss(), gauss(), gauss());
+  SurfacePoint sp;
+  if (!surfaces_.closestTouchablePoint(body, x, &sp)) return;
+  new_body_[i] = body;
+  new_p_[i] = sp.point;
+  new_n_[i] = sp.normal;
+}
+
+void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& in) {
+  reset();
+  active_ = true;
+  num_ = cfg_.num_particles;
+  candidates_ = cfg_.neighbour_links ? (in.candidates | (1u << in.seed_body)) : (1u << in.seed_body);
+  const int uniform_count = static_cast<int>(std::floor(cfg_.uniform_share * num_));
+  for (int i = 0; i < num_; ++i) {
+    new_body_[i] = -1;
+    if (i < num_ - uniform_count)
+      placeAround(i, in.seed_body, in.seed_p_L, cfg_.init_std);
+    else
+      placeUniform(i, candidates_);
+    if (new_body_[i] < 0) placeAround(i, in.seed_body, in.seed_p_L, cfg_.init_std);
+  }
+  for (int i = 0; i < num_; ++i) {
+    body_[i] = new_body_[i];
+    p_[i] = new_p_[i];
+    n_L_[i] = new_n_[i];
+    w_[i] = 1.0 / num_;
+  }
+  pushSnapshot(ws, in, true);
+}
+
+void ContactParticleFilter::moveAndWeigh(int i) {
+  // Random walk (eq. 9), then back onto the touchable surface.
+  const Vec3 x = p_[i] + cfg_.motion_std * Vec3(gauss(), gauss(), gauss());
+  SurfacePoint sp;
+  if (surfaces_.closestTouchablePoint(body_[i], x, &sp)) {
+    p_[i] = sp.point;
+    n_L_[i] = sp.normal;
+  }
+  // Likelihood (eqs. 10-12), as a log.
+  logl_[i] = -0.5 * evaluate(body_[i], p_[i], n_L_[i], &f_[i]);
+}
+
+void ContactParticleFilter::finishIteration(const DynamicsWorkspace& ws, const CpfInput& in) {
+  (void)ws;
+  const int M = num_;
+  double maxl = -INFINITY;
+  for (int i = 0; i < M; ++i) maxl = std::max(maxl, logl_[i]);
+  double wsum = 0.0;
+  for (int i = 0; i < M; ++i) {
+    w_[i] = std::exp(logl_[i] - maxl);
+    wsum += w_[i];
+  }
+  for (int i = 0; i < M; ++i) w_[i] /= wsum;
+
+  // Clusters: greedy, heaviest particle first.
+  for (int i = 0; i < M; ++i) order_[i] = i;
+  std::sort(order_.begin(), order_.begin() + M, [&](int a, int b) { return w_[a] > w_[b] || (w_[a] == w_[b] && a < b); });
+  num_clusters_ = 0;
+  if (!cfg_.mode_preserving && cfg_.paper_mode) {
+    for (int i = 0; i < M; ++i) cluster_[i] = 0;
+    cluster_seed_[0] = order_[0];
+    num_clusters_ = 1;
+  } else {
+    for (int k = 0; k < M; ++k) {
+      const int i = order_[k];
+      int best = -1;
+      double bestd = INFINITY;
+      for (int c = 0; c < num_clusters_; ++c) {
+        const int s = cluster_seed_[c];
+        if (body_[s] != body_[i]) continue;
+        const double d = (p_[i] - p_[s]).norm();
+        if (d < bestd) {
+          bestd = d;
+          best = c;
+        }
+      }
+      if ((best < 0 || bestd > cfg_.cluster_radius) && num_clusters_ < kMaxClusters) {
+        cluster_seed_[num_clusters_] = i;
+        best = num_clusters_++;
+      } else if (best < 0) {
+        best = num_clusters_ - 1;
+      }
+      cluster_[i] = best;
+    }
+  }
+  // A mode's score is the mean of its best few weights: a profile likelihood
+  // that does not depend on how many particles the mode happens to hold, so
+  // equally good modes keep equal probabilities.
+  double score_total = 0.0;
+  for (int c = 0; c < num_clusters_; ++c) {
+    double sum = 0.0;
+    int cnt = 0;
+    for (int k = 0; k < M && cnt < 3; ++k)
+      if (cluster_[order_[k]] == c) {
+        sum += w_[order_[k]];
+        ++cnt;
+      }
+    cluster_score_[c] = cfg_.paper_mode ? 1.0 : sum / std::max(cnt, 1);
+    score_total += cluster_score_[c];
+  }
+
+  // Mode means and spreads (weighted), projected back to the surface.
+  Vec3 mean[kMaxClusters];
+  double wc[kMaxClusters], spread[kMaxClusters];
+  for (int c = 0; c < num_clusters_; ++c) {
+    mean[c].setZero();
+    wc[c] = 0.0;
+    spread[c] = 0.0;
+  }
+  for (int i = 0; i < M; ++i) {
+    mean[cluster_[i]] += w_[i] * p_[i];
+    wc[cluster_[i]] += w_[i];
+  }
+  for (int c = 0; c < num_clusters_; ++c) mean[c] /= std::max(wc[c], 1e-300);
+  for (int i = 0; i < M; ++i) spread[cluster_[i]] += w_[i] * (p_[i] - mean[cluster_[i]]).squaredNorm();
+  for (int c = 0; c < num_clusters_; ++c) spread[c] = std::sqrt(spread[c] / std::max(wc[c], 1e-300));
+
+  // Tracks: modes followed over iterations, probabilities smoothed.
+  const double dt = last_utime_ > 0 ? 1e-6 * static_cast<double>(in.utime - last_utime_) : 0.0;
+  last_utime_ = in.utime;
+  const double alpha = (iteration_ == 0 || cfg_.probability_smoothing <= 0.0)
+                           ? 1.0
+                           : 1.0 - std::exp(-std::max(dt, 1e-6) / cfg_.probability_smoothing);
+  Track next[kMaxModes];
+  int num_next = 0;
+  bool used[kMaxModes] = {false, false, false, false};
+  // Clusters in order of score.
+  int corder[kMaxClusters];
+  for (int c = 0; c < num_clusters_; ++c) corder[c] = c;
+  std::sort(corder, corder + num_clusters_, [&](int a, int b) { return cluster_score_[a] > cluster_score_[b]; });
+  for (int k = 0; k < num_clusters_ && num_next < kMaxModes; ++k) {
+    const int c = corder[k];
+    const double P = cluster_score_[c] / score_total;
+    const int b = body_[cluster_seed_[c]];
+    int match = -1;
+    for (int t = 0; t < num_tracks_; ++t)
+      if (!used[t] && tracks_[t].body == b && (tracks_[t].p_L - mean[c]).norm() < 2.0 * cfg_.cluster_radius) {
+        match = t;
+        break;
+      }
+    Track tr;
+    tr.body = b;
+    tr.p_L = mean[c];
+    if (match >= 0) {
+      used[match] = true;
+      tr.id = tracks_[match].id;
+      tr.probability = alpha * P + (1.0 - alpha) * tracks_[match].probability;
+    } else {
+      if (P < cfg_.keep_probability && iteration_ > 0) continue;
+      tr.id = next_id_++;
+      tr.probability = P;  // a new mode enters at its own probability; hysteresis guards the top
+    }
+    if (tr.probability < 0.5 * cfg_.keep_probability && k > 0) continue;
+    SurfacePoint sp;
+    if (surfaces_.closestTouchablePoint(b, mean[c], &sp)) tr.p_L = sp.point;
+    next[num_next] = tr;
+    cluster_seed_[c] = -1 - num_next;  // mark: cluster c feeds track num_next
+    ++num_next;
+  }
+  // Renormalise the tracked probabilities.
+  double ptot = 0.0;
+  for (int t = 0; t < num_next; ++t) ptot += next[t].probability;
+  for (int t = 0; t < num_next; ++t) next[t].probability /= std::max(ptot, 1e-300);
+  num_tracks_ = num_next;
+  for (int t = 0; t < num_next; ++t) tracks_[t] = next[t];
+  // Each track's cluster and spread, from the clusters marked above.
+  for (int t = 0; t < kMaxModes; ++t) {
+    track_spread_[t] = 0.0;
+    track_cluster_[t] = -1;
+  }
+  for (int c = 0; c < num_clusters_; ++c)
+    if (cluster_seed_[c] < 0) {
+      track_spread_[-1 - cluster_seed_[c]] = spread[c];
+      track_cluster_[-1 - cluster_seed_[c]] = c;
+    }
+
+  // Top mode with hysteresis.
+  int top = -1, best = -1;
+  for (int t = 0; t < num_tracks_; ++t) {
+    if (tracks_[t].id == top_id_) top = t;
+    if (best < 0 || tracks_[t].probability > tracks_[best].probability) best = t;
+  }
+  if (top < 0 || (best != top && tracks_[best].probability > cfg_.switch_ratio * tracks_[top].probability)) top = best;
+  top_id_ = top >= 0 ? tracks_[top].id : -1;
+
+  // Resampling into new_*.
+  int filled = 0;
+  auto resampleFrom = [&](int c_track, int count) {
+    // Low-variance resampling of `count` particles among the members of the
+    // cluster feeding track c_track (all particles when c_track < 0).
+    double tot = 0.0;
+    for (int i = 0; i < M; ++i)
+      if (c_track < 0 || cluster_[i] == track_cluster_[c_track]) tot += w_[i];
+    if (tot <= 0.0 || count <= 0) return;
+    const double step = tot / count;
+    double u = uniform() * step, acc = 0.0;
+    int i = 0;
+    for (int k = 0; k < count && filled < M; ++k) {
+      const double target = u + k * step;
+      while (i < M) {
+        if (c_track < 0 || cluster_[i] == track_cluster_[c_track]) {
+          if (acc + w_[i] >= target) break;
+          acc += w_[i];
+        }
+        ++i;
+      }
+      if (i >= M) break;
+      new_body_[filled] = body_[i];
+      new_p_[filled] = p_[i];
+      new_n_[filled] = n_L_[i];
+      ++filled;
+    }
+  };
+  const int uniform_count = static_cast<int>(std::floor(cfg_.uniform_share * M));
+  if (!cfg_.mode_preserving || num_tracks_ == 0) {
+    resampleFrom(-1, M - uniform_count);
+  } else {
+    int hyp_reserve = cfg_.structure_hypotheses ? static_cast<int>(std::floor(cfg_.hypothesis_share * M)) : 0;
+    const int budget = M - uniform_count - hyp_reserve;
+    double share_tot = 0.0;
+    double share[kMaxModes];
+    for (int t = 0; t < num_tracks_; ++t) {
+      share[t] = std::max(tracks_[t].probability, cfg_.min_mode_share);
+      share_tot += share[t];
+    }
+    for (int t = 0; t < num_tracks_; ++t) {
+      const int count = static_cast<int>(std::floor(budget * share[t] / share_tot));
+      if (track_cluster_[t] >= 0) resampleFrom(t, count);
+    }
+    // Hypotheses from the model's structure: where the line through the
+    // concurrency point O and a mode meets the surface again.
+    for (int t = 0; t < num_tracks_ && hyp_reserve > 0; ++t) {
+      const int b = tracks_[t].body;
+      if (!has_O_[b]) continue;
+      const Vec3 d = tracks_[t].p_L - O_L_[b];
+      if (d.norm() < 1e-6) continue;
+      LineHit hits[kMaxHits];
+      const int nh = surfaces_.intersectLine(b, O_L_[b], d, hits, kMaxHits);
+      for (int h = 0; h < nh && hyp_reserve > 0; ++h) {
+        if (!surfaces_.touchable(b, hits[h].triangle)) continue;
+        bool known = false;
+        for (int u = 0; u < num_tracks_; ++u)
+          if (tracks_[u].body == b && (tracks_[u].p_L - hits[h].point).norm() < cfg_.cluster_radius) known = true;
+        if (known) continue;
+        const int count = std::min(hyp_reserve, std::max(1, static_cast<int>(cfg_.hypothesis_share * M / 2)));
+        for (int k = 0; k < count && filled < M; ++k) {
+          placeAround(filled, b, hits[h].point, cfg_.motion_std);
+          if (new_body_[filled] >= 0) ++filled;
+        }
+        hyp_reserve -= count;
+      }
+    }
+  }
+  // Whatever is left: drawn over the whole candidate surface.
+  candidates_ = cfg_.neighbour_links ? (in.candidates | candidates_) : candidates_;
+  while (filled < M) {
+    new_body_[filled] = -1;
+    placeUniform(filled, candidates_);
+    if (new_body_[filled] < 0) {  // no candidate surface: duplicate the best particle
+      new_body_[filled] = body_[order_[0]];
+      new_p_[filled] = p_[order_[0]];
+      new_n_[filled] = n_L_[order_[0]];
+    }
+    ++filled;
+  }
+  // Paper mode keeps its single weighted answer from before resampling.
+  if (cfg_.paper_mode) {
+    Vec3 pm = Vec3::Zero(), fm = Vec3::Zero();
+    for (int i = 0; i < M; ++i) {
+      pm += w_[i] * p_[i];
+      fm += w_[i] * f_[i];
+    }
+    paper_p_ = pm;
+    paper_f_ = fm;
+    double sp2 = 0.0;
+    for (int i = 0; i < M; ++i) sp2 += w_[i] * (p_[i] - pm).squaredNorm();
+    paper_spread_ = std::sqrt(sp2);
+    paper_body_ = body_[order_[0]];
+  }
+  for (int i = 0; i < M; ++i) {
+    body_[i] = new_body_[i];
+    p_[i] = new_p_[i];
+    n_L_[i] = new_n_[i];
+  }
+  ++iteration_;
+}
+
+void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out) {
+  out.active = active_ && iteration_ > 0;
+  out.iteration = iteration_;
+  out.num_modes = 0;
+  if (!out.active) return;
+  if (cfg_.paper_mode) {
+    ContactMode& m = out.modes[0];
+    m.body = paper_body_;
+    m.p_L = paper_p_;
+    m.p_B = ws.T_B_L[m.body] * m.p_L;
+    m.f_B = paper_f_;
+    m.probability = 1.0;
+    m.spread = paper_spread_;
+    Mat3N J;
+    pointJacobian(model_, ws, m.body, m.p_B, J);
+    m.fit_error = (*in.r - J.transpose() * m.f_B).norm();
+    out.num_modes = 1;
+    return;
+  }
+  // Top mode first, then the others by probability.
+  int idx[kMaxModes];
+  int cnt = 0;
+  for (int t = 0; t < num_tracks_; ++t)
+    if (tracks_[t].id == top_id_) idx[cnt++] = t;
+  for (int t = 0; t < num_tracks_; ++t)
+    if (tracks_[t].id != top_id_) idx[cnt++] = t;
+  std::sort(idx + std::min(cnt, 1), idx + cnt,
+            [&](int a, int b) { return tracks_[a].probability > tracks_[b].probability; });
+  for (int k = 0; k < cnt; ++k) {
+    const Track& tr = tracks_[idx[k]];
+    ContactMode& m = out.modes[out.num_modes++];
+    m.body = tr.body;
+    m.p_L = tr.p_L;
+    m.p_B = ws.T_B_L[tr.body] * tr.p_L;
+    SurfacePoint sp;
+    Vec3 n_L = Vec3::UnitZ();
+    if (surfaces_.closestTouchablePoint(tr.body, tr.p_L, &sp)) n_L = sp.normal;
+    evaluate(tr.body, tr.p_L, n_L, &m.f_B);
+    m.probability = tr.probability;
+    m.spread = track_spread_[idx[k]];
+    Mat3N J;
+    pointJacobian(model_, ws, tr.body, m.p_B, J);
+    m.fit_error = (*in.r - J.transpose() * m.f_B).norm();
+  }
+}
+
+void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out) {
+  if (!active_) {
+    if (!in.have_seed || in.seed_body < 0) {
+      out = CpfOutput();
+      return;
+    }
+    start(ws, in);
+  } else {
+    pushSnapshot(ws, in, false);
+  }
+  if (cfg_.neighbour_links) candidates_ |= in.candidates;
+  const int end = std::min(num_, cursor_ + cfg_.particles_per_cycle);
+  for (int i = cursor_; i < end; ++i) moveAndWeigh(i);
+  cursor_ = end;
+  if (cursor_ >= num_) {
+    finishIteration(ws, in);
+    cursor_ = 0;
+  }
+  report(ws, in, out);
+}
+
+}  // namespace contact

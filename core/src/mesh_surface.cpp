@@ -1,0 +1,633 @@
+/// \file mesh_surface.cpp
+/// LinkSurfaces on Bullet's btBvhTriangleMeshShape (double precision).
+///
+/// Closest point: a nearest-first walk of the BVH Bullet builds for the shape
+/// (its node hierarchy, with each node's box recomputed exactly from its
+/// triangles), pruning every subtree whose box is farther than the best point
+/// so far, with Ericson's exact point-triangle routine at the leaves.  The
+/// recursion is as deep as the tree (about 2 log2 T), on the call stack.
+/// processAllTriangles over a box grown around the point is exact too but
+/// measured 6-35 us for points 3-5 cm from a link's surface: a box of
+/// half-size d reports every triangle in it, the walk only the nodes nearer
+/// than the best point so far.
+/// Line hits: performRaycast over the chord of the mesh's bounding sphere,
+/// every reported triangle re-intersected exactly (Moller-Trumbore) with our
+/// own double data.
+
+#include "contact/mesh_surface.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
+#include <BulletCollision/CollisionShapes/btTriangleIndexVertexArray.h>
+#include <BulletCollision/NarrowPhaseCollision/btRaycastCallback.h>
+
+#include "contact/stl_reader.hpp"
+
+#ifndef BT_USE_DOUBLE_PRECISION
+#error "mesh_surface.cpp needs Bullet's double-precision build (pkg-config bullet-float64)"
+#endif
+
+namespace contact {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kPi = 3.14159265358979323846;
+/// Hits closer than this along the line (m) are one hit (shared edge/vertex).
+constexpr double kDedupDistance = 1e-9;
+/// Barycentric slack of the exact line-triangle test, so that a line through
+/// a shared edge or vertex is caught by at least one of its triangles.
+constexpr double kBaryEps = 1e-12;
+
+/// Which feature of a triangle the closest point lies on.
+enum Feature : int { kFace = 0, kVertexA, kVertexB, kVertexC, kEdgeAB, kEdgeBC, kEdgeCA };
+
+inline btVector3 toBt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
+
+/// Closest point to p on triangle abc and the feature it lies on (Ericson,
+/// Real-Time Collision Detection, 5.1.5).
+inline Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, int* feature) {
+  const Vec3 ab = b - a;
+  const Vec3 ac = c - a;
+  const Vec3 ap = p - a;
+  const double d1 = ab.dot(ap);
+  const double d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) {
+    *feature = kVertexA;
+    return a;
+  }
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp);
+  const double d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) {
+    *feature = kVertexB;
+    return b;
+  }
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    *feature = kEdgeAB;
+    return a + (d1 / (d1 - d3)) * ab;
+  }
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp);
+  const double d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) {
+    *feature = kVertexC;
+    return c;
+  }
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    *feature = kEdgeCA;
+    return a + (d2 / (d2 - d6)) * ac;
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    *feature = kEdgeBC;
+    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  *feature = kFace;
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+/// A triangle's corners and outward unit normal, stored together for the
+/// query loops.
+struct Tri {
+  Vec3 a, b, c;
+  Vec3 n;
+};
+
+/// A node of the BVH: an internal node has two children, a leaf one triangle.
+struct Node {
+  Vec3 lo, hi;          // exact box of the triangles below, m
+  int left = -1;        // left child, -1 for a leaf
+  int second = -1;      // right child, or the leaf's triangle
+  bool touchable = true;  // some triangle below is touchable
+};
+
+inline double boxDistance2(const Node& n, const Vec3& p) {
+  return (n.lo - p).cwiseMax(p - n.hi).cwiseMax(0.0).squaredNorm();
+}
+
+/// Result of a closest-feature search.
+struct Closest {
+  Vec3 point = Vec3::Zero();
+  double d2 = kInf;
+  int tri = -1;
+  int feature = kFace;
+};
+
+/// One closed (or not) triangle mesh in a link frame, with its BVH.
+struct Mesh {
+  std::vector<Vec3> vertices;   // Bullet reads these in place (3 doubles each)
+  std::vector<int> indices;     // 3 per triangle, Bullet reads these in place
+  std::vector<Tri> tris;
+  std::vector<double> area;
+  std::vector<char> touchable;
+  std::vector<Vec3> edge_pn;    // 3 per triangle: edges AB, BC, CA
+  std::vector<Vec3> vertex_pn;  // angle-weighted, per vertex
+  std::vector<double> cum_area; // cumulative touchable area, per triangle
+  double touchable_area = 0.0;
+  int num_touchable = 0;
+  int last_touchable = -1;
+  Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+  std::vector<Node> nodes;      // Bullet's BVH, root first, exact boxes
+  // Declared in this order so the shape goes before the array it reads.
+  std::unique_ptr<btTriangleIndexVertexArray> iva;
+  std::unique_ptr<btBvhTriangleMeshShape> shape;
+
+  int size() const { return static_cast<int>(tris.size()); }
+  bool closest(const Vec3& p, bool touchable_only, Closest* out) const;
+  void nearest(int node, const Vec3& p, bool touchable_only, Closest* best) const;
+  double signedDistance(const Vec3& p) const;
+  bool inside(const Vec3& p) const {
+    if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) return false;
+    return signedDistance(p) < 0.0;
+  }
+  const Vec3& pseudoNormal(int tri, int feature) const {
+    switch (feature) {
+      case kVertexA: return vertex_pn[indices[3 * tri]];
+      case kVertexB: return vertex_pn[indices[3 * tri + 1]];
+      case kVertexC: return vertex_pn[indices[3 * tri + 2]];
+      case kEdgeAB: return edge_pn[3 * tri];
+      case kEdgeBC: return edge_pn[3 * tri + 1];
+      case kEdgeCA: return edge_pn[3 * tri + 2];
+      default: return tris[tri].n;
+    }
+  }
+};
+
+void Mesh::nearest(int i, const Vec3& p, bool touchable_only, Closest* best) const {
+  const Node& n = nodes[i];
+  if (n.left < 0) {
+    const int tri = n.second;
+    if (touchable_only && !touchable[tri]) return;
+    const Tri& t = tris[tri];
+    const double plane = (p - t.a).dot(t.n);
+    if (plane * plane >= best->d2) return;  // its plane is already farther than the best
+    int feature = kFace;
+    const Vec3 q = closestOnTriangle(p, t.a, t.b, t.c, &feature);
+    const double d2 = (p - q).squaredNorm();
+    if (d2 < best->d2) {
+      best->point = q;
+      best->d2 = d2;
+      best->tri = tri;
+      best->feature = feature;
+    }
+    return;
+  }
+  const Node& l = nodes[n.left];
+  const Node& r = nodes[n.second];
+  const double dl = touchable_only && !l.touchable ? kInf : boxDistance2(l, p);
+  const double dr = touchable_only && !r.touchable ? kInf : boxDistance2(r, p);
+  // Nearer child first, so the best distance shrinks early and prunes more.
+  if (dl <= dr) {
+    if (dl < best->d2) nearest(n.left, p, touchable_only, best);
+    if (dr < best->d2) nearest(n.second, p, touchable_only, best);
+  } else {
+    if (dr < best->d2) nearest(n.second, p, touchable_only, best);
+    if (dl < best->d2) nearest(n.left, p, touchable_only, best);
+  }
+}
+
+bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out) const {
+  if (nodes.empty() || (touchable_only && num_touchable == 0) || !p.allFinite()) return false;
+  Closest best;
+  nearest(0, p, touchable_only, &best);
+  if (best.tri < 0) return false;
+  *out = best;
+  return true;
+}
+
+double Mesh::signedDistance(const Vec3& p) const {
+  Closest c;
+  if (!closest(p, false, &c)) return kInf;
+  const Vec3 r = p - c.point;
+  const double d = std::sqrt(c.d2);
+  return r.dot(pseudoNormal(c.tri, c.feature)) < 0.0 ? -d : d;
+}
+
+/// performRaycast callback: re-intersects every reported triangle exactly with
+/// the caller's line and keeps the hits sorted, without allocating.
+class LineCallback : public btTriangleRaycastCallback {
+ public:
+  LineCallback(const btVector3& from, const btVector3& to, const Mesh& mesh, const Vec3& origin, const Vec3& dir,
+               LineHit* hits, int max_hits)
+      : btTriangleRaycastCallback(from, to),
+        mesh_(mesh), o_(origin), d_(dir), dn_(dir.norm()), hits_(hits), max_(max_hits) {}
+
+  btScalar reportHit(const btVector3& /*normal*/, btScalar /*fraction*/, int /*part*/, int tri) override {
+    // Bullet accepts points up to 1e-4 (relative) outside a triangle; decide
+    // here with our own data.  Returning m_hitFraction unchanged (1) keeps
+    // Bullet reporting the hits beyond this one.
+    const Tri& t = mesh_.tris[tri];
+    const Vec3 e1 = t.b - t.a;
+    const Vec3 e2 = t.c - t.a;
+    const Vec3 pv = d_.cross(e2);
+    const double det = e1.dot(pv);
+    if (det == 0.0) return m_hitFraction;
+    const double inv = 1.0 / det;
+    const Vec3 tv = o_ - t.a;
+    const double u = tv.dot(pv) * inv;
+    if (u < -kBaryEps || u > 1.0 + kBaryEps) return m_hitFraction;
+    const Vec3 qv = tv.cross(e1);
+    const double v = d_.dot(qv) * inv;
+    if (v < -kBaryEps || u + v > 1.0 + kBaryEps) return m_hitFraction;
+    insert(e2.dot(qv) * inv, tri);
+    return m_hitFraction;
+  }
+  int count() const { return count_; }
+
+ private:
+  void insert(double t, int tri) {
+    for (int i = 0; i < count_; ++i) {
+      if (std::abs(hits_[i].t - t) * dn_ < kDedupDistance) return;
+    }
+    if (count_ == max_) {
+      if (t >= hits_[count_ - 1].t) return;
+      --count_;  // drop the farthest
+    }
+    int i = count_;
+    while (i > 0 && hits_[i - 1].t > t) {
+      hits_[i] = hits_[i - 1];
+      --i;
+    }
+    LineHit& h = hits_[i];
+    h.t = t;
+    h.point = o_ + t * d_;
+    h.normal = mesh_.tris[tri].n;
+    h.triangle = tri;
+    h.entering = d_.dot(h.normal) < 0.0;
+    ++count_;
+  }
+
+  const Mesh& mesh_;
+  const Vec3 o_, d_;
+  const double dn_;
+  LineHit* hits_;
+  const int max_;
+  int count_ = 0;
+};
+
+/// Appends one mesh file to `mesh`, in the link frame.
+void appendFile(const LinkMesh& lm, Mesh* mesh) {
+  const StlMesh stl = readStl(lm.path);
+  if (!lm.scale.allFinite() || (lm.scale.array() == 0.0).any()) {
+    throw ModelError("mesh '" + lm.path + "': scale has a zero or non-finite component");
+  }
+  const bool mirror = lm.scale.prod() < 0.0;  // a mirror reverses the winding
+  const int base = static_cast<int>(mesh->vertices.size());
+  for (const Vec3& v : stl.vertices) mesh->vertices.push_back(lm.T_L_M * Vec3(lm.scale.cwiseProduct(v)));
+  for (const auto& t : stl.triangles) {
+    if (t[0] == t[1] || t[1] == t[2] || t[2] == t[0]) continue;  // collapsed by welding
+    const int i0 = base + t[0];
+    const int i1 = base + (mirror ? t[2] : t[1]);
+    const int i2 = base + (mirror ? t[1] : t[2]);
+    const Vec3& a = mesh->vertices[i0];
+    const Vec3& b = mesh->vertices[i1];
+    const Vec3& c = mesh->vertices[i2];
+    const Vec3 cr = (b - a).cross(c - a);
+    const double len = cr.norm();
+    if (!(len > 0.0)) continue;  // zero area: no normal, cannot be touched
+    mesh->indices.insert(mesh->indices.end(), {i0, i1, i2});
+    mesh->tris.push_back(Tri{a, b, c, cr / len});
+    mesh->area.push_back(0.5 * len);
+  }
+}
+
+/// Copies the subtree of Bullet's quantized node `i` into m->nodes (preorder,
+/// so children come after their parent); returns its index there.  Bullet
+/// stores the left child right after a node and the right child after the
+/// left child's subtree (its escape index).
+int flatten(const QuantizedNodeArray& q, int i, Mesh* m, std::vector<int>* seen) {
+  const int me = static_cast<int>(m->nodes.size());
+  m->nodes.emplace_back();
+  if (q[i].isLeafNode()) {
+    const int t = q[i].getTriangleIndex();
+    if (t < 0 || t >= m->size() || q[i].getPartId() != 0) throw ModelError("unexpected Bullet BVH leaf");
+    ++(*seen)[t];
+    const Tri& tr = m->tris[t];
+    Node& n = m->nodes[me];
+    n.lo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c);
+    n.hi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
+    n.second = t;
+    return me;
+  }
+  const int l = i + 1;
+  const int r = q[l].isLeafNode() ? l + 1 : l + q[l].getEscapeIndex();
+  const int a = flatten(q, l, m, seen);
+  const int b = flatten(q, r, m, seen);
+  Node& n = m->nodes[me];  // after the recursion: emplace_back may have moved the array
+  n.left = a;
+  n.second = b;
+  n.lo = m->nodes[a].lo.cwiseMin(m->nodes[b].lo);
+  n.hi = m->nodes[a].hi.cwiseMax(m->nodes[b].hi);
+  return me;
+}
+
+/// Pseudo-normals, box, BVH; everything but the touchable flags.
+void finish(Mesh* m, const std::string& what) {
+  const int nt = m->size();
+  if (nt == 0) throw ModelError(what + ": the meshes have no triangle of non-zero area");
+  // Angle-weighted vertex pseudo-normals (Baerentzen and Aanaes 2005).
+  m->vertex_pn.assign(m->vertices.size(), Vec3::Zero());
+  for (int t = 0; t < nt; ++t) {
+    const Tri& tr = m->tris[t];
+    const Vec3* c[3] = {&tr.a, &tr.b, &tr.c};
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 e1 = (*c[(k + 1) % 3] - *c[k]).normalized();
+      const Vec3 e2 = (*c[(k + 2) % 3] - *c[k]).normalized();
+      const double angle = std::acos(std::clamp(e1.dot(e2), -1.0, 1.0));
+      m->vertex_pn[m->indices[3 * t + k]] += angle * tr.n;
+    }
+  }
+  // Edge pseudo-normals: sum of the normals of the faces sharing the edge.
+  struct EdgeRef {
+    int lo, hi, slot;
+  };
+  std::vector<EdgeRef> edges;
+  edges.reserve(3 * nt);
+  for (int t = 0; t < nt; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int i = m->indices[3 * t + k];
+      const int j = m->indices[3 * t + (k + 1) % 3];
+      edges.push_back(EdgeRef{std::min(i, j), std::max(i, j), 3 * t + k});
+    }
+  }
+  std::sort(edges.begin(), edges.end(),
+            [](const EdgeRef& x, const EdgeRef& y) { return x.lo != y.lo ? x.lo < y.lo : x.hi < y.hi; });
+  m->edge_pn.assign(3 * nt, Vec3::Zero());
+  for (std::size_t g = 0; g < edges.size();) {
+    std::size_t e = g;
+    Vec3 sum = Vec3::Zero();
+    while (e < edges.size() && edges[e].lo == edges[g].lo && edges[e].hi == edges[g].hi) {
+      sum += m->tris[edges[e].slot / 3].n;
+      ++e;
+    }
+    for (std::size_t k = g; k < e; ++k) m->edge_pn[edges[k].slot] = sum;
+    g = e;
+  }
+  m->lo = m->hi = m->tris[0].a;
+  for (const Tri& t : m->tris) {
+    m->lo = m->lo.cwiseMin(t.a).cwiseMin(t.b).cwiseMin(t.c);
+    m->hi = m->hi.cwiseMax(t.a).cwiseMax(t.b).cwiseMax(t.c);
+  }
+  m->touchable.assign(nt, 1);
+
+  btIndexedMesh im;
+  im.m_numTriangles = nt;
+  im.m_triangleIndexBase = reinterpret_cast<const unsigned char*>(m->indices.data());
+  im.m_triangleIndexStride = 3 * static_cast<int>(sizeof(int));
+  im.m_numVertices = static_cast<int>(m->vertices.size());
+  im.m_vertexBase = reinterpret_cast<const unsigned char*>(m->vertices.data());
+  im.m_vertexStride = static_cast<int>(sizeof(Vec3));
+  im.m_vertexType = PHY_DOUBLE;
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles for Bullet");
+  m->iva = std::make_unique<btTriangleIndexVertexArray>();
+  m->iva->addIndexedMesh(im, PHY_INTEGER);
+  m->shape = std::make_unique<btBvhTriangleMeshShape>(m->iva.get(), /*useQuantizedAabbCompression=*/true);
+
+  // Take Bullet's hierarchy for the closest-point walk; recompute the boxes
+  // from the triangles so the pruning does not depend on the quantization.
+  btOptimizedBvh* bvh = m->shape->getOptimizedBvh();
+  if (bvh == nullptr || !bvh->isQuantized()) throw ModelError(what + ": Bullet built no quantized BVH");
+  std::vector<int> seen(nt, 0);
+  m->nodes.reserve(2 * nt);
+  flatten(bvh->getQuantizedNodeArray(), 0, m, &seen);
+  if (std::count(seen.begin(), seen.end(), 1) != nt) {
+    throw ModelError(what + ": Bullet's BVH does not hold every triangle exactly once");
+  }
+}
+
+/// Builds the mesh of a list of files; nullptr if the list is empty.
+std::unique_ptr<Mesh> buildMesh(const std::vector<LinkMesh>& files, const std::string& what) {
+  if (files.empty()) return nullptr;
+  auto m = std::make_unique<Mesh>();
+  for (const LinkMesh& f : files) appendFile(f, m.get());
+  std::string names;
+  for (const LinkMesh& f : files) names += (names.empty() ? "'" : ", '") + f.path + "'";
+  finish(m.get(), what + " (" + names + ")");
+  return m;
+}
+
+/// The joint angles at which the hidden-face test looks.
+std::vector<double> testAngles(const Body& joint, int n) {
+  std::vector<double> q(n);
+  const bool limited = std::isfinite(joint.lower) && std::isfinite(joint.upper) && joint.upper > joint.lower;
+  for (int k = 0; k < n; ++k) {
+    if (!limited) {
+      q[k] = -kPi + 2.0 * kPi * k / n;
+    } else if (n == 1) {
+      q[k] = 0.5 * (joint.lower + joint.upper);
+    } else {
+      q[k] = joint.lower + (joint.upper - joint.lower) * k / (n - 1);
+    }
+  }
+  return q;
+}
+
+/// Child link frame in the parent link frame at joint angle q.
+Pose jointPose(const Body& joint, double q) {
+  return joint.T_parent_joint * Pose{Eigen::AngleAxisd(q, joint.axis.normalized()).toRotationMatrix(), Vec3::Zero()};
+}
+
+}  // namespace
+
+struct LinkSurfaces::Impl {
+  std::vector<std::unique_ptr<Mesh>> bodies;  // nullptr: no surface
+  std::unique_ptr<Mesh> root;
+
+  const Mesh* mesh(int body) const {
+    if (body < 0 || body >= static_cast<int>(bodies.size())) return nullptr;
+    return bodies[body].get();
+  }
+};
+
+LinkSurfaces::LinkSurfaces(const RobotModel& model) : LinkSurfaces(model, SurfaceOptions{}) {}
+
+LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& options) : impl_(std::make_unique<Impl>()) {
+  if (!(options.hidden_offset >= 0.0) || !std::isfinite(options.hidden_offset)) {
+    throw ModelError("SurfaceOptions.hidden_offset must be finite and >= 0");
+  }
+  if (options.hidden_angles < 1) throw ModelError("SurfaceOptions.hidden_angles must be >= 1");
+  const int n = model.n();
+  impl_->root = buildMesh(model.root_meshes, "root link '" + model.root_link + "'");
+  impl_->bodies.resize(n);
+  for (int i = 0; i < n; ++i) {
+    impl_->bodies[i] = buildMesh(model.bodies[i].meshes, "link '" + model.bodies[i].link_name + "'");
+  }
+
+  // Hidden faces.  Poses are precomputed per neighbour and angle.
+  for (int i = 0; i < n; ++i) {
+    Mesh* m = impl_->bodies[i].get();
+    if (m == nullptr) continue;
+    const Mesh* parent = i == 0 ? impl_->root.get() : impl_->bodies[i - 1].get();
+    const Mesh* child = i + 1 < n ? impl_->bodies[i + 1].get() : nullptr;
+    std::vector<Pose> to_parent;  // this link -> parent link, per angle of joint i
+    std::vector<Pose> to_child;   // this link -> child link, per angle of joint i+1
+    if (parent != nullptr) {
+      for (double q : testAngles(model.bodies[i], options.hidden_angles)) {
+        to_parent.push_back(jointPose(model.bodies[i], q));
+      }
+    }
+    if (child != nullptr) {
+      for (double q : testAngles(model.bodies[i + 1], options.hidden_angles)) {
+        to_child.push_back(jointPose(model.bodies[i + 1], q).inverse());
+      }
+    }
+    auto insideAll = [](const Mesh* other, const std::vector<Pose>& poses, const Vec3& x) {
+      if (other == nullptr || poses.empty()) return false;
+      for (const Pose& T : poses) {
+        if (!other->inside(T * x)) return false;
+      }
+      return true;
+    };
+    for (int t = 0; t < m->size(); ++t) {
+      const Tri& tr = m->tris[t];
+      const Vec3 x = (tr.a + tr.b + tr.c) / 3.0 + options.hidden_offset * tr.n;
+      const bool hidden = insideAll(parent, to_parent, x) || insideAll(child, to_child, x);
+      m->touchable[t] = hidden ? 0 : 1;
+    }
+  }
+  for (auto& mp : impl_->bodies) {
+    if (!mp) continue;
+    Mesh& m = *mp;
+    m.cum_area.resize(m.size());
+    double sum = 0.0;
+    for (int t = 0; t < m.size(); ++t) {
+      if (m.touchable[t]) {
+        sum += m.area[t];
+        ++m.num_touchable;
+        m.last_touchable = t;
+      }
+      m.cum_area[t] = sum;
+    }
+    m.touchable_area = sum;
+    // Children come after their parent: a reverse sweep sees them first.
+    for (int k = static_cast<int>(m.nodes.size()) - 1; k >= 0; --k) {
+      Node& nd = m.nodes[k];
+      nd.touchable = nd.left < 0 ? m.touchable[nd.second] != 0 : m.nodes[nd.left].touchable || m.nodes[nd.second].touchable;
+    }
+  }
+}
+
+LinkSurfaces::~LinkSurfaces() = default;
+
+int LinkSurfaces::numBodies() const { return static_cast<int>(impl_->bodies.size()); }
+
+bool LinkSurfaces::hasSurface(int body) const { return impl_->mesh(body) != nullptr; }
+
+int LinkSurfaces::numTriangles(int body) const {
+  const Mesh* m = impl_->mesh(body);
+  return m == nullptr ? 0 : m->size();
+}
+
+void LinkSurfaces::triangle(int body, int tri, Vec3* a, Vec3* b, Vec3* c) const {
+  const Mesh* m = impl_->mesh(body);
+  assert(m != nullptr && tri >= 0 && tri < m->size());
+  const Tri& t = m->tris[tri];
+  *a = t.a;
+  *b = t.b;
+  *c = t.c;
+}
+
+const Vec3& LinkSurfaces::triangleNormal(int body, int tri) const {
+  const Mesh* m = impl_->mesh(body);
+  assert(m != nullptr && tri >= 0 && tri < m->size());
+  return m->tris[tri].n;
+}
+
+double LinkSurfaces::triangleArea(int body, int tri) const {
+  const Mesh* m = impl_->mesh(body);
+  assert(m != nullptr && tri >= 0 && tri < m->size());
+  return m->area[tri];
+}
+
+double LinkSurfaces::touchableArea(int body) const {
+  const Mesh* m = impl_->mesh(body);
+  return m == nullptr ? 0.0 : m->touchable_area;
+}
+
+int LinkSurfaces::numTouchable(int body) const {
+  const Mesh* m = impl_->mesh(body);
+  return m == nullptr ? 0 : m->num_touchable;
+}
+
+bool LinkSurfaces::touchable(int body, int tri) const {
+  const Mesh* m = impl_->mesh(body);
+  return m != nullptr && tri >= 0 && tri < m->size() && m->touchable[tri] != 0;
+}
+
+namespace {
+bool closestImpl(const Mesh* m, const Vec3& p, bool touchable_only, SurfacePoint* out) {
+  Closest c;
+  if (m == nullptr || !m->closest(p, touchable_only, &c)) return false;
+  out->point = c.point;
+  out->normal = m->tris[c.tri].n;
+  out->triangle = c.tri;
+  out->distance = std::sqrt(c.d2);
+  return true;
+}
+}  // namespace
+
+bool LinkSurfaces::closestPoint(int body, const Vec3& p_L, SurfacePoint* out) const {
+  return closestImpl(impl_->mesh(body), p_L, false, out);
+}
+
+bool LinkSurfaces::closestTouchablePoint(int body, const Vec3& p_L, SurfacePoint* out) const {
+  return closestImpl(impl_->mesh(body), p_L, true, out);
+}
+
+double LinkSurfaces::signedDistance(int body, const Vec3& p_L) const {
+  const Mesh* m = impl_->mesh(body);
+  return m == nullptr ? kInf : m->signedDistance(p_L);
+}
+
+int LinkSurfaces::intersectLine(int body, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits,
+                                int max_hits) const {
+  const Mesh* m = impl_->mesh(body);
+  const double dn = dir_L.norm();
+  if (m == nullptr || hits == nullptr || max_hits <= 0 || !(dn > 0.0) || !origin_L.allFinite() ||
+      !dir_L.allFinite()) {
+    return 0;
+  }
+  // The chord of the line through the mesh's bounding sphere (slightly
+  // enlarged) holds every intersection of the infinite line.
+  const Vec3 u = dir_L / dn;
+  const Vec3 centre = 0.5 * (m->lo + m->hi);
+  const double r = 0.5 * (m->hi - m->lo).norm() + 1e-3;
+  const double s_mid = (centre - origin_L).dot(u);
+  const double miss2 = (origin_L + s_mid * u - centre).squaredNorm();
+  if (miss2 >= r * r) return 0;
+  const double half = std::sqrt(r * r - miss2);
+  const btVector3 from = toBt(origin_L + (s_mid - half) * u);
+  const btVector3 to = toBt(origin_L + (s_mid + half) * u);
+  LineCallback cb(from, to, *m, origin_L, dir_L, hits, max_hits);
+  m->shape->performRaycast(&cb, from, to);
+  return cb.count();
+}
+
+SurfacePoint LinkSurfaces::samplePoint(int body, double u0, double u1, double u2) const {
+  SurfacePoint s;
+  const Mesh* m = impl_->mesh(body);
+  if (m == nullptr || m->num_touchable == 0) return s;
+  const double x = std::clamp(u0, 0.0, 1.0) * m->touchable_area;
+  // First face whose cumulative area exceeds x; hidden faces span no area.
+  int t = static_cast<int>(std::upper_bound(m->cum_area.begin(), m->cum_area.end(), x) - m->cum_area.begin());
+  if (t >= m->size()) t = m->last_touchable;
+  const Tri& tr = m->tris[t];
+  const double r1 = std::sqrt(std::clamp(u1, 0.0, 1.0));
+  const double w = std::clamp(u2, 0.0, 1.0);
+  s.point = (1.0 - r1) * tr.a + (r1 * (1.0 - w)) * tr.b + (r1 * w) * tr.c;
+  s.normal = tr.n;
+  s.triangle = t;
+  s.distance = 0.0;
+  return s;
+}
+
+}  // namespace contact

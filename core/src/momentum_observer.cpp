@@ -1,0 +1,33 @@
+#include "contact/momentum_observer.hpp"
+
+#include <cmath>
+
+namespace contact {
+
+void resetObserver(ObserverState& state) { state.initialized = false; }
+
+void observerStep(const RobotModel& model, const ObserverConfig& cfg, const JointSample& sample,
+                  DynamicsWorkspace& ws, ObserverState& state) {
+  const int n = model.n();
+  residualTerms(model, cfg.friction, sample.q, sample.qd, ws, state.M, state.beta);
+  VecN p = state.M * sample.qd;
+  VecN u = sample.tau - state.beta;
+  if (!state.initialized) {
+    state.initialized = true;
+    state.r.setZero(n);
+  } else {
+    const double dt = 1e-6 * static_cast<double>(sample.utime - state.utime);
+    if (dt > 0.0) {
+      for (int j = 0; j < n; ++j) {
+        const double tau_ext = (p[j] - state.p[j]) / dt - 0.5 * (u[j] + state.u[j]);
+        const double a = std::exp(-cfg.gain[j] * dt);
+        state.r[j] = a * state.r[j] + (1.0 - a) * tau_ext;
+      }
+    }
+  }
+  state.p = p;
+  state.u = u;
+  state.utime = sample.utime;
+}
+
+}  // namespace contact

@@ -1,0 +1,117 @@
+#include "contact/pseudoinverse_estimator.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+namespace contact {
+namespace {
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+constexpr int kMaxHits = 32;
+
+/// Surface point closest to the line o + t d (d unit), by alternating
+/// projections between the line and the mesh (converges in a few steps for
+/// a line passing near a convex-ish link).
+bool closestToLine(const LinkSurfaces& s, int body, const Vec3& o, const Vec3& d, SurfacePoint* sp) {
+  Vec3 x = o;
+  bool ok = false;
+  for (int it = 0; it < 8; ++it) {
+    if (!s.closestTouchablePoint(body, x, sp)) return ok;
+    ok = true;
+    const Vec3 next = o + d * d.dot(sp->point - o);
+    if ((next - x).norm() < 1e-7) break;
+    x = next;
+  }
+  return ok;
+}
+
+}  // namespace
+
+void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
+                         const DynamicsWorkspace& ws, const VecN& r, int body, PinvResult& out) {
+  out = PinvResult();
+  out.body = body;
+  Mat6N J;
+  linkJacobian(model, ws, body, J);
+  // (J^T)^# = (J J^T)^# J; the eigenvalues of J J^T are the squared singular values.
+  const Mat6 A = J * J.transpose();
+  Eigen::SelfAdjointEigenSolver<Mat6> es(A);
+  const Vec6 lam = es.eigenvalues().cwiseMax(0.0);  // ascending
+  const double smax = std::sqrt(lam[5]);
+  const double smin = std::sqrt(lam[0]);
+  out.condition_number = smin > smax / cfg.max_condition ? smax / smin : cfg.max_condition;
+  const Vec6 Jr = J * r;
+  const Vec6 y = es.eigenvectors().transpose() * Jr;
+  Vec6 z = Vec6::Zero();
+  for (int k = 0; k < 6; ++k) {
+    if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) {
+      z[k] = y[k] / lam[k];
+      ++out.rank;
+    }
+  }
+  const Vec6 w = es.eigenvectors() * z;
+  out.f_B = w.head<3>();
+  out.m_B = w.tail<3>();
+  const double fn = out.f_B.norm();
+  if (!(fn > cfg.min_force) || !surfaces.hasSurface(body)) return;
+
+  out.p_line_B = out.f_B.cross(out.m_B) / (fn * fn);  // eq. 6
+  const Pose& T = ws.T_B_L[body];
+  const Vec3 o_L = T.R.transpose() * out.p_line_B;     // relative to the link origin = link frame
+  const Vec3 d_L = T.R.transpose() * (out.f_B / fn);
+  LineHit hits[kMaxHits];
+  const int nh = surfaces.intersectLine(body, o_L, d_L, hits, kMaxHits);
+  int pick = -1;
+  for (int k = 0; k < nh; ++k) {
+    if (hits[k].entering && surfaces.touchable(body, hits[k].triangle)) {
+      pick = k;
+      break;
+    }
+  }
+  if (pick < 0)
+    for (int k = 0; k < nh && pick < 0; ++k)
+      if (hits[k].entering) pick = k;
+  if (pick >= 0) {
+    out.p_L = hits[pick].point;
+    out.normal_L = hits[pick].normal;
+    out.on_line = true;
+  } else {
+    SurfacePoint sp;
+    if (!closestToLine(surfaces, body, o_L, d_L, &sp)) return;
+    out.p_L = sp.point;
+    out.normal_L = sp.normal;
+  }
+  out.p_B = T * out.p_L;
+  Mat3N Jc;
+  pointJacobian(model, ws, body, out.p_B, Jc);
+  out.fit_error = (r - Jc.transpose() * out.f_B).norm();
+  out.valid = true;
+}
+
+void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
+                           const DynamicsWorkspace& ws, const VecN& r, unsigned candidates, PinvResult& out) {
+  out = PinvResult();
+  PinvResult results[kMaxJoints];
+  double best = INFINITY;
+  for (int b = 0; b < model.n(); ++b) {
+    if (!(candidates & (1u << b))) continue;
+    pseudoinverseOnLink(model, surfaces, cfg, ws, r, b, results[b]);
+    if (results[b].valid) best = std::min(best, results[b].fit_error);
+  }
+  for (int b = 0; b < model.n(); ++b) {
+    if (!(candidates & (1u << b))) continue;
+    if (results[b].valid && results[b].fit_error <= best + cfg.tie_tolerance) {
+      out = results[b];
+      return;
+    }
+  }
+  // Nothing located: report the most proximal candidate's wrench, invalid.
+  for (int b = 0; b < model.n(); ++b)
+    if (candidates & (1u << b)) {
+      out = results[b];
+      return;
+    }
+}
+
+}  // namespace contact

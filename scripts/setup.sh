@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# One set-up path for a fresh Debian 12 machine (run as root) or a developer's
+# checkout: Debian packages, the tools' Python virtual environment, the CMake
+# build.  Idempotent: each step is skipped when it is already done.
+#   bash scripts/setup.sh            # everything
+#   BUILD_DIR=... BUILD_TYPE=... bash scripts/setup.sh
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BUILD_DIR="${BUILD_DIR:-$ROOT/build}"
+BUILD_TYPE="${BUILD_TYPE:-Release}"
+VENV="${VENV:-$ROOT/.venv}"
+JOBS="${JOBS:-$(nproc)}"
+
+log() { printf '[setup] %s\n' "$*" >&2; }
+
+# --- Debian packages ---------------------------------------------------------
+APT_PACKAGES=(
+  build-essential cmake ninja-build pkg-config git
+  libeigen3-dev liblcm-dev liblcm-bin libglib2.0-dev
+  liburdfdom-dev libbullet-dev libyaml-cpp-dev
+  libgtest-dev libbenchmark-dev
+  python3 python3-venv python3-dev
+  iproute2 util-linux
+)
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${db:Status-Status}' "$p" 2>/dev/null | grep -qx installed || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  if [ "$(id -u)" -ne 0 ]; then
+    log "missing Debian packages: ${missing[*]} (run as root, or install them)"; exit 1
+  fi
+  log "installing Debian packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# --- Python virtual environment for the tools and test oracles ---------------
+PY=/usr/bin/python3
+[ -x "$PY" ] || PY="$(command -v python3)"
+if [ ! -x "$VENV/bin/python" ]; then
+  log "creating virtual environment $VENV"
+  "$PY" -m venv "$VENV"
+fi
+req="$ROOT/tools/requirements.txt"
+stamp="$VENV/.contact-requirements.sha256"
+want="$(cat "$req" "$ROOT/tools/pyproject.toml" | sha256sum | cut -d' ' -f1)"
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  log "installing Python packages (tools/requirements.txt)"
+  "$VENV/bin/python" -m pip install -q --upgrade pip
+  "$VENV/bin/python" -m pip install -q -r "$req"
+  "$VENV/bin/python" -m pip install -q --no-deps -e "$ROOT/tools"
+  echo "$want" > "$stamp"
+fi
+
+# --- C++ build (also generates the LCM bindings) ------------------------------
+if [ ! -f "$BUILD_DIR/CMakeCache.txt" ]; then
+  log "configuring $BUILD_DIR ($BUILD_TYPE)"
+  cmake -S "$ROOT" -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE="$BUILD_TYPE" \
+    -DCONTACT_PYTHON="$VENV/bin/python" >/dev/null
+fi
+log "building"
+cmake --build "$BUILD_DIR" -j "$JOBS"
+
+# The generated Python LCM types live in the build tree; make them importable.
+site="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+echo "$BUILD_DIR/lcm_py" > "$site/contact_lcm_types.pth"
+log "ready: build in $BUILD_DIR, tools in $VENV"

@@ -1,0 +1,350 @@
+"""contact-sim: the plant simulator that feeds the contact estimator.
+
+Simulates the robot of a scenario (config/scenarios/*.yaml) under a
+computed-torque controller tracking the scenario's trajectory, with an
+optional scripted contact force, and writes what the robot's sensors would
+report (joint_state_t) and the ground truth (contact_estimate_t,
+METHOD_GROUND_TRUTH) to an LCM log, or publishes them in real time.
+
+The library part (build_simulation, Simulation.samples, run_simulation)
+needs no LCM, so evaluation and benchmark scripts can call it directly.
+"""
+
+import argparse
+import dataclasses
+import math
+import sys
+import time
+from typing import Optional
+
+import numpy as np
+
+from contact_tools.plant import (ComputedTorqueController, Plant,
+                                 contact_jacobian, load_model, scaled_model)
+from contact_tools.plant_force import ContactForce
+from contact_tools.scenario import (ScenarioError, build_trajectory,
+                                    load_scenario, with_overrides)
+
+
+@dataclasses.dataclass
+class Sample:
+    """One sample of the simulation (all sizes n unless noted).
+
+    t: s. q, v, tau_meas: what the sensors report (rad, rad/s, N m).
+    q_true, v_true: the plant state. q_des: the trajectory. tau_cmd: the
+    commanded (= applied motor) torque, N m. tau_ext: true external joint
+    torque J_c^T f, N m. force_base, point_base: (3,) N, m (the point is
+    reported even while the force is zero).
+    """
+
+    index: int
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    tau_meas: np.ndarray
+    q_true: np.ndarray
+    v_true: np.ndarray
+    q_des: np.ndarray
+    tau_cmd: np.ndarray
+    tau_ext: np.ndarray
+    force_base: np.ndarray
+    point_base: np.ndarray
+
+
+@dataclasses.dataclass
+class SimResult:
+    """A whole run as arrays: time along the first axis (k samples).
+
+    t (k,) s; q, v, tau_meas (k, n) measured; q_true, v_true, q_des,
+    tau_cmd, tau_ext_true (k, n); force_base, point_base (k, 3) N, m;
+    point_link (3,) m (None without a force); link_name, link_index (1-based,
+    0 without a force).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau_meas: np.ndarray
+    q_true: np.ndarray
+    v_true: np.ndarray
+    q_des: np.ndarray
+    tau_cmd: np.ndarray
+    tau_ext_true: np.ndarray
+    force_base: np.ndarray
+    point_base: np.ndarray
+    point_link: Optional[np.ndarray]
+    link_name: str
+    link_index: int
+
+    @property
+    def contact_active(self):
+        """(k,) bool: the applied force is non-zero."""
+        return np.linalg.norm(self.force_base, axis=1) > 0.0
+
+    def summary(self):
+        """One line: samples, max tracking error, peak force."""
+        err = np.max(np.abs(self.q_true - self.q_des)) if len(self.t) else 0.0
+        peak = (np.max(np.linalg.norm(self.force_base, axis=1))
+                if len(self.t) else 0.0)
+        end = self.t[-1] if len(self.t) else 0.0
+        return (f"{len(self.t)} samples, {end:.3f} s, max tracking error "
+                f"{err:.3e} rad, peak force {peak:.2f} N")
+
+
+class Simulation:
+    """A scenario made runnable: models, plant, controller, force, noise."""
+
+    def __init__(self, scenario):
+        self.scenario = scenario
+        self.model = load_model(scenario.urdf)
+        n = self.model.nv
+        self.n = n
+        self.trajectory = build_trajectory(scenario.trajectory, n)
+        if scenario.plant.inertia_scale != 1.0:
+            plant_model = scaled_model(self.model,
+                                       scenario.plant.inertia_scale)
+        else:
+            plant_model = self.model
+        self.force = None
+        if scenario.force is not None:
+            q_onset = self.trajectory.evaluate(scenario.force.onset)[0]
+            self.force = ContactForce(scenario.force, plant_model,
+                                      scenario.urdf, q_onset)
+        self.plant = Plant(plant_model, scenario.plant, self.force)
+        self.controller = ComputedTorqueController(
+            self.model, self.trajectory, scenario.controller)
+        self._kin_data = plant_model.createData()
+
+        meas = scenario.measurement
+        self.dt = meas.sample_period
+        self.num_samples = int(math.floor(scenario.duration / self.dt
+                                          + 1e-9)) + 1
+        substep = min(scenario.integration.substep,
+                      self.plant.friction_step_limit(
+                          self.trajectory.evaluate(0.0)[0]))
+        self.num_substeps = max(1, int(math.ceil(self.dt / substep - 1e-9)))
+        self.h = self.dt / self.num_substeps
+        self.offset = np.zeros(n)
+        if meas.torque_offset_joint:
+            if meas.torque_offset_joint > n:
+                raise ScenarioError("measurement.torque_offset_joint: "
+                                    f"the robot has {n} joints")
+            self.offset[meas.torque_offset_joint - 1] = meas.torque_offset
+
+    @property
+    def link_index(self):
+        """1-based index of the contact link (its joint), 0 without force."""
+        return self.force.joint_id if self.force is not None else 0
+
+    def samples(self):
+        """Yield a Sample per sample period, from t = 0 to the duration."""
+        sc = self.scenario
+        meas = sc.measurement
+        n, k_total = self.n, self.num_samples
+        # All noise is drawn up front, so a run is reproducible whatever is
+        # done with the samples.
+        rng = np.random.default_rng(sc.seed)
+        tau_noise = rng.standard_normal((k_total, n)) * meas.torque_noise_std
+        vel_noise = rng.standard_normal((k_total, n)) * meas.velocity_noise_std
+        quantum = meas.position_quantum
+        feedback_true = sc.controller.feedback == "true"
+
+        q, v = self.trajectory.evaluate(0.0)[0], np.zeros(n)
+        for k in range(k_total):
+            t = k * self.dt
+            q_meas = np.round(q / quantum) * quantum if quantum > 0 else q
+            v_meas = v + vel_noise[k]
+            if feedback_true:
+                tau_cmd = self.controller.torque(t, q, v)
+            else:
+                tau_cmd = self.controller.torque(t, q_meas, v_meas)
+            tau_meas = tau_cmd + tau_noise[k] + self.offset
+
+            force_base = np.zeros(3)
+            point_base = np.zeros(3)
+            tau_ext = np.zeros(n)
+            if self.force is not None:
+                point_base, R_B_L, J_c = contact_jacobian(
+                    self.plant.model, self._kin_data, q,
+                    self.force.frame_id, self.force.point_L)
+                force_base = self.force.force_base(t, R_B_L)
+                tau_ext = J_c.T @ force_base
+
+            yield Sample(index=k, t=t, q=q_meas.copy(), v=v_meas,
+                         tau_meas=tau_meas, q_true=q.copy(), v_true=v.copy(),
+                         q_des=self.trajectory.evaluate(t)[0],
+                         tau_cmd=tau_cmd, tau_ext=tau_ext,
+                         force_base=force_base, point_base=point_base)
+
+            if k + 1 < k_total:
+                for s in range(self.num_substeps):
+                    q, v = self.plant.step(t + s * self.h, q, v, tau_cmd,
+                                           self.h)
+
+
+def build_simulation(scenario_or_path, duration=None, seed=None, noise=True):
+    """A Simulation from a Scenario or a scenario file, with overrides."""
+    scenario = scenario_or_path
+    if not hasattr(scenario, "measurement"):
+        scenario = load_scenario(scenario_or_path)
+    scenario = with_overrides(scenario, duration=duration, seed=seed,
+                              noise=noise)
+    return Simulation(scenario)
+
+
+def collect(simulation, samples):
+    """Stack an iterable of Sample into a SimResult."""
+    samples = list(samples)
+
+    def stack(name, width):
+        if not samples:
+            return np.zeros((0, width))
+        return np.array([getattr(s, name) for s in samples])
+
+    n = simulation.n
+    force = simulation.force
+    return SimResult(
+        t=np.array([s.t for s in samples]),
+        q=stack("q", n), v=stack("v", n), tau_meas=stack("tau_meas", n),
+        q_true=stack("q_true", n), v_true=stack("v_true", n),
+        q_des=stack("q_des", n), tau_cmd=stack("tau_cmd", n),
+        tau_ext_true=stack("tau_ext", n),
+        force_base=stack("force_base", 3), point_base=stack("point_base", 3),
+        point_link=None if force is None else force.point_L.copy(),
+        link_name="" if force is None else force.link_name,
+        link_index=simulation.link_index)
+
+
+def run_simulation(scenario_or_path, duration=None, seed=None, noise=True):
+    """Run a scenario to the end and return its SimResult (no LCM)."""
+    sim = build_simulation(scenario_or_path, duration=duration, seed=seed,
+                           noise=noise)
+    return collect(sim, sim.samples())
+
+
+# --------------------------------------------------------------------------
+# Command line.
+
+def _encode_sample(sim, sample, utime):
+    """(joint_state_t bytes, contact_estimate_t bytes) of one sample."""
+    from contact_tools import lcmlog
+
+    joint = lcmlog.encode_joint_state(utime, sample.q, sample.v,
+                                      sample.tau_meas)
+    contacts = []
+    if sim.force is not None and np.linalg.norm(sample.force_base) > 0.0:
+        contacts.append(lcmlog.make_contact_point(
+            sim.link_index, sim.force.link_name, sim.force.point_L,
+            sample.point_base, sample.force_base))
+    return joint, lcmlog.encode_ground_truth(utime, contacts)
+
+
+def parse_args(argv=None):
+    from contact_tools import lcmlog
+
+    parser = argparse.ArgumentParser(
+        prog="contact-sim",
+        description="Simulate the robot of a scenario under a scripted "
+                    "contact force and write its joint states and the "
+                    "ground truth as LCM messages (log file or live).")
+    parser.add_argument("scenario", help="scenario YAML file "
+                        "(config/scenarios/*.yaml)")
+    out = parser.add_mutually_exclusive_group(required=True)
+    out.add_argument("-o", "--output", metavar="FILE.lcmlog",
+                     help="write an LCM log file (overwritten)")
+    out.add_argument("--live", action="store_true",
+                     help="publish in real time at the sample rate instead")
+    parser.add_argument("--lcm-url", default=lcmlog.DEFAULT_LCM_URL,
+                        help="LCM URL for --live (default %(default)s)")
+    parser.add_argument("--joint-channel", default=lcmlog.JOINT_CHANNEL,
+                        help="channel of joint_state_t (default "
+                             "%(default)s)")
+    parser.add_argument("--truth-channel", default=lcmlog.TRUTH_CHANNEL,
+                        help="channel of the ground truth contact_estimate_t"
+                             " (default %(default)s)")
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="simulated time, s (default: the scenario's)")
+    parser.add_argument("--seed", type=int,
+                        help="noise seed (default: the scenario's)")
+    parser.add_argument("--start-utime", type=int, default=0, metavar="US",
+                        help="utime of the first sample, us (default 0)")
+    parser.add_argument("--no-noise", action="store_true",
+                        help="turn off torque/velocity noise and position "
+                             "quantisation")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress on stderr (the final one-line "
+                             "summary is still printed)")
+    args = parser.parse_args(argv)
+    if args.start_utime < 0:
+        parser.error("--start-utime must be >= 0")
+    return args
+
+
+def main(argv=None):
+    """Entry point of contact-sim; returns the exit status."""
+    args = parse_args(argv)
+    from contact_tools import lcmlog
+
+    def say(text, always=False):
+        if always or not args.quiet:
+            print(f"contact-sim: {text}", file=sys.stderr, flush=True)
+
+    try:
+        sim = build_simulation(args.scenario, duration=args.duration,
+                               seed=args.seed, noise=not args.no_noise)
+        lcmlog.lcm_types()
+    except (ScenarioError, ValueError, OSError, ImportError) as exc:
+        print(f"contact-sim: error: {exc}", file=sys.stderr)
+        return 2
+    sc = sim.scenario
+    say(f"{sc.name}: {sc.duration:g} s, {sim.num_samples} samples at "
+        f"{1.0 / sim.dt:g} Hz, RK4 step {sim.h * 1e3:g} ms, seed {sc.seed}")
+    if sim.force is not None and sim.force.projection_distance > 0.0:
+        p = sim.force.point_L
+        moved = sim.force.projection_distance * 1e3
+        say(f"contact point projected {moved:.2f} mm onto "
+            f"{sim.force.link_name}: ({p[0]:.5f}, {p[1]:.5f}, {p[2]:.5f}) m")
+
+    try:
+        sink = (lcmlog.LcmPublisher(args.lcm_url) if args.live
+                else lcmlog.LogWriter(args.output))
+    except (OSError, ValueError, RuntimeError) as exc:
+        print(f"contact-sim: error: {exc}", file=sys.stderr)
+        return 2
+    kept = []
+    late = 0
+    wall0 = time.perf_counter()
+    next_report = 1.0
+    try:
+        for sample in sim.samples():
+            utime = args.start_utime + int(round(sample.t * 1e6))
+            joint, truth = _encode_sample(sim, sample, utime)
+            if args.live:
+                # Absolute deadlines from one start time: no drift.
+                wait = wall0 + sample.t - time.perf_counter()
+                if wait > 0.0:
+                    time.sleep(wait)
+                elif wait < -sim.dt:
+                    late += 1
+            sink.publish(args.joint_channel, utime, joint)
+            sink.publish(args.truth_channel, utime, truth)
+            kept.append(sample)
+            if sample.t >= next_report:
+                say(f"{sample.t:.1f} / {sc.duration:g} s simulated "
+                    f"({time.perf_counter() - wall0:.1f} s wall)")
+                next_report += 1.0
+    except KeyboardInterrupt:
+        say("interrupted")
+    finally:
+        sink.close()
+    result = collect(sim, kept)
+    wall = time.perf_counter() - wall0
+    where = args.lcm_url if args.live else args.output
+    if late:
+        say(f"{late} samples published more than one period late")
+    say(f"{result.summary()}; {wall:.1f} s wall; -> {where}", always=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
