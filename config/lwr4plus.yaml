@@ -77,6 +77,8 @@ cpf:
   min_mode_share: 0.15
   keep_probability: 0.02
   cluster_radius: 0.045       # m
+  laplace_step: 0.003         # m, finite-difference step of the cost curvature behind each mode's spread
+  max_spread: 0.15            # m, cap on a reported spread
   probability_smoothing: 0.1  # s
   switch_ratio: 1.5           # the published mode changes only when another is this much more probable
   paper_mode: false           # true: the paper's plain filter, for comparison

@@ -14,6 +14,10 @@ add_executable(dynamics_probe tools/dynamics_probe.cpp)
 target_link_libraries(dynamics_probe PRIVATE contact_core)
 target_compile_options(dynamics_probe PRIVATE ${CONTACT_WARNINGS})
 
+add_executable(surface_probe tools/surface_probe.cpp)
+target_link_libraries(surface_probe PRIVATE contact_core)
+target_compile_options(surface_probe PRIVATE ${CONTACT_WARNINGS})
+
 # Built from the config loader's source, not contactd_lib, so it does not
 # depend on the rest of the daemon.
 add_executable(estimate_log tools/estimate_log.cpp ${PROJECT_SOURCE_DIR}/daemon/src/config.cpp)

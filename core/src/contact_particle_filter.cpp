@@ -203,6 +203,28 @@ double ContactParticleFilter::evaluate(int body, const Vec3& p_L, const Vec3& n_
   return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
 }
 
+double ContactParticleFilter::laplaceSpread(int body, const Vec3& p_L, const Vec3& n_L) const {
+  // loglik = -H / 2, so the posterior precision in the tangent plane is half
+  // the Hessian of H; its inverse is the covariance.
+  const double h = cfg_.laplace_step;
+  const Vec3 t1 = n_L.unitOrthogonal();
+  const Vec3 t2 = n_L.cross(t1);
+  Vec3 f;
+  auto H = [&](double a, double b) { return evaluate(body, p_L + h * (a * t1 + b * t2), n_L, &f); };
+  const double c0 = H(0, 0);
+  const double h11 = (H(1, 0) - 2 * c0 + H(-1, 0)) / (h * h);
+  const double h22 = (H(0, 1) - 2 * c0 + H(0, -1)) / (h * h);
+  const double h12 = (H(1, 1) - H(1, -1) - H(-1, 1) + H(-1, -1)) / (4 * h * h);
+  Eigen::Matrix2d P;
+  P << 0.5 * h11, 0.5 * h12, 0.5 * h12, 0.5 * h22;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
+  es.computeDirect(P);
+  const double floor = 1.0 / (cfg_.max_spread * cfg_.max_spread);
+  double var = 0.0;
+  for (int k = 0; k < 2; ++k) var += 1.0 / std::max(es.eigenvalues()[k], floor);
+  return std::min(std::sqrt(var), cfg_.max_spread);
+}
+
 int ContactParticleFilter::drawCandidate(unsigned candidates) {
   double total = 0.0;
   for (int b = 0; b < n_; ++b)
@@ -384,7 +406,12 @@ void ContactParticleFilter::finishIteration(const DynamicsWorkspace& ws, const C
     }
     if (tr.probability < 0.5 * cfg_.keep_probability && k > 0) continue;
     SurfacePoint sp;
-    if (surfaces_.closestTouchablePoint(b, mean[c], &sp)) tr.p_L = sp.point;
+    if (surfaces_.closestTouchablePoint(b, mean[c], &sp)) {
+      tr.p_L = sp.point;
+      // Honest extent: the particle cloud can be narrower than the region the
+      // data allow (resampling pulls it together); the cost's curvature is not.
+      spread[c] = std::max(spread[c], laplaceSpread(b, sp.point, sp.normal));
+    }
     next[num_next] = tr;
     cluster_seed_[c] = -1 - num_next;  // mark: cluster c feeds track num_next
     ++num_next;

@@ -266,6 +266,8 @@ DaemonConfig loadConfig(const std::string& path) {
   cp.number("min_mode_share", &c.min_mode_share, 0.0, 0.5);
   cp.number("keep_probability", &c.keep_probability, 0.0, 0.5);
   cp.number("cluster_radius", &c.cluster_radius, 1e-4, 1.0);
+  cp.number("laplace_step", &c.laplace_step, 1e-5, 0.1);
+  cp.number("max_spread", &c.max_spread, 1e-3, 10.0);
   cp.number("probability_smoothing", &c.probability_smoothing, 0.0, 100.0);
   cp.number("switch_ratio", &c.switch_ratio, 1.0, 100.0);
   cp.flag("paper_mode", &c.paper_mode);

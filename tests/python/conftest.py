@@ -20,6 +20,12 @@ if LCM_PY_DIR.is_dir():
     sys.path.insert(0, str(LCM_PY_DIR))
 
 
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "net: needs a private network namespace (unshare -n, root) for udpm; "
+        "deselect with -m 'not net'")
+
+
 @pytest.fixture(scope="session")
 def repo_root():
     """The repository's root directory."""

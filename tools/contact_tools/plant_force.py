@@ -159,11 +159,11 @@ def tilted_normal(n_in, tilt_deg, axis=(0.0, 0.0, 1.0)):
     t = np.cross(_unit(axis), n)
     norm = np.linalg.norm(t)
     if norm < 1e-3:
-        if tilt_deg == 0.0:
-            return n
-        raise ValueError("force.direction.tilt_deg: the surface normal is "
-                         "along the link's joint axis, the sideways tilt is "
-                         "undefined")
+        # On a face across the axis (an end cap) the push has no moment
+        # about the axis whatever the tilt: tilt towards a fixed perpendicular.
+        other = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        t = np.cross(other, n)
+        norm = np.linalg.norm(t)
     t /= norm
     a = np.deg2rad(tilt_deg)
     return _unit(np.cos(a) * n + np.sin(a) * t)

@@ -42,6 +42,8 @@ struct CpfConfig {
   double min_mode_share = 0.15;     ///< particles kept by every mode with probability >= keep_probability
   double keep_probability = 0.02;   ///< modes below this are let go
   double cluster_radius = 0.045;     ///< particles within this of a mode's seed join it, m
+  double laplace_step = 0.003;      ///< m, step of the finite-difference curvature behind a mode's spread
+  double max_spread = 0.15;         ///< m, cap on a mode's reported spread (a flat direction)
   double probability_smoothing = 0.1;  ///< time constant of the mode probabilities, s
   double switch_ratio = 1.5;        ///< the top mode changes only when another is this much more probable
   bool paper_mode = false;          ///< plain CPF: current sample only, free force, standard resampling,
@@ -120,6 +122,9 @@ class ContactParticleFilter {
   void pushSnapshot(const DynamicsWorkspace& ws, const CpfInput& in, bool force);
   /// Windowed least-squares force and cost for a point on a body.
   double evaluate(int body, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
+  /// Posterior RMS extent of a mode along the surface, from the curvature of
+  /// the cost at p_L in the tangent plane (Laplace approximation).
+  double laplaceSpread(int body, const Vec3& p_L, const Vec3& n_L) const;
   void moveAndWeigh(int i);
   void finishIteration(const DynamicsWorkspace& ws, const CpfInput& in);
   void report(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out);
