@@ -60,13 +60,15 @@ pinv:
 cpf:
   enabled: true
   num_particles: 200
-  particles_per_cycle: 50     # one iteration = num_particles / particles_per_cycle samples
+  particles_per_cycle: 25     # one iteration = num_particles / particles_per_cycle samples
   init_std: 0.02              # m, initial spread around the pseudoinversion point (eq. 7)
   motion_std: 0.002           # m, random walk per iteration (eq. 9)
   meas_scale: 1.0             # Sigma_meas = meas_scale^2 (sigma_j^2 + model_error^2) (eq. 10), sigma_j the residual's noise
   model_error: 0.05           # N m, model torque error added to the noise in quadrature
   window: 6.0                 # s of residual evidence, point fixed on the link, force fixed in base (0: current sample only)
   window_samples: 30          # snapshots over the window (independent noise when >> 1/K_O apart)
+  steady_interval: 0.05       # s: a snapshot is taken only while |r(t) - r(t - interval)| ...
+  steady_tolerance: 0.05      # ... <= this * |r(t)| (a ramping force stays out of the window)
   push_only: true             # the force must push into the surface
   friction_coefficient: 0.0   # > 0: force within this friction cone instead
   neighbour_links: true       # particles on every candidate link

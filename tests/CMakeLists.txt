@@ -5,7 +5,7 @@ file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*
 add_executable(core_tests ${CORE_TEST_SOURCES})
 target_link_libraries(core_tests PRIVATE contact_core GTest::gtest_main)
 target_compile_options(core_tests PRIVATE ${CONTACT_WARNINGS})
-target_compile_definitions(core_tests PRIVATE CONTACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(core_tests PRIVATE CONTACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" EIGEN_RUNTIME_NO_MALLOC)
 include(GoogleTest)
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
 

@@ -91,6 +91,12 @@ ContactParticleFilter::ContactParticleFilter(const RobotModel& model, const Link
   live_.r.setZero(n_);
   live_.inv_sigma.setZero(n_);
   snapshot_period_us_ = W > 0 ? static_cast<std::int64_t>(1e6 * cfg_.window / W) : 0;
+  snap_stats_.resize(static_cast<std::size_t>(W) * n_);
+  window_stats_.resize(n_);
+  live_stats_.resize(n_);
+  for (BodyStats& b : snap_stats_) b.setZero();
+  for (BodyStats& b : window_stats_) b.setZero();
+  for (BodyStats& b : live_stats_) b.setZero();
 
   // Where the axes of joints 1..b+1 all pass through one point O, every
   // point on a line through O explains the same torques (with the force
@@ -130,6 +136,8 @@ bool ContactParticleFilter::concurrencyPoint(int body, Vec3* O_L) const {
 
 void ContactParticleFilter::reset() {
   active_ = false;
+  history_count_ = 0;
+  history_head_ = 0;
   num_ = 0;
   cursor_ = 0;
   iteration_ = 0;
@@ -138,6 +146,53 @@ void ContactParticleFilter::reset() {
   num_tracks_ = 0;
   top_id_ = -1;
   num_clusters_ = 0;
+}
+
+void ContactParticleFilter::BodyStats::setZero() {
+  for (auto& row : T)
+    for (Mat3& m : row) m.setZero();
+  for (Mat3& m : U) m.setZero();
+  V.setZero();
+  C.setZero();
+  c0.setZero();
+  s = 0.0;
+}
+
+void ContactParticleFilter::BodyStats::add(const BodyStats& o) {
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) T[a][b] += o.T[a][b];
+  for (int a = 0; a < 3; ++a) U[a] += o.U[a];
+  V += o.V;
+  C += o.C;
+  c0 += o.c0;
+  s += o.s;
+}
+
+void ContactParticleFilter::snapshotStats(const Snapshot& snap, BodyStats* stats) const {
+  // Joint j's scaled Jacobian row for a point p on body b:
+  //   a = s_j z_j x (R_b p + o_b - o_j) = B p + d,  B = s_j S(z_j) R_b,  d = s_j z_j x (o_b - o_j).
+  double s = 0.0;
+  for (int j = 0; j < n_; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
+  for (int b = 0; b < n_; ++b) {
+    BodyStats& st = stats[b];
+    st.setZero();
+    st.s = s;
+    for (int j = 0; j <= b; ++j) {
+      const double sj = snap.inv_sigma[j];
+      const double y = snap.r[j] * sj;
+      const Mat3 B = sj * skew(snap.z[j]) * snap.R[b];
+      const Vec3 d = sj * snap.z[j].cross(snap.o[b] - snap.o[j]);
+      for (int a = 0; a < 3; ++a) {
+        for (int c = a; c < 3; ++c) st.T[a][c].noalias() += B.col(a) * B.col(c).transpose();
+        st.U[a].noalias() += B.col(a) * d.transpose() + d * B.col(a).transpose();
+      }
+      st.V.noalias() += d * d.transpose();
+      st.C += y * B;
+      st.c0 += y * d;
+    }
+    for (int a = 0; a < 3; ++a)
+      for (int c = 0; c < a; ++c) st.T[a][c] = st.T[c][a].transpose();
+  }
 }
 
 void ContactParticleFilter::pushSnapshot(const DynamicsWorkspace& ws, const CpfInput& in, bool force) {
@@ -152,37 +207,58 @@ void ContactParticleFilter::pushSnapshot(const DynamicsWorkspace& ws, const CpfI
     const double s = std::hypot((*in.sigma)[j], cfg_.model_error);
     live_.inv_sigma[j] = 1.0 / (cfg_.meas_scale * std::max(s, 1e-6));
   }
-  if (window_.empty()) return;
-  const int W = static_cast<int>(window_.size());
-  const int newest = (win_head_ + W - 1) % W;
-  if (force || win_count_ == 0 || in.utime - window_[newest].utime >= snapshot_period_us_) {
-    window_[win_head_] = live_;
-    win_head_ = (win_head_ + 1) % W;
-    win_count_ = std::min(win_count_ + 1, W);
+  live_in_window_ = false;
+  // Is the residual steady?  Compare with the newest stored residual at least
+  // steady_interval old.
+  history_r_[history_head_] = *in.r;
+  history_t_[history_head_] = in.utime;
+  history_head_ = (history_head_ + 1) % kHistory;
+  history_count_ = std::min(history_count_ + 1, kHistory);
+  bool steady = false;
+  const std::int64_t interval_us = static_cast<std::int64_t>(1e6 * cfg_.steady_interval);
+  for (int k = 1; k < history_count_; ++k) {
+    const int idx = (history_head_ - 1 - k + kHistory) % kHistory;
+    if (in.utime - history_t_[idx] >= interval_us) {
+      steady = (*in.r - history_r_[idx]).norm() <= cfg_.steady_tolerance * in.r->norm();
+      break;
+    }
   }
+  if (!window_.empty()) {
+    const int W = static_cast<int>(window_.size());
+    const int newest = (win_head_ + W - 1) % W;
+    const bool due = win_count_ == 0 || in.utime - window_[newest].utime >= snapshot_period_us_;
+    if (force || (due && steady)) {
+      window_[win_head_] = live_;
+      snapshotStats(live_, &snap_stats_[static_cast<std::size_t>(win_head_) * n_]);
+      win_head_ = (win_head_ + 1) % W;
+      win_count_ = std::min(win_count_ + 1, W);
+      // Re-sum rather than add and subtract, so no rounding drifts in.
+      for (int b = 0; b < n_; ++b) {
+        window_stats_[b].setZero();
+        for (int k = 0; k < win_count_; ++k) window_stats_[b].add(snap_stats_[static_cast<std::size_t>(k) * n_ + b]);
+      }
+      live_in_window_ = true;
+    }
+  }
+  if (!live_in_window_) snapshotStats(live_, live_stats_.data());
 }
 
 double ContactParticleFilter::evaluate(int body, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
   Mat3 A = Mat3::Zero();
   Vec3 c = Vec3::Zero();
   double s = 0.0;
-  int K = 0;
-  auto add = [&](const Snapshot& snap) {
-    const Vec3 p_B = snap.R[body] * p_L + snap.o[body];
-    for (int j = 0; j < n_; ++j) {
-      const double y = snap.r[j] * snap.inv_sigma[j];
-      s += y * y;
-      if (j <= body) {
-        const Vec3 a = snap.z[j].cross(p_B - snap.o[j]) * snap.inv_sigma[j];
-        A.noalias() += a * a.transpose();
-        c += a * y;
-      }
+  auto accumulate = [&](const BodyStats& st) {
+    A += st.V;
+    c += st.C * p_L + st.c0;
+    s += st.s;
+    for (int a = 0; a < 3; ++a) {
+      A += p_L[a] * st.U[a];
+      for (int b = 0; b < 3; ++b) A += (p_L[a] * p_L[b]) * st.T[a][b];
     }
-    ++K;
   };
-  const int W = static_cast<int>(window_.size());
-  for (int k = 0; k < win_count_; ++k) add(window_[k]);
-  if (W == 0 || window_[(win_head_ + W - 1) % W].utime != live_.utime) add(live_);
+  const bool windowed = !window_.empty();
+  if (windowed) accumulate(window_stats_[body]);
+  if (!windowed || !live_in_window_) accumulate(live_stats_[body]);
 
   Vec3 f = solvePsd(A, c);
   const Vec3 n_B = live_.R[body] * n_L;
@@ -199,7 +275,6 @@ double ContactParticleFilter::evaluate(int body, const Vec3& p_L, const Vec3& n_
   }
   *f_B = f;
   const double H = std::max(0.0, f.dot(A * f) - 2.0 * c.dot(f) + s);
-  (void)K;
   return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
 }
 
@@ -279,7 +354,7 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
     n_L_[i] = new_n_[i];
     w_[i] = 1.0 / num_;
   }
-  pushSnapshot(ws, in, true);
+  pushSnapshot(ws, in, false);
 }
 
 void ContactParticleFilter::moveAndWeigh(int i) {

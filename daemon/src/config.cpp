@@ -256,6 +256,8 @@ DaemonConfig loadConfig(const std::string& path) {
   cp.number("model_error", &c.model_error, 0.0, 1e3);
   cp.number("window", &c.window, 0.0, 60.0);
   cp.integer("window_samples", &c.window_samples, 1, 1000);
+  cp.number("steady_interval", &c.steady_interval, 0.0, 10.0);
+  cp.number("steady_tolerance", &c.steady_tolerance, 0.0, 100.0);
   cp.flag("push_only", &c.push_only);
   cp.number("friction_coefficient", &c.friction_coefficient, 0.0, 10.0);
   cp.flag("neighbour_links", &c.neighbour_links);

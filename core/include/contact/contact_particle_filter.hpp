@@ -23,7 +23,7 @@ constexpr int kMaxModes = 4;
 /// Settings of the filter; lengths in m, times in s, torques in N m.
 struct CpfConfig {
   int num_particles = 200;          ///< M (eq. 8)
-  int particles_per_cycle = 50;     ///< particles moved and weighed per sample; one
+  int particles_per_cycle = 25;     ///< particles moved and weighed per sample; one
                                     ///< iteration spans ceil(M / this) samples
   double init_std = 0.02;           ///< spread of the initial particles around eq. 7, m
   double motion_std = 0.002;        ///< Sigma_motion = motion_std^2 I per iteration (eq. 9), m
@@ -32,6 +32,9 @@ struct CpfConfig {
   double model_error = 0.05;        ///< N m, the model's torque error, added to the noise in quadrature
   double window = 6.0;              ///< evidence window, s (0: the current sample only, as in eq. 10)
   int window_samples = 30;          ///< residual snapshots kept over the window
+  double steady_interval = 0.05;    ///< s; a snapshot is taken only while the residual is steady:
+  double steady_tolerance = 0.05;   ///< |r(t) - r(t - interval)| <= tolerance |r(t)| (the window
+                                    ///< assumes a force fixed in the base frame; a ramp is left out)
   bool push_only = true;            ///< the force must push into the surface (f . n <= 0)
   double friction_coefficient = 0.0;  ///< > 0: force inside the friction cone |f_t| <= mu |f_n|
   bool neighbour_links = true;      ///< particles on every candidate link, not only the isolated one
@@ -111,6 +114,21 @@ class ContactParticleFilter {
     VecN r;
     VecN inv_sigma;
   };
+  /// The windowed cost of a point p (link frame) on one body is a polynomial
+  /// in p: each joint row of the scaled Jacobian is a = B p + d with B, d
+  /// independent of the particle.  These sums make evaluate() O(1) in the
+  /// window length:  A(p) = sum_ab T[a][b] p_a p_b + sum_a U[a] p_a + V,
+  /// c(p) = C p + c0, s = sum y^2.
+  struct BodyStats {
+    Mat3 T[3][3];
+    Mat3 U[3];
+    Mat3 V;
+    Mat3 C;
+    Vec3 c0;
+    double s = 0.0;
+    void setZero();
+    void add(const BodyStats& o);
+  };
   struct Track {
     int body = -1;
     Vec3 p_L = Vec3::Zero();
@@ -120,6 +138,7 @@ class ContactParticleFilter {
 
   void start(const DynamicsWorkspace& ws, const CpfInput& in);
   void pushSnapshot(const DynamicsWorkspace& ws, const CpfInput& in, bool force);
+  void snapshotStats(const Snapshot& snap, BodyStats* stats) const;
   /// Windowed least-squares force and cost for a point on a body.
   double evaluate(int body, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// Posterior RMS extent of a mode along the surface, from the curvature of
@@ -164,6 +183,15 @@ class ContactParticleFilter {
   int win_head_ = 0;
   Snapshot live_;
   std::int64_t snapshot_period_us_ = 0;
+  std::vector<BodyStats> snap_stats_;   ///< per snapshot and body, W x n
+  std::vector<BodyStats> window_stats_; ///< sum over the window, per body
+  std::vector<BodyStats> live_stats_;   ///< the live sample, per body
+  bool live_in_window_ = false;         ///< the live sample is the newest snapshot
+  static constexpr int kHistory = 128;  ///< recent residuals, for the steadiness test
+  VecN history_r_[kHistory];
+  std::int64_t history_t_[kHistory] = {};
+  int history_head_ = 0;
+  int history_count_ = 0;
 
   // Modes.
   int num_clusters_ = 0;

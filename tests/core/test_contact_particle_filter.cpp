@@ -1,0 +1,139 @@
+// The contact particle filter through the whole pipeline, on exact data with
+// sensor noise: a fast subset of the accuracy cases, with bounds loose enough
+// for a short run and tight enough to fail a broken filter.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "contact/contact_estimator.hpp"
+#include "synthetic.hpp"
+
+namespace contact {
+namespace {
+
+using testing::makeSynthetic;
+using testing::SyntheticSpec;
+
+EstimatorConfig defaultConfig(int n) {
+  EstimatorConfig cfg;
+  cfg.observer.gain = VecN::Constant(n, 100.0);
+  cfg.detector.base_threshold = VecN::Constant(n, 0.3);
+  return cfg;
+}
+
+class CpfTest : public ::testing::Test {
+ protected:
+  CpfTest() : model_(loadUrdf(testing::kLwrUrdf)), surfaces_(model_) {}
+
+  /// A push of `mag` N at the surface point nearest p_L on body b, tilted
+  /// `tilt` rad from the inward normal about the link's joint axis, fixed in
+  /// the base frame at its onset pose.
+  SyntheticSpec push(int b, const Vec3& p_L, double mag, double tilt) {
+    SyntheticSpec spec;
+    SurfacePoint sp;
+    surfaces_.closestTouchablePoint(b, p_L, &sp);
+    DynamicsWorkspace ws(model_);
+    VecN q(7);
+    q << 0, 0, 0, M_PI / 2, 0, 0, M_PI / 4;
+    q.array() += 0.1 * (1 - std::cos(0.5));
+    forwardKinematics(model_, q, ws);
+    const Mat3& R = ws.T_B_L[b].R;
+    const Vec3 in = -(R * sp.normal);
+    const Vec3 t = (R * model_.bodies[b].axis).cross(in).normalized();
+    spec.body = b;
+    spec.p_L = sp.point;
+    spec.f_B = mag * (std::cos(tilt) * in + std::sin(tilt) * t);
+    spec.onset = 0.5;
+    spec.duration = 4.0;
+    spec.torque_noise = 0.1;
+    spec.velocity_noise = 1e-3;
+    return spec;
+  }
+
+  struct Final {
+    CpfOutput cpf;
+    PinvResult pinv;
+  };
+  Final run(const SyntheticSpec& spec, const EstimatorConfig& cfg) {
+    ContactEstimator est(model_, surfaces_, cfg);
+    const auto data = makeSynthetic(model_, spec);
+    EstimatorOutput out;
+    for (const auto& s : data.samples) est.step(s, out);
+    return Final{out.cpf, out.pinv};
+  }
+
+  RobotModel model_;
+  LinkSurfaces surfaces_;
+};
+
+TEST_F(CpfTest, LocalisesTheWristContact) {
+  const SyntheticSpec spec = push(5, Vec3(-0.043, -0.0495, -0.023), 20.0, 25.0 * M_PI / 180);
+  const Final f = run(spec, defaultConfig(7));
+  ASSERT_TRUE(f.cpf.active);
+  ASSERT_GE(f.cpf.num_modes, 1);
+  const ContactMode& m = f.cpf.modes[0];
+  EXPECT_EQ(m.body, 5);
+  EXPECT_LT((m.p_L - spec.p_L).norm(), 0.005);
+  EXPECT_LT((m.f_B - spec.f_B).norm(), 0.05 * spec.f_B.norm());
+  EXPECT_GT(m.probability, 0.8);
+  EXPECT_LT(m.spread, 0.01);
+}
+
+TEST_F(CpfTest, KeepsBothShoulderRayModesOnLinkThree) {
+  // The ray's direction is fixed by the arm's motion: it takes seconds.
+  SyntheticSpec spec = push(2, Vec3(-0.032, -0.052, 0.061), 30.0, 25.0 * M_PI / 180);
+  spec.duration = 8.0;
+  const Final f = run(spec, defaultConfig(7));
+  ASSERT_TRUE(f.cpf.active);
+  ASSERT_GE(f.cpf.num_modes, 2);
+  double best = 1e9, psum = 0.0;
+  for (int k = 0; k < f.cpf.num_modes; ++k) {
+    EXPECT_EQ(f.cpf.modes[k].body, 2);
+    best = std::min(best, (f.cpf.modes[k].p_L - spec.p_L).norm());
+    psum += f.cpf.modes[k].probability;
+    EXPECT_GT(f.cpf.modes[k].probability, 0.0);
+  }
+  // The benchmark holds the full-length scenario to 1 cm; this 8 s run gets 2.
+  EXPECT_LT(best, 0.02);
+  EXPECT_NEAR(psum, 1.0, 1e-9);
+  // Pseudoinversion alone fails here, as in the paper.
+  EXPECT_GT((f.pinv.p_L - spec.p_L).norm(), 0.03);
+}
+
+TEST_F(CpfTest, FindsTheConcurrencyPointsFromTheModel) {
+  ContactParticleFilter cpf(model_, surfaces_, CpfConfig());
+  Vec3 O;
+  ASSERT_TRUE(cpf.concurrencyPoint(1, &O));  // joints 1, 2 meet at the shoulder
+  EXPECT_LT(O.norm(), 1e-9);
+  ASSERT_TRUE(cpf.concurrencyPoint(2, &O));  // joints 1..3 too; O is 0.2 m below link 3's origin
+  EXPECT_LT((O - Vec3(0, 0, -0.2)).norm(), 1e-9);
+  EXPECT_FALSE(cpf.concurrencyPoint(3, &O));  // joint 4 misses it
+  EXPECT_FALSE(cpf.concurrencyPoint(6, &O));
+}
+
+TEST_F(CpfTest, IsDeterministicForAGivenSeed) {
+  const SyntheticSpec spec = push(4, Vec3(0.06, 0.0, 0.1), 25.0, 20.0 * M_PI / 180);
+  const Final a = run(spec, defaultConfig(7));
+  const Final b = run(spec, defaultConfig(7));
+  ASSERT_EQ(a.cpf.num_modes, b.cpf.num_modes);
+  for (int k = 0; k < a.cpf.num_modes; ++k) {
+    EXPECT_EQ(a.cpf.modes[k].p_L, b.cpf.modes[k].p_L);
+    EXPECT_EQ(a.cpf.modes[k].f_B, b.cpf.modes[k].f_B);
+    EXPECT_EQ(a.cpf.modes[k].probability, b.cpf.modes[k].probability);
+  }
+}
+
+TEST_F(CpfTest, ThePapersPlainFilterStillConvergesOnTheWrist) {
+  const SyntheticSpec spec = push(5, Vec3(-0.043, -0.0495, -0.023), 20.0, 25.0 * M_PI / 180);
+  EstimatorConfig cfg = defaultConfig(7);
+  cfg.cpf.paper_mode = true;
+  const Final f = run(spec, cfg);
+  ASSERT_TRUE(f.cpf.active);
+  ASSERT_EQ(f.cpf.num_modes, 1);
+  EXPECT_EQ(f.cpf.modes[0].body, 5);
+  EXPECT_LT((f.cpf.modes[0].p_L - spec.p_L).norm(), 0.02);
+  EXPECT_EQ(f.cpf.modes[0].probability, 1.0);
+}
+
+}  // namespace
+}  // namespace contact

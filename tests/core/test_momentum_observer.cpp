@@ -1,0 +1,94 @@
+// The momentum residual (eqs. 1-3) on exact data from the core's dynamics.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "contact/momentum_observer.hpp"
+#include "synthetic.hpp"
+
+namespace contact {
+namespace {
+
+using testing::makeSynthetic;
+using testing::SyntheticSpec;
+
+class ObserverTest : public ::testing::Test {
+ protected:
+  ObserverTest() : model_(loadUrdf(testing::kLwrUrdf)), ws_(model_) {
+    cfg_.gain = VecN::Constant(7, 100.0);
+  }
+  RobotModel model_;
+  DynamicsWorkspace ws_;
+  ObserverConfig cfg_;
+};
+
+TEST_F(ObserverTest, StaysAtZeroWithoutContactOnTheMovingArm) {
+  SyntheticSpec spec;
+  spec.f_B.setZero();
+  const auto run = makeSynthetic(model_, spec);
+  ObserverState st;
+  double worst = 0.0;
+  for (const auto& s : run.samples) {
+    observerStep(model_, cfg_, s, ws_, st);
+    worst = std::max(worst, st.r.cwiseAbs().maxCoeff());
+  }
+  // Only the trapezoid rule's O(dt^2) error remains: far below any noise.
+  EXPECT_LT(worst, 1e-4);
+}
+
+TEST_F(ObserverTest, ConvergesToTheExternalTorqueWithFirstOrderDynamics) {
+  SyntheticSpec spec;
+  spec.body = 5;
+  spec.p_L = Vec3(-0.05, -0.05, -0.02);
+  spec.f_B = Vec3(8.0, 12.0, -13.0);
+  spec.ramp = 1e-9;  // a step at the onset
+  const auto run = makeSynthetic(model_, spec);
+  ObserverState st;
+  for (std::size_t k = 0; k < run.samples.size(); ++k) {
+    observerStep(model_, cfg_, run.samples[k], ws_, st);
+    const double since = run.t[k] - spec.onset;
+    if (since > 0.0 && since < 0.1) {
+      // r(t) = (1 - exp(-K t)) tau_ext for a step (tau_ext varies slowly
+      // here); a step between samples reaches the trapezoid rule as half a
+      // step, so the discrete response lags the continuous one by dt / 2.
+      const VecN expect = (1.0 - std::exp(-100.0 * (since - 0.5e-3))) * run.tau_ext[k];
+      EXPECT_LT((st.r - expect).norm(), 0.02 * run.tau_ext[k].norm() + 1e-3) << "t = " << run.t[k];
+    }
+    if (since > 0.1) {
+      EXPECT_LT((st.r - run.tau_ext[k]).norm(), 0.01 * run.tau_ext[k].norm()) << "t = " << run.t[k];
+    }
+  }
+}
+
+TEST_F(ObserverTest, HandlesAVariableSampleRate) {
+  SyntheticSpec spec;
+  spec.body = 3;
+  spec.p_L = Vec3(0.06, 0.0, 0.1);
+  spec.f_B = Vec3(-10.0, 5.0, 3.0);
+  spec.period = [](int k) { return 1e-3 * (0.5 + 1.5 * ((k * 7919) % 100) / 100.0); };  // 0.5-2 ms
+  const auto run = makeSynthetic(model_, spec);
+  ObserverState st;
+  for (std::size_t k = 0; k < run.samples.size(); ++k) {
+    observerStep(model_, cfg_, run.samples[k], ws_, st);
+    if (run.t[k] > spec.onset + spec.ramp + 0.1) {
+      EXPECT_LT((st.r - run.tau_ext[k]).norm(), 0.01 * run.tau_ext[k].norm()) << "t = " << run.t[k];
+    }
+  }
+}
+
+TEST_F(ObserverTest, ResetRestartsTheIntegral) {
+  SyntheticSpec spec;
+  spec.body = 5;
+  spec.p_L = Vec3(-0.05, -0.05, -0.02);
+  spec.f_B = Vec3(8.0, 12.0, -13.0);
+  const auto run = makeSynthetic(model_, spec);
+  ObserverState st;
+  for (const auto& s : run.samples) observerStep(model_, cfg_, s, ws_, st);
+  EXPECT_GT(st.r.norm(), 1.0);
+  resetObserver(st);
+  observerStep(model_, cfg_, run.samples.back(), ws_, st);
+  EXPECT_EQ(st.r.norm(), 0.0);
+}
+
+}  // namespace
+}  // namespace contact
