@@ -37,13 +37,14 @@ realtime:
 
 observer:
   gain: 100.0                 # K_O, 1/s, one value or one per joint: the residual's bandwidth
+  output_filter: 0.005        # s, low-pass on r against the velocity noise K_O M n_qdot (0: the paper's raw r)
   friction:                   # tau_fric in beta (eq. 2); empty = none (the simulated plant has none)
     smoothing_velocity: 0.01  # rad/s, Coulomb term's tanh width
 
 detector:
   # Threshold per joint and sample: base + k_sigma * sigma, with sigma the
   # residual's noise predicted from the sensor noise (see README).
-  base_threshold: 0.3         # N m: allowance for model error
+  base_threshold: 0.05        # N m: allowance for model error (the simulated plant has none; raise it on a real arm)
   k_sigma: 5.0
   torque_noise: 0.1           # N m, joint torque sensor noise (std)
   velocity_noise: 0.001       # rad/s, velocity noise (std)

@@ -15,8 +15,10 @@ void resetDetector(DetectorState& state) {
   state.ended = false;
 }
 
-void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_diag, const VecN& gain, double dt,
-                  DetectorState& state) {
+void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_rows, const VecN& gain, double dt,
+                  double output_filter, DetectorState& state) {
+  const double b = output_filter > 0.0 ? std::exp(-dt / output_filter) : 0.0;
+  const double white = std::sqrt((1.0 - b) / (1.0 + b));
   const int n = static_cast<int>(r.size());
   state.threshold.resize(n);
   state.noise.resize(n);
@@ -24,7 +26,7 @@ void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_diag, 
   int last = -1;
   for (int j = 0; j < n; ++j) {
     const double s_tau = cfg.torque_noise * std::sqrt(0.5 * gain[j] * dt);
-    const double s_qd = gain[j] * M_diag[j] * cfg.velocity_noise;
+    const double s_qd = white * gain[j] * M_rows[j] * cfg.velocity_noise;
     state.noise[j] = std::sqrt(s_tau * s_tau + s_qd * s_qd);
     const double thr = cfg.base_threshold[j] + cfg.k_sigma * state.noise[j];
     state.threshold[j] = thr;
@@ -53,7 +55,7 @@ void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_diag, 
   if (state.in_contact && state.last_significant >= 0) {
     state.isolated_link = state.last_significant;
     state.candidates = 0;
-    for (int b = state.last_significant; b < n; ++b) state.candidates |= (1u << b);
+    for (int body = state.last_significant; body < n; ++body) state.candidates |= (1u << body);
   } else if (!state.in_contact) {
     state.isolated_link = -1;
     state.candidates = 0;

@@ -6,6 +6,7 @@ ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& 
     : model_(model), surfaces_(surfaces), cfg_(cfg), ws_(model), cpf_(model, surfaces, cfg.cpf) {
   const int n = model.n();
   observer_.r.setZero(n);
+  observer_.r_filtered.setZero(n);
   observer_.p.setZero(n);
   observer_.u.setZero(n);
   observer_.M.setZero(n, n);
@@ -39,7 +40,8 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   have_last_ = true;
 
   observerStep(model_, cfg_.observer, sample, ws_, observer_);  // leaves ws_ at this sample's q, qd
-  out.residual = observer_.r;
+  const VecN& r = observer_.r_filtered;
+  out.residual = r;
   if (out.restarted) {
     out.threshold = detector_.threshold;
     out.sigma.setZero(n);
@@ -50,7 +52,8 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
     out.cpf = CpfOutput();
     return;
   }
-  detectorStep(cfg_.detector, observer_.r, observer_.M.diagonal(), cfg_.observer.gain, dt, detector_);
+  const VecN M_rows = observer_.M.rowwise().norm();
+  detectorStep(cfg_.detector, r, M_rows, cfg_.observer.gain, dt, cfg_.observer.output_filter, detector_);
   out.threshold = detector_.threshold;
   out.sigma = detector_.noise;
   out.in_contact = detector_.in_contact;
@@ -62,14 +65,14 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
     out.cpf = CpfOutput();
     return;
   }
-  pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, observer_.r, detector_.candidates, out.pinv);
+  pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, r, detector_.candidates, out.pinv);
   if (!cfg_.enable_cpf) {
     out.cpf = CpfOutput();
     return;
   }
   CpfInput in;
   in.utime = sample.utime;
-  in.r = &observer_.r;
+  in.r = &observer_.r_filtered;
   in.sigma = &out.sigma;
   in.candidates = detector_.candidates;
   in.isolated = detector_.isolated_link;

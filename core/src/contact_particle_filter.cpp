@@ -339,6 +339,8 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
   active_ = true;
   num_ = cfg_.num_particles;
   candidates_ = cfg_.neighbour_links ? (in.candidates | (1u << in.seed_body)) : (1u << in.seed_body);
+  start_body_ = in.seed_body;
+  start_p_L_ = in.seed_p_L;
   const int uniform_count = static_cast<int>(std::floor(cfg_.uniform_share * num_));
   for (int i = 0; i < num_; ++i) {
     new_body_[i] = -1;
@@ -620,10 +622,29 @@ void ContactParticleFilter::finishIteration(const DynamicsWorkspace& ws, const C
 }
 
 void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out) {
-  out.active = active_ && iteration_ > 0;
+  out.active = active_;
   out.iteration = iteration_;
   out.num_modes = 0;
   if (!out.active) return;
+  if (iteration_ == 0) {
+    // Until the first iteration completes the posterior is the prior around
+    // the pseudoinversion point (eq. 7) the particles were drawn from.
+    ContactMode& m = out.modes[0];
+    m.body = start_body_;
+    m.p_L = start_p_L_;
+    m.p_B = ws.T_B_L[m.body] * m.p_L;
+    SurfacePoint sp;
+    Vec3 n_L = Vec3::UnitZ();
+    if (surfaces_.closestTouchablePoint(m.body, m.p_L, &sp)) n_L = sp.normal;
+    evaluate(m.body, m.p_L, n_L, &m.f_B);
+    m.probability = 1.0;
+    m.spread = cfg_.init_std;
+    Mat3N J;
+    pointJacobian(model_, ws, m.body, m.p_B, J);
+    m.fit_error = (*in.r - J.transpose() * m.f_B).norm();
+    out.num_modes = 1;
+    return;
+  }
   if (cfg_.paper_mode) {
     ContactMode& m = out.modes[0];
     m.body = paper_body_;

@@ -26,8 +26,26 @@ inline Vec6 crossForce(const Vec6& u, const Vec6& f) {
 inline Vec6 inertiaTimes(double m, const Vec3& h, const Mat3& K, const Vec6& x) {
   return cat(K * ang(x) + h.cross(lin(x)), m * lin(x) - h.cross(ang(x)));
 }
-inline Mat3 rotationAbout(const Vec3& axis, double angle) {
-  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+/// Rotation by `angle` about the unit `axis`: Eigen's
+/// AngleAxisd(angle, axis).toRotationMatrix(), term for term (so the same
+/// bits), written here so that it inlines.
+inline void rotationAbout(const Vec3& axis, double angle, Mat3& R) {
+  const double s = std::sin(angle);
+  const double c = std::cos(angle);
+  const double sx = s * axis.x(), sy = s * axis.y(), sz = s * axis.z();
+  const double cx = (1.0 - c) * axis.x(), cy = (1.0 - c) * axis.y(), cz = (1.0 - c) * axis.z();
+  double tmp = cx * axis.y();
+  R(0, 1) = tmp - sz;
+  R(1, 0) = tmp + sz;
+  tmp = cx * axis.z();
+  R(0, 2) = tmp + sy;
+  R(2, 0) = tmp - sy;
+  tmp = cy * axis.z();
+  R(1, 2) = tmp - sx;
+  R(2, 1) = tmp + sx;
+  R(0, 0) = cx * axis.x() + c;
+  R(1, 1) = cy * axis.y() + c;
+  R(2, 2) = cz * axis.z() + c;
 }
 /// Rotational inertia about the base origin of link i.
 inline Mat3 inertiaAboutOrigin(const RobotModel& model, const DynamicsWorkspace& ws, int i) {
@@ -52,28 +70,57 @@ DynamicsWorkspace::DynamicsWorkspace(const RobotModel& model) : n(model.n()) {
 }
 
 void forwardKinematics(const RobotModel& model, const VecN& q, DynamicsWorkspace& ws) {
-  Pose parent;  // root link = base frame
+  // Written straight into the workspace, without Pose and Vec6 temporaries:
+  // copying those through the stack in 8- and 16-byte pieces stalled store
+  // forwarding (perf) and made this about 1.5x Pinocchio's.  The operations
+  // and their order are those of parent * T_parent_joint etc., so the outputs
+  // are the same bits as before.
+  static const Pose kBase;  // root link = base frame
   for (int i = 0; i < ws.n; ++i) {
     const Body& b = model.bodies[i];
-    Pose T = parent * b.T_parent_joint;
-    ws.z_B[i] = T.R * b.axis;
-    T.R = T.R * rotationAbout(b.axis, q[i]);
-    ws.T_B_L[i] = T;
-    ws.com_B[i] = T * b.com;
-    ws.I_B[i] = T.R * b.inertia * T.R.transpose();
-    ws.S[i] = cat(ws.z_B[i], T.p.cross(ws.z_B[i]));
-    parent = T;
+    const Pose& parent = i == 0 ? kBase : ws.T_B_L[i - 1];
+    Pose& T = ws.T_B_L[i];
+    Mat3 R_B_J;  // joint frame at q = 0
+    R_B_J.noalias() = parent.R * b.T_parent_joint.R;
+    T.p.noalias() = parent.R * b.T_parent_joint.p;
+    T.p += parent.p;
+    ws.z_B[i].noalias() = R_B_J * b.axis;
+    Mat3 R_J_L;  // joint rotation
+    rotationAbout(b.axis, q[i], R_J_L);
+    T.R.noalias() = R_B_J * R_J_L;
+    ws.com_B[i].noalias() = T.R * b.com;
+    ws.com_B[i] += T.p;
+    ws.I_B[i] = T.R * b.inertia * T.R.transpose();  // one expression: split in two, Eigen rounds differently
+    // S_i = (z; p x z), the cross product by components (as Eigen's cross).
+    const Vec3& z = ws.z_B[i];
+    Vec6& S = ws.S[i];
+    S[0] = z[0];
+    S[1] = z[1];
+    S[2] = z[2];
+    S[3] = T.p[1] * z[2] - T.p[2] * z[1];
+    S[4] = T.p[2] * z[0] - T.p[0] * z[2];
+    S[5] = T.p[0] * z[1] - T.p[1] * z[0];
   }
 }
 
 void linkJacobian(const RobotModel& model, const DynamicsWorkspace& ws, int link, Mat6N& J) {
   (void)model;
-  J.setZero(6, ws.n);
+  J.resize(6, ws.n);
   const Vec3& p = ws.T_B_L[link].p;
   for (int j = 0; j <= link; ++j) {
-    J.block<3, 1>(0, j) = ws.z_B[j].cross(p - ws.T_B_L[j].p);
-    J.block<3, 1>(3, j) = ws.z_B[j];
+    // Column j = (z_j x (p - p_j); z_j), by components (as Eigen's cross)
+    // rather than through Vec3 temporaries.
+    const Vec3& z = ws.z_B[j];
+    const Vec3& p_j = ws.T_B_L[j].p;
+    const double dx = p[0] - p_j[0], dy = p[1] - p_j[1], dz = p[2] - p_j[2];
+    J(0, j) = z[1] * dz - z[2] * dy;
+    J(1, j) = z[2] * dx - z[0] * dz;
+    J(2, j) = z[0] * dy - z[1] * dx;
+    J(3, j) = z[0];
+    J(4, j) = z[1];
+    J(5, j) = z[2];
   }
+  J.rightCols(ws.n - link - 1).setZero();
 }
 
 void pointJacobian(const RobotModel& model, const DynamicsWorkspace& ws, int link, const Vec3& p_B, Mat3N& J) {

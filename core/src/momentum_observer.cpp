@@ -15,6 +15,7 @@ void observerStep(const RobotModel& model, const ObserverConfig& cfg, const Join
   if (!state.initialized) {
     state.initialized = true;
     state.r.setZero(n);
+    state.r_filtered.setZero(n);
   } else {
     const double dt = 1e-6 * static_cast<double>(sample.utime - state.utime);
     if (dt > 0.0) {
@@ -23,6 +24,8 @@ void observerStep(const RobotModel& model, const ObserverConfig& cfg, const Join
         const double a = std::exp(-cfg.gain[j] * dt);
         state.r[j] = a * state.r[j] + (1.0 - a) * tau_ext;
       }
+      const double b = cfg.output_filter > 0.0 ? std::exp(-dt / cfg.output_filter) : 0.0;
+      state.r_filtered = b * state.r_filtered + (1.0 - b) * state.r;
     }
   }
   state.p = p;

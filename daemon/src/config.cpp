@@ -220,6 +220,7 @@ DaemonConfig loadConfig(const std::string& path) {
   Section ob = top.sub("observer");
   e.observer.gain = contact::VecN::Constant(n, 100.0);
   ob.vector("gain", &e.observer.gain, n, 1e-3, 1e5);
+  ob.number("output_filter", &e.observer.output_filter, 0.0, 1.0);
   Section fr = ob.sub("friction");
   fr.vector("viscous", &e.observer.friction.viscous, n, 0.0, 1e4);
   fr.vector("coulomb", &e.observer.friction.coulomb, n, 0.0, 1e4);

@@ -17,7 +17,7 @@ class DetectorTest : public ::testing::Test {
     M_ = VecN::Constant(7, 0.5);
     K_ = VecN::Constant(7, 100.0);
   }
-  void step(const VecN& r) { detectorStep(cfg_, r, M_, K_, 1e-3, st_); }
+  void step(const VecN& r) { detectorStep(cfg_, r, M_, K_, 1e-3, 0.0, st_); }
   DetectorConfig cfg_;
   DetectorState st_;
   VecN M_, K_;
@@ -29,6 +29,14 @@ TEST_F(DetectorTest, ThresholdFollowsTheNoiseModel) {
   const double s_qd = 100.0 * 0.5 * 1e-3;
   EXPECT_NEAR(st_.noise[0], std::hypot(s_tau, s_qd), 1e-15);
   EXPECT_NEAR(st_.threshold[0], 0.3 + 5.0 * std::hypot(s_tau, s_qd), 1e-15);
+}
+
+TEST_F(DetectorTest, ALowPassedResidualHasLessVelocityNoise) {
+  detectorStep(cfg_, VecN::Zero(7), M_, K_, 1e-3, 3e-3, st_);
+  const double b = std::exp(-1.0 / 3.0);
+  const double s_tau = 0.1 * std::sqrt(0.5 * 100.0 * 1e-3);
+  const double s_qd = std::sqrt((1 - b) / (1 + b)) * 100.0 * 0.5 * 1e-3;
+  EXPECT_NEAR(st_.noise[0], std::hypot(s_tau, s_qd), 1e-15);
 }
 
 TEST_F(DetectorTest, NeedsConsecutiveSamplesToStartAndToEnd) {

@@ -44,6 +44,7 @@ bool override(contact::EstimatorConfig& e, const std::string& kv) {
   else if (k == "detector.base_threshold") e.detector.base_threshold.setConstant(v);
   else if (k == "detector.min_on_samples") e.detector.min_on_samples = static_cast<int>(v);
   else if (k == "observer.gain") e.observer.gain.setConstant(v);
+  else if (k == "observer.output_filter") e.observer.output_filter = v;
   else return false;
   return true;
 }

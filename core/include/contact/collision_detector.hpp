@@ -10,9 +10,11 @@ namespace contact {
 
 /// Detection settings.  The threshold of joint j for one sample is
 ///   thr_j = base_j + k_sigma * sigma_j,
-///   sigma_j^2 = (K_j dt / 2) sigma_tau^2 + (K_j M_jj sigma_qd)^2,
+///   sigma_j^2 = (K_j dt / 2) sigma_tau^2 + c (K_j |M_j,:| sigma_qd)^2,
 /// the residual's noise from white torque noise (low-passed by the residual)
-/// plus velocity noise (which enters r through p = M qdot, scaled by K_j).
+/// plus velocity noise, which enters r through p = M qdot as K_j times row j
+/// of M times the (white) velocity noise, reduced by c = (1 - b) / (1 + b)
+/// when r is low-passed (b = exp(-dt / tau), ObserverConfig::output_filter).
 struct DetectorConfig {
   VecN base_threshold;            ///< base_j, N m (size n): model error allowance
   double k_sigma = 5.0;           ///< noise multiple
@@ -41,12 +43,13 @@ struct DetectorState {
 void resetDetector(DetectorState& state);
 
 /// Update detection and isolation for one residual sample.  r: residual, N m;
-/// M_diag: diagonal of M(q); gain: K_O; dt: sample period, s.  A contact on
+/// M_rows: norms of the rows of M(q); gain: K_O; dt: sample period, s;
+/// output_filter: the residual's low-pass time constant, s (0: none).  A contact on
 /// link i moves only joints 1..i, so the last joint k with a significant
 /// residual bounds the contact link from below; links k..n stay candidates
 /// (a push with little moment about the distal axes leaves their residuals in
 /// the noise, so "k" alone can be too proximal).
-void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_diag, const VecN& gain, double dt,
-                  DetectorState& state);
+void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_rows, const VecN& gain, double dt,
+                  double output_filter, DetectorState& state);
 
 }  // namespace contact

@@ -24,7 +24,7 @@ struct EstimatorConfig {
 struct EstimatorOutput {
   std::int64_t utime = 0;
   bool restarted = false;  ///< residual re-initialised at this sample (first sample or gap)
-  VecN residual;           ///< r, N m
+  VecN residual;           ///< r after the output low-pass (ObserverConfig::output_filter), N m
   VecN threshold;          ///< detection threshold for this sample, N m
   VecN sigma;              ///< residual's predicted noise std (detector's noise model), N m
   bool in_contact = false;

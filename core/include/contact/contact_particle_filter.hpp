@@ -70,7 +70,8 @@ struct CpfOutput {
   bool active = false;
   int num_modes = 0;                ///< modes[0] is the published estimate
   ContactMode modes[kMaxModes];
-  int iteration = 0;                ///< completed iterations since the filter started
+  int iteration = 0;                ///< completed iterations since the filter started (0: the prior
+                                    ///< around the pseudoinversion point is reported)
 };
 
 /// What the filter needs of the current sample.
@@ -198,6 +199,8 @@ class ContactParticleFilter {
   int cluster_seed_[kMaxModes * 4];
   double cluster_score_[kMaxModes * 4];
   Track tracks_[kMaxModes];
+  int start_body_ = -1;                ///< the pseudoinversion point the filter started from
+  Vec3 start_p_L_ = Vec3::Zero();
   int num_tracks_ = 0;
   double track_spread_[kMaxModes] = {0.0, 0.0, 0.0, 0.0};
   int track_cluster_[kMaxModes] = {-1, -1, -1, -1};

@@ -20,6 +20,11 @@ struct JointSample {
 struct ObserverConfig {
   VecN gain;               ///< K_O diagonal, 1/s (size n); the residual's bandwidth
   FrictionConfig friction; ///< tau_fric model inside beta (eq. 2)
+  /// Time constant of a first-order low-pass on r, s (0: none).  Velocity
+  /// noise reaches r as K_O M(q) n_qdot, white up to the sample rate, while
+  /// a contact's torque is slow: a few ms of smoothing cut that noise by a
+  /// factor sqrt((1 - b) / (1 + b)), b = exp(-dt / tau), for a few ms of lag.
+  double output_filter = 0.0;
 };
 
 /// State of the residual between samples.
@@ -29,6 +34,7 @@ struct ObserverState {
   VecN p;                  ///< generalized momentum M(q) qdot at the last sample, N m s
   VecN u;                  ///< tau_m - beta at the last sample, N m
   VecN r;                  ///< residual r, N m (size n)
+  VecN r_filtered;         ///< r after the output low-pass (= r when it is off), N m
   MatN M;                  ///< inertia at the last sample
   VecN beta;               ///< beta at the last sample, N m
 };
