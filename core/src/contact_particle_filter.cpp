@@ -452,63 +452,108 @@ void ContactParticleFilter::finishIteration(const DynamicsWorkspace& ws, const C
   const double alpha = (iteration_ == 0 || cfg_.probability_smoothing <= 0.0)
                            ? 1.0
                            : 1.0 - std::exp(-std::max(dt, 1e-6) / cfg_.probability_smoothing);
-  Track next[kMaxModes];
-  int num_next = 0;
-  bool used[kMaxModes] = {false, false, false, false};
-  // Clusters in order of score.
-  int corder[kMaxClusters];
-  for (int c = 0; c < num_clusters_; ++c) corder[c] = c;
-  std::sort(corder, corder + num_clusters_, [&](int a, int b) { return cluster_score_[a] > cluster_score_[b]; });
-  for (int k = 0; k < num_clusters_ && num_next < kMaxModes; ++k) {
-    const int c = corder[k];
-    const double P = cluster_score_[c] / score_total;
-    const int b = body_[cluster_seed_[c]];
-    int match = -1;
+  // Match clusters to the tracks of the last iteration: nearest pairs first,
+  // each track and each cluster used once, so a mode keeps its identity
+  // (and the hysteresis below has something to hold on to).
+  int cluster_track[kMaxClusters];
+  for (int c = 0; c < num_clusters_; ++c) cluster_track[c] = -1;
+  int track_match[kMaxModes] = {-1, -1, -1, -1};
+  {
+    struct Pair {
+      double d;
+      int t, c;
+    };
+    Pair pairs[kMaxModes * kMaxClusters];
+    int np = 0;
     for (int t = 0; t < num_tracks_; ++t)
-      if (!used[t] && tracks_[t].body == b && (tracks_[t].p_L - mean[c]).norm() < 2.0 * cfg_.cluster_radius) {
-        match = t;
-        break;
+      for (int c = 0; c < num_clusters_; ++c) {
+        if (body_[cluster_seed_[c]] != tracks_[t].body) continue;
+        const double d = (tracks_[t].p_L - mean[c]).norm();
+        if (d < 2.0 * cfg_.cluster_radius) pairs[np++] = Pair{d, t, c};
       }
-    Track tr;
-    tr.body = b;
-    tr.p_L = mean[c];
-    if (match >= 0) {
-      used[match] = true;
-      tr.id = tracks_[match].id;
-      tr.probability = alpha * P + (1.0 - alpha) * tracks_[match].probability;
-    } else {
-      if (P < cfg_.keep_probability && iteration_ > 0) continue;
-      tr.id = next_id_++;
-      tr.probability = P;  // a new mode enters at its own probability; hysteresis guards the top
-    }
-    if (tr.probability < 0.5 * cfg_.keep_probability && k > 0) continue;
+    std::sort(pairs, pairs + np, [](const Pair& a, const Pair& b) {
+      return a.d < b.d || (a.d == b.d && (a.t < b.t || (a.t == b.t && a.c < b.c)));
+    });
+    for (int k = 0; k < np; ++k)
+      if (track_match[pairs[k].t] < 0 && cluster_track[pairs[k].c] < 0) {
+        track_match[pairs[k].t] = pairs[k].c;
+        cluster_track[pairs[k].c] = pairs[k].t;
+      }
+  }
+  // Candidate tracks for this iteration: matched ones (updated), unmatched
+  // old ones (kept for a grace period, decaying), new clusters (born at their
+  // own probability; the hysteresis guards the top).
+  Track cand[kMaxModes + kMaxClusters];
+  int cand_cluster[kMaxModes + kMaxClusters];
+  int nc = 0;
+  auto finishTrack = [&](Track& tr, int c) {
     SurfacePoint sp;
-    if (surfaces_.closestTouchablePoint(b, mean[c], &sp)) {
+    if (surfaces_.closestTouchablePoint(tr.body, mean[c], &sp)) {
       tr.p_L = sp.point;
       // Honest extent: the particle cloud can be narrower than the region the
       // data allow (resampling pulls it together); the cost's curvature is not.
-      spread[c] = std::max(spread[c], laplaceSpread(b, sp.point, sp.normal));
+      tr.spread = std::max(spread[c], laplaceSpread(tr.body, sp.point, sp.normal));
+    } else {
+      tr.p_L = mean[c];
+      tr.spread = spread[c];
     }
-    next[num_next] = tr;
-    cluster_seed_[c] = -1 - num_next;  // mark: cluster c feeds track num_next
+  };
+  for (int t = 0; t < num_tracks_; ++t) {
+    Track tr = tracks_[t];
+    const int c = track_match[t];
+    if (c >= 0) {
+      tr.probability = alpha * (cluster_score_[c] / score_total) + (1.0 - alpha) * tr.probability;
+      tr.missed = 0;
+      finishTrack(tr, c);
+    } else {
+      tr.probability *= 1.0 - alpha;
+      if (++tr.missed > kMaxMissed) continue;
+    }
+    cand_cluster[nc] = c;
+    cand[nc++] = tr;
+  }
+  int corder[kMaxClusters];
+  for (int c = 0; c < num_clusters_; ++c) corder[c] = c;
+  std::sort(corder, corder + num_clusters_, [&](int a, int b) {
+    return cluster_score_[a] > cluster_score_[b] || (cluster_score_[a] == cluster_score_[b] && a < b);
+  });
+  for (int k = 0; k < num_clusters_; ++k) {
+    const int c = corder[k];
+    if (cluster_track[c] >= 0) continue;
+    const double P = cluster_score_[c] / score_total;
+    if (P < cfg_.keep_probability && !(num_tracks_ == 0 && k == 0)) continue;
+    Track tr;
+    tr.body = body_[cluster_seed_[c]];
+    tr.id = next_id_++;
+    tr.probability = P;
+    finishTrack(tr, c);
+    cand_cluster[nc] = c;
+    cand[nc++] = tr;
+  }
+  // Keep the most probable kMaxModes, the current top among them.
+  int idx[kMaxModes + kMaxClusters];
+  for (int k = 0; k < nc; ++k) idx[k] = k;
+  std::sort(idx, idx + nc, [&](int a, int b) {
+    const bool ta = cand[a].id == top_id_, tb = cand[b].id == top_id_;
+    if (ta != tb) return ta;
+    return cand[a].probability > cand[b].probability || (cand[a].probability == cand[b].probability && a < b);
+  });
+  int num_next = 0;
+  double ptot = 0.0;
+  for (int t = 0; t < kMaxModes; ++t) track_cluster_[t] = -1;
+  for (int k = 0; k < nc && num_next < kMaxModes; ++k) {
+    const Track& tr = cand[idx[k]];
+    if (tr.probability < 0.5 * cfg_.keep_probability && num_next > 0) continue;
+    tracks_[num_next] = tr;
+    track_cluster_[num_next] = cand_cluster[idx[k]];
+    ptot += tr.probability;
     ++num_next;
   }
-  // Renormalise the tracked probabilities.
-  double ptot = 0.0;
-  for (int t = 0; t < num_next; ++t) ptot += next[t].probability;
-  for (int t = 0; t < num_next; ++t) next[t].probability /= std::max(ptot, 1e-300);
   num_tracks_ = num_next;
-  for (int t = 0; t < num_next; ++t) tracks_[t] = next[t];
-  // Each track's cluster and spread, from the clusters marked above.
-  for (int t = 0; t < kMaxModes; ++t) {
-    track_spread_[t] = 0.0;
-    track_cluster_[t] = -1;
+  for (int t = 0; t < num_tracks_; ++t) {
+    tracks_[t].probability /= std::max(ptot, 1e-300);
+    track_spread_[t] = tracks_[t].spread;
   }
-  for (int c = 0; c < num_clusters_; ++c)
-    if (cluster_seed_[c] < 0) {
-      track_spread_[-1 - cluster_seed_[c]] = spread[c];
-      track_cluster_[-1 - cluster_seed_[c]] = c;
-    }
 
   // Top mode with hysteresis.
   int top = -1, best = -1;

@@ -49,10 +49,13 @@ ONSET_FORCE_N = 5.0
 DEFAULT_WINDOW = (9.3, 9.8)
 METHODS = ("pinv", "cpf")
 
-#: Default targets (see module doc). The link-6 bounds are the project's
-#: acceptance targets; link 3 asks for the right link from the filter and
-#: its final error no worse than the paper's experiment (5.2 cm); a
-#: contact-free run must raise no detection at all.
+#: Default targets (see module doc), the project's acceptance targets.
+#: Link 6: both methods locate the point and force.  Link 3: the point is
+#: only known up to the shoulder ray, so the truth must lie within 1 cm of
+#: the estimate or of an alternative, with the force at that mode within
+#: 10 %, and the two most probable modes each between 0.2 and 0.8;
+#: pseudoinversion is expected to fail there (no target: the table shows
+#: it).  A contact-free run must raise no detection at all.
 DEFAULT_TARGETS = {
     "*link6*": {
         "pinv": {"link": 6, "point_cm": 1.0, "force_pct": 5.0,
@@ -61,7 +64,8 @@ DEFAULT_TARGETS = {
                 "delay_ms": 10.0},
     },
     "*link3*": {
-        "cpf": {"link": 3, "point_cm": 5.2, "delay_ms": 10.0},
+        "cpf": {"link": 3, "alt_point_cm": 1.0, "alt_force_pct": 10.0,
+                "p1": 0.8, "min_p2": 0.2, "delay_ms": 10.0},
     },
     "*free*": {
         "pinv": {"detections": 0, "residual_in_contact": 0},

@@ -184,8 +184,10 @@ def _caption(fig, text, width=125):
 
 
 def _note(ax, text):
-    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center",
-            va="center", color="grey")
+    # 3-D axes take axes-fraction text only through text2D.
+    put = ax.text2D if hasattr(ax, "text2D") else ax.text
+    put(0.5, 0.5, text, transform=ax.transAxes, ha="center",
+        va="center", color="grey")
 
 
 def _save(fig, out, name, formats, dpi=150):

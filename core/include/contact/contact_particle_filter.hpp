@@ -134,8 +134,11 @@ class ContactParticleFilter {
     int body = -1;
     Vec3 p_L = Vec3::Zero();
     double probability = 0.0;
+    double spread = 0.0;
     int id = 0;
+    int missed = 0;          ///< iterations without a matching cluster
   };
+  static constexpr int kMaxMissed = 25;  ///< a track unmatched this many iterations is let go
 
   void start(const DynamicsWorkspace& ws, const CpfInput& in);
   void pushSnapshot(const DynamicsWorkspace& ws, const CpfInput& in, bool force);
