@@ -66,6 +66,7 @@ cpf:
   motion_std: 0.002           # m, random walk per iteration (eq. 9)
   meas_scale: 1.0             # Sigma_meas = meas_scale^2 (sigma_j^2 + model_error^2) (eq. 10), sigma_j the residual's noise
   model_error: 0.05           # N m, model torque error added to the noise in quadrature
+  force_prior: 100.0          # N, std of a zero-mean prior per force component (bounds unobservable directions)
   window: 6.0                 # s of residual evidence, point fixed on the link, force fixed in base (0: current sample only)
   window_samples: 30          # snapshots over the window (independent noise when >> 1/K_O apart)
   steady_interval: 0.05       # s: a snapshot is taken only while |r(t) - r(t - interval)| ...

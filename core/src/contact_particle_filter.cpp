@@ -259,6 +259,9 @@ double ContactParticleFilter::evaluate(int body, const Vec3& p_L, const Vec3& n_
   const bool windowed = !window_.empty();
   if (windowed) accumulate(window_stats_[body]);
   if (!windowed || !live_in_window_) accumulate(live_stats_[body]);
+  // A weak Gaussian prior on the force: bounds it in directions the torques
+  // do not see (along the shoulder ray of links 1-3), negligible elsewhere.
+  if (cfg_.force_prior > 0.0) A.diagonal().array() += 1.0 / (cfg_.force_prior * cfg_.force_prior);
 
   Vec3 f = solvePsd(A, c);
   const Vec3 n_B = live_.R[body] * n_L;

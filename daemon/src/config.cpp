@@ -255,6 +255,7 @@ DaemonConfig loadConfig(const std::string& path) {
   cp.number("motion_std", &c.motion_std, 0.0, 1.0);
   cp.number("meas_scale", &c.meas_scale, 1e-3, 1e3);
   cp.number("model_error", &c.model_error, 0.0, 1e3);
+  cp.number("force_prior", &c.force_prior, 0.0, 1e6);
   cp.number("window", &c.window, 0.0, 60.0);
   cp.integer("window_samples", &c.window_samples, 1, 1000);
   cp.number("steady_interval", &c.steady_interval, 0.0, 10.0);

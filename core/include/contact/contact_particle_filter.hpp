@@ -30,6 +30,7 @@ struct CpfConfig {
   double meas_scale = 1.0;          ///< Sigma_meas = meas_scale^2 (sigma_j^2 + model_error^2) (eq. 10);
                                     ///< sigma_j is the residual's noise from the detector's noise model
   double model_error = 0.05;        ///< N m, the model's torque error, added to the noise in quadrature
+  double force_prior = 100.0;       ///< N, std of a zero-mean prior on each force component (0: none)
   double window = 6.0;              ///< evidence window, s (0: the current sample only, as in eq. 10)
   int window_samples = 30;          ///< residual snapshots kept over the window
   double steady_interval = 0.05;    ///< s; a snapshot is taken only while the residual is steady:
