@@ -1,0 +1,360 @@
+#!/usr/bin/env python3
+"""Accuracy benchmark of the localisation issue, on the simulated LWR4+.
+
+Every case goes the product's way: the plant simulator (tools/contact_tools)
+writes a log, `contactd --replay` estimates, contact_tools.evaluate scores it
+over the last 0.5 s of the full-force plateau (9.3-9.8 s).  Sections:
+
+  paper    the paper's link-6 and link-3 cases and the contact-free run
+  random   random touchable surface points: links 4-7 (100) and links 2-3
+           (50), 15-40 N tilted 10-35 deg from the inward normal about the
+           link's joint axis, fixed in the base frame
+  options  each option of the filter off (and the paper's plain filter) on
+           the paper cases and a subset of the random ones
+  robust   the plant's inertias 5 % and 10 % off the model, and a 0.3 N m
+           torque-sensor offset on joint 2 (reported, no target)
+
+  python3 bench/accuracy.py [--quick] [--sections paper random options robust] [--jobs 2]
+
+Needs the build (build/daemon/contactd, build/tests/surface_probe) and the
+tools' environment (.venv).  Writes out/accuracy/accuracy.{md,json}.
+"""
+import argparse
+import copy
+import json
+import math
+import multiprocessing
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+import numpy as np
+import yaml
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+from contact_tools import evaluate, logdata, scenario as scn, sim as simmod  # noqa: E402
+
+CONTACTD = ROOT / "build" / "daemon" / "contactd"
+PROBE = ROOT / "build" / "tests" / "surface_probe"
+URDF = ROOT / "config" / "lwr4plus" / "lwr4plus.urdf"
+CONFIG = ROOT / "config" / "lwr4plus.yaml"
+SCENARIOS = ROOT / "config" / "scenarios"
+WINDOW = (9.3, 9.8)
+
+OPTIONS = {  # name -> cpf overrides
+    "default": {},
+    "paper_mode": {"paper_mode": True},
+    "no_window": {"window": 0.0},
+    "no_push_only": {"push_only": False},
+    "friction_cone_0.5": {"friction_coefficient": 0.5},
+    "no_neighbour_links": {"neighbour_links": False},
+    "no_uniform_share": {"uniform_share": 0.0},
+    "no_structure_hypotheses": {"structure_hypotheses": False},
+    "no_mode_preserving": {"mode_preserving": False},
+}
+
+
+def log(msg):
+    print("accuracy: " + msg, file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------- cases
+
+def base_scenario():
+    with open(SCENARIOS / "paper_link6.yaml") as f:
+        return yaml.safe_load(f)
+
+
+def surface_points(link, count, seed):
+    out = subprocess.run([str(PROBE), str(URDF), link, str(count), str(seed)],
+                         capture_output=True, text=True, check=True).stdout
+    return [[float(x) for x in line.split()[:3]] for line in out.strip().splitlines()]
+
+
+def random_cases(links, count, seed):
+    """Scenario dicts: random touchable points, forces and tilts (seeded)."""
+    rng = np.random.default_rng(seed)
+    base = base_scenario()
+    cases = []
+    for k in range(count):
+        link = links[k % len(links)]
+        d = copy.deepcopy(base)
+        d["description"] = "random case %d on %s" % (k, link)
+        d["seed"] = int(seed * 1000 + k)
+        d["integration"] = {"substep": 0.001}  # RK4 at 1 kHz: far below the noise here
+        d["force"]["link"] = link
+        d["force"]["point"] = surface_points(link, 1, seed * 1000 + k)[0]
+        d["force"]["project_to_surface"] = True
+        d["force"]["magnitude"] = float(rng.uniform(15.0, 40.0))
+        tilt = float(rng.uniform(10.0, 35.0)) * float(rng.choice([-1.0, 1.0]))
+        d["force"]["direction"] = {"type": "normal_tilt", "tilt_deg": tilt}
+        cases.append(("rand_%s_%03d" % (link.replace("lwr_", ""), k), d))
+    return cases
+
+
+def paper_cases():
+    out = []
+    for name in ("paper_link6", "paper_link3", "contact_free"):
+        with open(SCENARIOS / (name + ".yaml")) as f:
+            out.append((name, yaml.safe_load(f)))
+    return out
+
+
+def with_plant(cases, suffix, inertia=1.0, offset_joint=0, offset=0.0):
+    out = []
+    for name, d in cases:
+        d = copy.deepcopy(d)
+        d.setdefault("plant", {})["inertia_scale"] = inertia
+        d.setdefault("measurement", {})["torque_offset_joint"] = offset_joint
+        d["measurement"]["torque_offset"] = offset
+        out.append((name + "_" + suffix, d))
+    return out
+
+
+# ------------------------------------------------------------- running
+
+def write_config(out_dir, option):
+    """A contactd config with the option's cpf overrides (URDF path absolute)."""
+    path = out_dir / "configs" / ("%s.yaml" % option)
+    if path.exists():
+        return path
+    with open(CONFIG) as f:
+        cfg = yaml.safe_load(f)
+    cfg["robot"]["urdf"] = str((CONFIG.parent / cfg["robot"]["urdf"]).resolve())
+    cfg["cpf"].update(OPTIONS[option])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w") as f:
+        yaml.safe_dump(cfg, f, sort_keys=False)
+    os.replace(tmp, path)
+    return path
+
+
+def simulate(name, d, sim_dir):
+    path = sim_dir / (name + ".lcmlog")
+    if path.exists():
+        return path
+    sim_dir.mkdir(parents=True, exist_ok=True)
+    sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
+    tmp = path.with_suffix(".tmp")
+    import lcm
+    sim = simmod.build_simulation(sc)
+    ev = lcm.EventLog(str(tmp), "w", overwrite=True)
+    for s in sim.samples():
+        utime = int(round(s.t * 1e6))
+        joint, truth = simmod._encode_sample(sim, s, utime)
+        ev.write_event(utime, "JOINT_STATE", joint)
+        ev.write_event(utime, "CONTACT_TRUTH", truth)
+    ev.close()
+    os.replace(tmp, path)
+    return path
+
+
+def honest_share(data):
+    """Share of window samples where the truth lies within max(2 cm, 2 x
+    spread) of a reported mode on the true link (estimate or alternative)."""
+    truth, est = data.truth, data.cpf
+    if truth is None or est is None or len(est) == 0:
+        return float("nan")
+    mask = evaluate.window_mask(truth.utime, data.t0_utime, WINDOW) & (np.linalg.norm(truth.force_base, axis=1) >= 5.0)
+    idx = evaluate.match_samples(truth.utime[mask], est.utime)
+    ok = []
+    for ti, ei in zip(np.nonzero(mask)[0], idx):
+        if ei < 0:
+            ok.append(False)
+            continue
+        good = False
+        for m in range(est.num_modes):
+            if est.mode_link[ei, m] != truth.link_index[ti] or est.mode_link[ei, m] == 0:
+                continue
+            dist = np.linalg.norm(est.mode_point_link[ei, m] - truth.point_link[ti])
+            if dist <= max(0.02, 2.0 * est.mode_spread[ei, m]):
+                good = True
+        ok.append(good)
+    return float(np.mean(ok)) if ok else float("nan")
+
+
+def job(task):
+    name, d, option, out_dir = task
+    out_dir = pathlib.Path(out_dir)
+    sim_log = simulate(name, d, out_dir / "sim")
+    est_dir = out_dir / "est" / option
+    est_dir.mkdir(parents=True, exist_ok=True)
+    est_log = est_dir / (name + ".lcmlog")
+    subprocess.run([str(CONTACTD), "--config", str(write_config(out_dir, option)), "--replay", str(sim_log),
+                    "--output", str(est_log), "--quiet"], check=True)
+    data = logdata.read_log(str(est_log))
+    rows = evaluate.evaluate_log(data, window=WINDOW, targets=evaluate.DEFAULT_TARGETS)
+    out = {"name": name, "option": option, "rows": [evaluate._json_safe(r) for r in rows],
+           "honest": honest_share(data)}
+    os.remove(est_log)  # keep the disk use bounded; the sim logs stay cached
+    return out
+
+
+def run_all(tasks, jobs):
+    t0 = time.time()
+    results = []
+    with multiprocessing.Pool(jobs) as pool:
+        for k, r in enumerate(pool.imap_unordered(job, tasks), 1):
+            results.append(r)
+            if k % 5 == 0 or k == len(tasks):
+                log("%d / %d cases (%.0f s)" % (k, len(tasks), time.time() - t0))
+    return results
+
+
+# ------------------------------------------------------------- report
+
+def row(res, method):
+    for r in res["rows"]:
+        if r["method"] == method:
+            return r
+    return {}
+
+
+def fmt(x, f="%.2f"):
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f % x
+
+
+def aggregate_distal(results):
+    cpf = [row(r, "cpf") for r in results]
+    pt = np.array([c.get("point_cm") if c.get("point_cm") is not None else np.nan for c in cpf], float)
+    fr = np.array([c.get("force_pct") if c.get("force_pct") is not None else np.nan for c in cpf], float)
+    right = np.array([c.get("link") == c.get("true_link") for c in cpf])
+    return {"n": len(cpf), "median_cm": float(np.nanmedian(pt)), "p90_cm": float(np.nanpercentile(pt, 90)),
+            "median_force_pct": float(np.nanmedian(fr)), "right_link_pct": 100.0 * float(np.mean(right)),
+            "missing_cases": int(np.sum(np.isnan(pt)))}
+
+
+def aggregate_proximal(results):
+    cpf = [row(r, "cpf") for r in results]
+    hon = np.array([r["honest"] for r in results], float)
+    spr = np.array([c.get("spread_cm") if c.get("spread_cm") is not None else np.nan for c in cpf], float)
+    af = np.array([c.get("alt_force_pct") if c.get("alt_force_pct") is not None else np.nan for c in cpf], float)
+    alt = np.array([c.get("alt_point_cm") if c.get("alt_point_cm") is not None else np.nan for c in cpf], float)
+    right = np.array([c.get("link") == c.get("true_link") for c in cpf])
+    return {"n": len(cpf), "honest_pct": 100.0 * float(np.mean(np.nan_to_num(hon) >= 0.5)),
+            "median_spread_cm": float(np.nanmedian(spr)), "median_alt_cm": float(np.nanmedian(alt)),
+            "median_alt_force_pct": float(np.nanmedian(af)), "right_link_pct": 100.0 * float(np.mean(right))}
+
+
+def paper_table(results):
+    lines = ["| case | method | link | delay ms | point cm | est/alt cm | force % | alt force % | p1 | p2 | verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(results, key=lambda x: x["name"]):
+        for m in ("pinv", "cpf"):
+            c = row(r, m)
+            lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+                r["name"], m, c.get("link"), fmt(c.get("delay_ms"), "%.0f"), fmt(c.get("point_cm"), "%.3f"),
+                fmt(c.get("alt_point_cm"), "%.3f"), fmt(c.get("force_pct")), fmt(c.get("alt_force_pct")),
+                fmt(c.get("p1"), "%.2f"), fmt(c.get("p2"), "%.2f"), c.get("verdict", "-")))
+    return lines
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="a few random cases per section (minutes, not tens)")
+    ap.add_argument("--sections", nargs="+", default=["paper", "random", "options", "robust"],
+                    choices=["paper", "random", "options", "robust"])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "out" / "accuracy"))
+    args = ap.parse_args(argv)
+    out_dir = pathlib.Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    n_distal, n_prox = (8, 6) if args.quick else (100, 50)
+    paper = paper_cases()
+    distal = random_cases(["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"], n_distal, 11)
+    prox = random_cases(["lwr_link_2", "lwr_link_3"], n_prox, 13)
+    tasks = []
+    if "paper" in args.sections:
+        tasks += [(n, d, "default", str(out_dir)) for n, d in paper]
+    if "random" in args.sections:
+        tasks += [(n, d, "default", str(out_dir)) for n, d in distal + prox]
+    subset = paper[:2] + distal[:8] + prox[:6]
+    if "options" in args.sections:
+        for opt in OPTIONS:
+            if opt != "default":
+                tasks += [(n, d, opt, str(out_dir)) for n, d in subset]
+        if "paper" not in args.sections or "random" not in args.sections:
+            tasks += [(n, d, "default", str(out_dir)) for n, d in subset]
+    robust = []
+    if "robust" in args.sections:
+        base = paper[:2] + distal[:8]
+        robust = (with_plant(base, "inertia105", inertia=1.05) + with_plant(base, "inertia110", inertia=1.10)
+                  + with_plant(base, "offset03j2", offset_joint=2, offset=0.3))
+        tasks += [(n, d, "default", str(out_dir)) for n, d in robust]
+    seen, unique = set(), []
+    for t in tasks:
+        if (t[0], t[2]) not in seen:
+            seen.add((t[0], t[2]))
+            unique.append(t)
+    log("%d cases on %d processes" % (len(unique), args.jobs))
+    results = run_all(unique, args.jobs)
+    by = {(r["name"], r["option"]): r for r in results}
+    report = {}
+    md = ["# Accuracy on the simulated LWR4+ (window %.1f-%.1f s)" % WINDOW, ""]
+    if "paper" in args.sections:
+        md += ["## Paper cases", ""] + paper_table([by[(n, "default")] for n, _ in paper]) + [""]
+        report["paper"] = [by[(n, "default")] for n, _ in paper]
+    if "random" in args.sections:
+        dr = [by[(n, "default")] for n, _ in distal]
+        pr = [by[(n, "default")] for n, _ in prox]
+        a, b = aggregate_distal(dr), aggregate_proximal(pr)
+        report["random_distal"], report["random_proximal"] = a, b
+        md += ["## Random cases", "",
+               "| set | measure | measured | target |", "|---|---|---|---|",
+               "| links 4-7 (%d) | filter point error, median | %.2f cm | <= 1.5 cm |" % (a["n"], a["median_cm"]),
+               "| | 90th percentile | %.2f cm | <= 3 cm |" % a["p90_cm"],
+               "| | force error, median | %.1f %% | <= 10 %% |" % a["median_force_pct"],
+               "| | right link | %.0f %% | >= 95 %% |" % a["right_link_pct"],
+               "| links 2-3 (%d) | truth within max(2 cm, 2 x spread) of estimate or alternative | %.0f %% | >= 90 %% |"
+               % (b["n"], b["honest_pct"]),
+               "| | median spread | %.2f cm | (reported) |" % b["median_spread_cm"],
+               "| | estimate-or-alternative error, median | %.2f cm | (reported) |" % b["median_alt_cm"],
+               "| | force error at the matching point, median | %.1f %% | <= 15 %% |" % b["median_alt_force_pct"],
+               "| | right link | %.0f %% | >= 95 %% |" % b["right_link_pct"], ""]
+    if "options" in args.sections:
+        md += ["## Options (paper cases + %d distal + %d proximal random cases)" % (min(8, n_distal), min(6, n_prox)), "",
+               "| option | link 6 cpf cm | link 3 est/alt cm | link 3 p1/p2 | distal median cm | proximal est/alt median cm | proximal honest % |",
+               "|---|---|---|---|---|---|---|"]
+        report["options"] = {}
+        for opt in OPTIONS:
+            rs = {n: by.get((n, opt)) for n, _ in subset}
+            if any(v is None for v in rs.values()):
+                continue
+            l6, l3 = row(rs["paper_link6"], "cpf"), row(rs["paper_link3"], "cpf")
+            a = aggregate_distal([rs[n] for n, _ in distal[:8]])
+            b = aggregate_proximal([rs[n] for n, _ in prox[:6]])
+            report["options"][opt] = {"link6": l6, "link3": l3, "distal": a, "proximal": b}
+            md.append("| %s | %s | %s | %s/%s | %.2f | %.2f | %.0f |" % (
+                opt, fmt(l6.get("point_cm"), "%.3f"), fmt(l3.get("alt_point_cm"), "%.3f"),
+                fmt(l3.get("p1")), fmt(l3.get("p2")), a["median_cm"], b["median_alt_cm"], b["honest_pct"]))
+        md.append("")
+    if "robust" in args.sections:
+        md += ["## Model error (reported, no target)", "",
+               "| plant | link 6 cpf cm | link 6 force % | link 3 est/alt cm | distal median cm | distal p90 cm |",
+               "|---|---|---|---|---|---|"]
+        report["robust"] = {}
+        for suffix in ("", "_inertia105", "_inertia110", "_offset03j2"):
+            rs = {n: by.get((n + suffix, "default")) for n, _ in paper[:2] + distal[:8]}
+            if any(v is None for v in rs.values()):
+                continue
+            l6, l3 = row(rs["paper_link6"], "cpf"), row(rs["paper_link3"], "cpf")
+            a = aggregate_distal([rs[n] for n, _ in distal[:8]])
+            report["robust"][suffix or "nominal"] = {"link6": l6, "link3": l3, "distal": a}
+            md.append("| %s | %s | %s | %s | %.2f | %.2f |" % (
+                suffix.strip("_") or "nominal", fmt(l6.get("point_cm"), "%.3f"), fmt(l6.get("force_pct")),
+                fmt(l3.get("alt_point_cm"), "%.3f"), a["median_cm"], a["p90_cm"]))
+        md.append("")
+    text = "\n".join(md)
+    print(text)
+    (out_dir / "accuracy.md").write_text(text + "\n")
+    (out_dir / "accuracy.json").write_text(json.dumps(report, indent=1, default=str) + "\n")
+    log("wrote %s" % (out_dir / "accuracy.md"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
