@@ -38,6 +38,9 @@ realtime:
 observer:
   gain: 100.0                 # K_O, 1/s, one value or one per joint: the residual's bandwidth
   output_filter: 0.005        # s, low-pass on r against the velocity noise K_O M n_qdot (0: the paper's raw r)
+  bias_time_constant: 0.0     # s: without contact the residual's slow mean (sensor offset, model error) is
+                              #   tracked and subtracted, frozen during a contact (0: off; 2.0 on a real arm)
+  warmup: 0.2                 # s after start or a gap: the baseline settles, no contact is declared
   friction:                   # tau_fric in beta (eq. 2); empty = none (the simulated plant has none)
     smoothing_velocity: 0.01  # rad/s, Coulomb term's tanh width
 

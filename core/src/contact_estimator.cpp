@@ -1,5 +1,8 @@
 #include "contact/contact_estimator.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace contact {
 
 ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& surfaces, const EstimatorConfig& cfg)
@@ -13,6 +16,8 @@ ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& 
   observer_.beta.setZero(n);
   detector_.threshold.setZero(n);
   detector_.noise.setZero(n);
+  bias_.setZero(n);
+  r_.setZero(n);
   reset();
 }
 
@@ -21,6 +26,7 @@ void ContactEstimator::reset() {
   resetDetector(detector_);
   cpf_.reset();
   have_last_ = false;
+  bias_.setZero();
 }
 
 void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
@@ -35,14 +41,26 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
       ++restarts_;
     }
   }
-  if (!have_last_) out.restarted = true;
+  if (!have_last_) {
+    out.restarted = true;
+    start_utime_ = sample.utime;
+  }
   last_utime_ = sample.utime;
   have_last_ = true;
 
   observerStep(model_, cfg_.observer, sample, ws_, observer_);  // leaves ws_ at this sample's q, qd
-  const VecN& r = observer_.r_filtered;
+  const double age = 1e-6 * static_cast<double>(sample.utime - start_utime_);
+  const bool warming = cfg_.bias_time_constant > 0.0 && age < cfg_.warmup;
+  if (cfg_.bias_time_constant > 0.0 && !detector_.in_contact && dt > 0.0) {
+    const double tau = warming ? std::max(cfg_.warmup / 5.0, 1e-3) : cfg_.bias_time_constant;
+    bias_ += (1.0 - std::exp(-dt / tau)) * (observer_.r_filtered - bias_);
+  }
+  r_ = observer_.r_filtered - bias_;
+  const VecN& r = r_;
   out.residual = r;
+  out.baseline = bias_;
   if (out.restarted) {
+    out.baseline = bias_;
     out.threshold = detector_.threshold;
     out.sigma.setZero(n);
     out.in_contact = false;
@@ -53,7 +71,13 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
     return;
   }
   const VecN M_rows = observer_.M.rowwise().norm();
-  detectorStep(cfg_.detector, r, M_rows, cfg_.observer.gain, dt, cfg_.observer.output_filter, detector_);
+  if (warming) {
+    resetDetector(detector_);
+    detectorStep(cfg_.detector, VecN::Zero(n), M_rows, cfg_.observer.gain, dt, cfg_.observer.output_filter,
+                 detector_);  // thresholds only
+  } else {
+    detectorStep(cfg_.detector, r, M_rows, cfg_.observer.gain, dt, cfg_.observer.output_filter, detector_);
+  }
   out.threshold = detector_.threshold;
   out.sigma = detector_.noise;
   out.in_contact = detector_.in_contact;
@@ -72,7 +96,7 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   }
   CpfInput in;
   in.utime = sample.utime;
-  in.r = &observer_.r_filtered;
+  in.r = &r_;
   in.sigma = &out.sigma;
   in.candidates = detector_.candidates;
   in.isolated = detector_.isolated_link;

@@ -221,6 +221,8 @@ DaemonConfig loadConfig(const std::string& path) {
   e.observer.gain = contact::VecN::Constant(n, 100.0);
   ob.vector("gain", &e.observer.gain, n, 1e-3, 1e5);
   ob.number("output_filter", &e.observer.output_filter, 0.0, 1.0);
+  ob.number("bias_time_constant", &e.bias_time_constant, 0.0, 1e4);
+  ob.number("warmup", &e.warmup, 0.0, 60.0);
   Section fr = ob.sub("friction");
   fr.vector("viscous", &e.observer.friction.viscous, n, 0.0, 1e4);
   fr.vector("coulomb", &e.observer.friction.coulomb, n, 0.0, 1e4);

@@ -45,6 +45,7 @@ bool override(contact::EstimatorConfig& e, const std::string& kv) {
   else if (k == "detector.min_on_samples") e.detector.min_on_samples = static_cast<int>(v);
   else if (k == "observer.gain") e.observer.gain.setConstant(v);
   else if (k == "observer.output_filter") e.observer.output_filter = v;
+  else if (k == "observer.bias_time_constant") e.bias_time_constant = v;
   else return false;
   return true;
 }

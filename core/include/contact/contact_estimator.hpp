@@ -18,13 +18,22 @@ struct EstimatorConfig {
   CpfConfig cpf;
   bool enable_cpf = true;
   double max_gap = 0.05;   ///< s; a longer gap between samples restarts the residual and the filter
+  /// Baseline tracking: while there is no contact the residual's slow mean
+  /// (a torque-sensor offset, slowly varying model error) is followed with
+  /// this time constant and subtracted; it is frozen during a contact.  0: off.
+  double bias_time_constant = 0.0;
+  /// s after a (re)start during which the baseline settles fast (time
+  /// constant warmup / 5) and no contact is declared.
+  double warmup = 0.2;
 };
 
 /// Everything one sample produces.
 struct EstimatorOutput {
   std::int64_t utime = 0;
   bool restarted = false;  ///< residual re-initialised at this sample (first sample or gap)
-  VecN residual;           ///< r after the output low-pass (ObserverConfig::output_filter), N m
+  VecN residual;           ///< r after the output low-pass (ObserverConfig::output_filter), less
+                           ///< the tracked baseline, N m
+  VecN baseline;           ///< the baseline subtracted, N m
   VecN threshold;          ///< detection threshold for this sample, N m
   VecN sigma;              ///< residual's predicted noise std (detector's noise model), N m
   bool in_contact = false;
@@ -59,7 +68,10 @@ class ContactEstimator {
   DetectorState detector_;
   ContactParticleFilter cpf_;
   std::int64_t last_utime_ = 0;
+  std::int64_t start_utime_ = 0;
   bool have_last_ = false;
+  VecN bias_;
+  VecN r_;
   std::int64_t restarts_ = 0;
 };
 
