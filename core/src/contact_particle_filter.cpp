@@ -742,7 +742,15 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
     }
     start(ws, in);
   } else {
-    pushSnapshot(ws, in, false);
+    // Re-isolation: with particles on one link only, follow pseudoinversion
+    // when it has settled on another link.
+    reisolate_count_ = (!cfg_.neighbour_links && in.have_seed && in.seed_body != start_body_) ? reisolate_count_ + 1 : 0;
+    if (reisolate_count_ >= kReisolateSamples) {
+      reisolate_count_ = 0;
+      start(ws, in);
+    } else {
+      pushSnapshot(ws, in, false);
+    }
   }
   if (cfg_.neighbour_links) candidates_ |= in.candidates;
   const int end = std::min(num_, cursor_ + cfg_.particles_per_cycle);

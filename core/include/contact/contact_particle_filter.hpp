@@ -203,6 +203,8 @@ class ContactParticleFilter {
   int cluster_seed_[kMaxModes * 4];
   double cluster_score_[kMaxModes * 4];
   Track tracks_[kMaxModes];
+  static constexpr int kReisolateSamples = 20;  ///< samples on another link before re-isolating
+  int reisolate_count_ = 0;
   int start_body_ = -1;                ///< the pseudoinversion point the filter started from
   Vec3 start_p_L_ = Vec3::Zero();
   int num_tracks_ = 0;
