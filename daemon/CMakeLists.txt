@@ -12,3 +12,22 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
   target_compile_options(contactd PRIVATE ${CONTACT_WARNINGS})
   target_compile_definitions(contactd PRIVATE CONTACTD_VERSION="${PROJECT_VERSION}")
 endif()
+
+# Test support shared by tests/daemon, tests/fuzz and bench/: synthetic joint
+# states from the core's dynamics.
+add_library(contactd_testing STATIC testing/src/synthetic_scenario.cpp)
+target_include_directories(contactd_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/testing/include)
+target_link_libraries(contactd_testing PUBLIC contactd_lib)
+target_compile_options(contactd_testing PRIVATE ${CONTACT_WARNINGS})
+
+# bench/CMakeLists.txt builds every bench/bench_*.cpp against contact_core
+# only; the daemon's benchmarks also need contactd_lib.  bench/ is added after
+# daemon/, so link them once the whole tree is configured.
+function(contactd_link_benchmarks)
+  foreach(t bench_daemon bench_daemon_latency)
+    if(TARGET ${t})
+      target_link_libraries(${t} PRIVATE contactd_testing)
+    endif()
+  endforeach()
+endfunction()
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL contactd_link_benchmarks)

@@ -1,0 +1,179 @@
+// contactd's per-cycle compute and replay throughput (no timing asserts).
+//
+//   bench_daemon [--config FILE] [--seconds S]
+//
+// 1. Pipeline::onJointState per sample with the default config on the
+//    synthetic link-6 scenario (paper trajectory, 20 N push): contact-free
+//    samples, and S seconds (default 60 = 60,000 samples) with the particle
+//    filter running: median, p90, p99, p99.9 and max, us.
+// 2. The same with 50/100/200/500/1000 particles: with the configured
+//    particles_per_cycle, and with every particle moved every sample.
+// 3. Replay throughput: a log of the scenario through contactd's replay
+//    (log read, pipeline, log write), samples per second of wall and CPU time.
+// Times come from CLOCK_MONOTONIC (wall): on a loaded machine they include
+// preemption; the CPU-time figure of the replay does not.
+
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "contactd/config.hpp"
+#include "contactd/pipeline.hpp"
+#include "contactd/replay.hpp"
+#include "contactd_testing/synthetic_scenario.hpp"
+
+namespace {
+
+std::int64_t nowNs(clockid_t clock = CLOCK_MONOTONIC) {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+class NullSink : public contactd::Sink {
+ public:
+  void publish(const std::string&, const std::uint8_t*, int size, std::int64_t) override { bytes += size; }
+  long bytes = 0;
+};
+
+struct Stats {
+  std::size_t n = 0;
+  double p50 = 0, p90 = 0, p99 = 0, p999 = 0, max = 0, mean = 0;
+};
+
+Stats stats(std::vector<double> v) {
+  Stats s;
+  s.n = v.size();
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  const auto at = [&](double p) {
+    const auto r = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size())));
+    return v[std::min(v.size() - 1, r == 0 ? 0 : r - 1)];
+  };
+  s.p50 = at(0.5);
+  s.p90 = at(0.9);
+  s.p99 = at(0.99);
+  s.p999 = at(0.999);
+  s.max = v.back();
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  return s;
+}
+
+void printStats(const char* what, const Stats& s) {
+  std::printf("  %-34s n=%6zu  p50 %7.1f  p90 %7.1f  p99 %7.1f  p99.9 %7.1f  max %8.1f  mean %7.1f us\n", what, s.n,
+              s.p50, s.p90, s.p99, s.p999, s.max, s.mean);
+}
+
+/// Per-sample times (us) of a run, split by the filter's state.
+struct Run {
+  std::vector<double> contact_free, filter_active, other;
+};
+
+Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& s) {
+  NullSink sink;
+  contactd::Pipeline p(cfg, sink);
+  Run r;
+  r.contact_free.reserve(static_cast<std::size_t>(s.size()));
+  r.filter_active.reserve(static_cast<std::size_t>(s.size()));
+  for (int k = 0; k < s.size(); ++k) {
+    const auto& m = s.encoded(k);
+    const std::int64_t t0 = nowNs();
+    p.onJointState(m.data(), static_cast<int>(m.size()));
+    const double us = 1e-3 * static_cast<double>(nowNs() - t0);
+    const auto& out = p.lastOutput();
+    if (out.cpf.active) r.filter_active.push_back(us);
+    else if (!out.in_contact && !s.truth(k).active) r.contact_free.push_back(us);
+    else r.other.push_back(us);
+  }
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
+  double seconds = 60.0;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--config") config = argv[i + 1];
+    else if (a == "--seconds") seconds = std::atof(argv[i + 1]);
+  }
+  const contactd::DaemonConfig cfg = contactd::loadConfig(config);
+  std::printf("bench_daemon: %s, %d particles (%d per cycle), 1 kHz synthetic link-6 scenario\n", config.c_str(),
+              cfg.estimator.cpf.num_particles, cfg.estimator.cpf.particles_per_cycle);
+
+  // 1. Default config: 5 s contact-free, then `seconds` of contact.
+  contactd_testing::SyntheticConfig sc;
+  sc.onset = 5.0;
+  sc.duration = sc.onset + seconds + 0.5;
+  sc.tilt_axis_L = contact::Vec3::UnitY();
+  const contactd_testing::SyntheticScenario scen(*cfg.model, *cfg.surfaces, sc);
+  {
+    const Run warm = runPipeline(cfg, scen);  // page in code and data once
+    (void)warm;
+    const Run r = runPipeline(cfg, scen);
+    std::printf("\n1. per-cycle compute, Pipeline::onJointState (decode, checks, estimator, encode):\n");
+    printStats("contact-free", stats(r.contact_free));
+    printStats("filter running", stats(r.filter_active));
+    printStats("contact, filter not yet running", stats(r.other));
+  }
+
+  // 2. Particle count.
+  std::printf("\n2. filter running, by number of particles (10 s of contact each):\n");
+  contactd_testing::SyntheticConfig sc2 = sc;
+  sc2.onset = 0.5;
+  sc2.duration = 10.5;
+  const contactd_testing::SyntheticScenario scen2(*cfg.model, *cfg.surfaces, sc2);
+  for (bool all_per_cycle : {false, true}) {
+    for (int particles : {50, 100, 200, 500, 1000}) {
+      contactd::DaemonConfig c = cfg;
+      c.estimator.cpf.num_particles = particles;
+      if (all_per_cycle) c.estimator.cpf.particles_per_cycle = particles;
+      else c.estimator.cpf.particles_per_cycle = std::min(cfg.estimator.cpf.particles_per_cycle, particles);
+      const Run r = runPipeline(c, scen2);
+      char label[96];
+      std::snprintf(label, sizeof label, "%4d particles, %4d per cycle", particles, c.estimator.cpf.particles_per_cycle);
+      printStats(label, stats(r.filter_active));
+    }
+  }
+
+  // 3. Replay throughput.
+  const std::string in = "/tmp/bench_daemon_" + std::to_string(::getpid()) + "_in.lcmlog";
+  const std::string out = "/tmp/bench_daemon_" + std::to_string(::getpid()) + "_out.lcmlog";
+  {
+    lcm::LogFile log(in, "w");
+    for (int k = 0; k < scen.size(); ++k) {
+      lcm::LogEvent ev;
+      ev.eventnum = 0;
+      ev.timestamp = scen.sample(k).utime;
+      ev.channel = cfg.channels.joint_state;
+      ev.datalen = static_cast<std::int32_t>(scen.encoded(k).size());
+      ev.data = const_cast<std::uint8_t*>(scen.encoded(k).data());
+      log.writeEvent(&ev);
+    }
+  }
+  std::printf("\n3. replay throughput (%d samples, %.1f s of data, %.1f s with the filter running):\n", scen.size(),
+              1e-3 * scen.size(), seconds);
+  for (int rep = 0; rep < 2; ++rep) {
+    const std::int64_t cpu0 = nowNs(CLOCK_PROCESS_CPUTIME_ID);
+    const contactd::ReplayResult r = contactd::runReplay(cfg, in, out);
+    const double cpu = 1e-9 * static_cast<double>(nowNs(CLOCK_PROCESS_CPUTIME_ID) - cpu0);
+    const double data_s = 1e-6 * static_cast<double>(r.last_utime - r.first_utime);
+    std::printf("  run %d: %.2f s wall, %.2f s CPU: %.0f samples/s wall (%.1fx real time), %.0f samples/s CPU (%.1fx)\n",
+                rep + 1, r.wall_seconds, cpu, static_cast<double>(r.joint_states) / r.wall_seconds,
+                data_s / r.wall_seconds, static_cast<double>(r.joint_states) / cpu, data_s / cpu);
+  }
+  std::remove(in.c_str());
+  std::remove(out.c_str());
+  return 0;
+}

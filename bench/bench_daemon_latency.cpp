@@ -1,0 +1,139 @@
+// End-to-end latency of a live contactd: publish JOINT_STATE at a fixed rate
+// and time each until its CONTACT_CPF answer (matched by utime) arrives.
+// Run by bench/bench_latency.sh inside a private network namespace.
+//
+//   bench_daemon_latency [--url URL] [--seconds S] [--rate HZ] [--config FILE]
+//
+// Publisher and subscriber are two LCM instances in one process, on one
+// clock (CLOCK_MONOTONIC).  The samples come from the synthetic link-6
+// scenario (contact from 2 s on), so the particle filter runs for most of the
+// run.  Prints p50/p90/p99/p99.9/max latency, us, and lost messages.
+
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <lcm/lcm.h>
+
+#include "contactd/config.hpp"
+#include "contact_estimation/contact_estimate_t.hpp"
+#include "contactd_testing/synthetic_scenario.hpp"
+
+namespace {
+
+std::int64_t nowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+struct Receiver {
+  std::int64_t first_utime = 0;
+  std::vector<std::int64_t> recv_ns;  // by sample index
+  std::atomic<long> received{0};
+  std::atomic<long> unmatched{0};
+  contact_estimation::contact_estimate_t msg;
+};
+
+void onCpf(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  const std::int64_t t = nowNs();
+  auto* r = static_cast<Receiver*>(user);
+  if (r->msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
+  const std::int64_t k = (r->msg.utime - r->first_utime) / 1000;
+  if (k < 0 || k >= static_cast<std::int64_t>(r->recv_ns.size()) || r->recv_ns[static_cast<std::size_t>(k)] != 0) {
+    ++r->unmatched;
+    return;
+  }
+  r->recv_ns[static_cast<std::size_t>(k)] = t;
+  ++r->received;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
+  double seconds = 60.0, rate = 1000.0;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--url") url = argv[i + 1];
+    else if (a == "--seconds") seconds = std::atof(argv[i + 1]);
+    else if (a == "--rate") rate = std::atof(argv[i + 1]);
+    else if (a == "--config") config = argv[i + 1];
+  }
+  const contactd::DaemonConfig cfg = contactd::loadConfig(config);
+  contactd_testing::SyntheticConfig sc;
+  sc.duration = seconds;
+  sc.sample_period = 1e-3;  // utimes 1 ms apart whatever the send rate (matching by utime)
+  sc.onset = std::min(2.0, 0.1 * seconds);
+  sc.tilt_axis_L = contact::Vec3::UnitY();
+  const contactd_testing::SyntheticScenario s(*cfg.model, *cfg.surfaces, sc);
+
+  lcm_t* pub = lcm_create(url.c_str());
+  lcm_t* sub = lcm_create(url.c_str());
+  if (!pub || !sub) {
+    std::fprintf(stderr, "bench_daemon_latency: cannot open %s\n", url.c_str());
+    return 1;
+  }
+  Receiver rx;
+  rx.first_utime = s.sample(0).utime;
+  rx.recv_ns.assign(static_cast<std::size_t>(s.size()), 0);
+  lcm_subscription_t* cs = lcm_subscribe(sub, cfg.channels.cpf.c_str(), &onCpf, &rx);
+  lcm_subscription_set_queue_capacity(cs, 10000);
+  std::atomic<bool> stop{false};
+  std::thread listener([&] {
+    while (!stop) lcm_handle_timeout(sub, 50);
+  });
+
+  std::vector<std::int64_t> sent_ns(static_cast<std::size_t>(s.size()), 0);
+  const std::int64_t period = static_cast<std::int64_t>(1e9 / rate);
+  std::int64_t next = nowNs() + 200000000;  // 0.2 s to settle
+  std::fprintf(stderr, "bench_daemon_latency: %d samples at %.0f Hz on %s ...\n", s.size(), rate, url.c_str());
+  for (int k = 0; k < s.size(); ++k) {
+    timespec ts{static_cast<time_t>(next / 1000000000), static_cast<long>(next % 1000000000)};
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    const auto& m = s.encoded(k);
+    sent_ns[static_cast<std::size_t>(k)] = nowNs();
+    lcm_publish(pub, cfg.channels.joint_state.c_str(), m.data(), static_cast<unsigned>(m.size()));
+    next += period;
+  }
+  const std::int64_t end = nowNs() + 500000000;
+  while (nowNs() < end && rx.received < s.size()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  stop = true;
+  listener.join();
+
+  std::vector<double> lat, lat_active;
+  for (int k = 0; k < s.size(); ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    if (rx.recv_ns[i] == 0) continue;
+    const double us = 1e-3 * static_cast<double>(rx.recv_ns[i] - sent_ns[i]);
+    lat.push_back(us);
+    if (s.truth(k).active && k > (sc.onset + 0.5) * 1000) lat_active.push_back(us);
+  }
+  const auto report = [](const char* what, std::vector<double> v) {
+    if (v.empty()) return;
+    std::sort(v.begin(), v.end());
+    const auto at = [&](double p) {
+      const auto r = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size())));
+      return v[std::min(v.size() - 1, r == 0 ? 0 : r - 1)];
+    };
+    std::printf("  %-24s n=%6zu  p50 %7.1f  p90 %7.1f  p99 %7.1f  p99.9 %8.1f  max %8.1f us\n", what, v.size(), at(0.5),
+                at(0.9), at(0.99), at(0.999), v.back());
+  };
+  std::printf("publish JOINT_STATE -> receive CONTACT_CPF, %s, %.0f Hz, %.0f s:\n", url.c_str(), rate, seconds);
+  report("all samples", lat);
+  report("filter running", lat_active);
+  std::printf("  sent %d, answered %ld, lost %ld (%.3f %%), unmatched %ld\n", s.size(), rx.received.load(),
+              s.size() - rx.received.load(), 100.0 * static_cast<double>(s.size() - rx.received.load()) / s.size(),
+              rx.unmatched.load());
+  lcm_destroy(pub);
+  lcm_destroy(sub);
+  return 0;
+}

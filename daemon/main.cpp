@@ -1,0 +1,277 @@
+// contactd: the sensorless contact estimator as an LCM daemon.
+//
+// Exit codes: 0 done, 1 runtime failure, 2 bad usage or configuration.
+
+#include <signal.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "contactd/config.hpp"
+#include "contactd/live.hpp"
+#include "contactd/replay.hpp"
+
+#ifndef CONTACTD_VERSION
+#define CONTACTD_VERSION "unknown"
+#endif
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitRuntime = 1;
+constexpr int kExitUsage = 2;
+
+volatile std::sig_atomic_t g_stop = 0;
+
+extern "C" void onStopSignal(int) { g_stop = 1; }
+
+const char* kUsage =
+    "usage: contactd --config FILE [--lcm-url URL] [--realtime off|try|enforce]\n"
+    "                [--priority N] [--cpu N] [--quiet]\n"
+    "       contactd --config FILE --replay IN.lcmlog --output OUT.lcmlog [--no-copy-input] [--quiet]\n"
+    "       contactd --config FILE --check-config\n"
+    "       contactd --help | --version\n";
+
+void printHelp() {
+  std::printf(
+      "contactd %s: sensorless contact estimation (momentum residual, detection and\n"
+      "isolation, pseudoinversion, contact particle filter) over LCM.\n\n%s\n"
+      "Modes:\n"
+      "  live (default)   subscribe to the joint states and publish, for every accepted\n"
+      "                   sample, the residual, the pseudoinversion and particle-filter\n"
+      "                   estimates, the particles (decimated) and a status at\n"
+      "                   channels.status_rate Hz; SIGINT/SIGTERM stop it after a last status.\n"
+      "  --replay IN      process every joint-state event of the log IN as fast as\n"
+      "                   possible and write the input's events, each followed by the\n"
+      "                   outputs it produced, to --output OUT with the input's\n"
+      "                   timestamps. Deterministic: the same input gives the same bytes.\n"
+      "  --check-config   validate the configuration, the URDF and its meshes, print a\n"
+      "                   summary and exit.\n\n"
+      "Options:\n"
+      "  --config FILE        YAML configuration (see config/lwr4plus.yaml)\n"
+      "  --lcm-url URL        LCM provider, overrides lcm.url (default keeps traffic on\n"
+      "                       this host: udpm://239.255.76.67:7667?ttl=0)\n"
+      "  --realtime MODE      off | try (warn and go on) | enforce (exit 1 if refused);\n"
+      "                       overrides realtime.mode\n"
+      "  --priority N         SCHED_FIFO priority 1-99 (0: leave the scheduler alone)\n"
+      "  --cpu N              pin the loop to CPU N (-1: any)\n"
+      "  --no-copy-input      replay: write only the outputs\n"
+      "  --quiet              no start-up and summary lines on stderr\n"
+      "  --help, --version\n\n"
+      "Exit status: 0 done, 1 runtime failure (LCM, log files, real-time settings\n"
+      "refused under enforce), 2 bad usage or configuration (the message names the\n"
+      "file and the key or element).\n",
+      CONTACTD_VERSION, kUsage);
+}
+
+struct Args {
+  std::string config;
+  std::string lcm_url;
+  std::string replay;
+  std::string output;
+  std::string realtime;
+  std::string priority;
+  std::string cpu;
+  bool check_config = false;
+  bool no_copy_input = false;
+  bool quiet = false;
+  bool help = false;
+  bool version = false;
+};
+
+[[noreturn]] void usageError(const std::string& what) {
+  std::fprintf(stderr, "contactd: %s\n%s", what.c_str(), kUsage);
+  std::exit(kExitUsage);
+}
+
+Args parseArgs(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    std::string arg = argv[i];
+    std::string value;
+    bool has_value = false;
+    if (arg.rfind("--", 0) == 0) {
+      const auto eq = arg.find('=');
+      if (eq != std::string::npos) {
+        value = arg.substr(eq + 1);
+        arg = arg.substr(0, eq);
+        has_value = true;
+      }
+    }
+    const auto take = [&](std::string* out) {
+      if (!has_value) {
+        if (i + 1 >= argc) usageError(arg + " needs a value");
+        value = argv[++i];
+      }
+      *out = value;
+    };
+    const auto flag = [&](bool* out) {
+      if (has_value) usageError(arg + " takes no value");
+      *out = true;
+    };
+    if (arg == "--config" || arg == "-c") take(&a.config);
+    else if (arg == "--lcm-url") take(&a.lcm_url);
+    else if (arg == "--replay") take(&a.replay);
+    else if (arg == "--output" || arg == "-o") take(&a.output);
+    else if (arg == "--realtime") take(&a.realtime);
+    else if (arg == "--priority") take(&a.priority);
+    else if (arg == "--cpu") take(&a.cpu);
+    else if (arg == "--check-config") flag(&a.check_config);
+    else if (arg == "--no-copy-input") flag(&a.no_copy_input);
+    else if (arg == "--quiet" || arg == "-q") flag(&a.quiet);
+    else if (arg == "--help" || arg == "-h") flag(&a.help);
+    else if (arg == "--version") flag(&a.version);
+    else usageError("unknown argument '" + std::string(argv[i]) + "'");
+  }
+  return a;
+}
+
+int parseInt(const std::string& opt, const std::string& text, int lo, int hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || errno != 0 || v < lo || v > hi)
+    usageError(opt + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
+               text + "'");
+  return static_cast<int>(v);
+}
+
+void printSummary(const contactd::DaemonConfig& cfg) {
+  const contact::RobotModel& m = *cfg.model;
+  std::printf("config: %s\n", cfg.path.c_str());
+  std::printf("robot: %s (%s), base link %s, gravity [%g, %g, %g] m/s^2\n", m.name.c_str(), m.urdf_path.c_str(),
+              m.root_link.c_str(), m.gravity_B.x(), m.gravity_B.y(), m.gravity_B.z());
+  std::printf("joints: %d\n", m.n());
+  int total = 0;
+  for (int i = 0; i < m.n(); ++i) {
+    const contact::Body& b = m.bodies[static_cast<std::size_t>(i)];
+    const int tris = cfg.surfaces->numTriangles(i);
+    total += tris;
+    std::printf("  %d %-12s -> %-12s limits [%8.4f, %8.4f] rad, |qdot| <= %g rad/s, |tau| <= %g N m, %.3f kg, "
+                "%d triangles (%d touchable), sign %+g offset %g rad\n",
+                i + 1, b.joint_name.c_str(), b.link_name.c_str(), b.lower, b.upper, b.velocity, b.effort, b.mass,
+                tris, cfg.surfaces->numTouchable(i), cfg.mapping.sign[i], cfg.mapping.offset[i]);
+  }
+  std::printf("triangles: %d on %d links\n", total, m.n());
+  const contactd::Channels& c = cfg.channels;
+  std::printf("lcm: %s, queue %d messages\n", cfg.lcm_url.c_str(), cfg.input.queue_capacity);
+  std::printf("channels: in %s; out %s, %s, %s, %s (every %d samples), %s (%g Hz)\n", c.joint_state.c_str(),
+              c.residual.c_str(), c.pinv.c_str(), c.cpf.c_str(), c.particles.c_str(), c.particles_decimation,
+              c.status.c_str(), c.status_rate);
+  std::printf("input: limit margin %g rad, |qdot| <= %g rad/s, |tau| <= %g N m, max gap %g s\n",
+              cfg.input.limit_margin, cfg.input.max_velocity, cfg.input.max_torque, cfg.estimator.max_gap);
+  std::printf("estimator: particle filter %s, %d particles, %d per cycle, seed %llu\n",
+              cfg.estimator.enable_cpf ? "on" : "off", cfg.estimator.cpf.num_particles,
+              cfg.estimator.cpf.particles_per_cycle, static_cast<unsigned long long>(cfg.estimator.cpf.seed));
+  std::printf("realtime: %s (lock memory %s, priority %d, cpu %d)\n", cfg.realtime.mode.c_str(),
+              cfg.realtime.lock_memory ? "yes" : "no", cfg.realtime.priority, cfg.realtime.cpu);
+}
+
+std::string reasons(const contactd::PipelineCounters& c) {
+  std::string s;
+  for (int i = 0; i < contactd::kNumRejectReasons; ++i) {
+    if (c.rejected[static_cast<std::size_t>(i)] == 0) continue;
+    s += (s.empty() ? "" : ", ") + std::string(contactd::rejectReasonName(static_cast<contactd::RejectReason>(i))) +
+         " " + std::to_string(c.rejected[static_cast<std::size_t>(i)]);
+  }
+  return s.empty() ? "none" : s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args args = parseArgs(argc, argv);
+  if (args.help) {
+    printHelp();
+    return kExitOk;
+  }
+  if (args.version) {
+    std::printf("contactd %s\n", CONTACTD_VERSION);
+    return kExitOk;
+  }
+  if (args.config.empty()) usageError("--config FILE is required");
+  if (!args.replay.empty() && args.output.empty()) usageError("--replay needs --output OUT.lcmlog");
+  if (args.replay.empty() && !args.output.empty()) usageError("--output is for --replay");
+  if (args.replay.empty() && args.no_copy_input) usageError("--no-copy-input is for --replay");
+  if (!args.replay.empty() && (!args.lcm_url.empty() || !args.realtime.empty() || !args.priority.empty() ||
+                               !args.cpu.empty()))
+    usageError("--lcm-url, --realtime, --priority and --cpu are for live mode, not --replay");
+  if (!args.realtime.empty() && args.realtime != "off" && args.realtime != "try" && args.realtime != "enforce")
+    usageError("--realtime must be off, try or enforce, got '" + args.realtime + "'");
+
+  const int priority = args.priority.empty() ? -1 : parseInt("--priority", args.priority, 0, 99);
+  const int cpu = args.cpu.empty() ? -2 : parseInt("--cpu", args.cpu, -1, 4095);
+
+  contactd::DaemonConfig cfg;
+  try {
+    cfg = contactd::loadConfig(args.config);
+  } catch (const contactd::ConfigError& e) {
+    std::fprintf(stderr, "contactd: bad configuration: %s\n", e.what());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "contactd: bad configuration: %s: %s\n", args.config.c_str(), e.what());
+    return kExitUsage;
+  }
+  if (!args.realtime.empty()) cfg.realtime.mode = args.realtime;
+  if (priority >= 0) cfg.realtime.priority = priority;
+  if (cpu >= -1) cfg.realtime.cpu = cpu;
+
+  if (args.check_config) {
+    printSummary(cfg);
+    std::printf("configuration OK\n");
+    return kExitOk;
+  }
+
+  if (!args.replay.empty()) {
+    try {
+      contactd::ReplayOptions opt;
+      opt.copy_input = !args.no_copy_input;
+      const contactd::ReplayResult r = contactd::runReplay(cfg, args.replay, args.output, opt);
+      if (!args.quiet) {
+        const double span = 1e-6 * static_cast<double>(r.last_utime - r.first_utime);
+        const double rate = r.wall_seconds > 0 ? static_cast<double>(r.joint_states) / r.wall_seconds : 0.0;
+        std::fprintf(stderr,
+                     "contactd: replay %s -> %s: %lld events, %lld joint states (%lld accepted, rejected: %s), "
+                     "%lld resets, %lld events written%s; %.3f s, %.0f samples/s (%.1fx real time)\n",
+                     args.replay.c_str(), args.output.c_str(), static_cast<long long>(r.events),
+                     static_cast<long long>(r.joint_states), static_cast<long long>(r.counters.accepted),
+                     reasons(r.counters).c_str(), static_cast<long long>(r.counters.resets),
+                     static_cast<long long>(r.written),
+                     r.skipped ? (", " + std::to_string(r.skipped) + " old outputs not copied").c_str() : "",
+                     r.wall_seconds, rate, r.wall_seconds > 0 ? span / r.wall_seconds : 0.0);
+      }
+      return kExitOk;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "contactd: replay failed: %s\n", e.what());
+      return kExitRuntime;
+    }
+  }
+
+  struct sigaction sa {};
+  sa.sa_handler = &onStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: a signal interrupts the wait for messages
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  try {
+    contactd::LiveOptions opt;
+    opt.lcm_url = args.lcm_url;
+    opt.verbose = !args.quiet;
+    const contactd::LiveResult r = contactd::runLive(cfg, opt, &g_stop);
+    if (!args.quiet)
+      std::fprintf(stderr, "contactd: stopped: %lld received, %lld accepted, rejected: %s, %lld resets%s\n",
+                   static_cast<long long>(r.counters.received), static_cast<long long>(r.counters.accepted),
+                   reasons(r.counters).c_str(), static_cast<long long>(r.counters.resets),
+                   r.publish_failures ? (", " + std::to_string(r.publish_failures) + " publish failures").c_str()
+                                      : "");
+    return kExitOk;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "contactd: %s\n", e.what());
+    return kExitRuntime;
+  }
+}

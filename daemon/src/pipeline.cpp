@@ -1,0 +1,424 @@
+#include "contactd/pipeline.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+namespace contactd {
+namespace {
+
+// joint_state_t on the wire: 8-byte fingerprint, int64 utime, int32
+// num_joints, then three double arrays of num_joints (all big-endian).
+constexpr int kHeaderBytes = 8 + 8 + 4;
+
+// Times at or beyond 2^62 us (146,000 years) are nonsense; rejecting them
+// keeps every time sum and difference downstream far from int64 overflow.
+constexpr std::int64_t kMaxUtime = std::int64_t{1} << 62;
+
+std::int64_t readBigEndian64(const std::uint8_t* b) {
+  std::uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | b[i];
+  return static_cast<std::int64_t>(v);
+}
+
+std::int32_t readBigEndian32(const std::uint8_t* b) {
+  const std::uint32_t v = (std::uint32_t{b[0]} << 24) | (std::uint32_t{b[1]} << 16) | (std::uint32_t{b[2]} << 8) |
+                          std::uint32_t{b[3]};
+  return static_cast<std::int32_t>(v);
+}
+
+constexpr const char* kReasonNames[kNumRejectReasons] = {
+    "fingerprint", "size", "num_joints", "decode", "non_finite", "joint_limit", "velocity", "torque", "time"};
+
+// Longest status state string ("waiting", "running", "gap", "stopping", or
+// whatever a caller passes, cut to this length), so its buffer fits every state.
+constexpr std::size_t kMaxStateLength = 15;
+
+template <typename Msg>
+std::vector<std::uint8_t> bufferFor(const Msg& msg) {
+  return std::vector<std::uint8_t>(static_cast<std::size_t>(msg.getEncodedSize()));
+}
+
+}  // namespace
+
+const char* rejectReasonName(RejectReason reason) {
+  const int i = static_cast<int>(reason);
+  return (i >= 0 && i < kNumRejectReasons) ? kReasonNames[i] : "unknown";
+}
+
+Pipeline::Pipeline(const DaemonConfig& cfg, Sink& sink, const PipelineOptions& options)
+    : cfg_(cfg),
+      sink_(sink),
+      options_(options),
+      n_(cfg.model->n()),
+      estimator_(*cfg.model, *cfg.surfaces, cfg.estimator) {
+  namespace ce = contact_estimation;
+  const int n = n_;
+  sample_.q.setZero(n);
+  sample_.qd.setZero(n);
+  sample_.tau.setZero(n);
+  out_.residual.setZero(n);
+  out_.threshold.setZero(n);
+  out_.sigma.setZero(n);
+
+  // Link names are assigned every cycle; give every string the capacity of
+  // the longest one now so that those assignments never allocate.
+  std::string longest_name;
+  for (const auto& b : cfg.model->bodies)
+    if (b.link_name.size() > longest_name.size()) longest_name = b.link_name;
+
+  in_msg_.utime = 0;
+  in_msg_.num_joints = n;
+  in_msg_.position.assign(n, 0.0);
+  in_msg_.velocity.assign(n, 0.0);
+  in_msg_.torque.assign(n, 0.0);
+
+  residual_msg_.utime = 0;
+  residual_msg_.num_joints = n;
+  residual_msg_.residual.assign(n, 0.0);
+  residual_msg_.threshold.assign(n, 0.0);
+  residual_msg_.in_contact = 0;
+  residual_msg_.link_index = 0;
+  residual_buf_ = bufferFor(residual_msg_);
+
+  ce::contact_point_t blank;
+  blank.link_index = 0;
+  blank.link_name = longest_name;
+  for (int k = 0; k < 3; ++k) blank.point_link[k] = blank.point_base[k] = blank.force_base[k] = 0.0;
+  blank.probability = 0.0;
+  blank.spread = 0.0;
+  // The vectors keep their size (the capacity); the count fields say how
+  // many elements are encoded.
+  for (ce::contact_estimate_t* m : {&pinv_msg_, &cpf_msg_}) {
+    m->utime = 0;
+    m->fit_error = 0.0;
+    m->condition_number = 0.0;
+  }
+  pinv_msg_.method = ce::contact_estimate_t::METHOD_PSEUDOINVERSE;
+  pinv_msg_.contacts.assign(1, blank);
+  pinv_msg_.num_contacts = 1;
+  pinv_msg_.num_alternatives = 0;
+  pinv_buf_ = bufferFor(pinv_msg_);
+  cpf_msg_.method = ce::contact_estimate_t::METHOD_PARTICLE_FILTER;
+  cpf_msg_.contacts.assign(1, blank);
+  cpf_msg_.alternatives.assign(contact::kMaxModes - 1, blank);
+  cpf_msg_.num_contacts = 1;
+  cpf_msg_.num_alternatives = contact::kMaxModes - 1;
+  cpf_buf_ = bufferFor(cpf_msg_);
+
+  const int max_particles = std::max(cfg.estimator.cpf.num_particles, 0);
+  particles_msg_.utime = 0;
+  particles_msg_.link_index = 0;
+  particles_msg_.num_particles = max_particles;
+  particles_msg_.point_link.assign(max_particles, std::vector<double>(3, 0.0));
+  particles_msg_.weight.assign(max_particles, 0.0);
+  particles_buf_ = bufferFor(particles_msg_);
+
+  status_msg_.utime = 0;
+  status_msg_.received = status_msg_.accepted = status_msg_.resets = 0;
+  status_msg_.num_reasons = kNumRejectReasons;
+  status_msg_.reject_reason.clear();
+  for (int i = 0; i < kNumRejectReasons; ++i) status_msg_.reject_reason.emplace_back(kReasonNames[i]);
+  status_msg_.rejected.assign(kNumRejectReasons, 0);
+  status_msg_.in_contact = 0;
+  status_msg_.link_index = 0;
+  status_msg_.filter_active = 0;
+  status_msg_.num_particles = 0;
+  status_msg_.cycle_us_p50 = status_msg_.cycle_us_p99 = status_msg_.cycle_us_max = 0.0;
+  status_msg_.state.assign(kMaxStateLength, 'x');
+  status_buf_ = bufferFor(status_msg_);
+
+  status_period_us_ = std::max<std::int64_t>(1, std::llround(1e6 / cfg.channels.status_rate));
+  next_status_utime_ = std::numeric_limits<std::int64_t>::min();
+  cycle_us_.assign(static_cast<std::size_t>(std::max(options_.clock ? options_.cycle_capacity : 1, 1)), 0.0);
+}
+
+const char* Pipeline::state() const {
+  if (counters_.accepted == 0) return "waiting";
+  if (gap_since_status_) return "gap";
+  return "running";
+}
+
+void Pipeline::onJointState(const void* data, int size) {
+  const std::int64_t t0 = options_.clock ? options_.clock() : 0;
+  ++counters_.received;
+  RejectReason reason = RejectReason::kCount;
+  if (!decodeAndCheck(data, size, &reason)) {
+    ++counters_.rejected[static_cast<int>(reason)];
+    return;
+  }
+  ++counters_.accepted;
+  process();
+  if (options_.clock) {
+    const double us = 1e-3 * static_cast<double>(options_.clock() - t0);
+    cycle_us_[static_cast<std::size_t>(cycle_next_)] = us;
+    cycle_next_ = (cycle_next_ + 1) % static_cast<int>(cycle_us_.size());
+    cycle_count_ = std::min(cycle_count_ + 1, static_cast<int>(cycle_us_.size()));
+  }
+  // Publishing comes after the timed part: it is the sink's cost, not the estimator's.
+  emit(cfg_.channels.residual, residual_buf_, residual_len_);
+  emit(cfg_.channels.pinv, pinv_buf_, pinv_len_);
+  emit(cfg_.channels.cpf, cpf_buf_, cpf_len_);
+  if (particles_len_ > 0) emit(cfg_.channels.particles, particles_buf_, particles_len_);
+  if (sample_.utime >= next_status_utime_) {
+    publishStatus(state());
+    next_status_utime_ = sample_.utime + status_period_us_;
+  }
+}
+
+bool Pipeline::decodeAndCheck(const void* data, int size, RejectReason* reason) {
+  const auto* b = static_cast<const std::uint8_t*>(data);
+  if (b == nullptr || size < 8) {
+    *reason = RejectReason::kSize;
+    return false;
+  }
+  if (readBigEndian64(b) != contact_estimation::joint_state_t::getHash()) {
+    *reason = RejectReason::kFingerprint;
+    return false;
+  }
+  if (size < kHeaderBytes) {
+    *reason = RejectReason::kSize;
+    return false;
+  }
+  // The generated decode resizes its vectors to whatever num_joints says
+  // (and throws on a negative one): check it, and the size, first.
+  if (readBigEndian32(b + 16) != n_) {
+    *reason = RejectReason::kNumJoints;
+    return false;
+  }
+  if (size != kHeaderBytes + 3 * 8 * n_) {
+    *reason = RejectReason::kSize;
+    return false;
+  }
+  int decoded = -1;
+  try {
+    decoded = in_msg_.decode(data, 0, size);
+  } catch (...) {
+    decoded = -1;
+  }
+  if (decoded != size || in_msg_.num_joints != n_) {
+    *reason = RejectReason::kDecode;
+    return false;
+  }
+
+  const JointMapping& map = cfg_.mapping;
+  const InputConfig& in = cfg_.input;
+  for (int i = 0; i < n_; ++i) {
+    if (!std::isfinite(in_msg_.position[i]) || !std::isfinite(in_msg_.velocity[i]) ||
+        !std::isfinite(in_msg_.torque[i])) {
+      *reason = RejectReason::kNonFinite;
+      return false;
+    }
+  }
+  for (int i = 0; i < n_; ++i) {
+    const double q = map.sign[i] * in_msg_.position[i] + map.offset[i];
+    const auto& body = cfg_.model->bodies[static_cast<std::size_t>(i)];
+    if (q < body.lower - in.limit_margin || q > body.upper + in.limit_margin) {
+      *reason = RejectReason::kJointLimit;
+      return false;
+    }
+    sample_.q[i] = q;
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (std::abs(in_msg_.velocity[i]) > in.max_velocity) {
+      *reason = RejectReason::kVelocity;
+      return false;
+    }
+    sample_.qd[i] = map.sign[i] * in_msg_.velocity[i];
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (std::abs(in_msg_.torque[i]) > in.max_torque) {
+      *reason = RejectReason::kTorque;
+      return false;
+    }
+    sample_.tau[i] = map.sign[i] * in_msg_.torque[i];
+  }
+
+  // Time last, so that the resync rule only counts otherwise valid samples.
+  // Negative or absurdly large times are rejected: with every time in
+  // [0, 2^62) the estimator's sums and differences cannot overflow.
+  const std::int64_t utime = in_msg_.utime;
+  if (utime < 0 || utime >= kMaxUtime) {
+    *reason = RejectReason::kTime;
+    return false;
+  }
+  if (have_last_ && utime <= last_utime_) {
+    // Late, repeated or out-of-order: rejected.  A run of increasing samples
+    // that all lie behind the last accepted one is a new timeline (the
+    // source restarted its clock): after resync_samples of them, restart.
+    if (resync_count_ > 0 && utime > resync_last_) {
+      ++resync_count_;
+    } else {
+      resync_count_ = 1;
+    }
+    resync_last_ = utime;
+    if (options_.resync_samples <= 0 || resync_count_ < options_.resync_samples) {
+      *reason = RejectReason::kTime;
+      return false;
+    }
+    force_restart_ = true;
+  }
+  resync_count_ = 0;
+  have_last_ = true;
+  last_utime_ = utime;
+  sample_.utime = utime;
+  return true;
+}
+
+void Pipeline::process() {
+  if (force_restart_) {
+    estimator_.reset();
+    ++counters_.resets;
+    gap_since_status_ = true;
+    force_restart_ = false;
+  }
+  estimator_.step(sample_, out_);
+  if (estimator_.restarts() != last_restarts_) {
+    counters_.resets += estimator_.restarts() - last_restarts_;
+    last_restarts_ = estimator_.restarts();
+    gap_since_status_ = true;
+  }
+  encodeResidual();
+  encodeEstimates();
+  encodeParticles();
+}
+
+void Pipeline::encodeResidual() {
+  auto& m = residual_msg_;
+  m.utime = sample_.utime;
+  for (int i = 0; i < n_; ++i) {
+    m.residual[static_cast<std::size_t>(i)] = out_.residual[i];
+    m.threshold[static_cast<std::size_t>(i)] = out_.threshold[i];
+  }
+  m.in_contact = out_.in_contact ? 1 : 0;
+  m.link_index = (out_.in_contact && out_.isolated_link >= 0) ? out_.isolated_link + 1 : 0;
+  residual_len_ = m.encode(residual_buf_.data(), 0, static_cast<int>(residual_buf_.size()));
+}
+
+void Pipeline::setPoint(contact_estimation::contact_point_t& pt, int body, const contact::Vec3& p_L,
+                        const contact::Vec3& p_B, const contact::Vec3& f_B, double probability, double spread) {
+  pt.link_index = body + 1;
+  pt.link_name = cfg_.model->bodies[static_cast<std::size_t>(body)].link_name;
+  for (int k = 0; k < 3; ++k) {
+    pt.point_link[k] = p_L[k];
+    pt.point_base[k] = p_B[k];
+    pt.force_base[k] = f_B[k];
+  }
+  pt.probability = probability;
+  pt.spread = spread;
+}
+
+void Pipeline::encodeEstimates() {
+  // Pseudoinversion: one answer, or none.
+  auto& p = pinv_msg_;
+  p.utime = sample_.utime;
+  const contact::PinvResult& pr = out_.pinv;
+  const bool have_pinv = out_.in_contact && pr.valid && pr.body >= 0 && pr.body < n_;
+  p.fit_error = out_.in_contact ? pr.fit_error : 0.0;
+  p.condition_number = out_.in_contact ? pr.condition_number : 0.0;
+  p.num_contacts = have_pinv ? 1 : 0;
+  p.num_alternatives = 0;
+  if (have_pinv) setPoint(p.contacts[0], pr.body, pr.p_L, pr.p_B, pr.f_B, 1.0, 0.0);
+  pinv_len_ = p.encode(pinv_buf_.data(), 0, static_cast<int>(pinv_buf_.size()));
+
+  // Particle filter: the top mode, the others as alternatives.
+  auto& c = cpf_msg_;
+  c.utime = sample_.utime;
+  c.condition_number = 0.0;
+  const contact::CpfOutput& co = out_.cpf;
+  int modes = (out_.in_contact && co.active) ? std::min(co.num_modes, contact::kMaxModes) : 0;
+  for (int k = 0; k < modes; ++k)
+    if (co.modes[k].body < 0 || co.modes[k].body >= n_) modes = k;  // defensive: stop at an invalid mode
+  c.num_contacts = modes > 0 ? 1 : 0;
+  c.num_alternatives = modes > 1 ? modes - 1 : 0;
+  c.fit_error = modes > 0 ? co.modes[0].fit_error : 0.0;
+  for (int k = 0; k < modes; ++k) {
+    const contact::ContactMode& m = co.modes[k];
+    auto& pt = k == 0 ? c.contacts[0] : c.alternatives[static_cast<std::size_t>(k - 1)];
+    setPoint(pt, m.body, m.p_L, m.p_B, m.f_B, m.probability, m.spread);
+  }
+  cpf_len_ = c.encode(cpf_buf_.data(), 0, static_cast<int>(cpf_buf_.size()));
+}
+
+void Pipeline::encodeParticles() {
+  particles_len_ = 0;
+  const contact::CpfOutput& co = out_.cpf;
+  const int every = cfg_.channels.particles_decimation;
+  if (!(out_.in_contact && co.active) || every <= 0) {
+    particles_count_ = 0;
+    return;
+  }
+  const bool due = particles_count_ % every == 0;
+  ++particles_count_;
+  if (!due) return;
+  // One message holds one link's particles (in its frame): those on the
+  // link of the published estimate.
+  const int body = co.num_modes > 0 ? co.modes[0].body : out_.isolated_link;
+  if (body < 0) return;
+  const contact::ContactParticleFilter& f = estimator_.filter();
+  auto& m = particles_msg_;
+  const int capacity = static_cast<int>(m.weight.size());
+  int k = 0;
+  for (int i = 0; i < f.numParticles() && k < capacity; ++i) {
+    if (f.particleBody(i) != body) continue;
+    const contact::Vec3& p = f.particlePoint(i);
+    auto& row = m.point_link[static_cast<std::size_t>(k)];
+    row[0] = p.x();
+    row[1] = p.y();
+    row[2] = p.z();
+    m.weight[static_cast<std::size_t>(k)] = f.particleWeight(i);
+    ++k;
+  }
+  m.utime = sample_.utime;
+  m.link_index = body + 1;
+  m.num_particles = k;
+  particles_len_ = m.encode(particles_buf_.data(), 0, static_cast<int>(particles_buf_.size()));
+}
+
+void Pipeline::fillStatus(const char* state) {
+  auto& s = status_msg_;
+  s.utime = last_utime_;
+  s.received = counters_.received;
+  s.accepted = counters_.accepted;
+  for (int i = 0; i < kNumRejectReasons; ++i) s.rejected[static_cast<std::size_t>(i)] = counters_.rejected[i];
+  s.resets = counters_.resets;
+  const bool any = counters_.accepted > 0;
+  s.in_contact = any && out_.in_contact ? 1 : 0;
+  s.link_index = (any && out_.in_contact && out_.isolated_link >= 0) ? out_.isolated_link + 1 : 0;
+  s.filter_active = any && out_.cpf.active ? 1 : 0;
+  s.num_particles = s.filter_active ? estimator_.filter().numParticles() : 0;
+  s.cycle_us_p50 = s.cycle_us_p99 = s.cycle_us_max = 0.0;
+  if (options_.clock && cycle_count_ > 0) {
+    // Nearest-rank percentiles; the buffer is discarded afterwards, so it
+    // can be reordered in place.
+    auto first = cycle_us_.begin();
+    auto last = first + cycle_count_;
+    const auto rank = [&](double p) {
+      const int r = static_cast<int>(std::ceil(p * cycle_count_)) - 1;
+      return std::clamp(r, 0, cycle_count_ - 1);
+    };
+    std::nth_element(first, first + rank(0.5), last);
+    s.cycle_us_p50 = first[rank(0.5)];
+    std::nth_element(first, first + rank(0.99), last);
+    s.cycle_us_p99 = first[rank(0.99)];
+    s.cycle_us_max = *std::max_element(first, last);
+    cycle_count_ = 0;
+    cycle_next_ = 0;
+  }
+  s.state.assign(state, std::min(std::strlen(state), kMaxStateLength));
+}
+
+void Pipeline::publishStatus(const char* state) {
+  fillStatus(state);
+  const int len = status_msg_.encode(status_buf_.data(), 0, static_cast<int>(status_buf_.size()));
+  emit(cfg_.channels.status, status_buf_, len);
+  ++statuses_;
+  gap_since_status_ = false;
+}
+
+void Pipeline::emit(const std::string& channel, const std::vector<std::uint8_t>& buf, int len) {
+  if (len > 0) sink_.publish(channel, buf.data(), len, last_utime_);
+}
+
+}  // namespace contactd

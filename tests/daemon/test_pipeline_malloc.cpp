@@ -1,0 +1,196 @@
+// Proves the live path allocates nothing after start-up: Pipeline::onJointState
+// over thousands of samples, contact-free and with the particle filter
+// running, plus every kind of rejected input, under a heap counter.
+//
+// This executable replaces malloc/calloc/realloc/free (forwarding to glibc's
+// __libc_* functions) and every global operator new, so C++, Eigen (which
+// allocates with malloc) and C code are all counted; Eigen's own
+// set_is_malloc_allowed(false) is set as well (EIGEN_RUNTIME_NO_MALLOC).
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+
+#include <Eigen/Core>
+
+#include "contactd/config.hpp"
+#include "contactd/live.hpp"
+#include "contactd/pipeline.hpp"
+#include "contactd_testing/synthetic_scenario.hpp"
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void __libc_free(void*);
+void* __libc_memalign(std::size_t, std::size_t);
+}
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+inline void count() {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+extern "C" {
+void* malloc(std::size_t n) {
+  count();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t a, std::size_t b) {
+  count();
+  return __libc_calloc(a, b);
+}
+void* realloc(void* p, std::size_t n) {
+  count();
+  return __libc_realloc(p, n);
+}
+void free(void* p) { __libc_free(p); }
+}
+
+void* operator new(std::size_t n) {
+  count();
+  if (void* p = __libc_malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  count();
+  return __libc_malloc(n == 0 ? 1 : n);
+}
+void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  count();
+  if (void* p = __libc_memalign(static_cast<std::size_t>(a), n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { __libc_free(p); }
+void operator delete[](void* p) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+
+namespace {
+
+/// Counts what it is given; allocates nothing.
+class CountingSink : public contactd::Sink {
+ public:
+  explicit CountingSink(const contactd::Channels& ch) : ch_(ch) {}
+  void publish(const std::string& channel, const std::uint8_t* data, int size, std::int64_t) override {
+    ++messages;
+    bytes += size;
+    checksum += data[size - 1];
+    if (channel == ch_.particles) ++particles;
+    if (channel == ch_.status) ++statuses;
+  }
+  long messages = 0, bytes = 0, particles = 0, statuses = 0;
+  unsigned checksum = 0;
+
+ private:
+  const contactd::Channels& ch_;
+};
+
+struct Bad {
+  std::vector<std::uint8_t> bytes;
+};
+
+// The counter itself: C++, C and Eigen allocations are all seen.
+TEST(PipelineMalloc, CounterSeesEveryKindOfAllocation) {
+  g_allocations = 0;
+  g_counting = true;
+  int* p = new int(3);
+  void* c = std::malloc(64);
+  Eigen::MatrixXd* m = new Eigen::MatrixXd(20, 20);  // the object and Eigen's malloc of its data
+  std::string s(100, 'x');
+  g_counting = false;
+  const long seen = g_allocations.load();
+  delete m;
+  std::free(c);
+  delete p;
+  EXPECT_GE(seen, 5) << s.size();
+}
+
+/// Runs the scenario (with a 0.1 s gap in the contact phase, which restarts
+/// the residual and the filter) and rejected inputs through a pipeline;
+/// counts the heap allocations after the warm-up.
+void runMeasured(bool timed) {
+  const contactd::DaemonConfig cfg = contactd::loadConfig(std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml");
+  contactd_testing::SyntheticConfig sc;
+  sc.duration = 6.0;
+  sc.onset = 2.0;
+  const contactd_testing::SyntheticScenario scen(*cfg.model, *cfg.surfaces, sc);
+
+  // Rejected inputs, mixed into the measured loop.
+  const std::vector<std::uint8_t>& good = scen.encoded(0);
+  std::vector<Bad> bad;
+  bad.push_back({std::vector<std::uint8_t>(good.begin(), good.begin() + 30)});  // truncated
+  bad.push_back({good});
+  bad.back().bytes[0] ^= 0xff;  // fingerprint
+  bad.push_back({good});
+  bad.back().bytes[16] = 0xff;  // num_joints negative
+  bad.push_back({good});
+  bad.back().bytes[16] = 0x7f;  // num_joints huge
+  bad.push_back({good});
+  for (int i = 0; i < 8; ++i) bad.back().bytes[20 + i] = i == 0 ? 0x7f : (i == 1 ? 0xf8 : 0);  // q1 = NaN
+  bad.push_back({good});  // utime 0: behind the stream
+  for (int i = 8; i < 16; ++i) bad.back().bytes[i] = 0;
+
+  CountingSink sink(cfg.channels);
+  contactd::PipelineOptions options;
+  if (timed) options.clock = &contactd::monotonicNanoseconds;  // as in live mode
+  contactd::Pipeline pipeline(cfg, sink, options);
+  const int warm_up = 100;
+  for (int k = 0; k < warm_up; ++k) pipeline.onJointState(scen.encoded(k).data(), static_cast<int>(scen.encoded(k).size()));
+
+  long processed = 0, active = 0, in_contact = 0, contact_free = 0;
+  g_allocations = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  g_counting = true;
+  for (int k = warm_up; k < scen.size(); ++k) {
+    if (k == 4000) k += 100;  // a gap longer than input.max_gap
+    const auto& m = scen.encoded(k);
+    pipeline.onJointState(m.data(), static_cast<int>(m.size()));
+    ++processed;
+    const auto& out = pipeline.lastOutput();
+    active += out.cpf.active ? 1 : 0;
+    in_contact += out.in_contact ? 1 : 0;
+    contact_free += (!out.in_contact && !scen.truth(k).active) ? 1 : 0;
+    if (k % 97 == 0) {
+      const auto& b = bad[static_cast<std::size_t>(k / 97) % bad.size()].bytes;
+      pipeline.onJointState(b.data(), static_cast<int>(b.size()));
+    }
+  }
+  pipeline.publishStatus("stopping");
+  g_counting = false;
+  Eigen::internal::set_is_malloc_allowed(true);
+  const long allocations = g_allocations.load();
+
+  const auto& c = pipeline.counters();
+  std::printf("%s: measured %ld samples: %ld contact-free, %ld in contact, %ld with the filter active, %lld rejected, "
+              "%ld messages (%ld particle, %ld status), resets %lld, heap allocations: %ld\n",
+              timed ? "timed (live)" : "untimed (replay)", processed, contact_free, in_contact, active, static_cast<long long>(c.rejectedTotal()),
+              sink.messages, sink.particles, sink.statuses, static_cast<long long>(c.resets), allocations);
+  EXPECT_EQ(allocations, 0);
+  // The run must have exercised what it claims to.
+  EXPECT_GT(contact_free, 1500);
+  EXPECT_GT(active, 3000);
+  EXPECT_GT(sink.particles, 10);
+  EXPECT_GE(c.rejectedTotal(), static_cast<std::int64_t>(bad.size()));
+  EXPECT_EQ(c.resets, 1);
+  EXPECT_EQ(c.received, c.accepted + c.rejectedTotal());
+}
+
+TEST(PipelineMalloc, NoHeapAllocationAfterWarmUp) { runMeasured(false); }
+TEST(PipelineMalloc, NoHeapAllocationAfterWarmUpTimed) { runMeasured(true); }
+
+}  // namespace
