@@ -258,6 +258,8 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="a few random cases per section (minutes, not tens)")
     ap.add_argument("--sections", nargs="+", default=["paper", "random", "options", "robust"],
                     choices=["paper", "random", "options", "robust"])
+    ap.add_argument("--options", nargs="+", choices=list(OPTIONS), default=list(OPTIONS),
+                    help="options section: which options to run (default all)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "out" / "accuracy"))
     args = ap.parse_args(argv)
@@ -274,7 +276,7 @@ def main(argv=None):
         tasks += [(n, d, "default", str(out_dir)) for n, d in distal + prox]
     subset = paper[:2] + distal[:8] + prox[:6]
     if "options" in args.sections:
-        for opt in OPTIONS:
+        for opt in args.options:
             if opt != "default":
                 tasks += [(n, d, opt, str(out_dir)) for n, d in subset]
         if "paper" not in args.sections or "random" not in args.sections:
@@ -320,7 +322,7 @@ def main(argv=None):
                "| option | link 6 cpf cm | link 3 est/alt cm | link 3 p1/p2 | distal median cm | proximal est/alt median cm | proximal honest % |",
                "|---|---|---|---|---|---|---|"]
         report["options"] = {}
-        for opt in OPTIONS:
+        for opt in ["default"] + [o for o in args.options if o != "default"]:
             rs = {n: by.get((n, opt)) for n, _ in subset}
             if any(v is None for v in rs.values()):
                 continue

@@ -18,7 +18,10 @@ seconds=${1:-60}
 ip link set lo up
 ip link set lo multicast on
 ip route add 224.0.0.0/4 dev lo
-url="udpm://239.255.76.67:7667?ttl=0"
+# 4 MB socket buffers (the kernel default, ~200 KB, overflows when a loaded
+# machine starves a reader for a few tens of ms: every process in the group
+# receives every channel).
+url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 err=$(mktemp)
 "$build/daemon/contactd" --config "$root/config/lwr4plus.yaml" --lcm-url "$url" "$@" 2>"$err" &
 daemon=$!

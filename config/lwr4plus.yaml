@@ -10,7 +10,7 @@ robot:
   joint_offset: [0, 0, 0, 0, 0, 0, 0]   # rad
 
 lcm:
-  url: "udpm://239.255.76.67:7667?ttl=0"   # ttl=0 keeps traffic on this host
+  url: "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"   # ttl=0 keeps traffic on this host; 4 MB socket buffer for bursts
   queue_capacity: 1000                     # messages buffered per subscription (bursts)
 
 channels:

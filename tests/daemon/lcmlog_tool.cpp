@@ -9,6 +9,11 @@
 //   lcmlog_tool make-bad IN OUT
 //       OUT = IN's events with bad JOINT_STATE messages (one of each kind)
 //       inserted after the 100th joint state, for the live tests.
+//   lcmlog_tool record URL OUT SECONDS
+//       Record every channel on URL into OUT until SIGINT/SIGTERM or SECONDS
+//       pass.  Unlike Debian's lcm-logger 1.3.1 (whose subscription keeps the
+//       default queue of 30 messages and drops bursts when it is descheduled
+//       on a loaded machine), its subscription queues 1,000,000 messages.
 //   lcmlog_tool check-live CONFIG SENT RECEIVED
 //       RECEIVED (recorded from a live contactd fed SENT) against what the
 //       pipeline makes of SENT: the last status is "stopping" and its
@@ -17,7 +22,11 @@
 //
 // Exit 2 on bad usage or unreadable files.
 
+#include <signal.h>
+#include <time.h>
+
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -280,6 +289,63 @@ int makeBad(const std::string& in, const std::string& out) {
   return joint_states >= 100 ? 0 : 1;
 }
 
+volatile std::sig_atomic_t g_stop = 0;
+extern "C" void onSignal(int) { g_stop = 1; }
+
+struct Recorder {
+  lcm::LogFile* log;
+  long events = 0;
+  bool failed = false;
+};
+
+void onAnyMessage(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
+  auto* r = static_cast<Recorder*>(user);
+  lcm::LogEvent ev;
+  ev.eventnum = 0;
+  ev.timestamp = rbuf->recv_utime;
+  ev.channel = channel;
+  ev.datalen = static_cast<std::int32_t>(rbuf->data_size);
+  ev.data = rbuf->data;
+  if (r->log->writeEvent(&ev) != 0) r->failed = true;
+  ++r->events;
+}
+
+int record(const std::string& url, const std::string& out, double seconds) {
+  struct sigaction sa {};
+  sa.sa_handler = &onSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  lcm::LogFile log(out, "w");
+  if (!log.good()) {
+    std::fprintf(stderr, "lcmlog_tool: %s: cannot create\n", out.c_str());
+    return 2;
+  }
+  lcm_t* lcm = lcm_create(url.c_str());
+  if (!lcm) {
+    std::fprintf(stderr, "lcmlog_tool: cannot open %s\n", url.c_str());
+    return 2;
+  }
+  Recorder r{&log};
+  lcm_subscription_t* sub = lcm_subscribe(lcm, ".*", &onAnyMessage, &r);
+  lcm_subscription_set_queue_capacity(sub, 1000000);
+  std::printf("recording %s\n", url.c_str());
+  std::fflush(stdout);
+  timespec t0{}, t{};
+  clock_gettime(CLOCK_MONOTONIC, &t0);
+  while (!g_stop) {
+    lcm_handle_timeout(lcm, 50);
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    if (static_cast<double>(t.tv_sec - t0.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec - t0.tv_nsec) > seconds) break;
+  }
+  while (lcm_handle_timeout(lcm, 0) > 0) {
+  }
+  lcm_unsubscribe(lcm, sub);
+  lcm_destroy(lcm);
+  std::printf("recorded %ld events into %s\n", r.events, out.c_str());
+  return r.failed ? 1 : 0;
+}
+
 class NullSink : public contactd::Sink {
  public:
   void publish(const std::string&, const std::uint8_t*, int, std::int64_t) override {}
@@ -357,14 +423,14 @@ int checkLive(const std::string& config, const std::string& sent, const std::str
     for (auto r : last.rejected) s += r;
     return s;
   }(), "received == accepted + sum(rejected)");
-  // The counters above are contactd's own and exact.  The recording is
-  // lcm-logger's, whose subscription drops bursts of messages on a loaded
-  // machine: its JOINT_STATE count shows how many.  The outputs must arrive
-  // as reliably as that, within 5 % of the accepted samples.
+  // The counters above are contactd's own and exact.  The recorder can
+  // still lose messages on a loaded machine (its JOINT_STATE count shows
+  // how many); the outputs must arrive as reliably as that, within 5 % of
+  // the accepted samples.
   const long recorded_js = count[cfg.channels.joint_state];
   const double recorder_share =
       c.received > 0 ? static_cast<double>(recorded_js) / static_cast<double>(c.received) : 1.0;
-  std::printf("lcm-logger recorded %ld of %lld sent joint-state messages (%.1f %%)\n", recorded_js,
+  std::printf("the recorder got %ld of %lld sent joint-state messages (%.1f %%)\n", recorded_js,
               static_cast<long long>(c.received), 100.0 * recorder_share);
   for (const std::string* chan : {&cfg.channels.residual, &cfg.channels.pinv, &cfg.channels.cpf}) {
     const long got = count[*chan];
@@ -390,10 +456,12 @@ int main(int argc, char** argv) {
     return compare(a[1], a[2], tol);
   }
   if (a.size() == 3 && a[0] == "make-bad") return makeBad(a[1], a[2]);
+  if (a.size() == 4 && a[0] == "record") return record(a[1], a[2], std::atof(a[3].c_str()));
   if (a.size() == 4 && a[0] == "check-live") return checkLive(a[1], a[2], a[3]);
   std::fprintf(stderr,
                "usage: lcmlog_tool compare EXPECTED ACTUAL [--tol T]\n"
                "       lcmlog_tool make-bad IN OUT\n"
+               "       lcmlog_tool record URL OUT SECONDS\n"
                "       lcmlog_tool check-live CONFIG SENT RECEIVED\n");
   return 2;
 }
