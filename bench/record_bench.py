@@ -31,7 +31,7 @@ def main(argv=None):
         driver.write_text(_DRIVER)
         out = pathlib.Path(tmp) / "bench.lcmlog"
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "tools"), lcm_py]))
-        url = "udpm://239.255.76.67:7667?ttl=0"
+        url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
         cmd = "%s && exec %s %s %s '%s' %g" % (SETUP, sys.executable, driver, out, url, args.seconds)
         proc = subprocess.run(["unshare", "-n", "sh", "-c", cmd], env=env, capture_output=True, text=True,
                               timeout=args.seconds + 60)

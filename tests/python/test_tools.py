@@ -460,7 +460,9 @@ def test_record_udpm_in_network_namespace(tmp_path):
     out = tmp_path / "net.lcmlog"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(TOOLS), str(LCM_PY), os.environ.get("PYTHONPATH", "")]))
-    url = "udpm://239.255.76.67:7667?ttl=0"
+    # 4 MB socket buffers: the kernel's default (~200 KB) overflows when a
+    # loaded machine starves the recorder for a few tens of ms.
+    url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
     cmd = f"{setup} && exec {sys.executable} {driver} {out} '{url}' 10"
     proc = subprocess.run(["unshare", "-n", "sh", "-c", cmd], env=env,
                           capture_output=True, text=True, timeout=40)

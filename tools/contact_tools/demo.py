@@ -70,7 +70,8 @@ def parse_args(argv=None):
     ap.add_argument("--contactd", help="contactd executable (default: build/daemon/contactd)")
     ap.add_argument("--live", action="store_true",
                     help="run the daemon live over LCM udpm instead of replaying the simulated logs")
-    ap.add_argument("--lcm-url", default="udpm://239.255.76.67:7667?ttl=0", help="LCM URL for --live")
+    ap.add_argument("--lcm-url", default="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304",
+                    help="LCM URL for --live")
     ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     return ap.parse_args(argv)

@@ -32,7 +32,7 @@ DEFAULT_CHANNELS = (
     logdata.JOINT_CHANNEL, logdata.TRUTH_CHANNEL, logdata.RESIDUAL_CHANNEL,
     logdata.PINV_CHANNEL, logdata.CPF_CHANNEL, logdata.PARTICLES_CHANNEL,
     logdata.STATUS_CHANNEL)
-DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 #: LCM subscription queue, messages (LCM's default of 30 is 30 ms at 1 kHz).
 QUEUE_CAPACITY = 100000
 # LCM log event header: sync, event number, timestamp, two lengths.
