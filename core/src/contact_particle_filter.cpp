@@ -83,11 +83,7 @@ ContactParticleFilter::ContactParticleFilter(const RobotModel& model, const Link
   new_p_.assign(M, Vec3::Zero());
   new_n_.assign(M, Vec3::UnitZ());
   const int W = cfg_.window > 0.0 ? std::max(1, cfg_.window_samples) : 0;
-  window_.resize(W);
-  for (Snapshot& s : window_) {
-    s.r.setZero(n_);
-    s.inv_sigma.setZero(n_);
-  }
+  window_.assign(W, 0);
   live_.r.setZero(n_);
   live_.inv_sigma.setZero(n_);
   snapshot_period_us_ = W > 0 ? static_cast<std::int64_t>(1e6 * cfg_.window / W) : 0;
@@ -226,9 +222,9 @@ void ContactParticleFilter::pushSnapshot(const DynamicsWorkspace& ws, const CpfI
   if (!window_.empty()) {
     const int W = static_cast<int>(window_.size());
     const int newest = (win_head_ + W - 1) % W;
-    const bool due = win_count_ == 0 || in.utime - window_[newest].utime >= snapshot_period_us_;
+    const bool due = win_count_ == 0 || in.utime - window_[newest] >= snapshot_period_us_;
     if (force || (due && steady)) {
-      window_[win_head_] = live_;
+      window_[win_head_] = live_.utime;
       snapshotStats(live_, &snap_stats_[static_cast<std::size_t>(win_head_) * n_]);
       win_head_ = (win_head_ + 1) % W;
       win_count_ = std::min(win_count_ + 1, W);
@@ -374,8 +370,7 @@ void ContactParticleFilter::moveAndWeigh(int i) {
   logl_[i] = -0.5 * evaluate(body_[i], p_[i], n_L_[i], &f_[i]);
 }
 
-void ContactParticleFilter::finishIteration(const DynamicsWorkspace& ws, const CpfInput& in) {
-  (void)ws;
+void ContactParticleFilter::finishIteration(const CpfInput& in) {
   const int M = num_;
   double maxl = -INFINITY;
   for (int i = 0; i < M; ++i) maxl = std::max(maxl, logl_[i]);
@@ -553,10 +548,7 @@ void ContactParticleFilter::finishIteration(const DynamicsWorkspace& ws, const C
     ++num_next;
   }
   num_tracks_ = num_next;
-  for (int t = 0; t < num_tracks_; ++t) {
-    tracks_[t].probability /= std::max(ptot, 1e-300);
-    track_spread_[t] = tracks_[t].spread;
-  }
+  for (int t = 0; t < num_tracks_; ++t) tracks_[t].probability /= std::max(ptot, 1e-300);
 
   // Top mode with hysteresis.
   int top = -1, best = -1;
@@ -727,7 +719,7 @@ void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& 
     if (surfaces_.closestTouchablePoint(tr.body, tr.p_L, &sp)) n_L = sp.normal;
     evaluate(tr.body, tr.p_L, n_L, &m.f_B);
     m.probability = tr.probability;
-    m.spread = track_spread_[idx[k]];
+    m.spread = tr.spread;
     Mat3N J;
     pointJacobian(model_, ws, tr.body, m.p_B, J);
     m.fit_error = (*in.r - J.transpose() * m.f_B).norm();
@@ -757,7 +749,7 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
   for (int i = cursor_; i < end; ++i) moveAndWeigh(i);
   cursor_ = end;
   if (cursor_ >= num_) {
-    finishIteration(ws, in);
+    finishIteration(in);
     cursor_ = 0;
   }
   report(ws, in, out);

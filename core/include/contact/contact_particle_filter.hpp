@@ -150,7 +150,7 @@ class ContactParticleFilter {
   /// the cost at p_L in the tangent plane (Laplace approximation).
   double laplaceSpread(int body, const Vec3& p_L, const Vec3& n_L) const;
   void moveAndWeigh(int i);
-  void finishIteration(const DynamicsWorkspace& ws, const CpfInput& in);
+  void finishIteration(const CpfInput& in);
   void report(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out);
   int drawCandidate(unsigned candidates);
   void placeAround(int i, int body, const Vec3& centre, double stdev);
@@ -182,8 +182,9 @@ class ContactParticleFilter {
   std::vector<Vec3> new_p_;
   std::vector<Vec3> new_n_;
 
-  // Evidence window: ring of snapshots plus the live sample.
-  std::vector<Snapshot> window_;
+  // Evidence window: a ring of snapshot times (their evidence lives in
+  // snap_stats_) plus the live sample.
+  std::vector<std::int64_t> window_;
   int win_count_ = 0;
   int win_head_ = 0;
   Snapshot live_;
@@ -208,7 +209,6 @@ class ContactParticleFilter {
   int start_body_ = -1;                ///< the pseudoinversion point the filter started from
   Vec3 start_p_L_ = Vec3::Zero();
   int num_tracks_ = 0;
-  double track_spread_[kMaxModes] = {0.0, 0.0, 0.0, 0.0};
   int track_cluster_[kMaxModes] = {-1, -1, -1, -1};
   int top_id_ = -1;
   int next_id_ = 0;
