@@ -38,6 +38,20 @@ struct SyntheticRun {
   std::vector<double> scale;       ///< force profile 0..1
 };
 
+/// A 20 N-class push on link 6 near the paper's point, with the default
+/// sensor noise, starting at `onset` s and running `duration` s.
+inline SyntheticSpec noisyWristPush(double onset, double duration) {
+  SyntheticSpec spec;
+  spec.body = 5;
+  spec.p_L = Vec3(-0.05, -0.05, -0.02);
+  spec.f_B = Vec3(8.0, 12.0, -13.0);
+  spec.onset = onset;
+  spec.duration = duration;
+  spec.torque_noise = 0.1;
+  spec.velocity_noise = 1e-3;
+  return spec;
+}
+
 inline SyntheticRun makeSynthetic(const RobotModel& model, const SyntheticSpec& spec) {
   const int n = model.n();
   DynamicsWorkspace ws(model);

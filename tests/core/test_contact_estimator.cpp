@@ -39,14 +39,7 @@ TEST_F(EstimatorTest, AGapRestartsTheResidual) {
 }
 
 TEST_F(EstimatorTest, BaselineTrackingAbsorbsASensorOffsetButNotAContact) {
-  testing::SyntheticSpec spec;
-  spec.body = 5;
-  spec.p_L = Vec3(-0.05, -0.05, -0.02);
-  spec.f_B = Vec3(8.0, 12.0, -13.0);
-  spec.onset = 4.0;
-  spec.duration = 5.0;
-  spec.torque_noise = 0.1;
-  spec.velocity_noise = 1e-3;
+  const testing::SyntheticSpec spec = testing::noisyWristPush(4.0, 5.0);
   auto data = testing::makeSynthetic(model_, spec);
   for (auto& s : data.samples) s.tau[1] += 0.3;  // joint 2's sensor reads 0.3 N m high
   for (double tau_b : {0.0, 2.0}) {

@@ -19,14 +19,7 @@ TEST(NoAllocation, EstimatorStepWithAndWithoutContact) {
   cfg.observer.gain = VecN::Constant(7, 100.0);
   cfg.detector.base_threshold = VecN::Constant(7, 0.3);
   ContactEstimator est(model, surfaces, cfg);
-  testing::SyntheticSpec spec;
-  spec.body = 5;
-  spec.p_L = Vec3(-0.05, -0.05, -0.02);
-  spec.f_B = Vec3(8.0, 12.0, -13.0);
-  spec.onset = 1.5;
-  spec.duration = 5.0;
-  spec.torque_noise = 0.1;
-  spec.velocity_noise = 1e-3;
+  const testing::SyntheticSpec spec = testing::noisyWristPush(1.5, 5.0);
   const auto data = testing::makeSynthetic(model, spec);  // allocates: before counting
   EstimatorOutput out;
   // Warm-up: the first samples, and one whole contact to size everything.
