@@ -21,7 +21,7 @@ APT_PACKAGES=(
   liburdfdom-dev libbullet-dev libyaml-cpp-dev
   libgtest-dev libbenchmark-dev
   python3 python3-venv python3-dev
-  iproute2 util-linux
+  iproute2 util-linux ccache nftables libssl-dev
 )
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
@@ -58,10 +58,14 @@ fi
 # --- C++ build (also generates the LCM bindings) ------------------------------
 if [ ! -f "$BUILD_DIR/CMakeCache.txt" ]; then
   log "configuring $BUILD_DIR ($BUILD_TYPE)"
+  launcher=()
+  # ccache (when installed) keeps object files across build folders and clones.
+  command -v ccache >/dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
   cmake -S "$ROOT" -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE="$BUILD_TYPE" \
-    -DCONTACT_PYTHON="$VENV/bin/python" >/dev/null
+    -DCONTACT_PYTHON="$VENV/bin/python" "${launcher[@]}" ${CMAKE_EXTRA_ARGS:-} >/dev/null
 fi
 log "building"
+export CCACHE_BASEDIR="$ROOT"
 cmake --build "$BUILD_DIR" -j "$JOBS"
 
 # The generated Python LCM types live in the build tree; make them importable.

@@ -140,7 +140,7 @@ const char* Pipeline::state() const {
   return "running";
 }
 
-void Pipeline::onJointState(const void* data, int size) {
+void Pipeline::onJointState(const void* data, int size, std::int64_t /*recv_utime*/) {
   const std::int64_t t0 = options_.clock ? options_.clock() : 0;
   ++counters_.received;
   RejectReason reason = RejectReason::kCount;

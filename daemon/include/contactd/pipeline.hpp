@@ -7,6 +7,7 @@
 /// no system call of its own (the Sink decides what publishing costs).
 
 #include <array>
+#include <climits>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -92,7 +93,12 @@ class Pipeline {
   /// CONTACT_PINV and CONTACT_CPF, CONTACT_PARTICLES every
   /// channels.particles_decimation samples while the filter is active, and
   /// CONTACT_STATUS at channels.status_rate Hz of sample time.
-  void onJointState(const void* data, int size);
+  void onJointState(const void* data, int size) { onJointState(data, size, kUnknownReceiveTime); }
+  /// The same with the time the message was received (live: the monotonic
+  /// clock; replay: the log event's timestamp), us: it times a silent source.
+  void onJointState(const void* data, int size, std::int64_t recv_utime);
+  /// recv_utime when the caller has no receive clock: the sample's own utime stands in.
+  static constexpr std::int64_t kUnknownReceiveTime = INT64_MIN;
 
   /// Publish a status now with the given state ("waiting", "running",
   /// "gap", "stopping"), e.g. the last one on shutdown or while no samples arrive.
