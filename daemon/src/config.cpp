@@ -2,9 +2,15 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <sys/stat.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <functional>
+#include <iterator>
 #include <set>
 #include <sstream>
 
@@ -20,6 +26,15 @@ class Section {
   Section(const std::string& file, const std::string& prefix, const YAML::Node& node)
       : file_(file), prefix_(prefix), node_(node) {
     if (node_ && !node_.IsNull() && !node_.IsMap()) fail("", "must be a mapping");
+    // YAML says keys are unique; yaml-cpp keeps both and reads the first.
+    if (node_ && node_.IsMap()) {
+      std::set<std::string> seen;
+      for (const auto& kv : node_) {
+        const std::string k = kv.first.Scalar();
+        if (!seen.insert(k).second)
+          fail(k, "duplicate key (line " + std::to_string(kv.first.Mark().line + 1) + ")");
+      }
+    }
   }
 
   [[noreturn]] void fail(const std::string& key, const std::string& what) const {
@@ -74,16 +89,26 @@ class Section {
   }
   /// A per-joint vector: a list of n numbers, or one number for every joint.
   void vector(const std::string& key, contact::VecN* out, int n, double lo, double hi) {
+    numbers(key, out, n, lo, hi, true, "one per joint");
+  }
+  /// A list of exactly n numbers (no scalar shorthand); `what` says what they are.
+  void list(const std::string& key, contact::VecN* out, int n, double lo, double hi, const char* what) {
+    numbers(key, out, n, lo, hi, false, what);
+  }
+  void numbers(const std::string& key, contact::VecN* out, int n, double lo, double hi, bool scalar_ok,
+               const char* what) {
     if (!has(key)) return;
     const YAML::Node v = node_[key];
     contact::VecN x(n);
     try {
-      if (v.IsScalar()) {
+      if (v.IsScalar() && scalar_ok) {
         x.setConstant(v.as<double>());
+      } else if (v.IsScalar()) {
+        fail(key, "must be a list of " + std::to_string(n) + " numbers (" + what + ")");
       } else if (v.IsSequence()) {
         if (static_cast<int>(v.size()) != n) {
           std::ostringstream os;
-          os << "needs " << n << " values (one per joint), got " << v.size();
+          os << "needs " << n << " values (" << what << "), got " << v.size();
           fail(key, os.str());
         }
         for (int i = 0; i < n; ++i) x[i] = v[i].as<double>();
@@ -127,14 +152,65 @@ class Section {
 
 }  // namespace
 
+std::string lcmUrlProblem(const std::string& url) {
+  const auto sep = url.find("://");
+  if (url.empty()) return "must not be empty";
+  if (sep == std::string::npos) return "'" + url + "' is not an LCM URL (PROVIDER://[ADDRESS][?OPTIONS])";
+  const std::string scheme = url.substr(0, sep);
+  static const std::set<std::string> kProviders = {"udpm", "memq", "file", "tcpq"};
+  if (!kProviders.count(scheme))
+    return "unknown LCM provider '" + scheme + "' in '" + url + "' (LCM 1.3.1 has udpm, memq, file, tcpq)";
+  return "";
+}
+
+std::string channelNameProblem(const std::string& name) {
+  if (name.empty()) return "must not be empty";
+  // LCM's limit; longer names are refused by lcm_publish.
+  if (name.size() > 63) return "at most 63 characters, got " + std::to_string(name.size());
+  for (const char c : name) {
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
+                    c == '-' || c == '/' || c == '.';
+    // LCM subscribes by regular expression: a name with regex syntax
+    // (".*", "A|B") would match other channels, the daemon's own outputs too.
+    if (!ok)
+      return "'" + name + "' has '" + std::string(1, c) +
+             "': channel names are letters, digits and _ - / . (not a regular expression)";
+  }
+  return "";
+}
+
+std::string readKeyFile(const std::string& path, std::vector<std::uint8_t>* key) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return std::string("cannot open: ") + std::strerror(errno);
+  if (!S_ISREG(st.st_mode)) return "not a regular file";
+  if ((st.st_mode & 077) != 0) {
+    std::ostringstream os;
+    os << "readable by others (mode " << std::oct << (st.st_mode & 0777) << "): chmod 600 it";
+    return os.str();
+  }
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return std::string("cannot read: ") + std::strerror(errno);
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\r' || text.back() == ' ' || text.back() == '\t'))
+    text.pop_back();
+  if (text.size() < 16) return "a key needs at least 16 bytes (e.g. openssl rand -hex 32 > FILE), got " + std::to_string(text.size());
+  key->assign(text.begin(), text.end());
+  return "";
+}
+
 DaemonConfig loadConfig(const std::string& path) {
   DaemonConfig cfg;
   cfg.path = path;
   YAML::Node root;
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw ConfigError(path + ": file not found");
+  if (!fs::exists(path, ec)) throw ConfigError(path + ": file not found");
+  if (!fs::is_regular_file(path, ec)) throw ConfigError(path + ": not a regular file");
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
+  const std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  if (file.bad()) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw ConfigError(path + ": not valid YAML: " + e.what());
   }
@@ -171,7 +247,7 @@ DaemonConfig loadConfig(const std::string& path) {
   const int n = model->n();
   contact::VecN gravity(3);
   gravity << 0.0, 0.0, -9.81;
-  if (robot.has("gravity")) robot.vector("gravity", &gravity, 3, -100.0, 100.0);
+  robot.list("gravity", &gravity, 3, -100.0, 100.0, "x, y, z in m/s^2, base frame");
   model->gravity_B = gravity.head<3>();
   cfg.mapping.sign = contact::VecN::Ones(n);
   cfg.mapping.offset = contact::VecN::Zero(n);
@@ -190,15 +266,30 @@ DaemonConfig loadConfig(const std::string& path) {
   // --- lcm, channels, input, realtime ---
   Section lcm = top.sub("lcm");
   lcm.text("url", &cfg.lcm_url);
+  const std::string url_problem = lcmUrlProblem(cfg.lcm_url);
+  if (!url_problem.empty()) lcm.fail("url", url_problem);
   lcm.integer("queue_capacity", &cfg.input.queue_capacity, 1, 1000000);
   lcm.finish();
   Section ch = top.sub("channels");
-  ch.text("joint_state", &cfg.channels.joint_state);
-  ch.text("residual", &cfg.channels.residual);
-  ch.text("pinv", &cfg.channels.pinv);
-  ch.text("cpf", &cfg.channels.cpf);
-  ch.text("particles", &cfg.channels.particles);
-  ch.text("status", &cfg.channels.status);
+  struct NamedChannel {
+    const char* key;
+    std::string* name;
+  };
+  const NamedChannel channels[] = {{"joint_state", &cfg.channels.joint_state}, {"residual", &cfg.channels.residual},
+                                   {"pinv", &cfg.channels.pinv},               {"cpf", &cfg.channels.cpf},
+                                   {"particles", &cfg.channels.particles},     {"status", &cfg.channels.status}};
+  for (const NamedChannel& c : channels) {
+    ch.text(c.key, c.name);
+    const std::string problem = channelNameProblem(*c.name);
+    if (!problem.empty()) ch.fail(c.key, problem);
+  }
+  // The outputs on channels of their own: none on the input (the daemon
+  // would hear itself), no two on one channel (a reader could not tell them apart).
+  for (std::size_t i = 0; i < std::size(channels); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (*channels[i].name == *channels[j].name)
+        ch.fail(channels[i].key, "'" + *channels[i].name + "' is also channels." + channels[j].key +
+                                     ": every channel needs a name of its own");
   ch.integer("particles_decimation", &cfg.channels.particles_decimation, 0, 1000000);
   ch.number("status_rate", &cfg.channels.status_rate, 0.01, 1000.0);
   ch.finish();
@@ -207,6 +298,17 @@ DaemonConfig loadConfig(const std::string& path) {
   in.number("max_velocity", &cfg.input.max_velocity, 0.0, 1e3);
   in.number("max_torque", &cfg.input.max_torque, 0.0, 1e6);
   in.number("max_gap", &cfg.estimator.max_gap, 1e-4, 10.0);
+  in.flag("require_source", &cfg.input.require_source);
+  in.number("max_lead", &cfg.input.max_lead, 1e-4, 10.0);
+  in.integer("timeline_confirm", &cfg.input.timeline_confirm, 1, 100000);
+  in.text("auth_key_file", &cfg.input.auth_key_file);
+  if (!cfg.input.auth_key_file.empty()) {
+    const fs::path key_path = fs::path(cfg.input.auth_key_file).is_relative() ? dir / cfg.input.auth_key_file
+                                                                            : fs::path(cfg.input.auth_key_file);
+    cfg.input.auth_key_file = key_path.lexically_normal().string();
+    const std::string problem = readKeyFile(cfg.input.auth_key_file, &cfg.input.auth_key);
+    if (!problem.empty()) in.fail("auth_key_file", cfg.input.auth_key_file + ": " + problem);
+  }
   in.finish();
   Section rt = top.sub("realtime");
   rt.text("mode", &cfg.realtime.mode, {"off", "try", "enforce"});

@@ -13,7 +13,10 @@ namespace contactd {
 namespace {
 
 void onRawMessage(const lcm_recv_buf_t* rbuf, const char* /*channel*/, void* user) {
-  static_cast<Pipeline*>(user)->onJointState(rbuf->data, static_cast<int>(rbuf->data_size));
+  // The receive time, for the source lock: LCM's recv_utime is wall time
+  // (it jumps with the clock), so take the monotonic clock here (vDSO).
+  static_cast<Pipeline*>(user)->onJointState(rbuf->data, static_cast<int>(rbuf->data_size),
+                                             monotonicNanoseconds() / 1000);
 }
 
 }  // namespace
@@ -26,7 +29,14 @@ lcm_subscription_t* subscribeJointState(lcm_t* lcm, const std::string& channel, 
                                         int queue_capacity) {
   // The C API directly: the C++ wrapper's raw handler builds a std::string of
   // the channel name for every message.
-  lcm_subscription_t* sub = lcm_subscribe(lcm, channel.c_str(), &onRawMessage, &pipeline);
+  // LCM subscribes by regular expression; a configured name is a plain
+  // name (letters, digits, _ - / .), so escape its dots to match it alone.
+  std::string pattern;
+  for (const char c : channel) {
+    if (c == '.') pattern += '\\';
+    pattern += c;
+  }
+  lcm_subscription_t* sub = lcm_subscribe(lcm, pattern.c_str(), &onRawMessage, &pipeline);
   if (sub != nullptr) lcm_subscription_set_queue_capacity(sub, queue_capacity);
   return sub;
 }
@@ -68,13 +78,17 @@ LiveResult runLive(const DaemonConfig& cfg, const LiveOptions& options, volatile
                  cfg.channels.residual.c_str(), cfg.channels.pinv.c_str(), cfg.channels.cpf.c_str(),
                  cfg.channels.particles.c_str(), cfg.channels.status.c_str());
 
-  // While no sample is accepted the pipeline publishes no status of its own:
-  // publish one at the status rate of wall time then, so that subscribers see
-  // the daemon is alive.
+  // The pipeline publishes its status on the sample clock.  While no sample
+  // is accepted it cannot: then a "waiting" status goes out once per status
+  // period of wall time, so that subscribers see the daemon is alive.  Only
+  // then: a sample stream that is merely late by some milliseconds keeps
+  // its own schedule.
   const std::int64_t period_ns = static_cast<std::int64_t>(1e9 / cfg.channels.status_rate);
   const int timeout_ms = static_cast<int>(std::clamp<std::int64_t>(period_ns / 1000000, 1, 100));
   std::int64_t seen_statuses = -1;
+  std::int64_t seen_accepted = -1;
   std::int64_t last_status_ns = monotonicNanoseconds() - period_ns;
+  std::int64_t last_accepted_ns = last_status_ns;
   std::string error;
   while (!*stop) {
     const int r = lcm_handle_timeout(lcm.get(), timeout_ms);
@@ -83,10 +97,14 @@ LiveResult runLive(const DaemonConfig& cfg, const LiveOptions& options, volatile
       break;
     }
     const std::int64_t now = monotonicNanoseconds();
+    if (pipeline.counters().accepted != seen_accepted) {
+      seen_accepted = pipeline.counters().accepted;
+      last_accepted_ns = now;
+    }
     if (pipeline.statuses() != seen_statuses) {
       seen_statuses = pipeline.statuses();
       last_status_ns = now;
-    } else if (now - last_status_ns >= period_ns) {
+    } else if (now - last_status_ns >= period_ns && now - last_accepted_ns >= period_ns) {
       pipeline.publishStatus("waiting");
       seen_statuses = pipeline.statuses();
       last_status_ns = now;

@@ -8,29 +8,6 @@
 namespace contactd {
 namespace {
 
-// joint_state_t on the wire: 8-byte fingerprint, int64 utime, int32
-// num_joints, then three double arrays of num_joints (all big-endian).
-constexpr int kHeaderBytes = 8 + 8 + 4;
-
-// Times at or beyond 2^62 us (146,000 years) are nonsense; rejecting them
-// keeps every time sum and difference downstream far from int64 overflow.
-constexpr std::int64_t kMaxUtime = std::int64_t{1} << 62;
-
-std::int64_t readBigEndian64(const std::uint8_t* b) {
-  std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v = (v << 8) | b[i];
-  return static_cast<std::int64_t>(v);
-}
-
-std::int32_t readBigEndian32(const std::uint8_t* b) {
-  const std::uint32_t v = (std::uint32_t{b[0]} << 24) | (std::uint32_t{b[1]} << 16) | (std::uint32_t{b[2]} << 8) |
-                          std::uint32_t{b[3]};
-  return static_cast<std::int32_t>(v);
-}
-
-constexpr const char* kReasonNames[kNumRejectReasons] = {
-    "fingerprint", "size", "num_joints", "decode", "non_finite", "joint_limit", "velocity", "torque", "time"};
-
 // Longest status state string ("waiting", "running", "gap", "stopping", or
 // whatever a caller passes, cut to this length), so its buffer fits every state.
 constexpr std::size_t kMaxStateLength = 15;
@@ -42,9 +19,24 @@ std::vector<std::uint8_t> bufferFor(const Msg& msg) {
 
 }  // namespace
 
-const char* rejectReasonName(RejectReason reason) {
-  const int i = static_cast<int>(reason);
-  return (i >= 0 && i < kNumRejectReasons) ? kReasonNames[i] : "unknown";
+InputSpec makeInputSpec(const DaemonConfig& cfg) {
+  const contact::RobotModel& m = *cfg.model;
+  InputSpec spec;
+  spec.num_joints = m.n();
+  spec.sign = cfg.mapping.sign;
+  spec.offset = cfg.mapping.offset;
+  spec.lower.resize(m.n());
+  spec.upper.resize(m.n());
+  for (int i = 0; i < m.n(); ++i) {
+    spec.lower[i] = m.bodies[static_cast<std::size_t>(i)].lower;
+    spec.upper[i] = m.bodies[static_cast<std::size_t>(i)].upper;
+  }
+  spec.limit_margin = cfg.input.limit_margin;
+  spec.max_velocity = cfg.input.max_velocity;
+  spec.max_torque = cfg.input.max_torque;
+  spec.require_source = cfg.input.require_source;
+  if (!cfg.input.auth_key.empty()) spec.auth = MessageAuthenticator(cfg.input.auth_key, cfg.channels.joint_state);
+  return spec;
 }
 
 Pipeline::Pipeline(const DaemonConfig& cfg, Sink& sink, const PipelineOptions& options)
@@ -52,12 +44,13 @@ Pipeline::Pipeline(const DaemonConfig& cfg, Sink& sink, const PipelineOptions& o
       sink_(sink),
       options_(options),
       n_(cfg.model->n()),
-      estimator_(*cfg.model, *cfg.surfaces, cfg.estimator) {
+      estimator_(*cfg.model, *cfg.surfaces, cfg.estimator),
+      spec_(makeInputSpec(cfg)),
+      gate_(std::llround(cfg.estimator.max_gap * 1e6), std::llround(cfg.input.max_lead * 1e6), cfg.input.timeline_confirm),
+      authenticated_(spec_.auth.enabled()) {
   namespace ce = contact_estimation;
   const int n = n_;
-  sample_.q.setZero(n);
-  sample_.qd.setZero(n);
-  sample_.tau.setZero(n);
+  parsed_.resize(n);
   out_.residual.setZero(n);
   out_.threshold.setZero(n);
   out_.sigma.setZero(n);
@@ -67,12 +60,6 @@ Pipeline::Pipeline(const DaemonConfig& cfg, Sink& sink, const PipelineOptions& o
   std::string longest_name;
   for (const auto& b : cfg.model->bodies)
     if (b.link_name.size() > longest_name.size()) longest_name = b.link_name;
-
-  in_msg_.utime = 0;
-  in_msg_.num_joints = n;
-  in_msg_.position.assign(n, 0.0);
-  in_msg_.velocity.assign(n, 0.0);
-  in_msg_.torque.assign(n, 0.0);
 
   residual_msg_.utime = 0;
   residual_msg_.num_joints = n;
@@ -117,9 +104,12 @@ Pipeline::Pipeline(const DaemonConfig& cfg, Sink& sink, const PipelineOptions& o
 
   status_msg_.utime = 0;
   status_msg_.received = status_msg_.accepted = status_msg_.resets = 0;
+  status_msg_.timelines = status_msg_.source_id = status_msg_.source_changes = status_msg_.sequence_gaps = 0;
+  status_msg_.authenticated = 0;
   status_msg_.num_reasons = kNumRejectReasons;
   status_msg_.reject_reason.clear();
-  for (int i = 0; i < kNumRejectReasons; ++i) status_msg_.reject_reason.emplace_back(kReasonNames[i]);
+  for (int i = 0; i < kNumRejectReasons; ++i)
+    status_msg_.reject_reason.emplace_back(rejectReasonName(static_cast<RejectReason>(i)));
   status_msg_.rejected.assign(kNumRejectReasons, 0);
   status_msg_.in_contact = 0;
   status_msg_.link_index = 0;
@@ -140,15 +130,23 @@ const char* Pipeline::state() const {
   return "running";
 }
 
-void Pipeline::onJointState(const void* data, int size, std::int64_t /*recv_utime*/) {
+void Pipeline::onJointState(const void* data, int size, std::int64_t recv_utime) {
   const std::int64_t t0 = options_.clock ? options_.clock() : 0;
   ++counters_.received;
-  RejectReason reason = RejectReason::kCount;
-  if (!decodeAndCheck(data, size, &reason)) {
-    ++counters_.rejected[static_cast<int>(reason)];
+  RejectReason reason = parseJointState(data, size, spec_, &parsed_);
+  bool restart = false;
+  if (reason == RejectReason::kNone) reason = gate_.admit(parsed_, recv_utime, &restart);
+  if (reason != RejectReason::kNone) {
+    ++counters_.rejected[static_cast<std::size_t>(reason)];
     return;
   }
   ++counters_.accepted;
+  authenticated_ = authenticated_ && parsed_.authenticated;
+  last_utime_ = parsed_.sample.utime;
+  force_restart_ = restart;
+  counters_.timelines = gate_.timelines();
+  counters_.source_changes = gate_.sourceChanges();
+  counters_.sequence_gaps = gate_.sequenceGaps();
   process();
   if (options_.clock) {
     const double us = 1e-3 * static_cast<double>(options_.clock() - t0);
@@ -161,109 +159,12 @@ void Pipeline::onJointState(const void* data, int size, std::int64_t /*recv_utim
   emit(cfg_.channels.pinv, pinv_buf_, pinv_len_);
   emit(cfg_.channels.cpf, cpf_buf_, cpf_len_);
   if (particles_len_ > 0) emit(cfg_.channels.particles, particles_buf_, particles_len_);
-  if (sample_.utime >= next_status_utime_) {
+  // The schedule follows the sample clock; a restart (gap, new timeline or
+  // source) starts it again, so that the first status after it says "gap".
+  if (gap_since_status_ || last_utime_ >= next_status_utime_) {
     publishStatus(state());
-    next_status_utime_ = sample_.utime + status_period_us_;
+    next_status_utime_ = last_utime_ + status_period_us_;
   }
-}
-
-bool Pipeline::decodeAndCheck(const void* data, int size, RejectReason* reason) {
-  const auto* b = static_cast<const std::uint8_t*>(data);
-  if (b == nullptr || size < 8) {
-    *reason = RejectReason::kSize;
-    return false;
-  }
-  if (readBigEndian64(b) != contact_estimation::joint_state_t::getHash()) {
-    *reason = RejectReason::kFingerprint;
-    return false;
-  }
-  if (size < kHeaderBytes) {
-    *reason = RejectReason::kSize;
-    return false;
-  }
-  // The generated decode resizes its vectors to whatever num_joints says
-  // (and throws on a negative one): check it, and the size, first.
-  if (readBigEndian32(b + 16) != n_) {
-    *reason = RejectReason::kNumJoints;
-    return false;
-  }
-  if (size != kHeaderBytes + 3 * 8 * n_) {
-    *reason = RejectReason::kSize;
-    return false;
-  }
-  int decoded = -1;
-  try {
-    decoded = in_msg_.decode(data, 0, size);
-  } catch (...) {
-    decoded = -1;
-  }
-  if (decoded != size || in_msg_.num_joints != n_) {
-    *reason = RejectReason::kDecode;
-    return false;
-  }
-
-  const JointMapping& map = cfg_.mapping;
-  const InputConfig& in = cfg_.input;
-  for (int i = 0; i < n_; ++i) {
-    if (!std::isfinite(in_msg_.position[i]) || !std::isfinite(in_msg_.velocity[i]) ||
-        !std::isfinite(in_msg_.torque[i])) {
-      *reason = RejectReason::kNonFinite;
-      return false;
-    }
-  }
-  for (int i = 0; i < n_; ++i) {
-    const double q = map.sign[i] * in_msg_.position[i] + map.offset[i];
-    const auto& body = cfg_.model->bodies[static_cast<std::size_t>(i)];
-    if (q < body.lower - in.limit_margin || q > body.upper + in.limit_margin) {
-      *reason = RejectReason::kJointLimit;
-      return false;
-    }
-    sample_.q[i] = q;
-  }
-  for (int i = 0; i < n_; ++i) {
-    if (std::abs(in_msg_.velocity[i]) > in.max_velocity) {
-      *reason = RejectReason::kVelocity;
-      return false;
-    }
-    sample_.qd[i] = map.sign[i] * in_msg_.velocity[i];
-  }
-  for (int i = 0; i < n_; ++i) {
-    if (std::abs(in_msg_.torque[i]) > in.max_torque) {
-      *reason = RejectReason::kTorque;
-      return false;
-    }
-    sample_.tau[i] = map.sign[i] * in_msg_.torque[i];
-  }
-
-  // Time last, so that the resync rule only counts otherwise valid samples.
-  // Negative or absurdly large times are rejected: with every time in
-  // [0, 2^62) the estimator's sums and differences cannot overflow.
-  const std::int64_t utime = in_msg_.utime;
-  if (utime < 0 || utime >= kMaxUtime) {
-    *reason = RejectReason::kTime;
-    return false;
-  }
-  if (have_last_ && utime <= last_utime_) {
-    // Late, repeated or out-of-order: rejected.  A run of increasing samples
-    // that all lie behind the last accepted one is a new timeline (the
-    // source restarted its clock): after resync_samples of them, restart.
-    if (resync_count_ > 0 && utime > resync_last_) {
-      ++resync_count_;
-    } else {
-      resync_count_ = 1;
-    }
-    resync_last_ = utime;
-    if (options_.resync_samples <= 0 || resync_count_ < options_.resync_samples) {
-      *reason = RejectReason::kTime;
-      return false;
-    }
-    force_restart_ = true;
-  }
-  resync_count_ = 0;
-  have_last_ = true;
-  last_utime_ = utime;
-  sample_.utime = utime;
-  return true;
 }
 
 void Pipeline::process() {
@@ -273,7 +174,7 @@ void Pipeline::process() {
     gap_since_status_ = true;
     force_restart_ = false;
   }
-  estimator_.step(sample_, out_);
+  estimator_.step(parsed_.sample, out_);
   if (estimator_.restarts() != last_restarts_) {
     counters_.resets += estimator_.restarts() - last_restarts_;
     last_restarts_ = estimator_.restarts();
@@ -286,7 +187,7 @@ void Pipeline::process() {
 
 void Pipeline::encodeResidual() {
   auto& m = residual_msg_;
-  m.utime = sample_.utime;
+  m.utime = last_utime_;
   for (int i = 0; i < n_; ++i) {
     m.residual[static_cast<std::size_t>(i)] = out_.residual[i];
     m.threshold[static_cast<std::size_t>(i)] = out_.threshold[i];
@@ -312,7 +213,7 @@ void Pipeline::setPoint(contact_estimation::contact_point_t& pt, int body, const
 void Pipeline::encodeEstimates() {
   // Pseudoinversion: one answer, or none.
   auto& p = pinv_msg_;
-  p.utime = sample_.utime;
+  p.utime = last_utime_;
   const contact::PinvResult& pr = out_.pinv;
   const bool have_pinv = out_.in_contact && pr.valid && pr.body >= 0 && pr.body < n_;
   p.fit_error = out_.in_contact ? pr.fit_error : 0.0;
@@ -324,7 +225,7 @@ void Pipeline::encodeEstimates() {
 
   // Particle filter: the top mode, the others as alternatives.
   auto& c = cpf_msg_;
-  c.utime = sample_.utime;
+  c.utime = last_utime_;
   c.condition_number = 0.0;
   const contact::CpfOutput& co = out_.cpf;
   int modes = (out_.in_contact && co.active) ? std::min(co.num_modes, contact::kMaxModes) : 0;
@@ -370,7 +271,7 @@ void Pipeline::encodeParticles() {
     m.weight[static_cast<std::size_t>(k)] = f.particleWeight(i);
     ++k;
   }
-  m.utime = sample_.utime;
+  m.utime = last_utime_;
   m.link_index = body + 1;
   m.num_particles = k;
   particles_len_ = m.encode(particles_buf_.data(), 0, static_cast<int>(particles_buf_.size()));
@@ -383,6 +284,11 @@ void Pipeline::fillStatus(const char* state) {
   s.accepted = counters_.accepted;
   for (int i = 0; i < kNumRejectReasons; ++i) s.rejected[static_cast<std::size_t>(i)] = counters_.rejected[i];
   s.resets = counters_.resets;
+  s.timelines = counters_.timelines;
+  s.source_id = gate_.locked() ? gate_.sourceId() : 0;
+  s.source_changes = counters_.source_changes;
+  s.sequence_gaps = counters_.sequence_gaps;
+  s.authenticated = (counters_.accepted > 0 && authenticated_) ? 1 : 0;
   const bool any = counters_.accepted > 0;
   s.in_contact = any && out_.in_contact ? 1 : 0;
   s.link_index = (any && out_.in_contact && out_.isolated_link >= 0) ? out_.isolated_link + 1 : 0;

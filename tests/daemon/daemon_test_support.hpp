@@ -50,7 +50,7 @@ class RecordingSink : public contactd::Sink {
   std::vector<contact_estimation::contact_estimate_t> pinv;
   std::vector<contact_estimation::contact_estimate_t> cpf;
   std::vector<contact_estimation::contact_particles_t> particles;
-  std::vector<contact_estimation::contactd_status_t> status;
+  std::vector<contact_estimation::contactd_status_v2_t> status;
   int unknown = 0;
   int undecodable = 0;
 

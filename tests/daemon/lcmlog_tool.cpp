@@ -41,7 +41,7 @@
 #include "contactd/pipeline.hpp"
 #include "contact_estimation/contact_estimate_t.hpp"
 #include "contact_estimation/contact_particles_t.hpp"
-#include "contact_estimation/contactd_status_t.hpp"
+#include "contact_estimation/contactd_status_v2_t.hpp"
 #include "contact_estimation/joint_state_t.hpp"
 #include "contact_estimation/residual_t.hpp"
 
@@ -170,7 +170,7 @@ void compareEvent(const contactd::Channels& ch, const Event& ea, const Event& eb
       d.num("weight[" + std::to_string(i) + "]", a.weight[u], b.weight[u]);
     }
   } else if (ea.channel == ch.status) {
-    ce::contactd_status_t a, b;
+    ce::contactd_status_v2_t a, b;
     if (!decodeBoth(ea, eb, &a, &b, d)) return;
     d.exact("utime", a.utime, b.utime);
     d.exact("received", a.received, b.received);
@@ -366,7 +366,7 @@ int checkLive(const std::string& config, const std::string& sent, const std::str
   for (const auto& e : in)
     if (e.channel == cfg.channels.joint_state) expected.onJointState(e.data.data(), static_cast<int>(e.data.size()));
   std::map<std::string, long> count;
-  ce::contactd_status_t last;
+  ce::contactd_status_v2_t last;
   bool have_status = false;
   double max_cycle = 0.0;
   for (const auto& e : out) {

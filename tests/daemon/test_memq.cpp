@@ -24,11 +24,11 @@ struct Collector {
   void onResidual(const lcm::ReceiveBuffer*, const std::string&, const ce::residual_t* m) { residual.push_back(*m); }
   void onCpf(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_estimate_t* m) { cpf.push_back(*m); }
   void onPinv(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_estimate_t* m) { pinv.push_back(*m); }
-  void onStatus(const lcm::ReceiveBuffer*, const std::string&, const ce::contactd_status_t* m) { status.push_back(*m); }
+  void onStatus(const lcm::ReceiveBuffer*, const std::string&, const ce::contactd_status_v2_t* m) { status.push_back(*m); }
   void onParticles(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_particles_t*) { ++particles; }
   std::vector<ce::residual_t> residual;
   std::vector<ce::contact_estimate_t> cpf, pinv;
-  std::vector<ce::contactd_status_t> status;
+  std::vector<ce::contactd_status_v2_t> status;
   int particles = 0;
 };
 
@@ -203,7 +203,7 @@ TEST(Memq, BadInputOverLcmIsCountedAndTheDaemonGoesOn) {
   EXPECT_EQ(at(R::kNumJoints), 1);
   EXPECT_EQ(at(R::kNonFinite), 1);
   EXPECT_EQ(at(R::kTorque), 1);
-  EXPECT_EQ(at(R::kTime), 1);
+  EXPECT_EQ(at(R::kLate), 1);
   EXPECT_EQ(rig.out.cpf.size(), static_cast<std::size_t>(s.size()));
 }
 

@@ -225,13 +225,13 @@ const BadCase kBadCases[] = {
      [](const auto& g, std::int64_t) { return withValue(g, 0, 1, 2.0944 + 0.2 + 0.01); }},
     {"velocity_too_high", RejectReason::kVelocity, [](const auto& g, std::int64_t) { return withValue(g, 1, 3, -10.5); }},
     {"torque_too_high", RejectReason::kTorque, [](const auto& g, std::int64_t) { return withValue(g, 2, 1, 1000.5); }},
-    {"utime_repeated", RejectReason::kTime,
+    {"utime_repeated", RejectReason::kDuplicate,
      [](const auto& g, std::int64_t next) {
        auto m = g;
        contactd_test::putUtime(m, next - 1000);  // = the last accepted one
        return m;
      }},
-    {"utime_backwards", RejectReason::kTime,
+    {"utime_backwards", RejectReason::kLate,
      [](const auto& g, std::int64_t next) {
        auto m = g;
        contactd_test::putUtime(m, next - 5000);
@@ -362,10 +362,15 @@ TEST(Pipeline, AGapRestartsTheEstimatorAndTheStatusSaysSo) {
   const auto& s = contactScenario();
   RecordingSink sink(cfg.channels);
   contactd::Pipeline p(cfg, sink);
-  for (int k = 0; k < 1200; ++k) feed(p, s.encoded(k));
+  for (int k = 0; k < 1200; ++k) {
+    const auto& m = s.encoded(k);
+    p.onJointState(m.data(), static_cast<int>(m.size()), s.sample(k).utime);
+  }
   ASSERT_TRUE(p.lastOutput().cpf.active);
-  // 0.1 s without samples (> input.max_gap 0.05 s).
-  feed(p, s.encoded(1300));
+  // 0.1 s without samples (> input.max_gap 0.05 s), seen by the receive
+  // clock too: a pause, not a sample from the future.
+  const auto& m = s.encoded(1300);
+  p.onJointState(m.data(), static_cast<int>(m.size()), s.sample(1300).utime);
   EXPECT_TRUE(p.lastOutput().restarted);
   EXPECT_FALSE(p.lastOutput().in_contact);
   EXPECT_FALSE(p.lastOutput().cpf.active);
@@ -386,24 +391,35 @@ TEST(Pipeline, AGapRestartsTheEstimatorAndTheStatusSaysSo) {
 }
 
 TEST(Pipeline, ANewTimelineIsTakenAfterEnoughIncreasingSamples) {
-  const auto& cfg = defaultConfig();
+  auto cfg = defaultConfig();
+  cfg.input.timeline_confirm = 100;
   const auto& s = freeScenario();
   RecordingSink sink(cfg.channels);
-  contactd::PipelineOptions opt;
-  opt.resync_samples = 100;
-  contactd::Pipeline p(cfg, sink, opt);
+  contactd::Pipeline p(cfg, sink);
   for (int k = 500; k < 800; ++k) feed(p, s.encoded(k));
   // The source restarts its clock: samples 0.. again.
   for (int k = 0; k < 99; ++k) feed(p, s.encoded(k));
-  EXPECT_EQ(rejected(p, RejectReason::kTime), 99);
+  EXPECT_EQ(rejected(p, RejectReason::kLate), 99);
   EXPECT_EQ(p.counters().resets, 0);
   feed(p, s.encoded(99));
   EXPECT_EQ(p.counters().resets, 1);
+  EXPECT_EQ(p.counters().timelines, 1);
   EXPECT_EQ(p.lastUtime(), s.sample(99).utime);
-  for (int k = 100; k < 200; ++k) feed(p, s.encoded(k));
-  EXPECT_EQ(p.counters().accepted, 300 + 101);
-  EXPECT_EQ(rejected(p, RejectReason::kTime), 99);
+  for (int k = 100; k < 350; ++k) feed(p, s.encoded(k));
+  EXPECT_EQ(p.counters().accepted, 300 + 251);
+  EXPECT_EQ(rejected(p, RejectReason::kLate), 99);
   expectCountersAddUp(p);
+  // The status schedule restarted with the timeline: a "gap" status at once,
+  // then one every 200 ms of the new clock (not "waiting", not silence).
+  ASSERT_FALSE(sink.status.empty());
+  int gap_at = -1;
+  for (std::size_t i = 0; i < sink.status.size(); ++i)
+    if (sink.status[i].state == "gap") gap_at = static_cast<int>(i);
+  ASSERT_GE(gap_at, 0);
+  EXPECT_EQ(sink.status[static_cast<std::size_t>(gap_at)].utime, s.sample(99).utime);
+  EXPECT_EQ(sink.status.back().state, "running");
+  EXPECT_EQ(sink.status.back().utime, s.sample(299).utime);  // the next one, 200 ms after the gap
+  for (const auto& st : sink.status) EXPECT_NE(st.state, "waiting");
 }
 
 TEST(Pipeline, RepeatedOldSamplesNeverStartANewTimeline) {
@@ -413,7 +429,7 @@ TEST(Pipeline, RepeatedOldSamplesNeverStartANewTimeline) {
   contactd::Pipeline p(cfg, sink);
   for (int k = 500; k < 600; ++k) feed(p, s.encoded(k));
   for (int r = 0; r < 500; ++r) feed(p, s.encoded(10));
-  EXPECT_EQ(rejected(p, RejectReason::kTime), 500);
+  EXPECT_EQ(rejected(p, RejectReason::kLate), 500);
   EXPECT_EQ(p.counters().resets, 0);
 }
 

@@ -78,7 +78,7 @@ TEST(Replay, CopiesEachInputEventThenItsOutputsWithTheInputTimestamps) {
   // Then the last status.
   ASSERT_EQ(j + 1, got.size());
   EXPECT_EQ(got[j].channel, cfg.channels.status);
-  contact_estimation::contactd_status_t st;
+  contact_estimation::contactd_status_v2_t st;
   ASSERT_GT(st.decode(got[j].data.data(), 0, static_cast<int>(got[j].data.size())), 0);
   EXPECT_EQ(st.state, "stopping");
   EXPECT_EQ(st.accepted, joint_states);

@@ -9,7 +9,7 @@ set -eu
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 build=${BUILD_DIR:-$root/build}
-python=${PYTHON:-/tmp/probe-venv/bin/python}
+python=${PYTHON:-$root/.venv/bin/python}
 if [ "${1:-}" != "--output-only" ]; then
   PYTHONPATH="$root/tools:$build/lcm_py" "$python" -m contact_tools.sim "$here/golden_link6.yaml" \
     --output "$here/golden_in.lcmlog" --quiet

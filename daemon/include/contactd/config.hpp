@@ -4,13 +4,16 @@
 /// wrong types and out-of-range values stop start-up with a ConfigError that
 /// names the file and the key.  Paths inside the file are relative to it.
 
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "contact/contact_estimator.hpp"
 #include "contact/mesh_surface.hpp"
 #include "contact/robot_model.hpp"
+#include "contactd/contract.hpp"
 
 namespace contactd {
 
@@ -21,12 +24,12 @@ class ConfigError : public std::runtime_error {
 
 /// LCM channel names and output rates.
 struct Channels {
-  std::string joint_state = "JOINT_STATE";
-  std::string residual = "CONTACT_RESIDUAL";
-  std::string pinv = "CONTACT_PINV";
-  std::string cpf = "CONTACT_CPF";
-  std::string particles = "CONTACT_PARTICLES";
-  std::string status = "CONTACT_STATUS";
+  std::string joint_state = contract::kJointStateChannel;
+  std::string residual = contract::kResidualChannel;
+  std::string pinv = contract::kPinvChannel;
+  std::string cpf = contract::kCpfChannel;
+  std::string particles = contract::kParticlesChannel;
+  std::string status = contract::kStatusChannel;
   int particles_decimation = 50;   ///< publish the particles every this many samples (0: never)
   double status_rate = 5.0;        ///< status messages per second of sample time, Hz
 };
@@ -44,6 +47,11 @@ struct InputConfig {
   double max_velocity = 10.0;      ///< rad/s, |qdot| above it is rejected
   double max_torque = 1000.0;      ///< N m, |tau| above it is rejected
   int queue_capacity = 1000;       ///< LCM subscription queue, messages
+  bool require_source = false;     ///< refuse joint_state_t: only joint_state_v2_t (source id, sequence)
+  double max_lead = 0.005;         ///< s a sample's clock may run ahead of its arrival, beyond the stream's so far
+  int timeline_confirm = 20;       ///< consecutive consistent samples that confirm a new timeline or source
+  std::string auth_key_file;       ///< HMAC-SHA256 key file (owner-only permissions), empty: no authentication
+  std::vector<std::uint8_t> auth_key;  ///< its content, trailing white space removed
 };
 
 /// Real-time settings of the live loop.
@@ -57,7 +65,7 @@ struct RealtimeConfig {
 /// Everything contactd needs, with the model built.
 struct DaemonConfig {
   std::string path;                ///< the YAML file
-  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string lcm_url = contract::kDefaultLcmUrl;
   Channels channels;
   JointMapping mapping;
   InputConfig input;
@@ -69,5 +77,15 @@ struct DaemonConfig {
 
 /// Load and validate the file, the URDF and the meshes it names.
 DaemonConfig loadConfig(const std::string& path);
+
+/// What is wrong with an LCM URL (empty: nothing): a provider LCM 1.3.1 has.
+std::string lcmUrlProblem(const std::string& url);
+/// What is wrong with a channel name (empty: nothing): letters, digits,
+/// _ - / . and at most 63 characters, so that subscribing to it matches it alone.
+std::string channelNameProblem(const std::string& name);
+/// Read an authentication key file into *key; returns what is wrong (empty:
+/// nothing): the file must be regular, owner-only (mode & 077 == 0), and
+/// hold at least 16 bytes once trailing white space is removed.
+std::string readKeyFile(const std::string& path, std::vector<std::uint8_t>* key);
 
 }  // namespace contactd

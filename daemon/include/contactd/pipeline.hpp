@@ -14,10 +14,10 @@
 
 #include "contact/contact_estimator.hpp"
 #include "contactd/config.hpp"
+#include "contactd/input.hpp"
 #include "contact_estimation/contact_estimate_t.hpp"
 #include "contact_estimation/contact_particles_t.hpp"
-#include "contact_estimation/contactd_status_t.hpp"
-#include "contact_estimation/joint_state_t.hpp"
+#include "contact_estimation/contactd_status_v2_t.hpp"
 #include "contact_estimation/residual_t.hpp"
 
 namespace contactd {
@@ -32,31 +32,15 @@ class Sink {
   virtual void publish(const std::string& channel, const std::uint8_t* data, int size, std::int64_t utime) = 0;
 };
 
-/// Why a JOINT_STATE message was not used.  The order is the order of the
-/// checks and of contactd_status_t.reject_reason.
-enum class RejectReason : int {
-  kFingerprint = 0,  ///< not a joint_state_t (type fingerprint differs)
-  kSize,             ///< truncated, or trailing bytes: size != 20 + 24 num_joints
-  kNumJoints,        ///< num_joints differs from the model's (negative and huge included)
-  kDecode,           ///< the generated decode failed or threw
-  kNonFinite,        ///< a NaN or infinite position, velocity or torque
-  kJointLimit,       ///< a position beyond the URDF limits by more than input.limit_margin
-  kVelocity,         ///< |qdot| > input.max_velocity
-  kTorque,           ///< |tau| > input.max_torque
-  kTime,             ///< utime negative, >= 2^62 us, repeated or going backwards
-  kCount
-};
-constexpr int kNumRejectReasons = static_cast<int>(RejectReason::kCount);
-
-/// Name of a reason as published in contactd_status_t.reject_reason.
-const char* rejectReasonName(RejectReason reason);
-
 /// Totals since start.  received == accepted + sum(rejected) always holds.
 struct PipelineCounters {
   std::int64_t received = 0;
   std::int64_t accepted = 0;
   std::array<std::int64_t, kNumRejectReasons> rejected{};
   std::int64_t resets = 0;   ///< residual/filter restarts after a gap or a timeline change
+  std::int64_t timelines = 0;       ///< new timelines taken after confirmation
+  std::int64_t source_changes = 0;  ///< re-locks onto another source
+  std::int64_t sequence_gaps = 0;   ///< messages missing from the locked source's sequence
   std::int64_t rejectedTotal() const {
     std::int64_t s = 0;
     for (auto r : rejected) s += r;
@@ -75,10 +59,6 @@ struct PipelineOptions {
   /// Cycle times kept between two status messages for the percentiles (the
   /// most recent ones if more arrive).
   int cycle_capacity = 1 << 16;
-  /// A stream whose utime jumped backwards is taken as a new timeline after
-  /// this many consecutive, increasing, otherwise valid samples rejected for
-  /// time (the estimator restarts and they are accepted from then on).
-  int resync_samples = 100;
 };
 
 /// Decode, validate, map, estimate, encode: one call per JOINT_STATE message.
@@ -93,12 +73,13 @@ class Pipeline {
   /// CONTACT_PINV and CONTACT_CPF, CONTACT_PARTICLES every
   /// channels.particles_decimation samples while the filter is active, and
   /// CONTACT_STATUS at channels.status_rate Hz of sample time.
-  void onJointState(const void* data, int size) { onJointState(data, size, kUnknownReceiveTime); }
+  /// Without a receive time (tests, fuzzing): every jump of the sample
+  /// clock then waits for confirmation (see InputGate).
+  void onJointState(const void* data, int size) { onJointState(data, size, InputGate::kUnknownReceiveTime); }
   /// The same with the time the message was received (live: the monotonic
-  /// clock; replay: the log event's timestamp), us: it times a silent source.
+  /// clock; replay: the log event's timestamp), us: it tells a silent source
+  /// from a sample stamped in the future.
   void onJointState(const void* data, int size, std::int64_t recv_utime);
-  /// recv_utime when the caller has no receive clock: the sample's own utime stands in.
-  static constexpr std::int64_t kUnknownReceiveTime = INT64_MIN;
 
   /// Publish a status now with the given state ("waiting", "running",
   /// "gap", "stopping"), e.g. the last one on shutdown or while no samples arrive.
@@ -116,7 +97,6 @@ class Pipeline {
   std::int64_t statuses() const { return statuses_; }
 
  private:
-  bool decodeAndCheck(const void* data, int size, RejectReason* reason);
   void process();
   void encodeResidual();
   void encodeEstimates();
@@ -131,15 +111,14 @@ class Pipeline {
   PipelineOptions options_;
   int n_ = 0;
   contact::ContactEstimator estimator_;
-  contact::JointSample sample_;
+  InputSpec spec_;
+  InputGate gate_;
+  ParsedSample parsed_;
+  bool authenticated_ = false;   ///< every accepted sample so far carried a valid MAC
   contact::EstimatorOutput out_;
   PipelineCounters counters_;
 
-  // Time ordering.
-  bool have_last_ = false;
   std::int64_t last_utime_ = 0;
-  int resync_count_ = 0;
-  std::int64_t resync_last_ = 0;
   bool force_restart_ = false;
 
   // Output cadence.
@@ -156,12 +135,11 @@ class Pipeline {
   int cycle_next_ = 0;
 
   // Long-lived messages, sized once; only their count fields change.
-  contact_estimation::joint_state_t in_msg_;
   contact_estimation::residual_t residual_msg_;
   contact_estimation::contact_estimate_t pinv_msg_;
   contact_estimation::contact_estimate_t cpf_msg_;
   contact_estimation::contact_particles_t particles_msg_;
-  contact_estimation::contactd_status_t status_msg_;
+  contact_estimation::contactd_status_v2_t status_msg_;
   std::vector<std::uint8_t> residual_buf_;
   std::vector<std::uint8_t> pinv_buf_;
   std::vector<std::uint8_t> cpf_buf_;

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "contact_estimation/joint_state_t.hpp"
+#include "contact_estimation/joint_state_v2_t.hpp"
 
 namespace contactd_testing {
 
@@ -17,6 +18,30 @@ std::vector<std::uint8_t> encodeJointState(std::int64_t utime, const contact::Ve
   m.torque.assign(tau.data(), tau.data() + tau.size());
   std::vector<std::uint8_t> buf(static_cast<std::size_t>(m.getEncodedSize()));
   m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+  return buf;
+}
+
+std::vector<std::uint8_t> encodeJointStateV2(std::int64_t utime, const contact::VecN& q, const contact::VecN& qd,
+                                             const contact::VecN& tau, std::int64_t source_id, std::int64_t sequence,
+                                             const contactd::MessageAuthenticator* auth) {
+  contact_estimation::joint_state_v2_t m;
+  m.utime = utime;
+  m.source_id = source_id;
+  m.sequence = sequence;
+  m.num_joints = static_cast<std::int32_t>(q.size());
+  m.position.assign(q.data(), q.data() + q.size());
+  m.velocity.assign(qd.data(), qd.data() + qd.size());
+  m.torque.assign(tau.data(), tau.data() + tau.size());
+  const bool sign = auth != nullptr && auth->enabled();
+  m.mac_length = sign ? contactd::MessageAuthenticator::kTagBytes : 0;
+  m.mac.assign(static_cast<std::size_t>(m.mac_length), 0);
+  std::vector<std::uint8_t> buf(static_cast<std::size_t>(m.getEncodedSize()));
+  m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+  if (sign) {
+    // The MAC covers the bytes before mac_length; it sits at the very end.
+    const std::size_t covered = buf.size() - 4 - contactd::MessageAuthenticator::kTagBytes;
+    auth->tag(buf.data(), covered, buf.data() + covered + 4);
+  }
   return buf;
 }
 

@@ -15,6 +15,7 @@
 #include "contact/dynamics.hpp"
 #include "contact/mesh_surface.hpp"
 #include "contact/momentum_observer.hpp"
+#include "contactd/input.hpp"
 
 namespace contactd_testing {
 
@@ -79,5 +80,18 @@ class SyntheticScenario {
 /// joint_state_t bytes for one sample.
 std::vector<std::uint8_t> encodeJointState(std::int64_t utime, const contact::VecN& q, const contact::VecN& qd,
                                            const contact::VecN& tau);
+
+/// joint_state_v2_t bytes for one sample; with `auth` enabled, the MAC it computes.
+std::vector<std::uint8_t> encodeJointStateV2(std::int64_t utime, const contact::VecN& q, const contact::VecN& qd,
+                                             const contact::VecN& tau, std::int64_t source_id, std::int64_t sequence,
+                                             const contactd::MessageAuthenticator* auth = nullptr);
+
+/// Sample k of a scenario as joint_state_v2_t.
+inline std::vector<std::uint8_t> encodedV2(const SyntheticScenario& s, int k, std::int64_t source_id,
+                                           std::int64_t sequence,
+                                           const contactd::MessageAuthenticator* auth = nullptr) {
+  const contact::JointSample& x = s.sample(k);
+  return encodeJointStateV2(x.utime, x.q, x.qd, x.tau, source_id, sequence, auth);
+}
 
 }  // namespace contactd_testing
