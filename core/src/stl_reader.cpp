@@ -89,13 +89,32 @@ class Tokens {
   int line_ = 1;
 };
 
+/// A token as it may appear in a message: printable, bytes outside it as
+/// \xNN, at most 40 characters (a garbage file must not put raw bytes on a terminal).
+std::string printable(const std::string& t) {
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (const char ch : t) {
+    if (out.size() >= 40) return out + "...";
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 0x20 && c < 0x7f) {
+      out += ch;
+    } else {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  return out;
+}
+
 /// Parses ASCII STL into `soup`; returns an empty string on success, else why not.
 std::string readAscii(const std::string& data, Soup* soup) {
   Tokens tok(data);
   auto where = [&tok] { return "line " + std::to_string(tok.line()) + ": "; };
   auto expect = [&](const char* word) -> std::string {
     const std::string t = tok.next();
-    if (t != word) return where() + "expected '" + word + "', found '" + (t.empty() ? "end of file" : t) + "'";
+    if (t != word) return where() + "expected '" + word + "', found '" + (t.empty() ? "end of file" : printable(t)) + "'";
     return {};
   };
   auto number = [&](double* x) -> std::string {
@@ -103,8 +122,8 @@ std::string readAscii(const std::string& data, Soup* soup) {
     if (t.empty()) return where() + "expected a number, found end of file";
     char* end = nullptr;
     *x = std::strtod(t.c_str(), &end);
-    if (end != t.c_str() + t.size()) return where() + "'" + t + "' is not a number";
-    if (!std::isfinite(*x)) return where() + "non-finite coordinate '" + t + "'";
+    if (end != t.c_str() + t.size()) return where() + "'" + printable(t) + "' is not a number";
+    if (!std::isfinite(*x)) return where() + "non-finite coordinate '" + printable(t) + "'";
     return {};
   };
 
@@ -117,11 +136,11 @@ std::string readAscii(const std::string& data, Soup* soup) {
       tok.skipLine();
       t = tok.next();
       if (t.empty()) break;
-      if (t != "solid") return where() + "unexpected '" + t + "' after 'endsolid'";
+      if (t != "solid") return where() + "unexpected '" + printable(t) + "' after 'endsolid'";
       tok.skipLine();
       continue;
     }
-    if (t != "facet") return where() + "expected 'facet' or 'endsolid', found '" + (t.empty() ? "end of file" : t) + "'";
+    if (t != "facet") return where() + "expected 'facet' or 'endsolid', found '" + (t.empty() ? "end of file" : printable(t)) + "'";
     std::string err = expect("normal");
     double ignored = 0.0;
     for (int k = 0; k < 3 && err.empty(); ++k) err = number(&ignored);
@@ -136,7 +155,7 @@ std::string readAscii(const std::string& data, Soup* soup) {
     if (err.empty()) {
       const std::string e = tok.next();
       if (e == "vertex") err = where() + "facet with more than 3 vertices";
-      else if (e != "endloop") err = where() + "expected 'endloop', found '" + (e.empty() ? "end of file" : e) + "'";
+      else if (e != "endloop") err = where() + "expected 'endloop', found '" + (e.empty() ? "end of file" : printable(e)) + "'";
     }
     if (err.empty()) err = expect("endfacet");
     if (!err.empty()) return err;

@@ -58,6 +58,81 @@ sed 's|meshes/lwr_link_3.stl|meshes/lwr_link_3_missing.stl|' "$urdf" >"$work/rob
 sed "s|urdf: lwr4plus/lwr4plus.urdf|urdf: robot/lwr4plus.urdf|" "$good" >"$work/missing_mesh.yaml"
 expect missing_mesh 2 "$work/missing_mesh.yaml" "$work/missing_mesh.yaml" "lwr_link_3_missing.stl"
 
+
+# Accepted by --check-config before, and then misbehaving (reliability review).
+variant duplicate_key
+sed -i 's|^  k_sigma: .*|  k_sigma: 5.0\n  k_sigma: 50.0|' "$work/duplicate_key.yaml"
+expect duplicate_key 2 "$work/duplicate_key.yaml" "$work/duplicate_key.yaml" "detector.k_sigma" "duplicate key"
+
+variant gravity_scalar
+sed -i 's|^  gravity: .*|  gravity: 5|' "$work/gravity_scalar.yaml"
+expect gravity_scalar 2 "$work/gravity_scalar.yaml" "$work/gravity_scalar.yaml" "robot.gravity" "list of 3 numbers"
+variant gravity_short
+sed -i 's|^  gravity: .*|  gravity: [0, -9.81]|' "$work/gravity_short.yaml"
+expect gravity_short 2 "$work/gravity_short.yaml" "robot.gravity" "needs 3 values (x, y, z"
+if grep -q "one per joint" "$work/gravity_short.err"; then echo "FAIL gravity_short: says 'one per joint'"; failures=$((failures + 1)); fi
+
+variant empty_channel
+sed -i 's|^  joint_state: .*|  joint_state: ""|' "$work/empty_channel.yaml"
+expect empty_channel 2 "$work/empty_channel.yaml" "$work/empty_channel.yaml" "channels.joint_state" "must not be empty"
+
+variant output_on_input
+sed -i 's|^  residual: .*|  residual: JOINT_STATE|' "$work/output_on_input.yaml"
+expect output_on_input 2 "$work/output_on_input.yaml" "channels.residual" "is also channels.joint_state"
+
+variant regex_channel
+sed -i 's|^  joint_state: .*|  joint_state: ".*"|' "$work/regex_channel.yaml"
+expect regex_channel 2 "$work/regex_channel.yaml" "channels.joint_state" "not a regular expression"
+
+variant two_outputs
+sed -i 's|^  cpf: .*|  cpf: CONTACT_PINV|' "$work/two_outputs.yaml"
+expect two_outputs 2 "$work/two_outputs.yaml" "channels.cpf" "is also channels.pinv"
+
+variant url_scheme
+sed -i 's|^  url: .*|  url: "udpx://239.255.76.67:7667"|' "$work/url_scheme.yaml"
+expect url_scheme 2 "$work/url_scheme.yaml" "$work/url_scheme.yaml" "lcm.url" "unknown LCM provider 'udpx'"
+
+# A key file others can read is refused; an owner-only one is accepted.
+printf '0123456789abcdef0123456789abcdef\n' >"$work/key"
+chmod 644 "$work/key"
+variant key_open
+sed -i "s|^  max_gap: \(.*\)|  max_gap: \1\n  auth_key_file: $work/key|" "$work/key_open.yaml"
+expect key_open 2 "$work/key_open.yaml" "input.auth_key_file" "readable by others" "chmod 600"
+chmod 600 "$work/key"
+expect key_private 0 "$work/key_open.yaml"
+printf 'short\n' >"$work/short_key" && chmod 600 "$work/short_key"
+sed "s|auth_key_file: .*|auth_key_file: $work/short_key|" "$work/key_open.yaml" >"$work/key_short.yaml"
+expect key_short 2 "$work/key_short.yaml" "input.auth_key_file" "at least 16 bytes"
+
+# Unreadable: as an unprivileged user (root reads everything).
+variant unreadable
+chmod 600 "$work/unreadable.yaml"
+if command -v setpriv >/dev/null && [ "$(id -u)" -eq 0 ]; then
+  chmod o+rx "$work"
+  setpriv --reuid=nobody --regid=nogroup --clear-groups "$contactd" --config "$work/unreadable.yaml" --check-config \
+    >"$work/unreadable.out" 2>"$work/unreadable.err"
+  got=$?
+  if [ "$got" -eq 2 ] && grep -qF "Permission denied" "$work/unreadable.err" && ! grep -q "not valid YAML" "$work/unreadable.err"; then
+    echo "ok   unreadable: exit 2: $(cat "$work/unreadable.err")"
+  else
+    echo "FAIL unreadable: exit $got: $(cat "$work/unreadable.err")"; failures=$((failures + 1))
+  fi
+fi
+
+# A garbage "STL": the message names the file and shows no raw bytes.
+mkdir -p "$work/garbage"
+ln -s "$src/config/lwr4plus/meshes" "$work/garbage/meshes_real"
+mkdir -p "$work/garbage/meshes"
+for f in "$src"/config/lwr4plus/meshes/*.stl; do ln -s "$f" "$work/garbage/meshes/$(basename "$f")"; done
+rm "$work/garbage/meshes/lwr_link_4.stl"
+{ printf 'solid \001\002\377\376'; head -c 300 /dev/urandom; } >"$work/garbage/meshes/lwr_link_4.stl"
+cp "$urdf" "$work/garbage/lwr4plus.urdf"
+sed "s|urdf: lwr4plus/lwr4plus.urdf|urdf: garbage/lwr4plus.urdf|" "$good" >"$work/garbage_stl.yaml"
+expect garbage_stl 2 "$work/garbage_stl.yaml" "lwr_link_4.stl"
+if LC_ALL=C grep -q '[^[:print:][:space:]]' "$work/garbage_stl.err"; then
+  echo "FAIL garbage_stl: the message has raw bytes"; failures=$((failures + 1))
+fi
+
 expect no_such_config 2 "$work/nothing.yaml" "$work/nothing.yaml"
 
 "$contactd" --bogus >/dev/null 2>&1
