@@ -15,6 +15,7 @@ endif()
 option(CONTACT_BUILD_TESTS "Build the tests" ON)
 option(CONTACT_BUILD_BENCH "Build the benchmarks" ON)
 option(CONTACT_BUILD_FUZZ "Build the libFuzzer target (needs clang)" OFF)
+option(CONTACT_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 set(CONTACT_PYTHON "" CACHE FILEPATH "Python of the tools' virtual environment (for the Python tests)")
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -27,6 +28,13 @@ pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 pkg_check_modules(YAMLCPP REQUIRED IMPORTED_TARGET yaml-cpp)
 # libcrypto (libssl-dev): SHA-256 for the input's message authentication.
 pkg_check_modules(LIBCRYPTO REQUIRED IMPORTED_TARGET libcrypto)
+
+if(CONTACT_SANITIZE)
+  # Every target, so that the whole test suite runs under the sanitizers;
+  # UB is fatal (no recovery), so a finding fails its test.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Warnings on for project code; third-party headers come in as SYSTEM.
 set(CONTACT_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)

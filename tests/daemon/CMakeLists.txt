@@ -42,3 +42,7 @@ add_test(NAME daemon_cli
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:contactd> ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR}/cli)
 set_tests_properties(daemon_cli PROPERTIES LABELS daemon TIMEOUT 120)
+add_test(NAME daemon_firewall
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_firewall.sh $<TARGET_FILE:contactd> ${PROJECT_SOURCE_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR}/firewall)
+set_tests_properties(daemon_firewall PROPERTIES LABELS "daemon;net" TIMEOUT 120 SKIP_RETURN_CODE 77 RUN_SERIAL ON)

@@ -22,6 +22,24 @@
 #include "contactd/pipeline.hpp"
 #include "contactd_testing/synthetic_scenario.hpp"
 
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+inline void count() {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+#if defined(__SANITIZE_ADDRESS__)
+// Under AddressSanitizer the allocator is ASan's: count through its hooks,
+// which see malloc, calloc, realloc and every operator new alike.
+#include <sanitizer/allocator_interface.h>
+namespace {
+void onAllocation(const volatile void*, std::size_t) { count(); }
+void onFree(const volatile void*) {}
+const bool g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(&onAllocation, &onFree) != 0;
+}  // namespace
+#else
 extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
@@ -30,13 +48,6 @@ void __libc_free(void*);
 void* __libc_memalign(std::size_t, std::size_t);
 }
 
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-inline void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
 
 extern "C" {
 void* malloc(std::size_t n) {
@@ -79,6 +90,8 @@ void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+
+#endif  // __SANITIZE_ADDRESS__
 
 namespace {
 
