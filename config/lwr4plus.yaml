@@ -27,7 +27,11 @@ input:
   limit_margin: 0.2           # rad beyond the URDF joint limits before a sample is rejected
   max_velocity: 10.0          # rad/s
   max_torque: 1000.0          # N m
-  max_gap: 0.05               # s; a longer gap restarts the residual and the filter
+  max_gap: 0.05               # s; a longer gap restarts the residual and the filter; a source silent this long may be replaced
+  max_lead: 0.005             # s a sample's clock may run ahead of its arrival beyond what the stream did so far
+  timeline_confirm: 20        # consecutive consistent samples that confirm a new timeline or source
+  require_source: false       # true: refuse joint_state_t, accept only joint_state_v2_t (source id, sequence)
+  auth_key_file: ""           # HMAC-SHA256 key (owner-only file, >= 16 bytes): every message must carry a valid MAC
 
 realtime:
   mode: "off"                 # off | try (warn and go on) | enforce (refuse to start)
