@@ -35,7 +35,7 @@ import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
-from contact_tools import evaluate, logdata, scenario as scn, sim as simmod  # noqa: E402
+from contact_tools import contract, evaluate, logdata, scenario as scn, sim as simmod  # noqa: E402
 
 CONTACTD = ROOT / "build" / "daemon" / "contactd"
 PROBE = ROOT / "build" / "tests" / "surface_probe"
@@ -140,15 +140,13 @@ def simulate(name, d, sim_dir):
     sim_dir.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
     tmp = path.with_suffix(".tmp")
-    import lcm
     sim = simmod.build_simulation(sc)
-    ev = lcm.EventLog(str(tmp), "w", overwrite=True)
-    for s in sim.samples():
-        utime = int(round(s.t * 1e6))
-        joint, truth = simmod._encode_sample(sim, s, utime)
-        ev.write_event(utime, "JOINT_STATE", joint)
-        ev.write_event(utime, "CONTACT_TRUTH", truth)
-    ev.close()
+    with logdata.LogWriter(tmp) as ev:
+        for s in sim.samples():
+            utime = int(round(s.t * 1e6))
+            joint, truth = simmod._encode_sample(sim, s, utime)
+            ev.write_event(utime, contract.JOINT_STATE, joint)
+            ev.write_event(utime, contract.CONTACT_TRUTH, truth)
     os.replace(tmp, path)
     return path
 

@@ -15,7 +15,7 @@ import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "tools"), str(ROOT / "tests" / "python")]
-from contact_tools import logdata  # noqa: E402
+from contact_tools import contract, logdata  # noqa: E402
 from test_tools import _DRIVER  # noqa: E402  (the test's publisher and recorder driver)
 
 SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
@@ -31,7 +31,7 @@ def main(argv=None):
         driver.write_text(_DRIVER)
         out = pathlib.Path(tmp) / "bench.lcmlog"
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "tools"), lcm_py]))
-        url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+        url = contract.DEFAULT_LCM_URL_BIG_BUFFER
         cmd = "%s && exec %s %s %s '%s' %g" % (SETUP, sys.executable, driver, out, url, args.seconds)
         proc = subprocess.run(["unshare", "-n", "sh", "-c", cmd], env=env, capture_output=True, text=True,
                               timeout=args.seconds + 60)
@@ -44,9 +44,9 @@ def main(argv=None):
             counts[channel] = counts.get(channel, 0) + 1
     n = result["published"]
     print("published %d per channel in %.2f s (%.0f Hz)" % (n, result["elapsed"], n / result["elapsed"]))
-    for ch in ("JOINT_STATE", "CONTACT_RESIDUAL"):
+    for ch in (contract.JOINT_STATE, contract.CONTACT_RESIDUAL):
         print("  %-17s recorded %d, lost %d" % (ch, counts.get(ch, 0), n - counts.get(ch, 0)))
-    return 0 if all(counts.get(ch, 0) == n for ch in ("JOINT_STATE", "CONTACT_RESIDUAL")) else 1
+    return 0 if all(counts.get(ch, 0) == n for ch in (contract.JOINT_STATE, contract.CONTACT_RESIDUAL)) else 1
 
 
 if __name__ == "__main__":

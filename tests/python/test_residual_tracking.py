@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from contact_tools import logdata, scenario as scn, sim as simmod
+from contact_tools import contract, logdata, scenario as scn, sim as simmod
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BUILD = os.environ.get("CONTACT_BUILD_DIR", os.path.join(ROOT, "build"))
@@ -30,14 +30,12 @@ POINTS = {
 
 
 def write_log(sim, samples, path):
-    import lcm
-    ev = lcm.EventLog(str(path), "w", overwrite=True)
-    for s in samples:
-        utime = int(round(s.t * 1e6))
-        joint, truth = simmod._encode_sample(sim, s, utime)
-        ev.write_event(utime, "JOINT_STATE", joint)
-        ev.write_event(utime, "CONTACT_TRUTH", truth)
-    ev.close()
+    with logdata.LogWriter(path) as ev:
+        for s in samples:
+            utime = int(round(s.t * 1e6))
+            joint, truth = simmod._encode_sample(sim, s, utime)
+            ev.write_event(utime, contract.JOINT_STATE, joint)
+            ev.write_event(utime, contract.CONTACT_TRUTH, truth)
 
 
 def run_case(d, tmp_path, name):

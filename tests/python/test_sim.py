@@ -2,7 +2,7 @@
 
 Each check is against something computed independently here: Pinocchio's
 RNEA for the rigid-body equation, a finite-difference contact Jacobian for
-the external torque, the trajectory formula for the controller, lcm.EventLog
+the external torque, the trajectory formula for the controller, the checked log reader
 and the generated types for the log. Runs are kept short (about 1 s of
 simulated time each).
 """
@@ -10,13 +10,12 @@ simulated time each).
 import math
 import time
 
-import lcm
 import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
 
-from contact_tools import lcmlog, sim
+from contact_tools import logdata, sim
 from contact_tools.plant_mesh import (closest_points_on_triangles,
                                       load_link_mesh, read_binary_stl)
 from contact_tools.scenario import (ScenarioError, load_scenario,
@@ -343,20 +342,21 @@ def test_log_round_trip(tmp_path, scenario_dir, lcm_types):
     start = 1_700_000_000_000_000
     assert sim.main([str(sc_path), "-o", str(out), "--duration", "0.3",
                      "--start-utime", str(start), "--quiet",
-                     "--joint-channel", "JS", "--truth-channel", "TRUTH"]) == 0
+                     "--joint-channel", "JS", "--truth-channel", "TRUTH",
+                     "--source-id", "-77"]) == 0
 
-    log = lcm.EventLog(str(out), "r")
-    events = [(e.timestamp, e.channel, e.data) for e in log]
-    log.close()
+    events = list(logdata.read_events(out))
     assert len(events) == 2 * 301
     assert [e[1] for e in events] == ["JS", "TRUTH"] * 301
     ref = sim.run_simulation(sc_path, duration=0.3)
     for k in range(301):
         (ts_j, _, raw_j), (ts_t, _, raw_t) = events[2 * k], events[2 * k + 1]
-        js = lcm_types.joint_state_t.decode(raw_j)
+        js = lcm_types.joint_state_v2_t.decode(raw_j)
+        assert js.sequence == k + 1 and js.mac_length == 0
         truth = lcm_types.contact_estimate_t.decode(raw_t)
         utime = start + 1000 * k
         assert ts_j == ts_t == js.utime == truth.utime == utime
+        assert js.source_id == -77
         assert js.num_joints == 7
         np.testing.assert_array_equal(js.position, ref.q[k])
         np.testing.assert_array_equal(js.velocity, ref.v[k])
@@ -377,10 +377,10 @@ def test_log_round_trip(tmp_path, scenario_dir, lcm_types):
                    if np.linalg.norm(ref.force_base[k]) > 0)
     assert 190 <= n_active <= 200  # force on from 0.05 to 0.25 s
     # The package's reader gives the same.
-    states = lcmlog.read_joint_states(out, "JS")
+    states = logdata.read_joint_states(out, "JS")
     np.testing.assert_array_equal(states["torque"], ref.tau_meas)
-    truth = lcmlog.first_contact_arrays(
-        lcmlog.read_contact_estimates(out, "TRUTH"))
+    truth = logdata.first_contact_arrays(
+        logdata.read_contact_estimates(out, "TRUTH"))
     assert int(truth["num_contacts"].sum()) == n_active
 
 
@@ -393,10 +393,10 @@ def test_each_scenario_file_runs(tmp_path, scenario_dir, lcm_types, name,
                      "--duration", "0.5"]) == 0
     err = capsys.readouterr().err
     assert "501 samples" in err and "max tracking error" in err
-    states = lcmlog.read_joint_states(out)
+    states = logdata.read_joint_states(out)
     assert states["position"].shape == (501, 7)
     assert np.all(np.isfinite(states["torque"]))
-    assert len(lcmlog.read_contact_estimates(out)) == 501
+    assert len(logdata.read_contact_estimates(out)) == 501
 
 
 def test_all_shipped_scenarios_are_tested(scenario_dir):
@@ -417,7 +417,7 @@ def test_live_publishing_is_paced(monkeypatch, scenario_dir, lcm_types):
         def close(self):
             pass
 
-    monkeypatch.setattr(lcmlog, "LcmPublisher", Recorder)
+    monkeypatch.setattr(sim, "LcmPublisher", Recorder)
     t0 = time.perf_counter()
     assert sim.main([str(scenario_dir / "contact_free.yaml"), "--live",
                      "--lcm-url", "memq://", "--duration", "0.3",
@@ -427,8 +427,8 @@ def test_live_publishing_is_paced(monkeypatch, scenario_dir, lcm_types):
     # Never early (absolute deadlines), on average on time.
     assert np.all(stamps >= np.arange(301) * DT - 1e-3)
     assert stamps[-1] == pytest.approx(0.3, abs=0.1)
-    js = lcm_types.joint_state_t.decode(sent[-2][2])
-    assert js.utime == 300_000
+    js = lcm_types.joint_state_v2_t.decode(sent[-2][2])
+    assert js.utime == 300_000 and js.sequence == 301 and js.source_id != 0
 
 
 def test_bad_scenarios_are_errors_that_name_the_key(tmp_path, scenario_dir,

@@ -50,7 +50,7 @@ for _path in (str(TOOLS), str(LCM_PY)):
 import contact_estimation as ce  # noqa: E402
 import lcm  # noqa: E402
 
-from contact_tools import evaluate, logdata, plot, record  # noqa: E402
+from contact_tools import contract, evaluate, logdata, plot, record  # noqa: E402
 
 N_SAMPLES = 400
 T0_US = 5_000_000
@@ -103,7 +103,7 @@ def write_synthetic_log(path, truth=True, contact=True):
     contact at samples 201-202.
     """
     rng = np.random.default_rng(1)
-    log = lcm.EventLog(str(path), "w", overwrite=True)
+    log = logdata.LogWriter(path)
     counts = {}
 
     def write(channel, utime, data):
@@ -119,13 +119,13 @@ def write_synthetic_log(path, truth=True, contact=True):
         js.position = [0.1 * (1 - np.cos(t))] * N_JOINTS
         js.velocity = [0.1 * np.sin(t)] * N_JOINTS
         js.torque = list(rng.normal(0.0, 0.1, N_JOINTS))
-        write("JOINT_STATE", utime, js.encode())
+        write(contract.JOINT_STATE, utime, js.encode())
 
         forced = contact and k >= ONSET
         if truth:
             contacts = ([_point(TRUE_LINK, TRUE_POINT, TRUE_FORCE)]
                         if forced else [])
-            write("CONTACT_TRUTH", utime, _estimate(utime, 2, contacts))
+            write(contract.CONTACT_TRUTH, utime, _estimate(utime, 2, contacts))
 
         res = ce.residual_t()
         res.utime = utime
@@ -137,13 +137,13 @@ def write_synthetic_log(path, truth=True, contact=True):
         detected = (k >= RES_DETECT) if contact else (200 <= k <= 202)
         res.in_contact = 1 if detected else 0
         res.link_index = TRUE_LINK if detected else 0
-        write("CONTACT_RESIDUAL", utime, res.encode())
+        write(contract.CONTACT_RESIDUAL, utime, res.encode())
 
         pinv = []
         if contact and k >= PINV_DETECT:
             link = 5 if k in PINV_WRONG else TRUE_LINK
             pinv = [_point(link, TRUE_POINT + PINV_OFFSET, 1.1 * TRUE_FORCE)]
-        write("CONTACT_PINV", utime, _estimate(utime, 0, pinv))
+        write(contract.CONTACT_PINV, utime, _estimate(utime, 0, pinv))
 
         cpf, alts = [], []
         if (contact and k >= CPF_DETECT and k not in CPF_NONE) or (
@@ -151,7 +151,7 @@ def write_synthetic_log(path, truth=True, contact=True):
             cpf = [_point(TRUE_LINK, TRUE_POINT + CPF_OFFSET,
                           0.95 * TRUE_FORCE, 0.7, 0.002)]
             alts = [_point(TRUE_LINK, TRUE_POINT, TRUE_FORCE, 0.3, 0.004)]
-        write("CONTACT_CPF", utime, _estimate(utime, 1, cpf, alts))
+        write(contract.CONTACT_CPF, utime, _estimate(utime, 1, cpf, alts))
 
         if cpf and k % 10 == 0:
             parts = ce.contact_particles_t()
@@ -161,7 +161,7 @@ def write_synthetic_log(path, truth=True, contact=True):
             pts = TRUE_POINT + CPF_OFFSET + rng.normal(0.0, 0.003, (60, 3))
             parts.point_link = [list(p) for p in pts]
             parts.weight = list(np.full(60, 1.0 / 60))
-            write("CONTACT_PARTICLES", utime, parts.encode())
+            write(contract.CONTACT_PARTICLES, utime, parts.encode())
 
         if k % 100 == 99:
             st = ce.contactd_status_t()
@@ -176,7 +176,7 @@ def write_synthetic_log(path, truth=True, contact=True):
             st.filter_active = 1 if cpf else 0
             st.num_particles = 60
             st.state = "running"
-            write("CONTACT_STATUS", utime, st.encode())
+            write(contract.CONTACT_STATUS, utime, st.encode())
     log.close()
     return counts
 
@@ -223,18 +223,18 @@ def test_read_log_arrays(logs):
 
 def test_undecodable_event_names_event_and_channel(tmp_path):
     path = tmp_path / "bad_event.lcmlog"
-    log = lcm.EventLog(str(path), "w", overwrite=True)
+    log = logdata.LogWriter(path)
     js = ce.joint_state_t()
     js.num_joints = 1
     js.position, js.velocity, js.torque = [0.0], [0.0], [0.0]
-    log.write_event(0, "JOINT_STATE", js.encode())
-    log.write_event(1, "CONTACT_CPF", js.encode())  # wrong type
+    log.write_event(0, contract.JOINT_STATE, js.encode())
+    log.write_event(1, contract.CONTACT_CPF, js.encode())  # wrong type
     log.close()
     with pytest.raises(logdata.LogError) as err:
         logdata.read_log(path)
     text = str(err.value)
     assert str(path) in text and "event 1" in text
-    assert "CONTACT_CPF" in text and "contact_estimate_t" in text
+    assert contract.CONTACT_CPF in text and "contact_estimate_t" in text
 
 
 # --------------------------------------------------------------------------
@@ -390,11 +390,11 @@ def test_record_memq_rotation(tmp_path, capsys):
     """In-process over memq: every event kept, files rotated."""
     lc = lcm.LCM("memq://")
     base = tmp_path / "rot.lcmlog"
-    rec = record.Recorder(lc, record.channel_regex(["JOINT_STATE", "X.*"]),
+    rec = record.Recorder(lc, record.channel_regex([contract.JOINT_STATE, "X.*"]),
                           base, rotate_bytes=20_000)
     payload = bytes(200)
     for i in range(500):
-        lc.publish("JOINT_STATE", payload)
+        lc.publish(contract.JOINT_STATE, payload)
         lc.publish("XYZ", payload)
         lc.publish("OTHER", payload)     # not subscribed
     rec.run(duration=0.5)
@@ -406,20 +406,21 @@ def test_record_memq_rotation(tmp_path, capsys):
     for f in files:
         for _, _, channel, _ in logdata.iter_events(f):
             seen[channel] = seen.get(channel, 0) + 1
-    assert seen == {"JOINT_STATE": 500, "XYZ": 500}
+    assert seen == {contract.JOINT_STATE: 500, "XYZ": 500}
     assert rec.counts == seen
 
 
 _DRIVER = textwrap.dedent("""
     import json, os, signal, subprocess, sys, time
     import lcm
+    from contact_tools import contract
     out, url, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
     rec = subprocess.Popen(
         [sys.executable, "-c",
          "import sys; from contact_tools import record; "
          "sys.exit(record.main(sys.argv[1:]))",
-         "--lcm-url", url, "-o", out, "--channels", "JOINT_STATE",
-         "CONTACT_RESIDUAL"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+         "--lcm-url", url, "-o", out, "--channels", contract.JOINT_STATE,
+         contract.CONTACT_RESIDUAL], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
     line = rec.stderr.readline()          # "... recording ..." when ready
     assert "recording" in line, line
@@ -430,8 +431,8 @@ _DRIVER = textwrap.dedent("""
         wait = start + k * 1e-3 - time.perf_counter()
         if wait > 0:
             time.sleep(wait)
-        lc.publish("JOINT_STATE", k.to_bytes(8, "big") + bytes(300))
-        lc.publish("CONTACT_RESIDUAL", k.to_bytes(8, "big") + bytes(150))
+        lc.publish(contract.JOINT_STATE, k.to_bytes(8, "big") + bytes(300))
+        lc.publish(contract.CONTACT_RESIDUAL, k.to_bytes(8, "big") + bytes(150))
         lc.publish("IGNORED", bytes(10))
     elapsed = time.perf_counter() - start
     time.sleep(0.3)
@@ -462,7 +463,7 @@ def test_record_udpm_in_network_namespace(tmp_path):
         [str(TOOLS), str(LCM_PY), os.environ.get("PYTHONPATH", "")]))
     # 4 MB socket buffers: the kernel's default (~200 KB) overflows when a
     # loaded machine starves the recorder for a few tens of ms.
-    url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+    url = contract.DEFAULT_LCM_URL_BIG_BUFFER
     cmd = f"{setup} && exec {sys.executable} {driver} {out} '{url}' 10"
     proc = subprocess.run(["unshare", "-n", "sh", "-c", cmd], env=env,
                           capture_output=True, text=True, timeout=40)
@@ -471,11 +472,11 @@ def test_record_udpm_in_network_namespace(tmp_path):
     assert result["returncode"] == 0, result["stderr"]
     n = result["published"]
     assert n == 10000
-    seq = {"JOINT_STATE": [], "CONTACT_RESIDUAL": []}
+    seq = {contract.JOINT_STATE: [], contract.CONTACT_RESIDUAL: []}
     for _, _, channel, data in logdata.iter_events(out):
         seq[channel].append(int.from_bytes(data[:8], "big"))
     for channel, numbers in seq.items():
         assert numbers == list(range(n)), (
             f"{channel}: {len(numbers)} of {n} recorded")
     # stopped by SIGTERM with status 0, counts printed
-    assert "JOINT_STATE" in result["stdout"] and str(n) in result["stdout"]
+    assert contract.JOINT_STATE in result["stdout"] and str(n) in result["stdout"]

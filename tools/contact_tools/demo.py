@@ -16,7 +16,7 @@ import subprocess
 import sys
 import time
 
-from contact_tools import evaluate, plot, sim
+from contact_tools import contract, evaluate, plot, sim
 
 ROOT = pathlib.Path(os.environ.get("CONTACT_ROOT", pathlib.Path(__file__).resolve().parents[2]))
 SCENARIOS = ("paper_link6", "paper_link3", "contact_free")
@@ -70,7 +70,7 @@ def parse_args(argv=None):
     ap.add_argument("--contactd", help="contactd executable (default: build/daemon/contactd)")
     ap.add_argument("--live", action="store_true",
                     help="run the daemon live over LCM udpm instead of replaying the simulated logs")
-    ap.add_argument("--lcm-url", default="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304",
+    ap.add_argument("--lcm-url", default=contract.DEFAULT_LCM_URL_BIG_BUFFER,
                     help="LCM URL for --live")
     ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")

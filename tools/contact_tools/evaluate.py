@@ -489,6 +489,9 @@ def parse_args(argv=None):
                        help="no targets, no PASS/FAIL")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if any target fails")
+    parser.add_argument("--allow-damaged", action="store_true",
+                        help="read damaged logs: skip what is not a whole "
+                             "event (warned on stderr) instead of failing")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress on stderr")
     args = parser.parse_args(argv)
@@ -514,7 +517,10 @@ def main(argv=None):
             say(f"reading {path}")
             data = logdata.read_log(
                 path, progress=None if args.quiet else
-                (lambda text: say(text)))
+                (lambda text: say(text)),
+                allow_damaged=args.allow_damaged)
+            for line in logdata.describe_damage(path, data.damage):
+                print(f"contact-eval: warning: {line}", file=sys.stderr)
             missing = [channel for role, channel in
                        logdata.DEFAULT_CHANNELS.items()
                        if role in ("truth", "residual", "pinv", "cpf")

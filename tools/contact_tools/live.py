@@ -14,7 +14,7 @@ import time
 import lcm
 import numpy as np
 
-from contact_tools import lcmlog, logdata
+from contact_tools import contract
 
 BAR_WIDTH = 32          # characters for 0 .. 2 x threshold
 CLEAR = "\x1b[H\x1b[J"  # cursor home, clear to the end of the screen
@@ -24,13 +24,15 @@ class Dashboard:
     """Latest messages of the estimator's channels, and their rates."""
 
     def __init__(self, lc):
-        types = lcmlog.lcm_types()
-        self.decoders = {
-            logdata.RESIDUAL_CHANNEL: types.residual_t.decode,
-            logdata.PINV_CHANNEL: types.contact_estimate_t.decode,
-            logdata.CPF_CHANNEL: types.contact_estimate_t.decode,
-            logdata.STATUS_CHANNEL: types.contactd_status_t.decode,
-        }
+        contract.lcm_types()
+
+        def decoder(role):
+            names = contract.ROLE_TYPES[role]
+            return lambda data: contract.decode_any(data, names)
+
+        # contactd_status_v2_t or contactd_status_t, by fingerprint.
+        self.decoders = {contract.ROLE_CHANNELS[role]: decoder(role)
+                         for role in ("residual", "pinv", "cpf", "status")}
         self.latest = {}
         self.counts = {c: 0 for c in self.decoders}
         self.bad = 0
@@ -47,9 +49,9 @@ class Dashboard:
     def render(self, rates):
         """The dashboard as text lines."""
         lines = []
-        res = self.latest.get(logdata.RESIDUAL_CHANNEL)
+        res = self.latest.get(contract.CONTACT_RESIDUAL)
         if res is None:
-            lines.append("residual: (no CONTACT_RESIDUAL yet)")
+            lines.append(f"residual: (no {contract.CONTACT_RESIDUAL} yet)")
         else:
             state = (f"IN CONTACT, link {res.link_index}" if res.in_contact
                      else "no contact")
@@ -57,13 +59,13 @@ class Dashboard:
             for j, (r, th) in enumerate(zip(res.residual, res.threshold)):
                 lines.append(f"  joint {j + 1} {r:+8.3f} N m "
                              f"{_bar(abs(r), th)} threshold {th:6.3f}")
-        for name, channel in (("CPF ", logdata.CPF_CHANNEL),
-                              ("PINV", logdata.PINV_CHANNEL)):
+        for name, channel in (("CPF ", contract.CONTACT_CPF),
+                              ("PINV", contract.CONTACT_PINV)):
             lines.append(f"{name}: " + _estimate_text(
                 self.latest.get(channel)))
-        st = self.latest.get(logdata.STATUS_CHANNEL)
+        st = self.latest.get(contract.CONTACT_STATUS)
         if st is None:
-            lines.append("status: (no CONTACT_STATUS yet)")
+            lines.append(f"status: (no {contract.CONTACT_STATUS} yet)")
         else:
             rejected = ", ".join(f"{r} {n}" for r, n in
                                  zip(st.reject_reason, st.rejected)) or "-"
@@ -75,6 +77,12 @@ class Dashboard:
                 f"({st.num_particles} particles), cycle p50 "
                 f"{st.cycle_us_p50:.0f} us, p99 {st.cycle_us_p99:.0f} us, "
                 f"max {st.cycle_us_max:.0f} us")
+            if hasattr(st, "source_id"):      # contactd_status_v2_t
+                lines.append(
+                    f"        source {st.source_id} (changes "
+                    f"{st.source_changes}), sequence gaps "
+                    f"{st.sequence_gaps}, timelines {st.timelines}, "
+                    f"{'authenticated' if st.authenticated else 'no MAC'}")
         lines.append("rates: " + ", ".join(
             f"{c} {rates.get(c, 0.0):.0f} Hz" for c in self.decoders)
             + (f"; {self.bad} undecodable" if self.bad else ""))
@@ -114,7 +122,7 @@ def parse_args(argv=None):
         description="Terminal dashboard of a running contact estimator: "
                     "residual bars vs threshold, detection, estimates, "
                     "status counters.")
-    parser.add_argument("--lcm-url", default=lcmlog.DEFAULT_LCM_URL,
+    parser.add_argument("--lcm-url", default=contract.DEFAULT_LCM_URL,
                         help="LCM URL (default %(default)s)")
     parser.add_argument("--rate", type=float, default=5.0, metavar="HZ",
                         help="redraw rate, Hz (default %(default)s)")

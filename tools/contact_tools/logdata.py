@@ -1,83 +1,108 @@
-"""Read one LCM log of the contact estimator into numpy arrays per channel.
+"""LCM log files of the contact estimator: the one checked reader and writer.
+
+Every log file the tools read or write goes through this module; nothing
+hands a log to lcm.EventLog, whose C reader trusts the event header (it
+allocates datalen + 1 bytes straight from it: a damaged header crashes the
+process).
+
+The format (LCM event log): events back to back, each a big-endian header
+-- uint32 sync word 0xEDA1DA01, int64 event number, int64 timestamp (us),
+int32 channel length, int32 data length -- then the channel name and the
+data. The reader (`iter_events`, `read_events`, `read_log`) parses it in pure
+Python from a memory map and checks every header (channel length 1..1024,
+data length 0..min(bytes left, 64 MiB)). Damage (a bad header, bytes that
+are not an event, a file cut mid-event) raises `LogError` naming the file,
+the byte offset and the event; with allow_damaged=True the reader skips to
+the next sync word whose header is valid, records a `Damage` (offset, bytes
+skipped, reason) and goes on. The writer (`LogWriter`) encodes whole events
+itself, buffers them, detects failed or short writes (`LogWriteError`) and
+truncates the file back to its last whole event.
 
 `read_log(path)` returns a `LogData` holding, for each channel it found,
 time-ordered arrays (time along the first axis):
 
-* ``joint``     JOINT_STATE        joint_state_t            `JointStates`
+* ``joint``     JOINT_STATE        joint_state_v2_t / joint_state_t  `JointStates`
 * ``truth``     CONTACT_TRUTH      contact_estimate_t (2)   `Estimates`
 * ``residual``  CONTACT_RESIDUAL   residual_t               `Residuals`
 * ``pinv``      CONTACT_PINV       contact_estimate_t (0)   `Estimates`
 * ``cpf``       CONTACT_CPF        contact_estimate_t (1)   `Estimates`
 * ``particles`` CONTACT_PARTICLES  contact_particles_t      `Particles`
-* ``status``    CONTACT_STATUS     contactd_status_t        `Status`
+* ``status``    CONTACT_STATUS     contactd_status_v2_t / contactd_status_t
+  `Status`
 
-A channel missing from the log gives None (a log recorded on the real robot
-has no truth). Times: ``utime`` is the message's own utime (us), ``t`` is
-seconds from the log's first utime (`LogData.t0_utime`: the earliest utime of
-the joint states, truth, residual and estimates), ``recv_utime`` is the log
-event's timestamp (receive time, us).
+(channel names: `contract`; a channel carrying two types is decoded by each
+message's fingerprint). A channel missing from the log gives None (a log
+recorded on the real robot has no truth). Times: ``utime`` is the message's
+own utime (us), ``t`` is seconds from the log's first utime
+(`LogData.t0_utime`: the earliest utime of the joint states, truth, residual
+and estimates), ``recv_utime`` is the log event's timestamp (receive time,
+us).
 
 A log that cannot be read (missing, truncated mid-event, garbage between
 events, an event that does not decode as its channel's type) raises
-`LogError`, whose message names the file, the event number and the channel.
+`LogError`, whose message names the file, the event number and the channel
+or byte offset.
 """
 
 import dataclasses
+import errno
 import io
+import mmap
+import os
 import pathlib
+import struct
 import sys
 import time
 from collections import Counter
 from typing import Dict, List, Optional
 
-import lcm
 import numpy as np
 
-from contact_tools import lcmlog
-
-#: Channel names of the system (platform contract).
-JOINT_CHANNEL = "JOINT_STATE"
-TRUTH_CHANNEL = "CONTACT_TRUTH"
-RESIDUAL_CHANNEL = "CONTACT_RESIDUAL"
-PINV_CHANNEL = "CONTACT_PINV"
-CPF_CHANNEL = "CONTACT_CPF"
-PARTICLES_CHANNEL = "CONTACT_PARTICLES"
-STATUS_CHANNEL = "CONTACT_STATUS"
+from contact_tools import contract
+from contact_tools.contract import lcm_types  # noqa: F401  (re-export)
 
 #: Role in LogData -> default channel name.
-DEFAULT_CHANNELS = {
-    "joint": JOINT_CHANNEL,
-    "truth": TRUTH_CHANNEL,
-    "residual": RESIDUAL_CHANNEL,
-    "pinv": PINV_CHANNEL,
-    "cpf": CPF_CHANNEL,
-    "particles": PARTICLES_CHANNEL,
-    "status": STATUS_CHANNEL,
-}
+DEFAULT_CHANNELS = dict(contract.ROLE_CHANNELS)
 
-#: Role -> name of the generated LCM type carried on it.
-ROLE_TYPES = {
-    "joint": "joint_state_t",
-    "truth": "contact_estimate_t",
-    "residual": "residual_t",
-    "pinv": "contact_estimate_t",
-    "cpf": "contact_estimate_t",
-    "particles": "contact_particles_t",
-    "status": "contactd_status_t",
-}
+#: Role -> names of the generated LCM types carried on it (by fingerprint).
+ROLE_TYPES = contract.ROLE_TYPES
 
 #: contact_estimate_t method codes.
-METHOD_PSEUDOINVERSE = 0
-METHOD_PARTICLE_FILTER = 1
-METHOD_GROUND_TRUTH = 2
+METHOD_PSEUDOINVERSE = contract.METHOD_PSEUDOINVERSE
+METHOD_PARTICLE_FILTER = contract.METHOD_PARTICLE_FILTER
+METHOD_GROUND_TRUTH = contract.METHOD_GROUND_TRUTH
 
-# Size of an LCM log event header: sync word, event number, timestamp,
-# channel length, data length (4 + 8 + 8 + 4 + 4 bytes).
-_EVENT_HEADER_BYTES = 28
+#: Sync word opening every event.
+SYNC = 0xEDA1DA01
+_SYNC_BYTES = struct.pack(">I", SYNC)
+# Event header: sync, event number, timestamp, channel length, data length.
+_HEADER = struct.Struct(">Iqqii")
+EVENT_HEADER_BYTES = _HEADER.size      # 28
+#: Largest channel name length the reader accepts, bytes.
+MAX_CHANNEL_BYTES = 1024
+#: Largest event data the reader accepts, bytes.
+MAX_DATA_BYTES = 64 * 2**20
 
 
 class LogError(Exception):
-    """A log that cannot be read; the message names file, event, channel."""
+    """A log that cannot be read; the message names file, offset, event."""
+
+
+class LogWriteError(LogError, OSError):
+    """A log write that failed (disk full, I/O error); the message names the
+    file and the reason. The file ends on its last whole event."""
+
+
+@dataclasses.dataclass
+class Damage:
+    """A damaged stretch of a log skipped by allow_damaged reading: byte
+    offset, bytes skipped, why, and the index of the event before it (-1:
+    none)."""
+
+    offset: int
+    skipped: int
+    reason: str
+    after_event: int
 
 
 # --------------------------------------------------------------------------
@@ -85,8 +110,10 @@ class LogError(Exception):
 
 @dataclasses.dataclass
 class JointStates:
-    """joint_state_t samples: utime (k,) us, t (k,) s, recv_utime (k,) us;
-    position (k, n) rad, velocity (k, n) rad/s, torque (k, n) N m."""
+    """joint_state_v2_t / joint_state_t samples: utime (k,) us, t (k,) s,
+    recv_utime (k,) us; position (k, n) rad, velocity (k, n) rad/s, torque
+    (k, n) N m; source_id, sequence, mac_length (k,) int (0 for a
+    joint_state_t sample)."""
 
     utime: np.ndarray
     t: np.ndarray
@@ -94,6 +121,9 @@ class JointStates:
     position: np.ndarray
     velocity: np.ndarray
     torque: np.ndarray
+    source_id: Optional[np.ndarray] = None
+    sequence: Optional[np.ndarray] = None
+    mac_length: Optional[np.ndarray] = None
 
     def __len__(self):
         return len(self.utime)
@@ -268,10 +298,13 @@ class Particles:
 
 @dataclasses.dataclass
 class Status:
-    """contactd_status_t messages: utime, t, recv_utime (k,); received,
-    accepted, resets (k,) totals; in_contact, filter_active (k,) bool;
-    link_index, num_particles (k,); cycle_us_p50/p99/max (k,) us; state:
-    list of str; rejected: per reason name, (k,) totals (0 where absent)."""
+    """contactd_status_v2_t / contactd_status_t messages: utime, t,
+    recv_utime (k,); received, accepted, resets (k,) totals; in_contact,
+    filter_active (k,) bool; link_index, num_particles (k,);
+    cycle_us_p50/p99/max (k,) us; state: list of str; rejected: per reason
+    name, (k,) totals (0 where absent); v2 only (0 for a contactd_status_t
+    message): timelines, source_id, source_changes, sequence_gaps (k,) int,
+    authenticated (k,) bool; version (k,) 1 or 2."""
 
     utime: np.ndarray
     t: np.ndarray
@@ -288,6 +321,12 @@ class Status:
     cycle_us_max: np.ndarray
     state: List[str]
     rejected: Dict[str, np.ndarray]
+    timelines: Optional[np.ndarray] = None
+    source_id: Optional[np.ndarray] = None
+    source_changes: Optional[np.ndarray] = None
+    sequence_gaps: Optional[np.ndarray] = None
+    authenticated: Optional[np.ndarray] = None
+    version: Optional[np.ndarray] = None
 
     def __len__(self):
         return len(self.utime)
@@ -299,7 +338,8 @@ class LogData:
 
     path; t0_utime (us, origin of every ``t``); counts: events per channel
     (all channels, known or not); link_names: link index -> URDF link name,
-    as seen in the contact points.
+    as seen in the contact points; damage: the damaged stretches skipped
+    (read with allow_damaged=True; empty otherwise).
     """
 
     path: pathlib.Path
@@ -313,6 +353,7 @@ class LogData:
     cpf: Optional[Estimates] = None
     particles: Optional[Particles] = None
     status: Optional[Status] = None
+    damage: List[Damage] = dataclasses.field(default_factory=list)
 
     @property
     def name(self):
@@ -337,73 +378,170 @@ def log_stem(path):
 # --------------------------------------------------------------------------
 # Reading.
 
-def iter_events(path, progress=None):
-    """Yield (event number, log timestamp us, channel, data) of a log.
+def _check_header(buf, off, size):
+    """(event number, timestamp, channel length, data length) of the event
+    header at off, or a str saying why it is not a valid one."""
+    if size - off < EVENT_HEADER_BYTES:
+        return (f"{size - off} bytes left, less than an event header "
+                f"({EVENT_HEADER_BYTES} bytes): the file is cut")
+    sync, number, stamp, chlen, datalen = _HEADER.unpack_from(buf, off)
+    if sync != SYNC:
+        return f"no sync word (0x{sync:08X} instead of 0x{SYNC:08X})"
+    if not 1 <= chlen <= MAX_CHANNEL_BYTES:
+        return (f"bad header: channel length {chlen} not in "
+                f"[1, {MAX_CHANNEL_BYTES}]")
+    left = size - off - EVENT_HEADER_BYTES - chlen
+    if left < 0:
+        return (f"channel length {chlen} runs past the end of the file: "
+                "the file is cut")
+    if datalen < 0 or datalen > MAX_DATA_BYTES:
+        return (f"bad header: data length {datalen} not in "
+                f"[0, {MAX_DATA_BYTES}]")
+    if datalen > left:
+        return (f"data length {datalen} runs past the end of the file "
+                f"({left} bytes left): the file is cut")
+    return number, stamp, chlen, datalen
 
-    Checks that the events tile the file exactly: bytes skipped between
-    events (garbage, a damaged header) or a file that ends mid-event raise
-    LogError naming the file, the event number and the byte offset.
+
+def _resync(buf, off, size, channels):
+    """Offset of the next sync word after off whose header is valid (and
+    whose channel decodes), or size if none."""
+    pos = off + 1
+    while True:
+        pos = buf.find(_SYNC_BYTES, pos)
+        if pos < 0:
+            return size
+        header = _check_header(buf, pos, size)
+        if not isinstance(header, str):
+            start = pos + EVENT_HEADER_BYTES
+            try:
+                _channel(buf, start, header[2], channels)
+                return pos
+            except UnicodeDecodeError:
+                pass
+        pos += 1
+
+
+def _channel(buf, start, chlen, cache):
+    raw = buf[start:start + chlen]
+    name = cache.get(raw)
+    if name is None:
+        name = raw.decode("ascii")
+        cache[raw] = name
+    return name
+
+
+def iter_events(path, progress=None, allow_damaged=False, damage=None):
+    """Yield (event index, log timestamp us, channel, data bytes) of a log.
+
+    Every header is checked before its lengths are used (see the module
+    doc). Damage raises LogError naming the file, the byte offset and the
+    event; with allow_damaged the reader resynchronises on the next valid
+    header and appends a Damage to the list `damage` (if given).
     progress: optional callable(fraction 0..1) called about once a second.
     """
     path = pathlib.Path(path)
     if not path.is_file():
         raise LogError(f"{path}: no such log file")
     try:
-        log = lcm.EventLog(str(path), "r")
-    except (IOError, OSError, ValueError) as exc:
-        raise LogError(f"{path}: cannot open as an LCM log: {exc}") from exc
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if size == 0:
+                raise LogError(f"{path}: the log is empty (no events)")
+            buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") \
+            from exc
+    if damage is None:
+        damage = []
+    channels = {}
+    check = _check_header
+    header_bytes = EVENT_HEADER_BYTES
     try:
-        size = log.size()
-        end = 0
+        off = 0
         index = 0
+        last_number = None
         last_report = time.monotonic()
-        while True:
-            event = log.read_next_event()
-            if event is None:
-                break
-            channel = event.channel
-            if isinstance(channel, bytes):
-                channel = channel.decode("utf-8", "replace")
-            length = (_EVENT_HEADER_BYTES + len(channel.encode("utf-8"))
-                      + len(event.data))
-            start = log.tell() - length
-            if start != end:
-                where = ("before the first event" if index == 0
-                         else f"after event {index - 1}")
-                raise LogError(
-                    f"{path}: corrupt log: {start - end} bytes that are not "
-                    f"an LCM event at offset {end} ({where}; next event "
-                    f"{index} on channel {channel!r} at offset {start})")
-            end = start + length
-            yield index, event.timestamp, channel, event.data
-            index += 1
-            if progress is not None and time.monotonic() - last_report > 1.0:
-                last_report = time.monotonic()
-                progress(end / size if size else 1.0)
-        if end != size:
-            if index == 0:
-                raise LogError(
-                    f"{path}: not an LCM log ({size} bytes, no event found)")
-            raise LogError(
-                f"{path}: truncated or corrupt log: event {index} (after "
-                f"event {index - 1}) at offset {end} is incomplete or "
-                f"unreadable ({size - end} bytes left of {size})")
+        while off < size:
+            header = check(buf, off, size)
+            name = None
+            if not isinstance(header, str):
+                number, stamp, chlen, datalen = header
+                start = off + header_bytes
+                try:
+                    name = _channel(buf, start, chlen, channels)
+                except UnicodeDecodeError:
+                    header = "bad header: the channel name is not ASCII"
+            if name is not None:
+                start += chlen
+                end = start + datalen
+                yield index, stamp, name, buf[start:end]
+                index += 1
+                last_number = number
+                off = end
+                if (progress is not None
+                        and time.monotonic() - last_report > 1.0):
+                    last_report = time.monotonic()
+                    progress(off / size)
+                continue
+            reason = header
+            where = ("the first event" if index == 0 else
+                     f"event {index} (after event number {last_number})")
+            if not allow_damaged:
+                if index == 0 and reason.startswith("no sync"):
+                    kind = "not an LCM log"
+                elif "cut" in reason:
+                    kind = "truncated log"
+                else:
+                    kind = "corrupt log"
+                raise LogError(f"{path}: {kind}: {where} at byte offset "
+                               f"{off}: {reason} ({size} bytes in the file)")
+            nxt = _resync(buf, off, size, channels)
+            damage.append(Damage(offset=off, skipped=nxt - off,
+                                 reason=reason, after_event=index - 1))
+            off = nxt
         if index == 0:
-            raise LogError(f"{path}: the log is empty (no events)")
+            skipped = (f"; {len(damage)} damaged stretch(es) skipped"
+                       if damage else "")
+            raise LogError(f"{path}: not an LCM log ({size} bytes, no event "
+                           f"found{skipped})")
     finally:
-        log.close()
+        buf.close()
 
 
-def _decode(types, type_name, data, path, index, channel):
-    """Decode one event, checking it uses the whole buffer."""
-    cls = getattr(types, type_name)
+def read_events(path, channels=None, allow_damaged=False, damage=None):
+    """Yield (log utime us, channel, bytes) of a log, optionally filtered by
+    a collection of channel names (checked reading, see iter_events)."""
+    for _, stamp, channel, data in iter_events(
+            path, allow_damaged=allow_damaged, damage=damage):
+        if channels is None or channel in channels:
+            yield stamp, channel, data
+
+
+def describe_damage(path, damage):
+    """One line per Damage, naming the file."""
+    return [f"{path}: damaged log: skipped {d.skipped} bytes at byte offset "
+            f"{d.offset} (after event {d.after_event}): {d.reason}"
+            for d in damage]
+
+
+def _decode(types, type_names, data, path, index, channel):
+    """Decode one event as whichever of type_names its fingerprint names,
+    checking it uses the whole buffer."""
+    classes = [getattr(types, name) for name in type_names]
+    cls = next((c for c in classes
+                if data[:8] == c._get_packed_fingerprint()), None)
+    if cls is None:
+        raise LogError(f"{path}: event {index} on channel {channel!r}: "
+                       f"cannot decode as {' or '.join(type_names)}: "
+                       "fingerprint mismatch (not a "
+                       f"{' or '.join(type_names)})")
+    type_name = cls.__name__
     buf = io.BytesIO(data)
     try:
         msg = cls.decode(buf)
     except Exception as exc:  # generated decode: ValueError, struct.error
         reason = str(exc) or type(exc).__name__
-        if len(data) >= 8 and data[:8] != cls._get_packed_fingerprint():
-            reason = "fingerprint mismatch (not a " + type_name + ")"
         raise LogError(f"{path}: event {index} on channel {channel!r}: "
                        f"cannot decode as {type_name}: {reason}") from exc
     if buf.tell() != len(data):
@@ -419,9 +557,12 @@ def _decode(types, type_name, data, path, index, channel):
 
 def _check_sizes(type_name, msg):
     """Why a decoded message's length fields are inconsistent, or ''."""
-    if type_name in ("joint_state_t", "residual_t"):
+    if type_name in ("joint_state_t", "joint_state_v2_t", "residual_t"):
         if msg.num_joints < 0:
             return f"num_joints {msg.num_joints} < 0"
+        if type_name == "joint_state_v2_t" and msg.mac_length not in (
+                0, contract.MAC_LENGTH):
+            return f"mac_length {msg.mac_length} (0 or {contract.MAC_LENGTH})"
     elif type_name == "contact_estimate_t":
         if msg.num_contacts < 0 or msg.num_alternatives < 0:
             return (f"num_contacts {msg.num_contacts}, num_alternatives "
@@ -429,18 +570,20 @@ def _check_sizes(type_name, msg):
     elif type_name == "contact_particles_t":
         if msg.num_particles < 0:
             return f"num_particles {msg.num_particles} < 0"
-    elif type_name == "contactd_status_t":
+    elif type_name in ("contactd_status_t", "contactd_status_v2_t"):
         if msg.num_reasons < 0:
             return f"num_reasons {msg.num_reasons} < 0"
     return ""
 
 
-def read_log(path, channels=None, progress=False):
+def read_log(path, channels=None, progress=False, allow_damaged=False):
     """Read a log into a LogData.
 
     channels: optional dict role -> channel name overriding DEFAULT_CHANNELS
     (roles: joint, truth, residual, pinv, cpf, particles, status).
     progress: True to print progress on stderr, or a callable(str).
+    allow_damaged: skip damaged stretches of the file (listed in
+    LogData.damage) instead of raising.
     Raises LogError for an unreadable log (see module doc).
     """
     path = pathlib.Path(path)
@@ -454,14 +597,16 @@ def read_log(path, channels=None, progress=False):
     for role, channel in roles.items():
         by_channel.setdefault(channel, []).append(role)
     try:
-        types = lcmlog.lcm_types()
+        types = lcm_types()
     except ImportError as exc:
         raise LogError(str(exc)) from exc
 
     report = _progress_callback(progress, path)
     raw = {role: [] for role in roles}
     counts = Counter()
-    for index, stamp, channel, data in iter_events(path, report):
+    damage = []
+    for index, stamp, channel, data in iter_events(
+            path, report, allow_damaged=allow_damaged, damage=damage):
         counts[channel] += 1
         for role in by_channel.get(channel, ()):
             msg = _decode(types, ROLE_TYPES[role], data, path, index, channel)
@@ -472,7 +617,7 @@ def read_log(path, channels=None, progress=False):
     t0 = _time_origin(raw)
     link_names = {}
     out = LogData(path=path, t0_utime=t0, counts=dict(counts),
-                  link_names=link_names)
+                  link_names=link_names, damage=damage)
     builders = {"joint": _joint_states, "residual": _residuals,
                 "particles": _particles, "status": _status}
     for role, items in raw.items():
@@ -488,6 +633,185 @@ def read_log(path, channels=None, progress=False):
                            f"messages: {exc}") from exc
         setattr(out, role, value)
     return out
+
+
+# --------------------------------------------------------------------------
+# Simple readers (dicts of arrays, lists of messages).
+
+def read_joint_states(path, channel=contract.JOINT_STATE):
+    """All joint_state_v2_t / joint_state_t of a channel as arrays.
+
+    Returns a dict: utime (k,) int64 us, position, velocity, torque (k, n).
+    """
+    names = ROLE_TYPES["joint"]
+    utime, pos, vel, tau = [], [], [], []
+    for _, _, data in read_events(path, (channel,)):
+        msg = contract.decode_any(data, names)
+        utime.append(msg.utime)
+        pos.append(msg.position)
+        vel.append(msg.velocity)
+        tau.append(msg.torque)
+    return {"utime": np.array(utime, dtype=np.int64),
+            "position": np.array(pos, dtype=float),
+            "velocity": np.array(vel, dtype=float),
+            "torque": np.array(tau, dtype=float)}
+
+
+def read_contact_estimates(path, channel=contract.CONTACT_TRUTH):
+    """All contact_estimate_t of a channel, decoded, in log order."""
+    decode = lcm_types().contact_estimate_t.decode
+    return [decode(data) for _, _, data in read_events(path, (channel,))]
+
+
+def first_contact_arrays(estimates):
+    """Arrays of the first contact of each contact_estimate_t.
+
+    Returns a dict: utime (k,), num_contacts (k,), link_index (k,) (0 when
+    none), point_link, point_base, force_base (k, 3) (NaN when none).
+    """
+    k = len(estimates)
+    out = {"utime": np.array([e.utime for e in estimates], dtype=np.int64),
+           "num_contacts": np.array([e.num_contacts for e in estimates],
+                                    dtype=np.int64),
+           "link_index": np.zeros(k, dtype=np.int64)}
+    for key in ("point_link", "point_base", "force_base"):
+        out[key] = np.full((k, 3), np.nan)
+    for i, e in enumerate(estimates):
+        if e.num_contacts > 0:
+            c = e.contacts[0]
+            out["link_index"][i] = c.link_index
+            out["point_link"][i] = c.point_link
+            out["point_base"][i] = c.point_base
+            out["force_base"][i] = c.force_base
+    return out
+
+
+# --------------------------------------------------------------------------
+# Writing.
+
+def encode_event(number, timestamp, channel, data):
+    """The bytes of one log event."""
+    name = channel.encode("ascii")
+    return _HEADER.pack(SYNC, number, int(timestamp), len(name),
+                        len(data)) + name + bytes(data)
+
+
+class LogWriter:
+    """Writes whole events to an LCM log file (overwrites an existing file).
+
+    Events are encoded here (not by lcm.EventLog) into a buffer of about
+    buffer_bytes that is written out when full, by flush() and by close().
+    A failed or short write raises LogWriteError (file, reason) after
+    truncating the file back to its last whole event; the writer is then
+    closed for writing. events, bytes: whole events / bytes on disk;
+    counts: events on disk per channel; pending: events in the buffer.
+    """
+
+    def __init__(self, path, buffer_bytes=1 << 16):
+        self.path = pathlib.Path(path)
+        self.buffer_bytes = int(buffer_bytes)
+        self._fd = os.open(str(self.path),
+                           os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._buf = bytearray()
+        self._pending = []
+        self._number = 0
+        self.events = 0
+        self.bytes = 0
+        self.counts = Counter()
+        self.error = None
+
+    @property
+    def pending(self):
+        """Events buffered, not yet on disk."""
+        return len(self._pending)
+
+    @property
+    def buffered_bytes(self):
+        return len(self._buf)
+
+    def write_event(self, timestamp, channel, data):
+        """Append one event (log timestamp, us). Raises LogWriteError."""
+        if self._fd is None:
+            raise LogWriteError(f"{self.path}: the log is closed"
+                                + (f" after an error ({self.error})"
+                                   if self.error else ""))
+        name = channel.encode("ascii")
+        buf = self._buf
+        buf += _HEADER.pack(SYNC, self._number, int(timestamp), len(name),
+                            len(data))
+        buf += name
+        buf += data
+        self._number += 1
+        self._pending.append(channel)
+        if len(buf) >= self.buffer_bytes:
+            self.flush()
+
+    def publish(self, channel, utime, data):
+        """write_event with log timestamp utime, us (sink interface)."""
+        self.write_event(utime, channel, data)
+
+    def flush(self):
+        """Write the buffer out. Raises LogWriteError."""
+        if self._fd is None or not self._buf:
+            return
+        view = memoryview(self._buf)
+        done = 0
+        try:
+            while done < len(view):
+                n = os.write(self._fd, view[done:])
+                if n <= 0:
+                    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+                done += n
+        except OSError as exc:
+            view.release()
+            self._fail(exc)
+        view.release()
+        self.bytes += done
+        self.events += len(self._pending)
+        self.counts.update(self._pending)
+        self._pending = []
+        del self._buf[:]
+
+    def _fail(self, exc):
+        lost = len(self._pending)
+        # Cut back to the last whole event; a device (/dev/full) cannot be.
+        try:
+            os.ftruncate(self._fd, self.bytes)
+        except OSError:
+            pass
+        try:
+            os.close(self._fd)
+        except OSError:
+            pass
+        self._fd = None
+        self._pending = []
+        del self._buf[:]
+        reason = exc.strerror or str(exc)
+        self.error = reason
+        raise LogWriteError(
+            f"{self.path}: cannot write the log: {reason} (it keeps the "
+            f"{self.events} whole events written before; {lost} lost)") \
+            from exc
+
+    def close(self):
+        """Flush and close. Raises LogWriteError if that fails."""
+        if self._fd is None:
+            return
+        self.flush()
+        try:
+            os.fsync(self._fd)
+        except OSError as exc:
+            if exc.errno not in (errno.EINVAL, errno.ENOTSUP, errno.EROFS):
+                self._fail(exc)
+        os.close(self._fd)
+        self._fd = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
 
 
 def _progress_callback(progress, path):
@@ -538,7 +862,16 @@ def _joint_states(items, t0):
     return JointStates(utime=utime, t=t, recv_utime=recv,
                        position=_rows(items, "position", "num_joints"),
                        velocity=_rows(items, "velocity", "num_joints"),
-                       torque=_rows(items, "torque", "num_joints"))
+                       torque=_rows(items, "torque", "num_joints"),
+                       source_id=_col(items, "source_id", np.int64),
+                       sequence=_col(items, "sequence", np.int64),
+                       mac_length=_col(items, "mac_length", np.int64))
+
+
+def _col(items, name, dtype):
+    """(k,) array of a field, 0 in messages of the older type without it."""
+    return np.array([getattr(msg, name, 0) for _, msg, _ in items],
+                    dtype=dtype)
 
 
 def _residuals(items, t0):
@@ -628,7 +961,14 @@ def _status(items, t0):
         cycle_us_p50=col("cycle_us_p50", float),
         cycle_us_p99=col("cycle_us_p99", float),
         cycle_us_max=col("cycle_us_max", float),
-        state=[msg.state for _, msg, _ in items], rejected=rejected)
+        state=[msg.state for _, msg, _ in items], rejected=rejected,
+        timelines=_col(items, "timelines", np.int64),
+        source_id=_col(items, "source_id", np.int64),
+        source_changes=_col(items, "source_changes", np.int64),
+        sequence_gaps=_col(items, "sequence_gaps", np.int64),
+        authenticated=_col(items, "authenticated", bool),
+        version=np.array([2 if hasattr(msg, "timelines") else 1
+                          for _, msg, _ in items], dtype=np.int64))
 
 
 def most_frequent_link(links):

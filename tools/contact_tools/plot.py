@@ -34,7 +34,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
-from contact_tools import evaluate, logdata  # noqa: E402
+from contact_tools import contract, evaluate, logdata  # noqa: E402
 
 #: Figure names (each written as NAME.png and NAME.pdf).
 FIGURES = ("residual", "point_error", "force", "contact_3d")
@@ -270,7 +270,7 @@ def figure_residual(data):
     axes = np.atleast_1d(axes)
     fig.suptitle(f"Momentum residual per joint - {data.name}")
     if res is None:
-        _note(axes[0], "no CONTACT_RESIDUAL in this log")
+        _note(axes[0], f"no {contract.CONTACT_RESIDUAL} in this log")
     else:
         for j, ax in enumerate(axes):
             ax.plot(res.t, res.residual[:, j], lw=0.8, color="tab:blue",
@@ -293,7 +293,7 @@ def figure_residual(data):
              sorted(set(res.link_index[res.in_contact].tolist()) - {0}))
     _caption(fig, "Momentum residual r (eq. 1) of each joint, N m, with the "
              "detection threshold +/- (dashed). Shaded: samples where "
-             "CONTACT_RESIDUAL reports in_contact = 1"
+             f"{contract.CONTACT_RESIDUAL} reports in_contact = 1"
              + (f" (isolated link {', '.join(map(str, links))})"
                 if links else "") + "."
              + (" Dotted: true force reaches 5 N."
@@ -320,7 +320,8 @@ def figure_point(data, window):
         ax.grid(alpha=0.3)
         ax.set_ylabel("error [cm]" if has_truth else "point [cm]")
         if est is None or not np.any(est.has_contact):
-            _note(ax, f"no contact estimated on CONTACT_{method.upper()}")
+            _note(ax, "no contact estimated on "
+                  f"{contract.ROLE_CHANNELS[method]}")
             continue
         if has_truth:
             p_true, _, l_true = _true_on(data, est)
@@ -393,7 +394,8 @@ def figure_force(data):
                 ax.plot(data.truth.t, f[:, c], color=AXIS_COLORS[c], lw=1.0,
                         ls="--", alpha=0.8, label=f"$f_{'xyz'[c]}$ true")
         if est is None or not np.any(est.has_contact):
-            _note(ax, f"no contact estimated on CONTACT_{method.upper()}")
+            _note(ax, "no contact estimated on "
+                  f"{contract.ROLE_CHANNELS[method]}")
         _shade_detection(ax, data)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0),
@@ -673,6 +675,9 @@ def parse_args(argv=None):
     parser.add_argument("--dpi", type=float, default=150.0,
                         help="resolution of the PNG files (default "
                              "%(default)s)")
+    parser.add_argument("--allow-damaged", action="store_true",
+                        help="read a damaged log: skip what is not a whole "
+                             "event (warned on stderr) instead of failing")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress on stderr")
     args = parser.parse_args(argv)
@@ -694,10 +699,13 @@ def main(argv=None):
         say(f"warning: URDF {urdf} not found; the 3D view has no mesh")
     try:
         data = logdata.read_log(args.log,
-                                progress=None if args.quiet else say)
+                                progress=None if args.quiet else say,
+                                allow_damaged=args.allow_damaged)
     except logdata.LogError as exc:
         print(f"contact-plot: error: {exc}", file=sys.stderr)
         return 2
+    for line in logdata.describe_damage(args.log, data.damage):
+        print(f"contact-plot: warning: {line}", file=sys.stderr)
     try:
         paths = make_figures(data, args.out, urdf, tuple(args.window),
                              args.at, args.format, say, args.dpi)

@@ -4,12 +4,20 @@ Subscribes to the chosen channels (default: the joint states, the truth and
 every output of the estimator daemon) and writes each event, stamped with
 its receive time, to a standard LCM log (readable by lcm-logplayer and
 lcm.EventLog). Stops after --duration or on SIGINT/SIGTERM, then prints the
-number of events per channel.
+number of events per channel on disk.
 
-Nothing is queued in Python: the loop calls lc.handle_timeout and the
-handler writes the event to the file at once, so the only buffers are
-LCM's own (its subscription queue is raised to `QUEUE_CAPACITY` messages so
-a short stall of the disk loses nothing at 1 kHz).
+Why not stock lcm-logger: it does not check its writes (on a full disk it
+goes on, and the file ends in a half-written event), it keeps LCM's
+default 30-message subscription queue (30 ms at 1 kHz: a short disk stall
+loses messages) and LCM 1.3.1's `-l URL` is broken. contact-record writes
+whole events through logdata.LogWriter, on a failed or short write cuts the
+file back to its last whole event, says why on stderr and exits 1, with the
+printed counts equal to what the file holds; it also rotates files.
+
+The handler appends each event to LogWriter's buffer (written out at 64 KiB
+and every `FLUSH_PERIOD` s), so the handler stays cheap; LCM's subscription
+queue is raised to `QUEUE_CAPACITY` messages so a short stall of the disk
+loses nothing at 1 kHz.
 
 With --rotate-mb the output is split into NAME.00000.lcmlog,
 NAME.00001.lcmlog, ... of at most about that size each (MiB).
@@ -25,18 +33,16 @@ from collections import Counter
 
 import lcm
 
-from contact_tools import logdata
+from contact_tools import contract, logdata
 
 #: Channels recorded by default.
-DEFAULT_CHANNELS = (
-    logdata.JOINT_CHANNEL, logdata.TRUTH_CHANNEL, logdata.RESIDUAL_CHANNEL,
-    logdata.PINV_CHANNEL, logdata.CPF_CHANNEL, logdata.PARTICLES_CHANNEL,
-    logdata.STATUS_CHANNEL)
-DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+DEFAULT_CHANNELS = tuple(contract.ROLE_CHANNELS.values())
+DEFAULT_LCM_URL = contract.DEFAULT_LCM_URL_BIG_BUFFER
 #: LCM subscription queue, messages (LCM's default of 30 is 30 ms at 1 kHz).
 QUEUE_CAPACITY = 100000
-# LCM log event header: sync, event number, timestamp, two lengths.
-_EVENT_HEADER_BYTES = 28
+#: Longest time an event waits in the write buffer, s.
+FLUSH_PERIOD = 0.25
+_EVENT_HEADER_BYTES = logdata.EVENT_HEADER_BYTES
 
 
 def channel_regex(channels):
@@ -65,16 +71,19 @@ class Recorder:
 
     lc: an lcm.LCM; output: log path; rotate_bytes: split the log into
     numbered files of at most about this size (None: one file).
-    counts: events per channel so far; files: the files written.
+    counts: events per channel on disk (after close(): all of them); files:
+    the files written; error: the LogWriteError that stopped recording, or
+    None.
     """
 
     def __init__(self, lc, regex, output, rotate_bytes=None):
         self.lc = lc
         self.output = pathlib.Path(output)
         self.rotate_bytes = rotate_bytes
-        self.counts = Counter()
         self.files = []
-        self.bytes_total = 0
+        self.error = None
+        self._closed_counts = Counter()
+        self._closed_bytes = 0
         self._log = None
         self._file_bytes = 0
         self._open_next()
@@ -82,24 +91,74 @@ class Recorder:
         self._subscription.set_queue_capacity(QUEUE_CAPACITY)
         self._stop = False
 
-    def _open_next(self):
+    @property
+    def counts(self):
+        """Events per channel written to disk."""
+        out = Counter(self._closed_counts)
         if self._log is not None:
-            self._log.close()
+            out.update(self._log.counts)
+        return out
+
+    @property
+    def bytes_total(self):
+        """Bytes recorded (on disk or buffered)."""
+        if self._log is None:
+            return self._closed_bytes
+        return (self._closed_bytes + self._log.bytes
+                + self._log.buffered_bytes)
+
+    def _close_log(self):
+        log, self._log = self._log, None
+        if log is None:
+            return
+        try:
+            log.close()
+        finally:
+            self._closed_counts.update(log.counts)
+            self._closed_bytes += log.bytes
+
+    def _open_next(self):
+        self._close_log()
         path = (rotated_path(self.output, len(self.files))
                 if self.rotate_bytes else self.output)
-        self._log = lcm.EventLog(str(path), "w", overwrite=True)
+        self._log = logdata.LogWriter(path)
         self.files.append(path)
         self._file_bytes = 0
 
+    def _fail(self, exc):
+        """Stop recording after a write error (kept in self.error)."""
+        if self.error is None:
+            self.error = exc
+        self._stop = True
+        if self._log is not None:
+            self._closed_counts.update(self._log.counts)
+            self._closed_bytes += self._log.bytes
+            self._log = None
+        if self._subscription is not None:
+            self.lc.unsubscribe(self._subscription)
+            self._subscription = None
+
     def _handle(self, channel, data):
-        size = _EVENT_HEADER_BYTES + len(channel.encode()) + len(data)
-        if (self.rotate_bytes and self._file_bytes
-                and self._file_bytes + size > self.rotate_bytes):
-            self._open_next()
-        self._log.write_event(time.time_ns() // 1000, channel, data)
+        if self._log is None:
+            return
+        size = _EVENT_HEADER_BYTES + len(channel) + len(data)
+        try:
+            if (self.rotate_bytes and self._file_bytes
+                    and self._file_bytes + size > self.rotate_bytes):
+                self._open_next()
+            self._log.write_event(time.time_ns() // 1000, channel, data)
+        except OSError as exc:  # LogWriteError, or opening the next file
+            self._fail(exc)
+            return
         self._file_bytes += size
-        self.bytes_total += size
-        self.counts[channel] += 1
+
+    def flush(self):
+        """Write out what is buffered (errors: see self.error)."""
+        if self._log is not None:
+            try:
+                self._log.flush()
+            except OSError as exc:
+                self._fail(exc)
 
     def stop(self, *_):
         """Ask run() to return (safe from a signal handler)."""
@@ -110,11 +169,15 @@ class Recorder:
         drain what LCM has already received. progress: callable(str)."""
         start = time.monotonic()
         next_report = start + progress_period
+        next_flush = start + FLUSH_PERIOD
         errors = 0
         while not self._stop:
             now = time.monotonic()
             if duration is not None and now - start >= duration:
                 break
+            if now >= next_flush:
+                next_flush = now + FLUSH_PERIOD
+                self.flush()
             try:
                 self.lc.handle_timeout(50)
                 errors = 0
@@ -130,7 +193,7 @@ class Recorder:
                 progress(f"{now - start:.0f} s: {sum(self.counts.values())}"
                          f" events, {self.bytes_total / 2**20:.1f} MiB")
         drain_end = time.monotonic() + 0.5
-        while time.monotonic() < drain_end:
+        while self.error is None and time.monotonic() < drain_end:
             try:
                 if self.lc.handle_timeout(0) <= 0:
                     break
@@ -138,13 +201,16 @@ class Recorder:
                 break
 
     def close(self):
-        """Unsubscribe and close the current file."""
+        """Unsubscribe and close the current file (a failure to write it
+        out is kept in self.error)."""
         if self._subscription is not None:
             self.lc.unsubscribe(self._subscription)
             self._subscription = None
-        if self._log is not None:
-            self._log.close()
-            self._log = None
+        try:
+            self._close_log()
+        except OSError as exc:
+            if self.error is None:
+                self.error = exc
 
 
 def parse_args(argv=None):
@@ -202,7 +268,8 @@ def main(argv=None):
                        int(args.rotate_mb * 2**20) if args.rotate_mb
                        else None)
     except (IOError, OSError) as exc:
-        say(f"error: cannot write {args.output}: {exc}")
+        say(f"error: cannot write {args.output}: "
+            f"{getattr(exc, 'strerror', None) or exc}")
         return 2
     previous = {sig: signal.signal(sig, rec.stop)
                 for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -215,12 +282,17 @@ def main(argv=None):
         rec.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    width = max([len(c) for c in rec.counts] + [len("total")])
-    for channel in sorted(rec.counts):
-        print(f"{channel.ljust(width)}  {rec.counts[channel]}")
-    print(f"{'total'.ljust(width)}  {sum(rec.counts.values())}")
+    counts = rec.counts
+    width = max([len(c) for c in counts] + [len("total")])
+    for channel in sorted(counts):
+        print(f"{channel.ljust(width)}  {counts[channel]}")
+    print(f"{'total'.ljust(width)}  {sum(counts.values())}")
     for path in rec.files:
         print(f"file {path}")
+    sys.stdout.flush()
+    if rec.error is not None:
+        say(f"error: recording stopped: {rec.error}")
+        return 1
     return 0
 
 

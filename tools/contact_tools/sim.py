@@ -3,8 +3,11 @@
 Simulates the robot of a scenario (config/scenarios/*.yaml) under a
 computed-torque controller tracking the scenario's trajectory, with an
 optional scripted contact force, and writes what the robot's sensors would
-report (joint_state_t) and the ground truth (contact_estimate_t,
-METHOD_GROUND_TRUTH) to an LCM log, or publishes them in real time.
+report (joint_state_v2_t by default: a source id, random per run unless
+--source-id is given, and sequence numbers 1, 2, 3, ...; with --auth-key an
+HMAC-SHA256; --legacy-joint-state for joint_state_t) and the ground truth
+(contact_estimate_t, METHOD_GROUND_TRUTH) to an LCM log, or publishes them
+in real time.
 
 The library part (build_simulation, Simulation.samples, run_simulation)
 needs no LCM, so evaluation and benchmark scripts can call it directly.
@@ -13,6 +16,7 @@ needs no LCM, so evaluation and benchmark scripts can call it directly.
 import argparse
 import dataclasses
 import math
+import os
 import sys
 import time
 from typing import Optional
@@ -225,22 +229,73 @@ def run_simulation(scenario_or_path, duration=None, seed=None, noise=True):
 # --------------------------------------------------------------------------
 # Command line.
 
-def _encode_sample(sim, sample, utime):
-    """(joint_state_t bytes, contact_estimate_t bytes) of one sample."""
-    from contact_tools import lcmlog
+def _encode_sample(sim, sample, utime, encode_joint=None):
+    """(joint state bytes, contact_estimate_t bytes) of one sample.
 
-    joint = lcmlog.encode_joint_state(utime, sample.q, sample.v,
-                                      sample.tau_meas)
+    encode_joint: callable(utime, q, v, tau) -> bytes (default
+    joint_state_t, contract.encode_joint_state)."""
+    from contact_tools import contract
+
+    encode_joint = encode_joint or contract.encode_joint_state
+    joint = encode_joint(utime, sample.q, sample.v, sample.tau_meas)
     contacts = []
     if sim.force is not None and np.linalg.norm(sample.force_base) > 0.0:
-        contacts.append(lcmlog.make_contact_point(
+        contacts.append(contract.make_contact_point(
             sim.link_index, sim.force.link_name, sim.force.point_L,
             sample.point_base, sample.force_base))
-    return joint, lcmlog.encode_ground_truth(utime, contacts)
+    return joint, contract.encode_ground_truth(utime, contacts)
+
+
+def random_source_id():
+    """A random non-zero int64 (a publisher identity for one run)."""
+    while True:
+        value = int.from_bytes(os.urandom(8), "big", signed=True)
+        if value != 0:
+            return value
+
+
+class JointStateV2Encoder:
+    """callable(utime, q, v, tau) -> joint_state_v2_t bytes of one source:
+    sequence 1, 2, 3, ... per call; MAC with key (bytes) on channel."""
+
+    def __init__(self, source_id, key=None, channel=None):
+        from contact_tools import contract
+
+        self.source_id = int(source_id)
+        if self.source_id == 0:
+            raise ValueError("source id must be non-zero")
+        self.key = key
+        self.channel = channel or contract.JOINT_STATE
+        self.sequence = 0
+
+    def __call__(self, utime, q, v, tau):
+        from contact_tools import contract
+
+        self.sequence += 1
+        return contract.encode_joint_state_v2(
+            utime, q, v, tau, self.source_id, self.sequence, key=self.key,
+            channel=self.channel)
+
+
+class LcmPublisher:
+    """Publishes events on an LCM URL (the utime argument is unused)."""
+
+    def __init__(self, url):
+        import lcm
+
+        self.url = url
+        self._lcm = lcm.LCM(url)
+
+    def publish(self, channel, utime, data):
+        del utime
+        self._lcm.publish(channel, data)
+
+    def close(self):
+        self._lcm = None
 
 
 def parse_args(argv=None):
-    from contact_tools import lcmlog
+    from contact_tools import contract
 
     parser = argparse.ArgumentParser(
         prog="contact-sim",
@@ -254,12 +309,22 @@ def parse_args(argv=None):
                      help="write an LCM log file (overwritten)")
     out.add_argument("--live", action="store_true",
                      help="publish in real time at the sample rate instead")
-    parser.add_argument("--lcm-url", default=lcmlog.DEFAULT_LCM_URL,
+    parser.add_argument("--lcm-url", default=contract.DEFAULT_LCM_URL,
                         help="LCM URL for --live (default %(default)s)")
-    parser.add_argument("--joint-channel", default=lcmlog.JOINT_CHANNEL,
-                        help="channel of joint_state_t (default "
+    parser.add_argument("--joint-channel", default=contract.JOINT_STATE,
+                        help="channel of the joint states (default "
                              "%(default)s)")
-    parser.add_argument("--truth-channel", default=lcmlog.TRUTH_CHANNEL,
+    joint = parser.add_mutually_exclusive_group()
+    joint.add_argument("--legacy-joint-state", action="store_true",
+                       help="publish joint_state_t instead of "
+                            "joint_state_v2_t")
+    joint.add_argument("--source-id", type=int, metavar="ID",
+                       help="joint_state_v2_t source id, a non-zero int64 "
+                            "(default: random per run)")
+    parser.add_argument("--auth-key", metavar="FILE",
+                        help="key file (mode 600) for the joint_state_v2_t "
+                             "HMAC-SHA256 (default: no MAC)")
+    parser.add_argument("--truth-channel", default=contract.CONTACT_TRUTH,
                         help="channel of the ground truth contact_estimate_t"
                              " (default %(default)s)")
     parser.add_argument("--duration", type=float, metavar="S",
@@ -277,13 +342,19 @@ def parse_args(argv=None):
     args = parser.parse_args(argv)
     if args.start_utime < 0:
         parser.error("--start-utime must be >= 0")
+    if args.source_id is not None and not (
+            args.source_id != 0 and -2**63 <= args.source_id < 2**63):
+        parser.error("--source-id must be a non-zero int64")
+    if args.auth_key and args.legacy_joint_state:
+        parser.error("--auth-key needs joint_state_v2_t (not "
+                     "--legacy-joint-state)")
     return args
 
 
 def main(argv=None):
     """Entry point of contact-sim; returns the exit status."""
     args = parse_args(argv)
-    from contact_tools import lcmlog
+    from contact_tools import contract, logdata
 
     def say(text, always=False):
         if always or not args.quiet:
@@ -292,7 +363,15 @@ def main(argv=None):
     try:
         sim = build_simulation(args.scenario, duration=args.duration,
                                seed=args.seed, noise=not args.no_noise)
-        lcmlog.lcm_types()
+        contract.lcm_types()
+        if args.legacy_joint_state:
+            encode_joint = None
+        else:
+            key = (contract.read_key_file(args.auth_key) if args.auth_key
+                   else None)
+            encode_joint = JointStateV2Encoder(
+                args.source_id if args.source_id is not None
+                else random_source_id(), key=key, channel=args.joint_channel)
     except (ScenarioError, ValueError, OSError, ImportError) as exc:
         print(f"contact-sim: error: {exc}", file=sys.stderr)
         return 2
@@ -306,8 +385,8 @@ def main(argv=None):
             f"{sim.force.link_name}: ({p[0]:.5f}, {p[1]:.5f}, {p[2]:.5f}) m")
 
     try:
-        sink = (lcmlog.LcmPublisher(args.lcm_url) if args.live
-                else lcmlog.LogWriter(args.output))
+        sink = (LcmPublisher(args.lcm_url) if args.live
+                else logdata.LogWriter(args.output))
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"contact-sim: error: {exc}", file=sys.stderr)
         return 2
@@ -318,7 +397,7 @@ def main(argv=None):
     try:
         for sample in sim.samples():
             utime = args.start_utime + int(round(sample.t * 1e6))
-            joint, truth = _encode_sample(sim, sample, utime)
+            joint, truth = _encode_sample(sim, sample, utime, encode_joint)
             if args.live:
                 # Absolute deadlines from one start time: no drift.
                 wait = wall0 + sample.t - time.perf_counter()
@@ -335,8 +414,15 @@ def main(argv=None):
                 next_report += 1.0
     except KeyboardInterrupt:
         say("interrupted")
+    except logdata.LogWriteError as exc:
+        print(f"contact-sim: error: {exc}", file=sys.stderr)
+        return 1
     finally:
-        sink.close()
+        try:
+            sink.close()
+        except logdata.LogWriteError as exc:
+            print(f"contact-sim: error: {exc}", file=sys.stderr)
+            return 1
     result = collect(sim, kept)
     wall = time.perf_counter() - wall0
     where = args.lcm_url if args.live else args.output
