@@ -754,7 +754,8 @@ class LogWriter:
         """Write the buffer out. Raises LogWriteError."""
         if self._fd is None or not self._buf:
             return
-        view = memoryview(self._buf)
+        buf, self._buf = self._buf, bytearray()
+        view = memoryview(buf)
         done = 0
         try:
             while done < len(view):
@@ -763,14 +764,11 @@ class LogWriter:
                     raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
                 done += n
         except OSError as exc:
-            view.release()
             self._fail(exc)
-        view.release()
         self.bytes += done
         self.events += len(self._pending)
         self.counts.update(self._pending)
         self._pending = []
-        del self._buf[:]
 
     def _fail(self, exc):
         lost = len(self._pending)
@@ -785,7 +783,7 @@ class LogWriter:
             pass
         self._fd = None
         self._pending = []
-        del self._buf[:]
+        self._buf = bytearray()
         reason = exc.strerror or str(exc)
         self.error = reason
         raise LogWriteError(
