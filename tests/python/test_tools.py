@@ -480,3 +480,94 @@ def test_record_udpm_in_network_namespace(tmp_path):
             f"{channel}: {len(numbers)} of {n} recorded")
     # stopped by SIGTERM with status 0, counts printed
     assert contract.JOINT_STATE in result["stdout"] and str(n) in result["stdout"]
+
+
+# --------------------------------------------------------------------------
+# record on a full disk
+
+_FULL_DRIVER = textwrap.dedent("""
+    import json, shutil, signal, subprocess, sys, time
+    import lcm
+    from contact_tools import contract
+    out, copy, url, seconds = sys.argv[1:5]
+    rec = subprocess.Popen(
+        [sys.executable, "-m", "contact_tools.record", "--lcm-url", url,
+         "-o", out, "-q", "--channels", contract.JOINT_STATE,
+         contract.CONTACT_RESIDUAL], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True)
+    line = rec.stderr.readline()
+    assert "recording" in line, line
+    lc = lcm.LCM(url)
+    n = int(round(float(seconds) * 1000))
+    start = time.perf_counter()
+    for k in range(n):
+        wait = start + k * 1e-3 - time.perf_counter()
+        if wait > 0:
+            time.sleep(wait)
+        lc.publish(contract.JOINT_STATE, k.to_bytes(8, "big") + bytes(300))
+        lc.publish(contract.CONTACT_RESIDUAL, k.to_bytes(8, "big") + bytes(150))
+    time.sleep(0.3)
+    if rec.poll() is None:
+        rec.send_signal(signal.SIGTERM)
+    stdout, stderr = rec.communicate(timeout=10)
+    if copy != "-":
+        shutil.copyfile(out, copy)
+    print(json.dumps({"returncode": rec.returncode, "stdout": stdout,
+                      "stderr": line + stderr}))
+""")
+
+
+@pytest.mark.net
+@pytest.mark.parametrize("where", ["tmpfs", "dev_full"])
+def test_record_full_disk(tmp_path, where):
+    """contact-record into a 256 KiB tmpfs (private mount and network
+    namespace) or /dev/full while a publisher sends at 1 kHz for 2 s: it
+    says why on stderr, exits non-zero, and the file holds whole events,
+    as many as it printed."""
+    setup = ("ip link set lo up && ip link set lo multicast on && "
+             "ip route add 224.0.0.0/4 dev lo")
+    small = tmp_path / "small"
+    small.mkdir()
+    mount = f"mount -t tmpfs -o size=256k tmpfs {small}"
+    probe = subprocess.run(["unshare", "-m", "-n", "sh", "-c",
+                            f"{mount} && {setup}"],
+                           capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.fail("this test needs private mount and network namespaces "
+                    "(unshare -m -n, as root): " + probe.stderr.strip()
+                    + " -- deselect with -m 'not net'")
+    driver = tmp_path / "driver.py"
+    driver.write_text(_FULL_DRIVER)
+    out = small / "full.lcmlog" if where == "tmpfs" else "/dev/full"
+    copy = tmp_path / "copy.lcmlog" if where == "tmpfs" else "-"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(TOOLS), str(LCM_PY), os.environ.get("PYTHONPATH", "")]))
+    url = contract.DEFAULT_LCM_URL_BIG_BUFFER
+    cmd = (f"{mount} && {setup} && exec {sys.executable} {driver} {out} "
+           f"{copy} '{url}' 2")
+    proc = subprocess.run(["unshare", "-m", "-n", "sh", "-c", cmd], env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["returncode"] not in (0, None), result
+    assert str(out) in result["stderr"], result["stderr"]
+    assert "No space left" in result["stderr"], result["stderr"]
+    assert "Traceback" not in result["stderr"], result["stderr"]
+    totals = [line.split()[-1] for line in result["stdout"].splitlines()
+              if line.startswith("total")]
+    assert len(totals) == 1, result["stdout"]
+    printed = int(totals[0])
+    if where == "dev_full":
+        assert printed == 0
+        return
+    size = copy.stat().st_size
+    assert 100_000 < size <= 256 * 1024
+    counts = {}
+    for _, _, channel, _ in logdata.iter_events(copy):   # no damage
+        counts[channel] = counts.get(channel, 0) + 1
+    assert sum(counts.values()) == printed
+    for channel, count in counts.items():
+        assert f"{channel}" in result["stdout"]
+        assert any(line.split() == [channel, str(count)]
+                   for line in result["stdout"].splitlines()), (
+            channel, count, result["stdout"])
