@@ -525,12 +525,18 @@ def describe_damage(path, damage):
             for d in damage]
 
 
+_CLASSES = {}   # type names -> {fingerprint: generated class}
+
+
 def _decode(types, type_names, data, path, index, channel):
     """Decode one event as whichever of type_names its fingerprint names,
     checking it uses the whole buffer."""
-    classes = [getattr(types, name) for name in type_names]
-    cls = next((c for c in classes
-                if data[:8] == c._get_packed_fingerprint()), None)
+    by_fingerprint = _CLASSES.get(type_names)
+    if by_fingerprint is None:
+        by_fingerprint = {getattr(types, name)._get_packed_fingerprint():
+                          getattr(types, name) for name in type_names}
+        _CLASSES[type_names] = by_fingerprint
+    cls = by_fingerprint.get(data[:8])
     if cls is None:
         raise LogError(f"{path}: event {index} on channel {channel!r}: "
                        f"cannot decode as {' or '.join(type_names)}: "
