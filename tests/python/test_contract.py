@@ -73,7 +73,7 @@ def test_v2_encoding_with_and_without_mac(lcm_types):
     assert (msg.source_id, msg.sequence, msg.mac_length) == (-5, 7, 0)
 
     signed = contract.encode_joint_state_v2(1234, Q, V, TAU, -5, 7, key=KEY)
-    assert signed == _expected_v2(lcm_types, 1234, -5, 7, KEY, "JOINT_STATE")
+    assert signed == _expected_v2(lcm_types, 1234, -5, 7, KEY, contract.JOINT_STATE)
     msg = lcm_types.joint_state_v2_t.decode(signed)
     assert msg.mac_length == contract.MAC_LENGTH == 32
     assert msg.mac == signed[-32:]
@@ -93,6 +93,7 @@ def test_v2_known_answer(lcm_types):
                                           key=b"k")
     signed = data[:-36]
     assert struct.unpack(">i", data[-36:-32])[0] == 32
+    # The channel spelled out: the default of encode_joint_state_v2.
     assert data[-32:] == hmac.new(b"k", b"JOINT_STATE\x00" + signed,
                                   hashlib.sha256).digest()
     assert len(signed) == 8 + 8 + 8 + 8 + 4 + 3 * 8
@@ -155,18 +156,20 @@ def test_sim_auth_key_and_legacy(tmp_path, lcm_types, capsys):
     os.chmod(key, 0o600)
     status, out = _sim(tmp_path, "--auth-key", str(key), "--source-id", "42")
     assert status == 0
-    joints = [d for _, ch, d in logdata.read_events(out) if ch == "JOINT_STATE"]
+    joints = [d for _, ch, d in logdata.read_events(out)
+              if ch == contract.JOINT_STATE]
     assert len(joints) == 51
     for data in joints:
         msg = lcm_types.joint_state_v2_t.decode(data)
         assert msg.source_id == 42 and msg.mac_length == 32
-        assert msg.mac == hmac.new(KEY, b"JOINT_STATE\x00" + data[:-36],
+        assert msg.mac == hmac.new(KEY, contract.JOINT_STATE.encode()
+                                   + b"\x00" + data[:-36],
                                    hashlib.sha256).digest()
 
     status, out = _sim(tmp_path, "--legacy-joint-state")
     assert status == 0
     first = next(d for _, ch, d in logdata.read_events(out)
-                 if ch == "JOINT_STATE")
+                 if ch == contract.JOINT_STATE)
     assert first[:8] == lcm_types.joint_state_t._get_packed_fingerprint()
     data = logdata.read_log(out)
     assert len(data.joint) == 51 and set(data.joint.source_id) == {0}

@@ -71,7 +71,7 @@ def test_writer_matches_lcm_eventlog(tmp_path):
 
 def _huge_header(path):
     path.write_bytes(HEADER.pack(0xEDA1DA01, 0, 0, 11, 2**31 - 1)
-                     + b"JOINT_STATE" + bytes(100))
+                     + contract.JOINT_STATE.encode() + bytes(100))
     assert path.stat().st_size == 139
 
 

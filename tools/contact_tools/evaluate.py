@@ -41,7 +41,7 @@ import sys
 
 import numpy as np
 
-from contact_tools import logdata
+from contact_tools import contract, logdata
 
 #: Force magnitude, N, that defines the contact onset.
 ONSET_FORCE_N = 5.0
@@ -464,8 +464,10 @@ def markdown_report(rows, window, onset_force):
 def parse_args(argv=None):
     parser = argparse.ArgumentParser(
         prog="contact-eval",
-        description="Score contact-estimation logs (CONTACT_PINV, "
-                    "CONTACT_CPF) against the ground truth (CONTACT_TRUTH): "
+        description="Score contact-estimation logs "
+                    f"({contract.CONTACT_PINV}, {contract.CONTACT_CPF}) "
+                    "against the ground truth "
+                    f"({contract.CONTACT_TRUTH}): "
                     "detection delay, isolated link, final point and force "
                     "errors, mode probabilities. Prints a table and writes "
                     "eval.md and eval.json.")
