@@ -41,7 +41,7 @@ import sys
 
 import numpy as np
 
-from contact_tools import logdata
+from contact_tools import contract, logdata
 
 #: Force magnitude, N, that defines the contact onset.
 ONSET_FORCE_N = 5.0
@@ -464,8 +464,10 @@ def markdown_report(rows, window, onset_force):
 def parse_args(argv=None):
     parser = argparse.ArgumentParser(
         prog="contact-eval",
-        description="Score contact-estimation logs (CONTACT_PINV, "
-                    "CONTACT_CPF) against the ground truth (CONTACT_TRUTH): "
+        description="Score contact-estimation logs "
+                    f"({contract.CONTACT_PINV}, {contract.CONTACT_CPF}) "
+                    "against the ground truth "
+                    f"({contract.CONTACT_TRUTH}): "
                     "detection delay, isolated link, final point and force "
                     "errors, mode probabilities. Prints a table and writes "
                     "eval.md and eval.json.")
@@ -489,6 +491,9 @@ def parse_args(argv=None):
                        help="no targets, no PASS/FAIL")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if any target fails")
+    parser.add_argument("--allow-damaged", action="store_true",
+                        help="read damaged logs: skip what is not a whole "
+                             "event (warned on stderr) instead of failing")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress on stderr")
     args = parser.parse_args(argv)
@@ -514,7 +519,10 @@ def main(argv=None):
             say(f"reading {path}")
             data = logdata.read_log(
                 path, progress=None if args.quiet else
-                (lambda text: say(text)))
+                (lambda text: say(text)),
+                allow_damaged=args.allow_damaged)
+            for line in logdata.describe_damage(path, data.damage):
+                print(f"contact-eval: warning: {line}", file=sys.stderr)
             missing = [channel for role, channel in
                        logdata.DEFAULT_CHANNELS.items()
                        if role in ("truth", "residual", "pinv", "cpf")
