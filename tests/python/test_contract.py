@@ -115,6 +115,15 @@ def test_key_file_permissions(tmp_path):
             contract.read_key_file(path)
         text = str(err.value)
         assert str(path) in text and "chmod 600" in text, text
+    # Trailing white space is not part of the key (as contactd reads it).
+    os.chmod(path, 0o600)
+    path.write_bytes(KEY + b"\n")
+    assert contract.read_key_file(path) == KEY
+    short = tmp_path / "short"
+    short.write_bytes(b"0123456789abcde\n")
+    os.chmod(short, 0o600)
+    with pytest.raises(contract.KeyFileError, match="at least 16 bytes"):
+        contract.read_key_file(short)
     empty = tmp_path / "empty"
     empty.write_bytes(b"")
     os.chmod(empty, 0o600)
@@ -179,3 +188,47 @@ def test_sim_auth_key_and_legacy(tmp_path, lcm_types, capsys):
     status, _ = _sim(tmp_path, "--auth-key", str(key))
     assert status == 2
     assert "chmod 600" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------
+# Python signs, contactd verifies (the two HMAC implementations agree)
+
+BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR", ROOT / "build"))
+
+
+def _replay_with_key(tmp_path, log, key_path, name):
+    import subprocess
+    cfg = tmp_path / f"{name}.yaml"
+    text = (ROOT / "config" / "lwr4plus.yaml").read_text()
+    text = text.replace("urdf: lwr4plus/lwr4plus.urdf",
+                        f"urdf: {ROOT / 'config' / 'lwr4plus' / 'lwr4plus.urdf'}")
+    text = text.replace('auth_key_file: ""', f'auth_key_file: "{key_path}"')
+    assert f'auth_key_file: "{key_path}"' in text
+    cfg.write_text(text)
+    out = tmp_path / f"{name}.out.lcmlog"
+    run = subprocess.run([str(BUILD / "daemon" / "contactd"), "--config", str(cfg),
+                          "--replay", str(log), "--output", str(out),
+                          "--no-copy-input", "--quiet"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    return logdata.read_log(out).status
+
+
+def test_contactd_verifies_what_python_signs(tmp_path, lcm_types):
+    key = tmp_path / "key"
+    key.write_bytes(KEY + b"\n")
+    os.chmod(key, 0o600)
+    status, log = _sim(tmp_path, "--auth-key", str(key), "--duration", "0.5")
+    assert status == 0
+    n = len(logdata.read_log(log).joint)
+    assert n == 501
+    good = _replay_with_key(tmp_path, log, key, "good")
+    assert good.accepted[-1] == n and good.received[-1] == n
+    assert good.authenticated[-1] == 1
+    # Another key: every message refused as "auth", nothing accepted.
+    other = tmp_path / "other"
+    other.write_bytes(b"another-key-of-enough-length\n")
+    os.chmod(other, 0o600)
+    bad = _replay_with_key(tmp_path, log, other, "bad")
+    assert bad.accepted[-1] == 0 and bad.received[-1] == n
+    assert bad.rejected["auth"][-1] == n

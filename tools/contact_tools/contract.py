@@ -226,12 +226,18 @@ class KeyFileError(ValueError):
     """A key file that must not be used; the message says why."""
 
 
+#: Shortest key contactd accepts, bytes.
+MIN_KEY_BYTES = 16
+
+
 def read_key_file(path):
     """The bytes of a shared-secret key file.
 
     Refuses (KeyFileError) a file that is missing, not a regular file,
     readable or writable by group or others (mode & 0o077: chmod 600 it), or
-    empty. The whole content is the key (no newline stripping).
+    shorter than 16 bytes. The key is the content with trailing white space
+    (newline, carriage return, space, tab) removed, as contactd reads it
+    (`openssl rand -hex 32 > FILE` makes a good one).
     """
     path = pathlib.Path(path)
     try:
@@ -255,7 +261,10 @@ def read_key_file(path):
             chunks.append(chunk)
     finally:
         os.close(fd)
-    key = b"".join(chunks)
+    key = b"".join(chunks).rstrip(b"\n\r \t")
     if not key:
         raise KeyFileError(f"key file {path}: empty")
+    if len(key) < MIN_KEY_BYTES:
+        raise KeyFileError(f"key file {path}: a key needs at least "
+                           f"{MIN_KEY_BYTES} bytes, got {len(key)}")
     return key
