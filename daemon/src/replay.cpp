@@ -52,7 +52,7 @@ ReplayResult runReplay(const DaemonConfig& cfg, const std::string& input, const 
     if (is_joint_state) {
       ++res.joint_states;
       const std::int64_t accepted = pipeline.counters().accepted;
-      pipeline.onJointState(ev->data, ev->datalen);
+      pipeline.onJointState(ev->data, ev->datalen, ev->timestamp);
       if (pipeline.counters().accepted != accepted) {
         if (accepted == 0) res.first_utime = pipeline.lastUtime();
         res.last_utime = pipeline.lastUtime();
