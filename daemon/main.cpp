@@ -1,6 +1,8 @@
 // contactd: the sensorless contact estimator as an LCM daemon.
 //
-// Exit codes: 0 done, 1 runtime failure, 2 bad usage or configuration.
+// Exit codes: 0 done, 1 runtime failure (also: replay interrupted by a
+// signal, or a damaged input log without --allow-damaged), 2 bad usage or
+// configuration (also: replay files that cannot be used as asked).
 
 #include <signal.h>
 
@@ -30,10 +32,27 @@ volatile std::sig_atomic_t g_stop = 0;
 
 extern "C" void onStopSignal(int) { g_stop = 1; }
 
+/// SIGINT, SIGTERM and SIGHUP set g_stop (live and replay stop cleanly);
+/// SIGPIPE is ignored (a closed stderr or pipe is an error return, not death).
+void installSignalHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = &onStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: a signal interrupts the wait for messages
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGHUP, &sa, nullptr);
+  struct sigaction ign {};
+  ign.sa_handler = SIG_IGN;
+  sigemptyset(&ign.sa_mask);
+  sigaction(SIGPIPE, &ign, nullptr);
+}
+
 const char* kUsage =
     "usage: contactd --config FILE [--lcm-url URL] [--realtime off|try|enforce]\n"
     "                [--priority N] [--cpu N] [--quiet]\n"
-    "       contactd --config FILE --replay IN.lcmlog --output OUT.lcmlog [--no-copy-input] [--quiet]\n"
+    "       contactd --config FILE --replay IN.lcmlog --output OUT.lcmlog [--force]\n"
+    "                [--allow-damaged] [--no-copy-input] [--quiet]\n"
     "       contactd --config FILE --check-config\n"
     "       contactd --help | --version\n";
 
@@ -45,11 +64,17 @@ void printHelp() {
       "  live (default)   subscribe to the joint states and publish, for every accepted\n"
       "                   sample, the residual, the pseudoinversion and particle-filter\n"
       "                   estimates, the particles (decimated) and a status at\n"
-      "                   channels.status_rate Hz; SIGINT/SIGTERM stop it after a last status.\n"
+      "                   channels.status_rate Hz; SIGINT/SIGTERM/SIGHUP stop it after a\n"
+      "                   last status (exit 0). SIGPIPE is ignored.\n"
       "  --replay IN      process every joint-state event of the log IN as fast as\n"
       "                   possible and write the input's events, each followed by the\n"
       "                   outputs it produced, to --output OUT with the input's\n"
       "                   timestamps. Deterministic: the same input gives the same bytes.\n"
+      "                   IN must be a regular file and not OUT (also not through a link);\n"
+      "                   OUT is written as OUT.partial and renamed at the end. Damage in\n"
+      "                   IN (cut or garbled events) is reported with its byte offset and\n"
+      "                   skipped; replay resumes at the next valid event. SIGINT/SIGTERM/\n"
+      "                   SIGHUP stop it between events: OUT ends with a last status (exit 1).\n"
       "  --check-config   validate the configuration, the URDF and its meshes, print a\n"
       "                   summary and exit.\n\n"
       "Options:\n"
@@ -61,11 +86,15 @@ void printHelp() {
       "  --priority N         SCHED_FIFO priority 1-99 (0: leave the scheduler alone)\n"
       "  --cpu N              pin the loop to CPU N (-1: any)\n"
       "  --no-copy-input      replay: write only the outputs\n"
+      "  --force              replay: replace OUT if it exists\n"
+      "  --allow-damaged      replay: exit 0 (with a warning) when IN is damaged\n"
       "  --quiet              no start-up and summary lines on stderr\n"
       "  --help, --version\n\n"
-      "Exit status: 0 done, 1 runtime failure (LCM, log files, real-time settings\n"
-      "refused under enforce), 2 bad usage or configuration (the message names the\n"
-      "file and the key or element).\n",
+      "Exit status: 0 done, 1 runtime failure (LCM, log files unreadable or a write\n"
+      "failing, real-time settings refused under enforce; replay interrupted by a\n"
+      "signal; a damaged input without --allow-damaged), 2 bad usage or configuration\n"
+      "(the message names the file and the key or element; replay: IN not a regular\n"
+      "file, IN is OUT, OUT exists without --force).\n",
       CONTACTD_VERSION, kUsage);
 }
 
@@ -79,6 +108,8 @@ struct Args {
   std::string cpu;
   bool check_config = false;
   bool no_copy_input = false;
+  bool force = false;
+  bool allow_damaged = false;
   bool quiet = false;
   bool help = false;
   bool version = false;
@@ -123,6 +154,8 @@ Args parseArgs(int argc, char** argv) {
     else if (arg == "--cpu") take(&a.cpu);
     else if (arg == "--check-config") flag(&a.check_config);
     else if (arg == "--no-copy-input") flag(&a.no_copy_input);
+    else if (arg == "--force") flag(&a.force);
+    else if (arg == "--allow-damaged") flag(&a.allow_damaged);
     else if (arg == "--quiet" || arg == "-q") flag(&a.quiet);
     else if (arg == "--help" || arg == "-h") flag(&a.help);
     else if (arg == "--version") flag(&a.version);
@@ -197,7 +230,8 @@ int main(int argc, char** argv) {
   if (args.config.empty()) usageError("--config FILE is required");
   if (!args.replay.empty() && args.output.empty()) usageError("--replay needs --output OUT.lcmlog");
   if (args.replay.empty() && !args.output.empty()) usageError("--output is for --replay");
-  if (args.replay.empty() && args.no_copy_input) usageError("--no-copy-input is for --replay");
+  if (args.replay.empty() && (args.no_copy_input || args.force || args.allow_damaged))
+    usageError("--no-copy-input, --force and --allow-damaged are for --replay");
   if (!args.replay.empty() && (!args.lcm_url.empty() || !args.realtime.empty() || !args.priority.empty() ||
                                !args.cpu.empty()))
     usageError("--lcm-url, --realtime, --priority and --cpu are for live mode, not --replay");
@@ -227,10 +261,19 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
 
+  installSignalHandlers();
   if (!args.replay.empty()) {
     try {
       contactd::ReplayOptions opt;
       opt.copy_input = !args.no_copy_input;
+      opt.force = args.force;
+      opt.stop = &g_stop;
+      const std::string in_name = args.replay;
+      opt.on_damage = [&in_name](const contactd::LogDamage& d) {
+        std::fprintf(stderr, "contactd: %s: damaged at byte %lld: %lld bytes skipped (%s%s)\n", in_name.c_str(),
+                     static_cast<long long>(d.offset), static_cast<long long>(d.skipped), d.what.c_str(),
+                     d.sync_words ? (", " + std::to_string(d.sync_words) + " event header(s) in them").c_str() : "");
+      };
       const contactd::ReplayResult r = contactd::runReplay(cfg, args.replay, args.output, opt);
       if (!args.quiet) {
         const double span = 1e-6 * static_cast<double>(r.last_utime - r.first_utime);
@@ -245,19 +288,35 @@ int main(int argc, char** argv) {
                      r.skipped ? (", " + std::to_string(r.skipped) + " old outputs not copied").c_str() : "",
                      r.wall_seconds, rate, r.wall_seconds > 0 ? span / r.wall_seconds : 0.0);
       }
+      if (r.interrupted) {
+        std::fprintf(stderr,
+                     "contactd: replay interrupted by a signal after %lld of %s's bytes: %s ends with the "
+                     "%lld whole events written and a last status\n",
+                     static_cast<long long>(r.input_bytes), args.replay.c_str(), args.output.c_str(),
+                     static_cast<long long>(r.written));
+        return kExitRuntime;
+      }
+      if (!r.damages.empty()) {
+        std::fprintf(stderr,
+                     "contactd: %s: %s %zu damaged stretch(es), %lld bytes (%lld event headers) skipped; "
+                     "the events after each were replayed\n",
+                     args.replay.c_str(), args.allow_damaged ? "warning:" : "error:", r.damages.size(),
+                     static_cast<long long>(r.damaged_bytes), static_cast<long long>(r.damaged_events));
+        if (!args.allow_damaged) {
+          std::fprintf(stderr, "contactd: exit 1 for a damaged input (--allow-damaged accepts it)\n");
+          return kExitRuntime;
+        }
+      }
       return kExitOk;
+    } catch (const contactd::ReplayUsageError& e) {
+      std::fprintf(stderr, "contactd: replay refused: %s\n", e.what());
+      return kExitUsage;
     } catch (const std::exception& e) {
       std::fprintf(stderr, "contactd: replay failed: %s\n", e.what());
       return kExitRuntime;
     }
   }
 
-  struct sigaction sa {};
-  sa.sa_handler = &onStopSignal;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = 0;  // no SA_RESTART: a signal interrupts the wait for messages
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
   try {
     contactd::LiveOptions opt;
     opt.lcm_url = args.lcm_url;

@@ -4,7 +4,7 @@
 # give byte-identical logs.  Usage: test_golden.sh CONTACTD LCMLOG_TOOL SOURCE_DIR WORK_DIR
 set -eu
 contactd=$1 tool=$2 src=$3 work=$4
-mkdir -p "$work"
+rm -rf "$work" && mkdir -p "$work"  # replay refuses to overwrite without --force
 cfg="$src/config/lwr4plus.yaml"
 in="$src/tests/data/golden_in.lcmlog"
 "$contactd" --config "$cfg" --replay "$in" --output "$work/run1.lcmlog" --quiet

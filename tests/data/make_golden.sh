@@ -15,5 +15,5 @@ if [ "${1:-}" != "--output-only" ]; then
     --output "$here/golden_in.lcmlog" --quiet
 fi
 "$build/daemon/contactd" --config "$root/config/lwr4plus.yaml" --replay "$here/golden_in.lcmlog" \
-  --output "$here/golden_out.lcmlog" --no-copy-input
+  --output "$here/golden_out.lcmlog" --no-copy-input --force
 ls -l "$here/golden_in.lcmlog" "$here/golden_out.lcmlog"
