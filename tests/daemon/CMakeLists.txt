@@ -42,3 +42,7 @@ add_test(NAME daemon_cli
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:contactd> ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR}/cli)
 set_tests_properties(daemon_cli PROPERTIES LABELS daemon TIMEOUT 120)
+add_test(NAME daemon_replay_safety
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_safety.sh $<TARGET_FILE:contactd> $<TARGET_FILE:lcmlog_tool>
+          ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/replay_safety)
+set_tests_properties(daemon_replay_safety PROPERTIES LABELS daemon TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -19,7 +19,12 @@
 //       pipeline makes of SENT: the last status is "stopping" and its
 //       counters equal those of SENT run through a Pipeline, and there is one
 //       residual, pinv and cpf message per accepted sample.
+//   lcmlog_tool events LOG [CHANNEL]
+//       List LOG's events and damages with their byte offsets (see
+//       listEvents), or with CHANNEL print how many events it has.
 //
+// Every log is read with contactd::LogReader (damage is skipped and reported
+// on stderr) and written with contactd::LogWriter.
 // Exit 2 on bad usage or unreadable files.
 
 #include <signal.h>
@@ -35,9 +40,13 @@
 #include <string>
 #include <vector>
 
-#include <lcm/lcm-cpp.hpp>
+#include <cerrno>
+#include <memory>
+
+#include <lcm/lcm.h>
 
 #include "contactd/config.hpp"
+#include "contactd/log_io.hpp"
 #include "contactd/pipeline.hpp"
 #include "contact_estimation/contact_estimate_t.hpp"
 #include "contact_estimation/contact_particles_t.hpp"
@@ -66,17 +75,77 @@ bool safeDecode(T* m, const std::vector<std::uint8_t>& data) {
   }
 }
 
+/// Every valid event of a log, through contactd's checked reader; damage is
+/// reported on stderr (and skipped).
 bool readLog(const std::string& path, std::vector<Event>* events) {
-  lcm::LogFile log(path, "r");
-  if (!log.good()) {
-    std::fprintf(stderr, "lcmlog_tool: %s: cannot open\n", path.c_str());
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    std::fprintf(stderr, "lcmlog_tool: %s: cannot open: %s\n", path.c_str(), std::strerror(errno));
     return false;
   }
-  while (const lcm::LogEvent* ev = log.readNextEvent()) {
-    const auto* d = static_cast<const std::uint8_t*>(ev->data);
-    events->push_back({ev->timestamp, ev->channel, std::vector<std::uint8_t>(d, d + ev->datalen)});
+  bool ok = true;
+  try {
+    contactd::LogReader reader(f, path);
+    contactd::LogEvent ev;
+    while (reader.next(&ev))
+      events->push_back({ev.timestamp, std::string(ev.channel), std::vector<std::uint8_t>(ev.data, ev.data + ev.datalen)});
+    for (const auto& d : reader.damages())
+      std::fprintf(stderr, "lcmlog_tool: %s: damaged at byte %lld: %lld bytes skipped (%s)\n", path.c_str(),
+                   static_cast<long long>(d.offset), static_cast<long long>(d.skipped), d.what.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lcmlog_tool: %s\n", e.what());
+    ok = false;
   }
-  return true;
+  std::fclose(f);
+  return ok;
+}
+
+/// lcmlog_tool events LOG [CHANNEL]: one line per event ("event OFFSET SIZE
+/// EVENTNUM TIMESTAMP CHANNEL DATALEN") and per damage ("damage OFFSET
+/// SKIPPED SYNC_WORDS WHAT"), then "total EVENTS DAMAGES DAMAGED_BYTES
+/// LAST_CHANNEL END_OFFSET"; with CHANNEL only the count of its events.
+int listEvents(const std::string& path, const std::string& only) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    std::fprintf(stderr, "lcmlog_tool: %s: cannot open: %s\n", path.c_str(), std::strerror(errno));
+    return 2;
+  }
+  contactd::LogReader reader(f, path);
+  contactd::LogEvent ev;
+  long long n = 0, matching = 0;
+  std::size_t damages = 0;
+  std::string last;
+  long long end = 0;
+  while (reader.next(&ev)) {
+    for (; damages < reader.damages().size(); ++damages) {
+      const auto& d = reader.damages()[damages];
+      if (only.empty())
+        std::printf("damage %lld %lld %lld %s\n", static_cast<long long>(d.offset), static_cast<long long>(d.skipped),
+                    static_cast<long long>(d.sync_words), d.what.c_str());
+    }
+    ++n;
+    last = std::string(ev.channel);
+    end = ev.offset + ev.size;
+    if (ev.channel == only) ++matching;
+    if (only.empty())
+      std::printf("event %lld %lld %lld %lld %s %d\n", static_cast<long long>(ev.offset),
+                  static_cast<long long>(ev.size), static_cast<long long>(ev.eventnum),
+                  static_cast<long long>(ev.timestamp), last.c_str(), ev.datalen);
+  }
+  for (; damages < reader.damages().size(); ++damages) {
+    const auto& d = reader.damages()[damages];
+    if (only.empty())
+      std::printf("damage %lld %lld %lld %s\n", static_cast<long long>(d.offset), static_cast<long long>(d.skipped),
+                  static_cast<long long>(d.sync_words), d.what.c_str());
+  }
+  std::fclose(f);
+  if (!only.empty()) {
+    std::printf("%lld\n", matching);
+    return 0;
+  }
+  std::printf("total %lld %zu %lld %s %lld\n", n, reader.damages().size(),
+              static_cast<long long>(reader.damagedBytes()), last.empty() ? "-" : last.c_str(), end);
+  return 0;
 }
 
 /// Collects differences between two decoded messages.
@@ -243,19 +312,21 @@ void putBigEndian(std::vector<std::uint8_t>& b, std::size_t at, std::uint64_t v,
 int makeBad(const std::string& in, const std::string& out) {
   std::vector<Event> events;
   if (!readLog(in, &events)) return 2;
-  lcm::LogFile log(out, "w");
-  if (!log.good()) {
-    std::fprintf(stderr, "lcmlog_tool: %s: cannot create\n", out.c_str());
+  std::unique_ptr<contactd::LogWriter> log;
+  try {
+    log = std::make_unique<contactd::LogWriter>(out);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lcmlog_tool: %s\n", e.what());
     return 2;
   }
   const auto write = [&](const Event& e) {
-    lcm::LogEvent ev;
-    ev.eventnum = 0;
-    ev.timestamp = e.timestamp;
-    ev.channel = e.channel;
-    ev.datalen = static_cast<std::int32_t>(e.data.size());
-    ev.data = const_cast<std::uint8_t*>(e.data.data());
-    return log.writeEvent(&ev) == 0;
+    try {
+      log->write(e.timestamp, e.channel, e.data.data(), static_cast<std::int64_t>(e.data.size()));
+      return true;
+    } catch (const std::exception& ex) {
+      std::fprintf(stderr, "lcmlog_tool: %s\n", ex.what());
+      return false;
+    }
   };
   int joint_states = 0;
   std::vector<std::uint8_t> prev;
@@ -285,6 +356,12 @@ int makeBad(const std::string& in, const std::string& out) {
       ++bad;
     }
   }
+  try {
+    log->close();
+  } catch (const std::exception& ex) {
+    std::fprintf(stderr, "lcmlog_tool: %s\n", ex.what());
+    return 2;
+  }
   std::printf("%s: %d joint states, %d bad messages inserted\n", out.c_str(), joint_states, bad);
   return joint_states >= 100 ? 0 : 1;
 }
@@ -293,20 +370,20 @@ volatile std::sig_atomic_t g_stop = 0;
 extern "C" void onSignal(int) { g_stop = 1; }
 
 struct Recorder {
-  lcm::LogFile* log;
+  contactd::LogWriter* log;
   long events = 0;
   bool failed = false;
 };
 
 void onAnyMessage(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
   auto* r = static_cast<Recorder*>(user);
-  lcm::LogEvent ev;
-  ev.eventnum = 0;
-  ev.timestamp = rbuf->recv_utime;
-  ev.channel = channel;
-  ev.datalen = static_cast<std::int32_t>(rbuf->data_size);
-  ev.data = rbuf->data;
-  if (r->log->writeEvent(&ev) != 0) r->failed = true;
+  if (r->failed) return;
+  try {
+    r->log->write(rbuf->recv_utime, channel, rbuf->data, static_cast<std::int64_t>(rbuf->data_size));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lcmlog_tool: %s\n", e.what());
+    r->failed = true;
+  }
   ++r->events;
 }
 
@@ -316,9 +393,11 @@ int record(const std::string& url, const std::string& out, double seconds) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-  lcm::LogFile log(out, "w");
-  if (!log.good()) {
-    std::fprintf(stderr, "lcmlog_tool: %s: cannot create\n", out.c_str());
+  std::unique_ptr<contactd::LogWriter> log;
+  try {
+    log = std::make_unique<contactd::LogWriter>(out);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lcmlog_tool: %s\n", e.what());
     return 2;
   }
   lcm_t* lcm = lcm_create(url.c_str());
@@ -326,7 +405,7 @@ int record(const std::string& url, const std::string& out, double seconds) {
     std::fprintf(stderr, "lcmlog_tool: cannot open %s\n", url.c_str());
     return 2;
   }
-  Recorder r{&log};
+  Recorder r{log.get()};
   lcm_subscription_t* sub = lcm_subscribe(lcm, ".*", &onAnyMessage, &r);
   lcm_subscription_set_queue_capacity(sub, 1000000);
   std::printf("recording %s\n", url.c_str());
@@ -342,6 +421,12 @@ int record(const std::string& url, const std::string& out, double seconds) {
   }
   lcm_unsubscribe(lcm, sub);
   lcm_destroy(lcm);
+  try {
+    log->close();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lcmlog_tool: %s\n", e.what());
+    r.failed = true;
+  }
   std::printf("recorded %ld events into %s\n", r.events, out.c_str());
   return r.failed ? 1 : 0;
 }
@@ -458,10 +543,12 @@ int main(int argc, char** argv) {
   if (a.size() == 3 && a[0] == "make-bad") return makeBad(a[1], a[2]);
   if (a.size() == 4 && a[0] == "record") return record(a[1], a[2], std::atof(a[3].c_str()));
   if (a.size() == 4 && a[0] == "check-live") return checkLive(a[1], a[2], a[3]);
+  if ((a.size() == 2 || a.size() == 3) && a[0] == "events") return listEvents(a[1], a.size() == 3 ? a[2] : "");
   std::fprintf(stderr,
                "usage: lcmlog_tool compare EXPECTED ACTUAL [--tol T]\n"
                "       lcmlog_tool make-bad IN OUT\n"
                "       lcmlog_tool record URL OUT SECONDS\n"
-               "       lcmlog_tool check-live CONFIG SENT RECEIVED\n");
+               "       lcmlog_tool check-live CONFIG SENT RECEIVED\n"
+               "       lcmlog_tool events LOG [CHANNEL]\n");
   return 2;
 }
