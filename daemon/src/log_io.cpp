@@ -147,9 +147,11 @@ bool LogReader::next(LogEvent* ev) {
         pos_ = end_;
         break;
       }
-      const auto* hit = static_cast<const std::uint8_t*>(std::memchr(window_ + pos_, 0xED, end_ - 3 - pos_));
+      // Only where a whole header is in the window (check()'s precondition).
+      const std::size_t span = end_ - pos_ - (kLogHeaderSize - 1);
+      const auto* hit = static_cast<const std::uint8_t*>(std::memchr(window_ + pos_, 0xED, span));
       if (hit == nullptr) {
-        pos_ = end_ - 3;
+        pos_ += span;
         continue;
       }
       pos_ = static_cast<std::size_t>(hit - window_);
