@@ -17,7 +17,7 @@ target_link_libraries(daemon_tests PRIVATE contactd_testing GTest::gtest_main)
 target_compile_options(daemon_tests PRIVATE ${CONTACT_WARNINGS})
 target_compile_definitions(daemon_tests PRIVATE CONTACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(daemon_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon TIMEOUT 300)
-target_sources(daemon_tests PRIVATE test_replay.cpp test_input.cpp)
+target_sources(daemon_tests PRIVATE test_replay.cpp test_input.cpp test_log_io.cpp)
 
 # Log checks for the scripts below.
 add_executable(lcmlog_tool lcmlog_tool.cpp)
@@ -46,3 +46,7 @@ add_test(NAME daemon_firewall
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_firewall.sh $<TARGET_FILE:contactd> ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR}/firewall)
 set_tests_properties(daemon_firewall PROPERTIES LABELS "daemon;net" TIMEOUT 120 SKIP_RETURN_CODE 77 RUN_SERIAL ON)
+add_test(NAME daemon_replay_safety
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_safety.sh $<TARGET_FILE:contactd> $<TARGET_FILE:lcmlog_tool>
+          ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/replay_safety)
+set_tests_properties(daemon_replay_safety PROPERTIES LABELS daemon TIMEOUT 300 SKIP_RETURN_CODE 77)
