@@ -96,7 +96,7 @@ expect url_scheme 2 "$work/url_scheme.yaml" "$work/url_scheme.yaml" "lcm.url" "u
 printf '0123456789abcdef0123456789abcdef\n' >"$work/key"
 chmod 644 "$work/key"
 variant key_open
-sed -i "s|^  max_gap: \(.*\)|  max_gap: \1\n  auth_key_file: $work/key|" "$work/key_open.yaml"
+sed -i "s|^  auth_key_file: .*|  auth_key_file: $work/key|" "$work/key_open.yaml"
 expect key_open 2 "$work/key_open.yaml" "input.auth_key_file" "readable by others" "chmod 600"
 chmod 600 "$work/key"
 expect key_private 0 "$work/key_open.yaml"
