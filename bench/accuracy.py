@@ -183,7 +183,7 @@ def job(task):
     est_dir.mkdir(parents=True, exist_ok=True)
     est_log = est_dir / (name + ".lcmlog")
     subprocess.run([str(CONTACTD), "--config", str(write_config(out_dir, option)), "--replay", str(sim_log),
-                    "--output", str(est_log), "--quiet"], check=True)
+                    "--output", str(est_log), "--force", "--quiet"], check=True)
     data = logdata.read_log(str(est_log))
     rows = evaluate.evaluate_log(data, window=WINDOW, targets=evaluate.DEFAULT_TARGETS)
     out = {"name": name, "option": option, "rows": [evaluate._json_safe(r) for r in rows],

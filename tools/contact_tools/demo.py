@@ -39,7 +39,7 @@ def run(cmd, **kw):
 
 
 def estimate_replay(contactd, config, sim_log, out_log):
-    run([contactd, "--config", config, "--replay", sim_log, "--output", out_log, "--quiet"])
+    run([contactd, "--config", config, "--replay", sim_log, "--output", out_log, "--force", "--quiet"])
 
 
 def estimate_live(contactd, config, scenario, out_log, url):
