@@ -235,6 +235,8 @@ int main(int argc, char** argv) {
   if (!args.replay.empty() && (!args.lcm_url.empty() || !args.realtime.empty() || !args.priority.empty() ||
                                !args.cpu.empty()))
     usageError("--lcm-url, --realtime, --priority and --cpu are for live mode, not --replay");
+  if (!args.lcm_url.empty() && !contactd::lcmUrlProblem(args.lcm_url).empty())
+    usageError("--lcm-url: " + contactd::lcmUrlProblem(args.lcm_url));
   if (!args.realtime.empty() && args.realtime != "off" && args.realtime != "try" && args.realtime != "enforce")
     usageError("--realtime must be off, try or enforce, got '" + args.realtime + "'");
 

@@ -25,7 +25,7 @@ from contact_tools import contract, logdata
 contactd, config, log, url = sys.argv[1:5]
 statuses = []
 def on_status(channel, data):
-    msg = contract.decode_status(data)
+    msg = contract.decode_any(data, ("contactd_status_v2_t", "contactd_status_t"))
     statuses.append((time.monotonic(), msg.state, msg.accepted))
 lc = lcm.LCM(url)
 lc.subscribe(contract.CONTACT_STATUS, on_status)
