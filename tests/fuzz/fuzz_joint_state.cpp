@@ -75,6 +75,13 @@ void checkCounters(const contactd::Pipeline& p) {
 
 }  // namespace
 
+// Load the model and its surfaces before fuzzing starts: under the
+// sanitizers that takes longer than libFuzzer's per-input timeout.
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  world();
+  return 0;
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const World& w = world();
   CountingSink sink(w.cfg.channels);
