@@ -14,7 +14,7 @@ fail() { echo "FAIL $1"; cat "$work/err" 2>/dev/null; failures=$((failures + 1))
 rc=$?
 if [ $rc -eq 1 ] && grep -q "realtime.cpu" "$work/err"; then echo "ok   enforce refused: exit 1: $(cat "$work/err" | tr '\n' ' ')"; else fail "enforce refused: exit $rc"; fi
 
-for sig in TERM INT; do
+for sig in TERM INT HUP; do
   timeout --preserve-status -s $sig 1 "$contactd" --config "$cfg" --lcm-url memq:// --realtime try --cpu 4000 \
     >/dev/null 2>"$work/err"
   rc=$?
@@ -27,7 +27,19 @@ done
 
 "$contactd" --config "$cfg" --lcm-url "nosuchprovider://" >/dev/null 2>"$work/err"
 rc=$?
+[ $rc -eq 2 ] && grep -q "unknown LCM provider 'nosuchprovider'" "$work/err" && echo "ok   unknown LCM provider: exit 2" ||
+  fail "unknown LCM provider: exit $rc"
+"$contactd" --config "$cfg" --lcm-url "udpm://300.1.2.3:7667" >/dev/null 2>"$work/err"
+rc=$?
 [ $rc -eq 1 ] && echo "ok   unusable LCM URL: exit 1" || fail "unusable LCM URL: exit $rc"
+
+# stderr into a closed pipe (a log reader that went away): SIGPIPE must not
+# kill the live daemon (it used to end with 141 at its first line).
+( timeout --preserve-status -s INT 1 "$contactd" --config "$cfg" --lcm-url memq:// 2>&1 >/dev/null
+  echo $? >"$work/pipe_rc" ) | true
+sleep 1.5
+rc=$(cat "$work/pipe_rc" 2>/dev/null || echo none)
+[ "$rc" = 0 ] && echo "ok   live, stderr into a closed pipe: exit 0" || fail "live, stderr into a closed pipe: exit $rc"
 
 "$contactd" --config "$cfg" --replay /nonexistent.lcmlog --output "$work/o.lcmlog" >/dev/null 2>"$work/err"
 rc=$?
