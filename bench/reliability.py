@@ -46,8 +46,8 @@ class Bench:
     # -- running --------------------------------------------------------------
     def run(self, cmd, timeout=120, stdin=None, env=None, preexec=None,
             signal_after=None, sig=None, stderr_pipe_closed=False):
-        """Run cmd; returns (exit status or -signal, stderr text, peak RSS MiB,
-        wall s). signal_after: send sig after that many seconds."""
+        """Run cmd; returns (exit status or -signal, stderr text, peak RSS MiB
+        (sampled every 10 ms), wall s). signal_after: send sig after that many seconds."""
         err_path = self.work / "stderr.txt"
         with open(err_path, "wb") as err:
             stderr = err
@@ -63,9 +63,19 @@ class Bench:
                 os.close(w)
             if signal_after is not None:
                 time.sleep(signal_after)
-                p.send_signal(sig)
+                os.kill(p.pid, sig)  # not p.send_signal: its poll() may reap the child
             deadline = time.monotonic() + timeout
+            hwm_kib = 0
             while True:
+                # Peak RSS of the program itself: VmHWM of its own address
+                # space (ru_maxrss would include this Python's, which it was forked from).
+                try:
+                    with open(f"/proc/{p.pid}/status") as f:
+                        for line in f:
+                            if line.startswith("VmHWM:"):
+                                hwm_kib = max(hwm_kib, int(line.split()[1]))
+                except OSError:
+                    pass
                 pid, status, ru = os.wait4(p.pid, os.WNOHANG)
                 if pid:
                     break
@@ -76,7 +86,7 @@ class Bench:
                 time.sleep(0.01)
             wall = time.monotonic() - t0
         code = os.waitstatus_to_exitcode(status)
-        return code, err_path.read_text(errors="replace"), ru.ru_maxrss / 1024.0, wall
+        return code, err_path.read_text(errors="replace"), hwm_kib / 1024.0, wall
 
     def add(self, group, case, expected, observed, ok, answered=None, rss=None,
             code=None, limit=False):
@@ -219,6 +229,226 @@ def input_cases(b):
           and states.count("waiting") == 0, None, round(rss, 1), code)
 
 
+def file_cases(b):
+    good = b.work / "free_v1.lcmlog"
+    data = good.read_bytes()
+    cfg = CONFIG
+
+    def replay_raw(args, name, **kw):
+        return b.run([b.contactd, "--config", cfg, *args], **kw)
+
+    # Input and output the same file, directly, through a symlink, a hard link.
+    victim = b.work / "victim.lcmlog"
+    for label, out in (("same path", None), ("symlink", "sym"), ("hard link", "hard")):
+        victim.write_bytes(data)
+        target = victim
+        if out == "sym":
+            target = b.work / "victim_sym.lcmlog"
+            target.unlink(missing_ok=True)
+            target.symlink_to(victim)
+        elif out == "hard":
+            target = b.work / "victim_hard.lcmlog"
+            target.unlink(missing_ok=True)
+            os.link(victim, target)
+        code, err, rss, _ = replay_raw(["--replay", victim, "--output", target], label)
+        intact = victim.read_bytes() == data
+        b.add("files", f"--replay X --output X ({label})", "refused (exit 2), input intact",
+              f"exit {code}, input {'intact' if intact else 'DAMAGED'} ({len(victim.read_bytes())} bytes): "
+              f"{err.strip().splitlines()[-1] if err.strip() else ''}", code == 2 and intact,
+              rss=round(rss, 1), code=code)
+    existing = b.work / "existing.lcmlog"
+    existing.write_bytes(b"keep me")
+    code, err, rss, _ = replay_raw(["--replay", good, "--output", existing], "existing")
+    b.add("files", "--output over an existing file, no --force", "refused (exit 2), file intact",
+          f"exit {code}, file {'intact' if existing.read_bytes() == b'keep me' else 'overwritten'}",
+          code == 2 and existing.read_bytes() == b"keep me", rss=round(rss, 1), code=code)
+
+    # The 139-byte log whose header says datalen = 2^31-1.
+    huge = b.work / "huge_header.lcmlog"
+    huge.write_bytes(struct.pack(">IqqII", 0xEDA1DA01, 0, 0, 11, 2**31 - 1) + b"JOINT_STATE" + bytes(100))
+    out = b.work / "huge.out.lcmlog"
+    out.unlink(missing_ok=True)
+    code, err, rss, _ = replay_raw(["--replay", huge, "--output", out], "huge")
+    b.add("files", "139-byte log, datalen 2^31-1: replay", "clear error, no crash (exit 1)",
+          f"exit {code}: {err.strip().splitlines()[0] if err.strip() else ''}", code == 1,
+          rss=round(rss, 1), code=code)
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "tools"), MPLBACKEND="Agg")
+    for tool in ("plot", "evaluate"):
+        code, err, rss, _ = b.run([b.python, "-m", f"contact_tools.{tool}", huge, "--out", b.work / f"h_{tool}"],
+                                  env=env)
+        b.add("files", f"139-byte log, datalen 2^31-1: contact-{'eval' if tool == 'evaluate' else tool}",
+              "clear error, no crash (exit 2)", f"exit {code}: {err.strip().splitlines()[-1][:120] if err.strip() else ''}",
+              code == 2, rss=round(rss, 1), code=code)
+
+    # Damaged logs: cut mid-event, garbage mid-file, one bad event header.
+    events = list(logdata.read_events(good))
+    offsets = [o for o, *_ in _offsets(good)]
+    mid = offsets[len(offsets) // 2]
+    total_joint = sum(1 for _, ch, _ in events if ch == contract.JOINT_STATE)
+    damaged = {
+        "cut mid-event": data[:offsets[-3] + 20],
+        "garbage mid-file": data[:mid] + os.urandom(777) + data[mid:],
+        "one bad event header": data[:mid + 20] + b"\x7f\xff\xff\xff" + data[mid + 24:],
+    }
+    for label, blob in damaged.items():
+        path = b.work / f"damaged_{label.replace(' ', '_')}.lcmlog"
+        path.write_bytes(blob)
+        for allow in (False, True):
+            out = b.work / "damaged.out.lcmlog"
+            out.unlink(missing_ok=True)
+            args = ["--replay", path, "--output", out, "--no-copy-input"] + (["--allow-damaged"] if allow else [])
+            code, err, rss, _ = replay_raw(args, label)
+            st = logdata.read_log(out).status if out.exists() else None
+            acc = int(st.accepted[-1]) if st is not None else 0
+            where = next((line for line in err.splitlines() if "damaged at byte" in line), "")[:110]
+            want = 0 if allow else 1
+            b.add("files", f"{label}{' --allow-damaged' if allow else ''}",
+                  f"damage named, the rest processed, exit {want}",
+                  f"exit {code}, {acc} of {total_joint} samples processed; {where}",
+                  code == want and acc >= total_joint - 2 and "damaged at byte" in err,
+                  round(100.0 * acc / total_joint, 1), round(rss, 1), code)
+
+    # Not a regular file.
+    for label, path in (("a folder", b.work), ("/dev/zero", "/dev/zero")):
+        out = b.work / "nf.out.lcmlog"
+        out.unlink(missing_ok=True)
+        code, err, rss, wall = replay_raw(["--replay", path, "--output", out], label, timeout=20)
+        b.add("files", f"--replay {label}", "refused at once (exit 2)",
+              f"exit {code} in {wall:.2f} s: {err.strip().splitlines()[0] if err.strip() else ''}",
+              code == 2 and wall < 5, rss=round(rss, 1), code=code)
+
+    # Signals during a long replay; SIGPIPE from a closed stderr.
+    long_log = b.work / "long.lcmlog"
+    shift = 0
+    with logdata.LogWriter(long_log) as w:
+        for rep in range(100):
+            for ts, ch, d in events:
+                w.publish(ch, ts + shift, with_utime(d, utime_of(d) + shift) if ch == contract.JOINT_STATE else d)
+            shift += 1_501_000  # one sample period after the last: no gap
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        out = b.work / "sig.out.lcmlog"
+        out.unlink(missing_ok=True)
+        code, err, rss, _ = b.run([b.contactd, "--config", cfg, "--replay", long_log, "--output", out],
+                                  signal_after=0.7, sig=sig)
+        whole, last = False, None
+        try:
+            evs = list(logdata.read_events(out))
+            whole = True
+            last = evs[-1][1] if evs else None
+        except (logdata.LogError, OSError):
+            pass
+        b.add("signals", f"replay stopped by {sig.name}", "whole events, a last status, exit 1",
+              f"exit {code}, output {'whole' if whole else 'DAMAGED'}, last event on {last}",
+              code == 1 and whole and last == contract.CONTACT_STATUS, rss=round(rss, 1), code=code)
+    out = b.work / "pipe.out.lcmlog"
+    out.unlink(missing_ok=True)
+    code, err, rss, _ = b.run([b.contactd, "--config", cfg, "--replay", good, "--output", out],
+                              stderr_pipe_closed=True)
+    b.add("signals", "replay, stderr into a closed pipe", "not killed by SIGPIPE (exit 0)",
+          f"exit {code}", code == 0, rss=round(rss, 1), code=code)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        code, err, rss, _ = b.run([b.contactd, "--config", cfg, "--lcm-url", "memq://"], signal_after=1.0, sig=sig)
+        b.add("signals", f"live stopped by {sig.name}", "clean stop (exit 0)",
+              f"exit {code}: {err.strip().splitlines()[-1][:80] if err.strip() else ''}", code == 0,
+              rss=round(rss, 1), code=code)
+    code, err, rss, _ = b.run([b.contactd, "--config", cfg, "--lcm-url", "memq://"], signal_after=1.0,
+                              sig=signal.SIGINT, stderr_pipe_closed=True)
+    b.add("signals", "live, stderr into a closed pipe", "not killed by SIGPIPE (exit 0)", f"exit {code}",
+          code == 0, rss=round(rss, 1), code=code)
+
+
+def _offsets(path):
+    """(offset, channel) of every event, from the checked reader's own walk."""
+    out = []
+    buf = pathlib.Path(path).read_bytes()
+    off = 0
+    while off + 28 <= len(buf):
+        sync, _, _, chlen, dlen = struct.unpack(">IqqII", buf[off:off + 28])
+        assert sync == 0xEDA1DA01
+        out.append((off, buf[off + 28:off + 28 + chlen].decode()))
+        off += 28 + chlen + dlen
+    return out
+
+
+_RECORD_DRIVER = r"""
+import subprocess, sys, time
+import lcm
+from contact_tools import contract
+out, url = sys.argv[1], sys.argv[2]
+rec = subprocess.Popen([sys.executable, "-m", "contact_tools.record", "-o", out, "--lcm-url", url,
+                        "--duration", "4", "-q", "--channels", contract.JOINT_STATE],
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+time.sleep(1.0)
+lc = lcm.LCM(url)
+payload = bytes(200)
+t0 = time.monotonic()
+for k in range(2000):
+    while time.monotonic() < t0 + k * 1e-3:
+        pass
+    lc.publish(contract.JOINT_STATE, payload)
+o, e = rec.communicate(timeout=30)
+print(rec.returncode)
+print(o.replace("\n", "|"))
+print(e.replace("\n", "|"))
+"""
+
+
+def recorder_cases(b):
+    small = b.work / "small"
+    small.mkdir(exist_ok=True)
+    driver = b.work / "record_driver.py"
+    driver.write_text(_RECORD_DRIVER)
+    setup = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
+    for label, out in (("a 128 KiB tmpfs", small / "full.lcmlog"), ("/dev/full", pathlib.Path("/dev/full"))):
+        cmd = (f"mount -t tmpfs -o size=128k tmpfs {small} && {setup} && "
+               f"exec {b.python} {driver} {out} '{contract.DEFAULT_LCM_URL_BIG_BUFFER}'"
+               f"{' && cp ' + str(out) + ' ' + str(b.work / 'full_copy.lcmlog') if False else ''}")
+        if out != pathlib.Path("/dev/full"):
+            cmd = (f"mount -t tmpfs -o size=128k tmpfs {small} && {setup} && "
+                   f"{b.python} {driver} {out} '{contract.DEFAULT_LCM_URL_BIG_BUFFER}' && "
+                   f"cp {out} {b.work / 'full_copy.lcmlog'}")
+        else:
+            cmd = f"{setup} && exec {b.python} {driver} {out} '{contract.DEFAULT_LCM_URL_BIG_BUFFER}'"
+        proc = subprocess.run(["unshare", "-m", "-n", "sh", "-c", cmd], capture_output=True, text=True,
+                              timeout=120, env=dict(os.environ, PYTHONPATH=str(ROOT / "tools")))
+        lines = proc.stdout.strip().splitlines()
+        if proc.returncode != 0 or len(lines) < 3:
+            b.add("recorder", f"contact-record into {label}", "error, exit != 0, whole events",
+                  f"could not run: {proc.stderr.strip()[-200:]}", False)
+            continue
+        code = int(lines[-3])
+        printed = next((int(x.split()[-1]) for x in lines[-2].split("|") if x.startswith("total")), -1)
+        msg = next((x for x in lines[-1].split("|") if "error" in x.lower() or "space" in x.lower()), "")[:110]
+        on_disk, whole = 0, True
+        if label != "/dev/full":
+            try:
+                on_disk = sum(1 for _ in logdata.iter_events(b.work / "full_copy.lcmlog"))
+            except logdata.LogError:
+                whole = False
+        ok = code != 0 and whole and ("No space" in msg) and (label == "/dev/full" or printed == on_disk)
+        b.add("recorder", f"contact-record into {label}", "says why, exit != 0, whole events = printed count",
+              f"exit {code}, printed {printed}, on disk {on_disk if label != '/dev/full' else '-'} "
+              f"({'whole' if whole else 'DAMAGED'}); {msg}", ok, code=code)
+
+
+def script_cases(b):
+    """The namespace-pair firewall test and the bad-config test, as they are."""
+    for group, label, script, expected in (
+            ("network", "firewall: unicast from another host", "test_firewall.sh",
+             "other hosts' datagrams dropped, this host's pass"),
+            ("config", "configuration accepted and should not be", "test_bad_config.sh",
+             "each refused (exit 2) naming file and key")):
+        res = subprocess.run(["sh", str(ROOT / "tests" / "daemon" / script), str(b.contactd), str(ROOT),
+                              str(b.work / script)], capture_output=True, text=True, timeout=180)
+        lines = res.stdout.splitlines()
+        if group == "network":
+            summary = "; ".join(x for x in lines if x.startswith(("with", "without", "the rule")))
+        else:
+            summary = (f"{sum(x.startswith('ok') for x in lines)} cases as expected, "
+                       f"{sum(x.startswith('FAIL') for x in lines)} not")
+        b.add(group, label, expected, summary, res.returncode == 0, code=res.returncode)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--build", default=str(ROOT / "build"))
@@ -230,6 +460,10 @@ def main(argv=None):
     b = Bench(args.build, work)
     t0 = time.monotonic()
     input_cases(b)
+    file_cases(b)
+    if os.geteuid() == 0 and shutil.which("unshare"):
+        recorder_cases(b)
+        script_cases(b)
     print()
     print("| group | case | expected | observed | answered % | RSS MiB | exit | |")
     print("|---|---|---|---|---|---|---|---|")
