@@ -15,6 +15,7 @@
 #include <string>
 
 #include "contactd/config.hpp"
+#include "contactd/contract.hpp"
 #include "contactd/live.hpp"
 #include "contactd/replay.hpp"
 
@@ -79,8 +80,9 @@ void printHelp() {
       "                   summary and exit.\n\n"
       "Options:\n"
       "  --config FILE        YAML configuration (see config/lwr4plus.yaml)\n"
-      "  --lcm-url URL        LCM provider, overrides lcm.url (default keeps traffic on\n"
-      "                       this host: udpm://239.255.76.67:7667?ttl=0)\n"
+      "  --lcm-url URL        LCM provider, overrides lcm.url (default %s:\n"
+      "                       what it sends stays on this host; what it receives\n"
+      "                       does not: see scripts/firewall.sh and input.auth_key_file)\n"
       "  --realtime MODE      off | try (warn and go on) | enforce (exit 1 if refused);\n"
       "                       overrides realtime.mode\n"
       "  --priority N         SCHED_FIFO priority 1-99 (0: leave the scheduler alone)\n"
@@ -95,7 +97,7 @@ void printHelp() {
       "signal; a damaged input without --allow-damaged), 2 bad usage or configuration\n"
       "(the message names the file and the key or element; replay: IN not a regular\n"
       "file, IN is OUT, OUT exists without --force).\n",
-      CONTACTD_VERSION, kUsage);
+      CONTACTD_VERSION, kUsage, contactd::contract::kDefaultLcmUrl);
 }
 
 struct Args {

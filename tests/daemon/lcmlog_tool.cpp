@@ -333,7 +333,7 @@ int makeBad(const std::string& in, const std::string& out) {
   int bad = 0;
   for (const auto& e : events) {
     if (!write(e)) return 2;
-    if (e.channel != "JOINT_STATE") continue;
+    if (e.channel != contactd::contract::kJointStateChannel) continue;
     if (++joint_states != 100) {
       prev = e.data;
       continue;

@@ -56,7 +56,7 @@ contactd::InputSpec specFor(const contactd::DaemonConfig& cfg) {
 
 TEST(MessageAuthenticator, MatchesOpenSslHmacOverChannelZeroAndData) {
   for (const std::string& key : {std::string("0123456789abcdef"), std::string(100, 'k'), std::string("k")}) {
-    const std::string channel = "JOINT_STATE";
+    const std::string channel = contactd::contract::kJointStateChannel;
     const std::vector<std::uint8_t> data = bytes("any message bytes \x01\x02\x03");
     const MessageAuthenticator auth(bytes(key), channel);
     std::uint8_t ours[32];

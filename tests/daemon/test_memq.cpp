@@ -134,7 +134,7 @@ TEST(Memq, SimulatedLink6ContactFromTheLogMatchesItsTruth) {
     lcm::LogFile log(contactd_test::sourcePath("tests/data/golden_in.lcmlog"), "r");
     ASSERT_TRUE(log.good());
     while (const lcm::LogEvent* e = log.readNextEvent()) {
-      if (e->channel == "CONTACT_TRUTH") {
+      if (e->channel == contactd::contract::kTruthChannel) {
         ce::contact_estimate_t t;
         ASSERT_EQ(t.decode(e->data, 0, e->datalen), e->datalen);
         if (onset < 0 && t.num_contacts > 0) {

@@ -33,7 +33,10 @@ inline void count() {
 #if defined(__SANITIZE_ADDRESS__)
 // Under AddressSanitizer the allocator is ASan's: count through its hooks,
 // which see malloc, calloc, realloc and every operator new alike.
-#include <sanitizer/allocator_interface.h>
+// The sanitizer runtime's hook API (sanitizer/allocator_interface.h ships
+// with clang, not with GCC's libasan headers; the symbol is in both runtimes).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
 namespace {
 void onAllocation(const volatile void*, std::size_t) { count(); }
 void onFree(const volatile void*) {}

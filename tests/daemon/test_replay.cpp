@@ -70,7 +70,7 @@ TEST(Replay, CopiesEachInputEventThenItsOutputsWithTheInputTimestamps) {
     EXPECT_EQ(got[j].channel, cfg.channels.residual);
     EXPECT_EQ(got[j + 1].channel, cfg.channels.pinv);
     EXPECT_EQ(got[j + 2].channel, cfg.channels.cpf);
-    while (j < got.size() && got[j].channel != cfg.channels.joint_state && got[j].channel != "CONTACT_TRUTH") {
+    while (j < got.size() && got[j].channel != cfg.channels.joint_state && got[j].channel != contactd::contract::kTruthChannel) {
       EXPECT_EQ(got[j].timestamp, e.timestamp);
       ++j;
     }
@@ -107,7 +107,7 @@ TEST(Replay, NoCopyInputWritesOnlyTheOutputs) {
   const auto got = readAll(out);
   for (const auto& e : got) {
     EXPECT_NE(e.channel, cfg.channels.joint_state);
-    EXPECT_NE(e.channel, "CONTACT_TRUTH");
+    EXPECT_NE(e.channel, contactd::contract::kTruthChannel);
   }
   EXPECT_EQ(static_cast<std::int64_t>(got.size()), r.written);
   fs::remove(out);
