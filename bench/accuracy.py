@@ -19,6 +19,7 @@ over the last 0.5 s of the full-force plateau (9.3-9.8 s).  Sections:
 Needs the build (build/daemon/contactd, build/tests/surface_probe) and the
 tools' environment (.venv).  Writes out/accuracy/accuracy.{md,json}.
 """
+
 import argparse
 import copy
 import json
@@ -35,7 +36,9 @@ import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
-from contact_tools import contract, evaluate, logdata, scenario as scn, sim as simmod  # noqa: E402
+from contact_tools import contract, evaluate, logdata  # noqa: E402
+from contact_tools import scenario as scn  # noqa: E402
+from contact_tools import sim as simmod  # noqa: E402
 
 CONTACTD = ROOT / "build" / "daemon" / "contactd"
 PROBE = ROOT / "build" / "tests" / "surface_probe"
@@ -63,14 +66,19 @@ def log(msg):
 
 # ---------------------------------------------------------------- cases
 
+
 def base_scenario():
     with open(SCENARIOS / "paper_link6.yaml") as f:
         return yaml.safe_load(f)
 
 
 def surface_points(link, count, seed):
-    out = subprocess.run([str(PROBE), str(URDF), link, str(count), str(seed)],
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [str(PROBE), str(URDF), link, str(count), str(seed)],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     return [[float(x) for x in line.split()[:3]] for line in out.strip().splitlines()]
 
 
@@ -116,6 +124,7 @@ def with_plant(cases, suffix, inertia=1.0, offset_joint=0, offset=0.0):
 
 # ------------------------------------------------------------- running
 
+
 def write_config(out_dir, option):
     """A contactd config with the option's cpf overrides (URDF path absolute)."""
     path = out_dir / "configs" / ("%s.yaml" % option)
@@ -157,7 +166,9 @@ def honest_share(data):
     truth, est = data.truth, data.cpf
     if truth is None or est is None or len(est) == 0:
         return float("nan")
-    mask = evaluate.window_mask(truth.utime, data.t0_utime, WINDOW) & (np.linalg.norm(truth.force_base, axis=1) >= 5.0)
+    mask = evaluate.window_mask(truth.utime, data.t0_utime, WINDOW) & (
+        np.linalg.norm(truth.force_base, axis=1) >= 5.0
+    )
     idx = evaluate.match_samples(truth.utime[mask], est.utime)
     ok = []
     for ti, ei in zip(np.nonzero(mask)[0], idx):
@@ -182,12 +193,28 @@ def job(task):
     est_dir = out_dir / "est" / option
     est_dir.mkdir(parents=True, exist_ok=True)
     est_log = est_dir / (name + ".lcmlog")
-    subprocess.run([str(CONTACTD), "--config", str(write_config(out_dir, option)), "--replay", str(sim_log),
-                    "--output", str(est_log), "--force", "--quiet"], check=True)
+    subprocess.run(
+        [
+            str(CONTACTD),
+            "--config",
+            str(write_config(out_dir, option)),
+            "--replay",
+            str(sim_log),
+            "--output",
+            str(est_log),
+            "--force",
+            "--quiet",
+        ],
+        check=True,
+    )
     data = logdata.read_log(str(est_log))
     rows = evaluate.evaluate_log(data, window=WINDOW, targets=evaluate.DEFAULT_TARGETS)
-    out = {"name": name, "option": option, "rows": [evaluate._json_safe(r) for r in rows],
-           "honest": honest_share(data)}
+    out = {
+        "name": name,
+        "option": option,
+        "rows": [evaluate._json_safe(r) for r in rows],
+        "honest": honest_share(data),
+    }
     os.remove(est_log)  # keep the disk use bounded; the sim logs stay cached
     return out
 
@@ -205,6 +232,7 @@ def run_all(tasks, jobs):
 
 # ------------------------------------------------------------- report
 
+
 def row(res, method):
     for r in res["rows"]:
         if r["method"] == method:
@@ -218,46 +246,94 @@ def fmt(x, f="%.2f"):
 
 def aggregate_distal(results):
     cpf = [row(r, "cpf") for r in results]
-    pt = np.array([c.get("point_cm") if c.get("point_cm") is not None else np.nan for c in cpf], float)
-    fr = np.array([c.get("force_pct") if c.get("force_pct") is not None else np.nan for c in cpf], float)
+    pt = np.array(
+        [c.get("point_cm") if c.get("point_cm") is not None else np.nan for c in cpf], float
+    )
+    fr = np.array(
+        [c.get("force_pct") if c.get("force_pct") is not None else np.nan for c in cpf], float
+    )
     right = np.array([c.get("link") == c.get("true_link") for c in cpf])
-    return {"n": len(cpf), "median_cm": float(np.nanmedian(pt)), "p90_cm": float(np.nanpercentile(pt, 90)),
-            "median_force_pct": float(np.nanmedian(fr)), "right_link_pct": 100.0 * float(np.mean(right)),
-            "missing_cases": int(np.sum(np.isnan(pt)))}
+    return {
+        "n": len(cpf),
+        "median_cm": float(np.nanmedian(pt)),
+        "p90_cm": float(np.nanpercentile(pt, 90)),
+        "median_force_pct": float(np.nanmedian(fr)),
+        "right_link_pct": 100.0 * float(np.mean(right)),
+        "missing_cases": int(np.sum(np.isnan(pt))),
+    }
 
 
 def aggregate_proximal(results):
     cpf = [row(r, "cpf") for r in results]
     hon = np.array([r["honest"] for r in results], float)
-    spr = np.array([c.get("spread_cm") if c.get("spread_cm") is not None else np.nan for c in cpf], float)
-    af = np.array([c.get("alt_force_pct") if c.get("alt_force_pct") is not None else np.nan for c in cpf], float)
-    alt = np.array([c.get("alt_point_cm") if c.get("alt_point_cm") is not None else np.nan for c in cpf], float)
+    spr = np.array(
+        [c.get("spread_cm") if c.get("spread_cm") is not None else np.nan for c in cpf], float
+    )
+    af = np.array(
+        [c.get("alt_force_pct") if c.get("alt_force_pct") is not None else np.nan for c in cpf],
+        float,
+    )
+    alt = np.array(
+        [c.get("alt_point_cm") if c.get("alt_point_cm") is not None else np.nan for c in cpf], float
+    )
     right = np.array([c.get("link") == c.get("true_link") for c in cpf])
-    return {"n": len(cpf), "honest_pct": 100.0 * float(np.mean(np.nan_to_num(hon) >= 0.5)),
-            "median_spread_cm": float(np.nanmedian(spr)), "median_alt_cm": float(np.nanmedian(alt)),
-            "median_alt_force_pct": float(np.nanmedian(af)), "right_link_pct": 100.0 * float(np.mean(right))}
+    return {
+        "n": len(cpf),
+        "honest_pct": 100.0 * float(np.mean(np.nan_to_num(hon) >= 0.5)),
+        "median_spread_cm": float(np.nanmedian(spr)),
+        "median_alt_cm": float(np.nanmedian(alt)),
+        "median_alt_force_pct": float(np.nanmedian(af)),
+        "right_link_pct": 100.0 * float(np.mean(right)),
+    }
 
 
 def paper_table(results):
-    lines = ["| case | method | link | delay ms | point cm | est/alt cm | force % | alt force % | p1 | p2 | verdict |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | method | link | delay ms | point cm | est/alt cm | force % | alt force % | p1 | p2 | verdict |",  # noqa: E501 (a table row)
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in sorted(results, key=lambda x: x["name"]):
         for m in ("pinv", "cpf"):
             c = row(r, m)
-            lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
-                r["name"], m, c.get("link"), fmt(c.get("delay_ms"), "%.0f"), fmt(c.get("point_cm"), "%.3f"),
-                fmt(c.get("alt_point_cm"), "%.3f"), fmt(c.get("force_pct")), fmt(c.get("alt_force_pct")),
-                fmt(c.get("p1"), "%.2f"), fmt(c.get("p2"), "%.2f"), c.get("verdict", "-")))
+            lines.append(
+                "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |"
+                % (
+                    r["name"],
+                    m,
+                    c.get("link"),
+                    fmt(c.get("delay_ms"), "%.0f"),
+                    fmt(c.get("point_cm"), "%.3f"),
+                    fmt(c.get("alt_point_cm"), "%.3f"),
+                    fmt(c.get("force_pct")),
+                    fmt(c.get("alt_force_pct")),
+                    fmt(c.get("p1"), "%.2f"),
+                    fmt(c.get("p2"), "%.2f"),
+                    c.get("verdict", "-"),
+                )
+            )
     return lines
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="a few random cases per section (minutes, not tens)")
-    ap.add_argument("--sections", nargs="+", default=["paper", "random", "options", "robust"],
-                    choices=["paper", "random", "options", "robust"])
-    ap.add_argument("--options", nargs="+", choices=list(OPTIONS), default=list(OPTIONS),
-                    help="options section: which options to run (default all)")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--quick", action="store_true", help="a few random cases per section (minutes, not tens)"
+    )
+    ap.add_argument(
+        "--sections",
+        nargs="+",
+        default=["paper", "random", "options", "robust"],
+        choices=["paper", "random", "options", "robust"],
+    )
+    ap.add_argument(
+        "--options",
+        nargs="+",
+        choices=list(OPTIONS),
+        default=list(OPTIONS),
+        help="options section: which options to run (default all)",
+    )
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "out" / "accuracy"))
     args = ap.parse_args(argv)
@@ -282,8 +358,11 @@ def main(argv=None):
     robust = []
     if "robust" in args.sections:
         base = paper[:2] + distal[:8]
-        robust = (with_plant(base, "inertia105", inertia=1.05) + with_plant(base, "inertia110", inertia=1.10)
-                  + with_plant(base, "offset03j2", offset_joint=2, offset=0.3))
+        robust = (
+            with_plant(base, "inertia105", inertia=1.05)
+            + with_plant(base, "inertia110", inertia=1.10)
+            + with_plant(base, "offset03j2", offset_joint=2, offset=0.3)
+        )
         tasks += [(n, d, "default", str(out_dir)) for n, d in robust]
     seen, unique = set(), []
     for t in tasks:
@@ -303,22 +382,34 @@ def main(argv=None):
         pr = [by[(n, "default")] for n, _ in prox]
         a, b = aggregate_distal(dr), aggregate_proximal(pr)
         report["random_distal"], report["random_proximal"] = a, b
-        md += ["## Random cases", "",
-               "| set | measure | measured | target |", "|---|---|---|---|",
-               "| links 4-7 (%d) | filter point error, median | %.2f cm | <= 1.5 cm |" % (a["n"], a["median_cm"]),
-               "| | 90th percentile | %.2f cm | <= 3 cm |" % a["p90_cm"],
-               "| | force error, median | %.1f %% | <= 10 %% |" % a["median_force_pct"],
-               "| | right link | %.0f %% | >= 95 %% |" % a["right_link_pct"],
-               "| links 2-3 (%d) | truth within max(2 cm, 2 x spread) of estimate or alternative | %.0f %% | >= 90 %% |"
-               % (b["n"], b["honest_pct"]),
-               "| | median spread | %.2f cm | (reported) |" % b["median_spread_cm"],
-               "| | estimate-or-alternative error, median | %.2f cm | (reported) |" % b["median_alt_cm"],
-               "| | force error at the matching point, median | %.1f %% | <= 15 %% |" % b["median_alt_force_pct"],
-               "| | right link | %.0f %% | >= 95 %% |" % b["right_link_pct"], ""]
+        md += [
+            "## Random cases",
+            "",
+            "| set | measure | measured | target |",
+            "|---|---|---|---|",
+            "| links 4-7 (%d) | filter point error, median | %.2f cm | <= 1.5 cm |"
+            % (a["n"], a["median_cm"]),
+            "| | 90th percentile | %.2f cm | <= 3 cm |" % a["p90_cm"],
+            "| | force error, median | %.1f %% | <= 10 %% |" % a["median_force_pct"],
+            "| | right link | %.0f %% | >= 95 %% |" % a["right_link_pct"],
+            "| links 2-3 (%d) | truth within max(2 cm, 2 x spread) of estimate or alternative | %.0f %% | >= 90 %% |"  # noqa: E501 (a table row)
+            % (b["n"], b["honest_pct"]),
+            "| | median spread | %.2f cm | (reported) |" % b["median_spread_cm"],
+            "| | estimate-or-alternative error, median | %.2f cm | (reported) |"
+            % b["median_alt_cm"],
+            "| | force error at the matching point, median | %.1f %% | <= 15 %% |"
+            % b["median_alt_force_pct"],
+            "| | right link | %.0f %% | >= 95 %% |" % b["right_link_pct"],
+            "",
+        ]
     if "options" in args.sections:
-        md += ["## Options (paper cases + %d distal + %d proximal random cases)" % (min(8, n_distal), min(6, n_prox)), "",
-               "| option | link 6 cpf cm | link 3 est/alt cm | link 3 p1/p2 | distal median cm | proximal est/alt median cm | proximal honest % |",
-               "|---|---|---|---|---|---|---|"]
+        md += [
+            "## Options (paper cases + %d distal + %d proximal random cases)"
+            % (min(8, n_distal), min(6, n_prox)),
+            "",
+            "| option | link 6 cpf cm | link 3 est/alt cm | link 3 p1/p2 | distal median cm | proximal est/alt median cm | proximal honest % |",  # noqa: E501 (a table row)
+            "|---|---|---|---|---|---|---|",
+        ]
         report["options"] = {}
         for opt in ["default"] + [o for o in args.options if o != "default"]:
             rs = {n: by.get((n, opt)) for n, _ in subset}
@@ -328,14 +419,27 @@ def main(argv=None):
             a = aggregate_distal([rs[n] for n, _ in distal[:8]])
             b = aggregate_proximal([rs[n] for n, _ in prox[:6]])
             report["options"][opt] = {"link6": l6, "link3": l3, "distal": a, "proximal": b}
-            md.append("| %s | %s | %s | %s/%s | %.2f | %.2f | %.0f |" % (
-                opt, fmt(l6.get("point_cm"), "%.3f"), fmt(l3.get("alt_point_cm"), "%.3f"),
-                fmt(l3.get("p1")), fmt(l3.get("p2")), a["median_cm"], b["median_alt_cm"], b["honest_pct"]))
+            md.append(
+                "| %s | %s | %s | %s/%s | %.2f | %.2f | %.0f |"
+                % (
+                    opt,
+                    fmt(l6.get("point_cm"), "%.3f"),
+                    fmt(l3.get("alt_point_cm"), "%.3f"),
+                    fmt(l3.get("p1")),
+                    fmt(l3.get("p2")),
+                    a["median_cm"],
+                    b["median_alt_cm"],
+                    b["honest_pct"],
+                )
+            )
         md.append("")
     if "robust" in args.sections:
-        md += ["## Model error (reported, no target)", "",
-               "| plant | link 6 cpf cm | link 6 force % | link 3 est/alt cm | distal median cm | distal p90 cm |",
-               "|---|---|---|---|---|---|"]
+        md += [
+            "## Model error (reported, no target)",
+            "",
+            "| plant | link 6 cpf cm | link 6 force % | link 3 est/alt cm | distal median cm | distal p90 cm |",  # noqa: E501 (a table row)
+            "|---|---|---|---|---|---|",
+        ]
         report["robust"] = {}
         for suffix in ("", "_inertia105", "_inertia110", "_offset03j2"):
             rs = {n: by.get((n + suffix, "default")) for n, _ in paper[:2] + distal[:8]}
@@ -344,9 +448,17 @@ def main(argv=None):
             l6, l3 = row(rs["paper_link6"], "cpf"), row(rs["paper_link3"], "cpf")
             a = aggregate_distal([rs[n] for n, _ in distal[:8]])
             report["robust"][suffix or "nominal"] = {"link6": l6, "link3": l3, "distal": a}
-            md.append("| %s | %s | %s | %s | %.2f | %.2f |" % (
-                suffix.strip("_") or "nominal", fmt(l6.get("point_cm"), "%.3f"), fmt(l6.get("force_pct")),
-                fmt(l3.get("alt_point_cm"), "%.3f"), a["median_cm"], a["p90_cm"]))
+            md.append(
+                "| %s | %s | %s | %s | %.2f | %.2f |"
+                % (
+                    suffix.strip("_") or "nominal",
+                    fmt(l6.get("point_cm"), "%.3f"),
+                    fmt(l6.get("force_pct")),
+                    fmt(l3.get("alt_point_cm"), "%.3f"),
+                    a["median_cm"],
+                    a["p90_cm"],
+                )
+            )
         md.append("")
     text = "\n".join(md)
     print(text)

@@ -91,9 +91,12 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
     p.onJointState(m.data(), static_cast<int>(m.size()));
     const double us = 1e-3 * static_cast<double>(nowNs() - t0);
     const auto& out = p.lastOutput();
-    if (out.cpf.active) r.filter_active.push_back(us);
-    else if (!out.in_contact && !s.truth(k).active) r.contact_free.push_back(us);
-    else r.other.push_back(us);
+    if (out.cpf.active)
+      r.filter_active.push_back(us);
+    else if (!out.in_contact && !s.truth(k).active)
+      r.contact_free.push_back(us);
+    else
+      r.other.push_back(us);
   }
   return r;
 }
@@ -105,8 +108,10 @@ int main(int argc, char** argv) {
   double seconds = 60.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--config") config = argv[i + 1];
-    else if (a == "--seconds") seconds = std::atof(argv[i + 1]);
+    if (a == "--config")
+      config = argv[i + 1];
+    else if (a == "--seconds")
+      seconds = std::atof(argv[i + 1]);
   }
   const contactd::DaemonConfig cfg = contactd::loadConfig(config);
   std::printf("bench_daemon: %s, %d particles (%d per cycle), 1 kHz synthetic link-6 scenario\n", config.c_str(),
@@ -138,11 +143,14 @@ int main(int argc, char** argv) {
     for (int particles : {50, 100, 200, 500, 1000}) {
       contactd::DaemonConfig c = cfg;
       c.estimator.cpf.num_particles = particles;
-      if (all_per_cycle) c.estimator.cpf.particles_per_cycle = particles;
-      else c.estimator.cpf.particles_per_cycle = std::min(cfg.estimator.cpf.particles_per_cycle, particles);
+      if (all_per_cycle)
+        c.estimator.cpf.particles_per_cycle = particles;
+      else
+        c.estimator.cpf.particles_per_cycle = std::min(cfg.estimator.cpf.particles_per_cycle, particles);
       const Run r = runPipeline(c, scen2);
       char label[96];
-      std::snprintf(label, sizeof label, "%4d particles, %4d per cycle", particles, c.estimator.cpf.particles_per_cycle);
+      std::snprintf(label, sizeof label, "%4d particles, %4d per cycle", particles,
+                    c.estimator.cpf.particles_per_cycle);
       printStats(label, stats(r.filter_active));
     }
   }
@@ -169,9 +177,10 @@ int main(int argc, char** argv) {
     const contactd::ReplayResult r = contactd::runReplay(cfg, in, out);
     const double cpu = 1e-9 * static_cast<double>(nowNs(CLOCK_PROCESS_CPUTIME_ID) - cpu0);
     const double data_s = 1e-6 * static_cast<double>(r.last_utime - r.first_utime);
-    std::printf("  run %d: %.2f s wall, %.2f s CPU: %.0f samples/s wall (%.1fx real time), %.0f samples/s CPU (%.1fx)\n",
-                rep + 1, r.wall_seconds, cpu, static_cast<double>(r.joint_states) / r.wall_seconds,
-                data_s / r.wall_seconds, static_cast<double>(r.joint_states) / cpu, data_s / cpu);
+    std::printf(
+        "  run %d: %.2f s wall, %.2f s CPU: %.0f samples/s wall (%.1fx real time), %.0f samples/s CPU (%.1fx)\n",
+        rep + 1, r.wall_seconds, cpu, static_cast<double>(r.joint_states) / r.wall_seconds, data_s / r.wall_seconds,
+        static_cast<double>(r.joint_states) / cpu, data_s / cpu);
   }
   std::remove(in.c_str());
   std::remove(out.c_str());

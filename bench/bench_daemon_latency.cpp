@@ -22,8 +22,8 @@
 
 #include <lcm/lcm.h>
 
-#include "contactd/config.hpp"
 #include "contact_estimation/contact_estimate_t.hpp"
+#include "contactd/config.hpp"
 #include "contactd_testing/synthetic_scenario.hpp"
 
 namespace {
@@ -63,10 +63,14 @@ int main(int argc, char** argv) {
   double seconds = 60.0, rate = 1000.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--url") url = argv[i + 1];
-    else if (a == "--seconds") seconds = std::atof(argv[i + 1]);
-    else if (a == "--rate") rate = std::atof(argv[i + 1]);
-    else if (a == "--config") config = argv[i + 1];
+    if (a == "--url")
+      url = argv[i + 1];
+    else if (a == "--seconds")
+      seconds = std::atof(argv[i + 1]);
+    else if (a == "--rate")
+      rate = std::atof(argv[i + 1]);
+    else if (a == "--config")
+      config = argv[i + 1];
   }
   const contactd::DaemonConfig cfg = contactd::loadConfig(config);
   contactd_testing::SyntheticConfig sc;

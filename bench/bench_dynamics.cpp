@@ -31,7 +31,7 @@ struct Fixture {
     for (int k = 0; k < kStates; ++k) {
       VecN qk(n), qdk(n);
       for (int i = 0; i < n; ++i) {
-        const Body& b = model.bodies[i];
+        const Link& b = model.links[i];
         qk[i] = b.lower + (b.upper - b.lower) * U(rng);
       }
       for (int i = 0; i < n; ++i) qdk[i] = -2.0 + 4.0 * U(rng);

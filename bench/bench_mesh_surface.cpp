@@ -29,7 +29,7 @@ const Fixture& fixture() {
   return f;
 }
 
-/// Points near body b's surface: a surface point moved along its normal by a
+/// Points near link b's surface: a surface point moved along its normal by a
 /// uniform offset in [-max_offset, max_offset] m.
 std::vector<Vec3> nearPoints(int b, double max_offset, unsigned seed) {
   const LinkSurfaces& s = fixture().surfaces;
@@ -135,10 +135,16 @@ void construct(benchmark::State& state) {
   }
 }
 
-// Arguments: body (2 = link 3, 5 = link 6), largest offset from the surface, mm.
-#define CONTACT_MESH_BENCH(fn)                                                                \
-  BENCHMARK(fn)->Args({2, 50})->Args({5, 50})->Args({2, 5})->Args({5, 5})->Repetitions(5)   \
-      ->ReportAggregatesOnly(true)->Unit(benchmark::kMicrosecond)
+// Arguments: link (2 = link 3, 5 = link 6), largest offset from the surface, mm.
+#define CONTACT_MESH_BENCH(fn)     \
+  BENCHMARK(fn)                    \
+      ->Args({2, 50})              \
+      ->Args({5, 50})              \
+      ->Args({2, 5})               \
+      ->Args({5, 5})               \
+      ->Repetitions(5)             \
+      ->ReportAggregatesOnly(true) \
+      ->Unit(benchmark::kMicrosecond)
 
 CONTACT_MESH_BENCH(closestPoint);
 CONTACT_MESH_BENCH(closestTouchablePoint);

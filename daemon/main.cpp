@@ -147,21 +147,36 @@ Args parseArgs(int argc, char** argv) {
       if (has_value) usageError(arg + " takes no value");
       *out = true;
     };
-    if (arg == "--config" || arg == "-c") take(&a.config);
-    else if (arg == "--lcm-url") take(&a.lcm_url);
-    else if (arg == "--replay") take(&a.replay);
-    else if (arg == "--output" || arg == "-o") take(&a.output);
-    else if (arg == "--realtime") take(&a.realtime);
-    else if (arg == "--priority") take(&a.priority);
-    else if (arg == "--cpu") take(&a.cpu);
-    else if (arg == "--check-config") flag(&a.check_config);
-    else if (arg == "--no-copy-input") flag(&a.no_copy_input);
-    else if (arg == "--force") flag(&a.force);
-    else if (arg == "--allow-damaged") flag(&a.allow_damaged);
-    else if (arg == "--quiet" || arg == "-q") flag(&a.quiet);
-    else if (arg == "--help" || arg == "-h") flag(&a.help);
-    else if (arg == "--version") flag(&a.version);
-    else usageError("unknown argument '" + std::string(argv[i]) + "'");
+    if (arg == "--config" || arg == "-c")
+      take(&a.config);
+    else if (arg == "--lcm-url")
+      take(&a.lcm_url);
+    else if (arg == "--replay")
+      take(&a.replay);
+    else if (arg == "--output" || arg == "-o")
+      take(&a.output);
+    else if (arg == "--realtime")
+      take(&a.realtime);
+    else if (arg == "--priority")
+      take(&a.priority);
+    else if (arg == "--cpu")
+      take(&a.cpu);
+    else if (arg == "--check-config")
+      flag(&a.check_config);
+    else if (arg == "--no-copy-input")
+      flag(&a.no_copy_input);
+    else if (arg == "--force")
+      flag(&a.force);
+    else if (arg == "--allow-damaged")
+      flag(&a.allow_damaged);
+    else if (arg == "--quiet" || arg == "-q")
+      flag(&a.quiet);
+    else if (arg == "--help" || arg == "-h")
+      flag(&a.help);
+    else if (arg == "--version")
+      flag(&a.version);
+    else
+      usageError("unknown argument '" + std::string(argv[i]) + "'");
   }
   return a;
 }
@@ -171,8 +186,8 @@ int parseInt(const std::string& opt, const std::string& text, int lo, int hi) {
   errno = 0;
   const long v = std::strtol(text.c_str(), &end, 10);
   if (text.empty() || *end != '\0' || errno != 0 || v < lo || v > hi)
-    usageError(opt + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
-               text + "'");
+    usageError(opt + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + text +
+               "'");
   return static_cast<int>(v);
 }
 
@@ -184,13 +199,14 @@ void printSummary(const contactd::DaemonConfig& cfg) {
   std::printf("joints: %d\n", m.n());
   int total = 0;
   for (int i = 0; i < m.n(); ++i) {
-    const contact::Body& b = m.bodies[static_cast<std::size_t>(i)];
+    const contact::Link& b = m.links[static_cast<std::size_t>(i)];
     const int tris = cfg.surfaces->numTriangles(i);
     total += tris;
-    std::printf("  %d %-12s -> %-12s limits [%8.4f, %8.4f] rad, |qdot| <= %g rad/s, |tau| <= %g N m, %.3f kg, "
-                "%d triangles (%d touchable), sign %+g offset %g rad\n",
-                i + 1, b.joint_name.c_str(), b.link_name.c_str(), b.lower, b.upper, b.velocity, b.effort, b.mass,
-                tris, cfg.surfaces->numTouchable(i), cfg.mapping.sign[i], cfg.mapping.offset[i]);
+    std::printf(
+        "  %d %-12s -> %-12s limits [%8.4f, %8.4f] rad, |qdot| <= %g rad/s, |tau| <= %g N m, %.3f kg, "
+        "%d triangles (%d touchable), sign %+g offset %g rad\n",
+        i + 1, b.joint_name.c_str(), b.link_name.c_str(), b.lower, b.upper, b.velocity, b.effort, b.mass, tris,
+        cfg.surfaces->numTouchable(i), cfg.mapping.sign[i], cfg.mapping.offset[i]);
   }
   std::printf("triangles: %d on %d links\n", total, m.n());
   const contactd::Channels& c = cfg.channels;
@@ -198,8 +214,8 @@ void printSummary(const contactd::DaemonConfig& cfg) {
   std::printf("channels: in %s; out %s, %s, %s, %s (every %d samples), %s (%g Hz)\n", c.joint_state.c_str(),
               c.residual.c_str(), c.pinv.c_str(), c.cpf.c_str(), c.particles.c_str(), c.particles_decimation,
               c.status.c_str(), c.status_rate);
-  std::printf("input: limit margin %g rad, |qdot| <= %g rad/s, |tau| <= %g N m, max gap %g s\n",
-              cfg.input.limit_margin, cfg.input.max_velocity, cfg.input.max_torque, cfg.estimator.max_gap);
+  std::printf("input: limit margin %g rad, |qdot| <= %g rad/s, |tau| <= %g N m, max gap %g s\n", cfg.input.limit_margin,
+              cfg.input.max_velocity, cfg.input.max_torque, cfg.estimator.max_gap);
   std::printf("estimator: particle filter %s, %d particles, %d per cycle, seed %llu\n",
               cfg.estimator.enable_cpf ? "on" : "off", cfg.estimator.cpf.num_particles,
               cfg.estimator.cpf.particles_per_cycle, static_cast<unsigned long long>(cfg.estimator.cpf.seed));
@@ -234,8 +250,8 @@ int main(int argc, char** argv) {
   if (args.replay.empty() && !args.output.empty()) usageError("--output is for --replay");
   if (args.replay.empty() && (args.no_copy_input || args.force || args.allow_damaged))
     usageError("--no-copy-input, --force and --allow-damaged are for --replay");
-  if (!args.replay.empty() && (!args.lcm_url.empty() || !args.realtime.empty() || !args.priority.empty() ||
-                               !args.cpu.empty()))
+  if (!args.replay.empty() &&
+      (!args.lcm_url.empty() || !args.realtime.empty() || !args.priority.empty() || !args.cpu.empty()))
     usageError("--lcm-url, --realtime, --priority and --cpu are for live mode, not --replay");
   if (!args.lcm_url.empty() && !contactd::lcmUrlProblem(args.lcm_url).empty())
     usageError("--lcm-url: " + contactd::lcmUrlProblem(args.lcm_url));
@@ -330,8 +346,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "contactd: stopped: %lld received, %lld accepted, rejected: %s, %lld resets%s\n",
                    static_cast<long long>(r.counters.received), static_cast<long long>(r.counters.accepted),
                    reasons(r.counters).c_str(), static_cast<long long>(r.counters.resets),
-                   r.publish_failures ? (", " + std::to_string(r.publish_failures) + " publish failures").c_str()
-                                      : "");
+                   r.publish_failures ? (", " + std::to_string(r.publish_failures) + " publish failures").c_str() : "");
     return kExitOk;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "contactd: %s\n", e.what());

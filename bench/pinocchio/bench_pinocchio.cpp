@@ -53,8 +53,8 @@ int run(const Options& opt) {
   const int n = model.nv;
   const bench_timing::States states = bench_timing::readStates(opt.states_path);
   if (states.n != n || model.nq != n) {
-    std::fprintf(stderr, "%s: states have %d joints, model nq %d nv %d\n", opt.states_path.c_str(), states.n,
-                 model.nq, model.nv);
+    std::fprintf(stderr, "%s: states have %d joints, model nq %d nv %d\n", opt.states_path.c_str(), states.n, model.nq,
+                 model.nv);
     return 1;
   }
   const int count = states.size();

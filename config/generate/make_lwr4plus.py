@@ -18,6 +18,7 @@ none.  Each link is a uniform-density solid of its own mesh, scaled to the
 mass below, so the inertia is physically consistent (positive definite, the
 triangle inequality holds) by construction.  Needs: numpy, manifold3d, trimesh.
 """
+
 import argparse
 import filecmp
 import os
@@ -25,13 +26,13 @@ import struct
 import sys
 import tempfile
 
-import numpy as np
 import manifold3d as m3d
+import numpy as np
 import trimesh
 
-SEGMENTS = 96          # facets around a cylinder or sphere
-R = 0.06               # link 1-5 housing radius, m
-BULGE = 0.094          # how far a joint housing reaches along +-y, m
+SEGMENTS = 96  # facets around a cylinder or sphere
+R = 0.06  # link 1-5 housing radius, m
+BULGE = 0.094  # how far a joint housing reaches along +-y, m
 
 # Joint origins along the parent's z axis and axes, from the facts sheet.
 JOINTS = [
@@ -48,8 +49,13 @@ JOINTS = [
 # Link masses, kg (assumption: 2-3 kg for links 1-5, 1.5 kg link 6, 0.3 kg link 7).
 MASSES = {
     "lwr_base": 2.0,
-    "lwr_link_1": 2.7, "lwr_link_2": 2.7, "lwr_link_3": 2.5, "lwr_link_4": 2.5,
-    "lwr_link_5": 2.0, "lwr_link_6": 1.5, "lwr_link_7": 0.3,
+    "lwr_link_1": 2.7,
+    "lwr_link_2": 2.7,
+    "lwr_link_3": 2.5,
+    "lwr_link_4": 2.5,
+    "lwr_link_5": 2.0,
+    "lwr_link_6": 1.5,
+    "lwr_link_7": 0.3,
 }
 
 
@@ -60,8 +66,8 @@ def zcyl(r, z0, z1):
 
 def ycyl(r, y0, y1, z):
     """Cylinder of radius r along y from y0 to y1, axis at height z."""
-    c = m3d.Manifold.cylinder(y1 - y0, r, r, SEGMENTS)   # along +z from 0
-    c = c.rotate((-90, 0, 0))                              # +z -> +y
+    c = m3d.Manifold.cylinder(y1 - y0, r, r, SEGMENTS)  # along +z from 0
+    c = c.rotate((-90, 0, 0))  # +z -> +y
     return c.translate((0, y0, z))
 
 
@@ -114,8 +120,11 @@ def solids():
 
 def to_trimesh(solid):
     mesh = solid.to_mesh()
-    tm = trimesh.Trimesh(vertices=np.asarray(mesh.vert_properties)[:, :3],
-                         faces=np.asarray(mesh.tri_verts), process=True)
+    tm = trimesh.Trimesh(
+        vertices=np.asarray(mesh.vert_properties)[:, :3],
+        faces=np.asarray(mesh.tri_verts),
+        process=True,
+    )
     if not tm.is_watertight or not tm.is_winding_consistent or tm.volume <= 0:
         raise RuntimeError("generated mesh is not a closed, outward-oriented solid")
     return tm
@@ -136,9 +145,9 @@ def write_binary_stl(path, tm, name):
 
 def inertial(tm, mass):
     """Centre of mass and inertia about it (link frame) of a uniform solid."""
-    scale = mass / tm.volume          # density
+    scale = mass / tm.volume  # density
     com = tm.center_mass
-    inertia = tm.moment_inertia * scale   # about com, axes of the link frame
+    inertia = tm.moment_inertia * scale  # about com, axes of the link frame
     return com, inertia
 
 
@@ -152,42 +161,55 @@ def fmt(v):
 
 
 def urdf_text(props, tris):
-    out = ['<?xml version="1.0"?>',
-           '<!-- KUKA LWR4+ reference model, written by config/generate/make_lwr4plus.py.',
-           '     Kinematics from the public facts sheet; meshes are simplified link shapes;',
-           '     inertias are uniform-density solids of those meshes (a model assumption). -->',
-           '<robot name="kuka_lwr4plus">']
+    out = [
+        '<?xml version="1.0"?>',
+        "<!-- KUKA LWR4+ reference model, written by config/generate/make_lwr4plus.py.",
+        "     Kinematics from the public facts sheet; meshes are simplified link shapes;",
+        "     inertias are uniform-density solids of those meshes (a model assumption). -->",
+        '<robot name="kuka_lwr4plus">',
+    ]
     for link in MASSES:
         com, I = props[link]
-        out += ['  <link name="%s">' % link,
-                '    <!-- %d triangles -->' % tris[link],
-                '    <inertial>',
-                '      <origin xyz="%s" rpy="0 0 0"/>' % fmt(com),
-                '      <mass value="%.9g"/>' % MASSES[link],
-                '      <inertia ixx="%.9g" ixy="%.9g" ixz="%.9g" iyy="%.9g" iyz="%.9g" izz="%.9g"/>'
-                % tuple(clean(x) for x in (I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2])),
-                '    </inertial>']
+        out += [
+            '  <link name="%s">' % link,
+            "    <!-- %d triangles -->" % tris[link],
+            "    <inertial>",
+            '      <origin xyz="%s" rpy="0 0 0"/>' % fmt(com),
+            '      <mass value="%.9g"/>' % MASSES[link],
+            '      <inertia ixx="%.9g" ixy="%.9g" ixz="%.9g" iyy="%.9g" iyz="%.9g" izz="%.9g"/>'
+            % tuple(clean(x) for x in (I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2])),
+            "    </inertial>",
+        ]
         for tag in ("visual", "collision"):
-            out += ['    <%s>' % tag,
-                    '      <origin xyz="0 0 0" rpy="0 0 0"/>',
-                    '      <geometry><mesh filename="meshes/%s.stl"/></geometry>' % link,
-                    '    </%s>' % tag]
-        out.append('  </link>')
+            out += [
+                "    <%s>" % tag,
+                '      <origin xyz="0 0 0" rpy="0 0 0"/>',
+                '      <geometry><mesh filename="meshes/%s.stl"/></geometry>' % link,
+                "    </%s>" % tag,
+            ]
+        out.append("  </link>")
     for name, parent, child, z, axis, lim, eff, vel in JOINTS:
-        out += ['  <joint name="%s" type="revolute">' % name,
-                '    <parent link="%s"/>' % parent,
-                '    <child link="%s"/>' % child,
-                '    <origin xyz="0 0 %.9g" rpy="0 0 0"/>' % z,
-                '    <axis xyz="%s"/>' % fmt(axis),
-                '    <limit lower="%.9g" upper="%.9g" effort="%g" velocity="%.9g"/>'
-                % (-np.radians(lim), np.radians(lim), eff, np.radians(vel)),
-                '  </joint>']
+        out += [
+            '  <joint name="%s" type="revolute">' % name,
+            '    <parent link="%s"/>' % parent,
+            '    <child link="%s"/>' % child,
+            '    <origin xyz="0 0 %.9g" rpy="0 0 0"/>' % z,
+            '    <axis xyz="%s"/>' % fmt(axis),
+            '    <limit lower="%.9g" upper="%.9g" effort="%g" velocity="%.9g"/>'
+            % (-np.radians(lim), np.radians(lim), eff, np.radians(vel)),
+            "  </joint>",
+        ]
     # A tool frame at the flange, fixed: exercises the loader's folding of fixed joints.
-    out += ['  <link name="lwr_flange"/>',
-            '  <joint name="lwr_flange_joint" type="fixed">',
-            '    <parent link="lwr_link_7"/>', '    <child link="lwr_flange"/>',
-            '    <origin xyz="0 0 0" rpy="0 0 0"/>', '  </joint>',
-            '</robot>', '']
+    out += [
+        '  <link name="lwr_flange"/>',
+        '  <joint name="lwr_flange_joint" type="fixed">',
+        '    <parent link="lwr_link_7"/>',
+        '    <child link="lwr_flange"/>',
+        '    <origin xyz="0 0 0" rpy="0 0 0"/>',
+        "  </joint>",
+        "</robot>",
+        "",
+    ]
     return "\n".join(out)
 
 
@@ -203,14 +225,18 @@ def generate(outdir):
         props[link] = (com, I)
         tris[link] = len(tm.faces)
         lo, hi = tm.bounds
-        print("%-11s %5d triangles  x %+.3f..%+.3f  y %+.3f..%+.3f  z %+.3f..%+.3f  m %.2f kg"
-              % (link, len(tm.faces), lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], MASSES[link]))
+        print(
+            "%-11s %5d triangles  x %+.3f..%+.3f  y %+.3f..%+.3f  z %+.3f..%+.3f  m %.2f kg"
+            % (link, len(tm.faces), lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], MASSES[link])
+        )
     with open(os.path.join(outdir, "lwr4plus.urdf"), "w") as f:
         f.write(urdf_text(props, tris))
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     here = os.path.dirname(os.path.abspath(__file__))
     ap.add_argument("--out", default=os.path.join(here, "..", "lwr4plus"))
     ap.add_argument("--check", action="store_true", help="regenerate into a temp dir and compare")
@@ -221,7 +247,11 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         generate(tmp)
         names = ["lwr4plus.urdf"] + ["meshes/%s.stl" % l for l in MASSES]
-        bad = [n for n in names if not filecmp.cmp(os.path.join(tmp, n), os.path.join(args.out, n), shallow=False)]
+        bad = [
+            n
+            for n in names
+            if not filecmp.cmp(os.path.join(tmp, n), os.path.join(args.out, n), shallow=False)
+        ]
     if bad:
         print("differs from the generator's output: " + ", ".join(bad))
         return 1

@@ -55,7 +55,7 @@ void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_rows, 
   if (state.in_contact && state.last_significant >= 0) {
     state.isolated_link = state.last_significant;
     state.candidates = 0;
-    for (int body = state.last_significant; body < n; ++body) state.candidates |= (1u << body);
+    for (int link = state.last_significant; link < n; ++link) state.candidates |= (1u << link);
   } else if (!state.in_contact) {
     state.isolated_link = -1;
     state.candidates = 0;

@@ -101,7 +101,7 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   in.candidates = detector_.candidates;
   in.isolated = detector_.isolated_link;
   in.have_seed = out.pinv.valid;
-  in.seed_body = out.pinv.body;
+  in.seed_link = out.pinv.link;
   in.seed_p_L = out.pinv.p_L;
   cpf_.step(ws_, in, out.cpf);
 }

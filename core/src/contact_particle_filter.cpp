@@ -58,7 +58,7 @@ Vec3 projectCone(const Vec3& f, const Vec3& n, double mu) {
 
 ContactParticleFilter::ContactParticleFilter(const RobotModel& model, const LinkSurfaces& surfaces,
                                              const CpfConfig& cfg)
-    : model_(model), surfaces_(surfaces), cfg_(cfg), n_(model.n()), rng_(cfg.seed) {
+    : model_(model), surfaces_(surfaces), cfg_(cfg), num_joints_(model.n()), rng_(cfg.seed) {
   if (cfg_.paper_mode) {
     cfg_.window = 0.0;
     cfg_.push_only = false;
@@ -71,37 +71,37 @@ ContactParticleFilter::ContactParticleFilter(const RobotModel& model, const Link
   const int M = std::max(1, cfg_.num_particles);
   cfg_.num_particles = M;
   cfg_.particles_per_cycle = std::clamp(cfg_.particles_per_cycle, 1, M);
-  body_.assign(M, -1);
-  p_.assign(M, Vec3::Zero());
-  n_L_.assign(M, Vec3::UnitZ());
+  link_.assign(M, -1);
+  point_L_.assign(M, Vec3::Zero());
+  normal_L_.assign(M, Vec3::UnitZ());
   logl_.assign(M, 0.0);
-  w_.assign(M, 0.0);
-  f_.assign(M, Vec3::Zero());
+  weight_.assign(M, 0.0);
+  force_B_.assign(M, Vec3::Zero());
   cluster_.assign(M, 0);
   order_.assign(M, 0);
-  new_body_.assign(M, -1);
-  new_p_.assign(M, Vec3::Zero());
-  new_n_.assign(M, Vec3::UnitZ());
+  new_link_.assign(M, -1);
+  new_point_L_.assign(M, Vec3::Zero());
+  new_normal_L_.assign(M, Vec3::UnitZ());
   const int W = cfg_.window > 0.0 ? std::max(1, cfg_.window_samples) : 0;
   window_.assign(W, 0);
-  live_.r.setZero(n_);
-  live_.inv_sigma.setZero(n_);
+  live_.r.setZero(num_joints_);
+  live_.inv_sigma.setZero(num_joints_);
   snapshot_period_us_ = W > 0 ? static_cast<std::int64_t>(1e6 * cfg_.window / W) : 0;
-  snap_stats_.resize(static_cast<std::size_t>(W) * n_);
-  window_stats_.resize(n_);
-  live_stats_.resize(n_);
-  for (BodyStats& b : snap_stats_) b.setZero();
-  for (BodyStats& b : window_stats_) b.setZero();
-  for (BodyStats& b : live_stats_) b.setZero();
+  snap_stats_.resize(static_cast<std::size_t>(W) * num_joints_);
+  window_stats_.resize(num_joints_);
+  live_stats_.resize(num_joints_);
+  for (LinkStats& b : snap_stats_) b.setZero();
+  for (LinkStats& b : window_stats_) b.setZero();
+  for (LinkStats& b : live_stats_) b.setZero();
 
   // Where the axes of joints 1..b+1 all pass through one point O, every
   // point on a line through O explains the same torques (with the force
   // scaled); find O from the model.  Axis lines at q = 0 suffice: rotations
   // about axes through O keep O fixed.
   DynamicsWorkspace ws(model_);
-  forwardKinematics(model_, VecN::Zero(n_), ws);
+  forwardKinematics(model_, VecN::Zero(num_joints_), ws);
   for (int b = 0; b < kMaxJoints; ++b) has_O_[b] = false;
-  for (int b = 1; b < n_; ++b) {
+  for (int b = 1; b < num_joints_; ++b) {
     Mat3 A = Mat3::Zero();
     Vec3 y = Vec3::Zero();
     for (int j = 0; j <= b; ++j) {
@@ -124,9 +124,9 @@ ContactParticleFilter::ContactParticleFilter(const RobotModel& model, const Link
   }
 }
 
-bool ContactParticleFilter::concurrencyPoint(int body, Vec3* O_L) const {
-  if (body < 0 || body >= n_ || !has_O_[body]) return false;
-  *O_L = O_L_[body];
+bool ContactParticleFilter::concurrencyPoint(int link, Vec3* O_L) const {
+  if (link < 0 || link >= num_joints_ || !has_O_[link]) return false;
+  *O_L = O_L_[link];
   return true;
 }
 
@@ -134,7 +134,7 @@ void ContactParticleFilter::reset() {
   active_ = false;
   history_count_ = 0;
   history_head_ = 0;
-  num_ = 0;
+  num_particles_ = 0;
   cursor_ = 0;
   iteration_ = 0;
   win_count_ = 0;
@@ -144,7 +144,7 @@ void ContactParticleFilter::reset() {
   num_clusters_ = 0;
 }
 
-void ContactParticleFilter::BodyStats::setZero() {
+void ContactParticleFilter::LinkStats::setZero() {
   for (auto& row : T)
     for (Mat3& m : row) m.setZero();
   for (Mat3& m : U) m.setZero();
@@ -154,7 +154,7 @@ void ContactParticleFilter::BodyStats::setZero() {
   s = 0.0;
 }
 
-void ContactParticleFilter::BodyStats::add(const BodyStats& o) {
+void ContactParticleFilter::LinkStats::add(const LinkStats& o) {
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b) T[a][b] += o.T[a][b];
   for (int a = 0; a < 3; ++a) U[a] += o.U[a];
@@ -164,13 +164,13 @@ void ContactParticleFilter::BodyStats::add(const BodyStats& o) {
   s += o.s;
 }
 
-void ContactParticleFilter::snapshotStats(const Snapshot& snap, BodyStats* stats) const {
-  // Joint j's scaled Jacobian row for a point p on body b:
+void ContactParticleFilter::snapshotStats(const Snapshot& snap, LinkStats* stats) const {
+  // Joint j's scaled Jacobian row for a point p on link b:
   //   a = s_j z_j x (R_b p + o_b - o_j) = B p + d,  B = s_j S(z_j) R_b,  d = s_j z_j x (o_b - o_j).
   double s = 0.0;
-  for (int j = 0; j < n_; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
-  for (int b = 0; b < n_; ++b) {
-    BodyStats& st = stats[b];
+  for (int j = 0; j < num_joints_; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
+  for (int b = 0; b < num_joints_; ++b) {
+    LinkStats& st = stats[b];
     st.setZero();
     st.s = s;
     for (int j = 0; j <= b; ++j) {
@@ -193,13 +193,13 @@ void ContactParticleFilter::snapshotStats(const Snapshot& snap, BodyStats* stats
 
 void ContactParticleFilter::pushSnapshot(const DynamicsWorkspace& ws, const CpfInput& in, bool force) {
   live_.utime = in.utime;
-  for (int b = 0; b < n_; ++b) {
+  for (int b = 0; b < num_joints_; ++b) {
     live_.R[b] = ws.T_B_L[b].R;
     live_.o[b] = ws.T_B_L[b].p;
     live_.z[b] = ws.z_B[b];
   }
   live_.r = *in.r;
-  for (int j = 0; j < n_; ++j) {
+  for (int j = 0; j < num_joints_; ++j) {
     const double s = std::hypot((*in.sigma)[j], cfg_.model_error);
     live_.inv_sigma[j] = 1.0 / (cfg_.meas_scale * std::max(s, 1e-6));
   }
@@ -225,13 +225,13 @@ void ContactParticleFilter::pushSnapshot(const DynamicsWorkspace& ws, const CpfI
     const bool due = win_count_ == 0 || in.utime - window_[newest] >= snapshot_period_us_;
     if (force || (due && steady)) {
       window_[win_head_] = live_.utime;
-      snapshotStats(live_, &snap_stats_[static_cast<std::size_t>(win_head_) * n_]);
+      snapshotStats(live_, &snap_stats_[static_cast<std::size_t>(win_head_) * num_joints_]);
       win_head_ = (win_head_ + 1) % W;
       win_count_ = std::min(win_count_ + 1, W);
       // Re-sum rather than add and subtract, so no rounding drifts in.
-      for (int b = 0; b < n_; ++b) {
+      for (int b = 0; b < num_joints_; ++b) {
         window_stats_[b].setZero();
-        for (int k = 0; k < win_count_; ++k) window_stats_[b].add(snap_stats_[static_cast<std::size_t>(k) * n_ + b]);
+        for (int k = 0; k < win_count_; ++k) window_stats_[b].add(snap_stats_[static_cast<std::size_t>(k) * num_joints_ + b]);
       }
       live_in_window_ = true;
     }
@@ -239,11 +239,11 @@ void ContactParticleFilter::pushSnapshot(const DynamicsWorkspace& ws, const CpfI
   if (!live_in_window_) snapshotStats(live_, live_stats_.data());
 }
 
-double ContactParticleFilter::evaluate(int body, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+double ContactParticleFilter::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
   Mat3 A = Mat3::Zero();
   Vec3 c = Vec3::Zero();
   double s = 0.0;
-  auto accumulate = [&](const BodyStats& st) {
+  auto accumulate = [&](const LinkStats& st) {
     A += st.V;
     c += st.C * p_L + st.c0;
     s += st.s;
@@ -253,14 +253,14 @@ double ContactParticleFilter::evaluate(int body, const Vec3& p_L, const Vec3& n_
     }
   };
   const bool windowed = !window_.empty();
-  if (windowed) accumulate(window_stats_[body]);
-  if (!windowed || !live_in_window_) accumulate(live_stats_[body]);
+  if (windowed) accumulate(window_stats_[link]);
+  if (!windowed || !live_in_window_) accumulate(live_stats_[link]);
   // A weak Gaussian prior on the force: bounds it in directions the torques
   // do not see (along the shoulder ray of links 1-3), negligible elsewhere.
   if (cfg_.force_prior > 0.0) A.diagonal().array() += 1.0 / (cfg_.force_prior * cfg_.force_prior);
 
   Vec3 f = solvePsd(A, c);
-  const Vec3 n_B = live_.R[body] * n_L;
+  const Vec3 n_B = live_.R[link] * n_L;
   if (cfg_.friction_coefficient > 0.0) {
     if (-f.dot(n_B) < 0.0 || (f + f.dot(n_B) * n_B * -1.0).norm() > cfg_.friction_coefficient * -f.dot(n_B)) {
       // Projected gradient on the cone (A is 3 x 3: a few dozen cheap steps).
@@ -277,14 +277,14 @@ double ContactParticleFilter::evaluate(int body, const Vec3& p_L, const Vec3& n_
   return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
 }
 
-double ContactParticleFilter::laplaceSpread(int body, const Vec3& p_L, const Vec3& n_L) const {
+double ContactParticleFilter::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const {
   // loglik = -H / 2, so the posterior precision in the tangent plane is half
   // the Hessian of H; its inverse is the covariance.
   const double h = cfg_.laplace_step;
   const Vec3 t1 = n_L.unitOrthogonal();
   const Vec3 t2 = n_L.cross(t1);
   Vec3 f;
-  auto H = [&](double a, double b) { return evaluate(body, p_L + h * (a * t1 + b * t2), n_L, &f); };
+  auto H = [&](double a, double b) { return evaluate(link, p_L + h * (a * t1 + b * t2), n_L, &f); };
   const double c0 = H(0, 0);
   const double h11 = (H(1, 0) - 2 * c0 + H(-1, 0)) / (h * h);
   const double h22 = (H(0, 1) - 2 * c0 + H(0, -1)) / (h * h);
@@ -301,11 +301,11 @@ double ContactParticleFilter::laplaceSpread(int body, const Vec3& p_L, const Vec
 
 int ContactParticleFilter::drawCandidate(unsigned candidates) {
   double total = 0.0;
-  for (int b = 0; b < n_; ++b)
+  for (int b = 0; b < num_joints_; ++b)
     if ((candidates >> b) & 1u) total += surfaces_.touchableArea(b);
   double u = uniform() * total;
   int last = -1;
-  for (int b = 0; b < n_; ++b) {
+  for (int b = 0; b < num_joints_; ++b) {
     if (!((candidates >> b) & 1u) || surfaces_.touchableArea(b) <= 0.0) continue;
     last = b;
     u -= surfaces_.touchableArea(b);
@@ -319,71 +319,72 @@ void ContactParticleFilter::placeUniform(int i, unsigned candidates) {
   if (b < 0) return;
   const double u0 = uniform(), u1 = uniform(), u2 = uniform();
   const SurfacePoint sp = surfaces_.samplePoint(b, u0, u1, u2);
-  new_body_[i] = b;
-  new_p_[i] = sp.point;
-  new_n_[i] = sp.normal;
+  new_link_[i] = b;
+  new_point_L_[i] = sp.point;
+  new_normal_L_[i] = sp.normal;
 }
 
-void ContactParticleFilter::placeAround(int i, int body, const Vec3& centre, double stdev) {
+void ContactParticleFilter::placeAround(int i, int link, const Vec3& centre, double stdev) {
   const Vec3 x = centre + stdev * Vec3(gauss(), gauss(), gauss());
   SurfacePoint sp;
-  if (!surfaces_.closestTouchablePoint(body, x, &sp)) return;
-  new_body_[i] = body;
-  new_p_[i] = sp.point;
-  new_n_[i] = sp.normal;
+  if (!surfaces_.closestTouchablePoint(link, x, &sp)) return;
+  new_link_[i] = link;
+  new_point_L_[i] = sp.point;
+  new_normal_L_[i] = sp.normal;
 }
 
 void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& in) {
   reset();
   active_ = true;
-  num_ = cfg_.num_particles;
-  candidates_ = cfg_.neighbour_links ? (in.candidates | (1u << in.seed_body)) : (1u << in.seed_body);
-  start_body_ = in.seed_body;
+  num_particles_ = cfg_.num_particles;
+  candidates_ = cfg_.neighbour_links ? (in.candidates | (1u << in.seed_link)) : (1u << in.seed_link);
+  start_link_ = in.seed_link;
   start_p_L_ = in.seed_p_L;
-  const int uniform_count = static_cast<int>(std::floor(cfg_.uniform_share * num_));
-  for (int i = 0; i < num_; ++i) {
-    new_body_[i] = -1;
-    if (i < num_ - uniform_count)
-      placeAround(i, in.seed_body, in.seed_p_L, cfg_.init_std);
+  const int uniform_count = static_cast<int>(std::floor(cfg_.uniform_share * num_particles_));
+  for (int i = 0; i < num_particles_; ++i) {
+    new_link_[i] = -1;
+    if (i < num_particles_ - uniform_count)
+      placeAround(i, in.seed_link, in.seed_p_L, cfg_.init_std);
     else
       placeUniform(i, candidates_);
-    if (new_body_[i] < 0) placeAround(i, in.seed_body, in.seed_p_L, cfg_.init_std);
+    if (new_link_[i] < 0) placeAround(i, in.seed_link, in.seed_p_L, cfg_.init_std);
   }
-  for (int i = 0; i < num_; ++i) {
-    body_[i] = new_body_[i];
-    p_[i] = new_p_[i];
-    n_L_[i] = new_n_[i];
-    w_[i] = 1.0 / num_;
+  for (int i = 0; i < num_particles_; ++i) {
+    link_[i] = new_link_[i];
+    point_L_[i] = new_point_L_[i];
+    normal_L_[i] = new_normal_L_[i];
+    weight_[i] = 1.0 / num_particles_;
   }
   pushSnapshot(ws, in, false);
 }
 
 void ContactParticleFilter::moveAndWeigh(int i) {
   // Random walk (eq. 9), then back onto the touchable surface.
-  const Vec3 x = p_[i] + cfg_.motion_std * Vec3(gauss(), gauss(), gauss());
+  const Vec3 x = point_L_[i] + cfg_.motion_std * Vec3(gauss(), gauss(), gauss());
   SurfacePoint sp;
-  if (surfaces_.closestTouchablePoint(body_[i], x, &sp)) {
-    p_[i] = sp.point;
-    n_L_[i] = sp.normal;
+  if (surfaces_.closestTouchablePoint(link_[i], x, &sp)) {
+    point_L_[i] = sp.point;
+    normal_L_[i] = sp.normal;
   }
   // Likelihood (eqs. 10-12), as a log.
-  logl_[i] = -0.5 * evaluate(body_[i], p_[i], n_L_[i], &f_[i]);
+  logl_[i] = -0.5 * evaluate(link_[i], point_L_[i], normal_L_[i], &force_B_[i]);
 }
 
 void ContactParticleFilter::finishIteration(const CpfInput& in) {
-  const int M = num_;
+  const int M = num_particles_;
   double maxl = -INFINITY;
   for (int i = 0; i < M; ++i) maxl = std::max(maxl, logl_[i]);
   double wsum = 0.0;
   for (int i = 0; i < M; ++i) {
-    w_[i] = std::exp(logl_[i] - maxl);
-    wsum += w_[i];
+    weight_[i] = std::exp(logl_[i] - maxl);
+    wsum += weight_[i];
   }
-  for (int i = 0; i < M; ++i) w_[i] /= wsum;
+  for (int i = 0; i < M; ++i) weight_[i] /= wsum;
 
   // Clusters: greedy, heaviest particle first.
   for (int i = 0; i < M; ++i) order_[i] = i;
-  std::sort(order_.begin(), order_.begin() + M, [&](int a, int b) { return w_[a] > w_[b] || (w_[a] == w_[b] && a < b); });
+  std::sort(order_.begin(), order_.begin() + M,
+            [&](int a, int b) { return weight_[a] > weight_[b] || (weight_[a] == weight_[b] && a < b); });
   num_clusters_ = 0;
   if (!cfg_.mode_preserving && cfg_.paper_mode) {
     for (int i = 0; i < M; ++i) cluster_[i] = 0;
@@ -396,8 +397,8 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
       double bestd = INFINITY;
       for (int c = 0; c < num_clusters_; ++c) {
         const int s = cluster_seed_[c];
-        if (body_[s] != body_[i]) continue;
-        const double d = (p_[i] - p_[s]).norm();
+        if (link_[s] != link_[i]) continue;
+        const double d = (point_L_[i] - point_L_[s]).norm();
         if (d < bestd) {
           bestd = d;
           best = c;
@@ -421,7 +422,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
     int cnt = 0;
     for (int k = 0; k < M && cnt < 3; ++k)
       if (cluster_[order_[k]] == c) {
-        sum += w_[order_[k]];
+        sum += weight_[order_[k]];
         ++cnt;
       }
     cluster_score_[c] = cfg_.paper_mode ? 1.0 : sum / std::max(cnt, 1);
@@ -437,11 +438,11 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
     spread[c] = 0.0;
   }
   for (int i = 0; i < M; ++i) {
-    mean[cluster_[i]] += w_[i] * p_[i];
-    wc[cluster_[i]] += w_[i];
+    mean[cluster_[i]] += weight_[i] * point_L_[i];
+    wc[cluster_[i]] += weight_[i];
   }
   for (int c = 0; c < num_clusters_; ++c) mean[c] /= std::max(wc[c], 1e-300);
-  for (int i = 0; i < M; ++i) spread[cluster_[i]] += w_[i] * (p_[i] - mean[cluster_[i]]).squaredNorm();
+  for (int i = 0; i < M; ++i) spread[cluster_[i]] += weight_[i] * (point_L_[i] - mean[cluster_[i]]).squaredNorm();
   for (int c = 0; c < num_clusters_; ++c) spread[c] = std::sqrt(spread[c] / std::max(wc[c], 1e-300));
 
   // Tracks: modes followed over iterations, probabilities smoothed.
@@ -465,7 +466,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
     int np = 0;
     for (int t = 0; t < num_tracks_; ++t)
       for (int c = 0; c < num_clusters_; ++c) {
-        if (body_[cluster_seed_[c]] != tracks_[t].body) continue;
+        if (link_[cluster_seed_[c]] != tracks_[t].link) continue;
         const double d = (tracks_[t].p_L - mean[c]).norm();
         if (d < 2.0 * cfg_.cluster_radius) pairs[np++] = Pair{d, t, c};
       }
@@ -486,11 +487,11 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
   int nc = 0;
   auto finishTrack = [&](Track& tr, int c) {
     SurfacePoint sp;
-    if (surfaces_.closestTouchablePoint(tr.body, mean[c], &sp)) {
+    if (surfaces_.closestTouchablePoint(tr.link, mean[c], &sp)) {
       tr.p_L = sp.point;
       // Honest extent: the particle cloud can be narrower than the region the
       // data allow (resampling pulls it together); the cost's curvature is not.
-      tr.spread = std::max(spread[c], laplaceSpread(tr.body, sp.point, sp.normal));
+      tr.spread = std::max(spread[c], laplaceSpread(tr.link, sp.point, sp.normal));
     } else {
       tr.p_L = mean[c];
       tr.spread = spread[c];
@@ -521,7 +522,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
     const double P = cluster_score_[c] / score_total;
     if (P < cfg_.keep_probability && !(num_tracks_ == 0 && k == 0)) continue;
     Track tr;
-    tr.body = body_[cluster_seed_[c]];
+    tr.link = link_[cluster_seed_[c]];
     tr.id = next_id_++;
     tr.probability = P;
     finishTrack(tr, c);
@@ -566,7 +567,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
     // cluster feeding track c_track (all particles when c_track < 0).
     double tot = 0.0;
     for (int i = 0; i < M; ++i)
-      if (c_track < 0 || cluster_[i] == track_cluster_[c_track]) tot += w_[i];
+      if (c_track < 0 || cluster_[i] == track_cluster_[c_track]) tot += weight_[i];
     if (tot <= 0.0 || count <= 0) return;
     const double step = tot / count;
     double u = uniform() * step, acc = 0.0;
@@ -575,15 +576,15 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
       const double target = u + k * step;
       while (i < M) {
         if (c_track < 0 || cluster_[i] == track_cluster_[c_track]) {
-          if (acc + w_[i] >= target) break;
-          acc += w_[i];
+          if (acc + weight_[i] >= target) break;
+          acc += weight_[i];
         }
         ++i;
       }
       if (i >= M) break;
-      new_body_[filled] = body_[i];
-      new_p_[filled] = p_[i];
-      new_n_[filled] = n_L_[i];
+      new_link_[filled] = link_[i];
+      new_point_L_[filled] = point_L_[i];
+      new_normal_L_[filled] = normal_L_[i];
       ++filled;
     }
   };
@@ -606,7 +607,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
     // Hypotheses from the model's structure: where the line through the
     // concurrency point O and a mode meets the surface again.
     for (int t = 0; t < num_tracks_ && hyp_reserve > 0; ++t) {
-      const int b = tracks_[t].body;
+      const int b = tracks_[t].link;
       if (!has_O_[b]) continue;
       const Vec3 d = tracks_[t].p_L - O_L_[b];
       if (d.norm() < 1e-6) continue;
@@ -616,12 +617,12 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
         if (!surfaces_.touchable(b, hits[h].triangle)) continue;
         bool known = false;
         for (int u = 0; u < num_tracks_; ++u)
-          if (tracks_[u].body == b && (tracks_[u].p_L - hits[h].point).norm() < cfg_.cluster_radius) known = true;
+          if (tracks_[u].link == b && (tracks_[u].p_L - hits[h].point).norm() < cfg_.cluster_radius) known = true;
         if (known) continue;
         const int count = std::min(hyp_reserve, std::max(1, static_cast<int>(cfg_.hypothesis_share * M / 2)));
         for (int k = 0; k < count && filled < M; ++k) {
           placeAround(filled, b, hits[h].point, cfg_.motion_std);
-          if (new_body_[filled] >= 0) ++filled;
+          if (new_link_[filled] >= 0) ++filled;
         }
         hyp_reserve -= count;
       }
@@ -630,12 +631,12 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
   // Whatever is left: drawn over the whole candidate surface.
   candidates_ = cfg_.neighbour_links ? (in.candidates | candidates_) : candidates_;
   while (filled < M) {
-    new_body_[filled] = -1;
+    new_link_[filled] = -1;
     placeUniform(filled, candidates_);
-    if (new_body_[filled] < 0) {  // no candidate surface: duplicate the best particle
-      new_body_[filled] = body_[order_[0]];
-      new_p_[filled] = p_[order_[0]];
-      new_n_[filled] = n_L_[order_[0]];
+    if (new_link_[filled] < 0) {  // no candidate surface: duplicate the best particle
+      new_link_[filled] = link_[order_[0]];
+      new_point_L_[filled] = point_L_[order_[0]];
+      new_normal_L_[filled] = normal_L_[order_[0]];
     }
     ++filled;
   }
@@ -643,20 +644,20 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
   if (cfg_.paper_mode) {
     Vec3 pm = Vec3::Zero(), fm = Vec3::Zero();
     for (int i = 0; i < M; ++i) {
-      pm += w_[i] * p_[i];
-      fm += w_[i] * f_[i];
+      pm += weight_[i] * point_L_[i];
+      fm += weight_[i] * force_B_[i];
     }
     paper_p_ = pm;
     paper_f_ = fm;
     double sp2 = 0.0;
-    for (int i = 0; i < M; ++i) sp2 += w_[i] * (p_[i] - pm).squaredNorm();
+    for (int i = 0; i < M; ++i) sp2 += weight_[i] * (point_L_[i] - pm).squaredNorm();
     paper_spread_ = std::sqrt(sp2);
-    paper_body_ = body_[order_[0]];
+    paper_link_ = link_[order_[0]];
   }
   for (int i = 0; i < M; ++i) {
-    body_[i] = new_body_[i];
-    p_[i] = new_p_[i];
-    n_L_[i] = new_n_[i];
+    link_[i] = new_link_[i];
+    point_L_[i] = new_point_L_[i];
+    normal_L_[i] = new_normal_L_[i];
   }
   ++iteration_;
 }
@@ -670,31 +671,31 @@ void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& 
     // Until the first iteration completes the posterior is the prior around
     // the pseudoinversion point (eq. 7) the particles were drawn from.
     ContactMode& m = out.modes[0];
-    m.body = start_body_;
+    m.link = start_link_;
     m.p_L = start_p_L_;
-    m.p_B = ws.T_B_L[m.body] * m.p_L;
+    m.p_B = ws.T_B_L[m.link] * m.p_L;
     SurfacePoint sp;
     Vec3 n_L = Vec3::UnitZ();
-    if (surfaces_.closestTouchablePoint(m.body, m.p_L, &sp)) n_L = sp.normal;
-    evaluate(m.body, m.p_L, n_L, &m.f_B);
+    if (surfaces_.closestTouchablePoint(m.link, m.p_L, &sp)) n_L = sp.normal;
+    evaluate(m.link, m.p_L, n_L, &m.f_B);
     m.probability = 1.0;
     m.spread = cfg_.init_std;
     Mat3N J;
-    pointJacobian(model_, ws, m.body, m.p_B, J);
+    pointJacobian(model_, ws, m.link, m.p_B, J);
     m.fit_error = (*in.r - J.transpose() * m.f_B).norm();
     out.num_modes = 1;
     return;
   }
   if (cfg_.paper_mode) {
     ContactMode& m = out.modes[0];
-    m.body = paper_body_;
+    m.link = paper_link_;
     m.p_L = paper_p_;
-    m.p_B = ws.T_B_L[m.body] * m.p_L;
+    m.p_B = ws.T_B_L[m.link] * m.p_L;
     m.f_B = paper_f_;
     m.probability = 1.0;
     m.spread = paper_spread_;
     Mat3N J;
-    pointJacobian(model_, ws, m.body, m.p_B, J);
+    pointJacobian(model_, ws, m.link, m.p_B, J);
     m.fit_error = (*in.r - J.transpose() * m.f_B).norm();
     out.num_modes = 1;
     return;
@@ -711,24 +712,24 @@ void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& 
   for (int k = 0; k < cnt; ++k) {
     const Track& tr = tracks_[idx[k]];
     ContactMode& m = out.modes[out.num_modes++];
-    m.body = tr.body;
+    m.link = tr.link;
     m.p_L = tr.p_L;
-    m.p_B = ws.T_B_L[tr.body] * tr.p_L;
+    m.p_B = ws.T_B_L[tr.link] * tr.p_L;
     SurfacePoint sp;
     Vec3 n_L = Vec3::UnitZ();
-    if (surfaces_.closestTouchablePoint(tr.body, tr.p_L, &sp)) n_L = sp.normal;
-    evaluate(tr.body, tr.p_L, n_L, &m.f_B);
+    if (surfaces_.closestTouchablePoint(tr.link, tr.p_L, &sp)) n_L = sp.normal;
+    evaluate(tr.link, tr.p_L, n_L, &m.f_B);
     m.probability = tr.probability;
     m.spread = tr.spread;
     Mat3N J;
-    pointJacobian(model_, ws, tr.body, m.p_B, J);
+    pointJacobian(model_, ws, tr.link, m.p_B, J);
     m.fit_error = (*in.r - J.transpose() * m.f_B).norm();
   }
 }
 
 void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out) {
   if (!active_) {
-    if (!in.have_seed || in.seed_body < 0) {
+    if (!in.have_seed || in.seed_link < 0) {
       out = CpfOutput();
       return;
     }
@@ -736,7 +737,8 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
   } else {
     // Re-isolation: with particles on one link only, follow pseudoinversion
     // when it has settled on another link.
-    reisolate_count_ = (!cfg_.neighbour_links && in.have_seed && in.seed_body != start_body_) ? reisolate_count_ + 1 : 0;
+    reisolate_count_ =
+        (!cfg_.neighbour_links && in.have_seed && in.seed_link != start_link_) ? reisolate_count_ + 1 : 0;
     if (reisolate_count_ >= kReisolateSamples) {
       reisolate_count_ = 0;
       start(ws, in);
@@ -745,10 +747,10 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
     }
   }
   if (cfg_.neighbour_links) candidates_ |= in.candidates;
-  const int end = std::min(num_, cursor_ + cfg_.particles_per_cycle);
+  const int end = std::min(num_particles_, cursor_ + cfg_.particles_per_cycle);
   for (int i = cursor_; i < end; ++i) moveAndWeigh(i);
   cursor_ = end;
-  if (cursor_ >= num_) {
+  if (cursor_ >= num_particles_) {
     finishIteration(in);
     cursor_ = 0;
   }

@@ -50,7 +50,7 @@ inline void rotationAbout(const Vec3& axis, double angle, Mat3& R) {
 /// Rotational inertia about the base origin of link i.
 inline Mat3 inertiaAboutOrigin(const RobotModel& model, const DynamicsWorkspace& ws, int i) {
   const Mat3 Sc = skew(ws.com_B[i]);
-  return ws.I_B[i] - model.bodies[i].mass * Sc * Sc;
+  return ws.I_B[i] - model.links[i].mass * Sc * Sc;
 }
 
 }  // namespace
@@ -77,7 +77,7 @@ void forwardKinematics(const RobotModel& model, const VecN& q, DynamicsWorkspace
   // are the same bits as before.
   static const Pose kBase;  // root link = base frame
   for (int i = 0; i < ws.n; ++i) {
-    const Body& b = model.bodies[i];
+    const Link& b = model.links[i];
     const Pose& parent = i == 0 ? kBase : ws.T_B_L[i - 1];
     Pose& T = ws.T_B_L[i];
     Mat3 R_B_J;  // joint frame at q = 0
@@ -136,7 +136,7 @@ void inertiaMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& M) {
   Vec3 h = Vec3::Zero();
   Mat3 K = Mat3::Zero();
   for (int j = n - 1; j >= 0; --j) {
-    const double mj = model.bodies[j].mass;
+    const double mj = model.links[j].mass;
     m += mj;
     h += mj * ws.com_B[j];
     K += inertiaAboutOrigin(model, ws, j);
@@ -156,8 +156,8 @@ void gravityTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& g) {
   Vec3 h = Vec3::Zero();
   const Vec3& a_g = model.gravity_B;
   for (int j = n - 1; j >= 0; --j) {
-    m += model.bodies[j].mass;
-    h += model.bodies[j].mass * ws.com_B[j];
+    m += model.links[j].mass;
+    h += model.links[j].mass * ws.com_B[j];
     // Holding torque against the subtree's weight: -z_j . ((h - m p_j) x a_g).
     g[j] = -ws.z_B[j].dot((h - m * ws.T_B_L[j].p).cross(a_g));
   }
@@ -181,7 +181,7 @@ void coriolisTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& Cqd) {
   for (int i = 0; i < n; ++i) {
     const Vec6 Sqd = ws.v[i] - vprev;  // S_i qdot_i
     a += crossMotion(ws.v[i], Sqd);
-    const double mi = model.bodies[i].mass;
+    const double mi = model.links[i].mass;
     const Vec3 hi = mi * ws.com_B[i];
     const Mat3 Ki = inertiaAboutOrigin(model, ws, i);
     ws.F[i] = inertiaTimes(mi, hi, Ki, a) + crossForce(ws.v[i], inertiaTimes(mi, hi, Ki, ws.v[i]));
@@ -199,7 +199,7 @@ void coriolisTransposeTorque(const RobotModel& model, DynamicsWorkspace& ws, Vec
   CTqd.resize(n);
   Vec6 H = Vec6::Zero();  // momentum of the subtree, spatial about the origin
   for (int j = n - 1; j >= 0; --j) {
-    const double mj = model.bodies[j].mass;
+    const double mj = model.links[j].mass;
     H += inertiaTimes(mj, mj * ws.com_B[j], inertiaAboutOrigin(model, ws, j), ws.v[j]);
     CTqd[j] = crossMotion(ws.v[j], ws.S[j]).dot(H);
   }
@@ -210,7 +210,7 @@ void coriolisMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& C) {
   const int n = ws.n;
   C.setZero(n, n);
   for (int b = 0; b < n; ++b) {
-    const double m = model.bodies[b].mass;
+    const double m = model.links[b].mass;
     const Vec3 h = m * ws.com_B[b];
     const Mat3 K = inertiaAboutOrigin(model, ws, b);
     Mat6 I;
@@ -254,7 +254,7 @@ void residualTerms(const RobotModel& model, const FrictionConfig& friction, cons
   Vec6 H = Vec6::Zero();
   const Vec3& a_g = model.gravity_B;
   for (int j = n - 1; j >= 0; --j) {
-    const double mj = model.bodies[j].mass;
+    const double mj = model.links[j].mass;
     const Vec3 hj = mj * ws.com_B[j];
     const Mat3 Kj = inertiaAboutOrigin(model, ws, j);
     m += mj;

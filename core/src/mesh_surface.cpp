@@ -104,9 +104,9 @@ struct Tri {
 
 /// A node of the BVH: an internal node has two children, a leaf one triangle.
 struct Node {
-  Vec3 lo, hi;          // exact box of the triangles below, m
-  int left = -1;        // left child, -1 for a leaf
-  int second = -1;      // right child, or the leaf's triangle
+  Vec3 lo, hi;            // exact box of the triangles below, m
+  int left = -1;          // left child, -1 for a leaf
+  int second = -1;        // right child, or the leaf's triangle
   bool touchable = true;  // some triangle below is touchable
 };
 
@@ -124,19 +124,19 @@ struct Closest {
 
 /// One closed (or not) triangle mesh in a link frame, with its BVH.
 struct Mesh {
-  std::vector<Vec3> vertices;   // Bullet reads these in place (3 doubles each)
-  std::vector<int> indices;     // 3 per triangle, Bullet reads these in place
+  std::vector<Vec3> vertices;  // Bullet reads these in place (3 doubles each)
+  std::vector<int> indices;    // 3 per triangle, Bullet reads these in place
   std::vector<Tri> tris;
   std::vector<double> area;
   std::vector<char> touchable;
-  std::vector<Vec3> edge_pn;    // 3 per triangle: edges AB, BC, CA
-  std::vector<Vec3> vertex_pn;  // angle-weighted, per vertex
-  std::vector<double> cum_area; // cumulative touchable area, per triangle
+  std::vector<Vec3> edge_pn;     // 3 per triangle: edges AB, BC, CA
+  std::vector<Vec3> vertex_pn;   // angle-weighted, per vertex
+  std::vector<double> cum_area;  // cumulative touchable area, per triangle
   double touchable_area = 0.0;
   int num_touchable = 0;
   int last_touchable = -1;
   Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
-  std::vector<Node> nodes;      // Bullet's BVH, root first, exact boxes
+  std::vector<Node> nodes;  // Bullet's BVH, root first, exact boxes
   // Declared in this order so the shape goes before the array it reads.
   std::unique_ptr<btTriangleIndexVertexArray> iva;
   std::unique_ptr<btBvhTriangleMeshShape> shape;
@@ -151,13 +151,20 @@ struct Mesh {
   }
   const Vec3& pseudoNormal(int tri, int feature) const {
     switch (feature) {
-      case kVertexA: return vertex_pn[indices[3 * tri]];
-      case kVertexB: return vertex_pn[indices[3 * tri + 1]];
-      case kVertexC: return vertex_pn[indices[3 * tri + 2]];
-      case kEdgeAB: return edge_pn[3 * tri];
-      case kEdgeBC: return edge_pn[3 * tri + 1];
-      case kEdgeCA: return edge_pn[3 * tri + 2];
-      default: return tris[tri].n;
+      case kVertexA:
+        return vertex_pn[indices[3 * tri]];
+      case kVertexB:
+        return vertex_pn[indices[3 * tri + 1]];
+      case kVertexC:
+        return vertex_pn[indices[3 * tri + 2]];
+      case kEdgeAB:
+        return edge_pn[3 * tri];
+      case kEdgeBC:
+        return edge_pn[3 * tri + 1];
+      case kEdgeCA:
+        return edge_pn[3 * tri + 2];
+      default:
+        return tris[tri].n;
     }
   }
 };
@@ -219,7 +226,12 @@ class LineCallback : public btTriangleRaycastCallback {
   LineCallback(const btVector3& from, const btVector3& to, const Mesh& mesh, const Vec3& origin, const Vec3& dir,
                LineHit* hits, int max_hits)
       : btTriangleRaycastCallback(from, to),
-        mesh_(mesh), o_(origin), d_(dir), dn_(dir.norm()), hits_(hits), max_(max_hits) {}
+        mesh_(mesh),
+        o_(origin),
+        d_(dir),
+        dn_(dir.norm()),
+        hits_(hits),
+        max_(max_hits) {}
 
   btScalar reportHit(const btVector3& /*normal*/, btScalar /*fraction*/, int /*part*/, int tri) override {
     // Bullet accepts points up to 1e-4 (relative) outside a triangle; decide
@@ -416,7 +428,7 @@ std::unique_ptr<Mesh> buildMesh(const std::vector<LinkMesh>& files, const std::s
 }
 
 /// The joint angles at which the hidden-face test looks.
-std::vector<double> testAngles(const Body& joint, int n) {
+std::vector<double> testAngles(const Link& joint, int n) {
   std::vector<double> q(n);
   const bool limited = std::isfinite(joint.lower) && std::isfinite(joint.upper) && joint.upper > joint.lower;
   for (int k = 0; k < n; ++k) {
@@ -432,19 +444,19 @@ std::vector<double> testAngles(const Body& joint, int n) {
 }
 
 /// Child link frame in the parent link frame at joint angle q.
-Pose jointPose(const Body& joint, double q) {
+Pose jointPose(const Link& joint, double q) {
   return joint.T_parent_joint * Pose{Eigen::AngleAxisd(q, joint.axis.normalized()).toRotationMatrix(), Vec3::Zero()};
 }
 
 }  // namespace
 
 struct LinkSurfaces::Impl {
-  std::vector<std::unique_ptr<Mesh>> bodies;  // nullptr: no surface
+  std::vector<std::unique_ptr<Mesh>> links;  // nullptr: no surface
   std::unique_ptr<Mesh> root;
 
-  const Mesh* mesh(int body) const {
-    if (body < 0 || body >= static_cast<int>(bodies.size())) return nullptr;
-    return bodies[body].get();
+  const Mesh* mesh(int link) const {
+    if (link < 0 || link >= static_cast<int>(links.size())) return nullptr;
+    return links[link].get();
   }
 };
 
@@ -457,27 +469,27 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
   if (options.hidden_angles < 1) throw ModelError("SurfaceOptions.hidden_angles must be >= 1");
   const int n = model.n();
   impl_->root = buildMesh(model.root_meshes, "root link '" + model.root_link + "'");
-  impl_->bodies.resize(n);
+  impl_->links.resize(n);
   for (int i = 0; i < n; ++i) {
-    impl_->bodies[i] = buildMesh(model.bodies[i].meshes, "link '" + model.bodies[i].link_name + "'");
+    impl_->links[i] = buildMesh(model.links[i].meshes, "link '" + model.links[i].link_name + "'");
   }
 
   // Hidden faces.  Poses are precomputed per neighbour and angle.
   for (int i = 0; i < n; ++i) {
-    Mesh* m = impl_->bodies[i].get();
+    Mesh* m = impl_->links[i].get();
     if (m == nullptr) continue;
-    const Mesh* parent = i == 0 ? impl_->root.get() : impl_->bodies[i - 1].get();
-    const Mesh* child = i + 1 < n ? impl_->bodies[i + 1].get() : nullptr;
+    const Mesh* parent = i == 0 ? impl_->root.get() : impl_->links[i - 1].get();
+    const Mesh* child = i + 1 < n ? impl_->links[i + 1].get() : nullptr;
     std::vector<Pose> to_parent;  // this link -> parent link, per angle of joint i
     std::vector<Pose> to_child;   // this link -> child link, per angle of joint i+1
     if (parent != nullptr) {
-      for (double q : testAngles(model.bodies[i], options.hidden_angles)) {
-        to_parent.push_back(jointPose(model.bodies[i], q));
+      for (double q : testAngles(model.links[i], options.hidden_angles)) {
+        to_parent.push_back(jointPose(model.links[i], q));
       }
     }
     if (child != nullptr) {
-      for (double q : testAngles(model.bodies[i + 1], options.hidden_angles)) {
-        to_child.push_back(jointPose(model.bodies[i + 1], q).inverse());
+      for (double q : testAngles(model.links[i + 1], options.hidden_angles)) {
+        to_child.push_back(jointPose(model.links[i + 1], q).inverse());
       }
     }
     auto insideAll = [](const Mesh* other, const std::vector<Pose>& poses, const Vec3& x) {
@@ -494,7 +506,7 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
       m->touchable[t] = hidden ? 0 : 1;
     }
   }
-  for (auto& mp : impl_->bodies) {
+  for (auto& mp : impl_->links) {
     if (!mp) continue;
     Mesh& m = *mp;
     m.cum_area.resize(m.size());
@@ -511,24 +523,25 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
     // Children come after their parent: a reverse sweep sees them first.
     for (int k = static_cast<int>(m.nodes.size()) - 1; k >= 0; --k) {
       Node& nd = m.nodes[k];
-      nd.touchable = nd.left < 0 ? m.touchable[nd.second] != 0 : m.nodes[nd.left].touchable || m.nodes[nd.second].touchable;
+      nd.touchable =
+          nd.left < 0 ? m.touchable[nd.second] != 0 : m.nodes[nd.left].touchable || m.nodes[nd.second].touchable;
     }
   }
 }
 
 LinkSurfaces::~LinkSurfaces() = default;
 
-int LinkSurfaces::numBodies() const { return static_cast<int>(impl_->bodies.size()); }
+int LinkSurfaces::numLinks() const { return static_cast<int>(impl_->links.size()); }
 
-bool LinkSurfaces::hasSurface(int body) const { return impl_->mesh(body) != nullptr; }
+bool LinkSurfaces::hasSurface(int link) const { return impl_->mesh(link) != nullptr; }
 
-int LinkSurfaces::numTriangles(int body) const {
-  const Mesh* m = impl_->mesh(body);
+int LinkSurfaces::numTriangles(int link) const {
+  const Mesh* m = impl_->mesh(link);
   return m == nullptr ? 0 : m->size();
 }
 
-void LinkSurfaces::triangle(int body, int tri, Vec3* a, Vec3* b, Vec3* c) const {
-  const Mesh* m = impl_->mesh(body);
+void LinkSurfaces::triangle(int link, int tri, Vec3* a, Vec3* b, Vec3* c) const {
+  const Mesh* m = impl_->mesh(link);
   assert(m != nullptr && tri >= 0 && tri < m->size());
   const Tri& t = m->tris[tri];
   *a = t.a;
@@ -536,30 +549,30 @@ void LinkSurfaces::triangle(int body, int tri, Vec3* a, Vec3* b, Vec3* c) const 
   *c = t.c;
 }
 
-const Vec3& LinkSurfaces::triangleNormal(int body, int tri) const {
-  const Mesh* m = impl_->mesh(body);
+const Vec3& LinkSurfaces::triangleNormal(int link, int tri) const {
+  const Mesh* m = impl_->mesh(link);
   assert(m != nullptr && tri >= 0 && tri < m->size());
   return m->tris[tri].n;
 }
 
-double LinkSurfaces::triangleArea(int body, int tri) const {
-  const Mesh* m = impl_->mesh(body);
+double LinkSurfaces::triangleArea(int link, int tri) const {
+  const Mesh* m = impl_->mesh(link);
   assert(m != nullptr && tri >= 0 && tri < m->size());
   return m->area[tri];
 }
 
-double LinkSurfaces::touchableArea(int body) const {
-  const Mesh* m = impl_->mesh(body);
+double LinkSurfaces::touchableArea(int link) const {
+  const Mesh* m = impl_->mesh(link);
   return m == nullptr ? 0.0 : m->touchable_area;
 }
 
-int LinkSurfaces::numTouchable(int body) const {
-  const Mesh* m = impl_->mesh(body);
+int LinkSurfaces::numTouchable(int link) const {
+  const Mesh* m = impl_->mesh(link);
   return m == nullptr ? 0 : m->num_touchable;
 }
 
-bool LinkSurfaces::touchable(int body, int tri) const {
-  const Mesh* m = impl_->mesh(body);
+bool LinkSurfaces::touchable(int link, int tri) const {
+  const Mesh* m = impl_->mesh(link);
   return m != nullptr && tri >= 0 && tri < m->size() && m->touchable[tri] != 0;
 }
 
@@ -575,25 +588,23 @@ bool closestImpl(const Mesh* m, const Vec3& p, bool touchable_only, SurfacePoint
 }
 }  // namespace
 
-bool LinkSurfaces::closestPoint(int body, const Vec3& p_L, SurfacePoint* out) const {
-  return closestImpl(impl_->mesh(body), p_L, false, out);
+bool LinkSurfaces::closestPoint(int link, const Vec3& p_L, SurfacePoint* out) const {
+  return closestImpl(impl_->mesh(link), p_L, false, out);
 }
 
-bool LinkSurfaces::closestTouchablePoint(int body, const Vec3& p_L, SurfacePoint* out) const {
-  return closestImpl(impl_->mesh(body), p_L, true, out);
+bool LinkSurfaces::closestTouchablePoint(int link, const Vec3& p_L, SurfacePoint* out) const {
+  return closestImpl(impl_->mesh(link), p_L, true, out);
 }
 
-double LinkSurfaces::signedDistance(int body, const Vec3& p_L) const {
-  const Mesh* m = impl_->mesh(body);
+double LinkSurfaces::signedDistance(int link, const Vec3& p_L) const {
+  const Mesh* m = impl_->mesh(link);
   return m == nullptr ? kInf : m->signedDistance(p_L);
 }
 
-int LinkSurfaces::intersectLine(int body, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits,
-                                int max_hits) const {
-  const Mesh* m = impl_->mesh(body);
+int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits, int max_hits) const {
+  const Mesh* m = impl_->mesh(link);
   const double dn = dir_L.norm();
-  if (m == nullptr || hits == nullptr || max_hits <= 0 || !(dn > 0.0) || !origin_L.allFinite() ||
-      !dir_L.allFinite()) {
+  if (m == nullptr || hits == nullptr || max_hits <= 0 || !(dn > 0.0) || !origin_L.allFinite() || !dir_L.allFinite()) {
     return 0;
   }
   // The chord of the line through the mesh's bounding sphere (slightly
@@ -612,9 +623,9 @@ int LinkSurfaces::intersectLine(int body, const Vec3& origin_L, const Vec3& dir_
   return cb.count();
 }
 
-SurfacePoint LinkSurfaces::samplePoint(int body, double u0, double u1, double u2) const {
+SurfacePoint LinkSurfaces::samplePoint(int link, double u0, double u1, double u2) const {
   SurfacePoint s;
-  const Mesh* m = impl_->mesh(body);
+  const Mesh* m = impl_->mesh(link);
   if (m == nullptr || m->num_touchable == 0) return s;
   const double x = std::clamp(u0, 0.0, 1.0) * m->touchable_area;
   // First face whose cumulative area exceeds x; hidden faces span no area.

@@ -6,8 +6,8 @@ namespace contact {
 
 void resetObserver(ObserverState& state) { state.initialized = false; }
 
-void observerStep(const RobotModel& model, const ObserverConfig& cfg, const JointSample& sample,
-                  DynamicsWorkspace& ws, ObserverState& state) {
+void observerStep(const RobotModel& model, const ObserverConfig& cfg, const JointSample& sample, DynamicsWorkspace& ws,
+                  ObserverState& state) {
   const int n = model.n();
   residualTerms(model, cfg.friction, sample.q, sample.qd, ws, state.M, state.beta);
   VecN p = state.M * sample.qd;

@@ -13,11 +13,11 @@ constexpr int kMaxHits = 32;
 /// Surface point closest to the line o + t d (d unit), by alternating
 /// projections between the line and the mesh (converges in a few steps for
 /// a line passing near a convex-ish link).
-bool closestToLine(const LinkSurfaces& s, int body, const Vec3& o, const Vec3& d, SurfacePoint* sp) {
+bool closestToLine(const LinkSurfaces& s, int link, const Vec3& o, const Vec3& d, SurfacePoint* sp) {
   Vec3 x = o;
   bool ok = false;
   for (int it = 0; it < 8; ++it) {
-    if (!s.closestTouchablePoint(body, x, sp)) return ok;
+    if (!s.closestTouchablePoint(link, x, sp)) return ok;
     ok = true;
     const Vec3 next = o + d * d.dot(sp->point - o);
     if ((next - x).norm() < 1e-7) break;
@@ -29,11 +29,11 @@ bool closestToLine(const LinkSurfaces& s, int body, const Vec3& o, const Vec3& d
 }  // namespace
 
 void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
-                         const DynamicsWorkspace& ws, const VecN& r, int body, PinvResult& out) {
+                         const DynamicsWorkspace& ws, const VecN& r, int link, PinvResult& out) {
   out = PinvResult();
-  out.body = body;
+  out.link = link;
   Mat6N J;
-  linkJacobian(model, ws, body, J);
+  linkJacobian(model, ws, link, J);
   // (J^T)^# = (J J^T)^# J; the eigenvalues of J J^T are the squared singular values.
   const Mat6 A = J * J.transpose();
   Eigen::SelfAdjointEigenSolver<Mat6> es(A);
@@ -54,17 +54,17 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
   out.f_B = w.head<3>();
   out.m_B = w.tail<3>();
   const double fn = out.f_B.norm();
-  if (!(fn > cfg.min_force) || !surfaces.hasSurface(body)) return;
+  if (!(fn > cfg.min_force) || !surfaces.hasSurface(link)) return;
 
   out.p_line_B = out.f_B.cross(out.m_B) / (fn * fn);  // eq. 6
-  const Pose& T = ws.T_B_L[body];
-  const Vec3 o_L = T.R.transpose() * out.p_line_B;     // relative to the link origin = link frame
+  const Pose& T = ws.T_B_L[link];
+  const Vec3 o_L = T.R.transpose() * out.p_line_B;  // relative to the link origin = link frame
   const Vec3 d_L = T.R.transpose() * (out.f_B / fn);
   LineHit hits[kMaxHits];
-  const int nh = surfaces.intersectLine(body, o_L, d_L, hits, kMaxHits);
+  const int nh = surfaces.intersectLine(link, o_L, d_L, hits, kMaxHits);
   int pick = -1;
   for (int k = 0; k < nh; ++k) {
-    if (hits[k].entering && surfaces.touchable(body, hits[k].triangle)) {
+    if (hits[k].entering && surfaces.touchable(link, hits[k].triangle)) {
       pick = k;
       break;
     }
@@ -78,13 +78,13 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
     out.on_line = true;
   } else {
     SurfacePoint sp;
-    if (!closestToLine(surfaces, body, o_L, d_L, &sp)) return;
+    if (!closestToLine(surfaces, link, o_L, d_L, &sp)) return;
     out.p_L = sp.point;
     out.normal_L = sp.normal;
   }
   out.p_B = T * out.p_L;
   Mat3N Jc;
-  pointJacobian(model, ws, body, out.p_B, Jc);
+  pointJacobian(model, ws, link, out.p_B, Jc);
   out.fit_error = (r - Jc.transpose() * out.f_B).norm();
   out.valid = true;
 }

@@ -6,18 +6,16 @@
 #include <limits>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
+#include <Eigen/Eigenvalues>
 
 namespace contact {
 namespace {
 
 namespace fs = std::filesystem;
 
-[[noreturn]] void fail(const std::string& file, const std::string& what) {
-  throw ModelError(file + ": " + what);
-}
+[[noreturn]] void fail(const std::string& file, const std::string& what) { throw ModelError(file + ": " + what); }
 
 Pose toPose(const urdf::Pose& u) {
   Pose T;
@@ -29,8 +27,8 @@ Pose toPose(const urdf::Pose& u) {
 
 /// Resolve a URDF mesh filename: package://, file://, absolute, or relative
 /// to the URDF's folder.
-std::string resolveMesh(const std::string& urdf_path, const std::string& link,
-                        const std::string& filename, const PackageMap& packages) {
+std::string resolveMesh(const std::string& urdf_path, const std::string& link, const std::string& filename,
+                        const PackageMap& packages) {
   const std::string where = "link '" + link + "' mesh '" + filename + "'";
   fs::path candidate;
   const std::string kPackage = "package://";
@@ -67,18 +65,18 @@ std::string resolveMesh(const std::string& urdf_path, const std::string& link,
   return fs::absolute(candidate).lexically_normal().string();
 }
 
-/// Mass properties accumulated while folding fixed links into a body.
+/// Mass properties accumulated while folding fixed links into a link.
 struct MassAccumulator {
   double m = 0.0;
-  Vec3 mc = Vec3::Zero();      // first moment, body frame
-  Mat3 K = Mat3::Zero();       // rotational inertia about the body origin
+  Vec3 mc = Vec3::Zero();  // first moment, link frame
+  Mat3 K = Mat3::Zero();   // rotational inertia about the link origin
 
   void add(double mass, const Vec3& com, const Mat3& I_com) {
     m += mass;
     mc += mass * com;
     K += I_com - mass * skew(com) * skew(com);
   }
-  void store(Body* b) const {
+  void store(Link* b) const {
     b->mass = m;
     b->com = m > 0.0 ? Vec3(mc / m) : Vec3::Zero();
     b->inertia = K + m * skew(b->com) * skew(b->com);
@@ -106,7 +104,7 @@ class Loader {
     while (next) {
       if (model.n() >= kMaxJoints)
         fail(path_, "more than " + std::to_string(kMaxJoints) + " revolute joints (kMaxJoints)");
-      Body b;
+      Link b;
       b.joint_name = next->name;
       b.link_name = next->child_link_name;
       b.T_parent_joint = pending_ * toPose(next->parent_to_joint_origin_transform);
@@ -133,10 +131,10 @@ class Loader {
       MassAccumulator acc;
       next = foldLink(child, Pose(), &acc, &b.meshes);
       acc.store(&b);
-      model.bodies.push_back(b);
+      model.links.push_back(b);
     }
     if (model.n() == 0) fail(path_, "no revolute joint: nothing to estimate");
-    for (const Body& b : model.bodies) {
+    for (const Link& b : model.links) {
       Eigen::SelfAdjointEigenSolver<Mat3> es(b.inertia);
       if (b.mass < 0.0 || es.eigenvalues().minCoeff() < -1e-12)
         fail(path_, "link '" + b.link_name + "': <inertial> is not physically consistent");
@@ -145,19 +143,18 @@ class Loader {
   }
 
  private:
-  /// Add link `link` (at T_B_link in the current body's frame) and every link
-  /// hanging from it by fixed joints to the current body.  Returns the one
+  /// Add link `link` (at T_B_link in the current link's frame) and every link
+  /// hanging from it by fixed joints to the current link.  Returns the one
   /// moving joint below them (or null at the end of the chain), with
-  /// pending_ set to that joint's parent link frame in the body frame.
-  urdf::JointConstSharedPtr foldLink(const urdf::LinkConstSharedPtr& link, const Pose& T_B_link,
-                                     MassAccumulator* acc, std::vector<LinkMesh>* meshes) {
+  /// pending_ set to that joint's parent link frame in the link frame.
+  urdf::JointConstSharedPtr foldLink(const urdf::LinkConstSharedPtr& link, const Pose& T_B_link, MassAccumulator* acc,
+                                     std::vector<LinkMesh>* meshes) {
     if (link->inertial) {
       const urdf::Inertial& in = *link->inertial;
       const Pose T_B_I = T_B_link * toPose(in.origin);
       Mat3 I;
       I << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
-      if (!(in.mass >= 0.0) || !std::isfinite(in.mass))
-        fail(path_, "link '" + link->name + "': <mass> must be >= 0");
+      if (!(in.mass >= 0.0) || !std::isfinite(in.mass)) fail(path_, "link '" + link->name + "': <mass> must be >= 0");
       acc->add(in.mass, T_B_I.p, T_B_I.R * I * T_B_I.R.transpose());
     }
     addMeshes(link, T_B_link, meshes);
@@ -173,8 +170,9 @@ class Loader {
           const Pose T_B_child = T_B_link * toPose(j->parent_to_joint_origin_transform);
           urdf::JointConstSharedPtr below = foldLink(child, T_B_child, acc, meshes);
           if (below) {
-            if (moving) fail(path_, "link '" + link->name + "': the tree branches (joints '" +
-                                        moving->name + "' and '" + below->name + "'); only serial chains are supported");
+            if (moving)
+              fail(path_, "link '" + link->name + "': the tree branches (joints '" + moving->name + "' and '" +
+                              below->name + "'); only serial chains are supported");
             moving = below;
             moving_parent = pending_;
           }
@@ -182,8 +180,9 @@ class Loader {
         }
         case urdf::Joint::REVOLUTE:
         case urdf::Joint::CONTINUOUS:
-          if (moving) fail(path_, "link '" + link->name + "': the tree branches (joints '" + moving->name +
-                                      "' and '" + j->name + "'); only serial chains are supported");
+          if (moving)
+            fail(path_, "link '" + link->name + "': the tree branches (joints '" + moving->name + "' and '" + j->name +
+                            "'); only serial chains are supported");
           moving = j;
           moving_parent = T_B_link;
           break;
@@ -219,14 +218,12 @@ class Loader {
 
 }  // namespace
 
-int RobotModel::bodyIndex(const std::string& link_name) const {
+int RobotModel::linkIndex(const std::string& link_name) const {
   for (int i = 0; i < n(); ++i)
-    if (bodies[i].link_name == link_name) return i;
+    if (links[i].link_name == link_name) return i;
   return -1;
 }
 
-RobotModel loadUrdf(const std::string& path, const PackageMap& packages) {
-  return Loader(path, packages).load();
-}
+RobotModel loadUrdf(const std::string& path, const PackageMap& packages) { return Loader(path, packages).load(); }
 
 }  // namespace contact

@@ -20,8 +20,8 @@ namespace contact {
 namespace {
 
 constexpr std::size_t kHeaderBytes = 80;
-constexpr std::size_t kPreambleBytes = 84;    // header + uint32 triangle count
-constexpr std::size_t kTriangleBytes = 50;    // normal, 3 vertices (12 floats), uint16 attribute
+constexpr std::size_t kPreambleBytes = 84;  // header + uint32 triangle count
+constexpr std::size_t kTriangleBytes = 50;  // normal, 3 vertices (12 floats), uint16 attribute
 
 [[noreturn]] void fail(const std::string& path, const std::string& what) {
   throw ModelError("STL file '" + path + "': " + what);
@@ -114,7 +114,8 @@ std::string readAscii(const std::string& data, Soup* soup) {
   auto where = [&tok] { return "line " + std::to_string(tok.line()) + ": "; };
   auto expect = [&](const char* word) -> std::string {
     const std::string t = tok.next();
-    if (t != word) return where() + "expected '" + word + "', found '" + (t.empty() ? "end of file" : printable(t)) + "'";
+    if (t != word)
+      return where() + "expected '" + word + "', found '" + (t.empty() ? "end of file" : printable(t)) + "'";
     return {};
   };
   auto number = [&](double* x) -> std::string {
@@ -140,7 +141,8 @@ std::string readAscii(const std::string& data, Soup* soup) {
       tok.skipLine();
       continue;
     }
-    if (t != "facet") return where() + "expected 'facet' or 'endsolid', found '" + (t.empty() ? "end of file" : printable(t)) + "'";
+    if (t != "facet")
+      return where() + "expected 'facet' or 'endsolid', found '" + (t.empty() ? "end of file" : printable(t)) + "'";
     std::string err = expect("normal");
     double ignored = 0.0;
     for (int k = 0; k < 3 && err.empty(); ++k) err = number(&ignored);
@@ -154,8 +156,10 @@ std::string readAscii(const std::string& data, Soup* soup) {
     }
     if (err.empty()) {
       const std::string e = tok.next();
-      if (e == "vertex") err = where() + "facet with more than 3 vertices";
-      else if (e != "endloop") err = where() + "expected 'endloop', found '" + (e.empty() ? "end of file" : printable(e)) + "'";
+      if (e == "vertex")
+        err = where() + "facet with more than 3 vertices";
+      else if (e != "endloop")
+        err = where() + "expected 'endloop', found '" + (e.empty() ? "end of file" : printable(e)) + "'";
     }
     if (err.empty()) err = expect("endfacet");
     if (!err.empty()) return err;

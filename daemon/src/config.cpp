@@ -31,8 +31,7 @@ class Section {
       std::set<std::string> seen;
       for (const auto& kv : node_) {
         const std::string k = kv.first.Scalar();
-        if (!seen.insert(k).second)
-          fail(k, "duplicate key (line " + std::to_string(kv.first.Mark().line + 1) + ")");
+        if (!seen.insert(k).second) fail(k, "duplicate key (line " + std::to_string(kv.first.Mark().line + 1) + ")");
       }
     }
   }
@@ -142,7 +141,9 @@ class Section {
   static const char* typeName(const std::string*) { return "a string"; }
   static const char* typeName(const std::uint64_t*) { return "a non-negative integer"; }
   template <typename T>
-  static const char* typeName(const T*) { return "a value of another type"; }
+  static const char* typeName(const T*) {
+    return "a value of another type";
+  }
 
   std::string file_;
   std::string prefix_;
@@ -193,7 +194,8 @@ std::string readKeyFile(const std::string& path, std::vector<std::uint8_t>* key)
   std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   while (!text.empty() && (text.back() == '\n' || text.back() == '\r' || text.back() == ' ' || text.back() == '\t'))
     text.pop_back();
-  if (text.size() < 16) return "a key needs at least 16 bytes (e.g. openssl rand -hex 32 > FILE), got " + std::to_string(text.size());
+  if (text.size() < 16)
+    return "a key needs at least 16 bytes (e.g. openssl rand -hex 32 > FILE), got " + std::to_string(text.size());
   key->assign(text.begin(), text.end());
   return "";
 }
@@ -237,7 +239,8 @@ DaemonConfig loadConfig(const std::string& path) {
     }
     pk.finish();
   }
-  const std::string urdf_path = (fs::path(urdf).is_relative() ? dir / urdf : fs::path(urdf)).lexically_normal().string();
+  const std::string urdf_path =
+      (fs::path(urdf).is_relative() ? dir / urdf : fs::path(urdf)).lexically_normal().string();
   auto model = std::make_shared<contact::RobotModel>();
   try {
     *model = contact::loadUrdf(urdf_path, packages);
@@ -253,7 +256,8 @@ DaemonConfig loadConfig(const std::string& path) {
   cfg.mapping.offset = contact::VecN::Zero(n);
   robot.vector("joint_sign", &cfg.mapping.sign, n, -1.0, 1.0);
   for (int i = 0; i < n; ++i)
-    if (cfg.mapping.sign[i] != 1.0 && cfg.mapping.sign[i] != -1.0) robot.fail("joint_sign", "each value must be 1 or -1");
+    if (cfg.mapping.sign[i] != 1.0 && cfg.mapping.sign[i] != -1.0)
+      robot.fail("joint_sign", "each value must be 1 or -1");
   robot.vector("joint_offset", &cfg.mapping.offset, n, -2 * M_PI, 2 * M_PI);
   robot.finish();
   cfg.model = model;
@@ -275,9 +279,12 @@ DaemonConfig loadConfig(const std::string& path) {
     const char* key;
     std::string* name;
   };
-  const NamedChannel channels[] = {{"joint_state", &cfg.channels.joint_state}, {"residual", &cfg.channels.residual},
-                                   {"pinv", &cfg.channels.pinv},               {"cpf", &cfg.channels.cpf},
-                                   {"particles", &cfg.channels.particles},     {"status", &cfg.channels.status}};
+  const NamedChannel channels[] = {{"joint_state", &cfg.channels.joint_state},
+                                   {"residual", &cfg.channels.residual},
+                                   {"pinv", &cfg.channels.pinv},
+                                   {"cpf", &cfg.channels.cpf},
+                                   {"particles", &cfg.channels.particles},
+                                   {"status", &cfg.channels.status}};
   for (const NamedChannel& c : channels) {
     ch.text(c.key, c.name);
     const std::string problem = channelNameProblem(*c.name);
@@ -304,7 +311,7 @@ DaemonConfig loadConfig(const std::string& path) {
   in.text("auth_key_file", &cfg.input.auth_key_file);
   if (!cfg.input.auth_key_file.empty()) {
     const fs::path key_path = fs::path(cfg.input.auth_key_file).is_relative() ? dir / cfg.input.auth_key_file
-                                                                            : fs::path(cfg.input.auth_key_file);
+                                                                              : fs::path(cfg.input.auth_key_file);
     cfg.input.auth_key_file = key_path.lexically_normal().string();
     const std::string problem = readKeyFile(cfg.input.auth_key_file, &cfg.input.auth_key);
     if (!problem.empty()) in.fail("auth_key_file", cfg.input.auth_key_file + ": " + problem);
@@ -381,7 +388,8 @@ DaemonConfig loadConfig(const std::string& path) {
   cp.flag("paper_mode", &c.paper_mode);
   cp.get("seed", &c.seed);
   cp.finish();
-  if (c.uniform_share + c.hypothesis_share > 0.9) cp.fail("hypothesis_share", "uniform_share + hypothesis_share must be <= 0.9");
+  if (c.uniform_share + c.hypothesis_share > 0.9)
+    cp.fail("hypothesis_share", "uniform_share + hypothesis_share must be <= 0.9");
 
   top.finish();
   return cfg;

@@ -20,8 +20,8 @@ namespace {
 static_assert(sizeof(SHA256_CTX) == 112, "MessageAuthenticator's state buffers assume a 112-byte SHA256_CTX");
 
 constexpr const char* kReasonNames[kNumRejectReasons] = {
-    "fingerprint", "size",     "num_joints",   "auth",      "unsourced", "non_finite", "joint_limit",
-    "velocity",    "torque",   "time",         "other_source", "duplicate", "late",    "timeline"};
+    "fingerprint", "size",   "num_joints", "auth",         "unsourced", "non_finite", "joint_limit",
+    "velocity",    "torque", "time",       "other_source", "duplicate", "late",       "timeline"};
 
 // Times at or beyond 2^62 us (146,000 years) are nonsense; rejecting them
 // keeps every time sum and difference downstream far from int64 overflow.
@@ -34,8 +34,8 @@ std::uint64_t readBigEndian64(const std::uint8_t* b) {
 }
 
 std::int32_t readBigEndian32(const std::uint8_t* b) {
-  const std::uint32_t v = (std::uint32_t{b[0]} << 24) | (std::uint32_t{b[1]} << 16) | (std::uint32_t{b[2]} << 8) |
-                          std::uint32_t{b[3]};
+  const std::uint32_t v =
+      (std::uint32_t{b[0]} << 24) | (std::uint32_t{b[1]} << 16) | (std::uint32_t{b[2]} << 8) | std::uint32_t{b[3]};
   return static_cast<std::int32_t>(v);
 }
 
@@ -123,20 +123,20 @@ RejectReason parseJointState(const void* data, int size, const InputSpec& spec, 
   const int header = v2 ? 36 : 20;
   if (size < header) return RejectReason::kSize;
   if (readBigEndian32(b + header - 4) != n) return RejectReason::kNumJoints;
-  const int body_end = header + 24 * n;
+  const int arrays_end = header + 24 * n;
   int mac_length = 0;
   if (v2) {
-    if (size < body_end + 4) return RejectReason::kSize;
-    mac_length = readBigEndian32(b + body_end);
+    if (size < arrays_end + 4) return RejectReason::kSize;
+    mac_length = readBigEndian32(b + arrays_end);
     if (mac_length != 0 && mac_length != MessageAuthenticator::kTagBytes) return RejectReason::kSize;
-    if (size != body_end + 4 + mac_length) return RejectReason::kSize;
-  } else if (size != body_end) {
+    if (size != arrays_end + 4 + mac_length) return RejectReason::kSize;
+  } else if (size != arrays_end) {
     return RejectReason::kSize;
   }
   out->authenticated = false;
   if (spec.auth.enabled()) {
     if (mac_length == 0) return RejectReason::kAuth;
-    if (!spec.auth.verify(b, static_cast<std::size_t>(body_end), b + body_end + 4)) return RejectReason::kAuth;
+    if (!spec.auth.verify(b, static_cast<std::size_t>(arrays_end), b + arrays_end + 4)) return RejectReason::kAuth;
     out->authenticated = true;
   }
   out->sourced = v2;

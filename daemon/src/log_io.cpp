@@ -40,8 +40,12 @@ LogReader::LogReader(std::FILE* f, std::string name, const LogReaderOptions& opt
 }
 
 LogReader::LogReader(const std::uint8_t* data, std::size_t size, std::string name, const LogReaderOptions& options)
-    : name_(std::move(name)), options_(options), eof_(true), total_(static_cast<std::int64_t>(size)),
-      window_(data), end_(size) {}
+    : name_(std::move(name)),
+      options_(options),
+      eof_(true),
+      total_(static_cast<std::int64_t>(size)),
+      window_(data),
+      end_(size) {}
 
 bool LogReader::ensure(std::size_t n) {
   if (end_ - pos_ >= n) return true;
@@ -83,12 +87,11 @@ bool LogReader::check(std::size_t* size, std::string* why) {
     return false;
   }
   if (datalen < 0 || datalen > options_.max_data) {
-    if (why)
-      *why = "bad data length " + std::to_string(datalen) + " (limit " + std::to_string(options_.max_data) + ")";
+    if (why) *why = "bad data length " + std::to_string(datalen) + " (limit " + std::to_string(options_.max_data) + ")";
     return false;
   }
-  const std::size_t need = static_cast<std::size_t>(kLogHeaderSize) + static_cast<std::size_t>(chlen) +
-                           static_cast<std::size_t>(datalen);
+  const std::size_t need =
+      static_cast<std::size_t>(kLogHeaderSize) + static_cast<std::size_t>(chlen) + static_cast<std::size_t>(datalen);
   const bool fits = total_ < 0 || static_cast<std::int64_t>(need) <= total_ - offset();
   if (!fits || !ensure(need)) {
     if (why)

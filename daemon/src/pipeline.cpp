@@ -28,8 +28,8 @@ InputSpec makeInputSpec(const DaemonConfig& cfg) {
   spec.lower.resize(m.n());
   spec.upper.resize(m.n());
   for (int i = 0; i < m.n(); ++i) {
-    spec.lower[i] = m.bodies[static_cast<std::size_t>(i)].lower;
-    spec.upper[i] = m.bodies[static_cast<std::size_t>(i)].upper;
+    spec.lower[i] = m.links[static_cast<std::size_t>(i)].lower;
+    spec.upper[i] = m.links[static_cast<std::size_t>(i)].upper;
   }
   spec.limit_margin = cfg.input.limit_margin;
   spec.max_velocity = cfg.input.max_velocity;
@@ -43,13 +43,14 @@ Pipeline::Pipeline(const DaemonConfig& cfg, Sink& sink, const PipelineOptions& o
     : cfg_(cfg),
       sink_(sink),
       options_(options),
-      n_(cfg.model->n()),
+      num_joints_(cfg.model->n()),
       estimator_(*cfg.model, *cfg.surfaces, cfg.estimator),
       spec_(makeInputSpec(cfg)),
-      gate_(std::llround(cfg.estimator.max_gap * 1e6), std::llround(cfg.input.max_lead * 1e6), cfg.input.timeline_confirm),
+      gate_(std::llround(cfg.estimator.max_gap * 1e6), std::llround(cfg.input.max_lead * 1e6),
+            cfg.input.timeline_confirm),
       authenticated_(spec_.auth.enabled()) {
   namespace ce = contact_estimation;
-  const int n = n_;
+  const int n = num_joints_;
   parsed_.resize(n);
   out_.residual.setZero(n);
   out_.threshold.setZero(n);
@@ -58,7 +59,7 @@ Pipeline::Pipeline(const DaemonConfig& cfg, Sink& sink, const PipelineOptions& o
   // Link names are assigned every cycle; give every string the capacity of
   // the longest one now so that those assignments never allocate.
   std::string longest_name;
-  for (const auto& b : cfg.model->bodies)
+  for (const auto& b : cfg.model->links)
     if (b.link_name.size() > longest_name.size()) longest_name = b.link_name;
 
   residual_msg_.utime = 0;
@@ -188,7 +189,7 @@ void Pipeline::process() {
 void Pipeline::encodeResidual() {
   auto& m = residual_msg_;
   m.utime = last_utime_;
-  for (int i = 0; i < n_; ++i) {
+  for (int i = 0; i < num_joints_; ++i) {
     m.residual[static_cast<std::size_t>(i)] = out_.residual[i];
     m.threshold[static_cast<std::size_t>(i)] = out_.threshold[i];
   }
@@ -197,10 +198,10 @@ void Pipeline::encodeResidual() {
   residual_len_ = m.encode(residual_buf_.data(), 0, static_cast<int>(residual_buf_.size()));
 }
 
-void Pipeline::setPoint(contact_estimation::contact_point_t& pt, int body, const contact::Vec3& p_L,
+void Pipeline::setPoint(contact_estimation::contact_point_t& pt, int link, const contact::Vec3& p_L,
                         const contact::Vec3& p_B, const contact::Vec3& f_B, double probability, double spread) {
-  pt.link_index = body + 1;
-  pt.link_name = cfg_.model->bodies[static_cast<std::size_t>(body)].link_name;
+  pt.link_index = link + 1;
+  pt.link_name = cfg_.model->links[static_cast<std::size_t>(link)].link_name;
   for (int k = 0; k < 3; ++k) {
     pt.point_link[k] = p_L[k];
     pt.point_base[k] = p_B[k];
@@ -215,12 +216,12 @@ void Pipeline::encodeEstimates() {
   auto& p = pinv_msg_;
   p.utime = last_utime_;
   const contact::PinvResult& pr = out_.pinv;
-  const bool have_pinv = out_.in_contact && pr.valid && pr.body >= 0 && pr.body < n_;
+  const bool have_pinv = out_.in_contact && pr.valid && pr.link >= 0 && pr.link < num_joints_;
   p.fit_error = out_.in_contact ? pr.fit_error : 0.0;
   p.condition_number = out_.in_contact ? pr.condition_number : 0.0;
   p.num_contacts = have_pinv ? 1 : 0;
   p.num_alternatives = 0;
-  if (have_pinv) setPoint(p.contacts[0], pr.body, pr.p_L, pr.p_B, pr.f_B, 1.0, 0.0);
+  if (have_pinv) setPoint(p.contacts[0], pr.link, pr.p_L, pr.p_B, pr.f_B, 1.0, 0.0);
   pinv_len_ = p.encode(pinv_buf_.data(), 0, static_cast<int>(pinv_buf_.size()));
 
   // Particle filter: the top mode, the others as alternatives.
@@ -230,14 +231,14 @@ void Pipeline::encodeEstimates() {
   const contact::CpfOutput& co = out_.cpf;
   int modes = (out_.in_contact && co.active) ? std::min(co.num_modes, contact::kMaxModes) : 0;
   for (int k = 0; k < modes; ++k)
-    if (co.modes[k].body < 0 || co.modes[k].body >= n_) modes = k;  // defensive: stop at an invalid mode
+    if (co.modes[k].link < 0 || co.modes[k].link >= num_joints_) modes = k;  // defensive: stop at an invalid mode
   c.num_contacts = modes > 0 ? 1 : 0;
   c.num_alternatives = modes > 1 ? modes - 1 : 0;
   c.fit_error = modes > 0 ? co.modes[0].fit_error : 0.0;
   for (int k = 0; k < modes; ++k) {
     const contact::ContactMode& m = co.modes[k];
     auto& pt = k == 0 ? c.contacts[0] : c.alternatives[static_cast<std::size_t>(k - 1)];
-    setPoint(pt, m.body, m.p_L, m.p_B, m.f_B, m.probability, m.spread);
+    setPoint(pt, m.link, m.p_L, m.p_B, m.f_B, m.probability, m.spread);
   }
   cpf_len_ = c.encode(cpf_buf_.data(), 0, static_cast<int>(cpf_buf_.size()));
 }
@@ -255,14 +256,14 @@ void Pipeline::encodeParticles() {
   if (!due) return;
   // One message holds one link's particles (in its frame): those on the
   // link of the published estimate.
-  const int body = co.num_modes > 0 ? co.modes[0].body : out_.isolated_link;
-  if (body < 0) return;
+  const int link = co.num_modes > 0 ? co.modes[0].link : out_.isolated_link;
+  if (link < 0) return;
   const contact::ContactParticleFilter& f = estimator_.filter();
   auto& m = particles_msg_;
   const int capacity = static_cast<int>(m.weight.size());
   int k = 0;
   for (int i = 0; i < f.numParticles() && k < capacity; ++i) {
-    if (f.particleBody(i) != body) continue;
+    if (f.particleLink(i) != link) continue;
     const contact::Vec3& p = f.particlePoint(i);
     auto& row = m.point_link[static_cast<std::size_t>(k)];
     row[0] = p.x();
@@ -272,7 +273,7 @@ void Pipeline::encodeParticles() {
     ++k;
   }
   m.utime = last_utime_;
-  m.link_index = body + 1;
+  m.link_index = link + 1;
   m.num_particles = k;
   particles_len_ = m.encode(particles_buf_.data(), 0, static_cast<int>(particles_buf_.size()));
 }

@@ -106,8 +106,7 @@ ReplayResult runReplay(const DaemonConfig& cfg, const std::string& input, const 
     if (!S_ISREG(out_st.st_mode))
       throw ReplayUsageError(output + ": the output exists and is " + fileKind(out_st.st_mode) +
                              "; give a regular file's path");
-    if (!options.force)
-      throw ReplayUsageError(output + ": the output exists (--force replaces it)");
+    if (!options.force) throw ReplayUsageError(output + ": the output exists (--force replaces it)");
   }
   const std::string partial = output + ".partial";
   struct stat part_st {};

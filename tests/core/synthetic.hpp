@@ -18,31 +18,31 @@ namespace testing {
 inline const std::string kLwrUrdf = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus/lwr4plus.urdf";
 
 struct SyntheticSpec {
-  int body = 5;                    ///< 0-based link
-  Vec3 p_L = Vec3::Zero();         ///< contact point, link frame
-  Vec3 f_B = Vec3::Zero();         ///< full force, base frame, N
-  double onset = 0.5;              ///< s; linear ramp of `ramp` s from here
+  int link = 5;             ///< 0-based link
+  Vec3 p_L = Vec3::Zero();  ///< contact point, link frame
+  Vec3 f_B = Vec3::Zero();  ///< full force, base frame, N
+  double onset = 0.5;       ///< s; linear ramp of `ramp` s from here
   double ramp = 0.2;
-  double duration = 3.0;           ///< s
-  double dt = 1e-3;                ///< s, or per-sample periods from `period`
+  double duration = 3.0;              ///< s
+  double dt = 1e-3;                   ///< s, or per-sample periods from `period`
   std::function<double(int)> period;  ///< optional: period before sample k
-  double torque_noise = 0.0;       ///< N m std
-  double velocity_noise = 0.0;     ///< rad/s std
+  double torque_noise = 0.0;          ///< N m std
+  double velocity_noise = 0.0;        ///< rad/s std
   unsigned seed = 3;
 };
 
 struct SyntheticRun {
   std::vector<JointSample> samples;
   std::vector<double> t;
-  std::vector<VecN> tau_ext;       ///< J_c^T f, N m
-  std::vector<double> scale;       ///< force profile 0..1
+  std::vector<VecN> tau_ext;  ///< J_c^T f, N m
+  std::vector<double> scale;  ///< force profile 0..1
 };
 
 /// A 20 N-class push on link 6 near the paper's point, with the default
 /// sensor noise, starting at `onset` s and running `duration` s.
 inline SyntheticSpec noisyWristPush(double onset, double duration) {
   SyntheticSpec spec;
-  spec.body = 5;
+  spec.link = 5;
   spec.p_L = Vec3(-0.05, -0.05, -0.02);
   spec.f_B = Vec3(8.0, 12.0, -13.0);
   spec.onset = onset;
@@ -74,7 +74,7 @@ inline SyntheticRun makeSynthetic(const RobotModel& model, const SyntheticSpec& 
     coriolisTorque(model, ws, Cqd);
     const double s = t < spec.onset ? 0.0 : std::min(1.0, (t - spec.onset) / spec.ramp);
     Mat3N J;
-    pointJacobian(model, ws, spec.body, ws.T_B_L[spec.body] * spec.p_L, J);
+    pointJacobian(model, ws, spec.link, ws.T_B_L[spec.link] * spec.p_L, J);
     const VecN tau_ext = J.transpose() * (s * spec.f_B);
     JointSample js;
     js.utime = static_cast<std::int64_t>(std::llround(t * 1e6));

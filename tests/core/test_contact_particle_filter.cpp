@@ -25,7 +25,7 @@ class CpfTest : public ::testing::Test {
  protected:
   CpfTest() : model_(loadUrdf(testing::kLwrUrdf)), surfaces_(model_) {}
 
-  /// A push of `mag` N at the surface point nearest p_L on body b, tilted
+  /// A push of `mag` N at the surface point nearest p_L on link b, tilted
   /// `tilt` rad from the inward normal about the link's joint axis, fixed in
   /// the base frame at its onset pose.
   SyntheticSpec push(int b, const Vec3& p_L, double mag, double tilt) {
@@ -39,8 +39,8 @@ class CpfTest : public ::testing::Test {
     forwardKinematics(model_, q, ws);
     const Mat3& R = ws.T_B_L[b].R;
     const Vec3 in = -(R * sp.normal);
-    const Vec3 t = (R * model_.bodies[b].axis).cross(in).normalized();
-    spec.body = b;
+    const Vec3 t = (R * model_.links[b].axis).cross(in).normalized();
+    spec.link = b;
     spec.p_L = sp.point;
     spec.f_B = mag * (std::cos(tilt) * in + std::sin(tilt) * t);
     spec.onset = 0.5;
@@ -72,7 +72,7 @@ TEST_F(CpfTest, LocalisesTheWristContact) {
   ASSERT_TRUE(f.cpf.active);
   ASSERT_GE(f.cpf.num_modes, 1);
   const ContactMode& m = f.cpf.modes[0];
-  EXPECT_EQ(m.body, 5);
+  EXPECT_EQ(m.link, 5);
   EXPECT_LT((m.p_L - spec.p_L).norm(), 0.005);
   EXPECT_LT((m.f_B - spec.f_B).norm(), 0.05 * spec.f_B.norm());
   EXPECT_GT(m.probability, 0.8);
@@ -88,7 +88,7 @@ TEST_F(CpfTest, KeepsBothShoulderRayModesOnLinkThree) {
   ASSERT_GE(f.cpf.num_modes, 2);
   double best = 1e9, psum = 0.0;
   for (int k = 0; k < f.cpf.num_modes; ++k) {
-    EXPECT_EQ(f.cpf.modes[k].body, 2);
+    EXPECT_EQ(f.cpf.modes[k].link, 2);
     best = std::min(best, (f.cpf.modes[k].p_L - spec.p_L).norm());
     psum += f.cpf.modes[k].probability;
     EXPECT_GT(f.cpf.modes[k].probability, 0.0);
@@ -130,7 +130,7 @@ TEST_F(CpfTest, ThePapersPlainFilterStillConvergesOnTheWrist) {
   const Final f = run(spec, cfg);
   ASSERT_TRUE(f.cpf.active);
   ASSERT_EQ(f.cpf.num_modes, 1);
-  EXPECT_EQ(f.cpf.modes[0].body, 5);
+  EXPECT_EQ(f.cpf.modes[0].link, 5);
   EXPECT_LT((f.cpf.modes[0].p_L - spec.p_L).norm(), 0.02);
   EXPECT_EQ(f.cpf.modes[0].probability, 1.0);
 }

@@ -36,14 +36,14 @@ class DynamicsTest : public ::testing::Test {
 TEST_F(DynamicsTest, LoadsTheReferenceChain) {
   ASSERT_EQ(model_.n(), 7);
   EXPECT_EQ(model_.root_link, "lwr_base");
-  EXPECT_EQ(model_.bodies[0].link_name, "lwr_link_1");
-  EXPECT_EQ(model_.bodies[6].joint_name, "lwr_joint_7");
-  EXPECT_NEAR(model_.bodies[1].axis.y(), -1.0, 1e-15);
+  EXPECT_EQ(model_.links[0].link_name, "lwr_link_1");
+  EXPECT_EQ(model_.links[6].joint_name, "lwr_joint_7");
+  EXPECT_NEAR(model_.links[1].axis.y(), -1.0, 1e-15);
   double total = 0.0;
-  for (const Body& b : model_.bodies) total += b.mass;
+  for (const Link& b : model_.links) total += b.mass;
   EXPECT_NEAR(total, 14.2, 1e-9);  // links 1..7 of the generated model
   // The fixed flange is folded into link 7, which keeps its one mesh.
-  EXPECT_EQ(model_.bodies[6].meshes.size(), 1u);
+  EXPECT_EQ(model_.links[6].meshes.size(), 1u);
 }
 
 TEST_F(DynamicsTest, ForwardKinematicsAtZeroIsTheStraightArm) {
@@ -86,7 +86,7 @@ TEST_F(DynamicsTest, InertiaMatrixIsSymmetricPositiveDefiniteAndGivesKineticEner
     EXPECT_LT((M - M.transpose()).norm(), 1e-14);
     Eigen::SelfAdjointEigenSolver<MatN> es(M);
     EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
-    // Kinetic energy summed body by body from the link Jacobians.
+    // Kinetic energy summed link by link from the link Jacobians.
     double T = 0.0;
     for (int b = 0; b < 7; ++b) {
       Mat3N Jc;
@@ -94,7 +94,7 @@ TEST_F(DynamicsTest, InertiaMatrixIsSymmetricPositiveDefiniteAndGivesKineticEner
       Mat6N J6;
       linkJacobian(model_, ws_, b, J6);
       const Vec3 vc = Jc * qd, w = J6.bottomRows<3>() * qd;
-      T += 0.5 * model_.bodies[b].mass * vc.squaredNorm() + 0.5 * w.dot(ws_.I_B[b] * w);
+      T += 0.5 * model_.links[b].mass * vc.squaredNorm() + 0.5 * w.dot(ws_.I_B[b] * w);
     }
     EXPECT_NEAR(0.5 * qd.dot(M * qd), T, 1e-12 * (1.0 + T));
   }
@@ -104,7 +104,7 @@ TEST_F(DynamicsTest, GravityIsTheGradientOfPotentialEnergy) {
   auto potential = [&](const VecN& q) {
     forwardKinematics(model_, q, ws_);
     double U = 0.0;
-    for (int b = 0; b < 7; ++b) U -= model_.bodies[b].mass * model_.gravity_B.dot(ws_.com_B[b]);
+    for (int b = 0; b < 7; ++b) U -= model_.links[b].mass * model_.gravity_B.dot(ws_.com_B[b]);
     return U;
   };
   for (int trial = 0; trial < 50; ++trial) {

@@ -48,18 +48,18 @@ double pointSegmentDistance(const Vec3& p, const Vec3& a, const Vec3& b) {
 double pointTriangleDistance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 n = (b - a).cross(c - a);
   const Vec3 q = p - ((p - a).dot(n) / n.squaredNorm()) * n;  // projection on the plane
-  const bool in = (b - a).cross(q - a).dot(n) >= 0.0 && (c - b).cross(q - b).dot(n) >= 0.0 &&
-                  (a - c).cross(q - c).dot(n) >= 0.0;
+  const bool in =
+      (b - a).cross(q - a).dot(n) >= 0.0 && (c - b).cross(q - b).dot(n) >= 0.0 && (a - c).cross(q - c).dot(n) >= 0.0;
   if (in) return (p - q).norm();
   return std::min({pointSegmentDistance(p, a, b), pointSegmentDistance(p, b, c), pointSegmentDistance(p, c, a)});
 }
 
-double bruteDistance(const LinkSurfaces& s, int body, const Vec3& p, bool touchable_only = false) {
+double bruteDistance(const LinkSurfaces& s, int link, const Vec3& p, bool touchable_only = false) {
   double best = std::numeric_limits<double>::infinity();
   Vec3 a, b, c;
-  for (int t = 0; t < s.numTriangles(body); ++t) {
-    if (touchable_only && !s.touchable(body, t)) continue;
-    s.triangle(body, t, &a, &b, &c);
+  for (int t = 0; t < s.numTriangles(link); ++t) {
+    if (touchable_only && !s.touchable(link, t)) continue;
+    s.triangle(link, t, &a, &b, &c);
     best = std::min(best, pointTriangleDistance(p, a, b, c));
   }
   return best;
@@ -67,12 +67,12 @@ double bruteDistance(const LinkSurfaces& s, int body, const Vec3& p, bool toucha
 
 /// Line parameters of every crossing of origin + t dir, sorted, shared-edge
 /// duplicates (closer than 1e-9 m) merged.  t_min filters (for rays).
-std::vector<double> bruteLine(const LinkSurfaces& s, int body, const Vec3& o, const Vec3& d,
+std::vector<double> bruteLine(const LinkSurfaces& s, int link, const Vec3& o, const Vec3& d,
                               double t_min = -std::numeric_limits<double>::infinity()) {
   std::vector<double> ts;
   Vec3 a, b, c;
-  for (int t = 0; t < s.numTriangles(body); ++t) {
-    s.triangle(body, t, &a, &b, &c);
+  for (int t = 0; t < s.numTriangles(link); ++t) {
+    s.triangle(link, t, &a, &b, &c);
     const Vec3 n = (b - a).cross(c - a);
     const double den = d.dot(n);
     if (den == 0.0) continue;
@@ -101,18 +101,18 @@ Vec3 randomUnit(std::mt19937_64& rng) {
 }
 
 /// Ray parity, majority of three random rays.
-bool bruteInside(const LinkSurfaces& s, int body, const Vec3& p, std::mt19937_64& rng) {
+bool bruteInside(const LinkSurfaces& s, int link, const Vec3& p, std::mt19937_64& rng) {
   int votes = 0;
-  for (int k = 0; k < 3; ++k) votes += bruteLine(s, body, p, randomUnit(rng), 0.0).size() % 2;
+  for (int k = 0; k < 3; ++k) votes += bruteLine(s, link, p, randomUnit(rng), 0.0).size() % 2;
   return votes >= 2;
 }
 
-void bounds(const LinkSurfaces& s, int body, Vec3* lo, Vec3* hi) {
+void bounds(const LinkSurfaces& s, int link, Vec3* lo, Vec3* hi) {
   Vec3 a, b, c;
   *lo = Vec3::Constant(1e300);
   *hi = Vec3::Constant(-1e300);
-  for (int t = 0; t < s.numTriangles(body); ++t) {
-    s.triangle(body, t, &a, &b, &c);
+  for (int t = 0; t < s.numTriangles(link); ++t) {
+    s.triangle(link, t, &a, &b, &c);
     for (const Vec3* v : {&a, &b, &c}) {
       *lo = lo->cwiseMin(*v);
       *hi = hi->cwiseMax(*v);
@@ -122,14 +122,14 @@ void bounds(const LinkSurfaces& s, int body, Vec3* lo, Vec3* hi) {
 
 /// Query points: uniform in the box grown by 3 cm, near the surface (+-2 cm
 /// along the normal), exactly on it, and far away (0.5 to 5 m).
-std::vector<Vec3> queryPoints(const LinkSurfaces& s, int body, int n, std::mt19937_64& rng, bool far = true) {
+std::vector<Vec3> queryPoints(const LinkSurfaces& s, int link, int n, std::mt19937_64& rng, bool far = true) {
   std::uniform_real_distribution<double> U(0.0, 1.0);
   Vec3 lo, hi;
-  bounds(s, body, &lo, &hi);
+  bounds(s, link, &lo, &hi);
   lo.array() -= 0.03;
   hi.array() += 0.03;
   std::vector<Vec3> pts;
-  std::uniform_int_distribution<int> tri(0, s.numTriangles(body) - 1);
+  std::uniform_int_distribution<int> tri(0, s.numTriangles(link) - 1);
   for (int i = 0; i < n; ++i) {
     const int kind = i % 10;
     if (kind < 4) {
@@ -137,7 +137,7 @@ std::vector<Vec3> queryPoints(const LinkSurfaces& s, int body, int n, std::mt199
     } else if (kind < 9 || !far) {
       Vec3 a, b, c;
       const int t = tri(rng);
-      s.triangle(body, t, &a, &b, &c);
+      s.triangle(link, t, &a, &b, &c);
       double u = U(rng), v = U(rng);
       if (u + v > 1.0) {
         u = 1.0 - u;
@@ -145,7 +145,7 @@ std::vector<Vec3> queryPoints(const LinkSurfaces& s, int body, int n, std::mt199
       }
       const Vec3 x = a + u * (b - a) + v * (c - a);
       const double offset = kind == 8 ? 0.0 : 0.04 * (U(rng) - 0.5);
-      pts.push_back(x + offset * s.triangleNormal(body, t));
+      pts.push_back(x + offset * s.triangleNormal(link, t));
     } else {
       pts.push_back(0.5 * (lo + hi) + (0.5 + 4.5 * U(rng)) * randomUnit(rng));
     }
@@ -209,23 +209,23 @@ void writeAsciiStl(const std::string& path, const std::vector<Triangle>& tris) {
   f << "endsolid test cube\n";
 }
 
-RobotModel singleBody(const std::string& mesh, const Pose& T_L_M = Pose(), const Vec3& scale = Vec3::Ones()) {
+RobotModel singleLink(const std::string& mesh, const Pose& T_L_M = Pose(), const Vec3& scale = Vec3::Ones()) {
   RobotModel m;
   m.name = "one";
   m.root_link = "base";
-  Body b;
-  b.link_name = "body";
+  Link b;
+  b.link_name = "link";
   b.joint_name = "joint";
   b.lower = -1.0;
   b.upper = 1.0;
   b.meshes.push_back(LinkMesh{mesh, T_L_M, scale});
-  m.bodies.push_back(b);
+  m.links.push_back(b);
   return m;
 }
 
 std::string errorOf(const std::string& path) {
   try {
-    LinkSurfaces s(singleBody(path));
+    LinkSurfaces s(singleLink(path));
   } catch (const ModelError& e) {
     return e.what();
   }
@@ -252,8 +252,8 @@ TEST(StlReader, AsciiAndBinaryCubeLoadIdentically) {
   for (std::size_t i = 0; i < ma.vertices.size(); ++i) EXPECT_EQ(ma.vertices[i], mb.vertices[i]) << i;
   for (std::size_t i = 0; i < ma.triangles.size(); ++i) EXPECT_EQ(ma.triangles[i], mb.triangles[i]) << i;
 
-  LinkSurfaces sa(singleBody(ascii));
-  LinkSurfaces sb(singleBody(binary));
+  LinkSurfaces sa(singleLink(ascii));
+  LinkSurfaces sb(singleLink(binary));
   ASSERT_EQ(sa.numTriangles(0), 12);
   ASSERT_EQ(sb.numTriangles(0), 12);
   const Vec3 centre(0.25, 0.25, 0.25);
@@ -309,9 +309,9 @@ TEST(StlReader, BadFilesThrowModelErrorNamingTheFile) {
   struct Case {
     std::string path, words;
   };
-  for (const Case& c : {Case{missing, "cannot open"}, Case{truncated, "truncated"}, Case{garbage, "binary STL"},
-                        Case{bad_ascii, "line 4"}, Case{empty, "empty"}, Case{zero, "0 triangles"},
-                        Case{no_facets, "no facets"}}) {
+  for (const Case& c :
+       {Case{missing, "cannot open"}, Case{truncated, "truncated"}, Case{garbage, "binary STL"},
+        Case{bad_ascii, "line 4"}, Case{empty, "empty"}, Case{zero, "0 triangles"}, Case{no_facets, "no facets"}}) {
     const std::string msg = errorOf(c.path);
     EXPECT_NE(msg.find(c.path), std::string::npos) << "message '" << msg << "' does not name " << c.path;
     EXPECT_NE(msg.find(c.words), std::string::npos) << "message '" << msg << "' does not say '" << c.words << "'";
@@ -328,7 +328,7 @@ TEST(LinkSurfaces, MeshPoseScaleAndMirrorAreApplied) {
   T.R = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
   T.p = Vec3(0.1, -0.2, 0.3);
   const Vec3 scale(0.2, 0.1, -0.05);  // the negative component mirrors
-  LinkSurfaces s(singleBody(path, T, scale));
+  LinkSurfaces s(singleLink(path, T, scale));
   const StlMesh raw = readStl(path);
   ASSERT_EQ(s.numTriangles(0), 12);
   const Vec3 centre = T * Vec3(scale.cwiseProduct(Vec3(0.5, 0.5, 0.5)));
@@ -348,9 +348,9 @@ TEST(LinkSurfaces, MeshPoseScaleAndMirrorAreApplied) {
 
 TEST(LinkSurfaces, BodyWithoutMeshesHasNoSurface) {
   RobotModel m;
-  m.bodies.resize(2);
+  m.links.resize(2);
   LinkSurfaces s(m);
-  EXPECT_EQ(s.numBodies(), 2);
+  EXPECT_EQ(s.numLinks(), 2);
   EXPECT_FALSE(s.hasSurface(1));
   EXPECT_EQ(s.numTriangles(1), 0);
   SurfacePoint sp;
@@ -367,7 +367,7 @@ TEST(LinkSurfaces, LineThroughCubeKnownAnswer) {
   TempDir dir;
   const std::string path = dir.file("cube.stl");
   writeBinaryStl(path, cube(1.0), "binary");
-  LinkSurfaces s(singleBody(path));
+  LinkSurfaces s(singleLink(path));
   LineHit hits[8];
   // Through the face centres, which lie on the faces' diagonals: each crossing
   // is on an edge shared by two triangles and must count once.
@@ -412,7 +412,7 @@ TEST(LinkSurfaces, SignedDistanceAtSharpEdgesAndVertices) {
     tris.push_back(t);
   }
   writeBinaryStl(path, tris, "binary");
-  LinkSurfaces s(singleBody(path));
+  LinkSurfaces s(singleLink(path));
   ASSERT_EQ(s.numTriangles(0), 4);
   auto inside = [&](const Vec3& p) {
     for (int t = 0; t < 4; ++t) {
@@ -448,7 +448,7 @@ TEST(LinkSurfaces, SampleWithinATriangleIsUniform) {
   TempDir dir;
   const std::string path = dir.file("tri.stl");
   writeBinaryStl(path, {Triangle{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)}}, "binary");
-  LinkSurfaces s(singleBody(path));
+  LinkSurfaces s(singleLink(path));
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   const int n = 100000;
@@ -477,7 +477,8 @@ class LwrSurfaces : public ::testing::Test {
     const auto t0 = std::chrono::steady_clock::now();
     surfaces_ = std::make_unique<LinkSurfaces>(*model_);
     const auto t1 = std::chrono::steady_clock::now();
-    std::printf("LinkSurfaces(lwr4plus) built in %.0f ms\n", std::chrono::duration<double, std::milli>(t1 - t0).count());
+    std::printf("LinkSurfaces(lwr4plus) built in %.0f ms\n",
+                std::chrono::duration<double, std::milli>(t1 - t0).count());
   }
   static void TearDownTestSuite() {
     surfaces_.reset();
@@ -491,25 +492,25 @@ std::unique_ptr<LinkSurfaces> LwrSurfaces::surfaces_;
 
 TEST_F(LwrSurfaces, LoadsEveryLink) {
   const LinkSurfaces& s = *surfaces_;
-  ASSERT_EQ(s.numBodies(), 7);
+  ASSERT_EQ(s.numLinks(), 7);
   const int expected[7] = {1724, 1724, 1724, 1724, 1724, 3680, 380};  // the URDF's comments
   for (int b = 0; b < 7; ++b) {
     EXPECT_TRUE(s.hasSurface(b));
-    EXPECT_EQ(s.numTriangles(b), expected[b]) << "body " << b;
+    EXPECT_EQ(s.numTriangles(b), expected[b]) << "link " << b;
   }
 }
 
 TEST_F(LwrSurfaces, ClosestPointMatchesBruteForce) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(1);
-  for (int b = 0; b < s.numBodies(); ++b) {
+  for (int b = 0; b < s.numLinks(); ++b) {
     int inside = 0;
     const std::vector<Vec3> pts = queryPoints(s, b, 2000, rng);
     for (const Vec3& p : pts) {
       SurfacePoint sp;
       ASSERT_TRUE(s.closestPoint(b, p, &sp));
       const double ref = bruteDistance(s, b, p);
-      ASSERT_NEAR(sp.distance, ref, 1e-12) << "body " << b << " p " << p.transpose();
+      ASSERT_NEAR(sp.distance, ref, 1e-12) << "link " << b << " p " << p.transpose();
       ASSERT_GE(sp.triangle, 0);
       ASSERT_LT(sp.triangle, s.numTriangles(b));
       Vec3 a, bb, c;
@@ -521,19 +522,19 @@ TEST_F(LwrSurfaces, ClosestPointMatchesBruteForce) {
       if (s.signedDistance(b, p) < 0.0) ++inside;
     }
     // The set covers both sides of the surface.
-    EXPECT_GT(inside, 200) << "body " << b;
-    EXPECT_LT(inside, 1800) << "body " << b;
+    EXPECT_GT(inside, 200) << "link " << b;
+    EXPECT_LT(inside, 1800) << "link " << b;
   }
 }
 
 TEST_F(LwrSurfaces, ClosestTouchablePointMatchesBruteForce) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(2);
-  for (int b = 0; b < s.numBodies(); ++b) {
+  for (int b = 0; b < s.numLinks(); ++b) {
     for (const Vec3& p : queryPoints(s, b, 500, rng)) {
       SurfacePoint sp;
       ASSERT_TRUE(s.closestTouchablePoint(b, p, &sp));
-      ASSERT_NEAR(sp.distance, bruteDistance(s, b, p, true), 1e-12) << "body " << b << " p " << p.transpose();
+      ASSERT_NEAR(sp.distance, bruteDistance(s, b, p, true), 1e-12) << "link " << b << " p " << p.transpose();
       EXPECT_TRUE(s.touchable(b, sp.triangle));
       EXPECT_NEAR((p - sp.point).norm(), sp.distance, 1e-12);
     }
@@ -543,7 +544,7 @@ TEST_F(LwrSurfaces, ClosestTouchablePointMatchesBruteForce) {
 TEST_F(LwrSurfaces, SignedDistanceSignMatchesRayParity) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(3);
-  for (int b = 0; b < s.numBodies(); ++b) {
+  for (int b = 0; b < s.numLinks(); ++b) {
     int checked = 0, inside = 0;
     for (const Vec3& p : queryPoints(s, b, 2000, rng, /*far=*/false)) {
       const double sd = s.signedDistance(b, p);
@@ -552,12 +553,12 @@ TEST_F(LwrSurfaces, SignedDistanceSignMatchesRayParity) {
       ASSERT_NEAR(std::abs(sd), sp.distance, 1e-15);
       if (sp.distance < 1e-6) continue;  // on the surface: either sign is right
       const bool in = bruteInside(s, b, p, rng);
-      ASSERT_EQ(sd < 0.0, in) << "body " << b << " p " << p.transpose() << " sd " << sd;
+      ASSERT_EQ(sd < 0.0, in) << "link " << b << " p " << p.transpose() << " sd " << sd;
       ++checked;
       inside += in;
     }
     EXPECT_GT(checked, 1500);
-    EXPECT_GT(inside, 300) << "body " << b;
+    EXPECT_GT(inside, 300) << "link " << b;
   }
 }
 
@@ -569,7 +570,7 @@ TEST_F(LwrSurfaces, SignedDistanceNearEdgesAndVertices) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(4);
   std::uniform_real_distribution<double> U(-1.0, 1.0);
-  for (int b = 0; b < s.numBodies(); ++b) {
+  for (int b = 0; b < s.numLinks(); ++b) {
     for (int t = 0; t < s.numTriangles(b); t += 7) {
       Vec3 a, bb, c;
       s.triangle(b, t, &a, &bb, &c);
@@ -577,7 +578,7 @@ TEST_F(LwrSurfaces, SignedDistanceNearEdgesAndVertices) {
         const Vec3 p = x + 2e-4 * (U(rng) * s.triangleNormal(b, t) + 0.5 * randomUnit(rng));
         const double sd = s.signedDistance(b, p);
         if (std::abs(sd) < 1e-6) continue;
-        ASSERT_EQ(sd < 0.0, bruteInside(s, b, p, rng)) << "body " << b << " p " << p.transpose();
+        ASSERT_EQ(sd < 0.0, bruteInside(s, b, p, rng)) << "link " << b << " p " << p.transpose();
       }
     }
   }
@@ -587,7 +588,7 @@ TEST_F(LwrSurfaces, LineIntersectionsMatchBruteForce) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> U(0.0, 1.0);
-  for (int b = 0; b < s.numBodies(); ++b) {
+  for (int b = 0; b < s.numLinks(); ++b) {
     Vec3 lo, hi;
     bounds(s, b, &lo, &hi);
     lo.array() -= 0.05;
@@ -602,7 +603,7 @@ TEST_F(LwrSurfaces, LineIntersectionsMatchBruteForce) {
       LineHit hits[64];
       const int n = s.intersectLine(b, o, d, hits, 64);
       const std::vector<double> ref = bruteLine(s, b, o, d);
-      ASSERT_EQ(n, static_cast<int>(ref.size())) << "body " << b << " o " << o.transpose() << " d " << d.transpose();
+      ASSERT_EQ(n, static_cast<int>(ref.size())) << "link " << b << " o " << o.transpose() << " d " << d.transpose();
       for (int k = 0; k < n; ++k) {
         EXPECT_NEAR(hits[k].t * d.norm(), ref[k] * d.norm(), 1e-9);
         if (k > 0) {
@@ -617,18 +618,18 @@ TEST_F(LwrSurfaces, LineIntersectionsMatchBruteForce) {
       }
       // A closed surface: a line alternately enters and leaves.
       if (n % 2 == 0) {
-        for (int k = 0; k < n; ++k) EXPECT_EQ(hits[k].entering, k % 2 == 0) << "body " << b << " hit " << k;
+        for (int k = 0; k < n; ++k) EXPECT_EQ(hits[k].entering, k % 2 == 0) << "link " << b << " hit " << k;
       }
       total += n;
     }
-    EXPECT_GT(total, 500) << "body " << b;  // most lines hit
+    EXPECT_GT(total, 500) << "link " << b;  // most lines hit
   }
 }
 
 TEST_F(LwrSurfaces, HiddenFacesAtTheJointInterfaces) {
   const LinkSurfaces& s = *surfaces_;
   std::printf("hidden faces per link (1 mm offset, 9 joint angles):\n");
-  for (int b = 0; b < s.numBodies(); ++b) {
+  for (int b = 0; b < s.numLinks(); ++b) {
     const int n = s.numTriangles(b);
     int hidden = 0;
     double area = 0.0, hidden_area = 0.0, touchable_area = 0.0;
@@ -642,17 +643,17 @@ TEST_F(LwrSurfaces, HiddenFacesAtTheJointInterfaces) {
       }
     }
     std::printf("  %-11s %4d of %4d triangles hidden (%4.1f %%), %4.1f %% of the area\n",
-                model_->bodies[b].link_name.c_str(), hidden, n, 100.0 * hidden / n, 100.0 * hidden_area / area);
-    RecordProperty("hidden_" + model_->bodies[b].link_name, hidden);
+                model_->links[b].link_name.c_str(), hidden, n, 100.0 * hidden / n, 100.0 * hidden_area / area);
+    RecordProperty("hidden_" + model_->links[b].link_name, hidden);
     EXPECT_EQ(s.numTouchable(b), n - hidden);
     EXPECT_NEAR(s.touchableArea(b), touchable_area, 1e-12);
     if (b <= 5) {  // links 1-6
       // Counted in area: the joint housings' spheres are tessellated far
       // finer than the walls, so over half of links 1-4's triangles but only
       // ~16 % of their area sit at the interfaces.
-      EXPECT_GT(hidden, 0) << model_->bodies[b].link_name;
-      EXPECT_LT(hidden_area, 0.5 * area) << model_->bodies[b].link_name;
-      EXPECT_GT(hidden_area, 0.05 * area) << model_->bodies[b].link_name;
+      EXPECT_GT(hidden, 0) << model_->links[b].link_name;
+      EXPECT_LT(hidden_area, 0.5 * area) << model_->links[b].link_name;
+      EXPECT_GT(hidden_area, 0.05 * area) << model_->links[b].link_name;
     }
   }
 
@@ -690,11 +691,11 @@ TEST_F(LwrSurfaces, SamplesLieOnTouchableSurface) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(6);
   std::uniform_real_distribution<double> U(0.0, 1.0);
-  for (int b = 0; b < s.numBodies(); ++b) {
+  for (int b = 0; b < s.numLinks(); ++b) {
     for (int i = 0; i < 5000; ++i) {
       const SurfacePoint p = s.samplePoint(b, U(rng), U(rng), U(rng));
       ASSERT_GE(p.triangle, 0);
-      ASSERT_TRUE(s.touchable(b, p.triangle)) << "body " << b << " triangle " << p.triangle;
+      ASSERT_TRUE(s.touchable(b, p.triangle)) << "link " << b << " triangle " << p.triangle;
       Vec3 a, bb, c;
       s.triangle(b, p.triangle, &a, &bb, &c);
       EXPECT_LT(pointTriangleDistance(p.point, a, bb, c), 1e-12);
@@ -773,7 +774,7 @@ TEST_F(LwrSurfaces, SampleMeanIsTheTouchableAreaCentroid) {
     const Vec3 mean = sum / n;
     const Vec3 se = ((sum2 / n - mean.cwiseProduct(mean)) / n).cwiseSqrt();
     for (int k = 0; k < 3; ++k) {
-      EXPECT_NEAR(mean[k], centroid[k], 3.0 * se[k] + 1e-15) << "body " << b << " axis " << k;
+      EXPECT_NEAR(mean[k], centroid[k], 3.0 * se[k] + 1e-15) << "link " << b << " axis " << k;
     }
   }
 }

@@ -14,9 +14,7 @@ using testing::SyntheticSpec;
 
 class ObserverTest : public ::testing::Test {
  protected:
-  ObserverTest() : model_(loadUrdf(testing::kLwrUrdf)), ws_(model_) {
-    cfg_.gain = VecN::Constant(7, 100.0);
-  }
+  ObserverTest() : model_(loadUrdf(testing::kLwrUrdf)), ws_(model_) { cfg_.gain = VecN::Constant(7, 100.0); }
   RobotModel model_;
   DynamicsWorkspace ws_;
   ObserverConfig cfg_;
@@ -38,7 +36,7 @@ TEST_F(ObserverTest, StaysAtZeroWithoutContactOnTheMovingArm) {
 
 TEST_F(ObserverTest, ConvergesToTheExternalTorqueWithFirstOrderDynamics) {
   SyntheticSpec spec;
-  spec.body = 5;
+  spec.link = 5;
   spec.p_L = Vec3(-0.05, -0.05, -0.02);
   spec.f_B = Vec3(8.0, 12.0, -13.0);
   spec.ramp = 1e-9;  // a step at the onset
@@ -62,7 +60,7 @@ TEST_F(ObserverTest, ConvergesToTheExternalTorqueWithFirstOrderDynamics) {
 
 TEST_F(ObserverTest, HandlesAVariableSampleRate) {
   SyntheticSpec spec;
-  spec.body = 3;
+  spec.link = 3;
   spec.p_L = Vec3(0.06, 0.0, 0.1);
   spec.f_B = Vec3(-10.0, 5.0, 3.0);
   spec.period = [](int k) { return 1e-3 * (0.5 + 1.5 * ((k * 7919) % 100) / 100.0); };  // 0.5-2 ms
@@ -78,7 +76,7 @@ TEST_F(ObserverTest, HandlesAVariableSampleRate) {
 
 TEST_F(ObserverTest, ResetRestartsTheIntegral) {
   SyntheticSpec spec;
-  spec.body = 5;
+  spec.link = 5;
   spec.p_L = Vec3(-0.05, -0.05, -0.02);
   spec.f_B = Vec3(8.0, 12.0, -13.0);
   const auto run = makeSynthetic(model_, spec);

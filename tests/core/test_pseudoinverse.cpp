@@ -15,7 +15,7 @@ class PinvTest : public ::testing::Test {
     forwardKinematics(model_, q, ws_);
   }
   /// Exact residual for a force pushing into the surface at the point
-  /// nearest p_L on body b; returns the surface point.
+  /// nearest p_L on link b; returns the surface point.
   VecN torques(int b, const Vec3& p_L, double tilt, SurfacePoint* sp, Vec3* f_B) {
     surfaces_.closestTouchablePoint(b, p_L, sp);
     const Mat3& R = ws_.T_B_L[b].R;
@@ -68,7 +68,7 @@ TEST_F(PinvTest, PicksTheProximalLinkAmongEqualFits) {
   PinvResult out;
   pseudoinverseEstimate(model_, surfaces_, cfg_, ws_, r, 0b1100000u, out);  // links 6, 7
   ASSERT_TRUE(out.valid);
-  EXPECT_EQ(out.body, 5);
+  EXPECT_EQ(out.link, 5);
   EXPECT_LT((out.p_L - sp.point).norm(), 1e-9);
 }
 

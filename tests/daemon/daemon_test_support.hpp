@@ -28,12 +28,18 @@ class RecordingSink : public contactd::Sink {
   void publish(const std::string& channel, const std::uint8_t* data, int size, std::int64_t utime) override {
     order.push_back(channel);
     utimes.push_back(utime);
-    if (channel == ch_.residual) decodeInto(residual, data, size);
-    else if (channel == ch_.pinv) decodeInto(pinv, data, size);
-    else if (channel == ch_.cpf) decodeInto(cpf, data, size);
-    else if (channel == ch_.particles) decodeInto(particles, data, size);
-    else if (channel == ch_.status) decodeInto(status, data, size);
-    else ++unknown;
+    if (channel == ch_.residual)
+      decodeInto(residual, data, size);
+    else if (channel == ch_.pinv)
+      decodeInto(pinv, data, size);
+    else if (channel == ch_.cpf)
+      decodeInto(cpf, data, size);
+    else if (channel == ch_.particles)
+      decodeInto(particles, data, size);
+    else if (channel == ch_.status)
+      decodeInto(status, data, size);
+    else
+      ++unknown;
   }
   void clear() {
     order.clear();

@@ -45,14 +45,14 @@
 
 #include <lcm/lcm.h>
 
-#include "contactd/config.hpp"
-#include "contactd/log_io.hpp"
-#include "contactd/pipeline.hpp"
 #include "contact_estimation/contact_estimate_t.hpp"
 #include "contact_estimation/contact_particles_t.hpp"
 #include "contact_estimation/contactd_status_v2_t.hpp"
 #include "contact_estimation/joint_state_t.hpp"
 #include "contact_estimation/residual_t.hpp"
+#include "contactd/config.hpp"
+#include "contactd/log_io.hpp"
+#include "contactd/pipeline.hpp"
 
 namespace {
 
@@ -88,7 +88,8 @@ bool readLog(const std::string& path, std::vector<Event>* events) {
     contactd::LogReader reader(f, path);
     contactd::LogEvent ev;
     while (reader.next(&ev))
-      events->push_back({ev.timestamp, std::string(ev.channel), std::vector<std::uint8_t>(ev.data, ev.data + ev.datalen)});
+      events->push_back(
+          {ev.timestamp, std::string(ev.channel), std::vector<std::uint8_t>(ev.data, ev.data + ev.datalen)});
     for (const auto& d : reader.damages())
       std::fprintf(stderr, "lcmlog_tool: %s: damaged at byte %lld: %lld bytes skipped (%s)\n", path.c_str(),
                    static_cast<long long>(d.offset), static_cast<long long>(d.skipped), d.what.c_str());
@@ -234,8 +235,8 @@ void compareEvent(const contactd::Channels& ch, const Event& ea, const Event& eb
     for (int i = 0; i < std::min(a.num_particles, b.num_particles); ++i) {
       const auto u = static_cast<std::size_t>(i);
       for (int k = 0; k < 3; ++k)
-        d.num("point_link[" + std::to_string(i) + "][" + std::to_string(k) + "]", a.point_link[u][static_cast<std::size_t>(k)],
-              b.point_link[u][static_cast<std::size_t>(k)]);
+        d.num("point_link[" + std::to_string(i) + "][" + std::to_string(k) + "]",
+              a.point_link[u][static_cast<std::size_t>(k)], b.point_link[u][static_cast<std::size_t>(k)]);
       d.num("weight[" + std::to_string(i) + "]", a.weight[u], b.weight[u]);
     }
   } else if (ea.channel == ch.status) {
@@ -343,13 +344,13 @@ int makeBad(const std::string& in, const std::string& out) {
     std::uint64_t nan_bits;
     std::memcpy(&nan_bits, &nan, 8);
     std::vector<std::vector<std::uint8_t>> msgs;
-    msgs.emplace_back(g.begin(), g.begin() + 30);        // truncated
-    msgs.push_back(g), msgs.back()[1] ^= 0x40;            // wrong fingerprint
-    msgs.push_back(g), putBigEndian(msgs.back(), 16, 0xfffffff0u, 4);  // negative num_joints
-    msgs.push_back(g), putBigEndian(msgs.back(), 16, 0x40000000u, 4);  // huge num_joints
+    msgs.emplace_back(g.begin(), g.begin() + 30);                           // truncated
+    msgs.push_back(g), msgs.back()[1] ^= 0x40;                              // wrong fingerprint
+    msgs.push_back(g), putBigEndian(msgs.back(), 16, 0xfffffff0u, 4);       // negative num_joints
+    msgs.push_back(g), putBigEndian(msgs.back(), 16, 0x40000000u, 4);       // huge num_joints
     msgs.push_back(g), putBigEndian(msgs.back(), 20 + 8 * 3, nan_bits, 8);  // NaN position
-    msgs.push_back(prev);                                   // repeated (older) sample
-    msgs.emplace_back(std::vector<std::uint8_t>{1, 2, 3});  // garbage
+    msgs.push_back(prev);                                                   // repeated (older) sample
+    msgs.emplace_back(std::vector<std::uint8_t>{1, 2, 3});                  // garbage
     for (const auto& m : msgs) {
       Event b{e.timestamp, e.channel, m};
       if (!write(b)) return 2;
@@ -468,18 +469,17 @@ int checkLive(const std::string& config, const std::string& sent, const std::str
     // num_joints asks for.
     ce::joint_state_t js;
     const auto& d = e.data;
-    const std::int32_t n = d.size() >= 20 ? static_cast<std::int32_t>(std::uint32_t{d[16]} << 24 | std::uint32_t{d[17]} << 16 |
-                                                                      std::uint32_t{d[18]} << 8 | std::uint32_t{d[19]})
-                                          : -1;
+    const std::int32_t n = d.size() >= 20
+                               ? static_cast<std::int32_t>(std::uint32_t{d[16]} << 24 | std::uint32_t{d[17]} << 16 |
+                                                           std::uint32_t{d[18]} << 8 | std::uint32_t{d[19]})
+                               : -1;
     const bool well_formed = n >= 0 && n <= 64 && d.size() == 20 + 24 * static_cast<std::size_t>(n);
-    if (e.channel == cfg.channels.joint_state && well_formed && safeDecode(&js, e.data))
-      ++sent_utimes[js.utime];
+    if (e.channel == cfg.channels.joint_state && well_formed && safeDecode(&js, e.data)) ++sent_utimes[js.utime];
   }
   long unmatched = 0, duplicated = 0;
   for (const auto& e : out) {
     ce::contact_estimate_t m;
-    if (e.channel != cfg.channels.cpf || !safeDecode(&m, e.data))
-      continue;
+    if (e.channel != cfg.channels.cpf || !safeDecode(&m, e.data)) continue;
     if (!sent_utimes.count(m.utime)) ++unmatched;
     if (++cpf_utimes[m.utime] > 1) ++duplicated;
   }
@@ -503,11 +503,14 @@ int checkLive(const std::string& config, const std::string& sent, const std::str
                                                  std::to_string(last.rejected[u]) + " == expected " +
                                                  std::to_string(c.rejected[u]));
   }
-  check(last.received == last.accepted + [&] {
-    long long s = 0;
-    for (auto r : last.rejected) s += r;
-    return s;
-  }(), "received == accepted + sum(rejected)");
+  check(
+      last.received == last.accepted +
+                           [&] {
+                             long long s = 0;
+                             for (auto r : last.rejected) s += r;
+                             return s;
+                           }(),
+      "received == accepted + sum(rejected)");
   // The counters above are contactd's own and exact.  The recorder can
   // still lose messages on a loaded machine (its JOINT_STATE count shows
   // how many); the outputs must arrive as reliably as that, within 5 % of
@@ -524,9 +527,11 @@ int checkLive(const std::string& config, const std::string& sent, const std::str
           *chan + ": " + std::to_string(got) + " recorded for " + std::to_string(c.accepted) +
               " accepted samples (recorder's own loss + 5 % allowed)");
   }
-  check(unmatched == 0, "every " + cfg.channels.cpf + " answers a sent sample (" + std::to_string(unmatched) + " do not)");
+  check(unmatched == 0,
+        "every " + cfg.channels.cpf + " answers a sent sample (" + std::to_string(unmatched) + " do not)");
   check(duplicated == 0, "no sample answered twice (" + std::to_string(duplicated) + ")");
-  check(max_cycle > 0.0 || c.accepted == 0, "live statuses carry cycle times (max " + std::to_string(max_cycle) + " us)");
+  check(max_cycle > 0.0 || c.accepted == 0,
+        "live statuses carry cycle times (max " + std::to_string(max_cycle) + " us)");
   return failures ? 1 : 0;
 }
 
@@ -536,8 +541,10 @@ int main(int argc, char** argv) {
   const std::vector<std::string> a(argv + 1, argv + argc);
   if (a.size() >= 3 && a[0] == "compare") {
     double tol = 1e-9;
-    if (a.size() == 5 && a[3] == "--tol") tol = std::atof(a[4].c_str());
-    else if (a.size() != 3) return 2;
+    if (a.size() == 5 && a[3] == "--tol")
+      tol = std::atof(a[4].c_str());
+    else if (a.size() != 3)
+      return 2;
     return compare(a[1], a[2], tol);
   }
   if (a.size() == 3 && a[0] == "make-bad") return makeBad(a[1], a[2]);

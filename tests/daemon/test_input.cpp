@@ -46,8 +46,8 @@ contactd::InputSpec specFor(const contactd::DaemonConfig& cfg) {
   spec.lower.resize(n);
   spec.upper.resize(n);
   for (int i = 0; i < n; ++i) {
-    spec.lower[i] = cfg.model->bodies[static_cast<std::size_t>(i)].lower;
-    spec.upper[i] = cfg.model->bodies[static_cast<std::size_t>(i)].upper;
+    spec.lower[i] = cfg.model->links[static_cast<std::size_t>(i)].lower;
+    spec.upper[i] = cfg.model->links[static_cast<std::size_t>(i)].upper;
   }
   return spec;
 }

@@ -43,8 +43,8 @@ void put(Bytes& b, std::uint64_t v, int bytes) {
   for (int i = bytes - 1; i >= 0; --i) b.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
 }
 
-Bytes event(std::int64_t num, std::int64_t ts, const std::string& channel, const Bytes& data,
-            std::int64_t chlen = -1, std::int64_t datalen = -1, std::uint32_t sync = contactd::kLogSync) {
+Bytes event(std::int64_t num, std::int64_t ts, const std::string& channel, const Bytes& data, std::int64_t chlen = -1,
+            std::int64_t datalen = -1, std::uint32_t sync = contactd::kLogSync) {
   Bytes b;
   put(b, sync, 4);
   put(b, static_cast<std::uint64_t>(num), 8);

@@ -24,7 +24,9 @@ struct Collector {
   void onResidual(const lcm::ReceiveBuffer*, const std::string&, const ce::residual_t* m) { residual.push_back(*m); }
   void onCpf(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_estimate_t* m) { cpf.push_back(*m); }
   void onPinv(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_estimate_t* m) { pinv.push_back(*m); }
-  void onStatus(const lcm::ReceiveBuffer*, const std::string&, const ce::contactd_status_v2_t* m) { status.push_back(*m); }
+  void onStatus(const lcm::ReceiveBuffer*, const std::string&, const ce::contactd_status_v2_t* m) {
+    status.push_back(*m);
+  }
   void onParticles(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_particles_t*) { ++particles; }
   std::vector<ce::residual_t> residual;
   std::vector<ce::contact_estimate_t> cpf, pinv;
@@ -102,7 +104,7 @@ TEST(Memq, EstimatesOfALink6ContactMatchTheTruth) {
     const auto& t = s.truth(k);
     ASSERT_EQ(m.utime, s.sample(k).utime);
     ++total;
-    if (m.num_contacts != 1 || m.contacts[0].link_index != t.body + 1) continue;
+    if (m.num_contacts != 1 || m.contacts[0].link_index != t.link + 1) continue;
     ++on_link;
     const contact::Vec3 p(m.contacts[0].point_base[0], m.contacts[0].point_base[1], m.contacts[0].point_base[2]);
     const double err = (p - t.p_B).norm();
@@ -115,8 +117,7 @@ TEST(Memq, EstimatesOfALink6ContactMatchTheTruth) {
   // The force: about 20 N pushing into the surface.
   const auto& last = out.cpf.back();
   ASSERT_EQ(last.num_contacts, 1);
-  const contact::Vec3 f(last.contacts[0].force_base[0], last.contacts[0].force_base[1],
-                        last.contacts[0].force_base[2]);
+  const contact::Vec3 f(last.contacts[0].force_base[0], last.contacts[0].force_base[1], last.contacts[0].force_base[2]);
   EXPECT_NEAR(f.norm(), 20.0, 3.0);
   EXPECT_GT(f.dot(s.truth(s.size() - 1).f_B.normalized()), 15.0);
   EXPECT_EQ(out.cpf.back().contacts[0].link_name, "lwr_link_6");
@@ -164,8 +165,8 @@ TEST(Memq, SimulatedLink6ContactFromTheLogMatchesItsTruth) {
     worst = std::max(worst, std::sqrt(d2));
     good += std::sqrt(d2) < 0.03 ? 1 : 0;
   }
-  std::printf("simulated log: %d samples checked, %d on %s within 3 cm (worst %.4f m)\n", checked, good,
-              "lwr_link_6", worst);
+  std::printf("simulated log: %d samples checked, %d on %s within 3 cm (worst %.4f m)\n", checked, good, "lwr_link_6",
+              worst);
   EXPECT_GT(checked, 500);
   EXPECT_EQ(good, checked);
 }
@@ -180,12 +181,12 @@ TEST(Memq, BadInputOverLcmIsCountedAndTheDaemonGoesOn) {
   for (int k = 0; k < 500; ++k) rig.send(s.encoded(k));
   auto g = s.encoded(500);
   std::vector<std::vector<std::uint8_t>> bad;
-  bad.emplace_back(g.begin(), g.begin() + 40);                   // truncated
-  bad.push_back(g), bad.back()[0] ^= 1;                           // fingerprint
+  bad.emplace_back(g.begin(), g.begin() + 40);                                   // truncated
+  bad.push_back(g), bad.back()[0] ^= 1;                                          // fingerprint
   bad.push_back(g), contactd_test::putBigEndian32(bad.back(), 16, 0x80000000u);  // most negative num_joints
   bad.push_back(g), contactd_test::putDouble(bad.back(), contactd_test::valueOffset(7, 1, 4), std::nan(""));
   bad.push_back(g), contactd_test::putDouble(bad.back(), contactd_test::valueOffset(7, 2, 0), 5000.0);
-  bad.push_back(s.encoded(10));                                   // old
+  bad.push_back(s.encoded(10));  // old
   for (const auto& b : bad) rig.send(b);
   for (int k = 500; k < s.size(); ++k) rig.send(s.encoded(k));
   rig.pipeline.publishStatus("stopping");

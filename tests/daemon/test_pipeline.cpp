@@ -112,8 +112,8 @@ TEST(Pipeline, ContactIsPublishedWithLinkNamesModesAndParticles) {
     }
     if (out.in_contact && out.pinv.valid) {
       ASSERT_EQ(pinv.num_contacts, 1);
-      EXPECT_EQ(pinv.contacts[0].link_index, out.pinv.body + 1);
-      EXPECT_EQ(pinv.contacts[0].link_name, cfg.model->bodies[static_cast<std::size_t>(out.pinv.body)].link_name);
+      EXPECT_EQ(pinv.contacts[0].link_index, out.pinv.link + 1);
+      EXPECT_EQ(pinv.contacts[0].link_name, cfg.model->links[static_cast<std::size_t>(out.pinv.link)].link_name);
       EXPECT_EQ(pinv.contacts[0].probability, 1.0);
       EXPECT_EQ(pinv.contacts[0].spread, 0.0);
       EXPECT_EQ(pinv.condition_number, out.pinv.condition_number);
@@ -124,7 +124,7 @@ TEST(Pipeline, ContactIsPublishedWithLinkNamesModesAndParticles) {
       ++active;
       ASSERT_EQ(cpf.num_contacts, 1);
       ASSERT_EQ(cpf.num_alternatives, out.cpf.num_modes - 1);
-      EXPECT_EQ(cpf.contacts[0].link_index, out.cpf.modes[0].body + 1);
+      EXPECT_EQ(cpf.contacts[0].link_index, out.cpf.modes[0].link + 1);
       EXPECT_EQ(cpf.fit_error, out.cpf.modes[0].fit_error);
       EXPECT_EQ(cpf.condition_number, 0.0);
       EXPECT_EQ(cpf.contacts[0].probability, out.cpf.modes[0].probability);
@@ -133,9 +133,9 @@ TEST(Pipeline, ContactIsPublishedWithLinkNamesModesAndParticles) {
       EXPECT_EQ(cpf.contacts[0].force_base[1], out.cpf.modes[0].f_B.y());
       for (int a = 0; a < cpf.num_alternatives; ++a) {
         const auto& alt = cpf.alternatives[static_cast<std::size_t>(a)];
-        EXPECT_EQ(alt.link_index, out.cpf.modes[a + 1].body + 1);
+        EXPECT_EQ(alt.link_index, out.cpf.modes[a + 1].link + 1);
         EXPECT_EQ(alt.probability, out.cpf.modes[a + 1].probability);
-        EXPECT_EQ(alt.link_name, cfg.model->bodies[static_cast<std::size_t>(alt.link_index - 1)].link_name);
+        EXPECT_EQ(alt.link_name, cfg.model->links[static_cast<std::size_t>(alt.link_index - 1)].link_name);
       }
     } else {
       EXPECT_EQ(cpf.num_contacts, 0);
@@ -223,7 +223,8 @@ const BadCase kBadCases[] = {
      [](const auto& g, std::int64_t) { return withValue(g, 1, 0, std::numeric_limits<double>::quiet_NaN()); }},
     {"beyond_joint_limit", RejectReason::kJointLimit,
      [](const auto& g, std::int64_t) { return withValue(g, 0, 1, 2.0944 + 0.2 + 0.01); }},
-    {"velocity_too_high", RejectReason::kVelocity, [](const auto& g, std::int64_t) { return withValue(g, 1, 3, -10.5); }},
+    {"velocity_too_high", RejectReason::kVelocity,
+     [](const auto& g, std::int64_t) { return withValue(g, 1, 3, -10.5); }},
     {"torque_too_high", RejectReason::kTorque, [](const auto& g, std::int64_t) { return withValue(g, 2, 1, 1000.5); }},
     {"utime_repeated", RejectReason::kDuplicate,
      [](const auto& g, std::int64_t next) {

@@ -51,7 +51,6 @@ void __libc_free(void*);
 void* __libc_memalign(std::size_t, std::size_t);
 }
 
-
 extern "C" {
 void* malloc(std::size_t n) {
   count();
@@ -166,7 +165,8 @@ void runMeasured(bool timed) {
   if (timed) options.clock = &contactd::monotonicNanoseconds;  // as in live mode
   contactd::Pipeline pipeline(cfg, sink, options);
   const int warm_up = 100;
-  for (int k = 0; k < warm_up; ++k) pipeline.onJointState(scen.encoded(k).data(), static_cast<int>(scen.encoded(k).size()));
+  for (int k = 0; k < warm_up; ++k)
+    pipeline.onJointState(scen.encoded(k).data(), static_cast<int>(scen.encoded(k).size()));
 
   long processed = 0, active = 0, in_contact = 0, contact_free = 0;
   g_allocations = 0;
@@ -192,10 +192,12 @@ void runMeasured(bool timed) {
   const long allocations = g_allocations.load();
 
   const auto& c = pipeline.counters();
-  std::printf("%s: measured %ld samples: %ld contact-free, %ld in contact, %ld with the filter active, %lld rejected, "
-              "%ld messages (%ld particle, %ld status), resets %lld, heap allocations: %ld\n",
-              timed ? "timed (live)" : "untimed (replay)", processed, contact_free, in_contact, active, static_cast<long long>(c.rejectedTotal()),
-              sink.messages, sink.particles, sink.statuses, static_cast<long long>(c.resets), allocations);
+  std::printf(
+      "%s: measured %ld samples: %ld contact-free, %ld in contact, %ld with the filter active, %lld rejected, "
+      "%ld messages (%ld particle, %ld status), resets %lld, heap allocations: %ld\n",
+      timed ? "timed (live)" : "untimed (replay)", processed, contact_free, in_contact, active,
+      static_cast<long long>(c.rejectedTotal()), sink.messages, sink.particles, sink.statuses,
+      static_cast<long long>(c.resets), allocations);
   EXPECT_EQ(allocations, 0);
   // The run must have exercised what it claims to.
   EXPECT_GT(contact_free, 1500);

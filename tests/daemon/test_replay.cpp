@@ -70,7 +70,8 @@ TEST(Replay, CopiesEachInputEventThenItsOutputsWithTheInputTimestamps) {
     EXPECT_EQ(got[j].channel, cfg.channels.residual);
     EXPECT_EQ(got[j + 1].channel, cfg.channels.pinv);
     EXPECT_EQ(got[j + 2].channel, cfg.channels.cpf);
-    while (j < got.size() && got[j].channel != cfg.channels.joint_state && got[j].channel != contactd::contract::kTruthChannel) {
+    while (j < got.size() && got[j].channel != cfg.channels.joint_state &&
+           got[j].channel != contactd::contract::kTruthChannel) {
       EXPECT_EQ(got[j].timestamp, e.timestamp);
       ++j;
     }

@@ -96,8 +96,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::int64_t accepted_once = p.counters().accepted;
   p.onJointState(data, len);
   checkCounters(p);
-  check(p.counters().accepted == accepted_once,
-        "an accepted message is rejected when it comes again");
+  check(p.counters().accepted == accepted_once, "an accepted message is rejected when it comes again");
 
   // A valid sample after whatever was accepted goes through.
   const std::int64_t last = p.lastUtime();

@@ -71,10 +71,8 @@ std::vector<Piece> readAll(contactd::LogReader& r, const std::uint8_t* data, std
     check(ev.size == contactd::kLogHeaderSize + chlen + ev.datalen, "event size");
     check(std::memcmp(h + contactd::kLogHeaderSize, ev.channel.data(), ev.channel.size()) == 0, "channel bytes");
     for (char c : ev.channel) check(c >= 0x20 && c <= 0x7e, "printable channel");
-    check(ev.datalen == 0 || std::memcmp(h + contactd::kLogHeaderSize + chlen, ev.data, ev.datalen) == 0,
-          "data bytes");
-    if (in_memory)
-      check(ev.data == h + contactd::kLogHeaderSize + chlen, "in memory, data points into the input");
+    check(ev.datalen == 0 || std::memcmp(h + contactd::kLogHeaderSize + chlen, ev.data, ev.datalen) == 0, "data bytes");
+    if (in_memory) check(ev.data == h + contactd::kLogHeaderSize + chlen, "in memory, data points into the input");
     pieces.push_back({ev.offset, ev.size, true, ev.timestamp, std::string(ev.channel), ev.datalen});
   }
   takeDamages();

@@ -12,8 +12,7 @@ import sys
 import pytest
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
-LCM_PY_DIR = pathlib.Path(os.environ.get("CONTACT_LCM_PY")
-                          or REPO_ROOT / "build" / "lcm_py")
+LCM_PY_DIR = pathlib.Path(os.environ.get("CONTACT_LCM_PY") or REPO_ROOT / "build" / "lcm_py")
 
 sys.path.insert(0, str(REPO_ROOT / "tools"))
 if LCM_PY_DIR.is_dir():
@@ -22,8 +21,10 @@ if LCM_PY_DIR.is_dir():
 
 def pytest_configure(config):
     config.addinivalue_line(
-        "markers", "net: needs a private network namespace (unshare -n, root) for udpm; "
-        "deselect with -m 'not net'")
+        "markers",
+        "net: needs a private network namespace (unshare -n, root) for udpm; "
+        "deselect with -m 'not net'",
+    )
 
 
 @pytest.fixture(scope="session")
@@ -51,6 +52,8 @@ def lcm_types():
     try:
         import contact_estimation
     except ImportError:
-        pytest.fail(f"generated LCM types not found in {LCM_PY_DIR}: build "
-                    "the project or set CONTACT_LCM_PY")
+        pytest.fail(
+            f"generated LCM types not found in {LCM_PY_DIR}: build "
+            "the project or set CONTACT_LCM_PY"
+        )
     return contact_estimation

@@ -2,6 +2,7 @@
 C++ header, joint_state_v2_t's encoding and HMAC against an independent
 computation, key-file permissions, and contact-sim's joint_state_v2_t output.
 """
+
 import hashlib
 import hmac
 import os
@@ -22,11 +23,10 @@ def _cpp_constants():
     text = HEADER.read_text()
     out = {}
     for name, value in re.findall(
-            r'inline\s+constexpr\s+const\s+char\s*\*\s*(\w+)\s*=\s*"([^"]*)"',
-            text):
+        r'inline\s+constexpr\s+const\s+char\s*\*\s*(\w+)\s*=\s*"([^"]*)"', text
+    ):
         out[name] = value
-    for name, value in re.findall(
-            r'inline\s+constexpr\s+int\s+(\w+)\s*=\s*(-?\d+)\s*;', text):
+    for name, value in re.findall(r"inline\s+constexpr\s+int\s+(\w+)\s*=\s*(-?\d+)\s*;", text):
         out[name] = int(value)
     return out
 
@@ -35,12 +35,14 @@ def test_python_contract_agrees_with_cpp_header():
     cpp = _cpp_constants()
     assert len(cpp) >= 9, cpp
     assert set(cpp) == set(contract.CPP_NAMES), (
-        "contract.hpp and contract.CPP_NAMES name different constants")
+        "contract.hpp and contract.CPP_NAMES name different constants"
+    )
     for cpp_name, py_name in contract.CPP_NAMES.items():
         assert getattr(contract, py_name) == cpp[cpp_name], cpp_name
     # Every channel of the Python side is one of the header's.
     assert set(contract.ROLE_CHANNELS.values()) == {
-        v for k, v in cpp.items() if k.endswith("Channel")}
+        v for k, v in cpp.items() if k.endswith("Channel")
+    }
 
 
 # --------------------------------------------------------------------------
@@ -61,8 +63,7 @@ def _expected_v2(types, utime, source_id, sequence, key, channel):
     signed = fp + body
     if key is None:
         return signed + struct.pack(">i", 0)
-    mac = hmac.new(key, channel.encode() + b"\x00" + signed,
-                   hashlib.sha256).digest()
+    mac = hmac.new(key, channel.encode() + b"\x00" + signed, hashlib.sha256).digest()
     return signed + struct.pack(">i", 32) + mac
 
 
@@ -78,8 +79,7 @@ def test_v2_encoding_with_and_without_mac(lcm_types):
     assert msg.mac_length == contract.MAC_LENGTH == 32
     assert msg.mac == signed[-32:]
     # The channel is part of what is signed.
-    other = contract.encode_joint_state_v2(1234, Q, V, TAU, -5, 7, key=KEY,
-                                           channel="JS2")
+    other = contract.encode_joint_state_v2(1234, Q, V, TAU, -5, 7, key=KEY, channel="JS2")
     assert other == _expected_v2(lcm_types, 1234, -5, 7, KEY, "JS2")
     assert other[-32:] != signed[-32:]
     with pytest.raises(ValueError):
@@ -89,18 +89,17 @@ def test_v2_encoding_with_and_without_mac(lcm_types):
 def test_v2_known_answer(lcm_types):
     """A fixed vector: HMAC-SHA256 from hmac.new over the channel, a zero
     byte and the message bytes before mac_length."""
-    data = contract.encode_joint_state_v2(1, [0.0], [0.0], [0.0], 1, 1,
-                                          key=b"k")
+    data = contract.encode_joint_state_v2(1, [0.0], [0.0], [0.0], 1, 1, key=b"k")
     signed = data[:-36]
     assert struct.unpack(">i", data[-36:-32])[0] == 32
     # The channel spelled out: the default of encode_joint_state_v2.
-    assert data[-32:] == hmac.new(b"k", b"JOINT_STATE\x00" + signed,
-                                  hashlib.sha256).digest()
+    assert data[-32:] == hmac.new(b"k", b"JOINT_STATE\x00" + signed, hashlib.sha256).digest()
     assert len(signed) == 8 + 8 + 8 + 8 + 4 + 3 * 8
 
 
 # --------------------------------------------------------------------------
 # Key files
+
 
 def test_key_file_permissions(tmp_path):
     path = tmp_path / "key"
@@ -139,10 +138,20 @@ def test_key_file_permissions(tmp_path):
 # --------------------------------------------------------------------------
 # contact-sim
 
+
 def _sim(tmp_path, *extra):
     out = tmp_path / "sim.lcmlog"
-    status = sim.main([str(SCENARIOS / "contact_free.yaml"), "-o", str(out),
-                       "--duration", "0.05", "--quiet", *extra])
+    status = sim.main(
+        [
+            str(SCENARIOS / "contact_free.yaml"),
+            "-o",
+            str(out),
+            "--duration",
+            "0.05",
+            "--quiet",
+            *extra,
+        ]
+    )
     return status, out
 
 
@@ -165,20 +174,21 @@ def test_sim_auth_key_and_legacy(tmp_path, lcm_types, capsys):
     os.chmod(key, 0o600)
     status, out = _sim(tmp_path, "--auth-key", str(key), "--source-id", "42")
     assert status == 0
-    joints = [d for _, ch, d in logdata.read_events(out)
-              if ch == contract.JOINT_STATE]
+    joints = [d for _, ch, d in logdata.read_events(out) if ch == contract.JOINT_STATE]
     assert len(joints) == 51
     for data in joints:
         msg = lcm_types.joint_state_v2_t.decode(data)
         assert msg.source_id == 42 and msg.mac_length == 32
-        assert msg.mac == hmac.new(KEY, contract.JOINT_STATE.encode()
-                                   + b"\x00" + data[:-36],
-                                   hashlib.sha256).digest()
+        assert (
+            msg.mac
+            == hmac.new(
+                KEY, contract.JOINT_STATE.encode() + b"\x00" + data[:-36], hashlib.sha256
+            ).digest()
+        )
 
     status, out = _sim(tmp_path, "--legacy-joint-state")
     assert status == 0
-    first = next(d for _, ch, d in logdata.read_events(out)
-                 if ch == contract.JOINT_STATE)
+    first = next(d for _, ch, d in logdata.read_events(out) if ch == contract.JOINT_STATE)
     assert first[:8] == lcm_types.joint_state_t._get_packed_fingerprint()
     data = logdata.read_log(out)
     assert len(data.joint) == 51 and set(data.joint.source_id) == {0}
@@ -198,18 +208,32 @@ BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR", ROOT / "build"))
 
 def _replay_with_key(tmp_path, log, key_path, name):
     import subprocess
+
     cfg = tmp_path / f"{name}.yaml"
     text = (ROOT / "config" / "lwr4plus.yaml").read_text()
-    text = text.replace("urdf: lwr4plus/lwr4plus.urdf",
-                        f"urdf: {ROOT / 'config' / 'lwr4plus' / 'lwr4plus.urdf'}")
+    text = text.replace(
+        "urdf: lwr4plus/lwr4plus.urdf", f"urdf: {ROOT / 'config' / 'lwr4plus' / 'lwr4plus.urdf'}"
+    )
     text = text.replace('auth_key_file: ""', f'auth_key_file: "{key_path}"')
     assert f'auth_key_file: "{key_path}"' in text
     cfg.write_text(text)
     out = tmp_path / f"{name}.out.lcmlog"
-    run = subprocess.run([str(BUILD / "daemon" / "contactd"), "--config", str(cfg),
-                          "--replay", str(log), "--output", str(out),
-                          "--no-copy-input", "--quiet"],
-                         capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [
+            str(BUILD / "daemon" / "contactd"),
+            "--config",
+            str(cfg),
+            "--replay",
+            str(log),
+            "--output",
+            str(out),
+            "--no-copy-input",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stderr
     return logdata.read_log(out).status
 

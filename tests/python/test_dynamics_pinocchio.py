@@ -5,6 +5,7 @@ inertia matrix M, gravity g, C qdot, C^T qdot and every link Jacobian from
 build/tests/dynamics_probe agree with Pinocchio's to 1e-9, relative to the
 size of each quantity.
 """
+
 import os
 import subprocess
 
@@ -46,7 +47,9 @@ def test_dynamics_agree_with_pinocchio():
     qs = rng.uniform(lo, hi, size=(N_STATES, n))
     vs = rng.uniform(-2.0, 2.0, size=(N_STATES, n))
     text = "\n".join(" ".join("%.17g" % x for x in np.concatenate([q, v])) for q, v in zip(qs, vs))
-    out = subprocess.run([PROBE, URDF], input=text, capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [PROBE, URDF], input=text, capture_output=True, text=True, check=True
+    ).stdout
     rows = [np.array(line.split(), dtype=float) for line in out.strip().splitlines()]
     assert len(rows) == N_STATES
 
@@ -55,16 +58,23 @@ def test_dynamics_agree_with_pinocchio():
         M, g, Cqd, CTqd, jac = pinocchio_quantities(model, data, q, v)
         k = 0
         ours = {}
-        ours["M"] = row[k:k + n * n].reshape(n, n); k += n * n
-        ours["g"] = row[k:k + n]; k += n
-        ours["Cqd"] = row[k:k + n]; k += n
-        ours["CTqd"] = row[k:k + n]; k += n
+        ours["M"] = row[k : k + n * n].reshape(n, n)
+        k += n * n
+        ours["g"] = row[k : k + n]
+        k += n
+        ours["Cqd"] = row[k : k + n]
+        k += n
+        ours["CTqd"] = row[k : k + n]
+        k += n
         for j in range(n):
-            ours["J%d" % (j + 1)] = row[k:k + 6 * n].reshape(6, n); k += 6 * n
+            ours["J%d" % (j + 1)] = row[k : k + 6 * n].reshape(6, n)
+            k += 6 * n
         theirs = {"M": M, "g": g, "Cqd": Cqd, "CTqd": CTqd}
         theirs.update({"J%d" % (j + 1): jac[j] for j in range(n)})
         for name, ref in theirs.items():
-            err = np.linalg.norm(ours[name] - ref) / max(np.linalg.norm(ref), 1e-12 if name[0] != "C" else 1.0)
+            err = np.linalg.norm(ours[name] - ref) / max(
+                np.linalg.norm(ref), 1e-12 if name[0] != "C" else 1.0
+            )
             worst[name] = max(worst.get(name, 0.0), err)
     print("worst relative disagreement with Pinocchio over %d states:" % N_STATES)
     for name, err in worst.items():

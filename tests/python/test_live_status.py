@@ -18,7 +18,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR", ROOT / "build"))
 LCM_PY = pathlib.Path(os.environ.get("CONTACT_LCM_PY", BUILD / "lcm_py"))
 
-_DRIVER = r'''
+_DRIVER = r"""
 import json, subprocess, sys, threading, time
 import lcm
 from contact_tools import contract, logdata
@@ -62,32 +62,51 @@ after = [s for s in statuses if last_sent + 0.3 < s[0] <= last_sent + 1.0]
 print(json.dumps({"returncode": d.returncode, "stderr": err,
                   "during": [s[1] for s in during], "after": [s[1] for s in after],
                   "sent": len(events)}))
-'''
+"""
 
 
 @pytest.mark.net
 def test_stalls_do_not_say_waiting_and_silence_does(tmp_path):
-    setup = ("ip link set lo up && ip link set lo multicast on && "
-             "ip route add 224.0.0.0/4 dev lo")
-    probe = subprocess.run(["unshare", "-n", "sh", "-c", setup],
-                           capture_output=True, text=True)
+    setup = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
+    probe = subprocess.run(["unshare", "-n", "sh", "-c", setup], capture_output=True, text=True)
     if probe.returncode != 0:
-        pytest.fail("this test needs a private network namespace (unshare -n, "
-                    "as root): " + probe.stderr.strip())
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(ROOT / "tools"), str(LCM_PY), os.environ.get("PYTHONPATH", "")]))
+        pytest.fail(
+            "this test needs a private network namespace (unshare -n, "
+            "as root): " + probe.stderr.strip()
+        )
+    env = dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join(
+            [str(ROOT / "tools"), str(LCM_PY), os.environ.get("PYTHONPATH", "")]
+        ),
+    )
     log = tmp_path / "free.lcmlog"
-    subprocess.run([sys.executable, "-m", "contact_tools.sim",
-                    str(ROOT / "config" / "scenarios" / "contact_free.yaml"),
-                    "-o", str(log), "--duration", "3", "--quiet"],
-                   check=True, env=env, timeout=300)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "contact_tools.sim",
+            str(ROOT / "config" / "scenarios" / "contact_free.yaml"),
+            "-o",
+            str(log),
+            "--duration",
+            "3",
+            "--quiet",
+        ],
+        check=True,
+        env=env,
+        timeout=300,
+    )
     driver = tmp_path / "driver.py"
     driver.write_text(_DRIVER)
     url = contract.DEFAULT_LCM_URL_BIG_BUFFER
-    cmd = (f"{setup} && exec {sys.executable} {driver} {BUILD / 'daemon' / 'contactd'} "
-           f"{ROOT / 'config' / 'lwr4plus.yaml'} {log} '{url}'")
-    proc = subprocess.run(["unshare", "-n", "sh", "-c", cmd], env=env,
-                          capture_output=True, text=True, timeout=120)
+    cmd = (
+        f"{setup} && exec {sys.executable} {driver} {BUILD / 'daemon' / 'contactd'} "
+        f"{ROOT / 'config' / 'lwr4plus.yaml'} {log} '{url}'"
+    )
+    proc = subprocess.run(
+        ["unshare", "-n", "sh", "-c", cmd], env=env, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["returncode"] == 0, result["stderr"]

@@ -6,6 +6,7 @@ file whose header claims datalen = 2^31 - 1 crashes it with SIGSEGV. These
 logs must give a clear error naming the file and byte offset, or with
 allow_damaged / --allow-damaged the events after the damage.
 """
+
 import errno
 import os
 import pathlib
@@ -27,8 +28,11 @@ HEADER = struct.Struct(">IqqII")
 
 def _env():
     lcm_py = os.environ.get("CONTACT_LCM_PY", str(ROOT / "build" / "lcm_py"))
-    return dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=os.pathsep.join(
-        [str(TOOLS), lcm_py, os.environ.get("PYTHONPATH", "")]))
+    return dict(
+        os.environ,
+        MPLBACKEND="Agg",
+        PYTHONPATH=os.pathsep.join([str(TOOLS), lcm_py, os.environ.get("PYTHONPATH", "")]),
+    )
 
 
 def _write(path, n=50, payload=100):
@@ -38,15 +42,15 @@ def _write(path, n=50, payload=100):
     with logdata.LogWriter(path) as log:
         for k in range(n):
             offsets.append(log.bytes + log.buffered_bytes)
-            log.write_event(1000 * k, "RAW",
-                            k.to_bytes(8, "big") + bytes(payload))
+            log.write_event(1000 * k, "RAW", k.to_bytes(8, "big") + bytes(payload))
     return offsets, path.stat().st_size
 
 
 def _indices(path, allow_damaged=False, damage=None):
-    return [int.from_bytes(d[:8], "big") for _, _, _, d in
-            logdata.iter_events(path, allow_damaged=allow_damaged,
-                                damage=damage)]
+    return [
+        int.from_bytes(d[:8], "big")
+        for _, _, _, d in logdata.iter_events(path, allow_damaged=allow_damaged, damage=damage)
+    ]
 
 
 def test_writer_matches_lcm_eventlog(tmp_path):
@@ -61,17 +65,18 @@ def test_writer_matches_lcm_eventlog(tmp_path):
     log.close()
     assert ours.read_bytes() == theirs.read_bytes()
     got = [(t, c, bytes(d)) for _, t, c, d in logdata.iter_events(theirs)]
-    assert got == [(77 + k, "CH%d" % (k % 3), bytes([k]) * (k * 13))
-                   for k in range(20)]
+    assert got == [(77 + k, "CH%d" % (k % 3), bytes([k]) * (k * 13)) for k in range(20)]
     assert w.events == 20 and w.counts["CH0"] == 7
 
 
 # --------------------------------------------------------------------------
 # The 139-byte header that crashes LCM's reader.
 
+
 def _huge_header(path):
-    path.write_bytes(HEADER.pack(0xEDA1DA01, 0, 0, 11, 2**31 - 1)
-                     + contract.JOINT_STATE.encode() + bytes(100))
+    path.write_bytes(
+        HEADER.pack(0xEDA1DA01, 0, 0, 11, 2**31 - 1) + contract.JOINT_STATE.encode() + bytes(100)
+    )
     assert path.stat().st_size == 139
 
 
@@ -88,17 +93,15 @@ def test_huge_datalen_is_an_error_not_a_crash(tmp_path):
     assert [(d.offset, d.skipped) for d in damage] == [(0, 139)]
 
 
-@pytest.mark.parametrize("module", ["contact_tools.plot",
-                                    "contact_tools.evaluate"])
+@pytest.mark.parametrize("module", ["contact_tools.plot", "contact_tools.evaluate"])
 @pytest.mark.parametrize("allow", [False, True])
 def test_tools_on_huge_header_exit_cleanly(tmp_path, module, allow):
     path = tmp_path / "h.lcmlog"
     _huge_header(path)
-    cmd = [sys.executable, "-m", module, str(path), "--out",
-           str(tmp_path / "out"), "-q"] + (["--allow-damaged"] if allow
-                                            else [])
-    proc = subprocess.run(cmd, env=_env(), capture_output=True, text=True,
-                          timeout=120)
+    cmd = [sys.executable, "-m", module, str(path), "--out", str(tmp_path / "out"), "-q"] + (
+        ["--allow-damaged"] if allow else []
+    )
+    proc = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=120)
     assert proc.returncode not in (0, -11), proc
     assert proc.returncode == 2, proc.stderr
     assert str(path) in proc.stderr and "Traceback" not in proc.stderr
@@ -109,11 +112,12 @@ def test_tools_on_huge_header_exit_cleanly(tmp_path, module, allow):
 # --------------------------------------------------------------------------
 # Cut, garbage, bad header.
 
+
 def test_cut_mid_event(tmp_path):
     path = tmp_path / "cut.lcmlog"
     offsets, size = _write(path)
     data = path.read_bytes()
-    cut = offsets[-1] + 30          # header and part of the channel
+    cut = offsets[-1] + 30  # header and part of the channel
     path.write_bytes(data[:cut])
     with pytest.raises(logdata.LogError) as err:
         _indices(path)
@@ -124,7 +128,7 @@ def test_cut_mid_event(tmp_path):
     assert _indices(path, True, damage) == list(range(49))
     assert [(d.offset, d.skipped) for d in damage] == [(offsets[-1], 30)]
     # Cut inside the data.
-    path.write_bytes(data[:size - 5])
+    path.write_bytes(data[: size - 5])
     with pytest.raises(logdata.LogError, match=r"truncated.*event 49"):
         _indices(path)
 
@@ -143,8 +147,7 @@ def test_garbage_mid_file(tmp_path):
     assert "corrupt" in text and str(path) in text
     damage = []
     assert _indices(path, True, damage) == list(range(50))
-    assert [(d.offset, d.skipped, d.after_event) for d in damage] == [
-        (where, 1000, 19)]
+    assert [(d.offset, d.skipped, d.after_event) for d in damage] == [(where, 1000, 19)]
 
 
 def test_bad_header_mid_file(tmp_path):
@@ -163,7 +166,8 @@ def test_bad_header_mid_file(tmp_path):
     out = logdata.read_log(path, allow_damaged=True)
     assert out.counts == {"RAW": 49}
     assert [(d.offset, d.skipped) for d in out.damage] == [
-        (offsets[k], offsets[k + 1] - offsets[k])]
+        (offsets[k], offsets[k + 1] - offsets[k])
+    ]
     assert _indices(path, True) == [i for i in range(50) if i != k]
     # A channel length out of range, too.
     struct.pack_into(">I", data, offsets[k] + 24, 108)
@@ -175,6 +179,7 @@ def test_bad_header_mid_file(tmp_path):
 
 def test_eval_allow_damaged_warns_and_goes_on(tmp_path):
     from test_tools import write_synthetic_log
+
     good = tmp_path / "case.lcmlog"
     write_synthetic_log(good)
     data = good.read_bytes()
@@ -182,15 +187,40 @@ def test_eval_allow_damaged_warns_and_goes_on(tmp_path):
     bad = tmp_path / "case_damaged.lcmlog"
     bad.write_bytes(data[:where] + b"\x00" * 333 + data[where:])
     proc = subprocess.run(
-        [sys.executable, "-m", "contact_tools.evaluate", str(bad), "--out",
-         str(tmp_path / "e"), "-q", "--no-targets"],
-        env=_env(), capture_output=True, text=True, timeout=120)
+        [
+            sys.executable,
+            "-m",
+            "contact_tools.evaluate",
+            str(bad),
+            "--out",
+            str(tmp_path / "e"),
+            "-q",
+            "--no-targets",
+        ],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and f"offset {where}" in proc.stderr
     assert "Traceback" not in proc.stderr
     proc = subprocess.run(
-        [sys.executable, "-m", "contact_tools.evaluate", str(bad), "--out",
-         str(tmp_path / "e"), "-q", "--no-targets", "--allow-damaged"],
-        env=_env(), capture_output=True, text=True, timeout=120)
+        [
+            sys.executable,
+            "-m",
+            "contact_tools.evaluate",
+            str(bad),
+            "--out",
+            str(tmp_path / "e"),
+            "-q",
+            "--no-targets",
+            "--allow-damaged",
+        ],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "warning" in proc.stderr and "skipped 333 bytes" in proc.stderr
     assert (tmp_path / "e" / "eval.json").is_file()
@@ -212,6 +242,7 @@ def test_reading_is_fast(tmp_path):
 # --------------------------------------------------------------------------
 # Both versions of joint states and status.
 
+
 def _status(types, v2, received):
     st = (types.contactd_status_v2_t if v2 else types.contactd_status_t)()
     st.utime = received
@@ -227,10 +258,12 @@ def _status(types, v2, received):
 def test_both_versions_decode(tmp_path, lcm_types):
     path = tmp_path / "mixed.lcmlog"
     with logdata.LogWriter(path) as w:
-        w.write_event(0, contract.JOINT_STATE, contract.encode_joint_state(
-            0, [1.0], [0.0], [0.0]))
-        w.write_event(1, contract.JOINT_STATE, contract.encode_joint_state_v2(
-            1000, [2.0], [0.0], [0.0], 5, 1, key=b"k"))
+        w.write_event(0, contract.JOINT_STATE, contract.encode_joint_state(0, [1.0], [0.0], [0.0]))
+        w.write_event(
+            1,
+            contract.JOINT_STATE,
+            contract.encode_joint_state_v2(1000, [2.0], [0.0], [0.0], 5, 1, key=b"k"),
+        )
         w.write_event(2, contract.CONTACT_STATUS, _status(lcm_types, False, 1))
         w.write_event(3, contract.CONTACT_STATUS, _status(lcm_types, True, 2))
     data = logdata.read_log(path)
@@ -250,6 +283,7 @@ def test_both_versions_decode(tmp_path, lcm_types):
 # --------------------------------------------------------------------------
 # Write errors.
 
+
 def test_writer_on_dev_full():
     w = logdata.LogWriter("/dev/full")
     with pytest.raises(logdata.LogWriteError) as err:
@@ -268,8 +302,8 @@ def test_short_write_is_cut_back_to_whole_events(tmp_path, monkeypatch):
 
     def write(fd, data):
         calls.append(len(data))
-        if len(calls) == 3:                 # the third flush: half, then full
-            return real_write(fd, bytes(data)[:len(data) // 2])
+        if len(calls) == 3:  # the third flush: half, then full
+            return real_write(fd, bytes(data)[: len(data) // 2])
         if len(calls) == 4:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return real_write(fd, data)

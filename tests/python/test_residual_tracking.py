@@ -5,6 +5,7 @@ J_c^T f within the noise, and the true link is always among the candidates
 (isolated link <= true link: links isolated..n stay candidates); the
 contact-free run of the paper's whole trajectory raises no detection.
 """
+
 import copy
 import os
 import subprocess
@@ -13,7 +14,9 @@ import numpy as np
 import pytest
 import yaml
 
-from contact_tools import contract, logdata, scenario as scn, sim as simmod
+from contact_tools import contract, logdata
+from contact_tools import scenario as scn
+from contact_tools import sim as simmod
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BUILD = os.environ.get("CONTACT_BUILD_DIR", os.path.join(ROOT, "build"))
@@ -24,8 +27,13 @@ SCEN = os.path.join(ROOT, "config", "scenarios")
 # A side-wall point of each link (link frame, m), pushed along its inward
 # normal tilted 25 deg about the link's joint axis.
 POINTS = {
-    1: (0.0, -0.06, 0.10), 2: (0.06, 0.0, 0.12), 3: (-0.032, -0.052, 0.061),
-    4: (0.06, 0.0, 0.12), 5: (0.0, -0.06, 0.10), 6: (-0.043, -0.0495, -0.023), 7: (0.04, 0.0, -0.015),
+    1: (0.0, -0.06, 0.10),
+    2: (0.06, 0.0, 0.12),
+    3: (-0.032, -0.052, 0.061),
+    4: (0.06, 0.0, 0.12),
+    5: (0.0, -0.06, 0.10),
+    6: (-0.043, -0.0495, -0.023),
+    7: (0.04, 0.0, -0.015),
 }
 
 
@@ -46,8 +54,19 @@ def run_case(d, tmp_path, name):
     samples = list(sim.samples())
     sim_log, est_log = tmp_path / (name + ".sim.lcmlog"), tmp_path / (name + ".lcmlog")
     write_log(sim, samples, sim_log)
-    subprocess.run([CONTACTD, "--config", CONFIG, "--replay", str(sim_log), "--output", str(est_log), "--quiet"],
-                   check=True)
+    subprocess.run(
+        [
+            CONTACTD,
+            "--config",
+            CONFIG,
+            "--replay",
+            str(sim_log),
+            "--output",
+            str(est_log),
+            "--quiet",
+        ],
+        check=True,
+    )
     return logdata.read_log(str(est_log)), simmod.collect(sim, samples)
 
 
@@ -58,8 +77,17 @@ def test_residual_tracks_the_external_torque_and_keeps_the_true_link(link, tmp_p
     d = copy.deepcopy(d)
     d["duration"] = 2.0
     d["integration"] = {"substep": 0.001}
-    d["force"].update({"link": "lwr_link_%d" % link, "point": list(POINTS[link]), "project_to_surface": True,
-                       "magnitude": 25.0, "onset": 0.5, "ramp": 0.2, "end": 10.0})
+    d["force"].update(
+        {
+            "link": "lwr_link_%d" % link,
+            "point": list(POINTS[link]),
+            "project_to_surface": True,
+            "magnitude": 25.0,
+            "onset": 0.5,
+            "ramp": 0.2,
+            "end": 10.0,
+        }
+    )
     d["force"]["direction"] = {"type": "normal_tilt", "tilt_deg": 25.0}
     data, truth = run_case(d, tmp_path, "link%d" % link)
     utime = np.round(truth.t * 1e6).astype(np.int64)
@@ -69,7 +97,7 @@ def test_residual_tracks_the_external_torque_and_keeps_the_true_link(link, tmp_p
     r = np.array([res.residual[idx[utime[k]]] for k in steady])
     tau = truth.tau_ext_true[steady]
     err = r - tau
-    rms = np.sqrt(np.mean(err ** 2, axis=0))
+    rms = np.sqrt(np.mean(err**2, axis=0))
     thr = np.array([res.threshold[idx[utime[k]]] for k in steady])
     # Within the noise: the tracking error's RMS is below the predicted noise
     # level (threshold / k_sigma, the threshold holding 5 sigma), joint by joint.
@@ -77,8 +105,14 @@ def test_residual_tracks_the_external_torque_and_keeps_the_true_link(link, tmp_p
     # The push is seen, and the true link is among the candidates.
     inc = np.array([res.in_contact[idx[utime[k]]] for k in steady]).astype(bool)
     iso = np.array([res.link_index[idx[utime[k]]] for k in steady])
-    assert inc.mean() > 0.99, "link %d: in contact on %.1f %% of the samples" % (link, 100 * inc.mean())
-    assert np.all((iso[inc] >= 1) & (iso[inc] <= link)), "link %d: isolated %s" % (link, np.unique(iso[inc]))
+    assert inc.mean() > 0.99, "link %d: in contact on %.1f %% of the samples" % (
+        link,
+        100 * inc.mean(),
+    )
+    assert np.all((iso[inc] >= 1) & (iso[inc] <= link)), "link %d: isolated %s" % (
+        link,
+        np.unique(iso[inc]),
+    )
 
 
 def test_the_contact_free_trajectory_raises_no_detection(tmp_path):

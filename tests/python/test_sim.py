@@ -16,10 +16,8 @@ import pytest
 import yaml
 
 from contact_tools import logdata, sim
-from contact_tools.plant_mesh import (closest_points_on_triangles,
-                                      load_link_mesh, read_binary_stl)
-from contact_tools.scenario import (ScenarioError, load_scenario,
-                                    scenario_from_dict)
+from contact_tools.plant_mesh import closest_points_on_triangles, load_link_mesh, read_binary_stl
+from contact_tools.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 DT = 1e-3
 PAPER_Q0 = np.array([0.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0, math.pi / 4])
@@ -40,9 +38,9 @@ def _scenario(scenario_dir, name, **changes):
 def _early_force(scenario_dir, name, **changes):
     """The scenario with its force ramping 0.1-0.3 s, full to 0.7, off at
     0.9 s, so a 1 s run sees the whole profile."""
-    return _scenario(scenario_dir, name, **{"force.onset": 0.1,
-                                            "force.ramp": 0.2,
-                                            "force.end": 0.9, **changes})
+    return _scenario(
+        scenario_dir, name, **{"force.onset": 0.1, "force.ramp": 0.2, "force.end": 0.9, **changes}
+    )
 
 
 def _midpoint_residual(model, result, tau_ext=None, friction=None):
@@ -56,8 +54,7 @@ def _midpoint_residual(model, result, tau_ext=None, friction=None):
     q_mid = 0.5 * (result.q_true[1:] + result.q_true[:-1])
     v_mid = 0.5 * (result.v_true[1:] + result.v_true[:-1])
     a_mean = np.diff(result.v_true, axis=0) / DT
-    lhs = np.array([pin.rnea(model, data, q, v, a)
-                    for q, v, a in zip(q_mid, v_mid, a_mean)])
+    lhs = np.array([pin.rnea(model, data, q, v, a) for q, v, a in zip(q_mid, v_mid, a_mean)])
     rhs = result.tau_cmd[:-1].copy()
     if tau_ext is not None:
         rhs += 0.5 * (tau_ext[1:] + tau_ext[:-1])
@@ -74,8 +71,7 @@ def model(urdf_path):
 @pytest.fixture(scope="module")
 def free_run(scenario_dir):
     """1 s of the contact-free scenario, noise off."""
-    return sim.run_simulation(scenario_dir / "contact_free.yaml",
-                              duration=1.0, noise=False)
+    return sim.run_simulation(scenario_dir / "contact_free.yaml", duration=1.0, noise=False)
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +83,7 @@ def link3_run(scenario_dir):
 
 # --------------------------------------------------------------------------
 # Rigid-body dynamics and the controller.
+
 
 def _assert_velocity_integrates_to_position(result):
     """(q_k+1 - q_k) / dt is the trapezoid mean of v, to dt^2/12 |jerk|.
@@ -126,11 +123,13 @@ def test_contact_free_tracking_and_controller(free_run, model, scenario_dir):
     sc = load_scenario(scenario_dir / "contact_free.yaml")
     kp, kd = sc.controller.kp, sc.controller.kd
     data = model.createData()
-    tau = np.array([pin.rnea(model, data, q, v,
-                             qdd + kp * (qd - q) + kd * (vd - v))
-                    for q, v, qd, vd, qdd in zip(r.q, r.v, q_d, qd_d, qdd_d)])
-    np.testing.assert_allclose(r.tau_meas, tau, rtol=0,
-                               atol=1e-9 * np.max(np.abs(tau)))
+    tau = np.array(
+        [
+            pin.rnea(model, data, q, v, qdd + kp * (qd - q) + kd * (vd - v))
+            for q, v, qd, vd, qdd in zip(r.q, r.v, q_d, qd_d, qdd_d)
+        ]
+    )
+    np.testing.assert_allclose(r.tau_meas, tau, rtol=0, atol=1e-9 * np.max(np.abs(tau)))
 
 
 def test_contact_run_satisfies_rigid_body_equation(link3_run, model):
@@ -164,8 +163,7 @@ def test_external_torque_equals_finite_difference_jacobian(link3_run, model):
             dq = np.zeros(7)
             dq[j] = h
             J[:, j] = (point(q + dq) - point(q - dq)) / (2.0 * h)
-        np.testing.assert_allclose(r.tau_ext_true[k], J.T @ r.force_base[k],
-                                   rtol=0, atol=1e-6)
+        np.testing.assert_allclose(r.tau_ext_true[k], J.T @ r.force_base[k], rtol=0, atol=1e-6)
         checked += np.linalg.norm(r.force_base[k]) > 0
     assert checked >= 10
     # A link-3 force moves joints 1 to 3 only.
@@ -173,8 +171,7 @@ def test_external_torque_equals_finite_difference_jacobian(link3_run, model):
     assert np.max(np.abs(r.tau_ext_true[:, :3])) > 1.0
 
 
-def test_force_direction_is_tilted_normal_fixed_in_base(link3_run, model,
-                                                        urdf_path):
+def test_force_direction_is_tilted_normal_fixed_in_base(link3_run, model, urdf_path):
     r = link3_run
     on = np.linalg.norm(r.force_base, axis=1) > 1.0
     d = r.force_base[on] / np.linalg.norm(r.force_base[on], axis=1)[:, None]
@@ -189,8 +186,7 @@ def test_force_direction_is_tilted_normal_fixed_in_base(link3_run, model,
     pin.framesForwardKinematics(model, data, q_onset)
     R_B_L = data.oMf[model.getFrameId("lwr_link_3")].rotation
     d_L = R_B_L.T @ d[0]
-    assert math.degrees(math.acos(-normal @ d_L)) == pytest.approx(25.0,
-                                                                   abs=1e-9)
+    assert math.degrees(math.acos(-normal @ d_L)) == pytest.approx(25.0, abs=1e-9)
     # Sign convention: a positive tilt turns the push about +z_link, so on
     # the link-3 cylinder its moment about z_3 is negative.
     t = np.cross([0.0, 0.0, 1.0], -normal)
@@ -217,11 +213,12 @@ def test_force_ramps_cross_5_newton_on_time(link3_run, scenario_dir):
     # The shipped files: 2.0-2.2 s up, 9.8-10.0 s down.
     for name, peak in (("paper_link6", 20.0), ("paper_link3", 30.0)):
         force = sim.build_simulation(scenario_dir / f"{name}.yaml").force
-        t = np.array([1.999, 2.0 + 0.2 * 5.0 / peak, 2.2, 6.0, 9.8,
-                      10.0 - 0.2 * 5.0 / peak, 10.0, 11.0])
+        t = np.array(
+            [1.999, 2.0 + 0.2 * 5.0 / peak, 2.2, 6.0, 9.8, 10.0 - 0.2 * 5.0 / peak, 10.0, 11.0]
+        )
         np.testing.assert_allclose(
-            force.magnitude_at(t), [0, 5, peak, peak, peak, 5, 0, 0],
-            atol=1e-9)
+            force.magnitude_at(t), [0, 5, peak, peak, peak, 5, 0, 0], atol=1e-9
+        )
 
 
 def test_plant_mismatch_friction_and_offset(scenario_dir, model):
@@ -230,12 +227,17 @@ def test_plant_mismatch_friction_and_offset(scenario_dir, model):
     # check below would measure the sampling, not the plant.
     viscous = np.array([0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0])
     coulomb = np.array([0.2, 0.2, 0.2, 0.2, 0.0, 0.0, 0.0])
-    sc = _scenario(scenario_dir, "contact_free",
-                   **{"plant.inertia_scale": 1.05,
-                      "plant.viscous_friction": viscous.tolist(),
-                      "plant.coulomb_friction": coulomb.tolist(),
-                      "measurement.torque_offset_joint": 2,
-                      "measurement.torque_offset": 0.3})
+    sc = _scenario(
+        scenario_dir,
+        "contact_free",
+        **{
+            "plant.inertia_scale": 1.05,
+            "plant.viscous_friction": viscous.tolist(),
+            "plant.coulomb_friction": coulomb.tolist(),
+            "measurement.torque_offset_joint": 2,
+            "measurement.torque_offset": 0.3,
+        },
+    )
     r = sim.run_simulation(sc, duration=0.5, noise=False)
     offset = r.tau_meas - r.tau_cmd
     np.testing.assert_allclose(offset[:, 1], 0.3, atol=1e-12)
@@ -244,8 +246,7 @@ def test_plant_mismatch_friction_and_offset(scenario_dir, model):
     plant = model.copy()
     for i in range(1, plant.njoints):
         body = plant.inertias[i]
-        plant.inertias[i] = pin.Inertia(body.mass * 1.05, body.lever,
-                                        body.inertia * 1.05)
+        plant.inertias[i] = pin.Inertia(body.mass * 1.05, body.lever, body.inertia * 1.05)
 
     def friction(v):
         return viscous * v + coulomb * np.tanh(v / 0.05)
@@ -260,9 +261,11 @@ def test_plant_mismatch_friction_and_offset(scenario_dir, model):
 def test_stiff_friction_shortens_the_step(scenario_dir):
     # 0.5 N m s/rad on the 2.4e-4 kg m^2 flange joint: a 2 kHz rate that
     # the default 0.25 ms RK4 step would not integrate stably.
-    sc = _scenario(scenario_dir, "contact_free",
-                   **{"plant.viscous_friction": 0.5,
-                      "plant.coulomb_friction": 0.2})
+    sc = _scenario(
+        scenario_dir,
+        "contact_free",
+        **{"plant.viscous_friction": 0.5, "plant.coulomb_friction": 0.2},
+    )
     simulation = sim.build_simulation(sc, duration=0.3, noise=False)
     assert simulation.num_substeps > 10
     r = sim.collect(simulation, simulation.samples())
@@ -272,6 +275,7 @@ def test_stiff_friction_shortens_the_step(scenario_dir):
 
 # --------------------------------------------------------------------------
 # Measurements.
+
 
 def test_noise_statistics_and_quantisation(scenario_dir):
     path = scenario_dir / "contact_free.yaml"
@@ -297,21 +301,22 @@ def test_noise_statistics_and_quantisation(scenario_dir):
 # --------------------------------------------------------------------------
 # Meshes.
 
+
 def test_closest_point_on_triangle_regions():
     tri = np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
     cases = {
-        (0.2, 0.3, 0.7): (0.2, 0.3, 0.0),     # face
-        (-1.0, -1.0, 0.5): (0.0, 0.0, 0.0),   # vertex a
-        (2.0, -0.5, 0.0): (1.0, 0.0, 0.0),    # vertex b
-        (-0.1, 3.0, 0.0): (0.0, 1.0, 0.0),    # vertex c
-        (0.5, -2.0, 1.0): (0.5, 0.0, 0.0),    # edge ab
-        (-2.0, 0.5, 0.0): (0.0, 0.5, 0.0),    # edge ac
-        (1.0, 1.0, -1.0): (0.5, 0.5, 0.0),    # edge bc
+        (0.2, 0.3, 0.7): (0.2, 0.3, 0.0),  # face
+        (-1.0, -1.0, 0.5): (0.0, 0.0, 0.0),  # vertex a
+        (2.0, -0.5, 0.0): (1.0, 0.0, 0.0),  # vertex b
+        (-0.1, 3.0, 0.0): (0.0, 1.0, 0.0),  # vertex c
+        (0.5, -2.0, 1.0): (0.5, 0.0, 0.0),  # edge ab
+        (-2.0, 0.5, 0.0): (0.0, 0.5, 0.0),  # edge ac
+        (1.0, 1.0, -1.0): (0.5, 0.5, 0.0),  # edge bc
     }
     for p, expected in cases.items():
         np.testing.assert_allclose(
-            closest_points_on_triangles(np.array(p), tri)[0], expected,
-            atol=1e-15, err_msg=str(p))
+            closest_points_on_triangles(np.array(p), tri)[0], expected, atol=1e-15, err_msg=str(p)
+        )
 
 
 def test_link_meshes_read_closed_and_outward(urdf_path):
@@ -331,19 +336,36 @@ def test_link_meshes_read_closed_and_outward(urdf_path):
 # --------------------------------------------------------------------------
 # The command and its LCM log.
 
+
 def test_log_round_trip(tmp_path, scenario_dir, lcm_types):
     sc_path = tmp_path / "early.yaml"
     data = yaml.safe_load((scenario_dir / "paper_link6.yaml").read_text())
-    data["model"]["urdf"] = str((scenario_dir / data["model"]["urdf"])
-                                .resolve())
+    data["model"]["urdf"] = str((scenario_dir / data["model"]["urdf"]).resolve())
     data["force"].update(onset=0.05, ramp=0.1, end=0.25)
     sc_path.write_text(yaml.safe_dump(data))
     out = tmp_path / "run.lcmlog"
     start = 1_700_000_000_000_000
-    assert sim.main([str(sc_path), "-o", str(out), "--duration", "0.3",
-                     "--start-utime", str(start), "--quiet",
-                     "--joint-channel", "JS", "--truth-channel", "TRUTH",
-                     "--source-id", "-77"]) == 0
+    assert (
+        sim.main(
+            [
+                str(sc_path),
+                "-o",
+                str(out),
+                "--duration",
+                "0.3",
+                "--start-utime",
+                str(start),
+                "--quiet",
+                "--joint-channel",
+                "JS",
+                "--truth-channel",
+                "TRUTH",
+                "--source-id",
+                "-77",
+            ]
+        )
+        == 0
+    )
 
     events = list(logdata.read_events(out))
     assert len(events) == 2 * 301
@@ -373,24 +395,19 @@ def test_log_round_trip(tmp_path, scenario_dir, lcm_types):
             np.testing.assert_array_equal(c.point_base, ref.point_base[k])
             np.testing.assert_array_equal(c.force_base, ref.force_base[k])
             assert c.probability == 1 and c.spread == 0
-    n_active = sum(1 for k in range(301)
-                   if np.linalg.norm(ref.force_base[k]) > 0)
+    n_active = sum(1 for k in range(301) if np.linalg.norm(ref.force_base[k]) > 0)
     assert 190 <= n_active <= 200  # force on from 0.05 to 0.25 s
     # The package's reader gives the same.
     states = logdata.read_joint_states(out, "JS")
     np.testing.assert_array_equal(states["torque"], ref.tau_meas)
-    truth = logdata.first_contact_arrays(
-        logdata.read_contact_estimates(out, "TRUTH"))
+    truth = logdata.first_contact_arrays(logdata.read_contact_estimates(out, "TRUTH"))
     assert int(truth["num_contacts"].sum()) == n_active
 
 
-@pytest.mark.parametrize("name", ["paper_link6", "paper_link3",
-                                  "contact_free"])
-def test_each_scenario_file_runs(tmp_path, scenario_dir, lcm_types, name,
-                                 capsys):
+@pytest.mark.parametrize("name", ["paper_link6", "paper_link3", "contact_free"])
+def test_each_scenario_file_runs(tmp_path, scenario_dir, lcm_types, name, capsys):
     out = tmp_path / f"{name}.lcmlog"
-    assert sim.main([str(scenario_dir / f"{name}.yaml"), "-o", str(out),
-                     "--duration", "0.5"]) == 0
+    assert sim.main([str(scenario_dir / f"{name}.yaml"), "-o", str(out), "--duration", "0.5"]) == 0
     err = capsys.readouterr().err
     assert "501 samples" in err and "max tracking error" in err
     states = logdata.read_joint_states(out)
@@ -419,9 +436,20 @@ def test_live_publishing_is_paced(monkeypatch, scenario_dir, lcm_types):
 
     monkeypatch.setattr(sim, "LcmPublisher", Recorder)
     t0 = time.perf_counter()
-    assert sim.main([str(scenario_dir / "contact_free.yaml"), "--live",
-                     "--lcm-url", "memq://", "--duration", "0.3",
-                     "--quiet"]) == 0
+    assert (
+        sim.main(
+            [
+                str(scenario_dir / "contact_free.yaml"),
+                "--live",
+                "--lcm-url",
+                "memq://",
+                "--duration",
+                "0.3",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert len(sent) == 2 * 301
     stamps = np.array([s[0] for s in sent[::2]]) - t0
     # Never early (absolute deadlines), on average on time.
@@ -431,16 +459,15 @@ def test_live_publishing_is_paced(monkeypatch, scenario_dir, lcm_types):
     assert js.utime == 300_000 and js.sequence == 301 and js.source_id != 0
 
 
-def test_bad_scenarios_are_errors_that_name_the_key(tmp_path, scenario_dir,
-                                                    capsys):
+def test_bad_scenarios_are_errors_that_name_the_key(tmp_path, scenario_dir, capsys):
     with pytest.raises(ScenarioError, match="force.magnitud"):
         _scenario(scenario_dir, "paper_link6", **{"force.magnitud": 3.0})
     with pytest.raises(ScenarioError, match="measurement.torque_noise_std"):
-        _scenario(scenario_dir, "paper_link6",
-                  **{"measurement.torque_noise_std": -1.0})
+        _scenario(scenario_dir, "paper_link6", **{"measurement.torque_noise_std": -1.0})
     with pytest.raises(ScenarioError, match="controller.kp"):
-        sim.build_simulation(_scenario(scenario_dir, "paper_link6",
-                                       **{"controller.kp": [1.0, 2.0]}))
+        sim.build_simulation(
+            _scenario(scenario_dir, "paper_link6", **{"controller.kp": [1.0, 2.0]})
+        )
     bad = tmp_path / "bad.yaml"
     bad.write_text("model: {urdf: x.urdf}\nduraton: 3\n")
     assert sim.main([str(bad), "-o", str(tmp_path / "x.lcmlog")]) == 2
@@ -452,6 +479,14 @@ def test_help(capsys):
         sim.main(["--help"])
     assert exc.value.code == 0
     out = capsys.readouterr().out
-    for flag in ("--output", "--live", "--lcm-url", "--duration", "--seed",
-                 "--joint-channel", "--truth-channel", "--quiet"):
+    for flag in (
+        "--output",
+        "--live",
+        "--lcm-url",
+        "--duration",
+        "--seed",
+        "--joint-channel",
+        "--truth-channel",
+        "--quiet",
+    ):
         assert flag in out

@@ -12,6 +12,7 @@ holds samples 250-349 (100 samples), so the missing shares are 10 % and 5 %.
 
 Run quickly without the network test: pytest -m "not net".
 """
+
 import json
 import os
 import pathlib
@@ -29,16 +30,15 @@ URDF = ROOT / "config" / "lwr4plus" / "lwr4plus.urdf"
 
 def _lcm_py_dir():
     """Directory holding the generated package contact_estimation."""
-    for candidate in (os.environ.get("CONTACT_LCM_PY"),
-                      ROOT / "build" / "lcm_py"):
-        if candidate and (pathlib.Path(candidate) / "contact_estimation"
-                          / "__init__.py").is_file():
+    for candidate in (os.environ.get("CONTACT_LCM_PY"), ROOT / "build" / "lcm_py"):
+        if candidate and (pathlib.Path(candidate) / "contact_estimation" / "__init__.py").is_file():
             return pathlib.Path(candidate)
     out = pathlib.Path("/tmp/lcm_py_tools_test")
     if not (out / "contact_estimation" / "__init__.py").is_file():
         lcm_files = sorted(str(p) for p in (ROOT / "lcm_types").glob("*.lcm"))
-        subprocess.run(["/usr/bin/lcm-gen", "--python", "--ppath", str(out)]
-                       + lcm_files, check=True)
+        subprocess.run(
+            ["/usr/bin/lcm-gen", "--python", "--ppath", str(out)] + lcm_files, check=True
+        )
     return out
 
 
@@ -47,22 +47,22 @@ for _path in (str(TOOLS), str(LCM_PY)):
     if _path not in sys.path:
         sys.path.insert(0, _path)
 
-import contact_estimation as ce  # noqa: E402
 import lcm  # noqa: E402
 
+import contact_estimation as ce  # noqa: E402
 from contact_tools import contract, evaluate, logdata, plot, record  # noqa: E402
 
 N_SAMPLES = 400
 T0_US = 5_000_000
 DT_US = 1000
 N_JOINTS = 7
-ONSET = 100          # first sample with the true force
-RES_DETECT = 104     # first sample with residual in_contact
-PINV_DETECT = 107    # first sample with a pinv estimate
-CPF_DETECT = 110     # first sample with a cpf estimate
-PINV_WRONG = range(250, 260)   # pinv on link 5
-CPF_NONE = range(300, 305)     # no cpf estimate
-WINDOW = ("0.25", "0.349")     # s: samples 250..349
+ONSET = 100  # first sample with the true force
+RES_DETECT = 104  # first sample with residual in_contact
+PINV_DETECT = 107  # first sample with a pinv estimate
+CPF_DETECT = 110  # first sample with a cpf estimate
+PINV_WRONG = range(250, 260)  # pinv on link 5
+CPF_NONE = range(300, 305)  # no cpf estimate
+WINDOW = ("0.25", "0.349")  # s: samples 250..349
 TRUE_LINK = 6
 TRUE_POINT = np.array([-0.043, -0.0495, -0.023])
 TRUE_FORCE = np.array([12.0, -5.0, 9.0])
@@ -123,16 +123,16 @@ def write_synthetic_log(path, truth=True, contact=True):
 
         forced = contact and k >= ONSET
         if truth:
-            contacts = ([_point(TRUE_LINK, TRUE_POINT, TRUE_FORCE)]
-                        if forced else [])
+            contacts = [_point(TRUE_LINK, TRUE_POINT, TRUE_FORCE)] if forced else []
             write(contract.CONTACT_TRUTH, utime, _estimate(utime, 2, contacts))
 
         res = ce.residual_t()
         res.utime = utime
         res.num_joints = N_JOINTS
         level = 4.0 if forced else 0.0
-        res.residual = list(level * np.linspace(-1.0, 1.0, N_JOINTS)
-                            + rng.normal(0.0, 0.05, N_JOINTS))
+        res.residual = list(
+            level * np.linspace(-1.0, 1.0, N_JOINTS) + rng.normal(0.0, 0.05, N_JOINTS)
+        )
         res.threshold = [1.5] * N_JOINTS
         detected = (k >= RES_DETECT) if contact else (200 <= k <= 202)
         res.in_contact = 1 if detected else 0
@@ -146,10 +146,8 @@ def write_synthetic_log(path, truth=True, contact=True):
         write(contract.CONTACT_PINV, utime, _estimate(utime, 0, pinv))
 
         cpf, alts = [], []
-        if (contact and k >= CPF_DETECT and k not in CPF_NONE) or (
-                not contact and k in (201, 202)):
-            cpf = [_point(TRUE_LINK, TRUE_POINT + CPF_OFFSET,
-                          0.95 * TRUE_FORCE, 0.7, 0.002)]
+        if (contact and k >= CPF_DETECT and k not in CPF_NONE) or (not contact and k in (201, 202)):
+            cpf = [_point(TRUE_LINK, TRUE_POINT + CPF_OFFSET, 0.95 * TRUE_FORCE, 0.7, 0.002)]
             alts = [_point(TRUE_LINK, TRUE_POINT, TRUE_FORCE, 0.3, 0.004)]
         write(contract.CONTACT_CPF, utime, _estimate(utime, 1, cpf, alts))
 
@@ -185,9 +183,11 @@ def write_synthetic_log(path, truth=True, contact=True):
 def logs(tmp_path_factory):
     """Paths of the synthetic logs: with truth, without, contact-free."""
     d = tmp_path_factory.mktemp("logs")
-    out = {"truth": d / "case_link6.lcmlog",
-           "notruth": d / "robot_link6.lcmlog",
-           "free": d / "contact_free.lcmlog"}
+    out = {
+        "truth": d / "case_link6.lcmlog",
+        "notruth": d / "robot_link6.lcmlog",
+        "free": d / "contact_free.lcmlog",
+    }
     out["counts"] = write_synthetic_log(out["truth"])
     write_synthetic_log(out["notruth"], truth=False)
     write_synthetic_log(out["free"], contact=False)
@@ -196,6 +196,7 @@ def logs(tmp_path_factory):
 
 # --------------------------------------------------------------------------
 # logdata
+
 
 def test_read_log_arrays(logs):
     data = logdata.read_log(logs["truth"])
@@ -208,10 +209,8 @@ def test_read_log_arrays(logs):
     assert np.all(data.joint.recv_utime - data.joint.utime == 150)
     assert data.cpf.num_modes == 2
     k = CPF_DETECT
-    np.testing.assert_allclose(data.cpf.point_link[k],
-                               TRUE_POINT + CPF_OFFSET, atol=1e-15)
-    np.testing.assert_allclose(data.cpf.mode_point_link[k, 1], TRUE_POINT,
-                               atol=1e-15)
+    np.testing.assert_allclose(data.cpf.point_link[k], TRUE_POINT + CPF_OFFSET, atol=1e-15)
+    np.testing.assert_allclose(data.cpf.mode_point_link[k, 1], TRUE_POINT, atol=1e-15)
     assert data.cpf.probability[k] == 0.7
     assert np.isnan(data.cpf.point_link[CPF_DETECT - 1]).all()
     assert data.link_names[TRUE_LINK] == "lwr_link_6"
@@ -240,6 +239,7 @@ def test_undecodable_event_names_event_and_channel(tmp_path):
 # --------------------------------------------------------------------------
 # evaluate
 
+
 def _rows_by_method(out_dir):
     rows = json.loads((out_dir / "eval.json").read_text())["rows"]
     return {(r["scenario"], r["method"]): r for r in rows}
@@ -247,15 +247,30 @@ def _rows_by_method(out_dir):
 
 def test_eval_numbers_exact(logs, tmp_path, capsys):
     targets = tmp_path / "targets.json"
-    targets.write_text(json.dumps({
-        "case_link6": {"pinv": {"link": 6, "point_cm": 1.0, "force_pct": 5.0,
-                                "delay_ms": 10.0},
-                       "cpf": {"link": 6, "point_cm": 0.5, "force_pct": 5.0,
-                               "delay_ms": 10.0}}}))
+    targets.write_text(
+        json.dumps(
+            {
+                "case_link6": {
+                    "pinv": {"link": 6, "point_cm": 1.0, "force_pct": 5.0, "delay_ms": 10.0},
+                    "cpf": {"link": 6, "point_cm": 0.5, "force_pct": 5.0, "delay_ms": 10.0},
+                }
+            }
+        )
+    )
     out = tmp_path / "eval"
-    status = evaluate.main([str(logs["truth"]), str(logs["free"]), "--out",
-                            str(out), "--window", *WINDOW, "--targets",
-                            str(targets), "-q"])
+    status = evaluate.main(
+        [
+            str(logs["truth"]),
+            str(logs["free"]),
+            "--out",
+            str(out),
+            "--window",
+            *WINDOW,
+            "--targets",
+            str(targets),
+            "-q",
+        ]
+    )
     assert status == 0
     printed = capsys.readouterr().out
     assert "case_link6" in printed and "contact_free" in printed
@@ -303,9 +318,10 @@ def test_eval_numbers_exact(logs, tmp_path, capsys):
 
 def test_eval_default_targets_and_check(logs, tmp_path):
     out = tmp_path / "eval"
-    status = evaluate.main([str(logs["free"]), "--out", str(out), "--window",
-                            *WINDOW, "--check", "-q"])
-    assert status == 1      # the contact-free run raised detections
+    status = evaluate.main(
+        [str(logs["free"]), "--out", str(out), "--window", *WINDOW, "--check", "-q"]
+    )
+    assert status == 1  # the contact-free run raised detections
     rows = _rows_by_method(out)
     assert rows["contact_free", "cpf"]["verdict"].startswith("FAIL")
 
@@ -317,16 +333,20 @@ def test_eval_metrics_on_arrays():
     force[4:] = [0.0, 0.0, 6.0]
     detected = np.arange(10) >= 6
     assert evaluate.detection_delay_ms(utime, force, utime, detected) == 2.0
-    assert evaluate.detection_delay_ms(utime, np.zeros((10, 3)), utime,
-                                       detected) is None
+    assert evaluate.detection_delay_ms(utime, np.zeros((10, 3)), utime, detected) is None
     truth = logdata.Estimates.from_arrays(
-        utime, np.where(np.arange(10) >= 4, 3, 0), np.zeros((10, 3)), force,
-        method=2)
+        utime, np.where(np.arange(10) >= 4, 3, 0), np.zeros((10, 3)), force, method=2
+    )
     est = logdata.Estimates.from_arrays(
-        utime, np.where(detected, 3, 0), np.tile([0.0, 0.02, 0.0], (10, 1)),
-        force * 1.2, alt_link=np.full((10, 1), 3),
-        alt_point_link=np.zeros((10, 1, 3)), alt_force_base=force[:, None],
-        alt_probability=np.full((10, 1), 0.25))
+        utime,
+        np.where(detected, 3, 0),
+        np.tile([0.0, 0.02, 0.0], (10, 1)),
+        force * 1.2,
+        alt_link=np.full((10, 1), 3),
+        alt_point_link=np.zeros((10, 1, 3)),
+        alt_force_base=force[:, None],
+        alt_probability=np.full((10, 1), 0.25),
+    )
     m = evaluate.evaluate_method(truth, est, window=(0.004, 0.009))
     assert m["delay_ms"] == 2.0 and m["link"] == 3
     assert m["point_cm"] == pytest.approx(2.0)
@@ -339,11 +359,24 @@ def test_eval_metrics_on_arrays():
 # --------------------------------------------------------------------------
 # plot
 
+
 @pytest.mark.parametrize("which", ["truth", "notruth"])
 def test_plot_writes_figures(logs, tmp_path, which):
     out = tmp_path / which
-    status = plot.main([str(logs[which]), "--out", str(out), "--urdf",
-                        str(URDF), "--window", *WINDOW, "--dpi", "90", "-q"])
+    status = plot.main(
+        [
+            str(logs[which]),
+            "--out",
+            str(out),
+            "--urdf",
+            str(URDF),
+            "--window",
+            *WINDOW,
+            "--dpi",
+            "90",
+            "-q",
+        ]
+    )
     assert status == 0
     for name in plot.FIGURES:
         png, pdf = out / f"{name}.png", out / f"{name}.pdf"
@@ -354,11 +387,12 @@ def test_plot_writes_figures(logs, tmp_path, which):
 # --------------------------------------------------------------------------
 # Unreadable logs: exit 2 with a message naming the file.
 
+
 @pytest.fixture
 def broken_logs(logs, tmp_path):
     data = logs["truth"].read_bytes()
     truncated = tmp_path / "truncated.lcmlog"
-    truncated.write_bytes(data[:len(data) // 2 + 37])   # cut mid-event
+    truncated.write_bytes(data[: len(data) // 2 + 37])  # cut mid-event
     garbage = tmp_path / "garbage.lcmlog"
     garbage.write_bytes(np.random.default_rng(7).bytes(20000))
     return truncated, garbage
@@ -386,17 +420,19 @@ def test_truncated_log_names_the_event(broken_logs):
 # --------------------------------------------------------------------------
 # record
 
+
 def test_record_memq_rotation(tmp_path, capsys):
     """In-process over memq: every event kept, files rotated."""
     lc = lcm.LCM("memq://")
     base = tmp_path / "rot.lcmlog"
-    rec = record.Recorder(lc, record.channel_regex([contract.JOINT_STATE, "X.*"]),
-                          base, rotate_bytes=20_000)
+    rec = record.Recorder(
+        lc, record.channel_regex([contract.JOINT_STATE, "X.*"]), base, rotate_bytes=20_000
+    )
     payload = bytes(200)
-    for i in range(500):
+    for _ in range(500):
         lc.publish(contract.JOINT_STATE, payload)
         lc.publish("XYZ", payload)
-        lc.publish("OTHER", payload)     # not subscribed
+        lc.publish("OTHER", payload)  # not subscribed
     rec.run(duration=0.5)
     rec.close()
     files = sorted(tmp_path.glob("rot.*.lcmlog"))
@@ -448,25 +484,29 @@ _DRIVER = textwrap.dedent("""
 def test_record_udpm_in_network_namespace(tmp_path):
     """10 s at 1 kHz on two channels over udpm in a private network
     namespace: the log holds every published event, in order."""
-    setup = ("ip link set lo up && ip link set lo multicast on && "
-             "ip route add 224.0.0.0/4 dev lo")
-    probe = subprocess.run(["unshare", "-n", "sh", "-c", setup],
-                           capture_output=True, text=True)
+    setup = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
+    probe = subprocess.run(["unshare", "-n", "sh", "-c", setup], capture_output=True, text=True)
     if probe.returncode != 0:
-        pytest.fail("this test needs a private network namespace "
-                    "(unshare -n, as root) for udpm multicast: "
-                    + probe.stderr.strip() + " -- deselect with -m 'not net'")
+        pytest.fail(
+            "this test needs a private network namespace "
+            "(unshare -n, as root) for udpm multicast: "
+            + probe.stderr.strip()
+            + " -- deselect with -m 'not net'"
+        )
     driver = tmp_path / "driver.py"
     driver.write_text(_DRIVER)
     out = tmp_path / "net.lcmlog"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(TOOLS), str(LCM_PY), os.environ.get("PYTHONPATH", "")]))
+    env = dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join([str(TOOLS), str(LCM_PY), os.environ.get("PYTHONPATH", "")]),
+    )
     # 4 MB socket buffers: the kernel's default (~200 KB) overflows when a
     # loaded machine starves the recorder for a few tens of ms.
     url = contract.DEFAULT_LCM_URL_BIG_BUFFER
     cmd = f"{setup} && exec {sys.executable} {driver} {out} '{url}' 10"
-    proc = subprocess.run(["unshare", "-n", "sh", "-c", cmd], env=env,
-                          capture_output=True, text=True, timeout=40)
+    proc = subprocess.run(
+        ["unshare", "-n", "sh", "-c", cmd], env=env, capture_output=True, text=True, timeout=40
+    )
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["returncode"] == 0, result["stderr"]
@@ -476,8 +516,7 @@ def test_record_udpm_in_network_namespace(tmp_path):
     for _, _, channel, data in logdata.iter_events(out):
         seq[channel].append(int.from_bytes(data[:8], "big"))
     for channel, numbers in seq.items():
-        assert numbers == list(range(n)), (
-            f"{channel}: {len(numbers)} of {n} recorded")
+        assert numbers == list(range(n)), f"{channel}: {len(numbers)} of {n} recorded"
     # stopped by SIGTERM with status 0, counts printed
     assert contract.JOINT_STATE in result["stdout"] and str(n) in result["stdout"]
 
@@ -524,37 +563,44 @@ def test_record_full_disk(tmp_path, where):
     namespace) or /dev/full while a publisher sends at 1 kHz for 2 s: it
     says why on stderr, exits non-zero, and the file holds whole events,
     as many as it printed."""
-    setup = ("ip link set lo up && ip link set lo multicast on && "
-             "ip route add 224.0.0.0/4 dev lo")
+    setup = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
     small = tmp_path / "small"
     small.mkdir()
     mount = f"mount -t tmpfs -o size=256k tmpfs {small}"
-    probe = subprocess.run(["unshare", "-m", "-n", "sh", "-c",
-                            f"{mount} && {setup}"],
-                           capture_output=True, text=True)
+    probe = subprocess.run(
+        ["unshare", "-m", "-n", "sh", "-c", f"{mount} && {setup}"], capture_output=True, text=True
+    )
     if probe.returncode != 0:
-        pytest.fail("this test needs private mount and network namespaces "
-                    "(unshare -m -n, as root): " + probe.stderr.strip()
-                    + " -- deselect with -m 'not net'")
+        pytest.fail(
+            "this test needs private mount and network namespaces "
+            "(unshare -m -n, as root): " + probe.stderr.strip() + " -- deselect with -m 'not net'"
+        )
     driver = tmp_path / "driver.py"
     driver.write_text(_FULL_DRIVER)
     out = small / "full.lcmlog" if where == "tmpfs" else "/dev/full"
     copy = tmp_path / "copy.lcmlog" if where == "tmpfs" else "-"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(TOOLS), str(LCM_PY), os.environ.get("PYTHONPATH", "")]))
+    env = dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join([str(TOOLS), str(LCM_PY), os.environ.get("PYTHONPATH", "")]),
+    )
     url = contract.DEFAULT_LCM_URL_BIG_BUFFER
-    cmd = (f"{mount} && {setup} && exec {sys.executable} {driver} {out} "
-           f"{copy} '{url}' 2")
-    proc = subprocess.run(["unshare", "-m", "-n", "sh", "-c", cmd], env=env,
-                          capture_output=True, text=True, timeout=60)
+    cmd = f"{mount} && {setup} && exec {sys.executable} {driver} {out} {copy} '{url}' 2"
+    proc = subprocess.run(
+        ["unshare", "-m", "-n", "sh", "-c", cmd],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["returncode"] not in (0, None), result
     assert str(out) in result["stderr"], result["stderr"]
     assert "No space left" in result["stderr"], result["stderr"]
     assert "Traceback" not in result["stderr"], result["stderr"]
-    totals = [line.split()[-1] for line in result["stdout"].splitlines()
-              if line.startswith("total")]
+    totals = [
+        line.split()[-1] for line in result["stdout"].splitlines() if line.startswith("total")
+    ]
     assert len(totals) == 1, result["stdout"]
     printed = int(totals[0])
     if where == "dev_full":
@@ -563,11 +609,11 @@ def test_record_full_disk(tmp_path, where):
     size = copy.stat().st_size
     assert 100_000 < size <= 256 * 1024
     counts = {}
-    for _, _, channel, _ in logdata.iter_events(copy):   # no damage
+    for _, _, channel, _ in logdata.iter_events(copy):  # no damage
         counts[channel] = counts.get(channel, 0) + 1
     assert sum(counts.values()) == printed
     for channel, count in counts.items():
         assert f"{channel}" in result["stdout"]
-        assert any(line.split() == [channel, str(count)]
-                   for line in result["stdout"].splitlines()), (
-            channel, count, result["stdout"])
+        assert any(
+            line.split() == [channel, str(count)] for line in result["stdout"].splitlines()
+        ), (channel, count, result["stdout"])

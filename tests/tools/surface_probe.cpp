@@ -16,8 +16,8 @@ int main(int argc, char** argv) {
   try {
     const contact::RobotModel model = contact::loadUrdf(argv[1]);
     const contact::LinkSurfaces surfaces(model);
-    const int body = model.bodyIndex(argv[2]);
-    if (body < 0 || !surfaces.hasSurface(body)) {
+    const int link = model.linkIndex(argv[2]);
+    if (link < 0 || !surfaces.hasSurface(link)) {
       std::fprintf(stderr, "surface_probe: no moving link '%s' with a surface\n", argv[2]);
       return 2;
     }
@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
     const int count = std::atoi(argv[3]);
     for (int i = 0; i < count; ++i) {
       const double u0 = u(rng), u1 = u(rng), u2 = u(rng);
-      const contact::SurfacePoint sp = surfaces.samplePoint(body, u0, u1, u2);
+      const contact::SurfacePoint sp = surfaces.samplePoint(link, u0, u1, u2);
       std::printf("%.9g %.9g %.9g %.9g %.9g %.9g\n", sp.point.x(), sp.point.y(), sp.point.z(), sp.normal.x(),
                   sp.normal.y(), sp.normal.z());
     }

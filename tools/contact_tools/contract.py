@@ -101,8 +101,7 @@ def lcm_types():
     candidates = []
     if os.environ.get("CONTACT_LCM_PY"):
         candidates.append(pathlib.Path(os.environ["CONTACT_LCM_PY"]))
-    candidates.append(pathlib.Path(__file__).resolve().parents[2]
-                      / "build" / "lcm_py")
+    candidates.append(pathlib.Path(__file__).resolve().parents[2] / "build" / "lcm_py")
     try:
         _TYPES = importlib.import_module("contact_estimation")
         return _TYPES
@@ -116,8 +115,8 @@ def lcm_types():
     raise ImportError(
         "the generated LCM types (package contact_estimation) were not found:"
         " build the project (cmake) or set CONTACT_LCM_PY to the directory "
-        "holding contact_estimation/ (looked in "
-        + ", ".join(str(c) for c in candidates) + ")")
+        "holding contact_estimation/ (looked in " + ", ".join(str(c) for c in candidates) + ")"
+    )
 
 
 def type_by_fingerprint(data, type_names):
@@ -144,6 +143,7 @@ def decode_any(data, type_names):
 # --------------------------------------------------------------------------
 # Encoders.
 
+
 def encode_joint_state(utime, q, v, tau):
     """joint_state_t bytes for one sample (sizes n, rad, rad/s, N m)."""
     msg = lcm_types().joint_state_t()
@@ -157,12 +157,12 @@ def encode_joint_state(utime, q, v, tau):
 
 def joint_state_mac(key, channel, signed_bytes):
     """HMAC-SHA256 of channel || 0x00 || signed_bytes (32 bytes)."""
-    return hmac.new(bytes(key), channel.encode("utf-8") + b"\0"
-                    + bytes(signed_bytes), hashlib.sha256).digest()
+    return hmac.new(
+        bytes(key), channel.encode("utf-8") + b"\0" + bytes(signed_bytes), hashlib.sha256
+    ).digest()
 
 
-def encode_joint_state_v2(utime, q, v, tau, source_id, sequence, key=None,
-                          channel=JOINT_STATE):
+def encode_joint_state_v2(utime, q, v, tau, source_id, sequence, key=None, channel=JOINT_STATE):
     """joint_state_v2_t bytes for one sample (sizes n, rad, rad/s, N m).
 
     source_id: the publisher's non-zero int64; sequence: 1, 2, 3, ...; key:
@@ -181,7 +181,7 @@ def encode_joint_state_v2(utime, q, v, tau, source_id, sequence, key=None,
     msg.torque = [float(x) for x in tau]
     msg.mac_length = 0
     msg.mac = b""
-    unsigned = msg.encode()           # ends in mac_length = 0 (4 bytes)
+    unsigned = msg.encode()  # ends in mac_length = 0 (4 bytes)
     if key is None:
         return unsigned
     signed = unsigned[:-4]
@@ -189,8 +189,9 @@ def encode_joint_state_v2(utime, q, v, tau, source_id, sequence, key=None,
     return signed + struct.pack(">i", len(mac)) + mac
 
 
-def make_contact_point(link_index, link_name, point_link, point_base,
-                       force_base, probability=1.0, spread=0.0):
+def make_contact_point(
+    link_index, link_name, point_link, point_base, force_base, probability=1.0, spread=0.0
+):
     """A contact_point_t (m, m, N; probability 0..1, spread m)."""
     pt = lcm_types().contact_point_t()
     pt.link_index = int(link_index)
@@ -222,6 +223,7 @@ def encode_ground_truth(utime, contacts):
 # --------------------------------------------------------------------------
 # Keys.
 
+
 class KeyFileError(ValueError):
     """A key file that must not be used; the message says why."""
 
@@ -243,8 +245,7 @@ def read_key_file(path):
     try:
         fd = os.open(str(path), os.O_RDONLY)
     except OSError as exc:
-        raise KeyFileError(f"key file {path}: cannot open: "
-                           f"{exc.strerror}") from exc
+        raise KeyFileError(f"key file {path}: cannot open: {exc.strerror}") from exc
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
@@ -252,7 +253,8 @@ def read_key_file(path):
         if st.st_mode & 0o077:
             raise KeyFileError(
                 f"key file {path}: permissions {st.st_mode & 0o777:04o} let "
-                f"group or others access the key; chmod 600 {path}")
+                f"group or others access the key; chmod 600 {path}"
+            )
         chunks = []
         while True:
             chunk = os.read(fd, 65536)
@@ -265,6 +267,7 @@ def read_key_file(path):
     if not key:
         raise KeyFileError(f"key file {path}: empty")
     if len(key) < MIN_KEY_BYTES:
-        raise KeyFileError(f"key file {path}: a key needs at least "
-                           f"{MIN_KEY_BYTES} bytes, got {len(key)}")
+        raise KeyFileError(
+            f"key file {path}: a key needs at least {MIN_KEY_BYTES} bytes, got {len(key)}"
+        )
     return key

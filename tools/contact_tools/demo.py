@@ -27,10 +27,17 @@ def log(msg):
 
 
 def find_contactd(given):
-    for cand in (given, os.environ.get("CONTACTD"), ROOT / "build" / "daemon" / "contactd", shutil.which("contactd")):
+    for cand in (
+        given,
+        os.environ.get("CONTACTD"),
+        ROOT / "build" / "daemon" / "contactd",
+        shutil.which("contactd"),
+    ):
         if cand and pathlib.Path(cand).is_file() and os.access(cand, os.X_OK):
             return str(cand)
-    raise SystemExit("contact-demo: contactd not found (build it: bash scripts/setup.sh, or pass --contactd)")
+    raise SystemExit(
+        "contact-demo: contactd not found (build it: bash scripts/setup.sh, or pass --contactd)"
+    )
 
 
 def run(cmd, **kw):
@@ -39,18 +46,42 @@ def run(cmd, **kw):
 
 
 def estimate_replay(contactd, config, sim_log, out_log):
-    run([contactd, "--config", config, "--replay", sim_log, "--output", out_log, "--force", "--quiet"])
+    run(
+        [
+            contactd,
+            "--config",
+            config,
+            "--replay",
+            sim_log,
+            "--output",
+            out_log,
+            "--force",
+            "--quiet",
+        ]
+    )
 
 
 def estimate_live(contactd, config, scenario, out_log, url):
     """contactd live, the simulator publishing in real time, contact-record
     writing every channel; all on `url`."""
     daemon = subprocess.Popen([contactd, "--config", str(config), "--lcm-url", url, "--quiet"])
-    recorder = subprocess.Popen([sys.executable, "-m", "contact_tools.record", "--lcm-url", url,
-                                 "--output", str(out_log)])
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", "contact_tools.record", "--lcm-url", url, "--output", str(out_log)]
+    )
     try:
         time.sleep(1.0)  # let both subscribe
-        run([sys.executable, "-m", "contact_tools.sim", scenario, "--live", "--lcm-url", url, "--quiet"])
+        run(
+            [
+                sys.executable,
+                "-m",
+                "contact_tools.sim",
+                scenario,
+                "--live",
+                "--lcm-url",
+                url,
+                "--quiet",
+            ]
+        )
         time.sleep(0.5)  # the last outputs
     finally:
         for p in (recorder, daemon):
@@ -63,15 +94,26 @@ def estimate_live(contactd, config, scenario, out_log, url):
 
 
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(prog="contact-demo", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default=str(ROOT / "out" / "demo"), help="output folder (default: out/demo)")
-    ap.add_argument("--config", default=str(ROOT / "config" / "lwr4plus.yaml"), help="contactd configuration")
+    ap = argparse.ArgumentParser(
+        prog="contact-demo",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument(
+        "--out", default=str(ROOT / "out" / "demo"), help="output folder (default: out/demo)"
+    )
+    ap.add_argument(
+        "--config", default=str(ROOT / "config" / "lwr4plus.yaml"), help="contactd configuration"
+    )
     ap.add_argument("--contactd", help="contactd executable (default: build/daemon/contactd)")
-    ap.add_argument("--live", action="store_true",
-                    help="run the daemon live over LCM udpm instead of replaying the simulated logs")
-    ap.add_argument("--lcm-url", default=contract.DEFAULT_LCM_URL_BIG_BUFFER,
-                    help="LCM URL for --live")
+    ap.add_argument(
+        "--live",
+        action="store_true",
+        help="run the daemon live over LCM udpm instead of replaying the simulated logs",
+    )
+    ap.add_argument(
+        "--lcm-url", default=contract.DEFAULT_LCM_URL_BIG_BUFFER, help="LCM URL for --live"
+    )
     ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     return ap.parse_args(argv)

@@ -58,14 +58,18 @@ METHODS = ("pinv", "cpf")
 #: it).  A contact-free run must raise no detection at all.
 DEFAULT_TARGETS = {
     "*link6*": {
-        "pinv": {"link": 6, "point_cm": 1.0, "force_pct": 5.0,
-                 "delay_ms": 10.0},
-        "cpf": {"link": 6, "point_cm": 0.5, "force_pct": 5.0,
-                "delay_ms": 10.0},
+        "pinv": {"link": 6, "point_cm": 1.0, "force_pct": 5.0, "delay_ms": 10.0},
+        "cpf": {"link": 6, "point_cm": 0.5, "force_pct": 5.0, "delay_ms": 10.0},
     },
     "*link3*": {
-        "cpf": {"link": 3, "alt_point_cm": 1.0, "alt_force_pct": 10.0,
-                "p1": 0.8, "min_p2": 0.2, "delay_ms": 10.0},
+        "cpf": {
+            "link": 3,
+            "alt_point_cm": 1.0,
+            "alt_force_pct": 10.0,
+            "p1": 0.8,
+            "min_p2": 0.2,
+            "delay_ms": 10.0,
+        },
     },
     "*free*": {
         "pinv": {"detections": 0, "residual_in_contact": 0},
@@ -107,6 +111,7 @@ class TargetsError(Exception):
 # --------------------------------------------------------------------------
 # Pure metric functions (arrays in, numbers out).
 
+
 def onset_index(force, threshold=ONSET_FORCE_N):
     """Index of the first row of force (k, 3) N whose magnitude reaches
     threshold, or None."""
@@ -116,8 +121,7 @@ def onset_index(force, threshold=ONSET_FORCE_N):
     return int(hits[0]) if hits.size else None
 
 
-def detection_delay_ms(truth_utime, truth_force, est_utime, est_detected,
-                       threshold=ONSET_FORCE_N):
+def detection_delay_ms(truth_utime, truth_force, est_utime, est_detected, threshold=ONSET_FORCE_N):
     """Detection delay, ms (None: no force or never detected after it).
 
     truth_utime (k,) us, truth_force (k, 3) N; est_utime (m,) us,
@@ -128,8 +132,7 @@ def detection_delay_ms(truth_utime, truth_force, est_utime, est_detected,
         return None
     onset = int(np.asarray(truth_utime)[i])
     est_utime = np.asarray(est_utime, dtype=np.int64)
-    after = np.flatnonzero((est_utime >= onset)
-                           & np.asarray(est_detected, dtype=bool))
+    after = np.flatnonzero((est_utime >= onset) & np.asarray(est_detected, dtype=bool))
     if after.size == 0:
         return None
     return (int(est_utime[after[0]]) - onset) * 1e-3
@@ -149,8 +152,7 @@ def match_samples(ref_utime, utime):
     return np.where(found, order[pos_c], -1)
 
 
-def mode_errors(true_link, true_point, true_force, mode_link, mode_point,
-                mode_force):
+def mode_errors(true_link, true_point, true_force, mode_link, mode_point, mode_force):
     """Per-sample point and force errors of contacts[0] and of the best mode.
 
     Inputs aligned per sample: true_link (k,), true_point (k, 3) m link
@@ -175,8 +177,7 @@ def mode_errors(true_link, true_point, true_force, mode_link, mode_point,
     dist = np.where(on_link, dist, np.inf)
     f_mag = np.linalg.norm(true_force, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        f_rel = (np.linalg.norm(mode_force - true_force[:, None, :], axis=2)
-                 / f_mag[:, None])
+        f_rel = np.linalg.norm(mode_force - true_force[:, None, :], axis=2) / f_mag[:, None]
     any_on = on_link.any(axis=1) if m else np.zeros(k, dtype=bool)
     best = np.where(any_on, np.argmin(dist, axis=1) if m else 0, -1)
     rows = np.arange(k)
@@ -204,8 +205,9 @@ def window_mask(utime, t0_utime, window):
     return (utime >= start) & (utime <= end)
 
 
-def evaluate_method(truth, estimate, residual=None, t0_utime=None,
-                    window=DEFAULT_WINDOW, onset_force=ONSET_FORCE_N):
+def evaluate_method(
+    truth, estimate, residual=None, t0_utime=None, window=DEFAULT_WINDOW, onset_force=ONSET_FORCE_N
+):
     """Metrics of one method (see module doc) as a dict.
 
     truth, estimate: logdata.Estimates (or None); residual:
@@ -217,17 +219,32 @@ def evaluate_method(truth, estimate, residual=None, t0_utime=None,
     if estimate is not None and len(estimate) == 0:
         estimate = None
     if t0_utime is None:
-        firsts = [int(s.utime.min()) for s in (truth, estimate)
-                  if s is not None]
+        firsts = [int(s.utime.min()) for s in (truth, estimate) if s is not None]
         t0_utime = min(firsts) if firsts else 0
-    out = {key: None for key in (
-        "true_link", "link", "onset_s", "delay_ms", "point_cm",
-        "missing_pct", "alt_point_cm", "alt_missing_pct", "force_pct",
-        "alt_force_pct", "p1", "p2", "spread_cm", "detections",
-        "false_alarms")}
+    out = {
+        key: None
+        for key in (
+            "true_link",
+            "link",
+            "onset_s",
+            "delay_ms",
+            "point_cm",
+            "missing_pct",
+            "alt_point_cm",
+            "alt_missing_pct",
+            "force_pct",
+            "alt_force_pct",
+            "p1",
+            "p2",
+            "spread_cm",
+            "detections",
+            "false_alarms",
+        )
+    }
     out["window_samples"] = 0
-    out["residual_in_contact"] = (int(np.count_nonzero(residual.in_contact))
-                                  if residual is not None else None)
+    out["residual_in_contact"] = (
+        int(np.count_nonzero(residual.in_contact)) if residual is not None else None
+    )
 
     # The truth alone: onset and the window samples to score.
     onset = None
@@ -238,13 +255,14 @@ def evaluate_method(truth, estimate, residual=None, t0_utime=None,
             onset = int(truth.utime[i_onset])
             out["onset_s"] = (onset - t0_utime) * 1e-6
         f_true = np.linalg.norm(np.nan_to_num(truth.force_base), axis=1)
-        rows = np.flatnonzero(window_mask(truth.utime, t0_utime, window)
-                              & (truth.num_contacts > 0)
-                              & (f_true >= onset_force))
+        rows = np.flatnonzero(
+            window_mask(truth.utime, t0_utime, window)
+            & (truth.num_contacts > 0)
+            & (f_true >= onset_force)
+        )
         out["window_samples"] = int(rows.size)
         if rows.size:
-            out["true_link"] = logdata.most_frequent_link(
-                truth.link_index[rows])
+            out["true_link"] = logdata.most_frequent_link(truth.link_index[rows])
     if estimate is None:
         return out
 
@@ -256,8 +274,7 @@ def evaluate_method(truth, estimate, residual=None, t0_utime=None,
     if np.any(w_est):
         prob = estimate.mode_probability[w_est]
         out["p1"] = _mean(np.nan_to_num(prob[:, 0]))
-        out["p2"] = (_mean(np.nan_to_num(prob[:, 1]))
-                     if prob.shape[1] > 1 else 0.0)
+        out["p2"] = _mean(np.nan_to_num(prob[:, 1])) if prob.shape[1] > 1 else 0.0
         spread = _mean(estimate.spread[w_est])
         out["spread_cm"] = None if spread is None else 100.0 * spread
     if truth is None:
@@ -267,11 +284,10 @@ def evaluate_method(truth, estimate, residual=None, t0_utime=None,
     if onset is None:
         out["false_alarms"] = out["detections"]
     else:
-        out["false_alarms"] = int(np.count_nonzero(
-            detected & (estimate.utime < onset)))
+        out["false_alarms"] = int(np.count_nonzero(detected & (estimate.utime < onset)))
         out["delay_ms"] = detection_delay_ms(
-            truth.utime, truth.force_base, estimate.utime, detected,
-            onset_force)
+            truth.utime, truth.force_base, estimate.utime, detected, onset_force
+        )
     if rows.size == 0:
         return out
     idx = match_samples(truth.utime[rows], estimate.utime)
@@ -283,17 +299,21 @@ def evaluate_method(truth, estimate, residual=None, t0_utime=None,
     mode_link[found] = estimate.mode_link[idx[found]]
     mode_point[found] = estimate.mode_point_link[idx[found]]
     mode_force[found] = estimate.mode_force_base[idx[found]]
-    err = mode_errors(truth.link_index[rows], truth.point_link[rows],
-                      truth.force_base[rows], mode_link, mode_point,
-                      mode_force)
+    err = mode_errors(
+        truth.link_index[rows],
+        truth.point_link[rows],
+        truth.force_base[rows],
+        mode_link,
+        mode_point,
+        mode_force,
+    )
     n = rows.size
     point = _mean(err["point"])
     best = _mean(err["best_point"])
     out["point_cm"] = None if point is None else 100.0 * point
     out["alt_point_cm"] = None if best is None else 100.0 * best
     out["missing_pct"] = 100.0 * np.count_nonzero(np.isnan(err["point"])) / n
-    out["alt_missing_pct"] = (100.0 * np.count_nonzero(
-        np.isnan(err["best_point"])) / n)
+    out["alt_missing_pct"] = 100.0 * np.count_nonzero(np.isnan(err["best_point"])) / n
     force = _mean(err["force_rel"])
     best_force = _mean(err["best_force_rel"])
     out["force_pct"] = None if force is None else 100.0 * force
@@ -301,16 +321,21 @@ def evaluate_method(truth, estimate, residual=None, t0_utime=None,
     return out
 
 
-def evaluate_log(data, window=DEFAULT_WINDOW, onset_force=ONSET_FORCE_N,
-                 targets=None):
+def evaluate_log(data, window=DEFAULT_WINDOW, onset_force=ONSET_FORCE_N, targets=None):
     """Rows (one per method present or not) for a logdata.LogData."""
     rows = []
     for method in METHODS:
-        row = {"scenario": data.name, "method": method,
-               "log": str(data.path)}
-        row.update(evaluate_method(data.truth, data.estimates(method),
-                                   data.residual, data.t0_utime, window,
-                                   onset_force))
+        row = {"scenario": data.name, "method": method, "log": str(data.path)}
+        row.update(
+            evaluate_method(
+                data.truth,
+                data.estimates(method),
+                data.residual,
+                data.t0_utime,
+                window,
+                onset_force,
+            )
+        )
         row["has_truth"] = data.truth is not None
         row["window_s"] = list(window)
         apply_targets(row, targets_for(targets, data.name, method))
@@ -320,6 +345,7 @@ def evaluate_log(data, window=DEFAULT_WINDOW, onset_force=ONSET_FORCE_N,
 
 # --------------------------------------------------------------------------
 # Targets.
+
 
 def targets_for(targets, scenario, method):
     """Merged bounds for a scenario and method: patterns matching the name
@@ -359,8 +385,9 @@ def apply_targets(row, bounds):
             raise TargetsError(f"unknown metric in targets: {metric!r}")
         value = row[key]
         op, passed = check_target(metric, bound, value)
-        results.append({"metric": key, "op": op, "bound": bound,
-                        "value": value, "pass": bool(passed)})
+        results.append(
+            {"metric": key, "op": op, "bound": bound, "value": value, "pass": bool(passed)}
+        )
     row["targets"] = results
     if not results:
         row["verdict"] = "-"
@@ -382,30 +409,33 @@ def load_targets(path):
     try:
         if path.suffix.lower() in (".yaml", ".yml"):
             import yaml
+
             targets = yaml.safe_load(text)
         else:
             targets = json.loads(text)
     except Exception as exc:
         raise TargetsError(f"{path}: cannot parse: {exc}") from exc
-    if not isinstance(targets, dict) or not all(
-            isinstance(v, dict) for v in targets.values()):
-        raise TargetsError(f"{path}: expected a mapping scenario -> method "
-                           "-> metric -> bound")
+    if not isinstance(targets, dict) or not all(isinstance(v, dict) for v in targets.values()):
+        raise TargetsError(f"{path}: expected a mapping scenario -> method -> metric -> bound")
     for scenario, per_method in targets.items():
         for method, bounds in per_method.items():
             if method not in METHODS or not isinstance(bounds, dict):
-                raise TargetsError(f"{path}: {scenario}.{method}: expected "
-                                   f"a method in {METHODS} with a mapping "
-                                   "metric -> bound")
+                raise TargetsError(
+                    f"{path}: {scenario}.{method}: expected "
+                    f"a method in {METHODS} with a mapping "
+                    "metric -> bound"
+                )
             for metric, bound in bounds.items():
                 if not isinstance(bound, (int, float)):
-                    raise TargetsError(f"{path}: {scenario}.{method}."
-                                       f"{metric}: bound must be a number")
+                    raise TargetsError(
+                        f"{path}: {scenario}.{method}.{metric}: bound must be a number"
+                    )
     return targets
 
 
 # --------------------------------------------------------------------------
 # Output.
+
 
 def _cell(row, key, fmt):
     value = row.get(key)
@@ -422,16 +452,15 @@ def format_table(rows, markdown=False):
     headers = [h for _, h, _ in COLUMNS]
     cells = [[_cell(r, k, f) for k, _, f in COLUMNS] for r in rows]
     if markdown:
-        lines = ["| " + " | ".join(headers) + " |",
-                 "|" + "|".join("---" for _ in headers) + "|"]
+        lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
         lines += ["| " + " | ".join(c) + " |" for c in cells]
         return "\n".join(lines) + "\n"
-    widths = [max([len(h)] + [len(c[i]) for c in cells])
-              for i, h in enumerate(headers)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(headers, widths)),
-             "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(cell, widths))
-              for cell in cells]
+    widths = [max([len(h)] + [len(c[i]) for c in cells]) for i, h in enumerate(headers)]
+    lines = [
+        "  ".join(h.ljust(w) for h, w in zip(headers, widths)),
+        "  ".join("-" * w for w in widths),
+    ]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(cell, widths)) for cell in cells]
     return "\n".join(lines) + "\n"
 
 
@@ -458,44 +487,59 @@ def markdown_report(rows, window, onset_force):
         "point/force errors over the samples where the estimate is on the "
         "true link (missing % = no estimate or wrong link); est/alt = the "
         "closest of the estimate and its alternatives on the true link. "
-        "Bounds in brackets.\n\n" + format_table(rows, markdown=True))
+        "Bounds in brackets.\n\n" + format_table(rows, markdown=True)
+    )
 
 
 def parse_args(argv=None):
     parser = argparse.ArgumentParser(
         prog="contact-eval",
         description="Score contact-estimation logs "
-                    f"({contract.CONTACT_PINV}, {contract.CONTACT_CPF}) "
-                    "against the ground truth "
-                    f"({contract.CONTACT_TRUTH}): "
-                    "detection delay, isolated link, final point and force "
-                    "errors, mode probabilities. Prints a table and writes "
-                    "eval.md and eval.json.")
-    parser.add_argument("logs", nargs="+", metavar="LOG",
-                        help="LCM log(s); the scenario name is the file stem")
-    parser.add_argument("--out", required=True, metavar="DIR",
-                        help="directory for eval.md and eval.json (created)")
-    parser.add_argument("--window", nargs=2, type=float,
-                        default=list(DEFAULT_WINDOW), metavar=("START", "END"),
-                        help="evaluation window, s from the log's first "
-                             "utime (default %(default)s)")
-    parser.add_argument("--onset-force", type=float, default=ONSET_FORCE_N,
-                        metavar="N", help="force magnitude that defines the "
-                        "contact onset, N (default %(default)s)")
+        f"({contract.CONTACT_PINV}, {contract.CONTACT_CPF}) "
+        "against the ground truth "
+        f"({contract.CONTACT_TRUTH}): "
+        "detection delay, isolated link, final point and force "
+        "errors, mode probabilities. Prints a table and writes "
+        "eval.md and eval.json.",
+    )
+    parser.add_argument(
+        "logs", nargs="+", metavar="LOG", help="LCM log(s); the scenario name is the file stem"
+    )
+    parser.add_argument(
+        "--out", required=True, metavar="DIR", help="directory for eval.md and eval.json (created)"
+    )
+    parser.add_argument(
+        "--window",
+        nargs=2,
+        type=float,
+        default=list(DEFAULT_WINDOW),
+        metavar=("START", "END"),
+        help="evaluation window, s from the log's first utime (default %(default)s)",
+    )
+    parser.add_argument(
+        "--onset-force",
+        type=float,
+        default=ONSET_FORCE_N,
+        metavar="N",
+        help="force magnitude that defines the contact onset, N (default %(default)s)",
+    )
     group = parser.add_mutually_exclusive_group()
-    group.add_argument("--targets", metavar="FILE",
-                       help="targets (JSON or YAML: scenario pattern -> "
-                            "method -> metric -> bound) instead of the "
-                            "built-in ones")
-    group.add_argument("--no-targets", action="store_true",
-                       help="no targets, no PASS/FAIL")
-    parser.add_argument("--check", action="store_true",
-                        help="exit 1 if any target fails")
-    parser.add_argument("--allow-damaged", action="store_true",
-                        help="read damaged logs: skip what is not a whole "
-                             "event (warned on stderr) instead of failing")
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="no progress on stderr")
+    group.add_argument(
+        "--targets",
+        metavar="FILE",
+        help="targets (JSON or YAML: scenario pattern -> "
+        "method -> metric -> bound) instead of the "
+        "built-in ones",
+    )
+    group.add_argument("--no-targets", action="store_true", help="no targets, no PASS/FAIL")
+    parser.add_argument("--check", action="store_true", help="exit 1 if any target fails")
+    parser.add_argument(
+        "--allow-damaged",
+        action="store_true",
+        help="read damaged logs: skip what is not a whole "
+        "event (warned on stderr) instead of failing",
+    )
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     args = parser.parse_args(argv)
     if args.window[1] < args.window[0]:
         parser.error("--window: END must not be before START")
@@ -511,38 +555,47 @@ def main(argv=None):
             print(f"contact-eval: {text}", file=sys.stderr, flush=True)
 
     try:
-        targets = ({} if args.no_targets else
-                   load_targets(args.targets) if args.targets
-                   else DEFAULT_TARGETS)
+        targets = (
+            {}
+            if args.no_targets
+            else load_targets(args.targets)
+            if args.targets
+            else DEFAULT_TARGETS
+        )
         rows = []
         for path in args.logs:
             say(f"reading {path}")
             data = logdata.read_log(
-                path, progress=None if args.quiet else
-                (lambda text: say(text)),
-                allow_damaged=args.allow_damaged)
+                path,
+                progress=None if args.quiet else (lambda text: say(text)),
+                allow_damaged=args.allow_damaged,
+            )
             for line in logdata.describe_damage(path, data.damage):
                 print(f"contact-eval: warning: {line}", file=sys.stderr)
-            missing = [channel for role, channel in
-                       logdata.DEFAULT_CHANNELS.items()
-                       if role in ("truth", "residual", "pinv", "cpf")
-                       and getattr(data, role) is None]
+            missing = [
+                channel
+                for role, channel in logdata.DEFAULT_CHANNELS.items()
+                if role in ("truth", "residual", "pinv", "cpf") and getattr(data, role) is None
+            ]
             if missing:
                 say(f"{path}: no {', '.join(missing)} in this log")
-            rows.extend(evaluate_log(data, tuple(args.window),
-                                     args.onset_force, targets))
+            rows.extend(evaluate_log(data, tuple(args.window), args.onset_force, targets))
     except (logdata.LogError, TargetsError) as exc:
         print(f"contact-eval: error: {exc}", file=sys.stderr)
         return 2
     out = pathlib.Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "eval.md").write_text(markdown_report(
-            rows, args.window, args.onset_force))
-        (out / "eval.json").write_text(json.dumps(
-            _json_safe({"window_s": args.window,
-                        "onset_force_n": args.onset_force,
-                        "rows": rows}), indent=2) + "\n")
+        (out / "eval.md").write_text(markdown_report(rows, args.window, args.onset_force))
+        (out / "eval.json").write_text(
+            json.dumps(
+                _json_safe(
+                    {"window_s": args.window, "onset_force_n": args.onset_force, "rows": rows}
+                ),
+                indent=2,
+            )
+            + "\n"
+        )
     except OSError as exc:
         print(f"contact-eval: error: {out}: {exc}", file=sys.stderr)
         return 2

@@ -16,7 +16,7 @@ import numpy as np
 
 from contact_tools import contract
 
-BAR_WIDTH = 32          # characters for 0 .. 2 x threshold
+BAR_WIDTH = 32  # characters for 0 .. 2 x threshold
 CLEAR = "\x1b[H\x1b[J"  # cursor home, clear to the end of the screen
 
 
@@ -31,8 +31,10 @@ class Dashboard:
             return lambda data: contract.decode_any(data, names)
 
         # contactd_status_v2_t or contactd_status_t, by fingerprint.
-        self.decoders = {contract.ROLE_CHANNELS[role]: decoder(role)
-                         for role in ("residual", "pinv", "cpf", "status")}
+        self.decoders = {
+            contract.ROLE_CHANNELS[role]: decoder(role)
+            for role in ("residual", "pinv", "cpf", "status")
+        }
         self.latest = {}
         self.counts = {c: 0 for c in self.decoders}
         self.bad = 0
@@ -53,39 +55,41 @@ class Dashboard:
         if res is None:
             lines.append(f"residual: (no {contract.CONTACT_RESIDUAL} yet)")
         else:
-            state = (f"IN CONTACT, link {res.link_index}" if res.in_contact
-                     else "no contact")
+            state = f"IN CONTACT, link {res.link_index}" if res.in_contact else "no contact"
             lines.append(f"residual at utime {res.utime}: {state}")
             for j, (r, th) in enumerate(zip(res.residual, res.threshold)):
-                lines.append(f"  joint {j + 1} {r:+8.3f} N m "
-                             f"{_bar(abs(r), th)} threshold {th:6.3f}")
-        for name, channel in (("CPF ", contract.CONTACT_CPF),
-                              ("PINV", contract.CONTACT_PINV)):
-            lines.append(f"{name}: " + _estimate_text(
-                self.latest.get(channel)))
+                lines.append(
+                    f"  joint {j + 1} {r:+8.3f} N m {_bar(abs(r), th)} threshold {th:6.3f}"
+                )
+        for name, channel in (("CPF ", contract.CONTACT_CPF), ("PINV", contract.CONTACT_PINV)):
+            lines.append(f"{name}: " + _estimate_text(self.latest.get(channel)))
         st = self.latest.get(contract.CONTACT_STATUS)
         if st is None:
             lines.append(f"status: (no {contract.CONTACT_STATUS} yet)")
         else:
-            rejected = ", ".join(f"{r} {n}" for r, n in
-                                 zip(st.reject_reason, st.rejected)) or "-"
+            rejected = ", ".join(f"{r} {n}" for r, n in zip(st.reject_reason, st.rejected)) or "-"
             lines.append(
                 f"status: {st.state}, received {st.received}, accepted "
-                f"{st.accepted}, resets {st.resets}, rejected: {rejected}")
+                f"{st.accepted}, resets {st.resets}, rejected: {rejected}"
+            )
             lines.append(
                 f"        filter {'on' if st.filter_active else 'off'} "
                 f"({st.num_particles} particles), cycle p50 "
                 f"{st.cycle_us_p50:.0f} us, p99 {st.cycle_us_p99:.0f} us, "
-                f"max {st.cycle_us_max:.0f} us")
-            if hasattr(st, "source_id"):      # contactd_status_v2_t
+                f"max {st.cycle_us_max:.0f} us"
+            )
+            if hasattr(st, "source_id"):  # contactd_status_v2_t
                 lines.append(
                     f"        source {st.source_id} (changes "
                     f"{st.source_changes}), sequence gaps "
                     f"{st.sequence_gaps}, timelines {st.timelines}, "
-                    f"{'authenticated' if st.authenticated else 'no MAC'}")
-        lines.append("rates: " + ", ".join(
-            f"{c} {rates.get(c, 0.0):.0f} Hz" for c in self.decoders)
-            + (f"; {self.bad} undecodable" if self.bad else ""))
+                    f"{'authenticated' if st.authenticated else 'no MAC'}"
+                )
+        lines.append(
+            "rates: "
+            + ", ".join(f"{c} {rates.get(c, 0.0):.0f} Hz" for c in self.decoders)
+            + (f"; {self.bad} undecodable" if self.bad else "")
+        )
         return lines
 
 
@@ -107,8 +111,7 @@ def _estimate_text(msg):
     c = msg.contacts[0]
     p = ", ".join(f"{x:+.4f}" for x in c.point_link)
     f = float(np.linalg.norm(c.force_base))
-    text = (f"link {c.link_index} point ({p}) m |f| {f:6.2f} N "
-            f"p={c.probability:.2f}")
+    text = f"link {c.link_index} point ({p}) m |f| {f:6.2f} N p={c.probability:.2f}"
     if c.spread:
         text += f" spread {c.spread * 100:.2f} cm"
     if msg.num_alternatives:
@@ -120,17 +123,27 @@ def parse_args(argv=None):
     parser = argparse.ArgumentParser(
         prog="contact-live",
         description="Terminal dashboard of a running contact estimator: "
-                    "residual bars vs threshold, detection, estimates, "
-                    "status counters.")
-    parser.add_argument("--lcm-url", default=contract.DEFAULT_LCM_URL,
-                        help="LCM URL (default %(default)s)")
-    parser.add_argument("--rate", type=float, default=5.0, metavar="HZ",
-                        help="redraw rate, Hz (default %(default)s)")
-    parser.add_argument("--duration", type=float, metavar="S",
-                        help="exit after S seconds (default: on Ctrl-C)")
-    parser.add_argument("--no-clear", action="store_true",
-                        help="print frames one after another, no ANSI "
-                             "(default when stdout is not a terminal)")
+        "residual bars vs threshold, detection, estimates, "
+        "status counters.",
+    )
+    parser.add_argument(
+        "--lcm-url", default=contract.DEFAULT_LCM_URL, help="LCM URL (default %(default)s)"
+    )
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=5.0,
+        metavar="HZ",
+        help="redraw rate, Hz (default %(default)s)",
+    )
+    parser.add_argument(
+        "--duration", type=float, metavar="S", help="exit after S seconds (default: on Ctrl-C)"
+    )
+    parser.add_argument(
+        "--no-clear",
+        action="store_true",
+        help="print frames one after another, no ANSI (default when stdout is not a terminal)",
+    )
     args = parser.parse_args(argv)
     if args.rate <= 0:
         parser.error("--rate must be > 0")
@@ -164,11 +177,9 @@ def main(argv=None):
             now = time.monotonic()
             if now - last < period:
                 continue
-            rates = {c: (board.counts[c] - last_counts[c]) / (now - last)
-                     for c in board.counts}
+            rates = {c: (board.counts[c] - last_counts[c]) / (now - last) for c in board.counts}
             last, last_counts = now, dict(board.counts)
-            header = (f"contact-live  {args.lcm_url}  {now - start:6.1f} s"
-                      "  (Ctrl-C to quit)")
+            header = f"contact-live  {args.lcm_url}  {now - start:6.1f} s  (Ctrl-C to quit)"
             text = "\n".join([header] + board.render(rates)) + "\n"
             sys.stdout.write((CLEAR if clear else "\n") + text)
             sys.stdout.flush()

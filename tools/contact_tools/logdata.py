@@ -54,7 +54,6 @@ import struct
 import sys
 import time
 from collections import Counter
-from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -77,7 +76,7 @@ SYNC = 0xEDA1DA01
 _SYNC_BYTES = struct.pack(">I", SYNC)
 # Event header: sync, event number, timestamp, channel length, data length.
 _HEADER = struct.Struct(">Iqqii")
-EVENT_HEADER_BYTES = _HEADER.size      # 28
+EVENT_HEADER_BYTES = _HEADER.size  # 28
 #: Largest channel name length the reader accepts, bytes.
 MAX_CHANNEL_BYTES = 1024
 #: Largest event data the reader accepts, bytes.
@@ -108,6 +107,7 @@ class Damage:
 # --------------------------------------------------------------------------
 # Arrays per channel.
 
+
 @dataclasses.dataclass
 class JointStates:
     """joint_state_v2_t / joint_state_t samples: utime (k,) us, t (k,) s,
@@ -121,9 +121,9 @@ class JointStates:
     position: np.ndarray
     velocity: np.ndarray
     torque: np.ndarray
-    source_id: Optional[np.ndarray] = None
-    sequence: Optional[np.ndarray] = None
-    mac_length: Optional[np.ndarray] = None
+    source_id: np.ndarray | None = None
+    sequence: np.ndarray | None = None
+    mac_length: np.ndarray | None = None
 
     def __len__(self):
         return len(self.utime)
@@ -226,11 +226,23 @@ class Estimates:
         return self.num_modes - 1
 
     @classmethod
-    def from_arrays(cls, utime, link_index, point_link, force_base,
-                    point_base=None, probability=None, spread=None,
-                    alt_link=None, alt_point_link=None, alt_force_base=None,
-                    alt_probability=None, alt_spread=None, method=0,
-                    t0_utime=None):
+    def from_arrays(
+        cls,
+        utime,
+        link_index,
+        point_link,
+        force_base,
+        point_base=None,
+        probability=None,
+        spread=None,
+        alt_link=None,
+        alt_point_link=None,
+        alt_force_base=None,
+        alt_probability=None,
+        alt_spread=None,
+        method=0,
+        t0_utime=None,
+    ):
         """Estimates from plain arrays (for benchmarks without a log).
 
         utime (k,) us; link_index (k,) (0: no contact that sample);
@@ -252,22 +264,28 @@ class Estimates:
         def stack(first, alt, default, width):
             tail = (width,) if width else ()
             out = np.full((k, 1 + a) + tail, np.nan)
-            out[:, 0] = (np.broadcast_to(default, (k,) + tail)
-                         if first is None
-                         else np.asarray(first, float).reshape((k,) + tail))
+            out[:, 0] = (
+                np.broadcast_to(default, (k,) + tail)
+                if first is None
+                else np.asarray(first, float).reshape((k,) + tail)
+            )
             if a:
-                out[:, 1:] = (np.broadcast_to(default, (k, a) + tail)
-                              if alt is None
-                              else np.asarray(alt, float).reshape(
-                                  (k, a) + tail))
+                out[:, 1:] = (
+                    np.broadcast_to(default, (k, a) + tail)
+                    if alt is None
+                    else np.asarray(alt, float).reshape((k, a) + tail)
+                )
             out[~used] = np.nan
             return out
 
         t0 = t0_utime if t0_utime is not None else (utime[0] if k else 0)
         return cls(
-            utime=utime, t=(utime - t0) * 1e-6, recv_utime=utime.copy(),
+            utime=utime,
+            t=(utime - t0) * 1e-6,
+            recv_utime=utime.copy(),
             method=np.full(k, method, dtype=np.int64),
-            fit_error=np.zeros(k), condition_number=np.zeros(k),
+            fit_error=np.zeros(k),
+            condition_number=np.zeros(k),
             num_contacts=used[:, 0].astype(np.int64),
             num_alternatives=used[:, 1:].sum(axis=1).astype(np.int64),
             mode_link=np.where(used, mode_link, 0),
@@ -275,7 +293,8 @@ class Estimates:
             mode_point_base=stack(point_base, None, np.nan, 3),
             mode_force_base=stack(force_base, alt_force_base, np.nan, 3),
             mode_probability=stack(probability, alt_probability, 1.0, 0),
-            mode_spread=stack(spread, alt_spread, 0.0, 0))
+            mode_spread=stack(spread, alt_spread, 0.0, 0),
+        )
 
 
 @dataclasses.dataclass
@@ -289,8 +308,8 @@ class Particles:
     recv_utime: np.ndarray
     link_index: np.ndarray
     num_particles: np.ndarray
-    point_link: List[np.ndarray]
-    weight: List[np.ndarray]
+    point_link: list[np.ndarray]
+    weight: list[np.ndarray]
 
     def __len__(self):
         return len(self.utime)
@@ -319,14 +338,14 @@ class Status:
     cycle_us_p50: np.ndarray
     cycle_us_p99: np.ndarray
     cycle_us_max: np.ndarray
-    state: List[str]
-    rejected: Dict[str, np.ndarray]
-    timelines: Optional[np.ndarray] = None
-    source_id: Optional[np.ndarray] = None
-    source_changes: Optional[np.ndarray] = None
-    sequence_gaps: Optional[np.ndarray] = None
-    authenticated: Optional[np.ndarray] = None
-    version: Optional[np.ndarray] = None
+    state: list[str]
+    rejected: dict[str, np.ndarray]
+    timelines: np.ndarray | None = None
+    source_id: np.ndarray | None = None
+    source_changes: np.ndarray | None = None
+    sequence_gaps: np.ndarray | None = None
+    authenticated: np.ndarray | None = None
+    version: np.ndarray | None = None
 
     def __len__(self):
         return len(self.utime)
@@ -344,16 +363,16 @@ class LogData:
 
     path: pathlib.Path
     t0_utime: int
-    counts: Dict[str, int]
-    link_names: Dict[int, str]
-    joint: Optional[JointStates] = None
-    truth: Optional[Estimates] = None
-    residual: Optional[Residuals] = None
-    pinv: Optional[Estimates] = None
-    cpf: Optional[Estimates] = None
-    particles: Optional[Particles] = None
-    status: Optional[Status] = None
-    damage: List[Damage] = dataclasses.field(default_factory=list)
+    counts: dict[str, int]
+    link_names: dict[int, str]
+    joint: JointStates | None = None
+    truth: Estimates | None = None
+    residual: Residuals | None = None
+    pinv: Estimates | None = None
+    cpf: Estimates | None = None
+    particles: Particles | None = None
+    status: Status | None = None
+    damage: list[Damage] = dataclasses.field(default_factory=list)
 
     @property
     def name(self):
@@ -362,8 +381,7 @@ class LogData:
 
     def estimates(self, method):
         """The Estimates of "pinv" or "cpf" (None if absent)."""
-        return {"pinv": self.pinv, "cpf": self.cpf, "truth": self.truth}[
-            method]
+        return {"pinv": self.pinv, "cpf": self.cpf, "truth": self.truth}[method]
 
 
 def log_stem(path):
@@ -371,35 +389,37 @@ def log_stem(path):
     name = pathlib.Path(path).name
     for ext in (".lcmlog", ".lcm", ".log"):
         if name.endswith(ext) and len(name) > len(ext):
-            return name[:-len(ext)]
+            return name[: -len(ext)]
     return pathlib.Path(path).stem
 
 
 # --------------------------------------------------------------------------
 # Reading.
 
+
 def _check_header(buf, off, size):
     """(event number, timestamp, channel length, data length) of the event
     header at off, or a str saying why it is not a valid one."""
     if size - off < EVENT_HEADER_BYTES:
-        return (f"{size - off} bytes left, less than an event header "
-                f"({EVENT_HEADER_BYTES} bytes): the file is cut")
+        return (
+            f"{size - off} bytes left, less than an event header "
+            f"({EVENT_HEADER_BYTES} bytes): the file is cut"
+        )
     sync, number, stamp, chlen, datalen = _HEADER.unpack_from(buf, off)
     if sync != SYNC:
         return f"no sync word (0x{sync:08X} instead of 0x{SYNC:08X})"
     if not 1 <= chlen <= MAX_CHANNEL_BYTES:
-        return (f"bad header: channel length {chlen} not in "
-                f"[1, {MAX_CHANNEL_BYTES}]")
+        return f"bad header: channel length {chlen} not in [1, {MAX_CHANNEL_BYTES}]"
     left = size - off - EVENT_HEADER_BYTES - chlen
     if left < 0:
-        return (f"channel length {chlen} runs past the end of the file: "
-                "the file is cut")
+        return f"channel length {chlen} runs past the end of the file: the file is cut"
     if datalen < 0 or datalen > MAX_DATA_BYTES:
-        return (f"bad header: data length {datalen} not in "
-                f"[0, {MAX_DATA_BYTES}]")
+        return f"bad header: data length {datalen} not in [0, {MAX_DATA_BYTES}]"
     if datalen > left:
-        return (f"data length {datalen} runs past the end of the file "
-                f"({left} bytes left): the file is cut")
+        return (
+            f"data length {datalen} runs past the end of the file "
+            f"({left} bytes left): the file is cut"
+        )
     return number, stamp, chlen, datalen
 
 
@@ -423,7 +443,7 @@ def _resync(buf, off, size, channels):
 
 
 def _channel(buf, start, chlen, cache):
-    raw = buf[start:start + chlen]
+    raw = buf[start : start + chlen]
     name = cache.get(raw)
     if name is None:
         name = raw.decode("ascii")
@@ -450,8 +470,7 @@ def iter_events(path, progress=None, allow_damaged=False, damage=None):
                 raise LogError(f"{path}: the log is empty (no events)")
             buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
     except OSError as exc:
-        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") \
-            from exc
+        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from exc
     if damage is None:
         damage = []
     channels = {}
@@ -479,14 +498,16 @@ def iter_events(path, progress=None, allow_damaged=False, damage=None):
                 index += 1
                 last_number = number
                 off = end
-                if (progress is not None
-                        and time.monotonic() - last_report > 1.0):
+                if progress is not None and time.monotonic() - last_report > 1.0:
                     last_report = time.monotonic()
                     progress(off / size)
                 continue
             reason = header
-            where = ("the first event" if index == 0 else
-                     f"event {index} (after event number {last_number})")
+            where = (
+                "the first event"
+                if index == 0
+                else f"event {index} (after event number {last_number})"
+            )
             if not allow_damaged:
                 if index == 0 and reason.startswith("no sync"):
                     kind = "not an LCM log"
@@ -494,17 +515,18 @@ def iter_events(path, progress=None, allow_damaged=False, damage=None):
                     kind = "truncated log"
                 else:
                     kind = "corrupt log"
-                raise LogError(f"{path}: {kind}: {where} at byte offset "
-                               f"{off}: {reason} ({size} bytes in the file)")
+                raise LogError(
+                    f"{path}: {kind}: {where} at byte offset "
+                    f"{off}: {reason} ({size} bytes in the file)"
+                )
             nxt = _resync(buf, off, size, channels)
-            damage.append(Damage(offset=off, skipped=nxt - off,
-                                 reason=reason, after_event=index - 1))
+            damage.append(
+                Damage(offset=off, skipped=nxt - off, reason=reason, after_event=index - 1)
+            )
             off = nxt
         if index == 0:
-            skipped = (f"; {len(damage)} damaged stretch(es) skipped"
-                       if damage else "")
-            raise LogError(f"{path}: not an LCM log ({size} bytes, no event "
-                           f"found{skipped})")
+            skipped = f"; {len(damage)} damaged stretch(es) skipped" if damage else ""
+            raise LogError(f"{path}: not an LCM log ({size} bytes, no event found{skipped})")
     finally:
         buf.close()
 
@@ -512,20 +534,21 @@ def iter_events(path, progress=None, allow_damaged=False, damage=None):
 def read_events(path, channels=None, allow_damaged=False, damage=None):
     """Yield (log utime us, channel, bytes) of a log, optionally filtered by
     a collection of channel names (checked reading, see iter_events)."""
-    for _, stamp, channel, data in iter_events(
-            path, allow_damaged=allow_damaged, damage=damage):
+    for _, stamp, channel, data in iter_events(path, allow_damaged=allow_damaged, damage=damage):
         if channels is None or channel in channels:
             yield stamp, channel, data
 
 
 def describe_damage(path, damage):
     """One line per Damage, naming the file."""
-    return [f"{path}: damaged log: skipped {d.skipped} bytes at byte offset "
-            f"{d.offset} (after event {d.after_event}): {d.reason}"
-            for d in damage]
+    return [
+        f"{path}: damaged log: skipped {d.skipped} bytes at byte offset "
+        f"{d.offset} (after event {d.after_event}): {d.reason}"
+        for d in damage
+    ]
 
 
-_CLASSES = {}   # type names -> {fingerprint: generated class}
+_CLASSES = {}  # type names -> {fingerprint: generated class}
 
 
 def _decode(types, type_names, data, path, index, channel):
@@ -533,31 +556,37 @@ def _decode(types, type_names, data, path, index, channel):
     checking it uses the whole buffer."""
     by_fingerprint = _CLASSES.get(type_names)
     if by_fingerprint is None:
-        by_fingerprint = {getattr(types, name)._get_packed_fingerprint():
-                          getattr(types, name) for name in type_names}
+        by_fingerprint = {
+            getattr(types, name)._get_packed_fingerprint(): getattr(types, name)
+            for name in type_names
+        }
         _CLASSES[type_names] = by_fingerprint
     cls = by_fingerprint.get(data[:8])
     if cls is None:
-        raise LogError(f"{path}: event {index} on channel {channel!r}: "
-                       f"cannot decode as {' or '.join(type_names)}: "
-                       "fingerprint mismatch (not a "
-                       f"{' or '.join(type_names)})")
+        raise LogError(
+            f"{path}: event {index} on channel {channel!r}: "
+            f"cannot decode as {' or '.join(type_names)}: "
+            "fingerprint mismatch (not a "
+            f"{' or '.join(type_names)})"
+        )
     type_name = cls.__name__
     buf = io.BytesIO(data)
     try:
         msg = cls.decode(buf)
     except Exception as exc:  # generated decode: ValueError, struct.error
         reason = str(exc) or type(exc).__name__
-        raise LogError(f"{path}: event {index} on channel {channel!r}: "
-                       f"cannot decode as {type_name}: {reason}") from exc
+        raise LogError(
+            f"{path}: event {index} on channel {channel!r}: cannot decode as {type_name}: {reason}"
+        ) from exc
     if buf.tell() != len(data):
-        raise LogError(f"{path}: event {index} on channel {channel!r}: "
-                       f"{len(data) - buf.tell()} bytes left over after "
-                       f"decoding a {type_name}")
+        raise LogError(
+            f"{path}: event {index} on channel {channel!r}: "
+            f"{len(data) - buf.tell()} bytes left over after "
+            f"decoding a {type_name}"
+        )
     bad = _check_sizes(type_name, msg)
     if bad:
-        raise LogError(f"{path}: event {index} on channel {channel!r}: "
-                       f"invalid {type_name}: {bad}")
+        raise LogError(f"{path}: event {index} on channel {channel!r}: invalid {type_name}: {bad}")
     return msg
 
 
@@ -566,13 +595,11 @@ def _check_sizes(type_name, msg):
     if type_name in ("joint_state_t", "joint_state_v2_t", "residual_t"):
         if msg.num_joints < 0:
             return f"num_joints {msg.num_joints} < 0"
-        if type_name == "joint_state_v2_t" and msg.mac_length not in (
-                0, contract.MAC_LENGTH):
+        if type_name == "joint_state_v2_t" and msg.mac_length not in (0, contract.MAC_LENGTH):
             return f"mac_length {msg.mac_length} (0 or {contract.MAC_LENGTH})"
     elif type_name == "contact_estimate_t":
         if msg.num_contacts < 0 or msg.num_alternatives < 0:
-            return (f"num_contacts {msg.num_contacts}, num_alternatives "
-                    f"{msg.num_alternatives}")
+            return f"num_contacts {msg.num_contacts}, num_alternatives {msg.num_alternatives}"
     elif type_name == "contact_particles_t":
         if msg.num_particles < 0:
             return f"num_particles {msg.num_particles} < 0"
@@ -612,7 +639,8 @@ def read_log(path, channels=None, progress=False, allow_damaged=False):
     counts = Counter()
     damage = []
     for index, stamp, channel, data in iter_events(
-            path, report, allow_damaged=allow_damaged, damage=damage):
+        path, report, allow_damaged=allow_damaged, damage=damage
+    ):
         counts[channel] += 1
         for role in by_channel.get(channel, ()):
             msg = _decode(types, ROLE_TYPES[role], data, path, index, channel)
@@ -622,10 +650,13 @@ def read_log(path, channels=None, progress=False, allow_damaged=False):
 
     t0 = _time_origin(raw)
     link_names = {}
-    out = LogData(path=path, t0_utime=t0, counts=dict(counts),
-                  link_names=link_names, damage=damage)
-    builders = {"joint": _joint_states, "residual": _residuals,
-                "particles": _particles, "status": _status}
+    out = LogData(path=path, t0_utime=t0, counts=dict(counts), link_names=link_names, damage=damage)
+    builders = {
+        "joint": _joint_states,
+        "residual": _residuals,
+        "particles": _particles,
+        "status": _status,
+    }
     for role, items in raw.items():
         if not items:
             continue
@@ -635,14 +666,16 @@ def read_log(path, channels=None, progress=False, allow_damaged=False):
             else:
                 value = _estimates(items, t0, link_names)
         except ValueError as exc:
-            raise LogError(f"{path}: channel {roles[role]!r}: inconsistent "
-                           f"messages: {exc}") from exc
+            raise LogError(
+                f"{path}: channel {roles[role]!r}: inconsistent messages: {exc}"
+            ) from exc
         setattr(out, role, value)
     return out
 
 
 # --------------------------------------------------------------------------
 # Simple readers (dicts of arrays, lists of messages).
+
 
 def read_joint_states(path, channel=contract.JOINT_STATE):
     """All joint_state_v2_t / joint_state_t of a channel as arrays.
@@ -657,10 +690,12 @@ def read_joint_states(path, channel=contract.JOINT_STATE):
         pos.append(msg.position)
         vel.append(msg.velocity)
         tau.append(msg.torque)
-    return {"utime": np.array(utime, dtype=np.int64),
-            "position": np.array(pos, dtype=float),
-            "velocity": np.array(vel, dtype=float),
-            "torque": np.array(tau, dtype=float)}
+    return {
+        "utime": np.array(utime, dtype=np.int64),
+        "position": np.array(pos, dtype=float),
+        "velocity": np.array(vel, dtype=float),
+        "torque": np.array(tau, dtype=float),
+    }
 
 
 def read_contact_estimates(path, channel=contract.CONTACT_TRUTH):
@@ -676,10 +711,11 @@ def first_contact_arrays(estimates):
     none), point_link, point_base, force_base (k, 3) (NaN when none).
     """
     k = len(estimates)
-    out = {"utime": np.array([e.utime for e in estimates], dtype=np.int64),
-           "num_contacts": np.array([e.num_contacts for e in estimates],
-                                    dtype=np.int64),
-           "link_index": np.zeros(k, dtype=np.int64)}
+    out = {
+        "utime": np.array([e.utime for e in estimates], dtype=np.int64),
+        "num_contacts": np.array([e.num_contacts for e in estimates], dtype=np.int64),
+        "link_index": np.zeros(k, dtype=np.int64),
+    }
     for key in ("point_link", "point_base", "force_base"):
         out[key] = np.full((k, 3), np.nan)
     for i, e in enumerate(estimates):
@@ -695,11 +731,11 @@ def first_contact_arrays(estimates):
 # --------------------------------------------------------------------------
 # Writing.
 
+
 def encode_event(number, timestamp, channel, data):
     """The bytes of one log event."""
     name = channel.encode("ascii")
-    return _HEADER.pack(SYNC, number, int(timestamp), len(name),
-                        len(data)) + name + bytes(data)
+    return _HEADER.pack(SYNC, number, int(timestamp), len(name), len(data)) + name + bytes(data)
 
 
 class LogWriter:
@@ -716,8 +752,7 @@ class LogWriter:
     def __init__(self, path, buffer_bytes=1 << 16):
         self.path = pathlib.Path(path)
         self.buffer_bytes = int(buffer_bytes)
-        self._fd = os.open(str(self.path),
-                           os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._fd = os.open(str(self.path), os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         self._buf = bytearray()
         self._pending = []
         self._number = 0
@@ -738,13 +773,13 @@ class LogWriter:
     def write_event(self, timestamp, channel, data):
         """Append one event (log timestamp, us). Raises LogWriteError."""
         if self._fd is None:
-            raise LogWriteError(f"{self.path}: the log is closed"
-                                + (f" after an error ({self.error})"
-                                   if self.error else ""))
+            raise LogWriteError(
+                f"{self.path}: the log is closed"
+                + (f" after an error ({self.error})" if self.error else "")
+            )
         name = channel.encode("ascii")
         buf = self._buf
-        buf += _HEADER.pack(SYNC, self._number, int(timestamp), len(name),
-                            len(data))
+        buf += _HEADER.pack(SYNC, self._number, int(timestamp), len(name), len(data))
         buf += name
         buf += data
         self._number += 1
@@ -794,8 +829,8 @@ class LogWriter:
         self.error = reason
         raise LogWriteError(
             f"{self.path}: cannot write the log: {reason} (it keeps the "
-            f"{self.events} whole events written before; {lost} lost)") \
-            from exc
+            f"{self.events} whole events written before; {lost} lost)"
+        ) from exc
 
     def close(self):
         """Flush and close. Raises LogWriteError if that fails."""
@@ -817,30 +852,32 @@ class LogWriter:
         self.close()
 
 
-
 def _progress_callback(progress, path):
     if not progress:
         return None
     if callable(progress):
         say = progress
     else:
+
         def say(text):
             print(text, file=sys.stderr, flush=True)
 
     def report(fraction):
         say(f"reading {path.name}: {100.0 * fraction:.0f} %")
+
     return report
 
 
 def _time_origin(raw):
     """Earliest utime of the time-series channels (status excluded: its
     utime is 0 before the first accepted sample)."""
-    firsts = [min(msg.utime for _, msg, _ in raw[role])
-              for role in ("joint", "truth", "residual", "pinv", "cpf")
-              if raw[role]]
+    firsts = [
+        min(msg.utime for _, msg, _ in raw[role])
+        for role in ("joint", "truth", "residual", "pinv", "cpf")
+        if raw[role]
+    ]
     if not firsts:
-        firsts = [min(msg.utime for _, msg, _ in items)
-                  for items in raw.values() if items]
+        firsts = [min(msg.utime for _, msg, _ in items) for items in raw.values() if items]
     return int(min(firsts)) if firsts else 0
 
 
@@ -854,8 +891,7 @@ def _rows(items, field, width_field):
     """Stack a per-message array field into (k, n), checking n is fixed."""
     widths = {getattr(msg, width_field) for _, msg, _ in items}
     if len(widths) > 1:
-        raise ValueError(f"{width_field} changes within the log: "
-                         f"{sorted(widths)}")
+        raise ValueError(f"{width_field} changes within the log: {sorted(widths)}")
     n = widths.pop()
     arr = np.array([getattr(msg, field) for _, msg, _ in items], dtype=float)
     return arr.reshape(len(items), n)
@@ -863,31 +899,35 @@ def _rows(items, field, width_field):
 
 def _joint_states(items, t0):
     utime, t, recv = _times(items, t0)
-    return JointStates(utime=utime, t=t, recv_utime=recv,
-                       position=_rows(items, "position", "num_joints"),
-                       velocity=_rows(items, "velocity", "num_joints"),
-                       torque=_rows(items, "torque", "num_joints"),
-                       source_id=_col(items, "source_id", np.int64),
-                       sequence=_col(items, "sequence", np.int64),
-                       mac_length=_col(items, "mac_length", np.int64))
+    return JointStates(
+        utime=utime,
+        t=t,
+        recv_utime=recv,
+        position=_rows(items, "position", "num_joints"),
+        velocity=_rows(items, "velocity", "num_joints"),
+        torque=_rows(items, "torque", "num_joints"),
+        source_id=_col(items, "source_id", np.int64),
+        sequence=_col(items, "sequence", np.int64),
+        mac_length=_col(items, "mac_length", np.int64),
+    )
 
 
 def _col(items, name, dtype):
     """(k,) array of a field, 0 in messages of the older type without it."""
-    return np.array([getattr(msg, name, 0) for _, msg, _ in items],
-                    dtype=dtype)
+    return np.array([getattr(msg, name, 0) for _, msg, _ in items], dtype=dtype)
 
 
 def _residuals(items, t0):
     utime, t, recv = _times(items, t0)
     return Residuals(
-        utime=utime, t=t, recv_utime=recv,
+        utime=utime,
+        t=t,
+        recv_utime=recv,
         residual=_rows(items, "residual", "num_joints"),
         threshold=_rows(items, "threshold", "num_joints"),
-        in_contact=np.array([msg.in_contact != 0 for _, msg, _ in items],
-                            dtype=bool),
-        link_index=np.array([msg.link_index for _, msg, _ in items],
-                            dtype=np.int64))
+        in_contact=np.array([msg.in_contact != 0 for _, msg, _ in items], dtype=bool),
+        link_index=np.array([msg.link_index for _, msg, _ in items], dtype=np.int64),
+    )
 
 
 def _estimates(items, t0, link_names):
@@ -901,7 +941,7 @@ def _estimates(items, t0, link_names):
     prob = np.full((k, m), np.nan)
     spread = np.full((k, m), np.nan)
     for i, (_, msg, _) in enumerate(items):
-        modes = ([msg.contacts[0]] if msg.num_contacts > 0 else [None])
+        modes = [msg.contacts[0]] if msg.num_contacts > 0 else [None]
         modes += list(msg.alternatives)
         for j, c in enumerate(modes):
             if c is None:
@@ -915,15 +955,24 @@ def _estimates(items, t0, link_names):
             if c.link_name and c.link_index not in link_names:
                 link_names[c.link_index] = c.link_name
     col = lambda name, dtype: np.array(  # noqa: E731
-        [getattr(msg, name) for _, msg, _ in items], dtype=dtype)
+        [getattr(msg, name) for _, msg, _ in items], dtype=dtype
+    )
     return Estimates(
-        utime=utime, t=t, recv_utime=recv, method=col("method", np.int64),
+        utime=utime,
+        t=t,
+        recv_utime=recv,
+        method=col("method", np.int64),
         fit_error=col("fit_error", float),
         condition_number=col("condition_number", float),
         num_contacts=col("num_contacts", np.int64),
         num_alternatives=col("num_alternatives", np.int64),
-        mode_link=link, mode_point_link=p_link, mode_point_base=p_base,
-        mode_force_base=f_base, mode_probability=prob, mode_spread=spread)
+        mode_link=link,
+        mode_point_link=p_link,
+        mode_point_base=p_base,
+        mode_force_base=f_base,
+        mode_probability=prob,
+        mode_spread=spread,
+    )
 
 
 def _particles(items, t0):
@@ -934,18 +983,21 @@ def _particles(items, t0):
         points.append(np.array(msg.point_link, dtype=float).reshape(m, 3))
         weights.append(np.array(msg.weight, dtype=float).reshape(m))
     return Particles(
-        utime=utime, t=t, recv_utime=recv,
-        link_index=np.array([msg.link_index for _, msg, _ in items],
-                            dtype=np.int64),
-        num_particles=np.array([msg.num_particles for _, msg, _ in items],
-                               dtype=np.int64),
-        point_link=points, weight=weights)
+        utime=utime,
+        t=t,
+        recv_utime=recv,
+        link_index=np.array([msg.link_index for _, msg, _ in items], dtype=np.int64),
+        num_particles=np.array([msg.num_particles for _, msg, _ in items], dtype=np.int64),
+        point_link=points,
+        weight=weights,
+    )
 
 
 def _status(items, t0):
     utime, t, recv = _times(items, t0)
     col = lambda name, dtype: np.array(  # noqa: E731
-        [getattr(msg, name) for _, msg, _ in items], dtype=dtype)
+        [getattr(msg, name) for _, msg, _ in items], dtype=dtype
+    )
     reasons = []
     for _, msg, _ in items:
         for reason in msg.reject_reason:
@@ -956,8 +1008,12 @@ def _status(items, t0):
         for reason, count in zip(msg.reject_reason, msg.rejected):
             rejected[reason][i] = count
     return Status(
-        utime=utime, t=t, recv_utime=recv, received=col("received", np.int64),
-        accepted=col("accepted", np.int64), resets=col("resets", np.int64),
+        utime=utime,
+        t=t,
+        recv_utime=recv,
+        received=col("received", np.int64),
+        accepted=col("accepted", np.int64),
+        resets=col("resets", np.int64),
         in_contact=col("in_contact", bool),
         link_index=col("link_index", np.int64),
         filter_active=col("filter_active", bool),
@@ -965,14 +1021,17 @@ def _status(items, t0):
         cycle_us_p50=col("cycle_us_p50", float),
         cycle_us_p99=col("cycle_us_p99", float),
         cycle_us_max=col("cycle_us_max", float),
-        state=[msg.state for _, msg, _ in items], rejected=rejected,
+        state=[msg.state for _, msg, _ in items],
+        rejected=rejected,
         timelines=_col(items, "timelines", np.int64),
         source_id=_col(items, "source_id", np.int64),
         source_changes=_col(items, "source_changes", np.int64),
         sequence_gaps=_col(items, "sequence_gaps", np.int64),
         authenticated=_col(items, "authenticated", bool),
-        version=np.array([2 if hasattr(msg, "timelines") else 1
-                          for _, msg, _ in items], dtype=np.int64))
+        version=np.array(
+            [2 if hasattr(msg, "timelines") else 1 for _, msg, _ in items], dtype=np.int64
+        ),
+    )
 
 
 def most_frequent_link(links):

@@ -18,8 +18,7 @@ def load_model(urdf_path):
     """The nominal Pinocchio model of a URDF (revolute/prismatic joints)."""
     model = pin.buildModelFromUrdf(str(urdf_path))
     if model.nq != model.nv:
-        raise ValueError(f"{urdf_path}: nq != nv; only 1-dof joints are "
-                         "supported")
+        raise ValueError(f"{urdf_path}: nq != nv; only 1-dof joints are supported")
     return model
 
 
@@ -29,9 +28,9 @@ def scaled_model(model, factor):
     plant = model.copy()
     for i in range(1, plant.njoints):
         inertia = plant.inertias[i]
-        plant.inertias[i] = pin.Inertia(inertia.mass * factor,
-                                        inertia.lever.copy(),
-                                        inertia.inertia * factor)
+        plant.inertias[i] = pin.Inertia(
+            inertia.mass * factor, inertia.lever.copy(), inertia.inertia * factor
+        )
     return plant
 
 
@@ -49,13 +48,10 @@ class Plant:
         self.data = model.createData()
         self._fk_data = model.createData()
         n = model.nv
-        self.viscous = joint_vector(plant_config.viscous_friction, n,
-                                    "plant.viscous_friction")
-        self.coulomb = joint_vector(plant_config.coulomb_friction, n,
-                                    "plant.coulomb_friction")
+        self.viscous = joint_vector(plant_config.viscous_friction, n, "plant.viscous_friction")
+        self.coulomb = joint_vector(plant_config.coulomb_friction, n, "plant.coulomb_friction")
         self.coulomb_smoothing = plant_config.coulomb_smoothing
-        self._has_friction = bool(np.any(self.viscous) or
-                                  np.any(self.coulomb))
+        self._has_friction = bool(np.any(self.viscous) or np.any(self.coulomb))
         self.force = force
         self._fext = pin.StdVec_Force()
         for _ in range(model.njoints):
@@ -74,16 +70,14 @@ class Plant:
         damping = self.viscous + self.coulomb / self.coulomb_smoothing
         M = pin.crba(self.model, self.data, np.asarray(q, dtype=float))
         M = np.triu(M) + np.triu(M, 1).T
-        rate = np.max(np.abs(np.linalg.eigvals(
-            np.linalg.solve(M, np.diag(damping)))))
+        rate = np.max(np.abs(np.linalg.eigvals(np.linalg.solve(M, np.diag(damping)))))
         return 1.0 / rate if rate > 0.0 else np.inf
 
     def friction(self, v):
         """Joint friction torque (size n), N m: viscous + smoothed Coulomb."""
         if not self._has_friction:
             return np.zeros_like(v)
-        return self.viscous * v + self.coulomb * np.tanh(
-            v / self.coulomb_smoothing)
+        return self.viscous * v + self.coulomb * np.tanh(v / self.coulomb_smoothing)
 
     def acceleration(self, t, q, v, tau, with_force=True):
         """qdd (size n), rad/s^2, under motor torque tau at time t."""
@@ -98,8 +92,7 @@ class Plant:
 
     def step(self, t, q, v, tau, h):
         """One RK4 step of length h from (q, v) at t with tau held: (q, v)."""
-        force = (self.force is not None and
-                 self.force.active_between(t, t + h))
+        force = self.force is not None and self.force.active_between(t, t + h)
         h2 = 0.5 * h
         a1 = self.acceleration(t, q, v, tau, force)
         q2, v2 = q + h2 * v, v + h2 * a1
@@ -137,8 +130,7 @@ def contact_jacobian(model, data, q, frame_id, point_L):
     J_c = J_v - S(p_B - o_B) J_w from the frame Jacobian in
     LOCAL_WORLD_ALIGNED (velocity of the frame origin o_B, base axes).
     """
-    J = pin.computeFrameJacobian(model, data, q, frame_id,
-                                 pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    J = pin.computeFrameJacobian(model, data, q, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
     oMf = data.oMf[frame_id]
     p_B = oMf.act(np.asarray(point_L, dtype=float))
     r = p_B - oMf.translation

@@ -48,8 +48,7 @@ class ContactForce:
         direction in the base frame.
         """
         if not model.existFrame(config.link):
-            raise ValueError(f"force.link: {config.link!r} is not a frame of "
-                             "the model")
+            raise ValueError(f"force.link: {config.link!r} is not a frame of the model")
         self.link_name = config.link
         self.frame_id = model.getFrameId(config.link)
         frame = model.frames[self.frame_id]
@@ -82,9 +81,11 @@ class ContactForce:
             if q_onset is None:
                 raise ValueError("normal_tilt needs the onset configuration")
             data = model.createData()
-            d_L = tilted_normal(-self.normal_L, config.tilt_deg,
-                                joint_axis_in_link(model, data, self.frame_id,
-                                                   self.M_J_L))
+            d_L = tilted_normal(
+                -self.normal_L,
+                config.tilt_deg,
+                joint_axis_in_link(model, data, self.frame_id, self.M_J_L),
+            )
             pin.framesForwardKinematics(model, data, np.asarray(q_onset))
             self.direction = "base"
             self.d_ = data.oMf[self.frame_id].rotation @ d_L
@@ -102,8 +103,7 @@ class ContactForce:
             if t <= self.onset or t >= self.end:
                 return 0.0
             if self.ramp > 0.0:
-                shape = min((t - self.onset) / self.ramp,
-                            (self.end - t) / self.ramp, 1.0)
+                shape = min((t - self.onset) / self.ramp, (self.end - t) / self.ramp, 1.0)
                 return self.magnitude * shape
             return self.magnitude
         t = np.asarray(t, dtype=float)

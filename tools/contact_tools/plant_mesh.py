@@ -11,11 +11,13 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 #: One binary STL record: float32 normal, 3 float32 vertices, uint16 attribute.
-_STL_RECORD = np.dtype([
-    ("normal", "<f4", (3,)),
-    ("vertices", "<f4", (3, 3)),
-    ("attribute", "<u2"),
-])
+_STL_RECORD = np.dtype(
+    [
+        ("normal", "<f4", (3,)),
+        ("vertices", "<f4", (3, 3)),
+        ("attribute", "<u2"),
+    ]
+)
 _STL_HEADER_BYTES = 80
 
 
@@ -57,8 +59,7 @@ class TriangleMesh:
         closest = closest_points_on_triangles(p, self.triangles)
         dist2 = np.einsum("ij,ij->i", closest - p, closest - p)
         k = int(np.argmin(dist2))
-        return (closest[k].copy(), self.normals[k].copy(),
-                float(np.sqrt(dist2[k])))
+        return (closest[k].copy(), self.normals[k].copy(), float(np.sqrt(dist2[k])))
 
 
 def closest_points_on_triangles(p, tri):
@@ -113,28 +114,28 @@ def read_binary_stl(path):
     raw = path.read_bytes()
     if len(raw) < _STL_HEADER_BYTES + 4:
         raise ValueError(f"{path}: too short for a binary STL")
-    count = int(np.frombuffer(raw, dtype="<u4", count=1,
-                              offset=_STL_HEADER_BYTES)[0])
+    count = int(np.frombuffer(raw, dtype="<u4", count=1, offset=_STL_HEADER_BYTES)[0])
     expected = _STL_HEADER_BYTES + 4 + count * _STL_RECORD.itemsize
     if len(raw) != expected:
         raise ValueError(
             f"{path}: {len(raw)} bytes, a binary STL of {count} triangles "
-            f"has {expected} (ASCII STL is not supported)")
-    records = np.frombuffer(raw, dtype=_STL_RECORD, count=count,
-                            offset=_STL_HEADER_BYTES + 4)
+            f"has {expected} (ASCII STL is not supported)"
+        )
+    records = np.frombuffer(raw, dtype=_STL_RECORD, count=count, offset=_STL_HEADER_BYTES + 4)
     return records["vertices"].astype(float)
 
 
 def _rpy_matrix(rpy):
     """Rotation matrix of URDF roll-pitch-yaw angles (fixed axes x, y, z)."""
     r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (np.cos(r), np.sin(r), np.cos(p), np.sin(p),
-                              np.cos(y), np.sin(y))
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    cr, sr, cp, sp, cy, sy = (np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y))
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def load_link_mesh(urdf_path, link_name):
@@ -156,17 +157,14 @@ def load_link_mesh(urdf_path, link_name):
                 continue
             filename = mesh.get("filename")
             if filename.startswith("package://"):
-                raise ValueError(
-                    f"{urdf_path}: {filename}: package:// is not resolved")
+                raise ValueError(f"{urdf_path}: {filename}: package:// is not resolved")
             mesh_path = (urdf_path.parent / filename).resolve()
             triangles = read_binary_stl(mesh_path)
-            scale = np.array([float(s) for s in
-                              mesh.get("scale", "1 1 1").split()])
+            scale = np.array([float(s) for s in mesh.get("scale", "1 1 1").split()])
             triangles = triangles * scale
             origin = element.find("origin")
             if origin is not None:
-                xyz = np.array([float(s) for s in
-                                origin.get("xyz", "0 0 0").split()])
+                xyz = np.array([float(s) for s in origin.get("xyz", "0 0 0").split()])
                 rpy = [float(s) for s in origin.get("rpy", "0 0 0").split()]
                 triangles = triangles @ _rpy_matrix(rpy).T + xyz
             return TriangleMesh(triangles)

@@ -39,10 +39,14 @@ from contact_tools import contract, evaluate, logdata  # noqa: E402
 #: Figure names (each written as NAME.png and NAME.pdf).
 FIGURES = ("residual", "point_error", "force", "contact_3d")
 DEFAULT_URDF = pathlib.Path("config") / "lwr4plus" / "lwr4plus.urdf"
-METHOD_TITLES = {"pinv": "pseudoinversion (residual method)",
-                 "cpf": "contact particle filter"}
-METHOD_COLORS = {"truth": "black", "pinv": "tab:blue", "cpf": "tab:red",
-                 "alt": "tab:orange", "particles": "tab:green"}
+METHOD_TITLES = {"pinv": "pseudoinversion (residual method)", "cpf": "contact particle filter"}
+METHOD_COLORS = {
+    "truth": "black",
+    "pinv": "tab:blue",
+    "cpf": "tab:red",
+    "alt": "tab:orange",
+    "particles": "tab:green",
+}
 AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 
 
@@ -52,6 +56,7 @@ class ModelError(Exception):
 
 # --------------------------------------------------------------------------
 # Model files.
+
 
 def find_urdf(explicit=None):
     """The URDF path: explicit, else $CONTACT_ROOT/<default>, else the
@@ -71,11 +76,21 @@ def find_urdf(explicit=None):
 
 def _rpy_matrix(rpy):
     r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p),
-                              math.sin(p), math.cos(y), math.sin(y))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def parse_urdf(path):
@@ -99,20 +114,29 @@ def parse_urdf(path):
             if mesh is None or not mesh.get("filename"):
                 continue
             origin = elem.find("origin")
-            xyz = [0.0] * 3 if origin is None else [
-                float(v) for v in origin.get("xyz", "0 0 0").split()]
-            rpy = [0.0] * 3 if origin is None else [
-                float(v) for v in origin.get("rpy", "0 0 0").split()]
+            xyz = (
+                [0.0] * 3
+                if origin is None
+                else [float(v) for v in origin.get("xyz", "0 0 0").split()]
+            )
+            rpy = (
+                [0.0] * 3
+                if origin is None
+                else [float(v) for v in origin.get("rpy", "0 0 0").split()]
+            )
             scale = [float(v) for v in mesh.get("scale", "1 1 1").split()]
             filename = mesh.get("filename")
             if filename.startswith("file://"):
-                filename = filename[len("file://"):]
+                filename = filename[len("file://") :]
             elif filename.startswith("package://"):
                 # package://pkg/rest: try rest next to the URDF.
-                filename = filename[len("package://"):].split("/", 1)[-1]
-            meshes[link.get("name")] = (path.parent / filename,
-                                        np.array(scale), _rpy_matrix(rpy),
-                                        np.array(xyz))
+                filename = filename[len("package://") :].split("/", 1)[-1]
+            meshes[link.get("name")] = (
+                path.parent / filename,
+                np.array(scale),
+                _rpy_matrix(rpy),
+                np.array(xyz),
+            )
             break
     children = {}
     child_links = set()
@@ -121,8 +145,9 @@ def parse_urdf(path):
         child = joint.find("child").get("link")
         children.setdefault(parent, []).append((joint.get("type"), child))
         child_links.add(child)
-    roots = [link.get("name") for link in root.findall("link")
-             if link.get("name") not in child_links]
+    roots = [
+        link.get("name") for link in root.findall("link") if link.get("name") not in child_links
+    ]
     chain = []
     current = roots[0] if roots else None
     while current in children:
@@ -142,13 +167,13 @@ def read_stl(path):
     if len(data) >= 84:
         count = int(np.frombuffer(data, "<u4", 1, 80)[0])
         if len(data) == 84 + 50 * count:
-            rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)),
-                            ("a", "<u2")])
+            rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
             return np.frombuffer(data, rec, count, 84)["v"].astype(float)
     text = data.decode("ascii", "replace")
     if text.lstrip().startswith("solid"):
-        values = [line.split()[1:4] for line in text.splitlines()
-                  if line.strip().startswith("vertex")]
+        values = [
+            line.split()[1:4] for line in text.splitlines() if line.strip().startswith("vertex")
+        ]
         if values and len(values) % 3 == 0:
             return np.array(values, dtype=float).reshape(-1, 3, 3)
     raise ModelError(f"{path}: not a binary or ASCII STL mesh")
@@ -167,27 +192,33 @@ def link_mesh(urdf, link_name):
 # --------------------------------------------------------------------------
 # Helpers.
 
+
 def intervals(t, mask):
     """(start, end) times of the runs where mask is True."""
     mask = np.asarray(mask, dtype=bool)
     if mask.size == 0:
         return []
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.view(np.int8),
-                                                   [0]))))
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.view(np.int8), [0]))))
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     return [(t[a], t[b - 1] + dt) for a, b in zip(edges[::2], edges[1::2])]
 
 
 def _caption(fig, text, width=125):
-    fig.text(0.5, 0.005, "\n".join(textwrap.wrap(text, width)), ha="center",
-             va="bottom", fontsize=8, style="italic")
+    fig.text(
+        0.5,
+        0.005,
+        "\n".join(textwrap.wrap(text, width)),
+        ha="center",
+        va="bottom",
+        fontsize=8,
+        style="italic",
+    )
 
 
 def _note(ax, text):
     # 3-D axes take axes-fraction text only through text2D.
     put = ax.text2D if hasattr(ax, "text2D") else ax.text
-    put(0.5, 0.5, text, transform=ax.transAxes, ha="center",
-        va="center", color="grey")
+    put(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="grey")
 
 
 def _save(fig, out, name, formats, dpi=150):
@@ -237,9 +268,11 @@ def _true_on(data, est):
 
 def _time_span(data):
     """(first, last) sample time of the log's time series, s, or None."""
-    ends = [(s.t[0], s.t[-1]) for s in (data.joint, data.truth, data.residual,
-                                        data.pinv, data.cpf)
-            if s is not None and len(s)]
+    ends = [
+        (s.t[0], s.t[-1])
+        for s in (data.joint, data.truth, data.residual, data.pinv, data.cpf)
+        if s is not None and len(s)
+    ]
     if not ends:
         return None
     lo, hi = min(e[0] for e in ends), max(e[1] for e in ends)
@@ -262,6 +295,7 @@ def _onset_line(ax, data):
 # --------------------------------------------------------------------------
 # Figures.
 
+
 def figure_residual(data):
     """Figure 1: residual per joint with thresholds and detection."""
     res = data.residual
@@ -273,35 +307,39 @@ def figure_residual(data):
         _note(axes[0], f"no {contract.CONTACT_RESIDUAL} in this log")
     else:
         for j, ax in enumerate(axes):
-            ax.plot(res.t, res.residual[:, j], lw=0.8, color="tab:blue",
-                    label="residual $r_i$")
-            ax.plot(res.t, res.threshold[:, j], lw=0.8, ls="--",
-                    color="grey", label="threshold")
-            ax.plot(res.t, -res.threshold[:, j], lw=0.8, ls="--",
-                    color="grey")
+            ax.plot(res.t, res.residual[:, j], lw=0.8, color="tab:blue", label="residual $r_i$")
+            ax.plot(res.t, res.threshold[:, j], lw=0.8, ls="--", color="grey", label="threshold")
+            ax.plot(res.t, -res.threshold[:, j], lw=0.8, ls="--", color="grey")
             _shade_detection(ax, data)
             _onset_line(ax, data)
             ax.set_ylabel(f"$r_{j + 1}$ [N m]")
             ax.grid(alpha=0.3)
-        fig.legend(*axes[0].get_legend_handles_labels(), loc="upper right",
-                   bbox_to_anchor=(0.97, 1.0), fontsize=7, ncol=2,
-                   frameon=False)
+        fig.legend(
+            *axes[0].get_legend_handles_labels(),
+            loc="upper right",
+            bbox_to_anchor=(0.97, 1.0),
+            fontsize=7,
+            ncol=2,
+            frameon=False,
+        )
     axes[-1].set_xlabel("time [s]")
     if _time_span(data):
         axes[-1].set_xlim(*_time_span(data))
-    links = ([] if res is None else
-             sorted(set(res.link_index[res.in_contact].tolist()) - {0}))
-    _caption(fig, "Momentum residual r (eq. 1) of each joint, N m, with the "
-             "detection threshold +/- (dashed). Shaded: samples where "
-             f"{contract.CONTACT_RESIDUAL} reports in_contact = 1"
-             + (f" (isolated link {', '.join(map(str, links))})"
-                if links else "") + "."
-             + (" Dotted: true force reaches 5 N."
-                if data.truth is not None else ""))
+    links = [] if res is None else sorted(set(res.link_index[res.in_contact].tolist()) - {0})
+    _caption(
+        fig,
+        "Momentum residual r (eq. 1) of each joint, N m, with the "
+        "detection threshold +/- (dashed). Shaded: samples where "
+        f"{contract.CONTACT_RESIDUAL} reports in_contact = 1"
+        + (f" (isolated link {', '.join(map(str, links))})" if links else "")
+        + "."
+        + (" Dotted: true force reaches 5 N." if data.truth is not None else ""),
+    )
     # Fixed margins: tight_layout would cost one more full draw.
     height = 1.35 * n + 1.6
-    fig.subplots_adjust(left=0.11, right=0.97, top=1.0 - 0.6 / height,
-                        bottom=1.05 / height, hspace=0.25)
+    fig.subplots_adjust(
+        left=0.11, right=0.97, top=1.0 - 0.6 / height, bottom=1.05 / height, hspace=0.25
+    )
     return fig
 
 
@@ -310,8 +348,7 @@ def figure_point(data, window):
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9.5, 7))
     has_truth = data.truth is not None
     link, _ = contact_link(data)
-    what = ("contact-point error (estimate - truth)" if has_truth
-            else "estimated contact point")
+    what = "contact-point error (estimate - truth)" if has_truth else "estimated contact point"
     fig.suptitle(f"{what[0].upper() + what[1:]}, link frame - {data.name}")
     notes = []
     for ax, method in zip(axes, ("pinv", "cpf")):
@@ -320,32 +357,36 @@ def figure_point(data, window):
         ax.grid(alpha=0.3)
         ax.set_ylabel("error [cm]" if has_truth else "point [cm]")
         if est is None or not np.any(est.has_contact):
-            _note(ax, "no contact estimated on "
-                  f"{contract.ROLE_CHANNELS[method]}")
+            _note(ax, f"no contact estimated on {contract.ROLE_CHANNELS[method]}")
             continue
         if has_truth:
             p_true, _, l_true = _true_on(data, est)
             on = (est.link_index == l_true) & (l_true > 0)
             e = np.where(on[:, None], est.point_link - p_true, np.nan) * 100
             for c in range(3):
-                ax.plot(est.t, e[:, c], color=AXIS_COLORS[c], lw=0.9,
-                        label=f"$e_{'xyz'[c]}$")
-            ax.plot(est.t, np.linalg.norm(e, axis=1), color="k", lw=0.6,
-                    alpha=0.6, label=r"$\|e\|$")
+                ax.plot(est.t, e[:, c], color=AXIS_COLORS[c], lw=0.9, label=f"$e_{'xyz'[c]}$")
+            ax.plot(
+                est.t, np.linalg.norm(e, axis=1), color="k", lw=0.6, alpha=0.6, label=r"$\|e\|$"
+            )
             wrong = est.has_contact & (l_true > 0) & ~on
             for a, b in intervals(est.t, wrong):
                 ax.axvspan(a, b, color="tab:red", alpha=0.12, lw=0)
-            m = evaluate.evaluate_method(data.truth, est, data.residual,
-                                         data.t0_utime, window)
+            m = evaluate.evaluate_method(data.truth, est, data.residual, data.t0_utime, window)
             if m["point_cm"] is not None:
-                notes.append(f"{method}: mean |e| {m['point_cm']:.2f} cm over"
-                             f" {window[0]:g}-{window[1]:g} s")
+                notes.append(
+                    f"{method}: mean |e| {m['point_cm']:.2f} cm over {window[0]:g}-{window[1]:g} s"
+                )
         else:
             sel = est.link_index == link
             p = np.where(sel[:, None], est.point_link, np.nan) * 100
             for c in range(3):
-                ax.plot(est.t, p[:, c], color=AXIS_COLORS[c], lw=0.9,
-                        label=f"$p_{'xyz'[c]}$ (link {link})")
+                ax.plot(
+                    est.t,
+                    p[:, c],
+                    color=AXIS_COLORS[c],
+                    lw=0.9,
+                    label=f"$p_{'xyz'[c]}$ (link {link})",
+                )
         ax.axvspan(window[0], window[1], color="grey", alpha=0.08, lw=0)
         _onset_line(ax, data)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
@@ -354,29 +395,30 @@ def figure_point(data, window):
         axes[-1].set_xlim(*_time_span(data))
     if has_truth:
         p = data.truth.point_link[data.truth.link_index == link]
-        caption = (f"Components of the position error e = p_hat - p_c, cm, "
-                   f"in the frame of link {link}, for the true point p_c = "
-                   f"{_fmt_point(p[0]) if len(p) else '?'}: "
-                   "pseudoinversion (top, cf. paper Figs. 2, 7) and particle"
-                   " filter (bottom, Figs. 3, 8). Gaps: no estimate; red: "
-                   "estimate on another link; grey: evaluation window. "
-                   + "; ".join(notes))
+        caption = (
+            f"Components of the position error e = p_hat - p_c, cm, "
+            f"in the frame of link {link}, for the true point p_c = "
+            f"{_fmt_point(p[0]) if len(p) else '?'}: "
+            "pseudoinversion (top, cf. paper Figs. 2, 7) and particle"
+            " filter (bottom, Figs. 3, 8). Gaps: no estimate; red: "
+            "estimate on another link; grey: evaluation window. " + "; ".join(notes)
+        )
     else:
-        caption = (f"Estimated contact point (link frame of link {link}, "
-                   "cm) of pseudoinversion (top) and of the particle filter "
-                   "(bottom). No ground truth in this log; grey: evaluation "
-                   "window.")
+        caption = (
+            f"Estimated contact point (link frame of link {link}, "
+            "cm) of pseudoinversion (top) and of the particle filter "
+            "(bottom). No ground truth in this log; grey: evaluation "
+            "window."
+        )
     _caption(fig, caption)
-    fig.subplots_adjust(left=0.09, right=0.84, top=0.88, bottom=0.18,
-                        hspace=0.3)
+    fig.subplots_adjust(left=0.09, right=0.84, top=0.88, bottom=0.18, hspace=0.3)
     return fig
 
 
 def figure_force(data):
     """Figure 3: estimated force components, true force dashed."""
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9.5, 7))
-    fig.suptitle(r"Estimated external force $\hat f_{ext}$, base frame - "
-                 + data.name)
+    fig.suptitle(r"Estimated external force $\hat f_{ext}$, base frame - " + data.name)
     has_truth = data.truth is not None
     for ax, method in zip(axes, ("pinv", "cpf")):
         est = data.estimates(method)
@@ -385,32 +427,42 @@ def figure_force(data):
         ax.set_ylabel("force [N]")
         if est is not None:
             for c in range(3):
-                ax.plot(est.t, est.force_base[:, c], color=AXIS_COLORS[c],
-                        lw=0.9, label=rf"$\hat f_{'xyz'[c]}$")
+                ax.plot(
+                    est.t,
+                    est.force_base[:, c],
+                    color=AXIS_COLORS[c],
+                    lw=0.9,
+                    label=rf"$\hat f_{'xyz'[c]}$",
+                )
         if has_truth:
-            f = np.where(data.truth.has_contact[:, None],
-                         data.truth.force_base, 0.0)
+            f = np.where(data.truth.has_contact[:, None], data.truth.force_base, 0.0)
             for c in range(3):
-                ax.plot(data.truth.t, f[:, c], color=AXIS_COLORS[c], lw=1.0,
-                        ls="--", alpha=0.8, label=f"$f_{'xyz'[c]}$ true")
+                ax.plot(
+                    data.truth.t,
+                    f[:, c],
+                    color=AXIS_COLORS[c],
+                    lw=1.0,
+                    ls="--",
+                    alpha=0.8,
+                    label=f"$f_{'xyz'[c]}$ true",
+                )
         if est is None or not np.any(est.has_contact):
-            _note(ax, "no contact estimated on "
-                  f"{contract.ROLE_CHANNELS[method]}")
+            _note(ax, f"no contact estimated on {contract.ROLE_CHANNELS[method]}")
         _shade_detection(ax, data)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                      fontsize=8)
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     axes[-1].set_xlabel("time [s]")
     if _time_span(data):
         axes[-1].set_xlim(*_time_span(data))
-    _caption(fig, "Components of the estimated contact force (base frame, "
-             "N) from pseudoinversion (top, cf. paper Figs. 5, 9) and from "
-             "the particle filter (bottom, Figs. 6, 10)"
-             + ("; dashed: the true applied force" if has_truth
-                else "; no ground truth in this log")
-             + ". Shaded: residual detection interval.")
-    fig.subplots_adjust(left=0.09, right=0.84, top=0.88, bottom=0.17,
-                        hspace=0.3)
+    _caption(
+        fig,
+        "Components of the estimated contact force (base frame, "
+        "N) from pseudoinversion (top, cf. paper Figs. 5, 9) and from "
+        "the particle filter (bottom, Figs. 6, 10)"
+        + ("; dashed: the true applied force" if has_truth else "; no ground truth in this log")
+        + ". Shaded: residual detection interval.",
+    )
+    fig.subplots_adjust(left=0.09, right=0.84, top=0.88, bottom=0.17, hspace=0.3)
     return fig
 
 
@@ -423,8 +475,7 @@ def _snapshot(data, link, window, at):
     if at is not None:
         cand = np.flatnonzero(on & (est.t <= at + 1e-9))
     else:
-        cand = np.flatnonzero(on & (est.t >= window[0])
-                              & (est.t <= window[1] + 1e-9))
+        cand = np.flatnonzero(on & (est.t >= window[0]) & (est.t <= window[1] + 1e-9))
         if cand.size == 0:
             cand = np.flatnonzero(on)
     return int(cand[-1]) if cand.size else None
@@ -434,8 +485,7 @@ def _last_before(est, link, t):
     """Index of the last sample of est on link at or before t."""
     if est is None:
         return None
-    cand = np.flatnonzero(est.has_contact & (est.link_index == link)
-                          & (est.t <= t + 1e-9))
+    cand = np.flatnonzero(est.has_contact & (est.link_index == link) & (est.t <= t + 1e-9))
     return int(cand[-1]) if cand.size else None
 
 
@@ -458,32 +508,40 @@ def figure_3d(data, urdf, window, at=None):
     fig.suptitle(f"Contact on link {link} ({name or '?'}) - {data.name}")
 
     k = _snapshot(data, link, window, at) if link else None
-    t_snap = (data.cpf.t[k] if k is not None else
-              (at if at is not None else None))
-    marks = []          # (label, point (3,), color, size, marker)
+    t_snap = data.cpf.t[k] if k is not None else (at if at is not None else None)
+    marks = []  # (label, point (3,), color, size, marker)
     texts = []
     if data.truth is not None and link:
         sel = np.flatnonzero(data.truth.link_index == link)
         if sel.size:
-            marks.append(("true point", data.truth.point_link[sel[-1]],
-                          METHOD_COLORS["truth"], 90, "*"))
+            marks.append(
+                ("true point", data.truth.point_link[sel[-1]], METHOD_COLORS["truth"], 90, "*")
+            )
     if t_snap is not None:
         j = _last_before(data.pinv, link, t_snap)
         if j is not None:
-            marks.append(("pseudoinversion", data.pinv.point_link[j],
-                          METHOD_COLORS["pinv"], 60, "o"))
+            marks.append(
+                ("pseudoinversion", data.pinv.point_link[j], METHOD_COLORS["pinv"], 60, "o")
+            )
     parts = None
     if k is not None:
         cpf = data.cpf
-        marks.append((f"CPF (p={cpf.probability[k]:.2f})",
-                      cpf.point_link[k], METHOD_COLORS["cpf"], 60, "o"))
+        marks.append(
+            (f"CPF (p={cpf.probability[k]:.2f})", cpf.point_link[k], METHOD_COLORS["cpf"], 60, "o")
+        )
         for a in range(1, cpf.num_modes):
             if cpf.mode_link[k, a] != link:
                 continue
             prob = cpf.mode_probability[k, a]
-            marks.append((f"alternative {a}" if a == 1 else None,
-                          cpf.mode_point_link[k, a], METHOD_COLORS["alt"],
-                          30 + 170 * prob, "o"))
+            marks.append(
+                (
+                    f"alternative {a}" if a == 1 else None,
+                    cpf.mode_point_link[k, a],
+                    METHOD_COLORS["alt"],
+                    30 + 170 * prob,
+                    "o",
+                )
+            )
             texts.append((cpf.mode_point_link[k, a], f"p={prob:.2f}"))
     if data.particles is not None and link:
         p = data.particles
@@ -518,24 +576,41 @@ def figure_3d(data, urdf, window, at=None):
             keep = inside(data.particles.point_link[parts])
             pts = data.particles.point_link[parts][keep]
             w = data.particles.weight[parts][keep]
-            ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], s=5, c=w,
-                       cmap="Greens", vmin=0, vmax=max(w.max(), 1e-12),
-                       edgecolor="darkgreen", linewidths=0.2,
-                       depthshade=False, zorder=2,
-                       label=(f"particles (t = {data.particles.t[parts]:.3f}"
-                              " s, colour = weight)") if i == 0 else None)
-        for z, (label, point, color, size, marker) in enumerate(
-                marks[::-1]):
+            ax.scatter(
+                pts[:, 0],
+                pts[:, 1],
+                pts[:, 2],
+                s=5,
+                c=w,
+                cmap="Greens",
+                vmin=0,
+                vmax=max(w.max(), 1e-12),
+                edgecolor="darkgreen",
+                linewidths=0.2,
+                depthshade=False,
+                zorder=2,
+                label=(f"particles (t = {data.particles.t[parts]:.3f} s, colour = weight)")
+                if i == 0
+                else None,
+            )
+        for z, (label, point, color, size, marker) in enumerate(marks[::-1]):
             if not inside(point):
                 continue
-            ax.scatter(*point, s=size, color=color, marker=marker,
-                       edgecolor="k", linewidths=0.5, depthshade=False,
-                       zorder=3 + z, label=label if i == 0 else None)
+            ax.scatter(
+                *point,
+                s=size,
+                color=color,
+                marker=marker,
+                edgecolor="k",
+                linewidths=0.5,
+                depthshade=False,
+                zorder=3 + z,
+                label=label if i == 0 else None,
+            )
         for point, text in texts:
             if not inside(point):
                 continue
-            ax.text(*point, "  " + text, fontsize=7, color="darkorange",
-                    zorder=10)
+            ax.text(*point, "  " + text, fontsize=7, color="darkorange", zorder=10)
         if box is not None:
             lo, hi = box
         elif tri is not None:
@@ -555,31 +630,42 @@ def figure_3d(data, urdf, window, at=None):
         ax.tick_params(labelsize=6)
         if i == 1 and focus is not None and tri is not None:
             d = outward_normal(tri, focus)
-            ax.view_init(elev=math.degrees(math.asin(np.clip(d[2], -1, 1))),
-                         azim=math.degrees(math.atan2(d[1], d[0])))
+            ax.view_init(
+                elev=math.degrees(math.asin(np.clip(d[2], -1, 1))),
+                azim=math.degrees(math.atan2(d[1], d[0])),
+            )
     if not link:
         _note(axes[0], "no contact in this log")
     handles, labels = axes[0].get_legend_handles_labels()
     if handles:
-        fig.legend(handles[::-1], labels[::-1], loc="lower center",
-                   bbox_to_anchor=(0.5, 0.085), ncol=len(handles),
-                   fontsize=8, frameon=False)
-    where = (f"at t = {t_snap:.3f} s" if t_snap is not None
-             else "(no filter estimate on this link)")
-    _caption(fig, f"Left: mesh of link {link} in its own frame (grey); "
-             f"right: close-up (+/-{zoom * 100:.0f} cm) seen along the "
-             "surface normal (points outside it are left out). Shown: "
-             + ("the true contact point (star), " if data.truth is not None
-                else "")
-             + f"the pseudoinversion and particle-filter estimates {where}, "
-             "the filter's alternative modes (orange, size and label = "
-             "probability) and the last particles published before it "
-             "(green). Cf. paper Figs. 4, 11. Link chosen from "
-             + ("the ground truth." if source == "truth"
-                else f"the most frequent {source or 'estimated'} link.")
-             + mesh_note)
-    fig.subplots_adjust(left=0.02, right=0.97, bottom=0.19, top=0.93,
-                        wspace=0.08)
+        fig.legend(
+            handles[::-1],
+            labels[::-1],
+            loc="lower center",
+            bbox_to_anchor=(0.5, 0.085),
+            ncol=len(handles),
+            fontsize=8,
+            frameon=False,
+        )
+    where = f"at t = {t_snap:.3f} s" if t_snap is not None else "(no filter estimate on this link)"
+    _caption(
+        fig,
+        f"Left: mesh of link {link} in its own frame (grey); "
+        f"right: close-up (+/-{zoom * 100:.0f} cm) seen along the "
+        "surface normal (points outside it are left out). Shown: "
+        + ("the true contact point (star), " if data.truth is not None else "")
+        + f"the pseudoinversion and particle-filter estimates {where}, "
+        "the filter's alternative modes (orange, size and label = "
+        "probability) and the last particles published before it "
+        "(green). Cf. paper Figs. 4, 11. Link chosen from "
+        + (
+            "the ground truth."
+            if source == "truth"
+            else f"the most frequent {source or 'estimated'} link."
+        )
+        + mesh_note,
+    )
+    fig.subplots_adjust(left=0.02, right=0.97, bottom=0.19, top=0.93, wspace=0.08)
     return fig
 
 
@@ -596,7 +682,7 @@ def clip_polygons(triangles, lo, hi):
             for bound, sign in ((lo[axis], 1.0), (hi[axis], -1.0)):
                 if len(poly) == 0:
                     break
-                d = sign * (poly[:, axis] - bound)   # >= 0 inside
+                d = sign * (poly[:, axis] - bound)  # >= 0 inside
                 kept = []
                 for i in range(len(poly)):
                     a, b = poly[i], poly[(i + 1) % len(poly)]
@@ -627,21 +713,36 @@ def outward_normal(triangles, point):
 
 def _mesh_collection(polygons):
     """Light grey translucent Poly3DCollection."""
-    return Poly3DCollection(polygons, facecolor=(0.78, 0.78, 0.78),
-                            edgecolor=(0.55, 0.55, 0.55), linewidths=0.05,
-                            alpha=0.22, zorder=1)
+    return Poly3DCollection(
+        polygons,
+        facecolor=(0.78, 0.78, 0.78),
+        edgecolor=(0.55, 0.55, 0.55),
+        linewidths=0.05,
+        alpha=0.22,
+        zorder=1,
+    )
 
 
-def make_figures(data, out, urdf, window=evaluate.DEFAULT_WINDOW, at=None,
-                 formats=("png", "pdf"), say=None, dpi=150):
+def make_figures(
+    data,
+    out,
+    urdf,
+    window=evaluate.DEFAULT_WINDOW,
+    at=None,
+    formats=("png", "pdf"),
+    say=None,
+    dpi=150,
+):
     """Write all figures of a LogData into out; returns the paths."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    builders = {"residual": lambda: figure_residual(data),
-                "point_error": lambda: figure_point(data, window),
-                "force": lambda: figure_force(data),
-                "contact_3d": lambda: figure_3d(data, urdf, window, at)}
+    builders = {
+        "residual": lambda: figure_residual(data),
+        "point_error": lambda: figure_point(data, window),
+        "force": lambda: figure_force(data),
+        "contact_3d": lambda: figure_3d(data, urdf, window, at),
+    }
     for name in FIGURES:
         if say:
             say(f"figure {name}")
@@ -653,33 +754,48 @@ def parse_args(argv=None):
     parser = argparse.ArgumentParser(
         prog="contact-plot",
         description="Plot one contact-estimation log: residuals and "
-                    "detection, contact-point errors, forces, and a 3D view"
-                    " of the contact link (PNG and PDF files).")
+        "detection, contact-point errors, forces, and a 3D view"
+        " of the contact link (PNG and PDF files).",
+    )
     parser.add_argument("log", metavar="LOG", help="LCM log file")
-    parser.add_argument("--out", required=True, metavar="DIR",
-                        help="output directory (created)")
-    parser.add_argument("--urdf", help="robot URDF for the meshes (default "
-                        f"<repo>/{DEFAULT_URDF}, repo from $CONTACT_ROOT or "
-                        "the package location)")
-    parser.add_argument("--window", nargs=2, type=float,
-                        default=list(evaluate.DEFAULT_WINDOW),
-                        metavar=("START", "END"),
-                        help="evaluation window, s from the log's first "
-                             "utime (default %(default)s)")
-    parser.add_argument("--at", type=float, metavar="T",
-                        help="time of the 3D view, s (default: the last "
-                             "filter estimate in the window)")
-    parser.add_argument("--format", nargs="+", default=["png", "pdf"],
-                        choices=["png", "pdf", "svg"],
-                        help="file formats (default png pdf)")
-    parser.add_argument("--dpi", type=float, default=150.0,
-                        help="resolution of the PNG files (default "
-                             "%(default)s)")
-    parser.add_argument("--allow-damaged", action="store_true",
-                        help="read a damaged log: skip what is not a whole "
-                             "event (warned on stderr) instead of failing")
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="no progress on stderr")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
+    parser.add_argument(
+        "--urdf",
+        help="robot URDF for the meshes (default "
+        f"<repo>/{DEFAULT_URDF}, repo from $CONTACT_ROOT or "
+        "the package location)",
+    )
+    parser.add_argument(
+        "--window",
+        nargs=2,
+        type=float,
+        default=list(evaluate.DEFAULT_WINDOW),
+        metavar=("START", "END"),
+        help="evaluation window, s from the log's first utime (default %(default)s)",
+    )
+    parser.add_argument(
+        "--at",
+        type=float,
+        metavar="T",
+        help="time of the 3D view, s (default: the last filter estimate in the window)",
+    )
+    parser.add_argument(
+        "--format",
+        nargs="+",
+        default=["png", "pdf"],
+        choices=["png", "pdf", "svg"],
+        help="file formats (default png pdf)",
+    )
+    parser.add_argument(
+        "--dpi", type=float, default=150.0, help="resolution of the PNG files (default %(default)s)"
+    )
+    parser.add_argument(
+        "--allow-damaged",
+        action="store_true",
+        help="read a damaged log: skip what is not a whole "
+        "event (warned on stderr) instead of failing",
+    )
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     args = parser.parse_args(argv)
     if args.dpi <= 0:
         parser.error("--dpi must be > 0")
@@ -698,17 +814,18 @@ def main(argv=None):
     if not urdf.is_file():
         say(f"warning: URDF {urdf} not found; the 3D view has no mesh")
     try:
-        data = logdata.read_log(args.log,
-                                progress=None if args.quiet else say,
-                                allow_damaged=args.allow_damaged)
+        data = logdata.read_log(
+            args.log, progress=None if args.quiet else say, allow_damaged=args.allow_damaged
+        )
     except logdata.LogError as exc:
         print(f"contact-plot: error: {exc}", file=sys.stderr)
         return 2
     for line in logdata.describe_damage(args.log, data.damage):
         print(f"contact-plot: warning: {line}", file=sys.stderr)
     try:
-        paths = make_figures(data, args.out, urdf, tuple(args.window),
-                             args.at, args.format, say, args.dpi)
+        paths = make_figures(
+            data, args.out, urdf, tuple(args.window), args.at, args.format, say, args.dpi
+        )
     except OSError as exc:
         print(f"contact-plot: error: {exc}", file=sys.stderr)
         return 2

@@ -48,8 +48,7 @@ _EVENT_HEADER_BYTES = logdata.EVENT_HEADER_BYTES
 def channel_regex(channels):
     """One LCM subscription regex for a list of channel names / regexes
     (items may also be comma-separated). LCM anchors it (^...$)."""
-    items = [c.strip() for item in channels for c in item.split(",")
-             if c.strip()]
+    items = [c.strip() for item in channels for c in item.split(",") if c.strip()]
     if not items:
         raise ValueError("no channel given")
     for item in items:
@@ -104,8 +103,7 @@ class Recorder:
         """Bytes recorded (on disk or buffered)."""
         if self._log is None:
             return self._closed_bytes
-        return (self._closed_bytes + self._log.bytes
-                + self._log.buffered_bytes)
+        return self._closed_bytes + self._log.bytes + self._log.buffered_bytes
 
     def _close_log(self):
         log, self._log = self._log, None
@@ -119,8 +117,7 @@ class Recorder:
 
     def _open_next(self):
         self._close_log()
-        path = (rotated_path(self.output, len(self.files))
-                if self.rotate_bytes else self.output)
+        path = rotated_path(self.output, len(self.files)) if self.rotate_bytes else self.output
         self._log = logdata.LogWriter(path)
         self.files.append(path)
         self._file_bytes = 0
@@ -143,8 +140,11 @@ class Recorder:
             return
         size = _EVENT_HEADER_BYTES + len(channel) + len(data)
         try:
-            if (self.rotate_bytes and self._file_bytes
-                    and self._file_bytes + size > self.rotate_bytes):
+            if (
+                self.rotate_bytes
+                and self._file_bytes
+                and self._file_bytes + size > self.rotate_bytes
+            ):
                 self._open_next()
             self._log.write_event(time.time_ns() // 1000, channel, data)
         except OSError as exc:  # LogWriteError, or opening the next file
@@ -190,8 +190,10 @@ class Recorder:
                     raise
             if progress is not None and now >= next_report:
                 next_report += progress_period
-                progress(f"{now - start:.0f} s: {sum(self.counts.values())}"
-                         f" events, {self.bytes_total / 2**20:.1f} MiB")
+                progress(
+                    f"{now - start:.0f} s: {sum(self.counts.values())}"
+                    f" events, {self.bytes_total / 2**20:.1f} MiB"
+                )
         drain_end = time.monotonic() + 0.5
         while self.error is None and time.monotonic() < drain_end:
             try:
@@ -217,26 +219,41 @@ def parse_args(argv=None):
     parser = argparse.ArgumentParser(
         prog="contact-record",
         description="Record live LCM channels of the contact estimator to "
-                    "an LCM log file (lcm-logplayer compatible).")
-    parser.add_argument("-o", "--output", metavar="FILE.lcmlog",
-                        help="log file (default contact-YYYYmmdd-HHMMSS."
-                             "lcmlog); overwritten")
-    parser.add_argument("--channels", nargs="+", metavar="CH",
-                        default=list(DEFAULT_CHANNELS),
-                        help="channel names or regexes, space or comma "
-                             "separated (default: %(default)s)")
-    parser.add_argument("--lcm-url", default=DEFAULT_LCM_URL,
-                        help="LCM URL (default %(default)s); append "
-                             "&recv_buf_size=4194304 for a larger kernel "
-                             "receive buffer on a loaded machine")
-    parser.add_argument("--duration", type=float, metavar="S",
-                        help="stop after S seconds (default: on SIGINT or "
-                             "SIGTERM)")
-    parser.add_argument("--rotate-mb", type=float, metavar="MIB",
-                        help="split into NAME.00000.lcmlog, ... of at most "
-                             "this many MiB")
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="no progress on stderr")
+        "an LCM log file (lcm-logplayer compatible).",
+    )
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE.lcmlog",
+        help="log file (default contact-YYYYmmdd-HHMMSS.lcmlog); overwritten",
+    )
+    parser.add_argument(
+        "--channels",
+        nargs="+",
+        metavar="CH",
+        default=list(DEFAULT_CHANNELS),
+        help="channel names or regexes, space or comma separated (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--lcm-url",
+        default=DEFAULT_LCM_URL,
+        help="LCM URL (default %(default)s); append "
+        "&recv_buf_size=4194304 for a larger kernel "
+        "receive buffer on a loaded machine",
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="stop after S seconds (default: on SIGINT or SIGTERM)",
+    )
+    parser.add_argument(
+        "--rotate-mb",
+        type=float,
+        metavar="MIB",
+        help="split into NAME.00000.lcmlog, ... of at most this many MiB",
+    )
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     args = parser.parse_args(argv)
     if args.duration is not None and args.duration <= 0:
         parser.error("--duration must be > 0")
@@ -264,18 +281,17 @@ def main(argv=None):
         say(f"error: cannot open LCM URL {args.lcm_url}: {exc}")
         return 2
     try:
-        rec = Recorder(lc, args.regex, args.output,
-                       int(args.rotate_mb * 2**20) if args.rotate_mb
-                       else None)
-    except (IOError, OSError) as exc:
-        say(f"error: cannot write {args.output}: "
-            f"{getattr(exc, 'strerror', None) or exc}")
+        rec = Recorder(
+            lc, args.regex, args.output, int(args.rotate_mb * 2**20) if args.rotate_mb else None
+        )
+    except OSError as exc:
+        say(f"error: cannot write {args.output}: {getattr(exc, 'strerror', None) or exc}")
         return 2
-    previous = {sig: signal.signal(sig, rec.stop)
-                for sig in (signal.SIGINT, signal.SIGTERM)}
-    say(f"recording {args.regex} from {args.lcm_url} to {rec.files[0]}"
-        + (f" for {args.duration:g} s" if args.duration else
-           " until SIGINT/SIGTERM"))
+    previous = {sig: signal.signal(sig, rec.stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    say(
+        f"recording {args.regex} from {args.lcm_url} to {rec.files[0]}"
+        + (f" for {args.duration:g} s" if args.duration else " until SIGINT/SIGTERM")
+    )
     try:
         rec.run(args.duration, None if args.quiet else say)
     finally:

@@ -10,7 +10,6 @@ keys and out-of-range values are errors that name the key.
 import dataclasses
 import math
 import pathlib
-from typing import Optional, Tuple, Union
 
 import numpy as np
 import yaml
@@ -24,7 +23,7 @@ PAPER_OMEGA = 1.0
 PAPER_DURATION = 12.6
 
 #: A joint parameter: one value for every joint, or one per joint.
-JointValue = Union[float, Tuple[float, ...]]
+JointValue = float | tuple[float, ...]
 
 
 class ScenarioError(ValueError):
@@ -39,47 +38,47 @@ class TrajectoryConfig:
     """
 
     kind: str = "paper"
-    q0: JointValue = PAPER_Q0            # rad
+    q0: JointValue = PAPER_Q0  # rad
     amplitude: JointValue = PAPER_AMPLITUDE  # rad
-    omega: JointValue = PAPER_OMEGA      # rad/s
+    omega: JointValue = PAPER_OMEGA  # rad/s
 
 
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
     """Joint-space computed torque: RNEA(q, v, qdd_d + kp e + kd e_dot)."""
 
-    kp: JointValue = 4000.0      # 1/s^2 (omega_n = 63.2 rad/s = 10.1 Hz)
-    kd: JointValue = 126.5       # 1/s (critically damped: 2 sqrt(kp))
-    feedback: str = "measured"   # "measured" (quantised q, noisy v) or "true"
+    kp: JointValue = 4000.0  # 1/s^2 (omega_n = 63.2 rad/s = 10.1 Hz)
+    kd: JointValue = 126.5  # 1/s (critically damped: 2 sqrt(kp))
+    feedback: str = "measured"  # "measured" (quantised q, noisy v) or "true"
 
 
 @dataclasses.dataclass(frozen=True)
 class IntegrationConfig:
     """Fixed-step RK4; the step is shortened to divide the sample period."""
 
-    substep: float = 0.25e-3     # s, upper bound of the RK4 step
+    substep: float = 0.25e-3  # s, upper bound of the RK4 step
 
 
 @dataclasses.dataclass(frozen=True)
 class MeasurementConfig:
     """What the simulated sensors report at every sample."""
 
-    sample_period: float = 1e-3          # s
-    torque_noise_std: float = 0.1        # N m, Gaussian, on tau_m
-    velocity_noise_std: float = 1e-3     # rad/s, Gaussian, on qdot
-    position_quantum: float = 1e-5       # rad, q rounded to it; 0 = off
-    torque_offset_joint: int = 0         # 1-based joint with a bias; 0 = none
-    torque_offset: float = 0.0           # N m, constant bias on that joint
+    sample_period: float = 1e-3  # s
+    torque_noise_std: float = 0.1  # N m, Gaussian, on tau_m
+    velocity_noise_std: float = 1e-3  # rad/s, Gaussian, on qdot
+    position_quantum: float = 1e-5  # rad, q rounded to it; 0 = off
+    torque_offset_joint: int = 0  # 1-based joint with a bias; 0 = none
+    torque_offset: float = 0.0  # N m, constant bias on that joint
 
 
 @dataclasses.dataclass(frozen=True)
 class PlantConfig:
     """Differences between the simulated plant and the nominal model."""
 
-    inertia_scale: float = 1.0            # factor on every link mass/inertia
-    viscous_friction: JointValue = 0.0    # N m s/rad
-    coulomb_friction: JointValue = 0.0    # N m
-    coulomb_smoothing: float = 0.05       # rad/s, tanh(v / this) for sign(v)
+    inertia_scale: float = 1.0  # factor on every link mass/inertia
+    viscous_friction: JointValue = 0.0  # N m s/rad
+    coulomb_friction: JointValue = 0.0  # N m
+    coulomb_smoothing: float = 0.05  # rad/s, tanh(v / this) for sign(v)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,15 +90,15 @@ class ForceConfig:
     """
 
     link: str
-    point: Tuple[float, float, float]     # m, link frame
-    magnitude: float                      # N
-    onset: float                          # s
-    ramp: float                           # s
-    end: float                            # s
+    point: tuple[float, float, float]  # m, link frame
+    magnitude: float  # N
+    onset: float  # s
+    ramp: float  # s
+    end: float  # s
     project_to_surface: bool = False
-    direction: str = "normal_tilt"        # "normal_tilt", "base" or "link"
-    vector: Optional[Tuple[float, float, float]] = None  # for base / link
-    tilt_deg: float = 0.0                 # deg, for normal_tilt
+    direction: str = "normal_tilt"  # "normal_tilt", "base" or "link"
+    vector: tuple[float, float, float] | None = None  # for base / link
+    tilt_deg: float = 0.0  # deg, for normal_tilt
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,17 +106,17 @@ class Scenario:
     """A loaded scenario, with paths resolved."""
 
     name: str
-    path: Optional[pathlib.Path]
+    path: pathlib.Path | None
     description: str
     urdf: pathlib.Path
-    duration: float                       # s
+    duration: float  # s
     seed: int
     trajectory: TrajectoryConfig
     controller: ControllerConfig
     integration: IntegrationConfig
     measurement: MeasurementConfig
     plant: PlantConfig
-    force: Optional[ForceConfig]
+    force: ForceConfig | None
 
 
 class CosineTrajectory:
@@ -136,9 +135,11 @@ class CosineTrajectory:
         """(q_d, qdot_d, qddot_d), each of size n, rad, rad/s, rad/s^2."""
         wt = self.omega * t
         a = self.amplitude
-        return (self.q0 + a * (1.0 - np.cos(wt)),
-                a * self.omega * np.sin(wt),
-                a * self.omega ** 2 * np.cos(wt))
+        return (
+            self.q0 + a * (1.0 - np.cos(wt)),
+            a * self.omega * np.sin(wt),
+            a * self.omega**2 * np.cos(wt),
+        )
 
     def position(self, t):
         """q_d at the times t (shape (k,)): (k, n), rad."""
@@ -164,13 +165,13 @@ def _broadcast(value, n, key):
     if arr.ndim == 0:
         return np.full(n, float(arr))
     if arr.shape != (n,):
-        raise ScenarioError(f"{key}: expected one value or {n}, "
-                            f"got {arr.size}")
+        raise ScenarioError(f"{key}: expected one value or {n}, got {arr.size}")
     return arr
 
 
 # --------------------------------------------------------------------------
 # Strict YAML loading.
+
 
 class _Section:
     """One mapping of the YAML file; every key read is ticked off."""
@@ -200,25 +201,21 @@ class _Section:
     def number(self, key, default, low=None, high=None, low_open=False):
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{self.key(key)}: expected a number, "
-                                f"got {value!r}")
+            raise ScenarioError(f"{self.key(key)}: expected a number, got {value!r}")
         value = float(value)
         if not math.isfinite(value):
             raise ScenarioError(f"{self.key(key)}: must be finite")
         if low is not None and (value < low or (low_open and value == low)):
             bound = ">" if low_open else ">="
-            raise ScenarioError(f"{self.key(key)}: must be {bound} {low}, "
-                                f"got {value}")
+            raise ScenarioError(f"{self.key(key)}: must be {bound} {low}, got {value}")
         if high is not None and value > high:
-            raise ScenarioError(f"{self.key(key)}: must be <= {high}, "
-                                f"got {value}")
+            raise ScenarioError(f"{self.key(key)}: must be <= {high}, got {value}")
         return value
 
     def integer(self, key, default, low=None):
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{self.key(key)}: expected an integer, "
-                                f"got {value!r}")
+            raise ScenarioError(f"{self.key(key)}: expected an integer, got {value!r}")
         if low is not None and value < low:
             raise ScenarioError(f"{self.key(key)}: must be >= {low}")
         return value
@@ -234,8 +231,7 @@ class _Section:
         if not isinstance(value, str):
             raise ScenarioError(f"{self.key(key)}: expected a string")
         if choices is not None and value not in choices:
-            raise ScenarioError(f"{self.key(key)}: {value!r} is not one of "
-                                f"{', '.join(choices)}")
+            raise ScenarioError(f"{self.key(key)}: {value!r} is not one of {', '.join(choices)}")
         return value
 
     def joint_value(self, key, default, low=None):
@@ -243,13 +239,12 @@ class _Section:
         value = self.raw(key, default)
         values = value if isinstance(value, (list, tuple)) else [value]
         for v in values:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) \
-                    or not math.isfinite(v):
-                raise ScenarioError(f"{self.key(key)}: expected a number or "
-                                    f"a list of numbers, got {value!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ScenarioError(
+                    f"{self.key(key)}: expected a number or a list of numbers, got {value!r}"
+                )
             if low is not None and v < low:
-                raise ScenarioError(f"{self.key(key)}: values must be "
-                                    f">= {low}")
+                raise ScenarioError(f"{self.key(key)}: values must be >= {low}")
         if isinstance(value, (list, tuple)):
             if not value:
                 raise ScenarioError(f"{self.key(key)}: empty list")
@@ -260,9 +255,11 @@ class _Section:
         value = self.raw(key, default)
         if value is None:
             return None
-        if not isinstance(value, (list, tuple)) or len(value) != 3 or any(
-                isinstance(v, bool) or not isinstance(v, (int, float))
-                for v in value):
+        if (
+            not isinstance(value, (list, tuple))
+            or len(value) != 3
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
+        ):
             raise ScenarioError(f"{self.key(key)}: expected [x, y, z]")
         return tuple(float(v) for v in value)
 
@@ -281,8 +278,7 @@ def load_scenario(path):
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
     try:
-        return scenario_from_dict(data, base_dir=path.parent,
-                                  name=path.stem, path=path)
+        return scenario_from_dict(data, base_dir=path.parent, name=path.stem, path=path)
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
 
@@ -305,13 +301,15 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
         trajectory = TrajectoryConfig()
     elif kind == "hold":
         trajectory = TrajectoryConfig(
-            kind="hold", q0=traj.joint_value("q0", PAPER_Q0),
-            amplitude=0.0, omega=0.0)
+            kind="hold", q0=traj.joint_value("q0", PAPER_Q0), amplitude=0.0, omega=0.0
+        )
     else:
         trajectory = TrajectoryConfig(
-            kind="cosine", q0=traj.joint_value("q0", PAPER_Q0),
+            kind="cosine",
+            q0=traj.joint_value("q0", PAPER_Q0),
             amplitude=traj.joint_value("amplitude", PAPER_AMPLITUDE),
-            omega=traj.joint_value("omega", PAPER_OMEGA))
+            omega=traj.joint_value("omega", PAPER_OMEGA),
+        )
     traj.finish()
 
     duration = top.number("duration", PAPER_DURATION, low=0.0, low_open=True)
@@ -321,37 +319,36 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
     controller = ControllerConfig(
         kp=ctl.joint_value("kp", ControllerConfig.kp, low=0.0),
         kd=ctl.joint_value("kd", ControllerConfig.kd, low=0.0),
-        feedback=ctl.string("feedback", "measured", ("measured", "true")))
+        feedback=ctl.string("feedback", "measured", ("measured", "true")),
+    )
     ctl.finish()
 
     integ = top.section("integration")
     integration = IntegrationConfig(
-        substep=integ.number("substep", 0.25e-3, low=0.0, low_open=True,
-                             high=0.1))
+        substep=integ.number("substep", 0.25e-3, low=0.0, low_open=True, high=0.1)
+    )
     integ.finish()
 
     meas = top.section("measurement")
     measurement = MeasurementConfig(
-        sample_period=meas.number("sample_period", 1e-3, low=0.0,
-                                  low_open=True, high=1.0),
+        sample_period=meas.number("sample_period", 1e-3, low=0.0, low_open=True, high=1.0),
         torque_noise_std=meas.number("torque_noise_std", 0.1, low=0.0),
         velocity_noise_std=meas.number("velocity_noise_std", 1e-3, low=0.0),
-        position_quantum=meas.number("position_quantum", 1e-5, low=0.0,
-                                     high=0.1),
+        position_quantum=meas.number("position_quantum", 1e-5, low=0.0, high=0.1),
         torque_offset_joint=meas.integer("torque_offset_joint", 0, low=0),
-        torque_offset=meas.number("torque_offset", 0.0))
+        torque_offset=meas.number("torque_offset", 0.0),
+    )
     meas.finish()
     if measurement.sample_period > duration:
         raise ScenarioError("measurement.sample_period: longer than duration")
 
     pl = top.section("plant")
     plant = PlantConfig(
-        inertia_scale=pl.number("inertia_scale", 1.0, low=0.0, low_open=True,
-                                high=10.0),
+        inertia_scale=pl.number("inertia_scale", 1.0, low=0.0, low_open=True, high=10.0),
         viscous_friction=pl.joint_value("viscous_friction", 0.0, low=0.0),
         coulomb_friction=pl.joint_value("coulomb_friction", 0.0, low=0.0),
-        coulomb_smoothing=pl.number("coulomb_smoothing", 0.05, low=0.0,
-                                    low_open=True))
+        coulomb_smoothing=pl.number("coulomb_smoothing", 0.05, low=0.0, low_open=True),
+    )
     pl.finish()
 
     force = None
@@ -359,10 +356,20 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
         force = _force_from_section(top.section("force"))
     top.finish()
 
-    return Scenario(name=name, path=path, description=description, urdf=urdf,
-                    duration=duration, seed=seed, trajectory=trajectory,
-                    controller=controller, integration=integration,
-                    measurement=measurement, plant=plant, force=force)
+    return Scenario(
+        name=name,
+        path=path,
+        description=description,
+        urdf=urdf,
+        duration=duration,
+        seed=seed,
+        trajectory=trajectory,
+        controller=controller,
+        integration=integration,
+        measurement=measurement,
+        plant=plant,
+        force=force,
+    )
 
 
 def _force_from_section(sec):
@@ -393,10 +400,18 @@ def _force_from_section(sec):
             raise ScenarioError(f"{d.key('vector')}: zero vector")
     d.finish()
     sec.finish()
-    return ForceConfig(link=link, point=point, magnitude=magnitude,
-                       onset=onset, ramp=ramp, end=end,
-                       project_to_surface=project, direction=kind,
-                       vector=vector, tilt_deg=tilt_deg)
+    return ForceConfig(
+        link=link,
+        point=point,
+        magnitude=magnitude,
+        onset=onset,
+        ramp=ramp,
+        end=end,
+        project_to_surface=project,
+        direction=kind,
+        vector=vector,
+        tilt_deg=tilt_deg,
+    )
 
 
 def with_overrides(scenario, duration=None, seed=None, noise=True):
@@ -414,6 +429,6 @@ def with_overrides(scenario, duration=None, seed=None, noise=True):
         changes["seed"] = int(seed)
     if not noise:
         changes["measurement"] = dataclasses.replace(
-            scenario.measurement, torque_noise_std=0.0,
-            velocity_noise_std=0.0, position_quantum=0.0)
+            scenario.measurement, torque_noise_std=0.0, velocity_noise_std=0.0, position_quantum=0.0
+        )
     return dataclasses.replace(scenario, **changes)

@@ -19,15 +19,18 @@ import math
 import os
 import sys
 import time
-from typing import Optional
 
 import numpy as np
 
-from contact_tools.plant import (ComputedTorqueController, Plant,
-                                 contact_jacobian, load_model, scaled_model)
+from contact_tools.plant import (
+    ComputedTorqueController,
+    Plant,
+    contact_jacobian,
+    load_model,
+    scaled_model,
+)
 from contact_tools.plant_force import ContactForce
-from contact_tools.scenario import (ScenarioError, build_trajectory,
-                                    load_scenario, with_overrides)
+from contact_tools.scenario import ScenarioError, build_trajectory, load_scenario, with_overrides
 
 
 @dataclasses.dataclass
@@ -76,7 +79,7 @@ class SimResult:
     tau_ext_true: np.ndarray
     force_base: np.ndarray
     point_base: np.ndarray
-    point_link: Optional[np.ndarray]
+    point_link: np.ndarray | None
     link_name: str
     link_index: int
 
@@ -88,11 +91,12 @@ class SimResult:
     def summary(self):
         """One line: samples, max tracking error, peak force."""
         err = np.max(np.abs(self.q_true - self.q_des)) if len(self.t) else 0.0
-        peak = (np.max(np.linalg.norm(self.force_base, axis=1))
-                if len(self.t) else 0.0)
+        peak = np.max(np.linalg.norm(self.force_base, axis=1)) if len(self.t) else 0.0
         end = self.t[-1] if len(self.t) else 0.0
-        return (f"{len(self.t)} samples, {end:.3f} s, max tracking error "
-                f"{err:.3e} rad, peak force {peak:.2f} N")
+        return (
+            f"{len(self.t)} samples, {end:.3f} s, max tracking error "
+            f"{err:.3e} rad, peak force {peak:.2f} N"
+        )
 
 
 class Simulation:
@@ -105,34 +109,30 @@ class Simulation:
         self.n = n
         self.trajectory = build_trajectory(scenario.trajectory, n)
         if scenario.plant.inertia_scale != 1.0:
-            plant_model = scaled_model(self.model,
-                                       scenario.plant.inertia_scale)
+            plant_model = scaled_model(self.model, scenario.plant.inertia_scale)
         else:
             plant_model = self.model
         self.force = None
         if scenario.force is not None:
             q_onset = self.trajectory.evaluate(scenario.force.onset)[0]
-            self.force = ContactForce(scenario.force, plant_model,
-                                      scenario.urdf, q_onset)
+            self.force = ContactForce(scenario.force, plant_model, scenario.urdf, q_onset)
         self.plant = Plant(plant_model, scenario.plant, self.force)
-        self.controller = ComputedTorqueController(
-            self.model, self.trajectory, scenario.controller)
+        self.controller = ComputedTorqueController(self.model, self.trajectory, scenario.controller)
         self._kin_data = plant_model.createData()
 
         meas = scenario.measurement
         self.dt = meas.sample_period
-        self.num_samples = int(math.floor(scenario.duration / self.dt
-                                          + 1e-9)) + 1
-        substep = min(scenario.integration.substep,
-                      self.plant.friction_step_limit(
-                          self.trajectory.evaluate(0.0)[0]))
+        self.num_samples = int(math.floor(scenario.duration / self.dt + 1e-9)) + 1
+        substep = min(
+            scenario.integration.substep,
+            self.plant.friction_step_limit(self.trajectory.evaluate(0.0)[0]),
+        )
         self.num_substeps = max(1, int(math.ceil(self.dt / substep - 1e-9)))
         self.h = self.dt / self.num_substeps
         self.offset = np.zeros(n)
         if meas.torque_offset_joint:
             if meas.torque_offset_joint > n:
-                raise ScenarioError("measurement.torque_offset_joint: "
-                                    f"the robot has {n} joints")
+                raise ScenarioError(f"measurement.torque_offset_joint: the robot has {n} joints")
             self.offset[meas.torque_offset_joint - 1] = meas.torque_offset
 
     @property
@@ -169,21 +169,29 @@ class Simulation:
             tau_ext = np.zeros(n)
             if self.force is not None:
                 point_base, R_B_L, J_c = contact_jacobian(
-                    self.plant.model, self._kin_data, q,
-                    self.force.frame_id, self.force.point_L)
+                    self.plant.model, self._kin_data, q, self.force.frame_id, self.force.point_L
+                )
                 force_base = self.force.force_base(t, R_B_L)
                 tau_ext = J_c.T @ force_base
 
-            yield Sample(index=k, t=t, q=q_meas.copy(), v=v_meas,
-                         tau_meas=tau_meas, q_true=q.copy(), v_true=v.copy(),
-                         q_des=self.trajectory.evaluate(t)[0],
-                         tau_cmd=tau_cmd, tau_ext=tau_ext,
-                         force_base=force_base, point_base=point_base)
+            yield Sample(
+                index=k,
+                t=t,
+                q=q_meas.copy(),
+                v=v_meas,
+                tau_meas=tau_meas,
+                q_true=q.copy(),
+                v_true=v.copy(),
+                q_des=self.trajectory.evaluate(t)[0],
+                tau_cmd=tau_cmd,
+                tau_ext=tau_ext,
+                force_base=force_base,
+                point_base=point_base,
+            )
 
             if k + 1 < k_total:
                 for s in range(self.num_substeps):
-                    q, v = self.plant.step(t + s * self.h, q, v, tau_cmd,
-                                           self.h)
+                    q, v = self.plant.step(t + s * self.h, q, v, tau_cmd, self.h)
 
 
 def build_simulation(scenario_or_path, duration=None, seed=None, noise=True):
@@ -191,8 +199,7 @@ def build_simulation(scenario_or_path, duration=None, seed=None, noise=True):
     scenario = scenario_or_path
     if not hasattr(scenario, "measurement"):
         scenario = load_scenario(scenario_or_path)
-    scenario = with_overrides(scenario, duration=duration, seed=seed,
-                              noise=noise)
+    scenario = with_overrides(scenario, duration=duration, seed=seed, noise=noise)
     return Simulation(scenario)
 
 
@@ -209,25 +216,31 @@ def collect(simulation, samples):
     force = simulation.force
     return SimResult(
         t=np.array([s.t for s in samples]),
-        q=stack("q", n), v=stack("v", n), tau_meas=stack("tau_meas", n),
-        q_true=stack("q_true", n), v_true=stack("v_true", n),
-        q_des=stack("q_des", n), tau_cmd=stack("tau_cmd", n),
+        q=stack("q", n),
+        v=stack("v", n),
+        tau_meas=stack("tau_meas", n),
+        q_true=stack("q_true", n),
+        v_true=stack("v_true", n),
+        q_des=stack("q_des", n),
+        tau_cmd=stack("tau_cmd", n),
         tau_ext_true=stack("tau_ext", n),
-        force_base=stack("force_base", 3), point_base=stack("point_base", 3),
+        force_base=stack("force_base", 3),
+        point_base=stack("point_base", 3),
         point_link=None if force is None else force.point_L.copy(),
         link_name="" if force is None else force.link_name,
-        link_index=simulation.link_index)
+        link_index=simulation.link_index,
+    )
 
 
 def run_simulation(scenario_or_path, duration=None, seed=None, noise=True):
     """Run a scenario to the end and return its SimResult (no LCM)."""
-    sim = build_simulation(scenario_or_path, duration=duration, seed=seed,
-                           noise=noise)
+    sim = build_simulation(scenario_or_path, duration=duration, seed=seed, noise=noise)
     return collect(sim, sim.samples())
 
 
 # --------------------------------------------------------------------------
 # Command line.
+
 
 def _encode_sample(sim, sample, utime, encode_joint=None):
     """(joint state bytes, contact_estimate_t bytes) of one sample.
@@ -240,9 +253,15 @@ def _encode_sample(sim, sample, utime, encode_joint=None):
     joint = encode_joint(utime, sample.q, sample.v, sample.tau_meas)
     contacts = []
     if sim.force is not None and np.linalg.norm(sample.force_base) > 0.0:
-        contacts.append(contract.make_contact_point(
-            sim.link_index, sim.force.link_name, sim.force.point_L,
-            sample.point_base, sample.force_base))
+        contacts.append(
+            contract.make_contact_point(
+                sim.link_index,
+                sim.force.link_name,
+                sim.force.point_L,
+                sample.point_base,
+                sample.force_base,
+            )
+        )
     return joint, contract.encode_ground_truth(utime, contacts)
 
 
@@ -273,8 +292,8 @@ class JointStateV2Encoder:
 
         self.sequence += 1
         return contract.encode_joint_state_v2(
-            utime, q, v, tau, self.source_id, self.sequence, key=self.key,
-            channel=self.channel)
+            utime, q, v, tau, self.source_id, self.sequence, key=self.key, channel=self.channel
+        )
 
 
 class LcmPublisher:
@@ -300,54 +319,80 @@ def parse_args(argv=None):
     parser = argparse.ArgumentParser(
         prog="contact-sim",
         description="Simulate the robot of a scenario under a scripted "
-                    "contact force and write its joint states and the "
-                    "ground truth as LCM messages (log file or live).")
-    parser.add_argument("scenario", help="scenario YAML file "
-                        "(config/scenarios/*.yaml)")
+        "contact force and write its joint states and the "
+        "ground truth as LCM messages (log file or live).",
+    )
+    parser.add_argument("scenario", help="scenario YAML file (config/scenarios/*.yaml)")
     out = parser.add_mutually_exclusive_group(required=True)
-    out.add_argument("-o", "--output", metavar="FILE.lcmlog",
-                     help="write an LCM log file (overwritten)")
-    out.add_argument("--live", action="store_true",
-                     help="publish in real time at the sample rate instead")
-    parser.add_argument("--lcm-url", default=contract.DEFAULT_LCM_URL,
-                        help="LCM URL for --live (default %(default)s)")
-    parser.add_argument("--joint-channel", default=contract.JOINT_STATE,
-                        help="channel of the joint states (default "
-                             "%(default)s)")
+    out.add_argument(
+        "-o", "--output", metavar="FILE.lcmlog", help="write an LCM log file (overwritten)"
+    )
+    out.add_argument(
+        "--live", action="store_true", help="publish in real time at the sample rate instead"
+    )
+    parser.add_argument(
+        "--lcm-url",
+        default=contract.DEFAULT_LCM_URL,
+        help="LCM URL for --live (default %(default)s)",
+    )
+    parser.add_argument(
+        "--joint-channel",
+        default=contract.JOINT_STATE,
+        help="channel of the joint states (default %(default)s)",
+    )
     joint = parser.add_mutually_exclusive_group()
-    joint.add_argument("--legacy-joint-state", action="store_true",
-                       help="publish joint_state_t instead of "
-                            "joint_state_v2_t")
-    joint.add_argument("--source-id", type=int, metavar="ID",
-                       help="joint_state_v2_t source id, a non-zero int64 "
-                            "(default: random per run)")
-    parser.add_argument("--auth-key", metavar="FILE",
-                        help="key file (mode 600) for the joint_state_v2_t "
-                             "HMAC-SHA256 (default: no MAC)")
-    parser.add_argument("--truth-channel", default=contract.CONTACT_TRUTH,
-                        help="channel of the ground truth contact_estimate_t"
-                             " (default %(default)s)")
-    parser.add_argument("--duration", type=float, metavar="S",
-                        help="simulated time, s (default: the scenario's)")
-    parser.add_argument("--seed", type=int,
-                        help="noise seed (default: the scenario's)")
-    parser.add_argument("--start-utime", type=int, default=0, metavar="US",
-                        help="utime of the first sample, us (default 0)")
-    parser.add_argument("--no-noise", action="store_true",
-                        help="turn off torque/velocity noise and position "
-                             "quantisation")
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="no progress on stderr (the final one-line "
-                             "summary is still printed)")
+    joint.add_argument(
+        "--legacy-joint-state",
+        action="store_true",
+        help="publish joint_state_t instead of joint_state_v2_t",
+    )
+    joint.add_argument(
+        "--source-id",
+        type=int,
+        metavar="ID",
+        help="joint_state_v2_t source id, a non-zero int64 (default: random per run)",
+    )
+    parser.add_argument(
+        "--auth-key",
+        metavar="FILE",
+        help="key file (mode 600) for the joint_state_v2_t HMAC-SHA256 (default: no MAC)",
+    )
+    parser.add_argument(
+        "--truth-channel",
+        default=contract.CONTACT_TRUTH,
+        help="channel of the ground truth contact_estimate_t (default %(default)s)",
+    )
+    parser.add_argument(
+        "--duration", type=float, metavar="S", help="simulated time, s (default: the scenario's)"
+    )
+    parser.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
+    parser.add_argument(
+        "--start-utime",
+        type=int,
+        default=0,
+        metavar="US",
+        help="utime of the first sample, us (default 0)",
+    )
+    parser.add_argument(
+        "--no-noise",
+        action="store_true",
+        help="turn off torque/velocity noise and position quantisation",
+    )
+    parser.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="no progress on stderr (the final one-line summary is still printed)",
+    )
     args = parser.parse_args(argv)
     if args.start_utime < 0:
         parser.error("--start-utime must be >= 0")
     if args.source_id is not None and not (
-            args.source_id != 0 and -2**63 <= args.source_id < 2**63):
+        args.source_id != 0 and -(2**63) <= args.source_id < 2**63
+    ):
         parser.error("--source-id must be a non-zero int64")
     if args.auth_key and args.legacy_joint_state:
-        parser.error("--auth-key needs joint_state_v2_t (not "
-                     "--legacy-joint-state)")
+        parser.error("--auth-key needs joint_state_v2_t (not --legacy-joint-state)")
     return args
 
 
@@ -361,32 +406,37 @@ def main(argv=None):
             print(f"contact-sim: {text}", file=sys.stderr, flush=True)
 
     try:
-        sim = build_simulation(args.scenario, duration=args.duration,
-                               seed=args.seed, noise=not args.no_noise)
+        sim = build_simulation(
+            args.scenario, duration=args.duration, seed=args.seed, noise=not args.no_noise
+        )
         contract.lcm_types()
         if args.legacy_joint_state:
             encode_joint = None
         else:
-            key = (contract.read_key_file(args.auth_key) if args.auth_key
-                   else None)
+            key = contract.read_key_file(args.auth_key) if args.auth_key else None
             encode_joint = JointStateV2Encoder(
-                args.source_id if args.source_id is not None
-                else random_source_id(), key=key, channel=args.joint_channel)
+                args.source_id if args.source_id is not None else random_source_id(),
+                key=key,
+                channel=args.joint_channel,
+            )
     except (ScenarioError, ValueError, OSError, ImportError) as exc:
         print(f"contact-sim: error: {exc}", file=sys.stderr)
         return 2
     sc = sim.scenario
-    say(f"{sc.name}: {sc.duration:g} s, {sim.num_samples} samples at "
-        f"{1.0 / sim.dt:g} Hz, RK4 step {sim.h * 1e3:g} ms, seed {sc.seed}")
+    say(
+        f"{sc.name}: {sc.duration:g} s, {sim.num_samples} samples at "
+        f"{1.0 / sim.dt:g} Hz, RK4 step {sim.h * 1e3:g} ms, seed {sc.seed}"
+    )
     if sim.force is not None and sim.force.projection_distance > 0.0:
         p = sim.force.point_L
         moved = sim.force.projection_distance * 1e3
-        say(f"contact point projected {moved:.2f} mm onto "
-            f"{sim.force.link_name}: ({p[0]:.5f}, {p[1]:.5f}, {p[2]:.5f}) m")
+        say(
+            f"contact point projected {moved:.2f} mm onto "
+            f"{sim.force.link_name}: ({p[0]:.5f}, {p[1]:.5f}, {p[2]:.5f}) m"
+        )
 
     try:
-        sink = (LcmPublisher(args.lcm_url) if args.live
-                else logdata.LogWriter(args.output))
+        sink = LcmPublisher(args.lcm_url) if args.live else logdata.LogWriter(args.output)
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"contact-sim: error: {exc}", file=sys.stderr)
         return 2
@@ -394,6 +444,7 @@ def main(argv=None):
     late = 0
     wall0 = time.perf_counter()
     next_report = 1.0
+    failed = False
     try:
         for sample in sim.samples():
             utime = args.start_utime + int(round(sample.t * 1e6))
@@ -409,20 +460,24 @@ def main(argv=None):
             sink.publish(args.truth_channel, utime, truth)
             kept.append(sample)
             if sample.t >= next_report:
-                say(f"{sample.t:.1f} / {sc.duration:g} s simulated "
-                    f"({time.perf_counter() - wall0:.1f} s wall)")
+                say(
+                    f"{sample.t:.1f} / {sc.duration:g} s simulated "
+                    f"({time.perf_counter() - wall0:.1f} s wall)"
+                )
                 next_report += 1.0
     except KeyboardInterrupt:
         say("interrupted")
     except logdata.LogWriteError as exc:
         print(f"contact-sim: error: {exc}", file=sys.stderr)
-        return 1
+        failed = True
     finally:
         try:
             sink.close()
         except logdata.LogWriteError as exc:
             print(f"contact-sim: error: {exc}", file=sys.stderr)
-            return 1
+            failed = True
+    if failed:
+        return 1
     result = collect(sim, kept)
     wall = time.perf_counter() - wall0
     where = args.lcm_url if args.live else args.output

@@ -16,14 +16,14 @@ namespace contact {
 /// of M times the (white) velocity noise, reduced by c = (1 - b) / (1 + b)
 /// when r is low-passed (b = exp(-dt / tau), ObserverConfig::output_filter).
 struct DetectorConfig {
-  VecN base_threshold;            ///< base_j, N m (size n): model error allowance
-  double k_sigma = 5.0;           ///< noise multiple
-  double torque_noise = 0.1;      ///< sigma_tau, N m
-  double velocity_noise = 1e-3;   ///< sigma_qd, rad/s
-  double release_ratio = 0.5;     ///< contact ends when every |r_j| < ratio * thr_j ...
-  int min_on_samples = 3;         ///< ... consecutive samples over threshold to start a contact
-  int min_off_samples = 50;       ///< ... consecutive samples under release to end it
-  double significance = 1.0;      ///< isolation: |r_j| > significance * thr_j is significant
+  VecN base_threshold;           ///< base_j, N m (size n): model error allowance
+  double k_sigma = 5.0;          ///< noise multiple
+  double torque_noise = 0.1;     ///< sigma_tau, N m
+  double velocity_noise = 1e-3;  ///< sigma_qd, rad/s
+  double release_ratio = 0.5;    ///< contact ends when every |r_j| < ratio * thr_j ...
+  int min_on_samples = 3;        ///< ... consecutive samples over threshold to start a contact
+  int min_off_samples = 50;      ///< ... consecutive samples under release to end it
+  double significance = 1.0;     ///< isolation: |r_j| > significance * thr_j is significant
 };
 
 /// Detector state and its output for the last sample.
@@ -31,13 +31,13 @@ struct DetectorState {
   bool in_contact = false;
   int on_count = 0;
   int off_count = 0;
-  VecN threshold;                 ///< thr_j for the last sample, N m
-  VecN noise;                     ///< sigma_j, the residual's predicted noise std for the last sample, N m
-  int last_significant = -1;      ///< 0-based joint, -1 none (the paper's isolation rule)
-  int isolated_link = -1;         ///< 0-based body, -1 when not in contact
-  std::uint32_t candidates = 0;   ///< bit b set: body b cannot be ruled out
-  bool started = false;           ///< a contact began at this sample
-  bool ended = false;             ///< a contact ended at this sample
+  VecN threshold;                ///< thr_j for the last sample, N m
+  VecN noise;                    ///< sigma_j, the residual's predicted noise std for the last sample, N m
+  int last_significant = -1;     ///< 0-based joint, -1 none (the paper's isolation rule)
+  int isolated_link = -1;        ///< 0-based link, -1 when not in contact
+  std::uint32_t candidates = 0;  ///< bit b set: link b cannot be ruled out
+  bool started = false;          ///< a contact began at this sample
+  bool ended = false;            ///< a contact ended at this sample
 };
 
 void resetDetector(DetectorState& state);

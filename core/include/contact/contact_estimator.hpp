@@ -17,7 +17,7 @@ struct EstimatorConfig {
   PinvConfig pinv;
   CpfConfig cpf;
   bool enable_cpf = true;
-  double max_gap = 0.05;   ///< s; a longer gap between samples restarts the residual and the filter
+  double max_gap = 0.05;  ///< s; a longer gap between samples restarts the residual and the filter
   /// Baseline tracking: while there is no contact the residual's slow mean
   /// (a torque-sensor offset, slowly varying model error) is followed with
   /// this time constant and subtracted; it is frozen during a contact.  0: off.
@@ -39,7 +39,7 @@ struct EstimatorOutput {
   bool in_contact = false;
   int isolated_link = -1;  ///< 0-based, -1 none
   unsigned candidates = 0;
-  PinvResult pinv;         ///< valid only in contact
+  PinvResult pinv;  ///< valid only in contact
   CpfOutput cpf;
 };
 

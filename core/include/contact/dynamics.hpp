@@ -1,6 +1,6 @@
 #pragma once
 /// \file dynamics.hpp
-/// Rigid-body kinematics and dynamics of a serial chain, in the base frame B.
+/// Rigid-link kinematics and dynamics of a serial chain, in the base frame B.
 ///
 /// Model / workspace split: the RobotModel is immutable; DynamicsWorkspace is
 /// built once from it and reused every cycle.  No call here allocates.
@@ -14,8 +14,8 @@ namespace contact {
 
 /// Viscous and Coulomb joint friction, tau_fric = Fv qdot + Fc tanh(qdot / v_eps).
 struct FrictionConfig {
-  VecN viscous;        ///< Fv per joint, N m s/rad (size n; empty = none)
-  VecN coulomb;        ///< Fc per joint, N m (size n; empty = none)
+  VecN viscous;                      ///< Fv per joint, N m s/rad (size n; empty = none)
+  VecN coulomb;                      ///< Fc per joint, N m (size n; empty = none)
   double smoothing_velocity = 0.01;  ///< v_eps, rad/s
 };
 
@@ -25,13 +25,13 @@ struct DynamicsWorkspace {
 
   int n = 0;
   // Forward kinematics (after forwardKinematics()).
-  Pose T_B_L[kMaxJoints];     ///< link frames in base frame
-  Vec3 z_B[kMaxJoints];       ///< joint axes, base frame (unit)
-  Vec3 com_B[kMaxJoints];     ///< link centres of mass, base frame
-  Mat3 I_B[kMaxJoints];       ///< link inertia about com, base-frame axes
+  Pose T_B_L[kMaxJoints];  ///< link frames in base frame
+  Vec3 z_B[kMaxJoints];    ///< joint axes, base frame (unit)
+  Vec3 com_B[kMaxJoints];  ///< link centres of mass, base frame
+  Mat3 I_B[kMaxJoints];    ///< link inertia about com, base-frame axes
   // Velocity-dependent terms (after velocities()).
-  Vec6 S[kMaxJoints];         ///< joint motion subspace, spatial about base origin
-  Vec6 v[kMaxJoints];         ///< link spatial velocity
+  Vec6 S[kMaxJoints];  ///< joint motion subspace, spatial about base origin
+  Vec6 v[kMaxJoints];  ///< link spatial velocity
   // Scratch.
   Vec6 F[kMaxJoints];
   double m_c[kMaxJoints];
@@ -51,7 +51,7 @@ void linkJacobian(const RobotModel& model, const DynamicsWorkspace& ws, int link
 /// (3 x n, m/rad).  Needs forwardKinematics().
 void pointJacobian(const RobotModel& model, const DynamicsWorkspace& ws, int link, const Vec3& p_B, Mat3N& J);
 
-/// Joint-space inertia matrix M(q) (n x n, kg m^2), composite rigid bodies.
+/// Joint-space inertia matrix M(q) (n x n, kg m^2), composite rigid links.
 /// Needs forwardKinematics().
 void inertiaMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& M);
 
@@ -71,7 +71,7 @@ void coriolisTransposeTorque(const RobotModel& model, DynamicsWorkspace& ws, Vec
 
 /// The Coriolis matrix C(q, qdot) (n x n) with Mdot - 2C skew-symmetric,
 /// C = sum_b J_b^T (I_b Jdot_b + B(I_b, v_b) J_b) (Echeandia and Wensing's
-/// body Coriolis matrix).  O(n^2); for tests and analysis, not the hot loop.
+/// link Coriolis matrix).  O(n^2); for tests and analysis, not the hot loop.
 /// Needs velocities().
 void coriolisMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& C);
 

@@ -1,6 +1,6 @@
 #pragma once
 /// \file mesh_surface.hpp
-/// The link-surface adapter: per-body triangle meshes in the link frame and
+/// The link-surface adapter: per-link triangle meshes in the link frame and
 /// the geometric queries the surface projection and the contact particle
 /// filter need (closest point, signed distance, line intersections, uniform
 /// surface sampling).  Backed by Bullet's BVH triangle mesh; no Bullet type
@@ -24,7 +24,7 @@ namespace contact {
 struct SurfacePoint {
   Vec3 point = Vec3::Zero();    ///< point on the surface, link frame, m
   Vec3 normal = Vec3::UnitZ();  ///< outward unit normal of the triangle it lies on
-  int triangle = -1;            ///< triangle index 0..numTriangles(body)-1, -1 if none
+  int triangle = -1;            ///< triangle index 0..numTriangles(link)-1, -1 if none
   double distance = 0.0;        ///< distance from the query point, >= 0, m
 };
 
@@ -47,25 +47,25 @@ struct SurfaceOptions {
   int hidden_angles = 9;
 };
 
-/// Owns one BVH triangle mesh per body (and one for the root link) and
-/// answers surface queries in the body's link frame.  Body indices are those
-/// of RobotModel::bodies (0..n-1); triangle indices are per body, in the order
-/// of the body's meshes and of the triangles in each file, with zero-area
+/// Owns one BVH triangle mesh per link (and one for the root link) and
+/// answers surface queries in the link's link frame.  Link indices are those
+/// of RobotModel::links (0..n-1); triangle indices are per link, in the order
+/// of the link's meshes and of the triangles in each file, with zero-area
 /// triangles dropped.
 ///
-/// Hidden faces: a face of body i is not touchable if its centroid, moved
+/// Hidden faces: a face of link i is not touchable if its centroid, moved
 /// SurfaceOptions::hidden_offset outward along its normal, lies inside the
-/// parent's mesh (the root link's for body 0) for every one of
+/// parent's mesh (the root link's for link 0) for every one of
 /// SurfaceOptions::hidden_angles angles of joint i, or inside the child's mesh
-/// (body i+1) for every one of those angles of joint i+1.  Such faces are the
+/// (link i+1) for every one of those angles of joint i+1.  Such faces are the
 /// joint interfaces (link 1's bottom cap on the base, the half of a joint
 /// housing that sits inside the neighbour's housing); they are never sampled
 /// and closestTouchablePoint skips them.
 class LinkSurfaces {
  public:
-  /// Loads every body's meshes (Body::meshes, with LinkMesh::T_L_M and scale
+  /// Loads every link's meshes (Link::meshes, with LinkMesh::T_L_M and scale
   /// applied; a mirroring scale flips the winding back to outward) into one
-  /// mesh per body, in the link frame, and marks the hidden faces with the
+  /// mesh per link, in the link frame, and marks the hidden faces with the
   /// default SurfaceOptions.  Meshes must be closed and wound counter-clockwise
   /// seen from outside; the file normals are ignored.  Throws ModelError naming
   /// the mesh file and what is wrong (missing, empty, truncated, bad size,
@@ -77,51 +77,51 @@ class LinkSurfaces {
   LinkSurfaces(const LinkSurfaces&) = delete;
   LinkSurfaces& operator=(const LinkSurfaces&) = delete;
 
-  /// Number of bodies, = model.n().
-  int numBodies() const;
-  /// True if the body has at least one triangle.  body in 0..numBodies()-1.
-  bool hasSurface(int body) const;
-  /// Number of triangles of the body (0 without a surface).
-  int numTriangles(int body) const;
+  /// Number of links, = model.n().
+  int numLinks() const;
+  /// True if the link has at least one triangle.  link in 0..numLinks()-1.
+  bool hasSurface(int link) const;
+  /// Number of triangles of the link (0 without a surface).
+  int numTriangles(int link) const;
   /// Corners of a triangle, link frame, m, counter-clockwise seen from outside.
-  void triangle(int body, int tri, Vec3* a, Vec3* b, Vec3* c) const;
+  void triangle(int link, int tri, Vec3* a, Vec3* b, Vec3* c) const;
   /// Outward unit normal of a triangle, link frame.
-  const Vec3& triangleNormal(int body, int tri) const;
+  const Vec3& triangleNormal(int link, int tri) const;
   /// Area of a triangle, m^2.
-  double triangleArea(int body, int tri) const;
-  /// Total area of the body's touchable faces, m^2.
-  double touchableArea(int body) const;
-  /// Number of touchable faces of the body.
-  int numTouchable(int body) const;
+  double triangleArea(int link, int tri) const;
+  /// Total area of the link's touchable faces, m^2.
+  double touchableArea(int link) const;
+  /// Number of touchable faces of the link.
+  int numTouchable(int link) const;
   /// False if the face is hidden inside a neighbouring link (see class comment).
-  bool touchable(int body, int tri) const;
+  bool touchable(int link, int tri) const;
 
-  /// Closest point on the body's surface to p_L (link frame, m), exact up to
+  /// Closest point on the link's surface to p_L (link frame, m), exact up to
   /// rounding, with the outward normal of the triangle it lies on and its
-  /// distance from p_L.  Returns false (out untouched) if the body has no
+  /// distance from p_L.  Returns false (out untouched) if the link has no
   /// surface.  No heap allocation.
-  bool closestPoint(int body, const Vec3& p_L, SurfacePoint* out) const;
+  bool closestPoint(int link, const Vec3& p_L, SurfacePoint* out) const;
   /// Same, over the touchable faces only; false if there are none.
-  bool closestTouchablePoint(int body, const Vec3& p_L, SurfacePoint* out) const;
-  /// Signed distance from p_L to the body's closed surface, m: negative
+  bool closestTouchablePoint(int link, const Vec3& p_L, SurfacePoint* out) const;
+  /// Signed distance from p_L to the link's closed surface, m: negative
   /// inside.  The sign comes from the angle-weighted pseudo-normal of the
   /// closest feature (face, edge or vertex), so it is right at edges and
-  /// vertices too.  +infinity if the body has no surface.  No heap allocation.
-  double signedDistance(int body, const Vec3& p_L) const;
+  /// vertices too.  +infinity if the link has no surface.  No heap allocation.
+  double signedDistance(int link, const Vec3& p_L) const;
 
   /// All intersections of the infinite line origin_L + t dir_L (link frame;
-  /// dir_L need not be unit, must be non-zero) with the body's surface, sorted
+  /// dir_L need not be unit, must be non-zero) with the link's surface, sorted
   /// by t ascending; hits closer than 1e-9 m along the line (a shared edge or
   /// vertex) count once.  Writes at most max_hits (the ones with the smallest
   /// t) and returns how many it wrote.  No heap allocation.
-  int intersectLine(int body, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits, int max_hits) const;
+  int intersectLine(int link, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits, int max_hits) const;
 
-  /// Area-uniform random point on the body's touchable surface from three
+  /// Area-uniform random point on the link's touchable surface from three
   /// variates u0, u1, u2 uniform in [0, 1) that the caller draws (the caller
   /// owns the seeded generator): u0 picks the face in O(log T) through a
-  /// cumulative-area table, u1 and u2 the point in it.  distance is 0.  A body
+  /// cumulative-area table, u1 and u2 the point in it.  distance is 0.  A link
   /// without touchable faces gives a default SurfacePoint (triangle -1).
-  SurfacePoint samplePoint(int body, double u0, double u1, double u2) const;
+  SurfacePoint samplePoint(int link, double u0, double u1, double u2) const;
 
  private:
   struct Impl;

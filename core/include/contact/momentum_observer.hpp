@@ -18,8 +18,8 @@ struct JointSample {
 
 /// Settings of the residual.
 struct ObserverConfig {
-  VecN gain;               ///< K_O diagonal, 1/s (size n); the residual's bandwidth
-  FrictionConfig friction; ///< tau_fric model inside beta (eq. 2)
+  VecN gain;                ///< K_O diagonal, 1/s (size n); the residual's bandwidth
+  FrictionConfig friction;  ///< tau_fric model inside beta (eq. 2)
   /// Time constant of a first-order low-pass on r, s (0: none).  Velocity
   /// noise reaches r as K_O M(q) n_qdot, white up to the sample rate, while
   /// a contact's torque is slow: a few ms of smoothing cut that noise by a
@@ -51,7 +51,7 @@ void resetObserver(ObserverState& state);
 /// a = exp(-K_O dt).  Exact for a constant external torque as dt -> 0, and dt
 /// comes from the samples' timestamps, so a variable rate is handled.
 /// The caller rejects non-increasing timestamps; a zero dt leaves r as it is.
-void observerStep(const RobotModel& model, const ObserverConfig& cfg, const JointSample& sample,
-                  DynamicsWorkspace& ws, ObserverState& state);
+void observerStep(const RobotModel& model, const ObserverConfig& cfg, const JointSample& sample, DynamicsWorkspace& ws,
+                  ObserverState& state);
 
 }  // namespace contact

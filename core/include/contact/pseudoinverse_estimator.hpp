@@ -9,37 +9,37 @@ namespace contact {
 
 /// Settings of the pseudoinversion stage.
 struct PinvConfig {
-  double rank_tolerance = 1e-3;   ///< singular values below tol * sigma_max of J_i are dropped
-  double min_force = 0.5;         ///< N; below it the line of action is not located
-  double max_condition = 1e15;    ///< reported condition numbers are capped here (rank-deficient)
-  double tie_tolerance = 0.2;     ///< N m: fits within this of the best prefer the more proximal link
+  double rank_tolerance = 1e-3;  ///< singular values below tol * sigma_max of J_i are dropped
+  double min_force = 0.5;        ///< N; below it the line of action is not located
+  double max_condition = 1e15;   ///< reported condition numbers are capped here (rank-deficient)
+  double tie_tolerance = 0.2;    ///< N m: fits within this of the best prefer the more proximal link
 };
 
 /// Result of pseudoinversion on one link.
 struct PinvResult {
-  bool valid = false;        ///< a force and a point were found
-  int body = -1;             ///< 0-based link
-  Vec3 f_B = Vec3::Zero();   ///< force on the link, base frame, N (eq. 4, f_i)
-  Vec3 m_B = Vec3::Zero();   ///< moment about the link origin, base frame, N m (eq. 4, m_i)
+  bool valid = false;            ///< a force and a point were found
+  int link = -1;                 ///< 0-based link
+  Vec3 f_B = Vec3::Zero();       ///< force on the link, base frame, N (eq. 4, f_i)
+  Vec3 m_B = Vec3::Zero();       ///< moment about the link origin, base frame, N m (eq. 4, m_i)
   Vec3 p_line_B = Vec3::Zero();  ///< eq. 6: point of the line of action nearest the link origin,
                                  ///< relative to that origin, base coordinates, m
-  Vec3 p_L = Vec3::Zero();   ///< surface point (eq. 7), link frame, m
-  Vec3 p_B = Vec3::Zero();   ///< the same, base frame, m
+  Vec3 p_L = Vec3::Zero();       ///< surface point (eq. 7), link frame, m
+  Vec3 p_B = Vec3::Zero();       ///< the same, base frame, m
   Vec3 normal_L = Vec3::UnitZ();
-  bool on_line = false;      ///< true: the line of action meets the mesh there; false: closest point
-  int rank = 0;              ///< numerical rank of J_i
+  bool on_line = false;           ///< true: the line of action meets the mesh there; false: closest point
+  int rank = 0;                   ///< numerical rank of J_i
   double condition_number = 0.0;  ///< sigma_max / sigma_6 of J_i (capped)
-  double fit_error = 0.0;    ///< |r - J_c^L(p)^T f|, N m, at the surface point
+  double fit_error = 0.0;         ///< |r - J_c^L(p)^T f|, N m, at the surface point
 };
 
-/// Eqs. 4-7 on link `body`: (f; m) = (J_i^T)^# r with a rank-revealing
+/// Eqs. 4-7 on link `link`: (f; m) = (J_i^T)^# r with a rank-revealing
 /// pseudoinverse, p_d = (-S(f))^# m = f x m / |f|^2, then the surface point
 /// on the line p_d + lambda f/|f|: the first point where the line enters the
 /// mesh going along f (the force pushes into the surface there), or, if the
 /// line misses, the surface point closest to the line.  Needs
 /// forwardKinematics() for the sample's q.  No allocation.
 void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
-                         const DynamicsWorkspace& ws, const VecN& r, int body, PinvResult& out);
+                         const DynamicsWorkspace& ws, const VecN& r, int link, PinvResult& out);
 
 /// Pseudoinversion over the candidate links (bit mask): the link whose
 /// surface point explains r best, preferring the most proximal one among

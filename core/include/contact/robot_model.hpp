@@ -20,25 +20,25 @@ class ModelError : public std::runtime_error {
 
 /// A mesh attached to a link: file and its pose in the link frame.
 struct LinkMesh {
-  std::string path;            ///< resolved absolute path
-  Pose T_L_M;                  ///< mesh frame in link frame
-  Vec3 scale = Vec3::Ones();   ///< URDF mesh scale
+  std::string path;           ///< resolved absolute path
+  Pose T_L_M;                 ///< mesh frame in link frame
+  Vec3 scale = Vec3::Ones();  ///< URDF mesh scale
 };
 
-/// One moving body: link i, moved by revolute joint i (1-based in messages,
+/// One moving link: link i, moved by revolute joint i (1-based in messages,
 /// stored 0-based here).  Fixed joints after it are folded in.
-struct Body {
-  std::string link_name;       ///< URDF name of the link moved by the joint
-  std::string joint_name;      ///< URDF name of the revolute joint
-  Pose T_parent_joint;         ///< joint frame (= this link's frame) in the parent link frame at q = 0
-  Vec3 axis = Vec3::UnitZ();   ///< unit joint axis in the link frame
-  double lower = 0.0;          ///< position limits, rad
+struct Link {
+  std::string link_name;      ///< URDF name of the link moved by the joint
+  std::string joint_name;     ///< URDF name of the revolute joint
+  Pose T_parent_joint;        ///< joint frame (= this link's frame) in the parent link frame at q = 0
+  Vec3 axis = Vec3::UnitZ();  ///< unit joint axis in the link frame
+  double lower = 0.0;         ///< position limits, rad
   double upper = 0.0;
-  double effort = 0.0;         ///< torque limit, N m
-  double velocity = 0.0;       ///< speed limit, rad/s
-  double mass = 0.0;           ///< kg, with the fixed children folded in
-  Vec3 com = Vec3::Zero();     ///< centre of mass, link frame, m
-  Mat3 inertia = Mat3::Zero(); ///< inertia about the com, link-frame axes, kg m^2
+  double effort = 0.0;           ///< torque limit, N m
+  double velocity = 0.0;         ///< speed limit, rad/s
+  double mass = 0.0;             ///< kg, with the fixed children folded in
+  Vec3 com = Vec3::Zero();       ///< centre of mass, link frame, m
+  Mat3 inertia = Mat3::Zero();   ///< inertia about the com, link-frame axes, kg m^2
   std::vector<LinkMesh> meshes;  ///< collision meshes (visual if none)
 };
 
@@ -49,18 +49,18 @@ using PackageMap = std::map<std::string, std::string>;
 struct RobotModel {
   std::string urdf_path;
   std::string name;
-  std::string root_link;         ///< base frame B
+  std::string root_link;  ///< base frame B
   std::vector<LinkMesh> root_meshes;
-  std::vector<Body> bodies;      ///< chain order, size n
+  std::vector<Link> links;         ///< chain order, size n
   Vec3 gravity_B{0.0, 0.0, -9.81};  ///< gravity acceleration in base frame, m/s^2
 
-  int n() const { return static_cast<int>(bodies.size()); }
-  /// Index 0..n-1 of the body with this link name, or -1.
-  int bodyIndex(const std::string& link_name) const;
+  int n() const { return static_cast<int>(links.size()); }
+  /// Index 0..n-1 of the link with this link name, or -1.
+  int linkIndex(const std::string& link_name) const;
 };
 
 /// Load a serial-chain URDF with revolute joints; fixed joints are folded into
-/// their parent body.  Mesh paths are resolved relative to the URDF's folder,
+/// their parent link.  Mesh paths are resolved relative to the URDF's folder,
 /// through `packages`, or through ROS_PACKAGE_PATH.  Continuous joints are
 /// accepted (no limits); prismatic, floating or planar joints, branches,
 /// missing mesh files and inconsistent inertials are rejected with a

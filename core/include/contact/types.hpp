@@ -9,6 +9,12 @@
 
 namespace contact {
 
+// Naming, once for the whole code base: a "link" in code is the 0-based
+// index of a moving link in chain order (link i is moved by joint i; the
+// model's RobotModel::links[i]).  Messages carry the 1-based link_index =
+// link + 1, with 0 meaning none.  Frame suffixes say where a vector lives:
+// p_L in the link's frame, p_B in the base frame, T_B_L the link's pose.
+
 /// Largest number of revolute joints a model may have.
 constexpr int kMaxJoints = 12;
 

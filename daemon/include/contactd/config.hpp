@@ -30,8 +30,8 @@ struct Channels {
   std::string cpf = contract::kCpfChannel;
   std::string particles = contract::kParticlesChannel;
   std::string status = contract::kStatusChannel;
-  int particles_decimation = 50;   ///< publish the particles every this many samples (0: never)
-  double status_rate = 5.0;        ///< status messages per second of sample time, Hz
+  int particles_decimation = 50;  ///< publish the particles every this many samples (0: never)
+  double status_rate = 5.0;       ///< status messages per second of sample time, Hz
 };
 
 /// Mapping from the message's joint convention to the URDF's:
@@ -43,28 +43,28 @@ struct JointMapping {
 
 /// Input checks.
 struct InputConfig {
-  double limit_margin = 0.2;       ///< rad beyond the URDF limits before a sample is rejected
-  double max_velocity = 10.0;      ///< rad/s, |qdot| above it is rejected
-  double max_torque = 1000.0;      ///< N m, |tau| above it is rejected
-  int queue_capacity = 1000;       ///< LCM subscription queue, messages
-  bool require_source = false;     ///< refuse joint_state_t: only joint_state_v2_t (source id, sequence)
-  double max_lead = 0.005;         ///< s a sample's clock may run ahead of its arrival, beyond the stream's so far
-  int timeline_confirm = 20;       ///< consecutive consistent samples that confirm a new timeline or source
-  std::string auth_key_file;       ///< HMAC-SHA256 key file (owner-only permissions), empty: no authentication
+  double limit_margin = 0.2;           ///< rad beyond the URDF limits before a sample is rejected
+  double max_velocity = 10.0;          ///< rad/s, |qdot| above it is rejected
+  double max_torque = 1000.0;          ///< N m, |tau| above it is rejected
+  int queue_capacity = 1000;           ///< LCM subscription queue, messages
+  bool require_source = false;         ///< refuse joint_state_t: only joint_state_v2_t (source id, sequence)
+  double max_lead = 0.005;             ///< s a sample's clock may run ahead of its arrival, beyond the stream's so far
+  int timeline_confirm = 20;           ///< consecutive consistent samples that confirm a new timeline or source
+  std::string auth_key_file;           ///< HMAC-SHA256 key file (owner-only permissions), empty: no authentication
   std::vector<std::uint8_t> auth_key;  ///< its content, trailing white space removed
 };
 
 /// Real-time settings of the live loop.
 struct RealtimeConfig {
-  std::string mode = "off";        ///< off | try | enforce
-  bool lock_memory = true;         ///< mlockall
-  int priority = 0;                ///< SCHED_FIFO priority, 0 = leave the scheduler alone
-  int cpu = -1;                    ///< pin to this CPU, -1 = any
+  std::string mode = "off";  ///< off | try | enforce
+  bool lock_memory = true;   ///< mlockall
+  int priority = 0;          ///< SCHED_FIFO priority, 0 = leave the scheduler alone
+  int cpu = -1;              ///< pin to this CPU, -1 = any
 };
 
 /// Everything contactd needs, with the model built.
 struct DaemonConfig {
-  std::string path;                ///< the YAML file
+  std::string path;  ///< the YAML file
   std::string lcm_url = contract::kDefaultLcmUrl;
   Channels channels;
   JointMapping mapping;

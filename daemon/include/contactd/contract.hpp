@@ -6,13 +6,13 @@
 
 namespace contactd::contract {
 
-inline constexpr const char* kJointStateChannel = "JOINT_STATE";      ///< joint_state_v2_t or joint_state_t
-inline constexpr const char* kTruthChannel = "CONTACT_TRUTH";         ///< contact_estimate_t, METHOD_GROUND_TRUTH (simulator)
-inline constexpr const char* kResidualChannel = "CONTACT_RESIDUAL";   ///< residual_t
-inline constexpr const char* kPinvChannel = "CONTACT_PINV";           ///< contact_estimate_t, METHOD_PSEUDOINVERSE
-inline constexpr const char* kCpfChannel = "CONTACT_CPF";             ///< contact_estimate_t, METHOD_PARTICLE_FILTER
-inline constexpr const char* kParticlesChannel = "CONTACT_PARTICLES"; ///< contact_particles_t
-inline constexpr const char* kStatusChannel = "CONTACT_STATUS";       ///< contactd_status_v2_t
+inline constexpr const char* kJointStateChannel = "JOINT_STATE";  ///< joint_state_v2_t or joint_state_t
+inline constexpr const char* kTruthChannel = "CONTACT_TRUTH";  ///< contact_estimate_t, METHOD_GROUND_TRUTH (simulator)
+inline constexpr const char* kResidualChannel = "CONTACT_RESIDUAL";    ///< residual_t
+inline constexpr const char* kPinvChannel = "CONTACT_PINV";            ///< contact_estimate_t, METHOD_PSEUDOINVERSE
+inline constexpr const char* kCpfChannel = "CONTACT_CPF";              ///< contact_estimate_t, METHOD_PARTICLE_FILTER
+inline constexpr const char* kParticlesChannel = "CONTACT_PARTICLES";  ///< contact_particles_t
+inline constexpr const char* kStatusChannel = "CONTACT_STATUS";        ///< contactd_status_v2_t
 
 /// Multicast that stays on this host for what is sent (ttl=0); what is
 /// received is restricted by scripts/firewall.sh and authentication.

@@ -71,24 +71,24 @@ class MessageAuthenticator {
 /// What parseJointState needs, fixed at start-up.
 struct InputSpec {
   int num_joints = 0;
-  contact::VecN sign;            ///< q_urdf = sign q_msg + offset (qdot, tau take the sign)
-  contact::VecN offset;          ///< rad
-  contact::VecN lower, upper;    ///< URDF limits, rad
-  double limit_margin = 0.2;     ///< rad
-  double max_velocity = 10.0;    ///< rad/s
-  double max_torque = 1000.0;    ///< N m
-  bool require_source = false;   ///< refuse joint_state_t (no source identity)
-  MessageAuthenticator auth;     ///< enabled: every message must carry a valid MAC
+  contact::VecN sign;           ///< q_urdf = sign q_msg + offset (qdot, tau take the sign)
+  contact::VecN offset;         ///< rad
+  contact::VecN lower, upper;   ///< URDF limits, rad
+  double limit_margin = 0.2;    ///< rad
+  double max_velocity = 10.0;   ///< rad/s
+  double max_torque = 1000.0;   ///< N m
+  bool require_source = false;  ///< refuse joint_state_t (no source identity)
+  MessageAuthenticator auth;    ///< enabled: every message must carry a valid MAC
 };
 
 /// One parsed, checked message.  Size the vectors once (resize) and reuse:
 /// parsing writes into them and allocates nothing.
 struct ParsedSample {
-  contact::JointSample sample;   ///< utime, q, qd, tau in the URDF's convention
-  bool sourced = false;          ///< joint_state_v2_t
-  std::int64_t source_id = 0;    ///< 0 for joint_state_t
-  std::int64_t sequence = 0;     ///< 0 for joint_state_t
-  bool authenticated = false;    ///< carried a MAC that verified
+  contact::JointSample sample;  ///< utime, q, qd, tau in the URDF's convention
+  bool sourced = false;         ///< joint_state_v2_t
+  std::int64_t source_id = 0;   ///< 0 for joint_state_t
+  std::int64_t sequence = 0;    ///< 0 for joint_state_t
+  bool authenticated = false;   ///< carried a MAC that verified
   void resize(int n);
 };
 
@@ -122,9 +122,9 @@ class InputGate {
   bool locked() const { return have_; }
   std::int64_t sourceId() const { return source_; }
   std::int64_t lastUtime() const { return last_utime_; }
-  std::int64_t timelines() const { return timelines_; }          ///< candidate timelines taken
-  std::int64_t sourceChanges() const { return source_changes_; } ///< re-locks onto another source
-  std::int64_t sequenceGaps() const { return sequence_gaps_; }   ///< messages missing in the sequence
+  std::int64_t timelines() const { return timelines_; }           ///< candidate timelines taken
+  std::int64_t sourceChanges() const { return source_changes_; }  ///< re-locks onto another source
+  std::int64_t sequenceGaps() const { return sequence_gaps_; }    ///< messages missing in the sequence
 
  private:
   RejectReason candidate(const ParsedSample& s, std::int64_t recv, RejectReason pending, bool* restart);
@@ -133,7 +133,7 @@ class InputGate {
   std::int64_t max_gap_us_;
   std::int64_t max_lead_us_;
   int confirm_;
-  std::int64_t lead_ref_ = 0;   ///< reference lead of the sample clock over the receive clock, us
+  std::int64_t lead_ref_ = 0;  ///< reference lead of the sample clock over the receive clock, us
   bool have_ = false;
   std::int64_t source_ = 0;
   std::int64_t last_utime_ = 0;

@@ -37,15 +37,14 @@ class LcmSink : public Sink {
 /// Subscribe `pipeline` to `channel` with a raw subscription (decoding happens
 /// in the pipeline, into long-lived messages) and a queue of `queue_capacity`
 /// messages.  Returns the subscription, nullptr on failure.
-lcm_subscription_t* subscribeJointState(lcm_t* lcm, const std::string& channel, Pipeline& pipeline,
-                                        int queue_capacity);
+lcm_subscription_t* subscribeJointState(lcm_t* lcm, const std::string& channel, Pipeline& pipeline, int queue_capacity);
 
 /// CLOCK_MONOTONIC in ns (vDSO: no system call).
 std::int64_t monotonicNanoseconds();
 
 struct LiveOptions {
-  std::string lcm_url;              ///< overrides cfg.lcm_url when not empty
-  bool verbose = true;              ///< start-up and shutdown lines on stderr
+  std::string lcm_url;  ///< overrides cfg.lcm_url when not empty
+  bool verbose = true;  ///< start-up and shutdown lines on stderr
 };
 
 /// Summary of a live run.

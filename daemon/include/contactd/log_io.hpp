@@ -39,8 +39,8 @@ class LogIoError : public std::runtime_error {
 /// One event; channel and data point into the reader's buffer and are valid
 /// until the next call to LogReader::next().
 struct LogEvent {
-  std::int64_t offset = 0;     ///< byte offset of its sync word in the input
-  std::int64_t size = 0;       ///< header + channel + data bytes
+  std::int64_t offset = 0;  ///< byte offset of its sync word in the input
+  std::int64_t size = 0;    ///< header + channel + data bytes
   std::int64_t eventnum = 0;
   std::int64_t timestamp = 0;  ///< us
   std::string_view channel;
@@ -95,12 +95,12 @@ class LogReader {
   LogReaderOptions options_;
   std::FILE* file_ = nullptr;
   bool eof_ = false;
-  std::int64_t total_ = -1;     ///< input size if known
+  std::int64_t total_ = -1;  ///< input size if known
   std::vector<std::uint8_t> buf_;
   const std::uint8_t* window_ = nullptr;  ///< buf_.data() or the memory input
-  std::size_t end_ = 0;         ///< valid bytes in the window
-  std::size_t pos_ = 0;         ///< next unread byte in the window
-  std::int64_t window_offset_ = 0;  ///< input offset of window_[0]
+  std::size_t end_ = 0;                   ///< valid bytes in the window
+  std::size_t pos_ = 0;                   ///< next unread byte in the window
+  std::int64_t window_offset_ = 0;        ///< input offset of window_[0]
   std::vector<LogDamage> damages_;
   std::int64_t damaged_bytes_ = 0;
 };

@@ -13,12 +13,12 @@
 #include <vector>
 
 #include "contact/contact_estimator.hpp"
-#include "contactd/config.hpp"
-#include "contactd/input.hpp"
 #include "contact_estimation/contact_estimate_t.hpp"
 #include "contact_estimation/contact_particles_t.hpp"
 #include "contact_estimation/contactd_status_v2_t.hpp"
 #include "contact_estimation/residual_t.hpp"
+#include "contactd/config.hpp"
+#include "contactd/input.hpp"
 
 namespace contactd {
 
@@ -37,7 +37,7 @@ struct PipelineCounters {
   std::int64_t received = 0;
   std::int64_t accepted = 0;
   std::array<std::int64_t, kNumRejectReasons> rejected{};
-  std::int64_t resets = 0;   ///< residual/filter restarts after a gap or a timeline change
+  std::int64_t resets = 0;          ///< residual/filter restarts after a gap or a timeline change
   std::int64_t timelines = 0;       ///< new timelines taken after confirmation
   std::int64_t source_changes = 0;  ///< re-locks onto another source
   std::int64_t sequence_gaps = 0;   ///< messages missing from the locked source's sequence
@@ -103,18 +103,18 @@ class Pipeline {
   void encodeParticles();
   void fillStatus(const char* state);
   void emit(const std::string& channel, const std::vector<std::uint8_t>& buf, int len);
-  void setPoint(contact_estimation::contact_point_t& pt, int body, const contact::Vec3& p_L,
-                const contact::Vec3& p_B, const contact::Vec3& f_B, double probability, double spread);
+  void setPoint(contact_estimation::contact_point_t& pt, int link, const contact::Vec3& p_L, const contact::Vec3& p_B,
+                const contact::Vec3& f_B, double probability, double spread);
 
   const DaemonConfig& cfg_;
   Sink& sink_;
   PipelineOptions options_;
-  int n_ = 0;
+  int num_joints_ = 0;
   contact::ContactEstimator estimator_;
   InputSpec spec_;
   InputGate gate_;
   ParsedSample parsed_;
-  bool authenticated_ = false;   ///< every accepted sample so far carried a valid MAC
+  bool authenticated_ = false;  ///< every accepted sample so far carried a valid MAC
   contact::EstimatorOutput out_;
   PipelineCounters counters_;
 

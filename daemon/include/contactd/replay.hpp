@@ -75,18 +75,18 @@ struct ReplayOptions {
 };
 
 struct ReplayResult {
-  std::int64_t events = 0;         ///< events read from the input
-  std::int64_t joint_states = 0;   ///< of which on the joint-state channel
-  std::int64_t skipped = 0;        ///< input events on an output channel, not copied
-  std::int64_t written = 0;        ///< events written
-  std::int64_t first_utime = 0;    ///< first and last accepted sample time, us
+  std::int64_t events = 0;        ///< events read from the input
+  std::int64_t joint_states = 0;  ///< of which on the joint-state channel
+  std::int64_t skipped = 0;       ///< input events on an output channel, not copied
+  std::int64_t written = 0;       ///< events written
+  std::int64_t first_utime = 0;   ///< first and last accepted sample time, us
   std::int64_t last_utime = 0;
-  std::int64_t input_bytes = 0;    ///< bytes of the input read (events and damage)
-  std::int64_t damaged_bytes = 0;  ///< input bytes skipped as damage
-  std::int64_t damaged_events = 0; ///< sync words inside the damage (events lost or cut)
-  std::vector<LogDamage> damages;  ///< where, in input order
-  bool interrupted = false;        ///< stopped by ReplayOptions::stop before the end of the input
-  double wall_seconds = 0.0;       ///< time spent (for the throughput summary only)
+  std::int64_t input_bytes = 0;     ///< bytes of the input read (events and damage)
+  std::int64_t damaged_bytes = 0;   ///< input bytes skipped as damage
+  std::int64_t damaged_events = 0;  ///< sync words inside the damage (events lost or cut)
+  std::vector<LogDamage> damages;   ///< where, in input order
+  bool interrupted = false;         ///< stopped by ReplayOptions::stop before the end of the input
+  double wall_seconds = 0.0;        ///< time spent (for the throughput summary only)
   PipelineCounters counters;
 };
 

@@ -59,11 +59,11 @@ SyntheticScenario::SyntheticScenario(const contact::RobotModel& model, const con
   const bool force = cfg.magnitude > 0.0;
   contact::Vec3 d_L = contact::Vec3::UnitZ();  // unit force direction, link frame
   if (force) {
-    if (cfg.body < 0 || cfg.body >= n) throw std::invalid_argument("SyntheticScenario: body out of range");
+    if (cfg.link < 0 || cfg.link >= n) throw std::invalid_argument("SyntheticScenario: link out of range");
     contact::SurfacePoint sp;
-    if (!surfaces.closestTouchablePoint(cfg.body, cfg.point_L, &sp) &&
-        !surfaces.closestPoint(cfg.body, cfg.point_L, &sp))
-      throw std::invalid_argument("SyntheticScenario: the body has no surface");
+    if (!surfaces.closestTouchablePoint(cfg.link, cfg.point_L, &sp) &&
+        !surfaces.closestPoint(cfg.link, cfg.point_L, &sp))
+      throw std::invalid_argument("SyntheticScenario: the link has no surface");
     p_L_ = sp.point;
     const contact::Vec3 n_in = -sp.normal;
     contact::Vec3 t = cfg.tilt_axis_L.cross(n_in);
@@ -103,13 +103,13 @@ SyntheticScenario::SyntheticScenario(const contact::RobotModel& model, const con
     }
     SyntheticTruth& tr = truth_[static_cast<std::size_t>(k)];
     if (mag > 0.0) {
-      const contact::Pose& T = ws.T_B_L[cfg.body];
+      const contact::Pose& T = ws.T_B_L[cfg.link];
       tr.active = true;
-      tr.body = cfg.body;
+      tr.link = cfg.link;
       tr.p_L = p_L_;
       tr.p_B = T * p_L_;
       tr.f_B = T.R * (mag * d_L);
-      contact::pointJacobian(model, ws, cfg.body, tr.p_B, J);
+      contact::pointJacobian(model, ws, cfg.link, tr.p_B, J);
       tau -= J.transpose() * tr.f_B;
     }
     s.tau = tau;

@@ -20,17 +20,17 @@
 namespace contactd_testing {
 
 struct SyntheticConfig {
-  double duration = 5.0;          ///< s
-  double sample_period = 1e-3;    ///< s
+  double duration = 5.0;               ///< s
+  double sample_period = 1e-3;         ///< s
   std::int64_t start_utime = 1000000;  ///< utime of sample 0, us
   /// Trajectory (eq. 13): q0 and amplitude a, rad (size n; empty: the paper's
   /// q0 = (0, 0, 0, pi/2, 0, 0, pi/4) for 7 joints, zeros otherwise; a = 0.1).
   contact::VecN q0;
   double amplitude = 0.1;
   // The force: none when magnitude is 0.
-  int body = 5;                   ///< 0-based link (5 = link 6)
+  int link = 5;                                    ///< 0-based link (5 = link 6)
   contact::Vec3 point_L{-0.043, -0.0495, -0.023};  ///< m, projected to the surface
-  double magnitude = 20.0;        ///< N
+  double magnitude = 20.0;                         ///< N
   /// Direction, fixed in the link frame: the inward surface normal n tilted
   /// by this angle towards t = a x n (with a = tilt_axis_L: as the simulator's normal_tilt; an
   /// untilted push on the wrist housing points at the wrist centre, where
@@ -38,9 +38,9 @@ struct SyntheticConfig {
   double tilt_deg = 25.0;
   /// The tilt's axis a, link frame: t = a x n (z as the simulator).
   contact::Vec3 tilt_axis_L = contact::Vec3::UnitZ();
-  double onset = 1.0;             ///< s, ramp up from here ...
-  double ramp = 0.2;              ///< ... over this long, s
-  double end = 1e9;               ///< s, ramp down ends here
+  double onset = 1.0;  ///< s, ramp up from here ...
+  double ramp = 0.2;   ///< ... over this long, s
+  double end = 1e9;    ///< s, ramp down ends here
   // Sensor noise (seeded, deterministic).
   double torque_noise = 0.1;      ///< N m std
   double velocity_noise = 0.001;  ///< rad/s std
@@ -49,8 +49,8 @@ struct SyntheticConfig {
 
 /// The truth for one sample.
 struct SyntheticTruth {
-  bool active = false;            ///< force magnitude > 0
-  int body = -1;
+  bool active = false;  ///< force magnitude > 0
+  int link = -1;
   contact::Vec3 p_L = contact::Vec3::Zero();
   contact::Vec3 p_B = contact::Vec3::Zero();
   contact::Vec3 f_B = contact::Vec3::Zero();
