@@ -14,9 +14,25 @@ fail() { echo "FAIL $1"; cat "$work/err" 2>/dev/null; failures=$((failures + 1))
 rc=$?
 if [ $rc -eq 1 ] && grep -q "realtime.cpu" "$work/err"; then echo "ok   enforce refused: exit 1: $(cat "$work/err" | tr '\n' ' ')"; else fail "enforce refused: exit $rc"; fi
 
+# live_then SIG ARGS...: start live contactd, send SIG once it says it is
+# live (start-up takes seconds in a sanitizer build), give its exit status.
+live_then() {
+  sig=$1
+  shift
+  rm -f "$work/err"  # else the last run's "live on" may be read before this one's redirect empties it
+  "$contactd" --config "$cfg" --lcm-url memq:// "$@" >/dev/null 2>"$work/err" &
+  pid=$!
+  i=0
+  while ! grep -q "live on" "$work/err" 2>/dev/null && [ $i -lt 600 ] && kill -0 $pid 2>/dev/null; do
+    sleep 0.1
+    i=$((i + 1))
+  done
+  kill -s "$sig" $pid 2>/dev/null
+  wait $pid
+}
+
 for sig in TERM INT HUP; do
-  timeout --preserve-status -s $sig 1 "$contactd" --config "$cfg" --lcm-url memq:// --realtime try --cpu 4000 \
-    >/dev/null 2>"$work/err"
+  live_then $sig --realtime try --cpu 4000
   rc=$?
   if [ $rc -eq 0 ] && grep -q "warning: real-time settings not applied" "$work/err" && grep -q "stopped:" "$work/err"; then
     echo "ok   try warns and runs; SIG$sig stops it: exit 0"
@@ -35,9 +51,20 @@ rc=$?
 
 # stderr into a closed pipe (a log reader that went away): SIGPIPE must not
 # kill the live daemon (it used to end with 141 at its first line).
-( timeout --preserve-status -s INT 1 "$contactd" --config "$cfg" --lcm-url memq:// 2>&1 >/dev/null
-  echo $? >"$work/pipe_rc" ) | true
-sleep 1.5
+# Its stderr cannot be watched, so wait three times its start-up (timed with
+# --check-config; seconds in a sanitizer build) before SIGINT.
+t0=$(date +%s%N)
+"$contactd" --config "$cfg" --check-config >/dev/null 2>&1
+settle_ms=$(( ($(date +%s%N) - t0) / 1000000 * 3 + 500 ))
+rm -f "$work/pipe_rc" "$work/pipe_pid"
+( "$contactd" --config "$cfg" --lcm-url memq:// 2>&1 >/dev/null &
+  echo $! >"$work/pipe_pid"
+  wait $!
+  echo $? >"$work/pipe_rc" ) | true &
+sleep "$(awk "BEGIN { print $settle_ms / 1000 }")"
+kill -INT "$(cat "$work/pipe_pid")" 2>/dev/null
+i=0
+while [ ! -s "$work/pipe_rc" ] && [ $i -lt 300 ]; do sleep 0.1; i=$((i + 1)); done
 rc=$(cat "$work/pipe_rc" 2>/dev/null || echo none)
 [ "$rc" = 0 ] && echo "ok   live, stderr into a closed pipe: exit 0" || fail "live, stderr into a closed pipe: exit $rc"
 

@@ -19,20 +19,34 @@ namespace {
 using contactd_test::defaultConfig;
 namespace ce = contact_estimation;
 
-/// Typed subscriber on the output channels (the test side may allocate).
+/// Subscriber on the output channels (the test side may allocate).  Raw C
+/// subscriptions that decode here: LCM 1.3.1's typed C++ wrapper trips
+/// UBSan in its own header (a member access through a null pointer in
+/// LCMMHSubscription::cb_func), which would fail the sanitizer run.
 struct Collector {
-  void onResidual(const lcm::ReceiveBuffer*, const std::string&, const ce::residual_t* m) { residual.push_back(*m); }
-  void onCpf(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_estimate_t* m) { cpf.push_back(*m); }
-  void onPinv(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_estimate_t* m) { pinv.push_back(*m); }
-  void onStatus(const lcm::ReceiveBuffer*, const std::string&, const ce::contactd_status_v2_t* m) {
-    status.push_back(*m);
-  }
-  void onParticles(const lcm::ReceiveBuffer*, const std::string&, const ce::contact_particles_t*) { ++particles; }
   std::vector<ce::residual_t> residual;
   std::vector<ce::contact_estimate_t> cpf, pinv;
   std::vector<ce::contactd_status_v2_t> status;
   int particles = 0;
+  int undecodable = 0;
+  template <typename T>
+  void keep(std::vector<T>& v, const lcm_recv_buf_t* rbuf) {
+    T m;
+    if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) != static_cast<int>(rbuf->data_size)) {
+      ++undecodable;
+      return;
+    }
+    v.push_back(m);
+  }
 };
+
+template <typename T, std::vector<T> Collector::*member>
+void onMessage(const lcm_recv_buf_t* rbuf, const char* /*channel*/, void* user) {
+  auto* c = static_cast<Collector*>(user);
+  c->keep(c->*member, rbuf);
+}
+
+void onParticles(const lcm_recv_buf_t*, const char*, void* user) { ++static_cast<Collector*>(user)->particles; }
 
 /// A pipeline on memq:// with a collector on its outputs.
 struct MemqRig {
@@ -40,11 +54,12 @@ struct MemqRig {
       : lcm("memq://"), sink(lcm.getUnderlyingLCM()), pipeline(cfg, sink) {
     sub = contactd::subscribeJointState(lcm.getUnderlyingLCM(), cfg.channels.joint_state, pipeline,
                                         cfg.input.queue_capacity);
-    lcm.subscribe(cfg.channels.residual, &Collector::onResidual, &out);
-    lcm.subscribe(cfg.channels.cpf, &Collector::onCpf, &out);
-    lcm.subscribe(cfg.channels.pinv, &Collector::onPinv, &out);
-    lcm.subscribe(cfg.channels.status, &Collector::onStatus, &out);
-    lcm.subscribe(cfg.channels.particles, &Collector::onParticles, &out);
+    lcm_t* c = lcm.getUnderlyingLCM();
+    lcm_subscribe(c, cfg.channels.residual.c_str(), &onMessage<ce::residual_t, &Collector::residual>, &out);
+    lcm_subscribe(c, cfg.channels.cpf.c_str(), &onMessage<ce::contact_estimate_t, &Collector::cpf>, &out);
+    lcm_subscribe(c, cfg.channels.pinv.c_str(), &onMessage<ce::contact_estimate_t, &Collector::pinv>, &out);
+    lcm_subscribe(c, cfg.channels.status.c_str(), &onMessage<ce::contactd_status_v2_t, &Collector::status>, &out);
+    lcm_subscribe(c, cfg.channels.particles.c_str(), &onParticles, &out);
     channel = cfg.channels.joint_state;
   }
   /// Publish one message and dispatch everything it causes.

@@ -124,7 +124,8 @@ TEST(PipelineMalloc, CounterSeesEveryKindOfAllocation) {
   g_allocations = 0;
   g_counting = true;
   int* p = new int(3);
-  void* c = std::malloc(64);
+  // Through a volatile pointer: a malloc/free pair that does not escape may be elided.
+  void* volatile c = std::malloc(64);
   Eigen::MatrixXd* m = new Eigen::MatrixXd(20, 20);  // the object and Eigen's malloc of its data
   std::string s(100, 'x');
   g_counting = false;

@@ -131,7 +131,11 @@ for sig in INT TERM HUP; do
   rm -f "$out" "$out.partial"
   "$contactd" --config "$cfg" --replay "$long" --output "$out" >/dev/null 2>"$work/err" &
   pid=$!
-  sleep 0.5
+  # Signal once it is replaying (the output has events): start-up takes
+  # seconds in a sanitizer build.
+  i=0
+  while [ ! -s "$out.partial" ] && [ $i -lt 600 ] && kill -0 $pid 2>/dev/null; do sleep 0.1; i=$((i + 1)); done
+  sleep 0.2
   kill -s $sig $pid
   wait $pid
   rc=$?
