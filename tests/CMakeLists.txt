@@ -18,13 +18,6 @@ add_executable(surface_probe tools/surface_probe.cpp)
 target_link_libraries(surface_probe PRIVATE contact_core)
 target_compile_options(surface_probe PRIVATE ${CONTACT_WARNINGS})
 
-# Built from the config loader's source, not contactd_lib, so it does not
-# depend on the rest of the daemon.
-add_executable(estimate_log tools/estimate_log.cpp ${PROJECT_SOURCE_DIR}/daemon/src/config.cpp)
-target_include_directories(estimate_log PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include)
-target_link_libraries(estimate_log PRIVATE contact_core contact_lcm_types PkgConfig::YAMLCPP)
-target_compile_options(estimate_log PRIVATE ${CONTACT_WARNINGS})
-
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt)
   add_subdirectory(daemon)
 endif()
