@@ -1,96 +1,102 @@
 # contactd configuration for the KUKA LWR4+ reference model.
+# Written by `contactd --print-parameters --format yaml` from the parameter table
+# (daemon/src/parameters.cpp); tests/daemon/test_parameters.sh checks that it is.
 # Paths are relative to this file.  Unknown keys and out-of-range values are
-# errors that name the key.  Units beside every value.
+# errors that name the key.  Beside every value: unit, range, meaning.
+# Per-joint values: one number for every joint, or a list of one per joint.
 
 robot:
-  urdf: lwr4plus/lwr4plus.urdf
-  gravity: [0.0, 0.0, -9.81]       # m/s^2 in the base frame (URDF root); a wall or ceiling mount is a change here
+  urdf: lwr4plus/lwr4plus.urdf # path: the robot's URDF, relative to this file (required)
+  packages: {}                # {name: folder}: folders of the package:// URIs in the URDF, relative to this file
+  gravity: [0.0, 0.0, -9.81]  # m/s^2, [-100, 100]: gravity in the base frame (URDF root): x, y, z; a wall or ceiling mount is a change here
   # Message -> URDF convention per joint: q_urdf = sign * q_msg + offset (qdot and tau take the sign).
-  joint_sign: [1, 1, 1, 1, 1, 1, 1]
-  joint_offset: [0, 0, 0, 0, 0, 0, 0]   # rad
+  joint_sign: [1, 1, 1, 1, 1, 1, 1] # 1 | -1 per joint, default 1.0: sign of the message's q, qdot and tau
+  joint_offset: [0, 0, 0, 0, 0, 0, 0] # rad, [-6.28319, 6.28319] per joint, default 0.0: offset per joint
 
 lcm:
-  url: "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"   # ttl=0 keeps traffic on this host; 4 MB socket buffer for bursts
-  queue_capacity: 1000                     # messages buffered per subscription (bursts)
+  # ttl=0 keeps what contactd sends on this host; recv_buf_size: a 4 MB socket buffer for bursts.
+  url: "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304" # udpm | memq | file | tcpq://..., default "udpm://239.255.76.67:7667?ttl=0": LCM provider and address; --lcm-url overrides it
+  queue_capacity: 1000        # messages, [1, 1000000]: buffered per subscription (bursts)
 
 channels:
-  joint_state: JOINT_STATE
-  residual: CONTACT_RESIDUAL
-  pinv: CONTACT_PINV
-  cpf: CONTACT_CPF
-  particles: CONTACT_PARTICLES
-  status: CONTACT_STATUS
-  particles_decimation: 50    # samples between particle messages (0: none)
-  status_rate: 5.0            # Hz
+  joint_state: JOINT_STATE    # letters, digits, _ - / . (<= 63): in: joint_state_v2_t or joint_state_t
+  residual: CONTACT_RESIDUAL  # letters, digits, _ - / . (<= 63): out: residual_t
+  pinv: CONTACT_PINV          # letters, digits, _ - / . (<= 63): out: contact_estimate_t, pseudoinversion
+  cpf: CONTACT_CPF            # letters, digits, _ - / . (<= 63): out: contact_estimate_t, particle filter
+  particles: CONTACT_PARTICLES # letters, digits, _ - / . (<= 63): out: contact_particles_t
+  status: CONTACT_STATUS      # letters, digits, _ - / . (<= 63): out: contactd_status_v2_t
+  particles_decimation: 50    # samples, [0, 1000000]: between particle messages (0: none)
+  status_rate: 5.0            # Hz, [0.01, 1000]: status messages per second of sample time
 
 input:
-  limit_margin: 0.2           # rad beyond the URDF joint limits before a sample is rejected
-  max_velocity: 10.0          # rad/s
-  max_torque: 1000.0          # N m
-  max_gap: 0.05               # s; a longer gap restarts the residual and the filter; a source silent this long may be replaced
-  max_lead: 0.005             # s a sample's clock may run ahead of its arrival beyond what the stream did so far
-  timeline_confirm: 20        # consecutive consistent samples that confirm a new timeline or source
-  require_source: false       # true: refuse joint_state_t, accept only joint_state_v2_t (source id, sequence)
-  auth_key_file: ""           # HMAC-SHA256 key (owner-only file, >= 16 bytes): every message must carry a valid MAC
+  limit_margin: 0.2           # rad, [0, 10]: beyond the URDF joint limits before a sample is rejected
+  max_velocity: 10.0          # rad/s, [0, 1000]: |qdot| above it is rejected
+  max_torque: 1000.0          # N m, [0, 1e+06]: |tau| above it is rejected
+  max_gap: 0.05               # s, [0.0001, 10]: a longer gap restarts the residual and the filter; a source silent this long may be replaced
+  max_lead: 0.005             # s, [0.0001, 10]: a sample's clock may run ahead of its arrival beyond what the stream did so far
+  timeline_confirm: 20        # samples, [1, 100000]: consecutive consistent samples that confirm a new timeline or source
+  require_source: false       # true | false: true: refuse joint_state_t, accept only joint_state_v2_t (source id, sequence)
+  auth_key_file: ""           # path or "": HMAC-SHA256 key file (owner-only, >= 16 bytes, relative to this file): every message must carry a valid MAC; empty: no authentication
 
 realtime:
-  mode: "off"                 # off | try (warn and go on) | enforce (refuse to start)
-  lock_memory: true           # mlockall
-  priority: 0                 # SCHED_FIFO priority (1-99), 0 = leave the scheduler alone
-  cpu: -1                     # pin the loop to this CPU, -1 = any
+  mode: "off"                 # off | try | enforce: off; try: warn and go on; enforce: refuse to start; --realtime overrides it
+  lock_memory: true           # true | false: mlockall
+  priority: 0                 # [0, 99]: SCHED_FIFO priority, 0 = leave the scheduler alone; --priority overrides it
+  cpu: -1                     # [-1, 4095]: pin the loop to this CPU, -1 = any; --cpu overrides it
 
 observer:
-  gain: 100.0                 # K_O, 1/s, one value or one per joint: the residual's bandwidth
-  output_filter: 0.005        # s, low-pass on r against the velocity noise K_O M n_qdot (0: the paper's raw r)
-  bias_time_constant: 0.0     # s: without contact the residual's slow mean (sensor offset, model error) is
-                              #   tracked and subtracted, frozen during a contact (0: off; 2.0 on a real arm)
-  warmup: 0.2                 # s after start or a gap: the baseline settles, no contact is declared
-  friction:                   # tau_fric in beta (eq. 2); empty = none (the simulated plant has none)
-    smoothing_velocity: 0.01  # rad/s, Coulomb term's tanh width
+  gain: 100.0                 # 1/s, [0.001, 100000] per joint: K_O, the residual's bandwidth
+  output_filter: 0.005        # s, [0, 1], default 0.0: low-pass on r against the velocity noise K_O M n_qdot (0: the paper's raw r)
+  bias_time_constant: 0.0     # s, [0, 10000]: without contact the residual's slow mean (sensor offset, model error) is tracked and subtracted, frozen during a contact (0: off; 2.0 on a real arm)
+  warmup: 0.2                 # s, [0, 60]: after start or a gap: the baseline settles, no contact is declared
+  friction:                   # tau_fric in beta (eq. 2); the simulated plant has none
+    viscous: null             # N m s/rad, [0, 10000] per joint: viscous friction Fv (null: none)
+    coulomb: null             # N m, [0, 10000] per joint: Coulomb friction Fc (null: none)
+    smoothing_velocity: 0.01  # rad/s, [1e-06, 10]: width of the Coulomb term's tanh
 
 detector:
-  # Threshold per joint and sample: base + k_sigma * sigma, with sigma the
+  # Threshold per joint and sample: base_threshold + k_sigma * sigma, with sigma the
   # residual's noise predicted from the sensor noise (see README).
-  base_threshold: 0.05        # N m: allowance for model error (the simulated plant has none; raise it on a real arm)
-  k_sigma: 5.0
-  torque_noise: 0.1           # N m, joint torque sensor noise (std)
-  velocity_noise: 0.001       # rad/s, velocity noise (std)
-  release_ratio: 0.5          # contact ends when every |r_j| < ratio * threshold ...
-  min_on_samples: 3           # ... consecutive samples over threshold to start a contact
-  min_off_samples: 50         # ... consecutive samples below release to end it
-  significance: 1.0           # isolation: |r_j| > significance * threshold is significant
+  base_threshold: 0.05        # N m, [0, 10000] per joint: allowance for model error (the simulated plant has none; raise it on a real arm)
+  k_sigma: 5.0                # [0.1, 100]: noise multiple
+  torque_noise: 0.1           # N m, [0, 100]: joint torque sensor noise (std)
+  velocity_noise: 0.001       # rad/s, [0, 10]: velocity noise (std)
+  release_ratio: 0.5          # [0, 1]: contact ends when every |r_j| < ratio * threshold ...
+  min_on_samples: 3           # samples, [1, 100000]: ... consecutive samples over threshold to start a contact
+  min_off_samples: 50         # samples, [1, 100000]: ... consecutive samples below release to end it
+  significance: 1.0           # [0.01, 100]: isolation: |r_j| > significance * threshold is significant
 
 pinv:
-  rank_tolerance: 0.001       # singular values < tol * sigma_max of J_i are dropped
-  min_force: 0.5              # N: below it the line of action is not located
-  tie_tolerance: 0.2          # N m: among candidate links whose fit is this close to the best, the most proximal
+  rank_tolerance: 0.001       # [1e-12, 1]: singular values < tol * sigma_max of J_i are dropped
+  min_force: 0.5              # N, [0, 10000]: below it the line of action is not located
+  tie_tolerance: 0.2          # N m, [0, 10000]: among candidate links whose fit is this close to the best, the most proximal
 
 cpf:
-  enabled: true
-  num_particles: 200
-  particles_per_cycle: 25     # one iteration = num_particles / particles_per_cycle samples
-  init_std: 0.02              # m, initial spread around the pseudoinversion point (eq. 7)
-  motion_std: 0.002           # m, random walk per iteration (eq. 9)
-  meas_scale: 1.0             # Sigma_meas = meas_scale^2 (sigma_j^2 + model_error^2) (eq. 10), sigma_j the residual's noise
-  model_error: 0.05           # N m, model torque error added to the noise in quadrature
-  force_prior: 100.0          # N, std of a zero-mean prior per force component (bounds unobservable directions)
-  window: 6.0                 # s of residual evidence, point fixed on the link, force fixed in base (0: current sample only)
-  window_samples: 30          # snapshots over the window (independent noise when >> 1/K_O apart)
-  steady_interval: 0.05       # s: a snapshot is taken only while |r(t) - r(t - interval)| ...
-  steady_tolerance: 0.05      # ... <= this * |r(t)| (a ramping force stays out of the window)
-  push_only: true             # the force must push into the surface
-  friction_coefficient: 0.0   # > 0: force within this friction cone instead
-  neighbour_links: true       # particles on every candidate link
-  uniform_share: 0.05         # share re-drawn over the candidate surfaces each iteration
-  structure_hypotheses: true  # seed the other surface points on the concurrent-axes ray
-  hypothesis_share: 0.15
-  mode_preserving: true       # resample within modes
-  min_mode_share: 0.15
-  keep_probability: 0.02
-  cluster_radius: 0.045       # m
-  laplace_step: 0.003         # m, finite-difference step of the cost curvature behind each mode's spread
-  max_spread: 0.15            # m, cap on a reported spread
-  probability_smoothing: 0.1  # s
-  switch_ratio: 1.5           # the published mode changes only when another is this much more probable
-  paper_mode: false           # true: the paper's plain filter, for comparison
-  seed: 1
+  enabled: true               # true | false: run the contact particle filter
+  num_particles: 200          # [1, 100000]: M (eq. 8)
+  particles_per_cycle: 25     # [1, 100000]: particles moved and weighed per sample: one iteration = num_particles / particles_per_cycle samples
+  init_std: 0.02              # m, [0, 1]: initial spread around the pseudoinversion point (eq. 7)
+  motion_std: 0.002           # m, [0, 1]: random walk per iteration (eq. 9)
+  meas_scale: 1.0             # [0.001, 1000]: Sigma_meas = meas_scale^2 (sigma_j^2 + model_error^2) (eq. 10), sigma_j the residual's noise
+  model_error: 0.05           # N m, [0, 1000]: model torque error added to the noise in quadrature
+  force_prior: 100.0          # N, [0, 1e+06]: std of a zero-mean prior per force component (bounds unobservable directions; 0: none)
+  window: 6.0                 # s, [0, 60]: of residual evidence, point fixed on the link, force fixed in base (0: current sample only)
+  window_samples: 30          # [1, 1000]: snapshots over the window (independent noise when >> 1/K_O apart)
+  steady_interval: 0.05       # s, [0, 10]: a snapshot is taken only while |r(t) - r(t - interval)| ...
+  steady_tolerance: 0.05      # [0, 100]: ... <= this * |r(t)| (a ramping force stays out of the window)
+  push_only: true             # true | false: the force must push into the surface
+  friction_coefficient: 0.0   # [0, 10]: > 0: the force within this friction cone instead
+  neighbour_links: true       # true | false: particles on every candidate link, not only the isolated one
+  uniform_share: 0.05         # [0, 0.9]: share re-drawn over the candidate surfaces each iteration (uniform_share + hypothesis_share <= 0.9)
+  structure_hypotheses: true  # true | false: seed the surface points the concurrent-axes ray meets
+  hypothesis_share: 0.15      # [0, 0.5]: share of particles put on such a hypothesis
+  mode_preserving: true       # true | false: resample within modes, each keeping a minimum share
+  min_mode_share: 0.15        # [0, 0.5]: particles kept by every mode with probability >= keep_probability
+  keep_probability: 0.02      # [0, 0.5]: modes below this probability are let go
+  cluster_radius: 0.045       # m, [0.0001, 1]: particles within this of a mode's seed join it
+  laplace_step: 0.003         # m, [1e-05, 0.1]: finite-difference step of the cost curvature behind each mode's spread
+  max_spread: 0.15            # m, [0.001, 10]: cap on a reported spread
+  probability_smoothing: 0.1  # s, [0, 100]: time constant of the mode probabilities
+  switch_ratio: 1.5           # [1, 100]: the published mode changes only when another is this much more probable
+  paper_mode: false           # true | false: true: the paper's plain filter, for comparison
+  seed: 1                     # [0, 2^64 - 1]: random generator seed (deterministic output)

@@ -17,6 +17,7 @@
 #include "contactd/config.hpp"
 #include "contactd/contract.hpp"
 #include "contactd/live.hpp"
+#include "contactd/parameters.hpp"
 #include "contactd/replay.hpp"
 
 #ifndef CONTACTD_VERSION
@@ -55,6 +56,7 @@ const char* kUsage =
     "       contactd --config FILE --replay IN.lcmlog --output OUT.lcmlog [--force]\n"
     "                [--allow-damaged] [--no-copy-input] [--quiet]\n"
     "       contactd --config FILE --check-config\n"
+    "       contactd --print-parameters [--format yaml|markdown]\n"
     "       contactd --help | --version\n";
 
 void printHelp() {
@@ -77,7 +79,11 @@ void printHelp() {
       "                   skipped; replay resumes at the next valid event. SIGINT/SIGTERM/\n"
       "                   SIGHUP stop it between events: OUT ends with a last status (exit 1).\n"
       "  --check-config   validate the configuration, the URDF and its meshes, print a\n"
-      "                   summary and exit.\n\n"
+      "                   summary and every parameter's value with its unit, and exit.\n"
+      "  --print-parameters  write the parameter table (key, default, range, unit,\n"
+      "                   meaning) as the reference configuration (--format yaml, the\n"
+      "                   default: config/lwr4plus.yaml) or as the README's table\n"
+      "                   (--format markdown), and exit.\n\n"
       "Options:\n"
       "  --config FILE        YAML configuration (see config/lwr4plus.yaml)\n"
       "  --lcm-url URL        LCM provider, overrides lcm.url (default %s:\n"
@@ -108,7 +114,9 @@ struct Args {
   std::string realtime;
   std::string priority;
   std::string cpu;
+  std::string format;
   bool check_config = false;
+  bool print_parameters = false;
   bool no_copy_input = false;
   bool force = false;
   bool allow_damaged = false;
@@ -163,6 +171,10 @@ Args parseArgs(int argc, char** argv) {
       take(&a.cpu);
     else if (arg == "--check-config")
       flag(&a.check_config);
+    else if (arg == "--print-parameters")
+      flag(&a.print_parameters);
+    else if (arg == "--format")
+      take(&a.format);
     else if (arg == "--no-copy-input")
       flag(&a.no_copy_input);
     else if (arg == "--force")
@@ -219,7 +231,7 @@ void printSummary(const contactd::DaemonConfig& cfg) {
   std::printf("estimator: particle filter %s, %d particles, %d per cycle, seed %llu\n",
               cfg.estimator.enable_cpf ? "on" : "off", cfg.estimator.cpf.num_particles,
               cfg.estimator.cpf.particles_per_cycle, static_cast<unsigned long long>(cfg.estimator.cpf.seed));
-  std::printf("realtime: %s (lock memory %s, priority %d, cpu %d)\n", cfg.realtime.mode.c_str(),
+  std::printf("realtime: %s (lock memory %s, priority %d, cpu %d)\n", contactd::realtimeModeName(cfg.realtime.mode),
               cfg.realtime.lock_memory ? "yes" : "no", cfg.realtime.priority, cfg.realtime.cpu);
 }
 
@@ -245,6 +257,18 @@ int main(int argc, char** argv) {
     std::printf("contactd %s\n", CONTACTD_VERSION);
     return kExitOk;
   }
+  if (args.print_parameters) {
+    if (!args.config.empty() || args.check_config || !args.replay.empty() || !args.output.empty())
+      usageError("--print-parameters takes no --config, --check-config, --replay or --output");
+    if (args.format.empty() || args.format == "yaml")
+      std::fputs(contactd::parametersYaml().c_str(), stdout);
+    else if (args.format == "markdown")
+      std::fputs(contactd::parametersMarkdown().c_str(), stdout);
+    else
+      usageError("--format must be yaml or markdown, got '" + args.format + "'");
+    return std::fflush(stdout) == 0 && !std::ferror(stdout) ? kExitOk : kExitRuntime;
+  }
+  if (!args.format.empty()) usageError("--format is for --print-parameters");
   if (args.config.empty()) usageError("--config FILE is required");
   if (!args.replay.empty() && args.output.empty()) usageError("--replay needs --output OUT.lcmlog");
   if (args.replay.empty() && !args.output.empty()) usageError("--output is for --replay");
@@ -255,7 +279,8 @@ int main(int argc, char** argv) {
     usageError("--lcm-url, --realtime, --priority and --cpu are for live mode, not --replay");
   if (!args.lcm_url.empty() && !contactd::lcmUrlProblem(args.lcm_url).empty())
     usageError("--lcm-url: " + contactd::lcmUrlProblem(args.lcm_url));
-  if (!args.realtime.empty() && args.realtime != "off" && args.realtime != "try" && args.realtime != "enforce")
+  contactd::RealtimeMode realtime_mode = contactd::RealtimeMode::kOff;
+  if (!args.realtime.empty() && !contactd::parseRealtimeMode(args.realtime, &realtime_mode))
     usageError("--realtime must be off, try or enforce, got '" + args.realtime + "'");
 
   const int priority = args.priority.empty() ? -1 : parseInt("--priority", args.priority, 0, 99);
@@ -271,12 +296,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "contactd: bad configuration: %s: %s\n", args.config.c_str(), e.what());
     return kExitUsage;
   }
-  if (!args.realtime.empty()) cfg.realtime.mode = args.realtime;
+  if (!args.realtime.empty()) cfg.realtime.mode = realtime_mode;
   if (priority >= 0) cfg.realtime.priority = priority;
   if (cpu >= -1) cfg.realtime.cpu = cpu;
 
   if (args.check_config) {
     printSummary(cfg);
+    std::printf("parameters:\n");
+    const std::string values = contactd::parameterValues(cfg);
+    std::size_t begin = 0;
+    for (std::size_t end = values.find('\n'); end != std::string::npos; begin = end + 1, end = values.find('\n', begin))
+      std::printf("  %s\n", values.substr(begin, end - begin).c_str());
     std::printf("configuration OK\n");
     return kExitOk;
   }

@@ -1,5 +1,7 @@
 #include "contactd/config.hpp"
 
+#include "contactd/parameters.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <sys/stat.h>
@@ -11,6 +13,7 @@
 #include <fstream>
 #include <functional>
 #include <iterator>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -47,6 +50,7 @@ class Section {
     used_.insert(key);
     return node_ && node_.IsMap() && node_[key] && !node_[key].IsNull();
   }
+  const YAML::Node& node() const { return node_; }
   Section sub(const std::string& key) {
     used_.insert(key);
     return Section(file_, name(key), node_ && node_.IsMap() ? node_[key] : YAML::Node());
@@ -91,11 +95,11 @@ class Section {
     numbers(key, out, n, lo, hi, true, "one per joint");
   }
   /// A list of exactly n numbers (no scalar shorthand); `what` says what they are.
-  void list(const std::string& key, contact::VecN* out, int n, double lo, double hi, const char* what) {
+  void list(const std::string& key, contact::VecN* out, int n, double lo, double hi, const std::string& what) {
     numbers(key, out, n, lo, hi, false, what);
   }
   void numbers(const std::string& key, contact::VecN* out, int n, double lo, double hi, bool scalar_ok,
-               const char* what) {
+               const std::string& what) {
     if (!has(key)) return;
     const YAML::Node v = node_[key];
     contact::VecN x(n);
@@ -200,6 +204,128 @@ std::string readKeyFile(const std::string& path, std::vector<std::uint8_t>* key)
   return "";
 }
 
+namespace {
+
+/// The file's sections, made on first use from the table's key paths; each
+/// marks its key used in its parent.
+class Sections {
+ public:
+  Sections(const std::string& file, const YAML::Node& root) : file_(file) {
+    order_.push_back(&map_.emplace("", Section(file, "", root)).first->second);
+  }
+  Section& operator[](const std::string& path) {
+    const auto it = map_.find(path);
+    if (it != map_.end()) return it->second;
+    const auto dot = path.rfind('.');
+    Section& parent = (*this)[dot == std::string::npos ? "" : path.substr(0, dot)];
+    Section& s = map_.emplace(path, parent.sub(dot == std::string::npos ? path : path.substr(dot + 1))).first->second;
+    order_.push_back(&s);
+    return s;
+  }
+  /// Unknown keys: innermost sections first, the top level last.
+  void finish() const {
+    for (auto it = order_.rbegin(); it != order_.rend(); ++it) (*it)->finish();
+  }
+
+ private:
+  std::string file_;
+  std::map<std::string, Section> map_;  // node-based: references stay valid
+  std::vector<Section*> order_;
+};
+
+/// Read one parameter from its section into cfg.  n: the joint count (0
+/// while the URDF is not read); dir: the file's folder.
+void readParameter(const Parameter& p, Section& s, DaemonConfig& cfg, int n, const fs::path& dir) {
+  const std::string key = p.leaf();
+  const auto resolve = [&dir](const std::string& f) {
+    return (fs::path(f).is_relative() ? dir / f : fs::path(f)).lexically_normal().string();
+  };
+  switch (p.kind) {
+    case ParamKind::kNumber:
+      s.number(key, p.field<double>(cfg), p.lo, p.hi);
+      break;
+    case ParamKind::kInteger:
+      s.integer(key, p.field<int>(cfg), static_cast<int>(p.lo), static_cast<int>(p.hi));
+      break;
+    case ParamKind::kSeed:
+      s.get(key, p.field<std::uint64_t>(cfg));
+      break;
+    case ParamKind::kFlag:
+      s.flag(key, p.field<bool>(cfg));
+      break;
+    case ParamKind::kMode: {
+      std::string text = realtimeModeName(*p.field<RealtimeMode>(cfg));
+      std::set<std::string> names;
+      for (const RealtimeMode m : kRealtimeModes) names.insert(realtimeModeName(m));
+      s.text(key, &text, names);
+      parseRealtimeMode(text, p.field<RealtimeMode>(cfg));
+      break;
+    }
+    case ParamKind::kPerJoint:
+    case ParamKind::kSign: {
+      contact::VecN* v = p.field<contact::VecN>(cfg);
+      if (std::isnan(p.joint_default))
+        v->resize(0);
+      else
+        *v = contact::VecN::Constant(n, p.joint_default);
+      s.vector(key, v, n, p.lo, p.hi);
+      if (p.kind == ParamKind::kSign)
+        for (int i = 0; i < v->size(); ++i)
+          if ((*v)[i] != 1.0 && (*v)[i] != -1.0) s.fail(key, "each value must be 1 or -1");
+      break;
+    }
+    case ParamKind::kVector3: {
+      contact::VecN v = *p.field<contact::Vec3>(cfg);
+      s.list(key, &v, 3, p.lo, p.hi, (std::string("x, y, z in ") + p.unit + ", base frame").c_str());
+      *p.field<contact::Vec3>(cfg) = v.head<3>();
+      break;
+    }
+    case ParamKind::kUrdf: {
+      std::string* urdf = p.field<std::string>(cfg);
+      s.text(key, urdf);
+      if (urdf->empty()) s.fail(key, "required: the robot's URDF (relative to this file)");
+      *urdf = resolve(*urdf);
+      break;
+    }
+    case ParamKind::kPackages: {
+      if (!s.has(key)) break;
+      Section pk = s.sub(key);
+      contact::PackageMap* packages = p.field<contact::PackageMap>(cfg);
+      try {
+        for (const auto& kv : pk.node()) {
+          const std::string name = kv.first.as<std::string>();
+          std::string folder;
+          pk.text(name, &folder);
+          (*packages)[name] = (fs::path(folder).is_relative() ? dir / folder : fs::path(folder)).string();
+        }
+      } catch (const YAML::Exception&) {
+        s.fail(key, "must map package names to folders");
+      }
+      pk.finish();
+      break;
+    }
+    case ParamKind::kLcmUrl:
+    case ParamKind::kChannel: {
+      std::string* text = p.field<std::string>(cfg);
+      s.text(key, text);
+      const std::string problem = p.kind == ParamKind::kLcmUrl ? lcmUrlProblem(*text) : channelNameProblem(*text);
+      if (!problem.empty()) s.fail(key, problem);
+      break;
+    }
+    case ParamKind::kKeyFile: {
+      std::string* file = p.field<std::string>(cfg);
+      s.text(key, file);
+      if (file->empty()) break;
+      *file = resolve(*file);
+      const std::string problem = readKeyFile(*file, &cfg.input.auth_key);
+      if (!problem.empty()) s.fail(key, *file + ": " + problem);
+      break;
+    }
+  }
+}
+
+}  // namespace
+
 DaemonConfig loadConfig(const std::string& path) {
   DaemonConfig cfg;
   cfg.path = path;
@@ -216,182 +342,50 @@ DaemonConfig loadConfig(const std::string& path) {
   } catch (const YAML::Exception& e) {
     throw ConfigError(path + ": not valid YAML: " + e.what());
   }
-  Section top(path, "", root);
+  Sections sections(path, root);
   const fs::path dir = fs::absolute(path).parent_path();
+  const auto isRobotFile = [](const Parameter& p) {
+    return p.kind == ParamKind::kUrdf || p.kind == ParamKind::kPackages;
+  };
 
-  // --- robot ---
-  Section robot = top.sub("robot");
-  std::string urdf;
-  robot.text("urdf", &urdf);
-  if (urdf.empty()) robot.fail("urdf", "required: the robot's URDF (relative to this file)");
-  contact::PackageMap packages;
-  if (robot.has("packages")) {
-    Section pk = robot.sub("packages");
-    try {
-      for (const auto& kv : root["robot"]["packages"]) {
-        const std::string name = kv.first.as<std::string>();
-        std::string p;
-        pk.text(name, &p);
-        packages[name] = (fs::path(p).is_relative() ? dir / p : fs::path(p)).string();
-      }
-    } catch (const YAML::Exception&) {
-      robot.fail("packages", "must map package names to folders");
-    }
-    pk.finish();
-  }
-  const std::string urdf_path =
-      (fs::path(urdf).is_relative() ? dir / urdf : fs::path(urdf)).lexically_normal().string();
+  // The URDF first: the per-joint values need the joint count.
+  for (const Parameter& p : parameters())
+    if (isRobotFile(p)) readParameter(p, sections[p.section()], cfg, 0, dir);
   auto model = std::make_shared<contact::RobotModel>();
   try {
-    *model = contact::loadUrdf(urdf_path, packages);
+    *model = contact::loadUrdf(cfg.urdf, cfg.packages);
   } catch (const contact::ModelError& e) {
     throw ConfigError(path + ": robot.urdf: " + e.what());
   }
   const int n = model->n();
-  contact::VecN gravity(3);
-  gravity << 0.0, 0.0, -9.81;
-  robot.list("gravity", &gravity, 3, -100.0, 100.0, "x, y, z in m/s^2, base frame");
-  model->gravity_B = gravity.head<3>();
-  cfg.mapping.sign = contact::VecN::Ones(n);
-  cfg.mapping.offset = contact::VecN::Zero(n);
-  robot.vector("joint_sign", &cfg.mapping.sign, n, -1.0, 1.0);
-  for (int i = 0; i < n; ++i)
-    if (cfg.mapping.sign[i] != 1.0 && cfg.mapping.sign[i] != -1.0)
-      robot.fail("joint_sign", "each value must be 1 or -1");
-  robot.vector("joint_offset", &cfg.mapping.offset, n, -2 * M_PI, 2 * M_PI);
-  robot.finish();
+  for (const Parameter& p : parameters())
+    if (!isRobotFile(p)) readParameter(p, sections[p.section()], cfg, n, dir);
+
+  // Checks across keys.  The outputs on channels of their own: none on the
+  // input (the daemon would hear itself), no two on one channel (a reader
+  // could not tell them apart).
+  std::vector<const Parameter*> channels;
+  for (const Parameter& p : parameters()) {
+    if (p.kind != ParamKind::kChannel) continue;
+    const std::string& name = *p.field<std::string>(cfg);
+    for (const Parameter* q : channels)
+      if (*q->field<std::string>(cfg) == name)
+        sections[p.section()].fail(p.leaf(),
+                                   "'" + name + "' is also " + q->key + ": every channel needs a name of its own");
+    channels.push_back(&p);
+  }
+  const contact::CpfConfig& c = cfg.estimator.cpf;
+  if (c.uniform_share + c.hypothesis_share > 0.9)
+    sections["cpf"].fail("hypothesis_share", "uniform_share + hypothesis_share must be <= 0.9");
+  sections.finish();
+
+  model->gravity_B = cfg.gravity_B;
   cfg.model = model;
   try {
     cfg.surfaces = std::make_shared<contact::LinkSurfaces>(*model);
   } catch (const contact::ModelError& e) {
     throw ConfigError(path + ": robot.urdf: " + e.what());
   }
-
-  // --- lcm, channels, input, realtime ---
-  Section lcm = top.sub("lcm");
-  lcm.text("url", &cfg.lcm_url);
-  const std::string url_problem = lcmUrlProblem(cfg.lcm_url);
-  if (!url_problem.empty()) lcm.fail("url", url_problem);
-  lcm.integer("queue_capacity", &cfg.input.queue_capacity, 1, 1000000);
-  lcm.finish();
-  Section ch = top.sub("channels");
-  struct NamedChannel {
-    const char* key;
-    std::string* name;
-  };
-  const NamedChannel channels[] = {{"joint_state", &cfg.channels.joint_state},
-                                   {"residual", &cfg.channels.residual},
-                                   {"pinv", &cfg.channels.pinv},
-                                   {"cpf", &cfg.channels.cpf},
-                                   {"particles", &cfg.channels.particles},
-                                   {"status", &cfg.channels.status}};
-  for (const NamedChannel& c : channels) {
-    ch.text(c.key, c.name);
-    const std::string problem = channelNameProblem(*c.name);
-    if (!problem.empty()) ch.fail(c.key, problem);
-  }
-  // The outputs on channels of their own: none on the input (the daemon
-  // would hear itself), no two on one channel (a reader could not tell them apart).
-  for (std::size_t i = 0; i < std::size(channels); ++i)
-    for (std::size_t j = 0; j < i; ++j)
-      if (*channels[i].name == *channels[j].name)
-        ch.fail(channels[i].key, "'" + *channels[i].name + "' is also channels." + channels[j].key +
-                                     ": every channel needs a name of its own");
-  ch.integer("particles_decimation", &cfg.channels.particles_decimation, 0, 1000000);
-  ch.number("status_rate", &cfg.channels.status_rate, 0.01, 1000.0);
-  ch.finish();
-  Section in = top.sub("input");
-  in.number("limit_margin", &cfg.input.limit_margin, 0.0, 10.0);
-  in.number("max_velocity", &cfg.input.max_velocity, 0.0, 1e3);
-  in.number("max_torque", &cfg.input.max_torque, 0.0, 1e6);
-  in.number("max_gap", &cfg.estimator.max_gap, 1e-4, 10.0);
-  in.flag("require_source", &cfg.input.require_source);
-  in.number("max_lead", &cfg.input.max_lead, 1e-4, 10.0);
-  in.integer("timeline_confirm", &cfg.input.timeline_confirm, 1, 100000);
-  in.text("auth_key_file", &cfg.input.auth_key_file);
-  if (!cfg.input.auth_key_file.empty()) {
-    const fs::path key_path = fs::path(cfg.input.auth_key_file).is_relative() ? dir / cfg.input.auth_key_file
-                                                                              : fs::path(cfg.input.auth_key_file);
-    cfg.input.auth_key_file = key_path.lexically_normal().string();
-    const std::string problem = readKeyFile(cfg.input.auth_key_file, &cfg.input.auth_key);
-    if (!problem.empty()) in.fail("auth_key_file", cfg.input.auth_key_file + ": " + problem);
-  }
-  in.finish();
-  Section rt = top.sub("realtime");
-  rt.text("mode", &cfg.realtime.mode, {"off", "try", "enforce"});
-  rt.flag("lock_memory", &cfg.realtime.lock_memory);
-  rt.integer("priority", &cfg.realtime.priority, 0, 99);
-  rt.integer("cpu", &cfg.realtime.cpu, -1, 4095);
-  rt.finish();
-
-  // --- estimation stages ---
-  contact::EstimatorConfig& e = cfg.estimator;
-  Section ob = top.sub("observer");
-  e.observer.gain = contact::VecN::Constant(n, 100.0);
-  ob.vector("gain", &e.observer.gain, n, 1e-3, 1e5);
-  ob.number("output_filter", &e.observer.output_filter, 0.0, 1.0);
-  ob.number("bias_time_constant", &e.bias_time_constant, 0.0, 1e4);
-  ob.number("warmup", &e.warmup, 0.0, 60.0);
-  Section fr = ob.sub("friction");
-  fr.vector("viscous", &e.observer.friction.viscous, n, 0.0, 1e4);
-  fr.vector("coulomb", &e.observer.friction.coulomb, n, 0.0, 1e4);
-  fr.number("smoothing_velocity", &e.observer.friction.smoothing_velocity, 1e-6, 10.0);
-  fr.finish();
-  ob.finish();
-
-  Section de = top.sub("detector");
-  e.detector.base_threshold = contact::VecN::Constant(n, 0.3);
-  de.vector("base_threshold", &e.detector.base_threshold, n, 0.0, 1e4);
-  de.number("k_sigma", &e.detector.k_sigma, 0.1, 100.0);
-  de.number("torque_noise", &e.detector.torque_noise, 0.0, 100.0);
-  de.number("velocity_noise", &e.detector.velocity_noise, 0.0, 10.0);
-  de.number("release_ratio", &e.detector.release_ratio, 0.0, 1.0);
-  de.integer("min_on_samples", &e.detector.min_on_samples, 1, 100000);
-  de.integer("min_off_samples", &e.detector.min_off_samples, 1, 100000);
-  de.number("significance", &e.detector.significance, 0.01, 100.0);
-  de.finish();
-
-  Section pv = top.sub("pinv");
-  pv.number("rank_tolerance", &e.pinv.rank_tolerance, 1e-12, 1.0);
-  pv.number("min_force", &e.pinv.min_force, 0.0, 1e4);
-  pv.number("tie_tolerance", &e.pinv.tie_tolerance, 0.0, 1e4);
-  pv.finish();
-
-  Section cp = top.sub("cpf");
-  contact::CpfConfig& c = e.cpf;
-  cp.flag("enabled", &e.enable_cpf);
-  cp.integer("num_particles", &c.num_particles, 1, 100000);
-  cp.integer("particles_per_cycle", &c.particles_per_cycle, 1, 100000);
-  cp.number("init_std", &c.init_std, 0.0, 1.0);
-  cp.number("motion_std", &c.motion_std, 0.0, 1.0);
-  cp.number("meas_scale", &c.meas_scale, 1e-3, 1e3);
-  cp.number("model_error", &c.model_error, 0.0, 1e3);
-  cp.number("force_prior", &c.force_prior, 0.0, 1e6);
-  cp.number("window", &c.window, 0.0, 60.0);
-  cp.integer("window_samples", &c.window_samples, 1, 1000);
-  cp.number("steady_interval", &c.steady_interval, 0.0, 10.0);
-  cp.number("steady_tolerance", &c.steady_tolerance, 0.0, 100.0);
-  cp.flag("push_only", &c.push_only);
-  cp.number("friction_coefficient", &c.friction_coefficient, 0.0, 10.0);
-  cp.flag("neighbour_links", &c.neighbour_links);
-  cp.number("uniform_share", &c.uniform_share, 0.0, 0.9);
-  cp.flag("structure_hypotheses", &c.structure_hypotheses);
-  cp.number("hypothesis_share", &c.hypothesis_share, 0.0, 0.5);
-  cp.flag("mode_preserving", &c.mode_preserving);
-  cp.number("min_mode_share", &c.min_mode_share, 0.0, 0.5);
-  cp.number("keep_probability", &c.keep_probability, 0.0, 0.5);
-  cp.number("cluster_radius", &c.cluster_radius, 1e-4, 1.0);
-  cp.number("laplace_step", &c.laplace_step, 1e-5, 0.1);
-  cp.number("max_spread", &c.max_spread, 1e-3, 10.0);
-  cp.number("probability_smoothing", &c.probability_smoothing, 0.0, 100.0);
-  cp.number("switch_ratio", &c.switch_ratio, 1.0, 100.0);
-  cp.flag("paper_mode", &c.paper_mode);
-  cp.get("seed", &c.seed);
-  cp.finish();
-  if (c.uniform_share + c.hypothesis_share > 0.9)
-    cp.fail("hypothesis_share", "uniform_share + hypothesis_share must be <= 0.9");
-
-  top.finish();
   return cfg;
 }
 

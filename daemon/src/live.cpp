@@ -55,7 +55,8 @@ LiveResult runLive(const DaemonConfig& cfg, const LiveOptions& options, volatile
   if (!rt.ok()) {
     std::string all;
     for (const auto& f : rt.failures) all += "\n  " + f;
-    if (cfg.realtime.mode == "enforce") throw LiveError("real-time settings refused (realtime.mode enforce):" + all);
+    if (cfg.realtime.mode == RealtimeMode::kEnforce)
+      throw LiveError("real-time settings refused (realtime.mode enforce):" + all);
     std::fprintf(stderr, "contactd: warning: real-time settings not applied (realtime.mode try):%s\n", all.c_str());
   }
   if (options.verbose && !rt.applied.empty()) {

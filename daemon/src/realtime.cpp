@@ -8,9 +8,30 @@
 
 namespace contactd {
 
+const char* realtimeModeName(RealtimeMode mode) {
+  switch (mode) {
+    case RealtimeMode::kOff:
+      return "off";
+    case RealtimeMode::kTry:
+      return "try";
+    case RealtimeMode::kEnforce:
+      return "enforce";
+  }
+  return "off";
+}
+
+bool parseRealtimeMode(const std::string& text, RealtimeMode* mode) {
+  for (const RealtimeMode m : kRealtimeModes)
+    if (text == realtimeModeName(m)) {
+      *mode = m;
+      return true;
+    }
+  return false;
+}
+
 RealtimeReport applyRealtime(const RealtimeConfig& rt) {
   RealtimeReport rep;
-  if (rt.mode == "off") return rep;
+  if (rt.mode == RealtimeMode::kOff) return rep;
   const auto why = [](int err) { return std::string(std::strerror(err)); };
   if (rt.lock_memory) {
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {

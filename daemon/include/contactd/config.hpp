@@ -54,17 +54,29 @@ struct InputConfig {
   std::vector<std::uint8_t> auth_key;  ///< its content, trailing white space removed
 };
 
+/// What the live loop does with its real-time settings: nothing (off), apply
+/// them and warn about those refused (try), or refuse to start without them (enforce).
+enum class RealtimeMode { kOff, kTry, kEnforce };
+inline constexpr RealtimeMode kRealtimeModes[] = {RealtimeMode::kOff, RealtimeMode::kTry, RealtimeMode::kEnforce};
+/// "off", "try" or "enforce": the word in the YAML and on the command line.
+const char* realtimeModeName(RealtimeMode mode);
+/// The mode named by text; false (and *mode untouched) when it names none.
+bool parseRealtimeMode(const std::string& text, RealtimeMode* mode);
+
 /// Real-time settings of the live loop.
 struct RealtimeConfig {
-  std::string mode = "off";  ///< off | try | enforce
-  bool lock_memory = true;   ///< mlockall
-  int priority = 0;          ///< SCHED_FIFO priority, 0 = leave the scheduler alone
-  int cpu = -1;              ///< pin to this CPU, -1 = any
+  RealtimeMode mode = RealtimeMode::kOff;
+  bool lock_memory = true;  ///< mlockall
+  int priority = 0;         ///< SCHED_FIFO priority, 0 = leave the scheduler alone
+  int cpu = -1;             ///< pin to this CPU, -1 = any
 };
 
 /// Everything contactd needs, with the model built.
 struct DaemonConfig {
-  std::string path;  ///< the YAML file
+  std::string path;                                           ///< the YAML file
+  std::string urdf;                                           ///< robot.urdf, resolved against the file's folder
+  contact::PackageMap packages;                               ///< robot.packages, folders resolved likewise
+  contact::Vec3 gravity_B = contact::RobotModel().gravity_B;  ///< robot.gravity, m/s^2, copied into model
   std::string lcm_url = contract::kDefaultLcmUrl;
   Channels channels;
   JointMapping mapping;

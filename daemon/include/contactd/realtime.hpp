@@ -18,9 +18,9 @@ struct RealtimeReport {
   bool ok() const { return failures.empty(); }
 };
 
-/// Apply rt (nothing when rt.mode is "off").  Never throws: the caller
-/// decides from rt.mode whether failures stop start-up ("enforce") or are
-/// warnings ("try").
+/// Apply rt (nothing when rt.mode is kOff).  Never throws: the caller
+/// decides from rt.mode whether failures stop start-up (kEnforce) or are
+/// warnings (kTry).
 RealtimeReport applyRealtime(const RealtimeConfig& rt);
 
 }  // namespace contactd
