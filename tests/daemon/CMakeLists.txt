@@ -17,7 +17,7 @@ target_link_libraries(daemon_tests PRIVATE contactd_testing GTest::gtest_main)
 target_compile_options(daemon_tests PRIVATE ${CONTACT_WARNINGS})
 target_compile_definitions(daemon_tests PRIVATE CONTACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(daemon_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon TIMEOUT 300)
-target_sources(daemon_tests PRIVATE test_replay.cpp test_input.cpp test_log_io.cpp)
+target_sources(daemon_tests PRIVATE test_replay.cpp test_input.cpp test_log_io.cpp test_parameters.cpp)
 
 # Log checks for the scripts below.
 add_executable(lcmlog_tool lcmlog_tool.cpp)
@@ -33,7 +33,11 @@ add_test(NAME daemon_bad_config
 add_test(NAME daemon_udpm_live
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_udpm.sh $<TARGET_FILE:contactd> $<TARGET_FILE:lcmlog_tool>
           ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/udpm)
-set_tests_properties(daemon_golden_replay daemon_bad_config PROPERTIES LABELS daemon TIMEOUT 120)
+# The parameter table against config/lwr4plus.yaml and README.md's configuration table.
+add_test(NAME daemon_parameters
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_parameters.sh $<TARGET_FILE:contactd> ${PROJECT_SOURCE_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR}/parameters)
+set_tests_properties(daemon_golden_replay daemon_bad_config daemon_parameters PROPERTIES LABELS daemon TIMEOUT 120)
 set_tests_properties(daemon_udpm_live PROPERTIES LABELS "daemon;udpm" TIMEOUT 120 SKIP_RETURN_CODE 77)
 
 # The fuzz target and its corpus replay live in tests/fuzz.
