@@ -11,7 +11,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <iterator>
 #include <map>
 #include <set>
@@ -210,7 +209,7 @@ namespace {
 /// marks its key used in its parent.
 class Sections {
  public:
-  Sections(const std::string& file, const YAML::Node& root) : file_(file) {
+  Sections(const std::string& file, const YAML::Node& root) {
     order_.push_back(&map_.emplace("", Section(file, "", root)).first->second);
   }
   Section& operator[](const std::string& path) {
@@ -228,7 +227,6 @@ class Sections {
   }
 
  private:
-  std::string file_;
   std::map<std::string, Section> map_;  // node-based: references stay valid
   std::vector<Section*> order_;
 };
