@@ -42,7 +42,9 @@ Parameter channel(const char* key, Field<std::string> f, const char* meaning) {
 using K = ParamKind;
 
 // clang-format off
-const std::vector<Parameter> kParameters = {
+// A function-local static: usable from other translation units' static initialisers.
+const std::vector<Parameter>& table() {
+  static const std::vector<Parameter> k = {
   // --- robot ---
   other("robot.urdf", K::kUrdf, CONTACTD_FIELD(urdf), "the robot's URDF, relative to this file (required)",
         "lwr4plus/lwr4plus.urdf"),
@@ -188,7 +190,9 @@ const std::vector<Parameter> kParameters = {
   flag("cpf.paper_mode", CONTACTD_FIELD(estimator.cpf.paper_mode), "true: the paper's plain filter, for comparison"),
   other("cpf.seed", K::kSeed, CONTACTD_FIELD(estimator.cpf.seed), "random generator seed (deterministic output)"),
 };
-// clang-format on
+  // clang-format on
+  return k;
+}
 
 struct SectionComment {
   const char* section;
@@ -280,10 +284,10 @@ std::string Parameter::leaf() const {
   return k.substr(k.rfind('.') + 1);
 }
 
-const std::vector<Parameter>& parameters() { return kParameters; }
+const std::vector<Parameter>& parameters() { return table(); }
 
 const Parameter* findParameter(const std::string& key) {
-  for (const Parameter& p : kParameters)
+  for (const Parameter& p : table())
     if (key == p.key) return &p;
   return nullptr;
 }
@@ -378,7 +382,7 @@ std::string parametersYaml() {
       "# errors that name the key.  Beside every value: unit, range, meaning.\n"
       "# Per-joint values: one number for every joint, or a list of one per joint.\n";
   std::vector<std::string> open;  // the sections written so far, outermost first
-  for (const Parameter& p : kParameters) {
+  for (const Parameter& p : table()) {
     // Open the sections of p's key path that differ from the previous one's.
     std::vector<std::string> path;
     const std::string key = p.key;
@@ -415,7 +419,7 @@ std::string parametersMarkdown() {
   std::string out =
       "| Key | Default | Range | Unit | Meaning |\n"
       "|---|---|---|---|---|\n";
-  for (const Parameter& p : kParameters) {
+  for (const Parameter& p : table()) {
     std::string meaning = p.meaning;
     if (p.example && p.kind != ParamKind::kUrdf)
       meaning += " (`config/lwr4plus.yaml`: `" + std::string(p.example) + "`)";
@@ -427,7 +431,7 @@ std::string parametersMarkdown() {
 
 std::string parameterValues(const DaemonConfig& cfg) {
   std::string out;
-  for (const Parameter& p : kParameters) {
+  for (const Parameter& p : table()) {
     out += std::string(p.key) + " = " + valueText(p, cfg);
     if (*p.unit) out += std::string(" ") + p.unit;
     out += "\n";
