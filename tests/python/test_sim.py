@@ -16,7 +16,8 @@ import pytest
 import yaml
 
 from contact_tools import logdata, sim
-from contact_tools.plant_mesh import closest_points_on_triangles, load_link_mesh, read_binary_stl
+from contact_tools.plant_mesh import closest_points_on_triangles
+from contact_tools.robot import ModelError, load_robot
 from contact_tools.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 DT = 1e-3
@@ -178,7 +179,7 @@ def test_force_direction_is_tilted_normal_fixed_in_base(link3_run, model, urdf_p
     np.testing.assert_allclose(d, np.broadcast_to(d[0], d.shape), atol=1e-12)
     # The projected point is on the mesh and 25 deg from the inward normal,
     # in the link pose of the trajectory at the onset.
-    mesh = load_link_mesh(urdf_path, "lwr_link_3")
+    mesh = load_robot(urdf_path).mesh("lwr_link_3")
     _, normal, dist = mesh.closest_point(r.point_link)
     assert dist < 1e-9
     data = model.createData()
@@ -320,17 +321,17 @@ def test_closest_point_on_triangle_regions():
 
 
 def test_link_meshes_read_closed_and_outward(urdf_path):
-    raw = read_binary_stl(urdf_path.parent / "meshes" / "lwr_link_3.stl")
+    raw = load_robot(urdf_path).triangles("lwr_link_3")
     assert raw.shape[1:] == (3, 3) and len(raw) > 1000
-    mesh = load_link_mesh(urdf_path, "lwr_link_3")
+    mesh = load_robot(urdf_path).mesh("lwr_link_3")
     # The link-3 cylinder of radius 6 cm: a point on its axis is 6 cm from
     # the surface, the outward normal of a wall point points away from it.
     _, _, dist = mesh.closest_point([0.0, 0.0, 0.10])
     assert dist == pytest.approx(0.06, abs=2e-3)
     c, n, _ = mesh.closest_point([0.1, 0.0, 0.10])
     assert c[0] == pytest.approx(0.06, abs=2e-3) and n[0] > 0.95
-    with pytest.raises(ValueError, match="no link"):
-        load_link_mesh(urdf_path, "no_such_link")
+    with pytest.raises(ModelError, match="no link"):
+        load_robot(urdf_path).mesh("no_such_link")
 
 
 # --------------------------------------------------------------------------

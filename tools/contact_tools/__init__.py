@@ -2,6 +2,8 @@
 
 Modules:
     scenario: scenario YAML files and the reference trajectories.
+    robot: the robot as the tools see it: URDF links and their surface
+        meshes (Pinocchio, with the C++ loader's rules).
     plant, plant_force, plant_mesh: the simulated robot (Pinocchio).
     sim: the plant simulator, library and the contact-sim command.
     contract: channel names, default LCM URL, the generated LCM types and

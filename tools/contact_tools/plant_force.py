@@ -23,7 +23,7 @@ from it.
 import numpy as np
 import pinocchio as pin
 
-from contact_tools.plant_mesh import load_link_mesh
+from contact_tools import robot
 
 
 class ContactForce:
@@ -67,7 +67,7 @@ class ContactForce:
         self.normal_L = None
         self.projection_distance = 0.0
         if config.project_to_surface or config.direction == "normal_tilt":
-            mesh = load_link_mesh(urdf_path, config.link)
+            mesh = robot.load_robot(urdf_path).mesh(config.link)
             closest, normal, distance = mesh.closest_point(point_L)
             self.normal_L = normal
             if config.project_to_surface:

@@ -1,24 +1,12 @@
-"""Link surface meshes for the simulator: binary STL and closest points.
+"""Closest points on a link surface, for the simulator's contact force.
 
-Only what the scripted contact force needs: read a link's mesh (binary STL),
-find the closest point on it to a given point by brute force over all
-triangles (vectorised with numpy) and give the outward surface normal there.
+Only what the scripted contact force needs: the closest point of a link's
+surface to a given point by brute force over all triangles (vectorised with
+numpy) and the outward surface normal there. The surfaces themselves come
+from contact_tools.robot (`Robot.mesh`), the tools' one robot loader.
 """
 
-import pathlib
-import xml.etree.ElementTree as ET
-
 import numpy as np
-
-#: One binary STL record: float32 normal, 3 float32 vertices, uint16 attribute.
-_STL_RECORD = np.dtype(
-    [
-        ("normal", "<f4", (3,)),
-        ("vertices", "<f4", (3, 3)),
-        ("attribute", "<u2"),
-    ]
-)
-_STL_HEADER_BYTES = 80
 
 
 class TriangleMesh:
@@ -106,66 +94,3 @@ def closest_points_on_triangles(p, tri):
     in_a = (d1 <= 0) & (d2 <= 0)
     out = np.where(in_a[:, None], a, out)
     return out
-
-
-def read_binary_stl(path):
-    """Triangles (N, 3, 3) float64 of a binary STL file, in its own units."""
-    path = pathlib.Path(path)
-    raw = path.read_bytes()
-    if len(raw) < _STL_HEADER_BYTES + 4:
-        raise ValueError(f"{path}: too short for a binary STL")
-    count = int(np.frombuffer(raw, dtype="<u4", count=1, offset=_STL_HEADER_BYTES)[0])
-    expected = _STL_HEADER_BYTES + 4 + count * _STL_RECORD.itemsize
-    if len(raw) != expected:
-        raise ValueError(
-            f"{path}: {len(raw)} bytes, a binary STL of {count} triangles "
-            f"has {expected} (ASCII STL is not supported)"
-        )
-    records = np.frombuffer(raw, dtype=_STL_RECORD, count=count, offset=_STL_HEADER_BYTES + 4)
-    return records["vertices"].astype(float)
-
-
-def _rpy_matrix(rpy):
-    """Rotation matrix of URDF roll-pitch-yaw angles (fixed axes x, y, z)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y))
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def load_link_mesh(urdf_path, link_name):
-    """The surface mesh of one URDF link, in the link frame.
-
-    Uses the link's collision mesh, else its visual mesh; the geometry origin
-    and mesh scale are applied. Mesh file names are resolved relative to the
-    URDF's folder (`package://` URIs are not resolved).
-    """
-    urdf_path = pathlib.Path(urdf_path)
-    root = ET.parse(urdf_path).getroot()
-    link = root.find(f"./link[@name='{link_name}']")
-    if link is None:
-        raise ValueError(f"{urdf_path}: no link named {link_name!r}")
-    for tag in ("collision", "visual"):
-        for element in link.findall(tag):
-            mesh = element.find("./geometry/mesh")
-            if mesh is None:
-                continue
-            filename = mesh.get("filename")
-            if filename.startswith("package://"):
-                raise ValueError(f"{urdf_path}: {filename}: package:// is not resolved")
-            mesh_path = (urdf_path.parent / filename).resolve()
-            triangles = read_binary_stl(mesh_path)
-            scale = np.array([float(s) for s in mesh.get("scale", "1 1 1").split()])
-            triangles = triangles * scale
-            origin = element.find("origin")
-            if origin is not None:
-                xyz = np.array([float(s) for s in origin.get("xyz", "0 0 0").split()])
-                rpy = [float(s) for s in origin.get("rpy", "0 0 0").split()]
-                triangles = triangles @ _rpy_matrix(rpy).T + xyz
-            return TriangleMesh(triangles)
-    raise ValueError(f"{urdf_path}: link {link_name!r} has no mesh geometry")

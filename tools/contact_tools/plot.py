@@ -14,18 +14,19 @@ Writes, as PNG and PDF into --out:
                (Figs. 4, 11).
 
 The contact link is the truth's link if the log has truth, else the
-filter's most frequent link. Meshes come from the URDF (--urdf, default
-config/lwr4plus/lwr4plus.urdf of the repository, found from $CONTACT_ROOT
-or this package's location).
+filter's most frequent link. Meshes come from the URDF (--urdf, or the
+robot.urdf of a contactd --config, default config/lwr4plus/lwr4plus.urdf of
+the repository, found from $CONTACT_ROOT or this package's location),
+loaded by contact_tools.robot with the estimator's rules (collision meshes,
+else visual; fixed links folded in; package:// from the config's
+robot.packages).
 """
 
 import argparse
 import math
-import os
 import pathlib
 import sys
 import textwrap
-import xml.etree.ElementTree as ET
 
 import matplotlib
 
@@ -34,11 +35,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
-from contact_tools import contract, evaluate, logdata  # noqa: E402
+from contact_tools import contract, evaluate, logdata, robot  # noqa: E402
 
 #: Figure names (each written as NAME.png and NAME.pdf).
 FIGURES = ("residual", "point_error", "force", "contact_3d")
-DEFAULT_URDF = pathlib.Path("config") / "lwr4plus" / "lwr4plus.urdf"
+DEFAULT_URDF = robot.DEFAULT_URDF
 METHOD_TITLES = {"pinv": "pseudoinversion (residual method)", "cpf": "contact particle filter"}
 METHOD_COLORS = {
     "truth": "black",
@@ -50,143 +51,8 @@ METHOD_COLORS = {
 AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 
 
-class ModelError(Exception):
-    """A URDF or mesh that cannot be used."""
-
-
-# --------------------------------------------------------------------------
-# Model files.
-
-
-def find_urdf(explicit=None):
-    """The URDF path: explicit, else $CONTACT_ROOT/<default>, else the
-    repository holding this package, else ./<default>."""
-    if explicit:
-        return pathlib.Path(explicit)
-    roots = []
-    if os.environ.get("CONTACT_ROOT"):
-        roots.append(pathlib.Path(os.environ["CONTACT_ROOT"]))
-    roots.append(pathlib.Path(__file__).resolve().parents[2])
-    roots.append(pathlib.Path.cwd())
-    for root in roots:
-        if (root / DEFAULT_URDF).is_file():
-            return root / DEFAULT_URDF
-    return roots[0] / DEFAULT_URDF
-
-
-def _rpy_matrix(rpy):
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def parse_urdf(path):
-    """Link meshes and the joint chain of a URDF.
-
-    Returns (meshes, chain): meshes maps link name -> (mesh path, scale
-    (3,), R (3, 3), p (3,) m: the mesh's pose in the link frame), from the
-    visual element (else collision); chain lists the child links of the
-    movable joints from the root, so chain[i - 1] is link i.
-    """
-    path = pathlib.Path(path)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise ModelError(f"{path}: cannot read the URDF: {exc}") from exc
-    meshes = {}
-    for link in root.findall("link"):
-        for tag in ("visual", "collision"):
-            elem = link.find(tag)
-            mesh = None if elem is None else elem.find("geometry/mesh")
-            if mesh is None or not mesh.get("filename"):
-                continue
-            origin = elem.find("origin")
-            xyz = (
-                [0.0] * 3
-                if origin is None
-                else [float(v) for v in origin.get("xyz", "0 0 0").split()]
-            )
-            rpy = (
-                [0.0] * 3
-                if origin is None
-                else [float(v) for v in origin.get("rpy", "0 0 0").split()]
-            )
-            scale = [float(v) for v in mesh.get("scale", "1 1 1").split()]
-            filename = mesh.get("filename")
-            if filename.startswith("file://"):
-                filename = filename[len("file://") :]
-            elif filename.startswith("package://"):
-                # package://pkg/rest: try rest next to the URDF.
-                filename = filename[len("package://") :].split("/", 1)[-1]
-            meshes[link.get("name")] = (
-                path.parent / filename,
-                np.array(scale),
-                _rpy_matrix(rpy),
-                np.array(xyz),
-            )
-            break
-    children = {}
-    child_links = set()
-    for joint in root.findall("joint"):
-        parent = joint.find("parent").get("link")
-        child = joint.find("child").get("link")
-        children.setdefault(parent, []).append((joint.get("type"), child))
-        child_links.add(child)
-    roots = [
-        link.get("name") for link in root.findall("link") if link.get("name") not in child_links
-    ]
-    chain = []
-    current = roots[0] if roots else None
-    while current in children:
-        kind, current = children[current][0]
-        if kind != "fixed":
-            chain.append(current)
-    return meshes, chain
-
-
-def read_stl(path):
-    """Triangles (t, 3, 3) of a binary or ASCII STL file."""
-    path = pathlib.Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ModelError(f"{path}: cannot read the mesh: {exc}") from exc
-    if len(data) >= 84:
-        count = int(np.frombuffer(data, "<u4", 1, 80)[0])
-        if len(data) == 84 + 50 * count:
-            rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
-            return np.frombuffer(data, rec, count, 84)["v"].astype(float)
-    text = data.decode("ascii", "replace")
-    if text.lstrip().startswith("solid"):
-        values = [
-            line.split()[1:4] for line in text.splitlines() if line.strip().startswith("vertex")
-        ]
-        if values and len(values) % 3 == 0:
-            return np.array(values, dtype=float).reshape(-1, 3, 3)
-    raise ModelError(f"{path}: not a binary or ASCII STL mesh")
-
-
-def link_mesh(urdf, link_name):
-    """Triangles (t, 3, 3) of a link's mesh in the link frame, m."""
-    meshes, _ = parse_urdf(urdf)
-    if link_name not in meshes:
-        raise ModelError(f"{urdf}: link {link_name!r} has no mesh")
-    path, scale, R, p = meshes[link_name]
-    tri = read_stl(path) * scale
-    return tri @ R.T + p
+ModelError = robot.ModelError
+find_urdf = robot.find_urdf
 
 
 # --------------------------------------------------------------------------
@@ -489,7 +355,7 @@ def _last_before(est, link, t):
     return int(cand[-1]) if cand.size else None
 
 
-def figure_3d(data, urdf, window, at=None):
+def figure_3d(data, urdf, window, at=None, packages=None):
     """Figure 4: the link mesh with true/estimated points and particles."""
     link, source = contact_link(data)
     name = data.link_names.get(link)
@@ -497,10 +363,10 @@ def figure_3d(data, urdf, window, at=None):
     tri = None
     if link:
         try:
-            meshes, chain = parse_urdf(urdf)
-            if name is None and 0 < link <= len(chain):
-                name = chain[link - 1]
-            tri = link_mesh(urdf, name)
+            model = robot.load_robot(urdf, packages)
+            if name is None and 0 < link <= model.num_links:
+                name = model.link_names[link]
+            tri = model.mesh(name if name is not None else link).triangles
         except ModelError as exc:
             mesh_note = f" Mesh not drawn: {exc}."
     fig = plt.figure(figsize=(12, 6.8))
@@ -732,8 +598,10 @@ def make_figures(
     formats=("png", "pdf"),
     say=None,
     dpi=150,
+    packages=None,
 ):
-    """Write all figures of a LogData into out; returns the paths."""
+    """Write all figures of a LogData into out; returns the paths
+    (packages: the URDF's package map, see contact_tools.robot)."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -741,7 +609,7 @@ def make_figures(
         "residual": lambda: figure_residual(data),
         "point_error": lambda: figure_point(data, window),
         "force": lambda: figure_force(data),
-        "contact_3d": lambda: figure_3d(data, urdf, window, at),
+        "contact_3d": lambda: figure_3d(data, urdf, window, at, packages),
     }
     for name in FIGURES:
         if say:
@@ -764,6 +632,12 @@ def parse_args(argv=None):
         help="robot URDF for the meshes (default "
         f"<repo>/{DEFAULT_URDF}, repo from $CONTACT_ROOT or "
         "the package location)",
+    )
+    parser.add_argument(
+        "--config",
+        metavar="FILE",
+        help="contactd config: its robot.urdf (unless --urdf) and robot.packages "
+        "(package:// URIs) for the meshes",
     )
     parser.add_argument(
         "--window",
@@ -810,7 +684,15 @@ def main(argv=None):
         if not args.quiet:
             print(f"contact-plot: {text}", file=sys.stderr, flush=True)
 
-    urdf = find_urdf(args.urdf)
+    packages = None
+    config_urdf = None
+    if args.config:
+        try:
+            config_urdf, packages = robot.packages_from_config(args.config)
+        except ModelError as exc:
+            print(f"contact-plot: error: {exc}", file=sys.stderr)
+            return 2
+    urdf = find_urdf(args.urdf or config_urdf)
     if not urdf.is_file():
         say(f"warning: URDF {urdf} not found; the 3D view has no mesh")
     try:
@@ -824,7 +706,15 @@ def main(argv=None):
         print(f"contact-plot: warning: {line}", file=sys.stderr)
     try:
         paths = make_figures(
-            data, args.out, urdf, tuple(args.window), args.at, args.format, say, args.dpi
+            data,
+            args.out,
+            urdf,
+            tuple(args.window),
+            args.at,
+            args.format,
+            say,
+            args.dpi,
+            packages,
         )
     except OSError as exc:
         print(f"contact-plot: error: {exc}", file=sys.stderr)
