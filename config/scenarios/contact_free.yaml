@@ -46,3 +46,10 @@ plant:                        # plant/model mismatch for robustness studies
   coulomb_smoothing: 0.05     # rad/s, sign(v) is replaced by tanh(v / this)
 
 force: null                   # no contact (see paper_link6.yaml for the keys of a force)
+
+# Evaluation targets of this run (contact-eval --scenario, bench/accuracy.py):
+# method -> metric -> bound (metrics: contact_tools/evaluate.py).
+# A contact-free run must raise no detection at all.
+targets:
+  pinv: {detections: 0, residual_in_contact: 0}
+  cpf: {detections: 0, residual_in_contact: 0}

@@ -68,3 +68,14 @@ force:                        # a pure force on the robot (omit or null: none)
     # base / link: key vector [x, y, z] (normalised), constant in that frame.
     type: normal_tilt
     tilt_deg: 25.0            # deg, in (-89, 89)
+
+# Evaluation targets of this run (contact-eval --scenario, bench/accuracy.py):
+# method -> metric -> bound; "link" must equal its bound, "min_X" bounds X
+# from below, any other metric from above (metrics: contact_tools/evaluate.py).
+# Link 3: the point is only known up to the shoulder ray, so the truth must
+# lie within 1 cm of the estimate or of an alternative, with the force at
+# that mode within 10 %, and the two most probable modes each between 0.2
+# and 0.8; pseudoinversion is expected to fail here (no target: the table
+# shows it).
+targets:
+  cpf: {link: 3, alt_point_cm: 1.0, alt_force_pct: 10.0, p1: 0.8, min_p2: 0.2, delay_ms: 10.0}

@@ -68,3 +68,11 @@ force:                        # a pure force on the robot (omit or null: none)
     # base / link: key vector [x, y, z] (normalised), constant in that frame.
     type: normal_tilt
     tilt_deg: 25.0            # deg, in (-89, 89)
+
+# Evaluation targets of this run (contact-eval --scenario, bench/accuracy.py):
+# method -> metric -> bound; "link" must equal its bound, "min_X" bounds X
+# from below, any other metric from above (metrics: contact_tools/evaluate.py).
+# Link 6: both methods locate the point and force.
+targets:
+  pinv: {link: 6, point_cm: 1.0, force_pct: 5.0, delay_ms: 10.0}
+  cpf: {link: 6, point_cm: 0.5, force_pct: 5.0, delay_ms: 10.0}

@@ -16,6 +16,7 @@ Run quickly without the network test: pytest -m "not net".
 import json
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -250,13 +251,13 @@ def test_eval_numbers_exact(logs, tmp_path, capsys):
     targets.write_text(
         json.dumps(
             {
-                "case_link6": {
-                    "pinv": {"link": 6, "point_cm": 1.0, "force_pct": 5.0, "delay_ms": 10.0},
-                    "cpf": {"link": 6, "point_cm": 0.5, "force_pct": 5.0, "delay_ms": 10.0},
-                }
+                "pinv": {"link": 6, "point_cm": 1.0, "force_pct": 5.0, "delay_ms": 10.0},
+                "cpf": {"link": 6, "point_cm": 0.5, "force_pct": 5.0, "delay_ms": 10.0},
             }
         )
     )
+    no_targets = tmp_path / "none.json"
+    no_targets.write_text("{}")
     out = tmp_path / "eval"
     status = evaluate.main(
         [
@@ -266,8 +267,10 @@ def test_eval_numbers_exact(logs, tmp_path, capsys):
             str(out),
             "--window",
             *WINDOW,
-            "--targets",
+            "--scenario",
             str(targets),
+            "--scenario",
+            str(no_targets),
             "-q",
         ]
     )
@@ -316,14 +319,35 @@ def test_eval_numbers_exact(logs, tmp_path, capsys):
     assert "| case_link6 | pinv |" in md and "FAIL" in md
 
 
-def test_eval_default_targets_and_check(logs, tmp_path):
+def test_eval_scenario_targets_and_check(logs, tmp_path, scenario_dir):
     out = tmp_path / "eval"
-    status = evaluate.main(
-        [str(logs["free"]), "--out", str(out), "--window", *WINDOW, "--check", "-q"]
-    )
-    assert status == 1  # the contact-free run raised detections
+    free = str(scenario_dir / "contact_free.yaml")
+    args = [str(logs["free"]), "--out", str(out), "--window", *WINDOW, "--check", "-q"]
+    assert evaluate.main(args + ["--scenario", free]) == 1  # the run raised detections
     rows = _rows_by_method(out)
     assert rows["contact_free", "cpf"]["verdict"].startswith("FAIL")
+    # The targets come from the scenario, not the log's name: renamed, the
+    # same verdict; without a scenario, none.
+    renamed = tmp_path / "paper_link6_run.lcmlog"
+    shutil.copyfile(logs["free"], renamed)
+    args[0] = str(renamed)
+    assert evaluate.main(args + ["--scenario", free]) == 1
+    rows = _rows_by_method(out)
+    assert rows["paper_link6_run", "cpf"]["verdict"].startswith("FAIL (detections")
+    assert evaluate.main(args) == 0
+    assert _rows_by_method(out)["paper_link6_run", "cpf"]["verdict"] == "-"
+
+
+def test_eval_targets_errors(logs, tmp_path, scenario_dir, capsys):
+    out = str(tmp_path / "eval")
+    link6 = str(scenario_dir / "paper_link6.yaml")
+    with pytest.raises(SystemExit):  # two scenarios for three logs
+        evaluate.main([str(logs["free"])] * 3 + ["--out", out, "--scenario", link6] * 2)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("cpf: {point_mm: 1.0}\n")
+    assert evaluate.main([str(logs["free"]), "--out", out, "--targets", str(bad), "-q"]) == 2
+    assert "cpf.point_mm: unknown metric" in capsys.readouterr().err
+    assert evaluate.load_targets(link6)["cpf"]["link"] == 6
 
 
 def test_eval_metrics_on_arrays():

@@ -3,8 +3,9 @@
 Simulates the paper's two contact scenarios (link 6 and link 3) and the
 contact-free run on the LWR4+ model, runs each through the contactd daemon
 (replay of the simulated log by default; --live runs it over LCM udpm in
-real time), draws the figures of each run and prints the evaluation table,
-written also as Markdown and JSON to the output folder.
+real time), draws the figures of each run and prints the evaluation table
+(each run against the targets: of its scenario file), written also as
+Markdown and JSON to the output folder.
 """
 
 import argparse
@@ -124,7 +125,7 @@ def main(argv=None):
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     contactd = find_contactd(args.contactd)
-    logs = []
+    logs, scenarios = [], []
     for name in args.scenarios:
         scenario = ROOT / "config" / "scenarios" / (name + ".yaml")
         est_log = out / (name + ".lcmlog")
@@ -138,11 +139,14 @@ def main(argv=None):
             log("%s: estimating (contactd replay)" % name)
             estimate_replay(contactd, args.config, sim_log, est_log)
         logs.append(est_log)
+        scenarios.append(scenario)
         if not args.no_plots:
             log("%s: figures -> %s" % (name, out / name))
             plot.main([str(est_log), "--out", str(out / name)])
     log("evaluating")
-    return evaluate.main([str(p) for p in logs] + ["--out", str(out)])
+    # Each log is scored against its scenario's targets: section.
+    scenario_args = [a for s in scenarios for a in ("--scenario", str(s))]
+    return evaluate.main([str(p) for p in logs] + scenario_args + ["--out", str(out)])
 
 
 if __name__ == "__main__":

@@ -26,14 +26,16 @@ The metric functions work on plain arrays (`detection_delay_ms`,
 `mode_errors`, `evaluate_method`), so benchmark scripts can score
 simulated cases without logs.
 
-Targets: a dict scenario pattern (fnmatch, e.g. "*link6*") -> method ->
-metric -> bound. Metric "link" must equal its bound, a metric "min_X" must
-be at least the bound of X, any other metric at most its bound. A metric
-that could not be computed fails its target.
+Targets belong to the scenario: the `targets:` section of its YAML file
+(config/scenarios/*.yaml), a mapping method -> metric -> bound, given to
+contact-eval with --scenario (one file for every log, or one per log in
+order) or as a file of its own with --targets. A log's name plays no part.
+Metric "link" must equal its bound, a metric "min_X" must be at least the
+bound of X, any other metric at most its bound. A metric that could not be
+computed fails its target. Without targets a row's verdict is "-".
 """
 
 import argparse
-import fnmatch
 import json
 import math
 import pathlib
@@ -48,38 +50,6 @@ ONSET_FORCE_N = 5.0
 #: Evaluation window, s from the log's first utime.
 DEFAULT_WINDOW = (9.3, 9.8)
 METHODS = ("pinv", "cpf")
-
-#: Default targets (see module doc), the project's acceptance targets.
-#: Link 6: both methods locate the point and force.  Link 3: the point is
-#: only known up to the shoulder ray, so the truth must lie within 1 cm of
-#: the estimate or of an alternative, with the force at that mode within
-#: 10 %, and the two most probable modes each between 0.2 and 0.8;
-#: pseudoinversion is expected to fail there (no target: the table shows
-#: it).  A contact-free run must raise no detection at all.
-DEFAULT_TARGETS = {
-    "*link6*": {
-        "pinv": {"link": 6, "point_cm": 1.0, "force_pct": 5.0, "delay_ms": 10.0},
-        "cpf": {"link": 6, "point_cm": 0.5, "force_pct": 5.0, "delay_ms": 10.0},
-    },
-    "*link3*": {
-        "cpf": {
-            "link": 3,
-            "alt_point_cm": 1.0,
-            "alt_force_pct": 10.0,
-            "p1": 0.8,
-            "min_p2": 0.2,
-            "delay_ms": 10.0,
-        },
-    },
-    "*free*": {
-        "pinv": {"detections": 0, "residual_in_contact": 0},
-        "cpf": {"detections": 0, "residual_in_contact": 0},
-    },
-    "*no_contact*": {
-        "pinv": {"detections": 0, "residual_in_contact": 0},
-        "cpf": {"detections": 0, "residual_in_contact": 0},
-    },
-}
 
 #: Columns of the printed/Markdown table: (key, header, format).
 COLUMNS = [
@@ -322,7 +292,8 @@ def evaluate_method(
 
 
 def evaluate_log(data, window=DEFAULT_WINDOW, onset_force=ONSET_FORCE_N, targets=None):
-    """Rows (one per method present or not) for a logdata.LogData."""
+    """Rows (one per method present or not) for a logdata.LogData;
+    targets: method -> metric -> bound (the scenario's), or None."""
     rows = []
     for method in METHODS:
         row = {"scenario": data.name, "method": method, "log": str(data.path)}
@@ -338,27 +309,13 @@ def evaluate_log(data, window=DEFAULT_WINDOW, onset_force=ONSET_FORCE_N, targets
         )
         row["has_truth"] = data.truth is not None
         row["window_s"] = list(window)
-        apply_targets(row, targets_for(targets, data.name, method))
+        apply_targets(row, dict((targets or {}).get(method) or {}))
         rows.append(row)
     return rows
 
 
 # --------------------------------------------------------------------------
 # Targets.
-
-
-def targets_for(targets, scenario, method):
-    """Merged bounds for a scenario and method: patterns matching the name
-    in the dict's order, an exact name last (it wins)."""
-    merged = {}
-    if not targets:
-        return merged
-    for pattern, per_method in targets.items():
-        if pattern != scenario and fnmatch.fnmatchcase(scenario, pattern):
-            merged.update((per_method or {}).get(method, {}) or {})
-    if scenario in targets:
-        merged.update((targets[scenario] or {}).get(method, {}) or {})
-    return merged
 
 
 #: Relative slack on the bounds, so that a value equal to its bound up to
@@ -399,8 +356,52 @@ def apply_targets(row, bounds):
     return row
 
 
+#: Metrics a target may bound (min_X bounds X from below).
+METRICS = (
+    "true_link",
+    "link",
+    "onset_s",
+    "delay_ms",
+    "point_cm",
+    "missing_pct",
+    "alt_point_cm",
+    "alt_missing_pct",
+    "force_pct",
+    "alt_force_pct",
+    "p1",
+    "p2",
+    "spread_cm",
+    "detections",
+    "false_alarms",
+    "window_samples",
+    "residual_in_contact",
+)
+
+
+def check_targets(targets, where="targets"):
+    """Validate a targets mapping method -> metric -> bound; returns it
+    (None and {} give {}). Raises TargetsError naming the key."""
+    if targets is None:
+        return {}
+    if not isinstance(targets, dict):
+        raise TargetsError(f"{where}: expected a mapping method -> metric -> bound")
+    for method, bounds in targets.items():
+        if method not in METHODS or not isinstance(bounds, dict):
+            raise TargetsError(
+                f"{where}.{method}: expected a method in {METHODS} with a mapping metric -> bound"
+            )
+        for metric, bound in bounds.items():
+            key = metric[4:] if str(metric).startswith("min_") else metric
+            if key not in METRICS:
+                raise TargetsError(f"{where}.{method}.{metric}: unknown metric")
+            if isinstance(bound, bool) or not isinstance(bound, (int, float)):
+                raise TargetsError(f"{where}.{method}.{metric}: bound must be a number")
+    return targets
+
+
 def load_targets(path):
-    """Targets from a JSON or YAML file (see module doc)."""
+    """Targets from a file: a scenario YAML (its `targets:` section, none:
+    {}), or a JSON/YAML file holding only method -> metric -> bound."""
     path = pathlib.Path(path)
     try:
         text = path.read_text()
@@ -410,27 +411,20 @@ def load_targets(path):
         if path.suffix.lower() in (".yaml", ".yml"):
             import yaml
 
-            targets = yaml.safe_load(text)
+            data = yaml.safe_load(text)
         else:
-            targets = json.loads(text)
+            data = json.loads(text)
     except Exception as exc:
         raise TargetsError(f"{path}: cannot parse: {exc}") from exc
-    if not isinstance(targets, dict) or not all(isinstance(v, dict) for v in targets.values()):
-        raise TargetsError(f"{path}: expected a mapping scenario -> method -> metric -> bound")
-    for scenario, per_method in targets.items():
-        for method, bounds in per_method.items():
-            if method not in METHODS or not isinstance(bounds, dict):
-                raise TargetsError(
-                    f"{path}: {scenario}.{method}: expected "
-                    f"a method in {METHODS} with a mapping "
-                    "metric -> bound"
-                )
-            for metric, bound in bounds.items():
-                if not isinstance(bound, (int, float)):
-                    raise TargetsError(
-                        f"{path}: {scenario}.{method}.{metric}: bound must be a number"
-                    )
-    return targets
+    if isinstance(data, dict) and not (set(data) <= set(METHODS)):
+        # A scenario file: its targets section.
+        if "targets" not in data and "model" not in data:
+            raise TargetsError(
+                f"{path}: expected a scenario file (targets: section) or a "
+                "mapping method -> metric -> bound"
+            )
+        return check_targets(data.get("targets"), f"{path}: targets")
+    return check_targets(data, str(path))
 
 
 # --------------------------------------------------------------------------
@@ -503,7 +497,10 @@ def parse_args(argv=None):
         "eval.md and eval.json.",
     )
     parser.add_argument(
-        "logs", nargs="+", metavar="LOG", help="LCM log(s); the scenario name is the file stem"
+        "logs",
+        nargs="+",
+        metavar="LOG",
+        help="LCM log(s); the file stem names the row (it does not choose the targets)",
     )
     parser.add_argument(
         "--out", required=True, metavar="DIR", help="directory for eval.md and eval.json (created)"
@@ -525,11 +522,17 @@ def parse_args(argv=None):
     )
     group = parser.add_mutually_exclusive_group()
     group.add_argument(
+        "--scenario",
+        action="append",
+        metavar="YAML",
+        help="scenario file whose targets: section holds the targets; once for "
+        "all logs, or once per log in their order",
+    )
+    group.add_argument(
         "--targets",
         metavar="FILE",
-        help="targets (JSON or YAML: scenario pattern -> "
-        "method -> metric -> bound) instead of the "
-        "built-in ones",
+        help="targets for every log: a JSON or YAML file method -> metric -> bound "
+        "(or a scenario file)",
     )
     group.add_argument("--no-targets", action="store_true", help="no targets, no PASS/FAIL")
     parser.add_argument("--check", action="store_true", help="exit 1 if any target fails")
@@ -543,6 +546,11 @@ def parse_args(argv=None):
     args = parser.parse_args(argv)
     if args.window[1] < args.window[0]:
         parser.error("--window: END must not be before START")
+    if args.scenario and len(args.scenario) not in (1, len(args.logs)):
+        parser.error(
+            f"--scenario: {len(args.scenario)} given for {len(args.logs)} logs "
+            "(give one for all, or one per log)"
+        )
     return args
 
 
@@ -555,15 +563,17 @@ def main(argv=None):
             print(f"contact-eval: {text}", file=sys.stderr, flush=True)
 
     try:
-        targets = (
-            {}
-            if args.no_targets
-            else load_targets(args.targets)
-            if args.targets
-            else DEFAULT_TARGETS
-        )
+        if args.scenario:
+            per_log = [load_targets(f) for f in args.scenario]
+            per_log = per_log * len(args.logs) if len(per_log) == 1 else per_log
+        elif args.targets:
+            per_log = [load_targets(args.targets)] * len(args.logs)
+        else:
+            if not args.no_targets:
+                say("no --scenario or --targets: no targets, no PASS/FAIL")
+            per_log = [{}] * len(args.logs)
         rows = []
-        for path in args.logs:
+        for path, targets in zip(args.logs, per_log):
             say(f"reading {path}")
             data = logdata.read_log(
                 path,

@@ -2,9 +2,11 @@
 
 A scenario file (config/scenarios/*.yaml) names the robot model, the
 trajectory the controller tracks, the controller gains, the integration and
-measurement settings, optional plant/model mismatch and an optional scripted
-contact force. Every key is documented in the shipped scenario files. Unknown
-keys and out-of-range values are errors that name the key.
+measurement settings, optional plant/model mismatch, an optional scripted
+contact force and the evaluation targets of the run (`targets:`, method ->
+metric -> bound, see contact_tools.evaluate). Every key is documented in
+the shipped scenario files. Unknown keys and out-of-range values are errors
+that name the key.
 """
 
 import dataclasses
@@ -117,6 +119,8 @@ class Scenario:
     measurement: MeasurementConfig
     plant: PlantConfig
     force: ForceConfig | None
+    #: method -> metric -> bound (contact_tools.evaluate), {} for none.
+    targets: dict = dataclasses.field(default_factory=dict)
 
 
 class CosineTrajectory:
@@ -354,6 +358,12 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
     force = None
     if top.raw("force") is not None:
         force = _force_from_section(top.section("force"))
+    from contact_tools import evaluate
+
+    try:
+        targets = evaluate.check_targets(top.raw("targets"))
+    except evaluate.TargetsError as exc:
+        raise ScenarioError(str(exc)) from None
     top.finish()
 
     return Scenario(
@@ -369,6 +379,7 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
         measurement=measurement,
         plant=plant,
         force=force,
+        targets=targets,
     )
 
 
