@@ -14,10 +14,16 @@ over the last 0.5 s of the full-force plateau (9.3-9.8 s).  Sections:
   robust   the plant's inertias 5 % and 10 % off the model, and a 0.3 N m
            torque-sensor offset on joint 2 (reported, no target)
 
-  python3 bench/accuracy.py [--quick] [--sections paper random options robust] [--jobs 2]
+  python3 bench/accuracy.py [--quick] [--sections paper random options robust] [--jobs N]
 
-Needs the build (build/daemon/contactd, build/tests/surface_probe) and the
-tools' environment (.venv).  Writes out/accuracy/accuracy.{md,json}.
+The cases are independent and run in --jobs processes (default: the cores
+this process may use); the tables are the same for any --jobs.  The wall
+time goes to stderr at the end.  A case's targets are its scenario's
+(the targets: section of config/scenarios/*.yaml; random cases have none).
+
+Needs the build (build/daemon/contactd, build/tests/surface_probe, or
+$CONTACT_BUILD_DIR) and the tools' environment (.venv).  Writes
+out/accuracy/accuracy.{md,json}.
 """
 
 import argparse
@@ -40,8 +46,9 @@ from contact_tools import contract, evaluate, logdata  # noqa: E402
 from contact_tools import scenario as scn  # noqa: E402
 from contact_tools import sim as simmod  # noqa: E402
 
-CONTACTD = ROOT / "build" / "daemon" / "contactd"
-PROBE = ROOT / "build" / "tests" / "surface_probe"
+BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR", ROOT / "build"))
+CONTACTD = BUILD / "daemon" / "contactd"
+PROBE = BUILD / "tests" / "surface_probe"
 URDF = ROOT / "config" / "lwr4plus" / "lwr4plus.urdf"
 CONFIG = ROOT / "config" / "lwr4plus.yaml"
 SCENARIOS = ROOT / "config" / "scenarios"
@@ -92,6 +99,7 @@ def random_cases(links, count, seed):
         d = copy.deepcopy(base)
         d["description"] = "random case %d on %s" % (k, link)
         d["seed"] = int(seed * 1000 + k)
+        d.pop("targets", None)  # the link-6 targets are not this case's
         d["integration"] = {"substep": 0.001}  # RK4 at 1 kHz: far below the noise here
         d["force"]["link"] = link
         d["force"]["point"] = surface_points(link, 1, seed * 1000 + k)[0]
@@ -208,7 +216,9 @@ def job(task):
         check=True,
     )
     data = logdata.read_log(str(est_log))
-    rows = evaluate.evaluate_log(data, window=WINDOW, targets=evaluate.DEFAULT_TARGETS)
+    # The targets are the scenario's (its targets: section; random cases
+    # have none), never chosen by the case's name.
+    rows = evaluate.evaluate_log(data, window=WINDOW, targets=d.get("targets"))
     out = {
         "name": name,
         "option": option,
@@ -219,15 +229,43 @@ def job(task):
     return out
 
 
+def default_jobs():
+    """The number of cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def run_all(tasks, jobs):
+    """Results of every task, in the tasks' order (whatever finishes first).
+
+    The cases are independent (each simulates, replays and scores its own
+    files), so they run in `jobs` processes; jobs = 1 runs them here, one
+    after the other.
+    """
     t0 = time.time()
-    results = []
+    results = [None] * len(tasks)
+
+    def progress(k):
+        if k % 5 == 0 or k == len(tasks):
+            log("%d / %d cases (%.0f s)" % (k, len(tasks), time.time() - t0))
+
+    if jobs <= 1:
+        for k, task in enumerate(tasks, 1):
+            results[k - 1] = job(task)
+            progress(k)
+        return results
     with multiprocessing.Pool(jobs) as pool:
-        for k, r in enumerate(pool.imap_unordered(job, tasks), 1):
-            results.append(r)
-            if k % 5 == 0 or k == len(tasks):
-                log("%d / %d cases (%.0f s)" % (k, len(tasks), time.time() - t0))
+        for k, (i, r) in enumerate(pool.imap_unordered(_indexed_job, enumerate(tasks)), 1):
+            results[i] = r
+            progress(k)
     return results
+
+
+def _indexed_job(item):
+    i, task = item
+    return i, job(task)
 
 
 # ------------------------------------------------------------- report
@@ -334,9 +372,18 @@ def main(argv=None):
         default=list(OPTIONS),
         help="options section: which options to run (default all)",
     )
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument(
+        "--jobs",
+        type=int,
+        default=default_jobs(),
+        help="cases run at once, in processes (default: the cores this process may use, "
+        "%(default)s); the tables do not depend on it",
+    )
     ap.add_argument("--out", default=str(ROOT / "out" / "accuracy"))
     args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error("--jobs must be at least 1")
+    wall0 = time.monotonic()
     out_dir = pathlib.Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     n_distal, n_prox = (8, 6) if args.quick else (100, 50)
@@ -465,6 +512,10 @@ def main(argv=None):
     (out_dir / "accuracy.md").write_text(text + "\n")
     (out_dir / "accuracy.json").write_text(json.dumps(report, indent=1, default=str) + "\n")
     log("wrote %s" % (out_dir / "accuracy.md"))
+    log(
+        "wall time %.1f s (%d cases, --jobs %d)"
+        % (time.monotonic() - wall0, len(unique), args.jobs)
+    )
     return 0
 
 
