@@ -469,6 +469,11 @@ def test_bad_scenarios_are_errors_that_name_the_key(tmp_path, scenario_dir, caps
         sim.build_simulation(
             _scenario(scenario_dir, "paper_link6", **{"controller.kp": [1.0, 2.0]})
         )
+    with pytest.raises(ScenarioError, match="targets.cpf.point_mm: unknown metric"):
+        _scenario(scenario_dir, "paper_link6", **{"targets.cpf.point_mm": 1.0})
+    with pytest.raises(ScenarioError, match="targets.lsq"):
+        _scenario(scenario_dir, "paper_link6", **{"targets.lsq": {"link": 6}})
+    assert _scenario(scenario_dir, "paper_link6").targets["cpf"]["point_cm"] == 0.5
     bad = tmp_path / "bad.yaml"
     bad.write_text("model: {urdf: x.urdf}\nduraton: 3\n")
     assert sim.main([str(bad), "-o", str(tmp_path / "x.lcmlog")]) == 2
