@@ -89,10 +89,19 @@ def surface_points(link, count, seed):
     return [[float(x) for x in line.split()[:3]] for line in out.strip().splitlines()]
 
 
-def random_cases(links, count, seed):
-    """Scenario dicts: random touchable points, forces and tilts (seeded)."""
+def _probe_point(item):
+    link, seed = item
+    return surface_points(link, 1, seed)[0]
+
+
+def random_cases(links, count, seed, pool=None):
+    """Scenario dicts: random touchable points, forces and tilts (seeded);
+    the surface probe runs in `pool` when given (the same points)."""
     rng = np.random.default_rng(seed)
     base = base_scenario()
+    probes = [(links[k % len(links)], seed * 1000 + k) for k in range(count)]
+    points = (pool.map if pool is not None else map)(_probe_point, probes)
+    points = list(points)
     cases = []
     for k in range(count):
         link = links[k % len(links)]
@@ -102,7 +111,7 @@ def random_cases(links, count, seed):
         d.pop("targets", None)  # the link-6 targets are not this case's
         d["integration"] = {"substep": 0.001}  # RK4 at 1 kHz: far below the noise here
         d["force"]["link"] = link
-        d["force"]["point"] = surface_points(link, 1, seed * 1000 + k)[0]
+        d["force"]["point"] = points[k]
         d["force"]["project_to_surface"] = True
         d["force"]["magnitude"] = float(rng.uniform(15.0, 40.0))
         tilt = float(rng.uniform(10.0, 35.0)) * float(rng.choice([-1.0, 1.0]))
@@ -237,7 +246,7 @@ def default_jobs():
         return os.cpu_count() or 1
 
 
-def run_all(tasks, jobs):
+def run_all(tasks, jobs, pool=None):
     """Results of every task, in the tasks' order (whatever finishes first).
 
     The cases are independent (each simulates, replays and scores its own
@@ -251,15 +260,14 @@ def run_all(tasks, jobs):
         if k % 5 == 0 or k == len(tasks):
             log("%d / %d cases (%.0f s)" % (k, len(tasks), time.time() - t0))
 
-    if jobs <= 1:
+    if pool is None:
         for k, task in enumerate(tasks, 1):
             results[k - 1] = job(task)
             progress(k)
         return results
-    with multiprocessing.Pool(jobs) as pool:
-        for k, (i, r) in enumerate(pool.imap_unordered(_indexed_job, enumerate(tasks)), 1):
-            results[i] = r
-            progress(k)
+    for k, (i, r) in enumerate(pool.imap_unordered(_indexed_job, enumerate(tasks)), 1):
+        results[i] = r
+        progress(k)
     return results
 
 
@@ -387,9 +395,24 @@ def main(argv=None):
     out_dir = pathlib.Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     n_distal, n_prox = (8, 6) if args.quick else (100, 50)
+    pool = multiprocessing.Pool(args.jobs) if args.jobs > 1 else None
+    try:
+        return _run(args, out_dir, n_distal, n_prox, pool, wall0)
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+
+
+def _run(args, out_dir, n_distal, n_prox, pool, wall0):
     paper = paper_cases()
-    distal = random_cases(["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"], n_distal, 11)
-    prox = random_cases(["lwr_link_2", "lwr_link_3"], n_prox, 13)
+    if set(args.sections) & {"random", "options", "robust"}:
+        distal = random_cases(
+            ["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"], n_distal, 11, pool
+        )
+        prox = random_cases(["lwr_link_2", "lwr_link_3"], n_prox, 13, pool)
+    else:
+        distal, prox = [], []  # not needed: no probe runs
     tasks = []
     if "paper" in args.sections:
         tasks += [(n, d, "default", str(out_dir)) for n, d in paper]
@@ -417,7 +440,7 @@ def main(argv=None):
             seen.add((t[0], t[2]))
             unique.append(t)
     log("%d cases on %d processes" % (len(unique), args.jobs))
-    results = run_all(unique, args.jobs)
+    results = run_all(unique, args.jobs, pool)
     by = {(r["name"], r["option"]): r for r in results}
     report = {}
     md = ["# Accuracy on the simulated LWR4+ (window %.1f-%.1f s)" % WINDOW, ""]
