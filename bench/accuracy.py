@@ -14,10 +14,16 @@ over the last 0.5 s of the full-force plateau (9.3-9.8 s).  Sections:
   robust   the plant's inertias 5 % and 10 % off the model, and a 0.3 N m
            torque-sensor offset on joint 2 (reported, no target)
 
-  python3 bench/accuracy.py [--quick] [--sections paper random options robust] [--jobs 2]
+  python3 bench/accuracy.py [--quick] [--sections paper random options robust] [--jobs N]
 
-Needs the build (build/daemon/contactd, build/tests/surface_probe) and the
-tools' environment (.venv).  Writes out/accuracy/accuracy.{md,json}.
+The cases are independent and run in --jobs processes (default: the cores
+this process may use); the tables are the same for any --jobs.  The wall
+time goes to stderr at the end.  A case's targets are its scenario's
+(the targets: section of config/scenarios/*.yaml; random cases have none).
+
+Needs the build (build/daemon/contactd, build/tests/surface_probe, or
+$CONTACT_BUILD_DIR) and the tools' environment (.venv).  Writes
+out/accuracy/accuracy.{md,json}.
 """
 
 import argparse
@@ -40,8 +46,9 @@ from contact_tools import contract, evaluate, logdata  # noqa: E402
 from contact_tools import scenario as scn  # noqa: E402
 from contact_tools import sim as simmod  # noqa: E402
 
-CONTACTD = ROOT / "build" / "daemon" / "contactd"
-PROBE = ROOT / "build" / "tests" / "surface_probe"
+BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR", ROOT / "build"))
+CONTACTD = BUILD / "daemon" / "contactd"
+PROBE = BUILD / "tests" / "surface_probe"
 URDF = ROOT / "config" / "lwr4plus" / "lwr4plus.urdf"
 CONFIG = ROOT / "config" / "lwr4plus.yaml"
 SCENARIOS = ROOT / "config" / "scenarios"
@@ -82,19 +89,29 @@ def surface_points(link, count, seed):
     return [[float(x) for x in line.split()[:3]] for line in out.strip().splitlines()]
 
 
-def random_cases(links, count, seed):
-    """Scenario dicts: random touchable points, forces and tilts (seeded)."""
+def _probe_point(item):
+    link, seed = item
+    return surface_points(link, 1, seed)[0]
+
+
+def random_cases(links, count, seed, pool=None):
+    """Scenario dicts: random touchable points, forces and tilts (seeded);
+    the surface probe runs in `pool` when given (the same points)."""
     rng = np.random.default_rng(seed)
     base = base_scenario()
+    probes = [(links[k % len(links)], seed * 1000 + k) for k in range(count)]
+    points = (pool.map if pool is not None else map)(_probe_point, probes)
+    points = list(points)
     cases = []
     for k in range(count):
         link = links[k % len(links)]
         d = copy.deepcopy(base)
         d["description"] = "random case %d on %s" % (k, link)
         d["seed"] = int(seed * 1000 + k)
+        d.pop("targets", None)  # the link-6 targets are not this case's
         d["integration"] = {"substep": 0.001}  # RK4 at 1 kHz: far below the noise here
         d["force"]["link"] = link
-        d["force"]["point"] = surface_points(link, 1, seed * 1000 + k)[0]
+        d["force"]["point"] = points[k]
         d["force"]["project_to_surface"] = True
         d["force"]["magnitude"] = float(rng.uniform(15.0, 40.0))
         tilt = float(rng.uniform(10.0, 35.0)) * float(rng.choice([-1.0, 1.0]))
@@ -208,7 +225,9 @@ def job(task):
         check=True,
     )
     data = logdata.read_log(str(est_log))
-    rows = evaluate.evaluate_log(data, window=WINDOW, targets=evaluate.DEFAULT_TARGETS)
+    # The targets are the scenario's (its targets: section; random cases
+    # have none), never chosen by the case's name.
+    rows = evaluate.evaluate_log(data, window=WINDOW, targets=d.get("targets"))
     out = {
         "name": name,
         "option": option,
@@ -219,15 +238,42 @@ def job(task):
     return out
 
 
-def run_all(tasks, jobs):
+def default_jobs():
+    """The number of cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def run_all(tasks, jobs, pool=None):
+    """Results of every task, in the tasks' order (whatever finishes first).
+
+    The cases are independent (each simulates, replays and scores its own
+    files), so they run in `jobs` processes; jobs = 1 runs them here, one
+    after the other.
+    """
     t0 = time.time()
-    results = []
-    with multiprocessing.Pool(jobs) as pool:
-        for k, r in enumerate(pool.imap_unordered(job, tasks), 1):
-            results.append(r)
-            if k % 5 == 0 or k == len(tasks):
-                log("%d / %d cases (%.0f s)" % (k, len(tasks), time.time() - t0))
+    results = [None] * len(tasks)
+
+    def progress(k):
+        if k % 5 == 0 or k == len(tasks):
+            log("%d / %d cases (%.0f s)" % (k, len(tasks), time.time() - t0))
+
+    if pool is None:
+        for k, task in enumerate(tasks, 1):
+            results[k - 1] = job(task)
+            progress(k)
+        return results
+    for k, (i, r) in enumerate(pool.imap_unordered(_indexed_job, enumerate(tasks)), 1):
+        results[i] = r
+        progress(k)
     return results
+
+
+def _indexed_job(item):
+    i, task = item
+    return i, job(task)
 
 
 # ------------------------------------------------------------- report
@@ -334,15 +380,39 @@ def main(argv=None):
         default=list(OPTIONS),
         help="options section: which options to run (default all)",
     )
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument(
+        "--jobs",
+        type=int,
+        default=default_jobs(),
+        help="cases run at once, in processes (default: the cores this process may use, "
+        "%(default)s); the tables do not depend on it",
+    )
     ap.add_argument("--out", default=str(ROOT / "out" / "accuracy"))
     args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error("--jobs must be at least 1")
+    wall0 = time.monotonic()
     out_dir = pathlib.Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     n_distal, n_prox = (8, 6) if args.quick else (100, 50)
+    pool = multiprocessing.Pool(args.jobs) if args.jobs > 1 else None
+    try:
+        return _run(args, out_dir, n_distal, n_prox, pool, wall0)
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+
+
+def _run(args, out_dir, n_distal, n_prox, pool, wall0):
     paper = paper_cases()
-    distal = random_cases(["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"], n_distal, 11)
-    prox = random_cases(["lwr_link_2", "lwr_link_3"], n_prox, 13)
+    if set(args.sections) & {"random", "options", "robust"}:
+        distal = random_cases(
+            ["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"], n_distal, 11, pool
+        )
+        prox = random_cases(["lwr_link_2", "lwr_link_3"], n_prox, 13, pool)
+    else:
+        distal, prox = [], []  # not needed: no probe runs
     tasks = []
     if "paper" in args.sections:
         tasks += [(n, d, "default", str(out_dir)) for n, d in paper]
@@ -370,7 +440,7 @@ def main(argv=None):
             seen.add((t[0], t[2]))
             unique.append(t)
     log("%d cases on %d processes" % (len(unique), args.jobs))
-    results = run_all(unique, args.jobs)
+    results = run_all(unique, args.jobs, pool)
     by = {(r["name"], r["option"]): r for r in results}
     report = {}
     md = ["# Accuracy on the simulated LWR4+ (window %.1f-%.1f s)" % WINDOW, ""]
@@ -465,6 +535,10 @@ def main(argv=None):
     (out_dir / "accuracy.md").write_text(text + "\n")
     (out_dir / "accuracy.json").write_text(json.dumps(report, indent=1, default=str) + "\n")
     log("wrote %s" % (out_dir / "accuracy.md"))
+    log(
+        "wall time %.1f s (%d cases, --jobs %d)"
+        % (time.monotonic() - wall0, len(unique), args.jobs)
+    )
     return 0
 
 
