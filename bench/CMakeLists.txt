@@ -11,3 +11,6 @@ foreach(src ${BENCH_SOURCES})
   target_compile_options(${name} PRIVATE ${CONTACT_WARNINGS})
   target_compile_definitions(${name} PRIVATE CONTACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
+# The daemon's benchmarks run the whole pipeline on synthetic joint states.
+target_link_libraries(bench_daemon PRIVATE contactd_testing)
+target_link_libraries(bench_daemon_latency PRIVATE contactd_testing)

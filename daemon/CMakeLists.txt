@@ -1,17 +1,14 @@
 # contactd: LCM glue around contact_core.
 file(GLOB DAEMON_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-if(DAEMON_LIB_SOURCES)
-  add_library(contactd_lib STATIC ${DAEMON_LIB_SOURCES})
-  target_include_directories(contactd_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(contactd_lib PUBLIC contact_core contact_lcm_types PkgConfig::YAMLCPP PkgConfig::LIBCRYPTO)
-  target_compile_options(contactd_lib PRIVATE ${CONTACT_WARNINGS})
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
-  add_executable(contactd main.cpp)
-  target_link_libraries(contactd PRIVATE contactd_lib)
-  target_compile_options(contactd PRIVATE ${CONTACT_WARNINGS})
-  target_compile_definitions(contactd PRIVATE CONTACTD_VERSION="${PROJECT_VERSION}")
-endif()
+add_library(contactd_lib STATIC ${DAEMON_LIB_SOURCES})
+target_include_directories(contactd_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(contactd_lib PUBLIC contact_core contact_lcm_types PkgConfig::YAMLCPP PkgConfig::LIBCRYPTO)
+target_compile_options(contactd_lib PRIVATE ${CONTACT_WARNINGS})
+
+add_executable(contactd main.cpp)
+target_link_libraries(contactd PRIVATE contactd_lib)
+target_compile_options(contactd PRIVATE ${CONTACT_WARNINGS})
+target_compile_definitions(contactd PRIVATE CONTACTD_VERSION="${PROJECT_VERSION}")
 
 # Test support shared by tests/daemon, tests/fuzz and bench/: synthetic joint
 # states from the core's dynamics.
@@ -19,15 +16,3 @@ add_library(contactd_testing STATIC testing/src/synthetic_scenario.cpp)
 target_include_directories(contactd_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/testing/include)
 target_link_libraries(contactd_testing PUBLIC contactd_lib)
 target_compile_options(contactd_testing PRIVATE ${CONTACT_WARNINGS})
-
-# bench/CMakeLists.txt builds every bench/bench_*.cpp against contact_core
-# only; the daemon's benchmarks also need contactd_lib.  bench/ is added after
-# daemon/, so link them once the whole tree is configured.
-function(contactd_link_benchmarks)
-  foreach(t bench_daemon bench_daemon_latency)
-    if(TARGET ${t})
-      target_link_libraries(${t} PRIVATE contactd_testing)
-    endif()
-  endforeach()
-endfunction()
-cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL contactd_link_benchmarks)

@@ -18,9 +18,7 @@ add_executable(surface_probe tools/surface_probe.cpp)
 target_link_libraries(surface_probe PRIVATE contact_core)
 target_compile_options(surface_probe PRIVATE ${CONTACT_WARNINGS})
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt)
-  add_subdirectory(daemon)
-endif()
+add_subdirectory(daemon)
 
 # Python tests (tools and cross-checks against Pinocchio), run by CTest.
 if(CONTACT_PYTHON)

@@ -63,9 +63,6 @@ DynamicsWorkspace::DynamicsWorkspace(const RobotModel& model) : n(model.n()) {
     S[i].setZero();
     v[i].setZero();
     F[i].setZero();
-    m_c[i] = 0.0;
-    h_c[i].setZero();
-    K_c[i].setZero();
   }
 }
 

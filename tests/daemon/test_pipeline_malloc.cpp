@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <new>
+#include <random>
 
 #include <Eigen/Core>
 
@@ -213,3 +214,79 @@ TEST(PipelineMalloc, NoHeapAllocationAfterWarmUp) { runMeasured(false); }
 TEST(PipelineMalloc, NoHeapAllocationAfterWarmUpTimed) { runMeasured(true); }
 
 }  // namespace
+
+// The authenticated input path: joint_state_v2_t with a MAC (two SHA-256
+// passes per message), forged and unsigned messages, a second source.
+TEST(PipelineMalloc, NoHeapAllocationOnTheAuthenticatedPath) {
+  contactd::DaemonConfig cfg = contactd::loadConfig(std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml");
+  const std::string key = "a shared key of thirty-two bytes";
+  cfg.input.auth_key.assign(key.begin(), key.end());
+  const contactd::MessageAuthenticator auth(cfg.input.auth_key, cfg.channels.joint_state);
+  contactd_testing::SyntheticConfig sc;
+  sc.duration = 3.0;
+  sc.onset = 1.0;
+  const contactd_testing::SyntheticScenario scen(*cfg.model, *cfg.surfaces, sc);
+  std::vector<std::vector<std::uint8_t>> good, forged, other;
+  for (int k = 0; k < scen.size(); ++k) {
+    good.push_back(contactd_testing::encodedV2(scen, k, 9, k + 1, &auth));
+    forged.push_back(good.back());
+    forged.back()[30] ^= 1;
+    other.push_back(contactd_testing::encodedV2(scen, k, 10, k + 1, &auth));
+  }
+  CountingSink sink(cfg.channels);
+  contactd::Pipeline pipeline(cfg, sink);
+  const int warm_up = 100;
+  for (int k = 0; k < warm_up; ++k) pipeline.onJointState(good[k].data(), static_cast<int>(good[k].size()), k * 1000);
+  g_allocations = 0;
+  g_counting = true;
+  Eigen::internal::set_is_malloc_allowed(false);
+  for (int k = warm_up; k < scen.size(); ++k) {
+    const std::int64_t recv = k * 1000;
+    pipeline.onJointState(good[k].data(), static_cast<int>(good[k].size()), recv);
+    pipeline.onJointState(forged[k].data(), static_cast<int>(forged[k].size()), recv);
+    pipeline.onJointState(other[k].data(), static_cast<int>(other[k].size()), recv);
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  const auto& c = pipeline.counters();
+  EXPECT_EQ(c.accepted, scen.size());
+  EXPECT_EQ(c.rejected[static_cast<std::size_t>(contactd::RejectReason::kAuth)], scen.size() - warm_up);
+  EXPECT_EQ(c.rejected[static_cast<std::size_t>(contactd::RejectReason::kOtherSource)], scen.size() - warm_up);
+  EXPECT_TRUE(pipeline.lastOutput().cpf.active);
+}
+
+// The surface queries (mesh_surface.hpp promises none allocates): 100,000
+// mixed closest-point, signed-distance, line and sampling queries.
+TEST(PipelineMalloc, SurfaceQueriesAllocateNothing) {
+  const contactd::DaemonConfig cfg = contactd::loadConfig(std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml");
+  const contact::LinkSurfaces& s = *cfg.surfaces;
+  std::mt19937_64 rng(5);
+  auto u = [&rng] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
+  contact::SurfacePoint sp;
+  contact::LineHit hits[8];
+  double checksum = 0.0;
+  g_allocations = 0;
+  g_counting = true;
+  for (int q = 0; q < 100000; ++q) {
+    const int link = q % s.numLinks();
+    if (!s.hasSurface(link)) continue;
+    const contact::Vec3 p(0.3 * u() - 0.15, 0.3 * u() - 0.15, 0.3 * u() - 0.15);
+    switch (q % 4) {
+      case 0:
+        if (s.closestPoint(link, p, &sp)) checksum += sp.point.x();
+        break;
+      case 1:
+        checksum += s.signedDistance(link, p);
+        break;
+      case 2:
+        checksum += s.intersectLine(link, p, contact::Vec3(u() - 0.5, u() - 0.5, u() - 0.5), hits, 8);
+        break;
+      default:
+        checksum += s.samplePoint(link, u(), u(), u()).point.z();
+    }
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_TRUE(std::isfinite(checksum));
+}

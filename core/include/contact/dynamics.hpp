@@ -34,9 +34,6 @@ struct DynamicsWorkspace {
   Vec6 v[kMaxJoints];  ///< link spatial velocity
   // Scratch.
   Vec6 F[kMaxJoints];
-  double m_c[kMaxJoints];
-  Vec3 h_c[kMaxJoints];
-  Mat3 K_c[kMaxJoints];
 };
 
 /// Forward kinematics: link poses, joint axes and inertias in the base frame.

@@ -7,8 +7,8 @@
 /// appears here.
 ///
 /// Construction reads the mesh files and allocates; every query afterwards is
-/// const and allocates nothing (checked with an interposed malloc over 100k
-/// mixed queries).  Queries keep no state of ours, but Bullet's ray traversal
+/// const and allocates nothing (tests/daemon/test_pipeline_malloc.cpp counts
+/// every malloc over 100,000 mixed queries).  Queries keep no state of ours, but Bullet's ray traversal
 /// (intersectLine) updates one global statistics counter, `maxIterations`, so
 /// concurrent intersectLine calls from several threads are a benign data race
 /// that a thread sanitizer will report.
