@@ -21,7 +21,7 @@ APT_PACKAGES=(
   liburdfdom-dev libbullet-dev libyaml-cpp-dev
   libgtest-dev libbenchmark-dev
   python3 python3-venv python3-dev
-  iproute2 util-linux ccache nftables libssl-dev
+  iproute2 util-linux ccache nftables libssl-dev clang-format
 )
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

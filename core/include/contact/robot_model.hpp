@@ -51,7 +51,7 @@ struct RobotModel {
   std::string name;
   std::string root_link;  ///< base frame B
   std::vector<LinkMesh> root_meshes;
-  std::vector<Link> links;         ///< chain order, size n
+  std::vector<Link> links;          ///< chain order, size n
   Vec3 gravity_B{0.0, 0.0, -9.81};  ///< gravity acceleration in base frame, m/s^2
 
   int n() const { return static_cast<int>(links.size()); }
