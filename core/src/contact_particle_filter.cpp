@@ -231,7 +231,8 @@ void ContactParticleFilter::pushSnapshot(const DynamicsWorkspace& ws, const CpfI
       // Re-sum rather than add and subtract, so no rounding drifts in.
       for (int b = 0; b < num_joints_; ++b) {
         window_stats_[b].setZero();
-        for (int k = 0; k < win_count_; ++k) window_stats_[b].add(snap_stats_[static_cast<std::size_t>(k) * num_joints_ + b]);
+        for (int k = 0; k < win_count_; ++k)
+          window_stats_[b].add(snap_stats_[static_cast<std::size_t>(k) * num_joints_ + b]);
       }
       live_in_window_ = true;
     }
