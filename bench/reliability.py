@@ -598,7 +598,7 @@ def recorder_cases(b):
         )
         msg = next(
             (x for x in lines[-1].split("|") if "error" in x.lower() or "space" in x.lower()), ""
-        )[:110]
+        )
         on_disk, whole = 0, True
         if label != "/dev/full":
             try:
@@ -616,7 +616,7 @@ def recorder_cases(b):
             f"contact-record into {label}",
             "says why, exit != 0, whole events = printed count",
             f"exit {code}, printed {printed}, on disk {on_disk if label != '/dev/full' else '-'} "
-            f"({'whole' if whole else 'DAMAGED'}); {msg}",
+            f"({'whole' if whole else 'DAMAGED'}); {msg[:200]}",
             ok,
             code=code,
         )

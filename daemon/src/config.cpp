@@ -329,8 +329,12 @@ DaemonConfig loadConfig(const std::string& path) {
   cfg.path = path;
   YAML::Node root;
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw ConfigError(path + ": file not found");
-  if (!fs::is_regular_file(path, ec)) throw ConfigError(path + ": not a regular file");
+  const fs::file_status status = fs::status(path, ec);
+  // "Not found" only when it is not there: a folder on the way that may not
+  // be entered is "permission denied", not a missing file.
+  if (status.type() == fs::file_type::not_found) throw ConfigError(path + ": file not found");
+  if (ec) throw ConfigError(path + ": cannot read: " + ec.message());
+  if (!fs::is_regular_file(status)) throw ConfigError(path + ": not a regular file");
   std::ifstream file(path, std::ios::binary);
   if (!file) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
   const std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());

@@ -109,6 +109,8 @@ variant unreadable
 chmod 600 "$work/unreadable.yaml"
 if command -v setpriv >/dev/null && [ "$(id -u)" -eq 0 ]; then
   chmod o+rx "$work"
+  # The folders above may not be open to others: then the message must say
+  # so too (it used to say "file not found").
   setpriv --reuid=nobody --regid=nogroup --clear-groups "$contactd" --config "$work/unreadable.yaml" --check-config \
     >"$work/unreadable.out" 2>"$work/unreadable.err"
   got=$?
