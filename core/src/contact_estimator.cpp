@@ -99,7 +99,6 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   in.r = &r_;
   in.sigma = &out.sigma;
   in.candidates = detector_.candidates;
-  in.isolated = detector_.isolated_link;
   in.have_seed = out.pinv.valid;
   in.seed_link = out.pinv.link;
   in.seed_p_L = out.pinv.p_L;

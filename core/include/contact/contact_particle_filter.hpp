@@ -9,16 +9,17 @@
 /// off for comparison.
 
 #include <cstdint>
-#include <random>
-#include <vector>
 
 #include "contact/dynamics.hpp"
+#include "contact/evidence_window.hpp"
 #include "contact/mesh_surface.hpp"
+#include "contact/mode_tracker.hpp"
+#include "contact/model_structure.hpp"
+#include "contact/particles.hpp"
+#include "contact/resampler.hpp"
+#include "contact/sampler.hpp"
 
 namespace contact {
-
-/// Most modes (clusters) reported.
-constexpr int kMaxModes = 4;
 
 /// Settings of the filter; lengths in m, times in s, torques in N m.
 struct CpfConfig {
@@ -62,7 +63,8 @@ struct ContactMode {
   Vec3 p_B = Vec3::Zero();   ///< point, base frame, m
   Vec3 f_B = Vec3::Zero();   ///< force on the robot, base frame, N
   double probability = 0.0;  ///< share of the posterior
-  double spread = 0.0;       ///< RMS distance of the mode's particles from p_L, m
+  double spread = 0.0;       ///< m: max(RMS distance of the mode's particles, Laplace extent of the
+                             ///< cost), init_std at iteration 0
   double fit_error = 0.0;    ///< |r - J_c^T f| at the current sample, N m
 };
 
@@ -81,14 +83,35 @@ struct CpfInput {
   const VecN* r = nullptr;      ///< residual, N m
   const VecN* sigma = nullptr;  ///< residual noise std per joint, N m
   unsigned candidates = 0;      ///< candidate links (bit mask)
-  int isolated = -1;            ///< isolated link
   bool have_seed = false;       ///< a pseudoinversion point to start from
   int seed_link = -1;
   Vec3 seed_p_L = Vec3::Zero();
 };
 
+/// The units' settings from a CpfConfig: the one place paper_mode is read.
+/// The plain filter (paper_mode) is a configuration of the units: current
+/// sample only, free force, candidates = the seed link, no injection or
+/// hypotheses, standard resampling over one cluster, and one answer, the
+/// weighted mean of all particles.
+struct CpfUnitOptions {
+  EvidenceOptions evidence;
+  ModeTrackerOptions modes;
+  ResamplerOptions resampling;
+  int num_particles = 200;
+  int particles_per_cycle = 25;
+  double init_std = 0.02;
+  double motion_std = 0.002;
+  bool neighbour_links = true;
+  bool mean_answer = false;  ///< report the weighted mean of all particles, not the tracked modes
+  std::uint64_t seed = 1;
+};
+CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg);
+
 /// The filter: an immutable view of model and surfaces, and its own
 /// preallocated state (particles, window, generator).  step() allocates nothing.
+/// It orchestrates the units: per sample the evidence window takes the
+/// residual and a share of the particles is moved and weighed (eqs. 9-10);
+/// once all are, weights (eq. 12), modes, resampling.
 class ContactParticleFilter {
  public:
   ContactParticleFilter(const RobotModel& model, const LinkSurfaces& surfaces, const CpfConfig& cfg);
@@ -100,132 +123,66 @@ class ContactParticleFilter {
   bool active() const { return active_; }
 
   int numParticles() const { return num_particles_; }
-  int particleLink(int i) const { return link_[i]; }
-  const Vec3& particlePoint(int i) const { return point_L_[i]; }
-  double particleWeight(int i) const { return weight_[i]; }
+  int particleLink(int i) const { return particles_.link[i]; }
+  const Vec3& particlePoint(int i) const { return particles_.point_L[i]; }
+  double particleWeight(int i) const { return particles_.weight[i]; }
   /// Concurrency point of joints 1..b+1 in link b's frame, if those axes meet in one point.
-  bool concurrencyPoint(int link, Vec3* O_L) const;
+  bool concurrencyPoint(int link, Vec3* O_L) const { return structure_.concurrencyPoint(link, O_L); }
   const CpfConfig& config() const { return cfg_; }
 
  private:
-  struct Snapshot {
-    std::int64_t utime = 0;
-    Mat3 R[kMaxJoints];
-    Vec3 o[kMaxJoints];
-    Vec3 z[kMaxJoints];
-    VecN r;
-    VecN inv_sigma;
+  /// The tracker's view of surfaces and evidence.
+  class Surface final : public ModeSurface {
+   public:
+    Surface(const LinkSurfaces& s, const EvidenceWindow& w) : surfaces_(s), window_(w) {}
+    bool project(int link, const Vec3& mean_L, Vec3* p_L, double* extent) const override;
+
+   private:
+    const LinkSurfaces& surfaces_;
+    const EvidenceWindow& window_;
   };
-  /// The windowed cost of a point p (link frame) on one link is a polynomial
-  /// in p: each joint row of the scaled Jacobian is a = B p + d with B, d
-  /// independent of the particle.  These sums make evaluate() O(1) in the
-  /// window length:  A(p) = sum_ab T[a][b] p_a p_b + sum_a U[a] p_a + V,
-  /// c(p) = C p + c0, s = sum y^2.
-  struct LinkStats {
-    Mat3 T[3][3];
-    Mat3 U[3];
-    Mat3 V;
-    Mat3 C;
-    Vec3 c0;
-    double s = 0.0;
-    void setZero();
-    void add(const LinkStats& o);
-  };
-  struct Track {
+  /// The plain filter's single answer (mean_answer).
+  struct MeanAnswer {
     int link = -1;
     Vec3 p_L = Vec3::Zero();
-    double probability = 0.0;
+    Vec3 f_B = Vec3::Zero();
     double spread = 0.0;
-    int id = 0;
-    int missed = 0;  ///< iterations without a matching cluster
   };
-  static constexpr int kMaxMissed = 25;  ///< a track unmatched this many iterations is let go
+  static constexpr int kReisolateSamples = 20;  ///< samples on another link before re-isolating
 
   void start(const DynamicsWorkspace& ws, const CpfInput& in);
-  void pushSnapshot(const DynamicsWorkspace& ws, const CpfInput& in, bool force);
-  void snapshotStats(const Snapshot& snap, LinkStats* stats) const;
-  /// Windowed least-squares force and cost for a point on a link.
-  double evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
-  /// Posterior RMS extent of a mode along the surface, from the curvature of
-  /// the cost at p_L in the tangent plane (Laplace approximation).
-  double laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const;
   void moveAndWeigh(int i);
   void finishIteration(const CpfInput& in);
+  void meanAnswer();
   void report(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out);
-  int drawCandidate(unsigned candidates);
-  void placeAround(int i, int link, const Vec3& centre, double stdev);
-  void placeUniform(int i, unsigned candidates);
-  double gauss() { return normal_(rng_); }
-  double uniform() { return uniform_(rng_); }
+  /// One reported mode; f_B null: the windowed force fit at p_L.
+  void fillMode(const DynamicsWorkspace& ws, const CpfInput& in, int link, const Vec3& p_L, double probability,
+                double spread, const Vec3* f_B, ContactMode& m) const;
+  void adopt(int M);
 
   const RobotModel& model_;
   const LinkSurfaces& surfaces_;
   CpfConfig cfg_;
+  CpfUnitOptions opts_;
   int num_joints_ = 0;
   int num_particles_ = 0;
   bool active_ = false;
   int cursor_ = 0;
   int iteration_ = 0;
   unsigned candidates_ = 0;
-  std::int64_t last_utime_ = 0;
-
-  // Particles (capacity num_particles, fixed at construction).
-  std::vector<int> link_;
-  std::vector<Vec3> point_L_;
-  std::vector<Vec3> normal_L_;
-  std::vector<double> logl_;
-  std::vector<double> weight_;
-  std::vector<Vec3> force_B_;
-  std::vector<int> cluster_;
-  std::vector<int> order_;
-  std::vector<int> new_link_;
-  std::vector<Vec3> new_point_L_;
-  std::vector<Vec3> new_normal_L_;
-
-  // Evidence window: a ring of snapshot times (their evidence lives in
-  // snap_stats_) plus the live sample.
-  std::vector<std::int64_t> window_;
-  int win_count_ = 0;
-  int win_head_ = 0;
-  Snapshot live_;
-  std::int64_t snapshot_period_us_ = 0;
-  std::vector<LinkStats> snap_stats_;    ///< per snapshot and link, W x n
-  std::vector<LinkStats> window_stats_;  ///< sum over the window, per link
-  std::vector<LinkStats> live_stats_;    ///< the live sample, per link
-  bool live_in_window_ = false;          ///< the live sample is the newest snapshot
-  static constexpr int kHistory = 128;   ///< recent residuals, for the steadiness test
-  VecN history_r_[kHistory];
-  std::int64_t history_t_[kHistory] = {};
-  int history_head_ = 0;
-  int history_count_ = 0;
-
-  // Modes.
-  int num_clusters_ = 0;
-  int cluster_seed_[kMaxModes * 4];
-  double cluster_score_[kMaxModes * 4];
-  Track tracks_[kMaxModes];
-  static constexpr int kReisolateSamples = 20;  ///< samples on another link before re-isolating
   int reisolate_count_ = 0;
   int start_link_ = -1;  ///< the pseudoinversion point the filter started from
   Vec3 start_p_L_ = Vec3::Zero();
-  int num_tracks_ = 0;
-  int track_cluster_[kMaxModes] = {-1, -1, -1, -1};
-  int top_id_ = -1;
-  int next_id_ = 0;
 
-  // The plain filter's single answer (paper_mode).
-  Vec3 paper_p_ = Vec3::Zero();
-  Vec3 paper_f_ = Vec3::Zero();
-  double paper_spread_ = 0.0;
-  int paper_link_ = -1;
-
-  // Model structure.
-  bool has_O_[kMaxJoints];
-  Vec3 O_L_[kMaxJoints];
-
-  std::mt19937_64 rng_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
-  std::uniform_real_distribution<double> uniform_{0.0, 1.0};
+  ModelStructure structure_;
+  EvidenceWindow window_;
+  Surface surface_;
+  ModeTracker modes_;
+  Resampler resampler_;
+  Particles particles_;  ///< capacity num_particles, fixed at construction
+  Particles next_;       ///< the next generation's placement, while resampling
+  MeanAnswer answer_;
+  Sampler rng_;
 };
 
 }  // namespace contact

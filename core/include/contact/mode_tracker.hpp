@@ -1,0 +1,96 @@
+#pragma once
+/// \file mode_tracker.hpp
+/// Modes of the particle cloud followed over iterations: greedy clustering,
+/// a score per cluster, the clusters' means and spreads, nearest-pair
+/// matching to the last iteration's tracks (birth, decay, pruning), smoothed
+/// probabilities, and hysteresis on the top mode.
+
+#include <cstdint>
+
+#include "contact/particles.hpp"
+#include "contact/types.hpp"
+
+namespace contact {
+
+/// Most modes (clusters) reported.
+constexpr int kMaxModes = 4;
+/// Most clusters formed per iteration.
+constexpr int kMaxClusters = kMaxModes * 4;
+
+/// Settings of the tracker (see CpfConfig for their meaning).
+struct ModeTrackerOptions {
+  double cluster_radius = 0.045;       ///< m
+  double keep_probability = 0.02;      ///< modes below this are let go
+  double probability_smoothing = 0.1;  ///< s
+  double switch_ratio = 1.5;           ///< hysteresis of the top mode
+  bool single_cluster = false;         ///< all particles in one cluster (the plain filter)
+  bool equal_scores = false;           ///< every cluster scores 1 (the plain filter)
+};
+
+/// A mode followed over iterations.
+struct Track {
+  int link = -1;
+  Vec3 p_L = Vec3::Zero();
+  double probability = 0.0;
+  double spread = 0.0;
+  int id = 0;
+  int missed = 0;  ///< iterations without a matching cluster
+};
+
+/// Where a cluster's mean lands on the surface, and the extent the data
+/// allow there (the tracker's view of surfaces and evidence).
+class ModeSurface {
+ public:
+  virtual ~ModeSurface() = default;
+  /// False if the link has no touchable surface.
+  virtual bool project(int link, const Vec3& mean_L, Vec3* p_L, double* extent) const = 0;
+};
+
+class ModeTracker {
+ public:
+  static constexpr int kMaxMissed = 25;  ///< a track unmatched this many iterations is let go
+
+  explicit ModeTracker(const ModeTrackerOptions& opts);
+  /// Forget the tracks (the identities counter goes on).
+  void reset();
+  /// One iteration on normalised weights (P.weight, P.order): writes
+  /// P.cluster and updates the tracks.  `first`: the filter's first iteration
+  /// (no smoothing).
+  void update(Particles& P, int M, std::int64_t utime, bool first, const ModeSurface& surface);
+
+  int numTracks() const { return num_tracks_; }
+  const Track& track(int t) const { return tracks_[t]; }
+  const Track* tracks() const { return tracks_; }
+  /// Cluster of this iteration feeding track t (-1: none, the track decays).
+  const int* trackClusters() const { return track_cluster_; }
+  int topId() const { return top_id_; }
+  int numClusters() const { return num_clusters_; }
+  double clusterScore(int c) const { return cluster_score_[c]; }
+  /// Tracks in report order: the top first, the others by probability; returns the count.
+  int reportOrder(int* idx) const;
+
+ private:
+  void cluster(Particles& P, int M);
+  double score(const Particles& P, int M);
+  void moments(const Particles& P, int M);
+  void match(const Particles& P, int* cluster_track, int* track_match) const;
+  int candidates(const Particles& P, double alpha, double score_total, const int* cluster_track, const int* track_match,
+                 const ModeSurface& surface, Track* cand, int* cand_cluster);
+  void keepBest(const Track* cand, const int* cand_cluster, int nc);
+  void chooseTop();
+
+  ModeTrackerOptions opts_;
+  int num_clusters_ = 0;
+  int cluster_seed_[kMaxClusters];
+  double cluster_score_[kMaxClusters];
+  Vec3 mean_[kMaxClusters];
+  double spread_[kMaxClusters];
+  Track tracks_[kMaxModes];
+  int num_tracks_ = 0;
+  int track_cluster_[kMaxModes];
+  int top_id_ = -1;
+  int next_id_ = 0;
+  std::int64_t last_utime_ = 0;
+};
+
+}  // namespace contact

@@ -1,0 +1,238 @@
+#include "contact/mode_tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace contact {
+
+ModeTracker::ModeTracker(const ModeTrackerOptions& opts) : opts_(opts) {
+  std::fill(track_cluster_, track_cluster_ + kMaxModes, -1);
+  std::fill(cluster_seed_, cluster_seed_ + kMaxClusters, 0);
+  std::fill(cluster_score_, cluster_score_ + kMaxClusters, 0.0);
+  std::fill(spread_, spread_ + kMaxClusters, 0.0);
+  for (Vec3& m : mean_) m.setZero();
+}
+
+void ModeTracker::reset() {
+  num_tracks_ = 0;
+  top_id_ = -1;
+  num_clusters_ = 0;
+}
+
+void ModeTracker::cluster(Particles& P, int M) {
+  // Greedy, heaviest particle first: a particle joins the nearest seed on its
+  // link within cluster_radius, or seeds a cluster of its own.
+  num_clusters_ = 0;
+  if (opts_.single_cluster) {
+    for (int i = 0; i < M; ++i) P.cluster[i] = 0;
+    cluster_seed_[0] = P.order[0];
+    num_clusters_ = 1;
+    return;
+  }
+  for (int k = 0; k < M; ++k) {
+    const int i = P.order[k];
+    int best = -1;
+    double bestd = INFINITY;
+    for (int c = 0; c < num_clusters_; ++c) {
+      const int s = cluster_seed_[c];
+      if (P.link[s] != P.link[i]) continue;
+      const double d = (P.point_L[i] - P.point_L[s]).norm();
+      if (d < bestd) {
+        bestd = d;
+        best = c;
+      }
+    }
+    if ((best < 0 || bestd > opts_.cluster_radius) && num_clusters_ < kMaxClusters) {
+      cluster_seed_[num_clusters_] = i;
+      best = num_clusters_++;
+    } else if (best < 0) {
+      best = num_clusters_ - 1;
+    }
+    P.cluster[i] = best;
+  }
+}
+
+double ModeTracker::score(const Particles& P, int M) {
+  // A mode's score is the mean of its best few weights: a profile likelihood
+  // that does not depend on how many particles the mode happens to hold, so
+  // equally good modes keep equal probabilities.
+  double score_total = 0.0;
+  for (int c = 0; c < num_clusters_; ++c) {
+    double sum = 0.0;
+    int cnt = 0;
+    for (int k = 0; k < M && cnt < 3; ++k)
+      if (P.cluster[P.order[k]] == c) {
+        sum += P.weight[P.order[k]];
+        ++cnt;
+      }
+    cluster_score_[c] = opts_.equal_scores ? 1.0 : sum / std::max(cnt, 1);
+    score_total += cluster_score_[c];
+  }
+  return score_total;
+}
+
+void ModeTracker::moments(const Particles& P, int M) {
+  // Weighted mean and RMS distance from it, per cluster.
+  double wc[kMaxClusters];
+  for (int c = 0; c < num_clusters_; ++c) {
+    mean_[c].setZero();
+    wc[c] = 0.0;
+    spread_[c] = 0.0;
+  }
+  for (int i = 0; i < M; ++i) {
+    mean_[P.cluster[i]] += P.weight[i] * P.point_L[i];
+    wc[P.cluster[i]] += P.weight[i];
+  }
+  for (int c = 0; c < num_clusters_; ++c) mean_[c] /= std::max(wc[c], 1e-300);
+  for (int i = 0; i < M; ++i) spread_[P.cluster[i]] += P.weight[i] * (P.point_L[i] - mean_[P.cluster[i]]).squaredNorm();
+  for (int c = 0; c < num_clusters_; ++c) spread_[c] = std::sqrt(spread_[c] / std::max(wc[c], 1e-300));
+}
+
+void ModeTracker::match(const Particles& P, int* cluster_track, int* track_match) const {
+  // Nearest pairs first, each track and each cluster used once, so a mode
+  // keeps its identity (and the hysteresis has something to hold on to).
+  struct Pair {
+    double d;
+    int t, c;
+  };
+  Pair pairs[kMaxModes * kMaxClusters];
+  int np = 0;
+  for (int t = 0; t < num_tracks_; ++t)
+    for (int c = 0; c < num_clusters_; ++c) {
+      if (P.link[cluster_seed_[c]] != tracks_[t].link) continue;
+      const double d = (tracks_[t].p_L - mean_[c]).norm();
+      if (d < 2.0 * opts_.cluster_radius) pairs[np++] = Pair{d, t, c};
+    }
+  std::sort(pairs, pairs + np, [](const Pair& a, const Pair& b) {
+    return a.d < b.d || (a.d == b.d && (a.t < b.t || (a.t == b.t && a.c < b.c)));
+  });
+  for (int k = 0; k < np; ++k)
+    if (track_match[pairs[k].t] < 0 && cluster_track[pairs[k].c] < 0) {
+      track_match[pairs[k].t] = pairs[k].c;
+      cluster_track[pairs[k].c] = pairs[k].t;
+    }
+}
+
+int ModeTracker::candidates(const Particles& P, double alpha, double score_total, const int* cluster_track,
+                            const int* track_match, const ModeSurface& surface, Track* cand, int* cand_cluster) {
+  // Matched tracks (updated), unmatched old ones (kept for a grace period,
+  // decaying), new clusters (born at their own probability; the hysteresis
+  // guards the top).
+  int nc = 0;
+  auto finishTrack = [&](Track& tr, int c) {
+    Vec3 p_L;
+    double extent = 0.0;
+    if (surface.project(tr.link, mean_[c], &p_L, &extent)) {
+      tr.p_L = p_L;
+      // Honest extent: the particle cloud can be narrower than the region the
+      // data allow (resampling pulls it together); the cost's curvature is not.
+      tr.spread = std::max(spread_[c], extent);
+    } else {
+      tr.p_L = mean_[c];
+      tr.spread = spread_[c];
+    }
+  };
+  for (int t = 0; t < num_tracks_; ++t) {
+    Track tr = tracks_[t];
+    const int c = track_match[t];
+    if (c >= 0) {
+      tr.probability = alpha * (cluster_score_[c] / score_total) + (1.0 - alpha) * tr.probability;
+      tr.missed = 0;
+      finishTrack(tr, c);
+    } else {
+      tr.probability *= 1.0 - alpha;
+      if (++tr.missed > kMaxMissed) continue;
+    }
+    cand_cluster[nc] = c;
+    cand[nc++] = tr;
+  }
+  int corder[kMaxClusters];
+  for (int c = 0; c < num_clusters_; ++c) corder[c] = c;
+  std::sort(corder, corder + num_clusters_, [&](int a, int b) {
+    return cluster_score_[a] > cluster_score_[b] || (cluster_score_[a] == cluster_score_[b] && a < b);
+  });
+  for (int k = 0; k < num_clusters_; ++k) {
+    const int c = corder[k];
+    if (cluster_track[c] >= 0) continue;
+    const double prob = cluster_score_[c] / score_total;
+    if (prob < opts_.keep_probability && !(num_tracks_ == 0 && k == 0)) continue;
+    Track tr;
+    tr.link = P.link[cluster_seed_[c]];
+    tr.id = next_id_++;
+    tr.probability = prob;
+    finishTrack(tr, c);
+    cand_cluster[nc] = c;
+    cand[nc++] = tr;
+  }
+  return nc;
+}
+
+void ModeTracker::keepBest(const Track* cand, const int* cand_cluster, int nc) {
+  // The most probable kMaxModes, the current top among them.
+  int idx[kMaxModes + kMaxClusters];
+  for (int k = 0; k < nc; ++k) idx[k] = k;
+  std::sort(idx, idx + nc, [&](int a, int b) {
+    const bool ta = cand[a].id == top_id_, tb = cand[b].id == top_id_;
+    if (ta != tb) return ta;
+    return cand[a].probability > cand[b].probability || (cand[a].probability == cand[b].probability && a < b);
+  });
+  int num_next = 0;
+  double ptot = 0.0;
+  std::fill(track_cluster_, track_cluster_ + kMaxModes, -1);
+  for (int k = 0; k < nc && num_next < kMaxModes; ++k) {
+    const Track& tr = cand[idx[k]];
+    if (tr.probability < 0.5 * opts_.keep_probability && num_next > 0) continue;
+    tracks_[num_next] = tr;
+    track_cluster_[num_next] = cand_cluster[idx[k]];
+    ptot += tr.probability;
+    ++num_next;
+  }
+  num_tracks_ = num_next;
+  for (int t = 0; t < num_tracks_; ++t) tracks_[t].probability /= std::max(ptot, 1e-300);
+}
+
+void ModeTracker::chooseTop() {
+  // The top changes only when another mode is switch_ratio times more probable.
+  int top = -1, best = -1;
+  for (int t = 0; t < num_tracks_; ++t) {
+    if (tracks_[t].id == top_id_) top = t;
+    if (best < 0 || tracks_[t].probability > tracks_[best].probability) best = t;
+  }
+  if (top < 0 || (best != top && tracks_[best].probability > opts_.switch_ratio * tracks_[top].probability)) top = best;
+  top_id_ = top >= 0 ? tracks_[top].id : -1;
+}
+
+void ModeTracker::update(Particles& P, int M, std::int64_t utime, bool first, const ModeSurface& surface) {
+  cluster(P, M);
+  const double score_total = score(P, M);
+  moments(P, M);
+  // Probabilities smoothed with time constant probability_smoothing.
+  const double dt = last_utime_ > 0 ? 1e-6 * static_cast<double>(utime - last_utime_) : 0.0;
+  last_utime_ = utime;
+  const double alpha = (first || opts_.probability_smoothing <= 0.0)
+                           ? 1.0
+                           : 1.0 - std::exp(-std::max(dt, 1e-6) / opts_.probability_smoothing);
+  int cluster_track[kMaxClusters];
+  std::fill(cluster_track, cluster_track + kMaxClusters, -1);
+  int track_match[kMaxModes];
+  std::fill(track_match, track_match + kMaxModes, -1);
+  match(P, cluster_track, track_match);
+  Track cand[kMaxModes + kMaxClusters];
+  int cand_cluster[kMaxModes + kMaxClusters];
+  const int nc = candidates(P, alpha, score_total, cluster_track, track_match, surface, cand, cand_cluster);
+  keepBest(cand, cand_cluster, nc);
+  chooseTop();
+}
+
+int ModeTracker::reportOrder(int* idx) const {
+  int cnt = 0;
+  for (int t = 0; t < num_tracks_; ++t)
+    if (tracks_[t].id == top_id_) idx[cnt++] = t;
+  for (int t = 0; t < num_tracks_; ++t)
+    if (tracks_[t].id != top_id_) idx[cnt++] = t;
+  std::sort(idx + std::min(cnt, 1), idx + cnt,
+            [&](int a, int b) { return tracks_[a].probability > tracks_[b].probability; });
+  return cnt;
+}
+
+}  // namespace contact

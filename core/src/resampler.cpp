@@ -1,0 +1,161 @@
+#include "contact/resampler.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace contact {
+namespace {
+
+constexpr int kMaxHits = 16;
+
+}  // namespace
+
+void normaliseWeights(Particles& P, int M) {
+  double maxl = -INFINITY;
+  for (int i = 0; i < M; ++i) maxl = std::max(maxl, P.logl[i]);
+  double wsum = 0.0;
+  for (int i = 0; i < M; ++i) {
+    P.weight[i] = std::exp(P.logl[i] - maxl);
+    wsum += P.weight[i];
+  }
+  for (int i = 0; i < M; ++i) P.weight[i] /= wsum;
+  for (int i = 0; i < M; ++i) P.order[i] = i;
+  std::sort(P.order.begin(), P.order.begin() + M,
+            [&](int a, int b) { return P.weight[a] > P.weight[b] || (P.weight[a] == P.weight[b] && a < b); });
+}
+
+Resampler::Resampler(const LinkSurfaces& surfaces, const ModelStructure& structure, int num_joints,
+                     const ResamplerOptions& opts)
+    : surfaces_(surfaces), structure_(structure), num_joints_(num_joints), opts_(opts) {}
+
+int Resampler::drawCandidate(unsigned candidates, Sampler& rng) const {
+  double total = 0.0;
+  for (int b = 0; b < num_joints_; ++b)
+    if ((candidates >> b) & 1u) total += surfaces_.touchableArea(b);
+  double u = rng.uniform() * total;
+  int last = -1;
+  for (int b = 0; b < num_joints_; ++b) {
+    if (!((candidates >> b) & 1u) || surfaces_.touchableArea(b) <= 0.0) continue;
+    last = b;
+    u -= surfaces_.touchableArea(b);
+    if (u <= 0.0) return b;
+  }
+  return last;
+}
+
+void Resampler::placeUniform(Particles& next, int i, unsigned candidates, Sampler& rng) const {
+  const int b = drawCandidate(candidates, rng);
+  if (b < 0) return;
+  const double u0 = rng.uniform();
+  const double u1 = rng.uniform();
+  const double u2 = rng.uniform();
+  const SurfacePoint sp = surfaces_.samplePoint(b, u0, u1, u2);
+  next.link[i] = b;
+  next.point_L[i] = sp.point;
+  next.normal_L[i] = sp.normal;
+}
+
+void Resampler::placeAround(Particles& next, int i, int link, const Vec3& centre, double stdev, Sampler& rng) const {
+  const Vec3 x = centre + stdev * Vec3(rng.normal(), rng.normal(), rng.normal());
+  SurfacePoint sp;
+  if (!surfaces_.closestTouchablePoint(link, x, &sp)) return;
+  next.link[i] = link;
+  next.point_L[i] = sp.point;
+  next.normal_L[i] = sp.normal;
+}
+
+void Resampler::lowVariance(const Particles& cur, int M, int c, int count, Sampler& rng, Particles& next,
+                            int* filled) const {
+  double tot = 0.0;
+  for (int i = 0; i < M; ++i)
+    if (c < 0 || cur.cluster[i] == c) tot += cur.weight[i];
+  if (tot <= 0.0 || count <= 0) return;
+  const double step = tot / count;
+  double u = rng.uniform() * step, acc = 0.0;
+  int i = 0;
+  for (int k = 0; k < count && *filled < M; ++k) {
+    const double target = u + k * step;
+    while (i < M) {
+      if (c < 0 || cur.cluster[i] == c) {
+        if (acc + cur.weight[i] >= target) break;
+        acc += cur.weight[i];
+      }
+      ++i;
+    }
+    if (i >= M) break;
+    next.copyPlacement((*filled)++, cur, i);
+  }
+}
+
+int Resampler::modeShares(const Particles& cur, int M, const ModeSet& modes, Sampler& rng, Particles& next,
+                          int* filled) const {
+  // Each mode gets at least min_mode_share of what is left after the
+  // injected and the hypotheses' shares.
+  const int uniform_count = static_cast<int>(std::floor(opts_.uniform_share * M));
+  const int reserve = opts_.structure_hypotheses ? static_cast<int>(std::floor(opts_.hypothesis_share * M)) : 0;
+  const int budget = M - uniform_count - reserve;
+  double share_tot = 0.0;
+  double share[kMaxModes];
+  for (int t = 0; t < modes.count; ++t) {
+    share[t] = std::max(modes.tracks[t].probability, opts_.min_mode_share);
+    share_tot += share[t];
+  }
+  for (int t = 0; t < modes.count; ++t) {
+    const int count = static_cast<int>(std::floor(budget * share[t] / share_tot));
+    if (modes.clusters[t] >= 0) lowVariance(cur, M, modes.clusters[t], count, rng, next, filled);
+  }
+  return reserve;
+}
+
+void Resampler::hypotheses(int M, const ModeSet& modes, int reserve, Sampler& rng, Particles& next, int* filled) const {
+  // Where the line through the concurrency point O and a mode meets the
+  // surface again, and no mode is yet.
+  for (int t = 0; t < modes.count && reserve > 0; ++t) {
+    const int b = modes.tracks[t].link;
+    Vec3 O;
+    if (!structure_.concurrencyPoint(b, &O)) continue;
+    const Vec3 d = modes.tracks[t].p_L - O;
+    if (d.norm() < 1e-6) continue;
+    LineHit hits[kMaxHits];
+    const int nh = surfaces_.intersectLine(b, O, d, hits, kMaxHits);
+    for (int h = 0; h < nh && reserve > 0; ++h) {
+      if (!surfaces_.touchable(b, hits[h].triangle)) continue;
+      bool known = false;
+      for (int u = 0; u < modes.count; ++u)
+        if (modes.tracks[u].link == b && (modes.tracks[u].p_L - hits[h].point).norm() < opts_.cluster_radius)
+          known = true;
+      if (known) continue;
+      const int count = std::min(reserve, std::max(1, static_cast<int>(opts_.hypothesis_share * M / 2)));
+      for (int k = 0; k < count && *filled < M; ++k) {
+        placeAround(next, *filled, b, hits[h].point, opts_.motion_std, rng);
+        if (next.link[*filled] >= 0) ++*filled;
+      }
+      reserve -= count;
+    }
+  }
+}
+
+void Resampler::inject(const Particles& cur, int M, unsigned candidates, Sampler& rng, Particles& next,
+                       int filled) const {
+  // Whatever is left: drawn over the whole candidate surface.
+  while (filled < M) {
+    next.link[filled] = -1;
+    placeUniform(next, filled, candidates, rng);
+    if (next.link[filled] < 0) next.copyPlacement(filled, cur, cur.order[0]);  // no surface: the best particle
+    ++filled;
+  }
+}
+
+void Resampler::resample(const Particles& cur, int M, const ModeSet& modes, unsigned candidates, Sampler& rng,
+                         Particles& next) const {
+  int filled = 0;
+  if (!opts_.mode_preserving || modes.count == 0) {
+    lowVariance(cur, M, -1, M - static_cast<int>(std::floor(opts_.uniform_share * M)), rng, next, &filled);
+  } else {
+    const int reserve = modeShares(cur, M, modes, rng, next, &filled);
+    hypotheses(M, modes, reserve, rng, next, &filled);
+  }
+  inject(cur, M, candidates, rng, next, filled);
+}
+
+}  // namespace contact
