@@ -1,0 +1,171 @@
+// Eq. 12 and the resampler on their own: weights, low-variance resampling,
+// per-mode shares, the concurrency-ray hypotheses and the uniform injection.
+#include "contact/resampler.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "synthetic.hpp"
+
+namespace contact {
+namespace {
+
+class ResamplerTest : public ::testing::Test {
+ protected:
+  ResamplerTest() : model_(loadUrdf(testing::kLwrUrdf)), surfaces_(model_), structure_(model_) {}
+
+  /// M particles on link 5, particle i at x = i mm; next sized alike.
+  Particles row(int M) {
+    Particles P;
+    P.resize(M);
+    next_.resize(M);
+    for (int i = 0; i < M; ++i) {
+      P.link[i] = 5;
+      P.point_L[i] = Vec3(0.001 * i, 0.0, 0.0);
+    }
+    return P;
+  }
+  static ResamplerOptions plain() {
+    ResamplerOptions o;
+    o.uniform_share = 0.0;
+    o.mode_preserving = false;
+    o.structure_hypotheses = false;
+    return o;
+  }
+  int copiesOf(const Particles& P, int i, int M) const {
+    int n = 0;
+    for (int k = 0; k < M; ++k) n += next_.link[k] == P.link[i] && next_.point_L[k] == P.point_L[i];
+    return n;
+  }
+
+  RobotModel model_;
+  LinkSurfaces surfaces_;
+  ModelStructure structure_;
+  Particles next_;
+  Sampler rng_{7};
+};
+
+TEST(NormaliseWeights, Eq12) {
+  Particles P;
+  P.resize(4);
+  P.logl = {-1000.0, -1000.0 + std::log(3.0), -2000.0, -1000.0};
+  normaliseWeights(P, 4);
+  EXPECT_NEAR(P.weight[0], 0.2, 1e-12);  // 1 : 3 : 0 : 1, relative to the best
+  EXPECT_NEAR(P.weight[1], 0.6, 1e-12);
+  EXPECT_EQ(P.weight[2], 0.0);
+  EXPECT_NEAR(P.weight[0] + P.weight[1] + P.weight[2] + P.weight[3], 1.0, 1e-15);
+  EXPECT_EQ(P.order, (std::vector<int>{1, 0, 3, 2}));  // heaviest first, ties by index
+}
+
+TEST_F(ResamplerTest, LowVarianceCopiesInProportionToTheWeights) {
+  constexpr int M = 10;
+  Particles P = row(M);
+  for (int i = 0; i < M; ++i) P.logl[i] = -INFINITY;
+  P.logl[2] = 0.0;
+  P.logl[7] = std::log(4.0);
+  normaliseWeights(P, M);
+  const Resampler r(surfaces_, structure_, model_.n(), plain());
+  r.resample(P, M, ModeSet{}, 1u << 5, rng_, next_);
+  EXPECT_EQ(copiesOf(P, 2, M), 2);  // 0.2 M and 0.8 M, exactly: low variance
+  EXPECT_EQ(copiesOf(P, 7, M), 8);
+}
+
+TEST_F(ResamplerTest, EveryModeKeepsItsMinimumShare) {
+  constexpr int M = 100;
+  Particles P = row(M);
+  for (int i = 0; i < M; ++i) {
+    P.logl[i] = i < 50 ? 0.0 : -30.0;  // mode 1 is all but gone from the weights
+    P.cluster[i] = i < 50 ? 0 : 1;
+  }
+  normaliseWeights(P, M);
+  Track tracks[2];
+  tracks[0].probability = 0.95;
+  tracks[1].probability = 0.05;
+  const int clusters[2] = {0, 1};
+  ResamplerOptions o = plain();
+  o.mode_preserving = true;
+  o.min_mode_share = 0.15;
+  const Resampler r(surfaces_, structure_, model_.n(), o);
+  r.resample(P, M, ModeSet{tracks, clusters, 2}, 1u << 2, rng_, next_);
+  int from[2] = {0, 0}, injected = 0;
+  for (int k = 0; k < M; ++k) {
+    if (next_.link[k] != 5) {
+      ++injected;
+      continue;
+    }
+    from[next_.point_L[k].x() < 0.0495 ? 0 : 1]++;
+  }
+  EXPECT_EQ(from[0], 86);  // floor(100 * 0.95 / 1.10)
+  EXPECT_EQ(from[1], 13);  // floor(100 * 0.15 / 1.10)
+  EXPECT_EQ(injected, 1);  // the rest over the candidate surface (link 2)
+}
+
+TEST_F(ResamplerTest, InjectsAShareOverTheCandidateSurfaces) {
+  constexpr int M = 40;
+  Particles P = row(M);
+  normaliseWeights(P, M);
+  ResamplerOptions o = plain();
+  o.uniform_share = 0.25;
+  const Resampler r(surfaces_, structure_, model_.n(), o);
+  r.resample(P, M, ModeSet{}, (1u << 2) | (1u << 3), rng_, next_);
+  int injected = 0;
+  for (int k = 0; k < M; ++k) {
+    if (next_.link[k] == 5) continue;
+    ++injected;
+    EXPECT_TRUE(next_.link[k] == 2 || next_.link[k] == 3);
+    SurfacePoint sp;
+    ASSERT_TRUE(surfaces_.closestTouchablePoint(next_.link[k], next_.point_L[k], &sp));
+    EXPECT_LT((sp.point - next_.point_L[k]).norm(), 1e-9);  // on the touchable surface
+  }
+  EXPECT_EQ(injected, 10);
+  // No candidate surface: the best particle is duplicated.
+  EXPECT_EQ(r.drawCandidate(0u, rng_), -1);
+  r.resample(P, M, ModeSet{}, 0u, rng_, next_);
+  EXPECT_GE(copiesOf(P, P.order[0], M), 10);
+}
+
+TEST_F(ResamplerTest, PutsHypothesesOnTheConcurrencyRay) {
+  // A mode on the side of link 2 (0-based 1): the ray from the shoulder
+  // point O through it meets the touchable surface again on the far side.
+  constexpr int M = 100;
+  constexpr int kLink = 1;
+  Vec3 O;
+  ASSERT_TRUE(structure_.concurrencyPoint(kLink, &O));
+  SurfacePoint mode;
+  ASSERT_TRUE(surfaces_.closestTouchablePoint(kLink, O + Vec3(0.1, 0.0, 0.0), &mode));
+  Particles P = row(M);
+  for (int i = 0; i < M; ++i) {
+    P.link[i] = kLink;
+    P.point_L[i] = mode.point;
+    P.cluster[i] = 0;
+  }
+  normaliseWeights(P, M);
+  Track track;
+  track.link = kLink;
+  track.p_L = mode.point;
+  track.probability = 1.0;
+  const int cluster = 0;
+  ResamplerOptions o = plain();
+  o.mode_preserving = true;
+  o.structure_hypotheses = true;
+  o.hypothesis_share = 0.2;
+  const Resampler r(surfaces_, structure_, model_.n(), o);
+  r.resample(P, M, ModeSet{&track, &cluster, 1}, 1u << kLink, rng_, next_);
+  const Vec3 d = (mode.point - O).normalized();
+  int on_ray = 0;
+  for (int k = 0; k < M; ++k) {
+    const Vec3 x = next_.point_L[k] - O;
+    if ((next_.point_L[k] - mode.point).norm() > o.cluster_radius && (x - d * d.dot(x)).norm() < 0.01) ++on_ray;
+  }
+  EXPECT_GE(on_ray, 5);   // half the reserve per hit, minus points the surface moved
+  EXPECT_LE(on_ray, 20);  // no more than the reserve
+  // Without the option: none.
+  o.structure_hypotheses = false;
+  const Resampler r0(surfaces_, structure_, model_.n(), o);
+  r0.resample(P, M, ModeSet{&track, &cluster, 1}, 0u, rng_, next_);
+  for (int k = 0; k < M; ++k) EXPECT_EQ(next_.point_L[k], mode.point);
+}
+
+}  // namespace
+}  // namespace contact
