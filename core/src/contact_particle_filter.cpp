@@ -126,7 +126,10 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
 void ContactParticleFilter::moveAndWeigh(int i) {
   // Random walk (eq. 9), then back onto the touchable surface.
   Particles& P = particles_;
-  const Vec3 x = P.point_L[i] + opts_.motion_std * Vec3(rng_.normal(), rng_.normal(), rng_.normal());
+  const double g0 = rng_.normal();  // drawn in order: a constructor's arguments are not sequenced
+  const double g1 = rng_.normal();
+  const double g2 = rng_.normal();
+  const Vec3 x = P.point_L[i] + opts_.motion_std * Vec3(g0, g1, g2);
   SurfacePoint sp;
   if (surfaces_.closestTouchablePoint(P.link[i], x, &sp)) {
     P.point_L[i] = sp.point;

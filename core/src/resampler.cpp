@@ -56,7 +56,10 @@ void Resampler::placeUniform(Particles& next, int i, unsigned candidates, Sample
 }
 
 void Resampler::placeAround(Particles& next, int i, int link, const Vec3& centre, double stdev, Sampler& rng) const {
-  const Vec3 x = centre + stdev * Vec3(rng.normal(), rng.normal(), rng.normal());
+  const double g0 = rng.normal();  // drawn in order: a constructor's arguments are not sequenced
+  const double g1 = rng.normal();
+  const double g2 = rng.normal();
+  const Vec3 x = centre + stdev * Vec3(g0, g1, g2);
   SurfacePoint sp;
   if (!surfaces_.closestTouchablePoint(link, x, &sp)) return;
   next.link[i] = link;
