@@ -64,7 +64,8 @@ struct ContactMode {
   Vec3 f_B = Vec3::Zero();   ///< force on the robot, base frame, N
   double probability = 0.0;  ///< share of the posterior
   double spread = 0.0;       ///< m: max(RMS distance of the mode's particles, Laplace extent of the
-                             ///< cost), init_std at iteration 0
+                             ///< cost at p_L); init_std at iteration 0; the plain filter (paper_mode):
+                             ///< RMS distance of all particles
   double fit_error = 0.0;    ///< |r - J_c^T f| at the current sample, N m
 };
 

@@ -32,7 +32,7 @@ struct Track {
   int link = -1;
   Vec3 p_L = Vec3::Zero();
   double probability = 0.0;
-  double spread = 0.0;
+  double spread = 0.0;  ///< m, max(RMS distance of the cluster's particles, the surface's extent)
   int id = 0;
   int missed = 0;  ///< iterations without a matching cluster
 };
