@@ -152,7 +152,8 @@ def write_config(out_dir, option):
     cfg["robot"]["urdf"] = str((CONFIG.parent / cfg["robot"]["urdf"]).resolve())
     cfg["cpf"].update(OPTIONS[option])
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
+    # A name per process: with --jobs several workers may write the same config at once.
+    tmp = path.with_suffix(".%d.tmp" % os.getpid())
     with open(tmp, "w") as f:
         yaml.safe_dump(cfg, f, sort_keys=False)
     os.replace(tmp, path)
@@ -165,7 +166,7 @@ def simulate(name, d, sim_dir):
         return path
     sim_dir.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
-    tmp = path.with_suffix(".tmp")
+    tmp = path.with_suffix(".%d.tmp" % os.getpid())
     sim = simmod.build_simulation(sc)
     with logdata.LogWriter(tmp) as ev:
         for s in sim.samples():
