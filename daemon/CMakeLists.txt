@@ -9,10 +9,3 @@ add_executable(contactd main.cpp)
 target_link_libraries(contactd PRIVATE contactd_lib)
 target_compile_options(contactd PRIVATE ${CONTACT_WARNINGS})
 target_compile_definitions(contactd PRIVATE CONTACTD_VERSION="${PROJECT_VERSION}")
-
-# Test support shared by tests/daemon, tests/fuzz and bench/: synthetic joint
-# states from the core's dynamics.
-add_library(contactd_testing STATIC testing/src/synthetic_scenario.cpp)
-target_include_directories(contactd_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/testing/include)
-target_link_libraries(contactd_testing PUBLIC contactd_lib)
-target_compile_options(contactd_testing PRIVATE ${CONTACT_WARNINGS})

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "contact/contact_estimator.hpp"
-#include "synthetic.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {

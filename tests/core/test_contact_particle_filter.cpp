@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "contact/contact_estimator.hpp"
-#include "synthetic.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {
@@ -30,19 +30,14 @@ class CpfTest : public ::testing::Test {
   /// the base frame at its onset pose.
   SyntheticSpec push(int b, const Vec3& p_L, double mag, double tilt) {
     SyntheticSpec spec;
-    SurfacePoint sp;
+    SurfacePoint sp;  // the point on the surface, so that spec.p_L is the truth
     surfaces_.closestTouchablePoint(b, p_L, &sp);
-    DynamicsWorkspace ws(model_);
-    VecN q(7);
-    q << 0, 0, 0, M_PI / 2, 0, 0, M_PI / 4;
-    q.array() += 0.1 * (1 - std::cos(0.5));
-    forwardKinematics(model_, q, ws);
-    const Mat3& R = ws.T_B_L[b].R;
-    const Vec3 in = -(R * sp.normal);
-    const Vec3 t = (R * model_.links[b].axis).cross(in).normalized();
+    spec.force = testing::ForceModel::kTiltedNormalFixedInBase;
     spec.link = b;
     spec.p_L = sp.point;
-    spec.f_B = mag * (std::cos(tilt) * in + std::sin(tilt) * t);
+    spec.magnitude = mag;
+    spec.tilt_deg = tilt * 180.0 / M_PI;
+    spec.tilt_axis_L = model_.links[b].axis;
     spec.onset = 0.5;
     spec.duration = 4.0;
     spec.torque_noise = 0.1;
@@ -53,13 +48,14 @@ class CpfTest : public ::testing::Test {
   struct Final {
     CpfOutput cpf;
     PinvResult pinv;
+    Vec3 f_B = Vec3::Zero();  ///< the true force at the last sample
   };
   Final run(const SyntheticSpec& spec, const EstimatorConfig& cfg) {
     ContactEstimator est(model_, surfaces_, cfg);
-    const auto data = makeSynthetic(model_, spec);
+    const auto data = makeSynthetic(model_, spec, &surfaces_);
     EstimatorOutput out;
     for (const auto& s : data.samples) est.step(s, out);
-    return Final{out.cpf, out.pinv};
+    return Final{out.cpf, out.pinv, data.truth.back().f_B};
   }
 
   RobotModel model_;
@@ -74,7 +70,8 @@ TEST_F(CpfTest, LocalisesTheWristContact) {
   const ContactMode& m = f.cpf.modes[0];
   EXPECT_EQ(m.link, 5);
   EXPECT_LT((m.p_L - spec.p_L).norm(), 0.005);
-  EXPECT_LT((m.f_B - spec.f_B).norm(), 0.05 * spec.f_B.norm());
+  ASSERT_NEAR(f.f_B.norm(), 20.0, 1e-9);
+  EXPECT_LT((m.f_B - f.f_B).norm(), 0.05 * f.f_B.norm());
   EXPECT_GT(m.probability, 0.8);
   EXPECT_LT(m.spread, 0.01);
 }

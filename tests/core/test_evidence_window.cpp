@@ -7,7 +7,7 @@
 #include <cmath>
 
 #include "contact/mesh_surface.hpp"
-#include "synthetic.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {

@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "synthetic.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {

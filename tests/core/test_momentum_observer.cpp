@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "contact/momentum_observer.hpp"
-#include "synthetic.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {

@@ -7,7 +7,7 @@
 
 #include "contact/contact_estimator.hpp"
 #include "malloc_counter.hpp"
-#include "synthetic.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {

@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "contact/pseudoinverse_estimator.hpp"
-#include "synthetic.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {

@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-#include "synthetic.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {

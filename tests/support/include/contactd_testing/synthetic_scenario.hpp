@@ -1,20 +1,17 @@
 #pragma once
 /// \file synthetic_scenario.hpp
-/// Joint states of the paper's trajectory (eq. 13) with an optional pure
-/// force on a link surface point, generated from the core's own dynamics:
-///   q(t) = q0 + a (1 - cos t),  qdot = a sin t,  qddot = a cos t,
-///   tau_m = M(q) qddot + C(q, qdot) qdot + g(q) - J_c(q)^T f,
-/// so the momentum residual sees exactly J_c^T f (plus the optional sensor
-/// noise).  For tests, benchmarks and the fuzzer's seeds; not for accuracy
-/// studies (tools/contact_tools/sim.py simulates a controlled plant).
+/// The daemon tests' view of the one generator (contact_testing/synthetic.hpp):
+/// a push along the tilted inward normal, fixed in the link frame, with the
+/// daemon tests' defaults (noise on, utime from 1 s), and every sample also as
+/// joint_state_t / joint_state_v2_t bytes.
 
 #include <cstdint>
-#include <random>
 #include <vector>
 
 #include "contact/dynamics.hpp"
 #include "contact/mesh_surface.hpp"
 #include "contact/momentum_observer.hpp"
+#include "contact_testing/synthetic.hpp"
 #include "contactd/input.hpp"
 
 namespace contactd_testing {
@@ -47,14 +44,8 @@ struct SyntheticConfig {
   std::uint64_t seed = 7;
 };
 
-/// The truth for one sample.
-struct SyntheticTruth {
-  bool active = false;  ///< force magnitude > 0
-  int link = -1;
-  contact::Vec3 p_L = contact::Vec3::Zero();
-  contact::Vec3 p_B = contact::Vec3::Zero();
-  contact::Vec3 f_B = contact::Vec3::Zero();
-};
+/// The truth for one sample (the generator's).
+using SyntheticTruth = contact::testing::SyntheticTruth;
 
 /// All samples, generated at construction.
 class SyntheticScenario {
