@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
+#include "corpus_replay.hpp"
+
 #include "contactd/config.hpp"
 #include "contactd_testing/synthetic_scenario.hpp"
-
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size);
 
 namespace {
 
@@ -119,21 +119,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: fuzz_corpus_replay DIR | --seeds DIR\n");
     return 2;
   }
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(argv[1]))
-    if (e.is_regular_file()) files.push_back(e.path());
-  std::sort(files.begin(), files.end());
-  std::size_t bytes = 0;
-  for (const auto& f : files) {
-    std::ifstream in(f, std::ios::binary);
-    const std::vector<std::uint8_t> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    bytes += data.size();
-    LLVMFuzzerTestOneInput(data.data(), data.size());
-  }
-  std::printf("%zu corpus inputs (%zu bytes) replayed: no crash, counters add up\n", files.size(), bytes);
-  if (files.size() < 20) {
-    std::fprintf(stderr, "fuzz_corpus_replay: only %zu inputs in %s (expected at least 20)\n", files.size(), argv[1]);
-    return 1;
-  }
-  return 0;
+  return contact_fuzz::replayCorpus(argv[1], 20, "fuzz_corpus_replay", "no crash, counters add up");
 }

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size);
+#include "corpus_replay.hpp"
 
 namespace {
 
@@ -88,22 +88,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: replay_log_corpus DIR | --seeds DIR\n");
     return 2;
   }
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(argv[1]))
-    if (e.is_regular_file()) files.push_back(e.path());
-  std::sort(files.begin(), files.end());
-  std::size_t bytes = 0;
-  for (const auto& f : files) {
-    std::ifstream in(f, std::ios::binary);
-    const std::vector<std::uint8_t> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    bytes += data.size();
-    LLVMFuzzerTestOneInput(data.data(), data.size());
-  }
-  std::printf("%zu log corpus inputs (%zu bytes) replayed: no crash, events and damages tile every input\n",
-              files.size(), bytes);
-  if (files.size() < 10) {
-    std::fprintf(stderr, "replay_log_corpus: only %zu inputs in %s (expected at least 10)\n", files.size(), argv[1]);
-    return 1;
-  }
-  return 0;
+  return contact_fuzz::replayCorpus(argv[1], 10, "replay_log_corpus", "no crash, events and damages tile every input");
 }
