@@ -191,26 +191,7 @@ def evaluate_method(
     if t0_utime is None:
         firsts = [int(s.utime.min()) for s in (truth, estimate) if s is not None]
         t0_utime = min(firsts) if firsts else 0
-    out = {
-        key: None
-        for key in (
-            "true_link",
-            "link",
-            "onset_s",
-            "delay_ms",
-            "point_cm",
-            "missing_pct",
-            "alt_point_cm",
-            "alt_missing_pct",
-            "force_pct",
-            "alt_force_pct",
-            "p1",
-            "p2",
-            "spread_cm",
-            "detections",
-            "false_alarms",
-        )
-    }
+    out = {key: None for key in METRICS if key not in ("window_samples", "residual_in_contact")}
     out["window_samples"] = 0
     out["residual_in_contact"] = (
         int(np.count_nonzero(residual.in_contact)) if residual is not None else None
