@@ -8,6 +8,7 @@
 #include <openssl/sha.h>
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <cstring>
 
@@ -205,6 +206,10 @@ void InputGate::take(const ParsedSample& s, std::int64_t recv) {
 
 RejectReason InputGate::admit(const ParsedSample& s, std::int64_t recv, bool* restart) {
   *restart = false;
+  // A receive time beyond +-2^61 us (73,000 years) is no clock (a damaged
+  // log's timestamps): bounded, every difference below stays far from overflow.
+  constexpr std::int64_t kMaxReceiveTime = std::int64_t{1} << 61;
+  if (recv > kMaxReceiveTime || recv < -kMaxReceiveTime) recv = kUnknownReceiveTime;
   const std::int64_t utime = s.sample.utime;
   if (!have_) {
     take(s, recv);
@@ -228,7 +233,11 @@ RejectReason InputGate::admit(const ParsedSample& s, std::int64_t recv, bool* re
   // in the future only on one).  Without one, by at most max_gap.
   const bool ahead = clock ? (utime - recv) > lead_ref_ + max_lead_us_ : utime - last_utime_ > max_gap_us_;
   if (ahead) return candidate(s, recv, RejectReason::kTimeline, restart);
-  if (s.sourced && s.sequence > last_sequence_ + 1) sequence_gaps_ += s.sequence - last_sequence_ - 1;
+  // Both sequences are >= 1 and this one is larger: the difference cannot overflow.
+  if (s.sourced && s.sequence - last_sequence_ > 1) {
+    const std::int64_t missing = s.sequence - last_sequence_ - 1;
+    sequence_gaps_ = missing > INT64_MAX - sequence_gaps_ ? INT64_MAX : sequence_gaps_ + missing;
+  }
   take(s, recv);
   return RejectReason::kNone;
 }

@@ -240,6 +240,25 @@ TEST(InputGate, DuplicatesLateAndSequenceGapsAreTold) {
   EXPECT_EQ(gate.admit(sampleAt(4000, 5, 6), 6000, &restart), RejectReason::kLate);
 }
 
+TEST(InputGate, ExtremeSequencesAndReceiveTimesDoNotOverflow) {
+  InputGate gate(50000, 5000, 20);
+  bool restart = false;
+  const std::int64_t top = INT64_MAX;
+  EXPECT_EQ(gate.admit(sampleAt(1000, 5, top - 1), 1000, &restart), RejectReason::kNone);
+  EXPECT_EQ(gate.admit(sampleAt(2000, 5, top), 2000, &restart), RejectReason::kNone);
+  EXPECT_EQ(gate.sequenceGaps(), 0);
+  InputGate jump(50000, 5000, 20);
+  jump.admit(sampleAt(1000, 5, 1), 1000, &restart);
+  EXPECT_EQ(jump.admit(sampleAt(2000, 5, top), 2000, &restart), RejectReason::kNone);
+  EXPECT_EQ(jump.sequenceGaps(), top - 2);
+  // Receive times at the ends of int64 (a damaged log): taken as no clock.
+  InputGate wild(50000, 5000, 20);
+  EXPECT_EQ(wild.admit(sampleAt(1000), INT64_MIN + 1, &restart), RejectReason::kNone);
+  EXPECT_EQ(wild.admit(sampleAt(2000), INT64_MAX, &restart), RejectReason::kNone);
+  EXPECT_EQ(wild.admit(sampleAt(3000), 0, &restart), RejectReason::kNone);
+  EXPECT_EQ(wild.admit(sampleAt((std::int64_t{1} << 62) - 1), INT64_MIN, &restart), RejectReason::kTimeline);
+}
+
 // --- the attacks, through the pipeline ---------------------------------------------
 
 struct AttackResult {
