@@ -172,9 +172,11 @@ int main(int argc, char** argv) {
   }
   std::printf("\n3. replay throughput (%d samples, %.1f s of data, %.1f s with the filter running):\n", scen.size(),
               1e-3 * scen.size(), seconds);
+  contactd::ReplayOptions replay_options;
+  replay_options.force = true;  // the second run replaces the first's output
   for (int rep = 0; rep < 2; ++rep) {
     const std::int64_t cpu0 = nowNs(CLOCK_PROCESS_CPUTIME_ID);
-    const contactd::ReplayResult r = contactd::runReplay(cfg, in, out);
+    const contactd::ReplayResult r = contactd::runReplay(cfg, in, out, replay_options);
     const double cpu = 1e-9 * static_cast<double>(nowNs(CLOCK_PROCESS_CPUTIME_ID) - cpu0);
     const double data_s = 1e-6 * static_cast<double>(r.last_utime - r.first_utime);
     std::printf(
