@@ -36,14 +36,21 @@ measurement:
   torque_noise_std: 0.1       # N m, Gaussian noise on the measured torque tau_m
   velocity_noise_std: 0.001   # rad/s, Gaussian noise on the measured velocity
   position_quantum: 1.0e-5    # rad, the measured position is rounded to a multiple (0: off)
-  torque_offset_joint: 0      # 1-based joint whose torque sensor has a bias (0: none)
-  torque_offset: 0.0          # N m, that bias
+  torque_bias: 0.0            # N m (one number or 7), torque-sensor offset at t = 0
+  torque_bias_drift: 0.0      # N m per minute (one number or 7), its linear drift
 
-plant:                        # plant/model mismatch for robustness studies
-  inertia_scale: 1.0          # factor on every link mass and inertia of the PLANT (controller keeps the URDF's)
+plant:                        # the simulated arm and its mismatch with the model
+  # ideal: rigid links under the computed-torque controller above; the
+  #   measured torque is the commanded one. geared: rotor inertia, a stiff
+  #   joint PD and link-side torque sensors (keys: geared_contact_free.yaml).
+  model: ideal
   viscous_friction: 0.0       # N m s/rad (one number or 7), plant only; tau_m stays the motor torque
   coulomb_friction: 0.0       # N m (one number or 7), plant only
   coulomb_smoothing: 0.05     # rad/s, sign(v) is replaced by tanh(v / this)
+  mismatch:                   # the PLANT's bodies differ; the controller keeps the URDF's
+    scale: 1.0                # factor on every link mass and inertia
+    # Per link, random draw (seed, mass, com, inertia, rotation_deg): see
+    #   geared_contact_free.yaml.
 
 force:                        # a pure force on the robot (omit or null: none)
   link: lwr_link_6            # URDF link it acts on

@@ -1,11 +1,18 @@
 """The simulated plant and its controller: rigid-body dynamics with Pinocchio.
 
-The plant integrates M(q) qdd + h(q, v) = tau - tau_fric(v) + J_c^T f with
-Pinocchio's forward dynamics (ABA with an external force on one joint) and a
-fixed-step RK4. The controller is a joint-space computed-torque PD law on the
-nominal model; its torque is held constant over one sample period (a
-digital controller with zero-order hold), so the commanded torque of a
-sample is exactly the torque the plant felt over that period.
+The plant integrates (M(q) + B) qdd + h(q, v) = tau - tau_fric(v) + J_c^T f
+with Pinocchio's forward dynamics (ABA with an external force on one joint;
+B = model.armature, the reflected rotor inertia, zero on the ideal plant)
+and a fixed-step RK4. Two controllers, both on the nominal model:
+
+- ideal plant: a joint-space computed-torque PD law (gains on accelerations);
+- geared plant: a motor-side joint PD in N m/rad, critically damped on the
+  nominal M(q0) + B, with inverse-dynamics feed-forward (the LWR4+'s
+  position control, without its joint elasticity).
+
+The torque is held constant over one sample period (a digital controller
+with zero-order hold), so the commanded torque of a sample is exactly the
+motor torque the plant felt over that period.
 """
 
 import numpy as np
@@ -22,16 +29,102 @@ def load_model(urdf_path):
     return model
 
 
-def scaled_model(model, factor):
-    """A copy of `model` with every body's mass and rotational inertia
-    multiplied by `factor` (centres of mass unchanged)."""
+def inertia_is_physical(mass, inertia_com, tol=1e-12):
+    """True if a body (mass kg, 3x3 inertia about its COM, kg m^2) exists:
+    mass > 0, the tensor symmetric and positive definite, and its principal
+    moments obey the triangle inequalities (each <= the sum of the others)."""
+    inertia_com = np.asarray(inertia_com, dtype=float)
+    if not mass > 0.0 or not np.allclose(inertia_com, inertia_com.T, rtol=0, atol=tol):
+        return False
+    lam = np.linalg.eigvalsh(inertia_com)
+    if lam[0] <= 0.0:
+        return False
+    return bool(lam[2] <= lam[0] + lam[1] + tol * lam[2])
+
+
+def _rotation(axis, angle):
+    return pin.exp3(np.asarray(axis, dtype=float) * angle)
+
+
+def mismatched_model(model, mismatch):
+    """A copy of `model` with the bodies of a scenario.MismatchConfig.
+
+    Returns (plant model, draws): draws has one dict per joint body (index
+    1..n) with the random draw's mass_factor, com_shift (3,) m,
+    moment_factors (3,) (on the principal moments in ascending order),
+    axis (3,) and angle_deg; all neutral without a random draw. The draw
+    is rejected and repeated (same stream) until the body is physically
+    consistent (inertia_is_physical), so it is reproducible by seed.
+    Raises ValueError for an explicit entry that is not physical.
+    """
     plant = model.copy()
+    scale = mismatch.scale
+    if scale != 1.0:
+        for i in range(1, plant.njoints):
+            body = plant.inertias[i]
+            plant.inertias[i] = pin.Inertia(
+                body.mass * scale, body.lever.copy(), body.inertia * scale
+            )
+    for entry in mismatch.links:
+        if not model.existFrame(entry.link):
+            raise ValueError(f"plant.mismatch.links.{entry.link}: no such link in the model")
+        jid = model.frames[model.getFrameId(entry.link)].parentJoint
+        if jid == 0:
+            raise ValueError(f"plant.mismatch.links.{entry.link}: the base does not move")
+        body = plant.inertias[jid]
+        mass = body.mass * entry.mass
+        lever = body.lever + np.asarray(entry.com, dtype=float)
+        if entry.inertia is None:
+            inertia = body.inertia.copy()
+        else:
+            ixx, iyy, izz, ixy, ixz, iyz = entry.inertia
+            inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        if not inertia_is_physical(mass, inertia):
+            raise ValueError(
+                f"plant.mismatch.links.{entry.link}: not a physical body (mass > 0, "
+                "positive definite inertia, triangle inequalities)"
+            )
+        plant.inertias[jid] = pin.Inertia(mass, lever, inertia)
+
+    draws = []
+    rng = np.random.default_rng(mismatch.seed)
     for i in range(1, plant.njoints):
-        inertia = plant.inertias[i]
-        plant.inertias[i] = pin.Inertia(
-            inertia.mass * factor, inertia.lever.copy(), inertia.inertia * factor
-        )
-    return plant
+        draw = {
+            "mass_factor": 1.0,
+            "com_shift": np.zeros(3),
+            "moment_factors": np.ones(3),
+            "axis": np.array([0.0, 0.0, 1.0]),
+            "angle_deg": 0.0,
+        }
+        if mismatch.random:
+            body = plant.inertias[i]
+            lam, axes = np.linalg.eigh(body.inertia)
+            for _ in range(1000):
+                mass_factor = 1.0 + mismatch.mass * rng.uniform(-1.0, 1.0)
+                com_shift = mismatch.com * rng.uniform(-1.0, 1.0, 3)
+                factors = 1.0 + mismatch.inertia * rng.uniform(-1.0, 1.0, 3)
+                axis = rng.standard_normal(3)
+                axis /= np.linalg.norm(axis)
+                angle_deg = mismatch.rotation_deg * rng.uniform(-1.0, 1.0)
+                R = axes @ _rotation(axis, np.radians(angle_deg))
+                inertia = R @ np.diag(lam * factors) @ R.T
+                inertia = 0.5 * (inertia + inertia.T)
+                if inertia_is_physical(body.mass * mass_factor, inertia):
+                    break
+            else:  # pragma: no cover - bounds are limited to 50 %
+                raise ValueError(f"plant.mismatch: no physical draw for body {i}")
+            plant.inertias[i] = pin.Inertia(
+                body.mass * mass_factor, body.lever + com_shift, inertia
+            )
+            draw.update(
+                mass_factor=mass_factor,
+                com_shift=com_shift,
+                moment_factors=factors,
+                axis=axis,
+                angle_deg=angle_deg,
+            )
+        draws.append(draw)
+    return plant, draws
 
 
 class Plant:
@@ -79,6 +172,11 @@ class Plant:
             return np.zeros_like(v)
         return self.viscous * v + self.coulomb * np.tanh(v / self.coulomb_smoothing)
 
+    @property
+    def rotor_inertia(self):
+        """B (size n), kg m^2: the model's armature (zero on the ideal plant)."""
+        return np.asarray(self.model.armature, dtype=float)
+
     def acceleration(self, t, q, v, tau, with_force=True):
         """qdd (size n), rad/s^2, under motor torque tau at time t."""
         tau_net = tau - self.friction(v) if self._has_friction else tau
@@ -122,6 +220,32 @@ class ComputedTorqueController:
         q_d, qd_d, qdd_d = self.trajectory.evaluate(t)
         a_ref = qdd_d + self.kp * (q_d - q) + self.kd * (qd_d - v)
         return pin.rnea(self.model, self.data, q, v, a_ref).copy()
+
+
+class GearedJointController:
+    """tau = ID_nominal(q, v, qdd_d) + K (q_d - q) + D (qdot_d - v).
+
+    ID_nominal is Pinocchio's RNEA on the nominal model with its armature B
+    (so the feed-forward includes B qdd_d); K in N m/rad per joint and
+    D = 2 sqrt(K (M_jj(q0) + B_j)), critically damped on the nominal
+    diagonal inertia at the trajectory's start.
+    """
+
+    def __init__(self, model, trajectory, stiffness):
+        self.model = model
+        self.data = model.createData()
+        self.trajectory = trajectory
+        n = model.nv
+        self.kp = joint_vector(stiffness, n, "plant.joint_stiffness")
+        q0 = trajectory.evaluate(0.0)[0]
+        M = pin.crba(model, model.createData(), q0)  # includes the armature
+        self.kd = 2.0 * np.sqrt(self.kp * np.diag(M))
+
+    def torque(self, t, q, v):
+        """Commanded motor torque (size n), N m, for the state (q, v) at t."""
+        q_d, qd_d, qdd_d = self.trajectory.evaluate(t)
+        tau_ff = pin.rnea(self.model, self.data, q, v, qdd_d)
+        return tau_ff + self.kp * (q_d - q) + self.kd * (qd_d - v)
 
 
 def contact_jacobian(model, data, q, frame_id, point_L):

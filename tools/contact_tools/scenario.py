@@ -69,18 +69,73 @@ class MeasurementConfig:
     torque_noise_std: float = 0.1  # N m, Gaussian, on tau_m
     velocity_noise_std: float = 1e-3  # rad/s, Gaussian, on qdot
     position_quantum: float = 1e-5  # rad, q rounded to it; 0 = off
-    torque_offset_joint: int = 0  # 1-based joint with a bias; 0 = none
-    torque_offset: float = 0.0  # N m, constant bias on that joint
+    torque_bias: JointValue = 0.0  # N m, torque-sensor offset at t = 0
+    torque_bias_drift: JointValue = 0.0  # N m per minute, linear drift of it
+    #: (1-based joint, N m) from the old keys torque_offset_joint /
+    #: torque_offset, added to torque_bias; (0, 0.0) = none.
+    old_torque_offset: tuple[int, float] = (0, 0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class LinkMismatch:
+    """Explicit changes to one body of the plant (the joint's whole body).
+
+    mass: factor; com: shift of the centre of mass, m, body frame;
+    inertia: (ixx, iyy, izz, ixy, ixz, iyz), kg m^2 about the (shifted)
+    centre of mass, replacing the body's, or None.
+    """
+
+    link: str
+    mass: float = 1.0
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: tuple[float, ...] | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class MismatchConfig:
+    """The plant's bodies differ from the nominal model ("an arm like it").
+
+    Applied in this order to every body: the factor `scale` on mass and
+    inertia; the explicit `links` entries; a random draw from `seed` with
+    the relative bounds mass and inertia (principal moments, each uniform
+    in +-bound), com (m, uniform per axis) and rotation_deg (principal axes
+    turned by a uniform angle in +-bound about a uniform random axis).
+    """
+
+    scale: float = 1.0
+    links: tuple[LinkMismatch, ...] = ()
+    seed: int = 0
+    mass: float = 0.0
+    com: float = 0.0  # m
+    inertia: float = 0.0
+    rotation_deg: float = 0.0  # deg
+
+    @property
+    def random(self):
+        """True if a random draw is configured."""
+        return any(b > 0.0 for b in (self.mass, self.com, self.inertia, self.rotation_deg))
 
 
 @dataclasses.dataclass(frozen=True)
 class PlantConfig:
-    """Differences between the simulated plant and the nominal model."""
+    """The simulated plant and its differences from the nominal model.
 
-    inertia_scale: float = 1.0  # factor on every link mass/inertia
+    model "ideal": rigid links under a computed-torque controller, the
+    measured torque is the commanded one. model "geared": reflected rotor
+    inertia, a stiff motor-side joint PD with inverse-dynamics feed-forward
+    and link-side torque sensors (or, torque_source "motor_current", the
+    motor torque as measurement). Friction is the plant's only (ideal) or the
+    motor side's (geared).
+    """
+
+    model: str = "ideal"  # "ideal" or "geared"
+    torque_source: str = "link_sensor"  # geared: "link_sensor" or "motor_current"
+    rotor_inertia: JointValue = 0.2  # kg m^2, geared: reflected rotor inertia B
+    joint_stiffness: JointValue = 4000.0  # N m/rad, geared: motor-side PD
     viscous_friction: JointValue = 0.0  # N m s/rad
     coulomb_friction: JointValue = 0.0  # N m
     coulomb_smoothing: float = 0.05  # rad/s, tanh(v / this) for sign(v)
+    mismatch: MismatchConfig = MismatchConfig()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -339,21 +394,15 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
         torque_noise_std=meas.number("torque_noise_std", 0.1, low=0.0),
         velocity_noise_std=meas.number("velocity_noise_std", 1e-3, low=0.0),
         position_quantum=meas.number("position_quantum", 1e-5, low=0.0, high=0.1),
-        torque_offset_joint=meas.integer("torque_offset_joint", 0, low=0),
-        torque_offset=meas.number("torque_offset", 0.0),
+        torque_bias=meas.joint_value("torque_bias", 0.0),
+        torque_bias_drift=meas.joint_value("torque_bias_drift", 0.0),
+        old_torque_offset=_old_torque_offset(meas),
     )
     meas.finish()
     if measurement.sample_period > duration:
         raise ScenarioError("measurement.sample_period: longer than duration")
 
-    pl = top.section("plant")
-    plant = PlantConfig(
-        inertia_scale=pl.number("inertia_scale", 1.0, low=0.0, low_open=True, high=10.0),
-        viscous_friction=pl.joint_value("viscous_friction", 0.0, low=0.0),
-        coulomb_friction=pl.joint_value("coulomb_friction", 0.0, low=0.0),
-        coulomb_smoothing=pl.number("coulomb_smoothing", 0.05, low=0.0, low_open=True),
-    )
-    pl.finish()
+    plant = _plant_from_section(top.section("plant"))
 
     force = None
     if top.raw("force") is not None:
@@ -381,6 +430,75 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
         force=force,
         targets=targets,
     )
+
+
+def _old_torque_offset(meas):
+    """The old keys measurement.torque_offset_joint / torque_offset (one
+    joint's bias), an alias kept for callers that still write them: the
+    bias adds to that joint's torque_bias. (joint, N m); joint 0 = none."""
+    joint = meas.integer("torque_offset_joint", 0, low=0)
+    offset = meas.number("torque_offset", 0.0)
+    return (joint, offset) if joint else (0, 0.0)
+
+
+def _plant_from_section(pl):
+    model = pl.string("model", "ideal", ("ideal", "geared"))
+    geared = model == "geared"
+    for key in ("torque_source", "rotor_inertia", "joint_stiffness"):
+        if pl.has(key) and not geared:
+            raise ScenarioError(f"{pl.key(key)}: only with plant.model: geared")
+    mis = pl.section("mismatch")
+    links = []
+    raw_links = mis.raw("links", None) or {}
+    if not isinstance(raw_links, dict):
+        raise ScenarioError(f"{mis.key('links')}: expected a mapping link -> changes")
+    for link, entry in raw_links.items():
+        sec = _Section(entry, f"{mis.key('links')}.{link}")
+        inertia = sec.raw("inertia", None)
+        if inertia is not None:
+            if (
+                not isinstance(inertia, (list, tuple))
+                or len(inertia) != 6
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in inertia)
+            ):
+                raise ScenarioError(
+                    f"{sec.key('inertia')}: expected [ixx, iyy, izz, ixy, ixz, iyz]"
+                )
+            inertia = tuple(float(v) for v in inertia)
+        links.append(
+            LinkMismatch(
+                link=str(link),
+                mass=sec.number("mass", 1.0, low=0.0, low_open=True, high=10.0),
+                com=sec.vector3("com", (0.0, 0.0, 0.0)),
+                inertia=inertia,
+            )
+        )
+        sec.finish()
+    scale = mis.number("scale", 1.0, low=0.0, low_open=True, high=10.0)
+    # Old key, an alias: its factor multiplies plant.mismatch.scale.
+    scale *= pl.number("inertia_scale", 1.0, low=0.0, low_open=True, high=10.0)
+    mismatch = MismatchConfig(
+        scale=scale,
+        links=tuple(links),
+        seed=mis.integer("seed", 0, low=0),
+        mass=mis.number("mass", 0.0, low=0.0, high=0.5),
+        com=mis.number("com", 0.0, low=0.0, high=0.05),
+        inertia=mis.number("inertia", 0.0, low=0.0, high=0.5),
+        rotation_deg=mis.number("rotation_deg", 0.0, low=0.0, high=45.0),
+    )
+    mis.finish()
+    plant = PlantConfig(
+        model=model,
+        torque_source=pl.string("torque_source", "link_sensor", ("link_sensor", "motor_current")),
+        rotor_inertia=pl.joint_value("rotor_inertia", PlantConfig.rotor_inertia, low=0.0),
+        joint_stiffness=pl.joint_value("joint_stiffness", PlantConfig.joint_stiffness, low=0.0),
+        viscous_friction=pl.joint_value("viscous_friction", 0.0, low=0.0),
+        coulomb_friction=pl.joint_value("coulomb_friction", 0.0, low=0.0),
+        coulomb_smoothing=pl.number("coulomb_smoothing", 0.05, low=0.0, low_open=True),
+        mismatch=mismatch,
+    )
+    pl.finish()
+    return plant
 
 
 def _force_from_section(sec):
@@ -429,7 +547,7 @@ def with_overrides(scenario, duration=None, seed=None, noise=True):
     """A copy of the scenario with the command-line overrides applied.
 
     noise=False turns off the torque and velocity noise and the position
-    quantisation (the torque offset and plant mismatch stay).
+    quantisation (the torque bias, its drift and the plant mismatch stay).
     """
     changes = {}
     if duration is not None:

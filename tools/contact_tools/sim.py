@@ -1,7 +1,8 @@
 """contact-sim: the plant simulator that feeds the contact estimator.
 
-Simulates the robot of a scenario (config/scenarios/*.yaml) under a
-computed-torque controller tracking the scenario's trajectory, with an
+Simulates the robot of a scenario (config/scenarios/*.yaml; plant.model
+ideal: a computed-torque controller; geared: rotor inertia, a stiff joint PD
+and link-side torque sensors) tracking the scenario's trajectory, with an
 optional scripted contact force, and writes what the robot's sensors would
 report (joint_state_v2_t by default: a source id, random per run unless
 --source-id is given, and sequence numbers 1, 2, 3, ...; with --auth-key an
@@ -24,13 +25,20 @@ import numpy as np
 
 from contact_tools.plant import (
     ComputedTorqueController,
+    GearedJointController,
     Plant,
     contact_jacobian,
     load_model,
-    scaled_model,
+    mismatched_model,
 )
 from contact_tools.plant_force import ContactForce
-from contact_tools.scenario import ScenarioError, build_trajectory, load_scenario, with_overrides
+from contact_tools.scenario import (
+    ScenarioError,
+    build_trajectory,
+    joint_vector,
+    load_scenario,
+    with_overrides,
+)
 
 
 @dataclasses.dataclass
@@ -41,7 +49,11 @@ class Sample:
     q_true, v_true: the plant state. q_des: the trajectory. tau_cmd: the
     commanded (= applied motor) torque, N m. tau_ext: true external joint
     torque J_c^T f, N m. force_base, point_base: (3,) N, m (the point is
-    reported even while the force is zero).
+    reported even while the force is zero). qdd_true: the plant's
+    acceleration at t under tau_cmd (the first RK4 stage of the next step),
+    rad/s^2. tau_sensor: what the torque sensor measures before noise and
+    bias, N m (ideal: tau_cmd; geared, link_sensor: tau_J = tau_cmd -
+    tau_fric - B qdd_true; geared, motor_current: tau_cmd).
     """
 
     index: int
@@ -56,6 +68,8 @@ class Sample:
     tau_ext: np.ndarray
     force_base: np.ndarray
     point_base: np.ndarray
+    qdd_true: np.ndarray | None = None
+    tau_sensor: np.ndarray | None = None
 
 
 @dataclasses.dataclass
@@ -65,7 +79,7 @@ class SimResult:
     t (k,) s; q, v, tau_meas (k, n) measured; q_true, v_true, q_des,
     tau_cmd, tau_ext_true (k, n); force_base, point_base (k, 3) N, m;
     point_link (3,) m (None without a force); link_name, link_index (1-based,
-    0 without a force).
+    0 without a force); qdd_true, tau_sensor (k, n) as in Sample.
     """
 
     t: np.ndarray
@@ -82,6 +96,8 @@ class SimResult:
     point_link: np.ndarray | None
     link_name: str
     link_index: int
+    qdd_true: np.ndarray | None = None
+    tau_sensor: np.ndarray | None = None
 
     @property
     def contact_active(self):
@@ -108,16 +124,41 @@ class Simulation:
         n = self.model.nv
         self.n = n
         self.trajectory = build_trajectory(scenario.trajectory, n)
-        if scenario.plant.inertia_scale != 1.0:
-            plant_model = scaled_model(self.model, scenario.plant.inertia_scale)
+        pc = scenario.plant
+        mis = pc.mismatch
+        self.mismatch_draws = None
+        if mis.scale != 1.0 or mis.links or mis.random:
+            try:
+                plant_model, self.mismatch_draws = mismatched_model(self.model, mis)
+            except ValueError as exc:
+                raise ScenarioError(str(exc)) from None
         else:
             plant_model = self.model
+        self.geared = pc.model == "geared"
+        self.motor_current = self.geared and pc.torque_source == "motor_current"
+        if self.geared:
+            rotor = joint_vector(pc.rotor_inertia, n, "plant.rotor_inertia")
+            if plant_model is self.model:
+                plant_model = self.model.copy()
+            plant_model.armature = rotor.copy()
+            #: The controller's model: nominal links, the rotor inertia B.
+            self.control_model = self.model.copy()
+            self.control_model.armature = rotor.copy()
+        else:
+            self.control_model = self.model
         self.force = None
         if scenario.force is not None:
             q_onset = self.trajectory.evaluate(scenario.force.onset)[0]
             self.force = ContactForce(scenario.force, plant_model, scenario.urdf, q_onset)
         self.plant = Plant(plant_model, scenario.plant, self.force)
-        self.controller = ComputedTorqueController(self.model, self.trajectory, scenario.controller)
+        if self.geared:
+            self.controller = GearedJointController(
+                self.control_model, self.trajectory, pc.joint_stiffness
+            )
+        else:
+            self.controller = ComputedTorqueController(
+                self.model, self.trajectory, scenario.controller
+            )
         self._kin_data = plant_model.createData()
 
         meas = scenario.measurement
@@ -129,11 +170,19 @@ class Simulation:
         )
         self.num_substeps = max(1, int(math.ceil(self.dt / substep - 1e-9)))
         self.h = self.dt / self.num_substeps
-        self.offset = np.zeros(n)
-        if meas.torque_offset_joint:
-            if meas.torque_offset_joint > n:
+        #: Torque-sensor bias at t = 0, N m, and its drift, N m/s.
+        self.bias = joint_vector(meas.torque_bias, n, "measurement.torque_bias")
+        drift = joint_vector(meas.torque_bias_drift, n, "measurement.torque_bias_drift")
+        self.bias_drift = drift / 60.0
+        old_joint, old_offset = meas.old_torque_offset
+        if old_joint:
+            if old_joint > n:
                 raise ScenarioError(f"measurement.torque_offset_joint: the robot has {n} joints")
-            self.offset[meas.torque_offset_joint - 1] = meas.torque_offset
+            self.bias[old_joint - 1] += old_offset
+
+    def torque_bias(self, t):
+        """The torque sensors' bias at t (size n), N m."""
+        return self.bias + self.bias_drift * t
 
     @property
     def link_index(self):
@@ -162,7 +211,12 @@ class Simulation:
                 tau_cmd = self.controller.torque(t, q, v)
             else:
                 tau_cmd = self.controller.torque(t, q_meas, v_meas)
-            tau_meas = tau_cmd + tau_noise[k] + self.offset
+            qdd = self.plant.acceleration(t, q, v, tau_cmd, self.force is not None)
+            if self.geared and not self.motor_current:
+                tau_sensor = tau_cmd - self.plant.friction(v) - self.plant.rotor_inertia * qdd
+            else:
+                tau_sensor = tau_cmd
+            tau_meas = tau_sensor + tau_noise[k] + self.torque_bias(t)
 
             force_base = np.zeros(3)
             point_base = np.zeros(3)
@@ -187,6 +241,8 @@ class Simulation:
                 tau_ext=tau_ext,
                 force_base=force_base,
                 point_base=point_base,
+                qdd_true=qdd.copy(),
+                tau_sensor=tau_sensor.copy(),
             )
 
             if k + 1 < k_total:
@@ -229,6 +285,8 @@ def collect(simulation, samples):
         point_link=None if force is None else force.point_L.copy(),
         link_name="" if force is None else force.link_name,
         link_index=simulation.link_index,
+        qdd_true=stack("qdd_true", n),
+        tau_sensor=stack("tau_sensor", n),
     )
 
 
