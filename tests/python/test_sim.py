@@ -405,7 +405,9 @@ def test_log_round_trip(tmp_path, scenario_dir, lcm_types):
     assert int(truth["num_contacts"].sum()) == n_active
 
 
-@pytest.mark.parametrize("name", ["paper_link6", "paper_link3", "contact_free"])
+@pytest.mark.parametrize(
+    "name", ["paper_link6", "paper_link3", "contact_free", "geared_contact_free"]
+)
 def test_each_scenario_file_runs(tmp_path, scenario_dir, lcm_types, name, capsys):
     out = tmp_path / f"{name}.lcmlog"
     assert sim.main([str(scenario_dir / f"{name}.yaml"), "-o", str(out), "--duration", "0.5"]) == 0
@@ -419,7 +421,7 @@ def test_each_scenario_file_runs(tmp_path, scenario_dir, lcm_types, name, capsys
 
 def test_all_shipped_scenarios_are_tested(scenario_dir):
     names = {p.stem for p in scenario_dir.glob("*.yaml")}
-    assert names == {"paper_link6", "paper_link3", "contact_free"}
+    assert names == {"paper_link6", "paper_link3", "contact_free", "geared_contact_free"}
 
 
 def test_live_publishing_is_paced(monkeypatch, scenario_dir, lcm_types):
