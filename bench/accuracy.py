@@ -132,9 +132,11 @@ def with_plant(cases, suffix, inertia=1.0, offset_joint=0, offset=0.0):
     out = []
     for name, d in cases:
         d = copy.deepcopy(d)
-        d.setdefault("plant", {})["inertia_scale"] = inertia
-        d.setdefault("measurement", {})["torque_offset_joint"] = offset_joint
-        d["measurement"]["torque_offset"] = offset
+        d.setdefault("plant", {}).setdefault("mismatch", {})["scale"] = inertia
+        if offset_joint:
+            bias = [0.0] * 7
+            bias[offset_joint - 1] = offset
+            d.setdefault("measurement", {})["torque_bias"] = bias
         out.append((name + "_" + suffix, d))
     return out
 

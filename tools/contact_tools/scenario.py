@@ -5,8 +5,14 @@ trajectory the controller tracks, the controller gains, the integration and
 measurement settings, optional plant/model mismatch, an optional scripted
 contact force and the evaluation targets of the run (`targets:`, method ->
 metric -> bound, see contact_tools.evaluate). Every key is documented in
-the shipped scenario files. Unknown keys and out-of-range values are errors
+the shipped scenario files (the geared plant's and the mismatch's in
+geared_contact_free.yaml). Unknown keys and out-of-range values are errors
 that name the key.
+
+Old keys, kept as aliases only because callers still write them:
+plant.inertia_scale multiplies plant.mismatch.scale, and
+measurement.torque_offset_joint / torque_offset add that joint's bias to
+measurement.torque_bias. The shipped scenarios use the new keys.
 """
 
 import dataclasses
