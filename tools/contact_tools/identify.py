@@ -1,0 +1,846 @@
+"""contact-identify: dynamic parameters of the arm from contact-free motion.
+
+Library and command line. The model (Gautier and Khalil; Swevers et al.):
+
+    tau = Y(q, qd, qdd) pi + Fv qd + Fc tanh(qd / v_s) + tau_0
+
+with Y Pinocchio's joint-torque regressor (pin.computeJointTorqueRegressor,
+10 inertial parameters per link: m, m c_x, m c_y, m c_z, Ixx, Ixy, Iyy, Ixz,
+Iyz, Izz at the joint frame), friction Fv, Fc per joint (tanh smoothing v_s
+as contactd's observer.friction.smoothing_velocity) and a torque offset
+tau_0 per joint (friction and offsets only when asked).
+
+Base parameters (`BaseParameters`): Y is stacked at random samples (q
+uniform within the limits, qd, qdd uniform in +-velocity limit, +-5 rad/s^2;
+default 60 samples, seeded); QR with column pivoting (scipy.linalg.qr)
+keeps the columns whose |R_ii| > BASE_TOLERANCE * |R_00| (1e-8, relative):
+beta = pi_B + K pi_D, K = R_BB^-1 R_BD. Columns of Y that vanish at every
+sample (e.g. link 1's mass) do not enter beta at all.
+
+Data (`preprocess`): q and qd are low-pass filtered zero-phase
+(scipy.signal.butter order 4, cutoff 20 Hz by default, applied forward and
+backward with scipy.signal.filtfilt: order 8, no phase lag), qdd is the
+central difference (numpy.gradient) of the filtered qd, and tau is filtered
+by the same filter so that all signals see the same attenuation ("parallel
+filtering"). The first and last 0.1 s of each log are dropped (filter edge
+effects). The samples are then decimated to 200 Hz by default (10x the
+cutoff: nothing above it is left to alias); 60 s at 1 kHz thus cost 12000
+regressor evaluations.
+
+Estimation (`identify`): a Huber-weighted iteratively reweighted least
+squares gives robust residuals; contact-like spans are found on them
+(`find_outlier_spans`: the 50 ms moving mean of each joint's residual
+beyond OUTLIER_SIGMA = 8 robust standard deviations of that moving mean,
+spans merged when closer than 0.1 s and padded by 0.1 s). Then a weighted
+least squares with each joint's rows divided by its torque noise sigma_j
+(the robust residual standard deviation of that joint). Covariance:
+sigma-weighted (W^T W)^-1, scaled by the residual variance ratio and by the
+sample correlation factor max(1, rate / (2 cutoff)) of the filtered and
+decimated data; base-parameter std are its diagonal's roots.
+
+Physical consistency (`consistent_parameters`): per link the log-Cholesky
+parameters theta (pin.LogCholeskyParameters; pseudo-inertia = U U^T, so
+mass > 0, inertia positive definite, triangle inequalities hold for every
+theta) and a scipy.optimize.least_squares over all links of
+[(E pi(theta) - beta) / std_beta ; sqrt(prior) (pi(theta) - pi_nominal) /
+scale]: the identified base parameters within their std, otherwise as close
+to the nominal URDF as possible (scale: 10 % of the nominal mass, 1 cm lever
+arm, (3 cm)^2 gyration per link). Full parameters that enter no base
+parameter are not excited by any motion: they keep (up to the coupling of
+the log-Cholesky map) their nominal values and are listed by name.
+"""
+
+import argparse
+import copy
+import dataclasses
+import json
+import math
+import os
+import pathlib
+import sys
+import time
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import yaml
+
+#: Relative |R_ii| tolerance of the QR with column pivoting for the base parameters.
+BASE_TOLERANCE = 1e-8
+#: Names of the 10 inertial parameters of a link, Pinocchio's order.
+PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+#: Outlier (contact) threshold, robust std of the 50 ms moving-mean residual.
+OUTLIER_SIGMA = 8.0
+#: Default filter cutoff (Hz) and decimated rate (Hz).
+DEFAULT_CUTOFF = 20.0
+DEFAULT_RATE = 200.0
+#: Recommended detector.base_threshold = margin * validation max |tau_pred - tau_meas|.
+THRESHOLD_MARGIN = 1.5
+
+
+class IdentificationError(Exception):
+    """Input that cannot be identified; the message says why."""
+
+
+def _regressor(model, data, q, qd, qdd):
+    import pinocchio as pin
+
+    return pin.computeJointTorqueRegressor(model, data, q, qd, qdd)
+
+
+def full_regressor(model, q, qd, qdd):
+    """Stacked joint-torque regressor (k n, 10 n_links), rows sample-major."""
+    data = model.createData()
+    k = len(q)
+    n = model.nv
+    out = np.empty((k * n, 10 * (model.njoints - 1)))
+    for i in range(k):
+        out[i * n : (i + 1) * n] = _regressor(model, data, q[i], qd[i], qdd[i])
+    return out
+
+
+def nominal_parameters(model):
+    """The model's inertial parameters (10 n_links,)."""
+    return np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
+
+
+def parameter_names(model):
+    return [f"{model.names[i]}.{p}" for i in range(1, model.njoints) for p in PARAMETER_NAMES]
+
+
+@dataclasses.dataclass
+class BaseParameters:
+    """beta = E pi: columns `independent` of pi plus K times `dependent`."""
+
+    independent: np.ndarray
+    dependent: np.ndarray
+    K: np.ndarray
+    names: list
+    n_full: int
+    zero: np.ndarray  # full parameters in no base parameter
+
+    @classmethod
+    def from_model(cls, model, seed=0, samples=60, tol=BASE_TOLERANCE):
+        from scipy.linalg import qr
+
+        rng = np.random.default_rng(seed)
+        lo = np.maximum(model.lowerPositionLimit, -np.pi)
+        hi = np.minimum(model.upperPositionLimit, np.pi)
+        vmax = np.minimum(model.velocityLimit, 5.0)
+        q = rng.uniform(lo, hi, (samples, model.nv))
+        qd = rng.uniform(-vmax, vmax, (samples, model.nv))
+        qdd = rng.uniform(-5, 5, (samples, model.nv))
+        w = full_regressor(model, q, qd, qdd)
+        _, r, piv = qr(w, mode="economic", pivoting=True)
+        d = np.abs(np.diag(r))
+        rank = int(np.sum(d > tol * d[0]))
+        ind, dep = piv[:rank], piv[rank:]
+        k = np.linalg.solve(r[:rank, :rank], r[:rank, rank:])
+        k[np.abs(k) < 1e-10] = 0.0
+        full = parameter_names(model)
+        names = []
+        for i in range(rank):
+            terms = [full[ind[i]]] + [
+                f"{k[i, j]:+.4g} {full[dep[j]]}" for j in range(len(dep)) if k[i, j] != 0
+            ]
+            names.append(" ".join(terms))
+        e = np.zeros((rank, w.shape[1]))
+        e[np.arange(rank), ind] = 1.0
+        e[:, dep] = k
+        zero = np.flatnonzero(np.all(e == 0, axis=0))
+        return cls(ind, dep, k, names, w.shape[1], zero)
+
+    @property
+    def size(self):
+        return len(self.independent)
+
+    @property
+    def E(self):
+        e = np.zeros((self.size, self.n_full))
+        e[np.arange(self.size), self.independent] = 1.0
+        e[:, self.dependent] = self.K
+        return e
+
+    def of(self, pi):
+        """Base parameters of a full parameter vector."""
+        return self.E @ pi
+
+    def regressor(self, model, q, qd, qdd):
+        return full_regressor(model, q, qd, qdd)[:, self.independent]
+
+
+@dataclasses.dataclass
+class Params:
+    """A full parameter set: pi (10 n_links,), fv, fc, offset (n,), v_s."""
+
+    pi: np.ndarray
+    fv: np.ndarray
+    fc: np.ndarray
+    offset: np.ndarray
+    smoothing_velocity: float = 0.01
+
+    @classmethod
+    def nominal(cls, model, smoothing_velocity=0.01):
+        z = np.zeros(model.nv)
+        return cls(nominal_parameters(model), z, z.copy(), z.copy(), smoothing_velocity)
+
+
+def model_with(model, pi):
+    """A copy of the model with the inertial parameters pi."""
+    import pinocchio as pin
+
+    m = copy.deepcopy(model)
+    for i in range(1, model.njoints):
+        m.inertias[i] = pin.Inertia.FromDynamicParameters(np.asarray(pi[10 * (i - 1) : 10 * i]))
+    return m
+
+
+def predict(model, params, q, qd, qdd):
+    """Joint torques (k, n) of the parameter set (Params or pi) at the samples."""
+    import pinocchio as pin
+
+    if not isinstance(params, Params):
+        params = Params(np.asarray(params), *(np.zeros(model.nv),) * 3)
+    m = model_with(model, params.pi)
+    d = m.createData()
+    tau = np.array([pin.rnea(m, d, q[i], qd[i], qdd[i]) for i in range(len(q))])
+    tau += params.fv * qd + params.fc * np.tanh(qd / params.smoothing_velocity) + params.offset
+    return tau
+
+
+def rms(err):
+    return np.sqrt(np.mean(np.asarray(err) ** 2, axis=0))
+
+
+# --------------------------------------------------------------------------
+# Data.
+
+
+@dataclasses.dataclass
+class Samples:
+    """Preprocessed samples: t (k,) s (of their log), q, qd, qdd, tau (k, n); log (k,) index."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    log: np.ndarray
+    rate: float
+    cutoff: float
+
+    def __len__(self):
+        return len(self.t)
+
+    def select(self, keep):
+        return Samples(
+            self.t[keep], self.q[keep], self.qd[keep], self.qdd[keep], self.tau[keep],
+            self.log[keep], self.rate, self.cutoff,
+        )
+
+
+def check_raw(t, q, qd, tau, n_model=None, max_gap=None, name="log"):
+    """Raises IdentificationError for NaN, gaps, time going back, joint count."""
+    t = np.asarray(t, dtype=float)
+    if len(t) < 2:
+        raise IdentificationError(f"{name}: {len(t)} joint-state samples, too little data")
+    n = q.shape[1]
+    if n_model is not None and n != n_model:
+        raise IdentificationError(
+            f"{name}: the log has {n} joints, the URDF {n_model}: wrong URDF or log"
+        )
+    for label, a in (("q", q), ("qd", qd), ("tau", tau)):
+        bad = ~np.isfinite(a)
+        if bad.any():
+            rows = np.flatnonzero(bad.any(axis=1))
+            raise IdentificationError(
+                f"{name}: {len(rows)} samples with NaN/inf {label}, first at t = {t[rows[0]]:.3f} s"
+            )
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.flatnonzero(dt <= 0)[0])
+        raise IdentificationError(f"{name}: time does not increase at t = {t[i]:.4f} s")
+    med = float(np.median(dt))
+    limit = max_gap if max_gap is not None else 5 * med
+    limit = max(limit, 1.5 * med)
+    gaps = np.flatnonzero(dt > limit)
+    if len(gaps):
+        spans = ", ".join(f"{t[i]:.3f}..{t[i + 1]:.3f} s" for i in gaps[:5])
+        raise IdentificationError(
+            f"{name}: {len(gaps)} gaps longer than {limit * 1e3:.1f} ms ({spans}): "
+            "record without gaps or cut the log"
+        )
+    return med
+
+
+def preprocess(t, q, qd, tau, cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, edge=0.1, log_index=0):
+    """Filtered, differentiated and decimated samples of one log (see module doc)."""
+    from scipy.signal import butter, filtfilt
+
+    t = np.asarray(t, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    fs = 1.0 / dt
+    if cutoff >= 0.5 * fs:
+        raise IdentificationError(f"cutoff {cutoff} Hz is not below half the sample rate {fs:.0f} Hz")
+    b, a = butter(4, cutoff / (0.5 * fs))
+    if len(t) <= 3 * max(len(a), len(b)) + 2 * int(edge * fs):
+        raise IdentificationError(f"{len(t)} samples are too few to filter")
+    qf = filtfilt(b, a, q, axis=0)
+    qdf = filtfilt(b, a, qd, axis=0)
+    tauf = filtfilt(b, a, tau, axis=0)
+    qddf = np.gradient(qdf, t, axis=0)
+    step = max(1, int(round(fs / rate))) if rate else 1
+    e = int(round(edge * fs))
+    idx = np.arange(e, len(t) - e, step)
+    return Samples(
+        t[idx], qf[idx], qdf[idx], qddf[idx], tauf[idx], np.full(len(idx), log_index),
+        fs / step, cutoff,
+    )
+
+
+def concat(samples):
+    s0 = samples[0]
+    return Samples(
+        *(np.concatenate([getattr(s, f) for s in samples]) for f in ("t", "q", "qd", "qdd", "tau", "log")),
+        s0.rate, s0.cutoff,
+    )
+
+
+# --------------------------------------------------------------------------
+# Estimation.
+
+
+@dataclasses.dataclass
+class Result:
+    base: BaseParameters
+    beta: np.ndarray
+    beta_std: np.ndarray
+    fv: np.ndarray
+    fc: np.ndarray
+    offset: np.ndarray
+    fv_std: np.ndarray
+    fc_std: np.ndarray
+    offset_std: np.ndarray
+    sigma: np.ndarray  # torque noise per joint (N m)
+    cond: float  # weighted regressor with friction / offsets
+    cond_base: float  # unweighted base regressor (as contact-excite)
+    outliers: list  # [(log, t_start, t_end)]
+    poorly_excited: list  # base parameter names with std > 10 % of max(|beta|, 1e-3)
+    friction: bool
+    offsets: bool
+    smoothing_velocity: float
+    n_samples: int
+
+
+def _design(model, base, s, friction, offsets, v_s):
+    n = model.nv
+    w = base.regressor(model, s.q, s.qd, s.qdd)
+    cols = [w]
+    names = list(base.names)
+    eye = np.eye(n)
+    if friction:
+        cols.append((s.qd[:, :, None] * eye).reshape(-1, n))
+        cols.append((np.tanh(s.qd / v_s)[:, :, None] * eye).reshape(-1, n))
+        names += [f"Fv_{j + 1}" for j in range(n)] + [f"Fc_{j + 1}" for j in range(n)]
+    if offsets:
+        cols.append(np.tile(eye, (len(s), 1)))
+        names += [f"tau0_{j + 1}" for j in range(n)]
+    return np.hstack(cols), names
+
+
+def _moving_mean(x, width):
+    if width <= 1:
+        return x
+    c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
+    m = (c[width:] - c[:-width]) / width
+    pad0 = (width - 1) // 2
+    return np.vstack([np.repeat(m[:1], pad0, 0), m, np.repeat(m[-1:], len(x) - len(m) - pad0, 0)])
+
+
+def find_outlier_spans(s, resid, k_sigma=OUTLIER_SIGMA, window=0.05, merge=0.1, pad=0.1):
+    """Contact-like spans [(log, t0, t1)] of the residual (k, n); a mask of their samples."""
+    mask = np.zeros(len(s), dtype=bool)
+    spans = []
+    for li in np.unique(s.log):
+        sel = np.flatnonzero(s.log == li)
+        r = _moving_mean(resid[sel], max(1, int(round(window * s.rate))))
+        med = np.median(r, axis=0)
+        mad = 1.4826 * np.median(np.abs(r - med), axis=0) + 1e-12
+        flag = np.any(np.abs(r - med) > k_sigma * mad, axis=1)
+        if not flag.any():
+            continue
+        t = s.t[sel]
+        idx = np.flatnonzero(flag)
+        start = idx[0]
+        for a, b in zip(idx[:-1], idx[1:]):
+            if t[b] - t[a] > merge:
+                spans.append((int(li), t[start] - pad, t[a] + pad))
+                start = b
+        spans.append((int(li), t[start] - pad, t[idx[-1]] + pad))
+    for li, t0, t1 in spans:
+        mask |= (s.log == li) & (s.t >= t0) & (s.t <= t1)
+    return spans, mask
+
+
+def _wls(a, y, w_rows):
+    aw = a * w_rows[:, None]
+    x, *_ = np.linalg.lstsq(aw, y * w_rows, rcond=None)
+    return x
+
+
+def identify(
+    model, s, friction=False, offsets=False, smoothing_velocity=0.01, exclude_outliers=False,
+    base=None, seed=0, k_sigma=OUTLIER_SIGMA, min_samples_per_parameter=10,
+):
+    """Base parameters (and friction / offsets) from preprocessed Samples."""
+    n = model.nv
+    base = base or BaseParameters.from_model(model, seed=seed)
+    a, names = _design(model, base, s, friction, offsets, smoothing_velocity)
+    p = a.shape[1]
+    if len(s) * n < min_samples_per_parameter * p:
+        raise IdentificationError(
+            f"too little data: {len(s)} samples ({len(s) / s.rate:.1f} s at {s.rate:.0f} Hz) for "
+            f"{p} parameters; record at least {math.ceil(min_samples_per_parameter * p / n / s.rate)} s"
+        )
+    # Excitation: column-scaled singular values.
+    norms = np.linalg.norm(a, axis=0)
+    dead = norms < 1e-9 * max(norms.max(), 1e-300)
+    an = a / np.where(dead, 1.0, norms)
+    u, sv, vt = np.linalg.svd(an, full_matrices=False)
+    weak = sv < 1e-6 * sv[0]
+    if dead.any() or weak.any():
+        bad = set(np.flatnonzero(dead))
+        for v in vt[weak]:
+            bad |= set(np.flatnonzero(np.abs(v) > 0.3))
+        raise IdentificationError(
+            "too little excitation: not identifiable from this motion: "
+            + "; ".join(names[i] for i in sorted(bad))
+            + " (use a contact-excite trajectory, or leave friction / offsets out)"
+        )
+    y = s.tau.reshape(-1)
+    # Robust fit (Huber IRLS, per-joint scale).
+    w_rows = np.ones(len(y))
+    for _ in range(8):
+        x = _wls(a, y, w_rows)
+        e = (y - a @ x).reshape(-1, n)
+        scale = 1.4826 * np.median(np.abs(e - np.median(e, 0)), axis=0) + 1e-12
+        z = np.abs(e) / scale
+        hub = np.where(z <= 1.345, 1.0, 1.345 / np.maximum(z, 1e-12))
+        w_rows = (np.sqrt(hub) / scale).reshape(-1)
+    spans, mask = find_outlier_spans(s, e, k_sigma)
+    if spans and not exclude_outliers:
+        raise IdentificationError(
+            "the fit finds contact-like outliers (robust residual beyond "
+            f"{k_sigma:g} sigma) at "
+            + ", ".join(f"log {li + 1} t = {t0:.2f}..{t1:.2f} s" for li, t0, t1 in spans)
+            + ": record without contact, or pass --exclude-outliers to leave them out"
+        )
+    keep = ~mask
+    if spans:
+        s = s.select(keep)
+        a = a.reshape(-1, n, p)[keep].reshape(-1, p)
+        y = s.tau.reshape(-1)
+        e = e[keep]
+    # Weighted least squares: rows / sigma_j.
+    sigma = np.std(e - np.median(e, 0), axis=0)
+    sigma = np.maximum(sigma, 1e-9 * max(sigma.max(), 1e-12))
+    w_rows = np.tile(1.0 / sigma, len(s))
+    x = _wls(a, y, w_rows)
+    e = (y - a @ x).reshape(-1, n)
+    sigma = np.maximum(np.sqrt(np.mean(e**2, axis=0)), 1e-12)
+    w_rows = np.tile(1.0 / sigma, len(s))
+    x = _wls(a, y, w_rows)
+    aw = a * w_rows[:, None]
+    corr = max(1.0, s.rate / (2 * s.cutoff))
+    cov = np.linalg.pinv(aw.T @ aw) * corr
+    std = np.sqrt(np.diag(cov))
+    r = base.size
+    beta, beta_std = x[:r], std[:r]
+    z = np.zeros(n)
+    fv, fc, fv_s, fc_s = z, z, z, z
+    off, off_s = z, z
+    i = r
+    if friction:
+        fv, fc = x[i : i + n], x[i + n : i + 2 * n]
+        fv_s, fc_s = std[i : i + n], std[i + n : i + 2 * n]
+        i += 2 * n
+    if offsets:
+        off, off_s = x[i : i + n], std[i : i + n]
+    cond = float(np.linalg.cond(aw))
+    cond_base = float(np.linalg.cond(a[:, :r]))
+    poorly = [base.names[j] for j in range(r) if beta_std[j] > 0.1 * max(abs(beta[j]), 1e-3)]
+    return Result(
+        base, beta, beta_std, fv, fc, off, fv_s, fc_s, off_s, sigma, cond, cond_base, spans,
+        poorly, friction, offsets, smoothing_velocity, len(s),
+    )
+
+
+# --------------------------------------------------------------------------
+# Physical consistency.
+
+
+def log_cholesky_from_parameters(p):
+    """theta of pin.LogCholeskyParameters for one link's 10 parameters (pseudo-inertia > 0)."""
+    import pinocchio as pin
+
+    j = pin.PseudoInertia.FromDynamicParameters(np.asarray(p, dtype=float)).toMatrix()
+    rev = np.eye(4)[::-1]
+    u = rev @ np.linalg.cholesky(rev @ j @ rev) @ rev  # J = U U^T, U upper
+    u33 = u[3, 3]
+    v = u / u33
+    return np.array(
+        [math.log(u33), math.log(v[0, 0]), math.log(v[1, 1]), math.log(v[2, 2]),
+         v[0, 1], v[1, 2], v[0, 2], v[0, 3], v[1, 3], v[2, 3]]
+    )
+
+
+def pseudo_inertia_eigenvalues(p):
+    import pinocchio as pin
+
+    return np.linalg.eigvalsh(pin.PseudoInertia.FromDynamicParameters(np.asarray(p)).toMatrix())
+
+
+def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.0):
+    """A physically consistent full pi close to the nominal reproducing beta.
+
+    Returns (pi, info): info has the base-parameter fit error relative to
+    std, the least-squares status and the unexcited parameter names."""
+    import pinocchio as pin
+    from scipy.optimize import least_squares
+
+    pi_nom = nominal_parameters(model) if pi_nominal is None else np.asarray(pi_nominal)
+    nl = len(pi_nom) // 10
+    e = base.E
+    sb = np.maximum(beta_std, 1e-7 * max(np.abs(beta).max(), 1e-9))
+    sp = np.empty_like(pi_nom)
+    for i in range(nl):
+        m = max(pi_nom[10 * i], 0.1)
+        sp[10 * i] = 0.1 * m
+        sp[10 * i + 1 : 10 * i + 4] = 0.01 * m
+        sp[10 * i + 4 : 10 * i + 10] = 0.03**2 * m
+    wp = math.sqrt(prior)
+    theta0 = np.concatenate([log_cholesky_from_parameters(pi_nom[10 * i : 10 * i + 10]) for i in range(nl)])
+
+    def pis(theta):
+        out = np.empty(10 * nl)
+        jac = np.zeros((10 * nl, 10 * nl))
+        for i in range(nl):
+            lc = pin.LogCholeskyParameters(theta[10 * i : 10 * i + 10])
+            out[10 * i : 10 * i + 10] = lc.toDynamicParameters()
+            jac[10 * i : 10 * i + 10, 10 * i : 10 * i + 10] = lc.calculateJacobian()
+        return out, jac
+
+    def fun(theta):
+        p, _ = pis(theta)
+        return np.concatenate([(e @ p - beta) / sb, wp * (p - pi_nom) / sp])
+
+    def jac(theta):
+        _, j = pis(theta)
+        return np.vstack([(e @ j) / sb[:, None], wp * j / sp[:, None]])
+
+    res = least_squares(fun, theta0, jac=jac, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+    pi, _ = pis(res.x)
+    names = parameter_names(model)
+    info = {
+        "base_error_over_std_max": float(np.max(np.abs(e @ pi - beta) / sb)),
+        "base_error_relative_max": float(np.max(np.abs(e @ pi - beta) / np.maximum(np.abs(beta), 1e-6))),
+        "status": int(res.status),
+        "unexcited": [
+            {"name": names[i], "nominal": float(pi_nom[i]), "value": float(pi[i])} for i in base.zero
+        ],
+        "min_pseudo_inertia_eigenvalue": [float(pseudo_inertia_eigenvalues(pi[10 * i : 10 * i + 10])[0]) for i in range(nl)],
+    }
+    return pi, info
+
+
+# --------------------------------------------------------------------------
+# Files.
+
+
+def write_urdf(src, dst, model, pi):
+    """The URDF src with the identified <inertial>s, mesh paths absolute."""
+    import pinocchio as pin
+
+    src = pathlib.Path(src).resolve()
+    tree = ET.parse(src)
+    root = tree.getroot()
+    links = {lk.get("name"): lk for lk in root.findall("link")}
+    joints = {j.get("name"): j for j in root.findall("joint")}
+    children = {}
+    for j in joints.values():
+        children.setdefault(j.find("parent").get("link"), []).append(j)
+    for i in range(1, model.njoints):
+        link = links[joints[model.names[i]].find("child").get("link")]
+        inertia = pin.Inertia.FromDynamicParameters(np.asarray(pi[10 * (i - 1) : 10 * i]))
+        old = link.find("inertial")
+        pos = list(link).index(old) if old is not None else 0
+        if old is not None:
+            link.remove(old)
+        el = ET.Element("inertial")
+        el.text, el.tail = "\n      ", "\n    "
+        c = inertia.lever
+        ET.SubElement(el, "origin", xyz=" ".join(f"{v:.9g}" for v in c), rpy="0 0 0").tail = "\n      "
+        ET.SubElement(el, "mass", value=f"{inertia.mass:.9g}").tail = "\n      "
+        ic = inertia.inertia
+        ET.SubElement(
+            el, "inertia", ixx=f"{ic[0, 0]:.9g}", ixy=f"{ic[0, 1]:.9g}", ixz=f"{ic[0, 2]:.9g}",
+            iyy=f"{ic[1, 1]:.9g}", iyz=f"{ic[1, 2]:.9g}", izz=f"{ic[2, 2]:.9g}",
+        ).tail = "\n    "
+        link.insert(pos, el)
+        # Fixed children are merged into this body by Pinocchio: their mass is in pi now.
+        stack = list(children.get(link.get("name"), []))
+        while stack:
+            j = stack.pop()
+            if j.get("type") != "fixed":
+                continue
+            ch = links[j.find("child").get("link")]
+            inr = ch.find("inertial")
+            if inr is not None:
+                ch.remove(inr)
+            stack += children.get(ch.get("name"), [])
+    for mesh in root.iter("mesh"):
+        fn = mesh.get("filename", "")
+        if fn and "://" not in fn and not os.path.isabs(fn):
+            mesh.set("filename", str((src.parent / fn).resolve()))
+        elif fn.startswith("file://") and not os.path.isabs(fn[7:]):
+            mesh.set("filename", "file://" + str((src.parent / fn[7:]).resolve()))
+    root.insert(0, ET.Comment(f" identified inertial parameters (contact-identify) from {src} "))
+    tree.write(dst, encoding="unicode", xml_declaration=True)
+
+
+def load_config(path):
+    path = pathlib.Path(path).resolve()
+    with open(path) as f:
+        cfg = yaml.safe_load(f) or {}
+    return path, cfg
+
+
+def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
+    """DIR/contactd.yaml: the config with robot.urdf -> identified.urdf, paths absolute."""
+    cfg = copy.deepcopy(cfg)
+    base_dir = pathlib.Path(cfg_path).parent
+    robot = cfg.setdefault("robot", {})
+    robot["urdf"] = "identified.urdf"
+    pk = robot.get("packages") or {}
+    robot["packages"] = {k: str((base_dir / v).resolve()) for k, v in pk.items()}
+    inp = cfg.get("input") or {}
+    if inp.get("auth_key_file"):
+        inp["auth_key_file"] = str((base_dir / inp["auth_key_file"]).resolve())
+    if friction_written:
+        fr = cfg.setdefault("observer", {}).setdefault("friction", {})
+        fr["viscous"] = [round(float(max(v, 0.0)), 6) for v in result.fv]
+        fr["coulomb"] = [round(float(max(v, 0.0)), 6) for v in result.fc]
+    cfg.setdefault("detector", {})["base_threshold"] = [round(float(v), 4) for v in threshold]
+    lines = [
+        "# contactd configuration written by contact-identify from",
+        f"#   {pathlib.Path(cfg_path).resolve()}",
+        "# robot.urdf: the identified URDF beside this file; other paths are absolute.",
+        f"# detector.base_threshold: {THRESHOLD_MARGIN} x the max |tau_pred - tau_meas| per joint",
+        "#   on the validation data (identification data if none was given).",
+    ]
+    if result.friction:
+        lines.append("# observer.friction: identified viscous / Coulomb friction (negative values clipped to 0).")
+    lines.append("# Identified, not a contactd key yet (no robot.torque_offset): torque offsets tau0 [N m]:")
+    lines.append("#   " + (str([round(float(v), 5) for v in result.offset]) if result.offsets else "not identified"))
+    if result.friction:
+        lines.append("#   viscous Fv [N m s/rad]: " + str([round(float(v), 5) for v in result.fv]))
+        lines.append("#   Coulomb Fc [N m]: " + str([round(float(v), 5) for v in result.fc]))
+    text = "\n".join(lines) + "\n" + yaml.safe_dump(cfg, sort_keys=False, default_flow_style=None)
+    out = pathlib.Path(out_dir) / "contactd.yaml"
+    out.write_text(text)
+    return out
+
+
+def read_joint_log(path, n_model, cfg, max_gap=None):
+    """t, q, qd, tau of a log's JOINT_STATE, in the URDF convention of cfg."""
+    from contact_tools import logdata
+
+    try:
+        log = logdata.read_log(path)
+    except logdata.LogError as exc:
+        raise IdentificationError(str(exc)) from exc
+    js = log.joint
+    if js is None or len(js) == 0:
+        raise IdentificationError(f"{path}: no JOINT_STATE samples")
+    t = np.asarray(js.utime, dtype=float) * 1e-6
+    t = t - t[0]
+    q, qd, tau = (np.asarray(x, dtype=float) for x in (js.position, js.velocity, js.torque))
+    check_raw(t, q, qd, tau, n_model, max_gap, name=str(path))
+    robot = cfg.get("robot") or {}
+    sign = np.broadcast_to(np.asarray(robot.get("joint_sign", 1.0), dtype=float), (n_model,))
+    off = np.broadcast_to(np.asarray(robot.get("joint_offset", 0.0), dtype=float), (n_model,))
+    return t, sign * q + off, sign * qd, sign * tau
+
+
+def build_model(urdf, cfg):
+    import pinocchio as pin
+
+    model = pin.buildModelFromUrdf(str(urdf))
+    g = (cfg.get("robot") or {}).get("gravity")
+    if g is not None:
+        model.gravity.linear = np.asarray(g, dtype=float)
+    return model
+
+
+def run(
+    logs, config, out, validate=(), exclude_outliers=False, friction=False, offsets=False,
+    cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, seed=0, log=print,
+):
+    """The whole command: returns the report dict. Raises IdentificationError."""
+    t_start = time.perf_counter()
+    cfg_path, cfg = load_config(config)
+    urdf = (cfg_path.parent / cfg["robot"]["urdf"]).resolve()
+    model = build_model(urdf, cfg)
+    n = model.nv
+    v_s = float(((cfg.get("observer") or {}).get("friction") or {}).get("smoothing_velocity", 0.01))
+    max_gap = (cfg.get("input") or {}).get("max_gap")
+
+    def load(paths):
+        out_s = []
+        for i, p in enumerate(paths):
+            t, q, qd, tau = read_joint_log(p, n, cfg, max_gap)
+            try:
+                out_s.append(preprocess(t, q, qd, tau, cutoff, rate, log_index=i))
+            except IdentificationError as exc:
+                raise IdentificationError(f"{p}: {exc}") from exc
+        return concat(out_s)
+
+    s = load(logs)
+    base = BaseParameters.from_model(model, seed=seed)
+    res = identify(model, s, friction, offsets, v_s, exclude_outliers, base=base, seed=seed)
+    pi, info = consistent_parameters(model, base, res.beta, res.beta_std)
+    params = Params(pi, res.fv, res.fc, res.offset, v_s)
+    nominal = Params.nominal(model, v_s)
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def errors(smp):
+        before = predict(model, nominal, smp.q, smp.qd, smp.qdd) - smp.tau
+        after = predict(model, params, smp.q, smp.qd, smp.qdd) - smp.tau
+        return before, after
+
+    s_fit = s
+    if res.outliers:
+        keep = np.ones(len(s), dtype=bool)
+        for li, t0, t1 in res.outliers:
+            keep &= ~((s.log == li) & (s.t >= t0) & (s.t <= t1))
+        s_fit = s.select(keep)
+    b_id, a_id = errors(s_fit)
+    report = {
+        "logs": [str(p) for p in logs],
+        "validation_logs": [str(p) for p in validate],
+        "urdf_nominal": str(urdf),
+        "samples": res.n_samples,
+        "rate_hz": s.rate,
+        "filter": f"Butterworth order 4, {cutoff} Hz, zero-phase (filtfilt) on q, qd, tau; qdd = d/dt filtered qd",
+        "condition_number": res.cond,
+        "condition_number_base_regressor": res.cond_base,
+        "torque_noise_sigma": res.sigma.tolist(),
+        "outlier_spans_excluded": [
+            {"log": str(logs[li]), "t_start": t0, "t_end": t1} for li, t0, t1 in res.outliers
+        ],
+        "base_parameters": [
+            {"name": nm, "value": float(v), "std": float(sd), "nominal": float(vn)}
+            for nm, v, sd, vn in zip(base.names, res.beta, res.beta_std, base.of(nominal.pi))
+        ],
+        "poorly_excited_base_parameters": res.poorly_excited,
+        "unexcited_parameters": info["unexcited"],
+        "consistency": {k: info[k] for k in ("base_error_over_std_max", "base_error_relative_max", "min_pseudo_inertia_eigenvalue")},
+        "friction": {
+            "identified": res.friction,
+            "viscous": res.fv.tolist(), "viscous_std": res.fv_std.tolist(),
+            "coulomb": res.fc.tolist(), "coulomb_std": res.fc_std.tolist(),
+            "smoothing_velocity": v_s,
+        },
+        "torque_offsets": {"identified": res.offsets, "value": res.offset.tolist(), "std": res.offset_std.tolist()},
+        "rms_error_identification": {"before": rms(b_id).tolist(), "after": rms(a_id).tolist()},
+    }
+    thr_src = a_id
+    if validate:
+        sv = load(validate)
+        b_v, a_v = errors(sv)
+        report["rms_error_validation"] = {"before": rms(b_v).tolist(), "after": rms(a_v).tolist()}
+        thr_src = a_v
+    threshold = THRESHOLD_MARGIN * np.max(np.abs(thr_src), axis=0)
+    report["recommended_base_threshold"] = threshold.tolist()
+    write_urdf(urdf, out / "identified.urdf", model, pi)
+    write_config(cfg_path, cfg, out, res, threshold, res.friction)
+    report["elapsed_s"] = time.perf_counter() - t_start
+    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    (out / "report.md").write_text(report_markdown(report, model))
+    log(f"condition number {res.cond:.1f} (base regressor {res.cond_base:.1f}), {res.n_samples} samples")
+    log("RMS torque error per joint [N m] before -> after: " + ", ".join(
+        f"{b:.3f}->{a:.3f}" for b, a in zip(rms(b_id), rms(a_id))))
+    log(f"wrote {out}/identified.urdf, contactd.yaml, report.md, report.json ({report['elapsed_s']:.1f} s)")
+    return report
+
+
+def report_markdown(r, model):
+    n = model.nv
+    jn = [model.names[i] for i in range(1, model.njoints)]
+    lines = ["# contact-identify report", "", f"Logs: {', '.join(r['logs'])}"]
+    if r["validation_logs"]:
+        lines.append(f"Validation: {', '.join(r['validation_logs'])}")
+    lines += [
+        "", f"Samples: {r['samples']} at {r['rate_hz']:.0f} Hz; filter: {r['filter']}.",
+        f"Condition number (weighted, with friction / offsets): {r['condition_number']:.2f}; "
+        f"base regressor: {r['condition_number_base_regressor']:.2f}.", "",
+        "## RMS torque prediction error [N m]", "",
+        "| joint | id. before | id. after | val. before | val. after | base_threshold |",
+        "|---|---|---|---|---|---|",
+    ]
+    val = r.get("rms_error_validation", {"before": [float("nan")] * n, "after": [float("nan")] * n})
+    for j in range(n):
+        lines.append(
+            f"| {jn[j]} | {r['rms_error_identification']['before'][j]:.4f} | "
+            f"{r['rms_error_identification']['after'][j]:.4f} | {val['before'][j]:.4f} | "
+            f"{val['after'][j]:.4f} | {r['recommended_base_threshold'][j]:.4f} |"
+        )
+    lines += ["", "## Friction and torque offsets", ""]
+    f = r["friction"]
+    o = r["torque_offsets"]
+    lines.append("| joint | Fv [N m s/rad] | Fc [N m] | tau0 [N m] |")
+    lines.append("|---|---|---|---|")
+    for j in range(n):
+        fv = f"{f['viscous'][j]:.4f} +- {f['viscous_std'][j]:.4f}" if f["identified"] else "-"
+        fc = f"{f['coulomb'][j]:.4f} +- {f['coulomb_std'][j]:.4f}" if f["identified"] else "-"
+        to = f"{o['value'][j]:.4f} +- {o['std'][j]:.4f}" if o["identified"] else "-"
+        lines.append(f"| {jn[j]} | {fv} | {fc} | {to} |")
+    lines += ["", "Torque offsets are not a contactd key yet: they are in contactd.yaml's header comment.", ""]
+    lines += ["## Base parameters", "", "| # | combination | value | std | nominal |", "|---|---|---|---|---|"]
+    for i, b in enumerate(r["base_parameters"]):
+        lines.append(f"| {i + 1} | {b['name']} | {b['value']:.6g} | {b['std']:.3g} | {b['nominal']:.6g} |")
+    lines += ["", "Poorly excited (std > 10 %): " + (", ".join(r["poorly_excited_base_parameters"]) or "none"), ""]
+    lines += ["## Unexcited parameters (in no base parameter: kept near nominal by the prior)", ""]
+    lines += [f"- {u['name']}: nominal {u['nominal']:.6g}, written {u['value']:.6g}" for u in r["unexcited_parameters"]]
+    if r["outlier_spans_excluded"]:
+        lines += ["", "## Excluded outlier spans", ""]
+        lines += [f"- {o['log']}: {o['t_start']:.2f}..{o['t_end']:.2f} s" for o in r["outlier_spans_excluded"]]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="contact-identify", description=__doc__.split("\n\n")[0])
+    p.add_argument("logs", nargs="+", metavar="LOG", help="contact-free JOINT_STATE logs")
+    p.add_argument("--config", required=True, help="contactd configuration (robot.urdf, conventions)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--validate", nargs="+", default=[], metavar="LOG", help="validation logs")
+    p.add_argument("--exclude-outliers", action="store_true", help="leave contact-like spans out")
+    p.add_argument("--friction", action="store_true", help="identify viscous and Coulomb friction")
+    p.add_argument("--offsets", action="store_true", help="identify per-joint torque offsets")
+    p.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF, help="Hz, low-pass filter")
+    p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="Hz, decimated rate (0: none)")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    try:
+        run(
+            args.logs, args.config, args.out, args.validate, args.exclude_outliers, args.friction,
+            args.offsets, args.cutoff, args.rate, args.seed,
+        )
+    except (IdentificationError, OSError, KeyError) as exc:
+        print(f"contact-identify: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
