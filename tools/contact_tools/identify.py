@@ -30,7 +30,8 @@ regressor evaluations.
 Estimation (`identify`): a Huber-weighted iteratively reweighted least
 squares gives robust residuals; contact-like spans are found on them
 (`find_outlier_spans`: the 50 ms moving mean of each joint's residual
-beyond OUTLIER_SIGMA = 8 robust standard deviations of that moving mean,
+beyond OUTLIER_SIGMA = 8 robust standard deviations of that moving mean
+(and beyond OUTLIER_FLOOR = 0.05 N m),
 spans merged when closer than 0.1 s and padded by 0.1 s). Then a weighted
 least squares with each joint's rows divided by its torque noise sigma_j
 (the robust residual standard deviation of that joint). Covariance:
@@ -45,7 +46,9 @@ theta) and a scipy.optimize.least_squares over all links of
 [(E pi(theta) - beta) / std_beta ; sqrt(prior) (pi(theta) - pi_nominal) /
 scale]: the identified base parameters within their std, otherwise as close
 to the nominal URDF as possible (scale: 10 % of the nominal mass, 1 cm lever
-arm, (3 cm)^2 gyration per link). Full parameters that enter no base
+arm, (3 cm)^2 gyration per link), plus a weak prior (weight 0.1) on theta -
+theta_nominal that keeps thin links (a flange disc) away from a singular
+pseudo-inertia where the data do not say otherwise. Full parameters that enter no base
 parameter are not excited by any motion: they keep (up to the coupling of
 the log-Cholesky map) their nominal values and are listed by name.
 """
@@ -70,6 +73,8 @@ BASE_TOLERANCE = 1e-8
 PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 #: Outlier (contact) threshold, robust std of the 50 ms moving-mean residual.
 OUTLIER_SIGMA = 8.0
+#: ... and never below this many N m (a noise-free fit has a tiny robust std).
+OUTLIER_FLOOR = 0.05
 #: Default filter cutoff (Hz) and decimated rate (Hz).
 DEFAULT_CUTOFF = 20.0
 DEFAULT_RATE = 200.0
@@ -356,8 +361,13 @@ def _moving_mean(x, width):
     return np.vstack([np.repeat(m[:1], pad0, 0), m, np.repeat(m[-1:], len(x) - len(m) - pad0, 0)])
 
 
-def find_outlier_spans(s, resid, k_sigma=OUTLIER_SIGMA, window=0.05, merge=0.1, pad=0.1):
-    """Contact-like spans [(log, t0, t1)] of the residual (k, n); a mask of their samples."""
+def find_outlier_spans(
+    s, resid, k_sigma=OUTLIER_SIGMA, window=0.05, merge=0.1, pad=0.1, floor=OUTLIER_FLOOR
+):
+    """Contact-like spans [(log, t0, t1)] of the residual (k, n); a mask of their samples.
+
+    A sample is flagged when a joint's 50 ms moving-mean residual is more than
+    max(k_sigma * its robust std, floor N m) from its median."""
     mask = np.zeros(len(s), dtype=bool)
     spans = []
     for li in np.unique(s.log):
@@ -365,7 +375,7 @@ def find_outlier_spans(s, resid, k_sigma=OUTLIER_SIGMA, window=0.05, merge=0.1, 
         r = _moving_mean(resid[sel], max(1, int(round(window * s.rate))))
         med = np.median(r, axis=0)
         mad = 1.4826 * np.median(np.abs(r - med), axis=0) + 1e-12
-        flag = np.any(np.abs(r - med) > k_sigma * mad, axis=1)
+        flag = np.any(np.abs(r - med) > np.maximum(k_sigma * mad, floor), axis=1)
         if not flag.any():
             continue
         t = s.t[sel]
@@ -499,7 +509,7 @@ def pseudo_inertia_eigenvalues(p):
     return np.linalg.eigvalsh(pin.PseudoInertia.FromDynamicParameters(np.asarray(p)).toMatrix())
 
 
-def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.0):
+def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.0, log_prior=0.1):
     """A physically consistent full pi close to the nominal reproducing beta.
 
     Returns (pi, info): info has the base-parameter fit error relative to
@@ -518,6 +528,7 @@ def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.
         sp[10 * i + 1 : 10 * i + 4] = 0.01 * m
         sp[10 * i + 4 : 10 * i + 10] = 0.03**2 * m
     wp = math.sqrt(prior)
+    wl = math.sqrt(log_prior)
     theta0 = np.concatenate([log_cholesky_from_parameters(pi_nom[10 * i : 10 * i + 10]) for i in range(nl)])
 
     def pis(theta):
@@ -531,11 +542,11 @@ def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.
 
     def fun(theta):
         p, _ = pis(theta)
-        return np.concatenate([(e @ p - beta) / sb, wp * (p - pi_nom) / sp])
+        return np.concatenate([(e @ p - beta) / sb, wp * (p - pi_nom) / sp, wl * (theta - theta0)])
 
     def jac(theta):
         _, j = pis(theta)
-        return np.vstack([(e @ j) / sb[:, None], wp * j / sp[:, None]])
+        return np.vstack([(e @ j) / sb[:, None], wp * j / sp[:, None], wl * np.eye(len(theta))])
 
     res = least_squares(fun, theta0, jac=jac, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
     pi, _ = pis(res.x)
