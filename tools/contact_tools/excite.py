@@ -154,7 +154,7 @@ def _build(free, n, harmonics, period, q0, bounds, t_check):
         s_v = bounds.vmax / np.abs(qd).max(0)
         s_a = bounds.amax / np.abs(qdd).max(0)
     scale = np.nanmin(np.vstack([s_hi, s_lo, s_v, s_a, np.ones(n)]), axis=0)
-    scale = np.clip(scale, 0.0, 1.0) * 0.999
+    scale = np.clip(scale, 0.0, 1.0) * 0.995
     a = a * scale[:, None]
     b = b * scale[:, None]
     return FourierTrajectory(period, a, b, q0 + (b / wl).sum(axis=1), q0.copy())
@@ -195,7 +195,9 @@ def optimise(
     if np.any(q0 < bounds.lower) or np.any(q0 > bounds.upper):
         raise ValueError("q0 is outside the position limits less the margin")
     base = base or BaseParameters.from_model(model, seed=seed)
-    t_check = np.linspace(0, period, max(200, 40 * harmonics), endpoint=False)
+    # Limits are checked on 400 samples per cycle of the top harmonic (max error
+    # 1 - cos(pi / 400) = 3e-5 relative, well inside the 0.995 safety factor).
+    t_check = np.linspace(0, period, 400 * harmonics, endpoint=False)
     rng = np.random.default_rng(seed)
     dim = 2 * n * (harmonics - 1)
 

@@ -1,0 +1,298 @@
+"""contact-excite and contact-identify on synthetic data.
+
+The plant is a mismatched copy of the URDF model (every link +10 % mass and
+inertia, link 4's centre of mass shifted by (1, -0.5, 2) cm, link 3's
+inertia +20 %); its torques are Pinocchio's own inverse dynamics (pin.rnea)
+along a contact-excite trajectory. contact-sim is not used.
+
+Stated tolerances: without noise every base parameter within 1e-3 |beta| +
+1e-5; with 0.1 N m torque noise within 4 of its reported std (the consistent set
+within 3 std of the identified base parameters); friction and
+offsets within 5 % / 0.01 N m.
+"""
+
+import os
+import pathlib
+import shutil
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+pin = pytest.importorskip("pinocchio")
+pytest.importorskip("scipy")
+
+from contact_tools import contract, excite, identify, logdata  # noqa: E402
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+URDF = REPO / "config" / "lwr4plus" / "lwr4plus.urdf"
+CONFIG = REPO / "config" / "lwr4plus.yaml"
+BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR") or REPO / "build")
+RATE = 1000.0
+FV = np.array([0.8, 0.7, 0.5, 0.5, 0.3, 0.2, 0.1])
+FC = np.array([0.5, 0.6, 0.4, 0.3, 0.2, 0.1, 0.05])
+OFFSET = np.array([0.2, -0.3, 0.1, 0.05, -0.05, 0.02, 0.01])
+
+
+@pytest.fixture(scope="module")
+def model():
+    return pin.buildModelFromUrdf(str(URDF))
+
+
+@pytest.fixture(scope="module")
+def base(model):
+    return identify.BaseParameters.from_model(model)
+
+
+@pytest.fixture(scope="module")
+def plant(model):
+    p = identify.model_with(model, identify.nominal_parameters(model))
+    for i in range(1, model.njoints):
+        inertia = p.inertias[i]
+        shift = np.array([0.01, -0.005, 0.02]) if i == 4 else np.zeros(3)
+        scale = 1.1 * (1.2 if i == 3 else 1.0)
+        p.inertias[i] = pin.Inertia(
+            inertia.mass * 1.1, inertia.lever + shift, inertia.inertia * scale
+        )
+    return p
+
+
+@pytest.fixture(scope="module")
+def trajectory(model, base):
+    # A short optimisation keeps the test fast; the CLI's default runs longer.
+    traj, cond = excite.optimise(model, restarts=2, maxiter=3, seed=3, base=base)
+    print(f"\nexcitation: condition number {cond:.1f}")
+    return traj
+
+
+def samples(traj, seconds):
+    t = np.arange(int(seconds * RATE) + 1) / RATE
+    return (t, *traj.evaluate(t))
+
+
+def plant_torque(plant, q, qd, qdd):
+    return identify.predict(plant, identify.nominal_parameters(plant), q, qd, qdd)
+
+
+# --------------------------------------------------------------------------
+# contact-excite
+
+
+def test_excite_limits_rest_and_determinism(model, base, tmp_path):
+    bounds = excite.make_bounds(model)
+    a, c1 = excite.optimise(model, restarts=1, maxiter=2, seed=5, base=base, bounds=bounds)
+    b, c2 = excite.optimise(model, restarts=1, maxiter=2, seed=5, base=base, bounds=bounds)
+    assert c1 == c2 and np.array_equal(a.a, b.a)
+    t = np.linspace(0, a.period, 20001)
+    q, qd, qdd = a.evaluate(t)
+    assert np.all(q >= bounds.lower - 1e-9) and np.all(q <= bounds.upper + 1e-9)
+    assert np.all(np.abs(qd) <= bounds.vmax + 1e-9)
+    assert np.all(np.abs(qdd) <= bounds.amax + 1e-9)
+    for k in (0, -1):
+        np.testing.assert_allclose(q[k], excite.PAPER_Q0, atol=1e-9)
+        np.testing.assert_allclose(qd[k], 0, atol=1e-9)
+        np.testing.assert_allclose(qdd[k], 0, atol=1e-9)
+    # The CLI: CSV at 1 kHz and a YAML that plays the same trajectory.
+    rc = excite.main(
+        [str(URDF), "--out", str(tmp_path / "ex"), "--restarts", "1", "--maxiter", "1",
+         "--period", "4"]
+    )
+    assert rc == 0
+    csv = np.loadtxt(tmp_path / "ex.csv", delimiter=",", skiprows=1)
+    assert csv.shape == (4001, 22)
+    np.testing.assert_allclose(np.diff(csv[:, 0]), 1e-3, atol=1e-9)
+    again = excite.FourierTrajectory.from_yaml(tmp_path / "ex.yaml")
+    q2, qd2, qdd2 = again.evaluate(csv[:, 0])
+    np.testing.assert_allclose(q2, csv[:, 1:8], atol=1e-7)
+    np.testing.assert_allclose(qdd2, csv[:, 15:22], atol=1e-6)
+
+
+# --------------------------------------------------------------------------
+# Library
+
+
+def test_base_parameters_noise_free_and_noisy(model, base, plant, trajectory):
+    t, q, qd, qdd = samples(trajectory, 30)
+    tau = plant_torque(plant, q, qd, qdd)
+    beta_true = base.of(identify.nominal_parameters(plant))
+    s = identify.preprocess(t, q, qd, tau)
+    r = identify.identify(model, s, base=base)
+    err = np.abs(r.beta - beta_true)
+    print(f"noise-free: max |beta err| {err.max():.2e}, cond {r.cond_base:.1f}")
+    assert np.all(err <= 1e-3 * np.abs(beta_true) + 1e-5)
+    pi, info = identify.consistent_parameters(model, base, r.beta, r.beta_std)
+    np.testing.assert_allclose(base.of(pi), r.beta, rtol=1e-3, atol=1e-5)
+    for i in range(model.njoints - 1):
+        assert identify.pseudo_inertia_eigenvalues(pi[10 * i : 10 * i + 10])[0] > 0
+    names = [u["name"] for u in info["unexcited"]]
+    assert "lwr_joint_1.m" in names  # link 1's mass moves nothing
+    before = identify.rms(identify.predict(model, identify.nominal_parameters(model), s.q, s.qd, s.qdd) - s.tau)
+    after = identify.rms(identify.predict(model, pi, s.q, s.qd, s.qdd) - s.tau)
+    print("noise-free RMS before", np.round(before, 4), "after", np.round(after, 6))
+    assert np.all(after < 1e-3)
+
+    rng = np.random.default_rng(7)
+    s = identify.preprocess(t, q, qd, tau + 0.1 * rng.standard_normal(tau.shape))
+    r = identify.identify(model, s, base=base)
+    z = np.abs(r.beta - beta_true) / r.beta_std
+    print(f"noise 0.1 N m: max |beta err| / std {z.max():.2f}, sigma {np.round(r.sigma, 4)}")
+    assert np.all(z < 4.0)
+    pi, info = identify.consistent_parameters(model, base, r.beta, r.beta_std)
+    assert info["base_error_over_std_max"] < 3.0
+    for i in range(model.njoints - 1):
+        assert identify.pseudo_inertia_eigenvalues(pi[10 * i : 10 * i + 10])[0] > 0
+
+
+def test_friction_and_offsets(model, base, plant, trajectory):
+    t, q, qd, qdd = samples(trajectory, 30)
+    tau = plant_torque(plant, q, qd, qdd) + FV * qd + FC * np.tanh(qd / 0.01) + OFFSET
+    rng = np.random.default_rng(2)
+    s = identify.preprocess(t, q, qd, tau + 0.1 * rng.standard_normal(tau.shape))
+    r = identify.identify(model, s, friction=True, offsets=True, base=base)
+    print("Fv", np.round(r.fv, 3), "Fc", np.round(r.fc, 3), "tau0", np.round(r.offset, 3))
+    np.testing.assert_allclose(r.fv, FV, rtol=0.05, atol=0.01)
+    np.testing.assert_allclose(r.fc, FC, rtol=0.05, atol=0.01)
+    np.testing.assert_allclose(r.offset, OFFSET, rtol=0.05, atol=0.01)
+
+
+def test_bad_input(model, base, trajectory):
+    t, q, qd, qdd = samples(trajectory, 5)
+    tau = np.zeros_like(q)
+    with pytest.raises(identify.IdentificationError, match="NaN"):
+        bad = q.copy()
+        bad[100, 2] = np.nan
+        identify.check_raw(t, bad, qd, tau, 7)
+    with pytest.raises(identify.IdentificationError, match="gaps"):
+        keep = np.r_[0:1000, 1200 : len(t)]
+        identify.check_raw(t[keep], q[keep], qd[keep], tau[keep], 7)
+    with pytest.raises(identify.IdentificationError, match="the URDF 6"):
+        identify.check_raw(t, q, qd, tau, 6)
+    # Too little data; too little excitation (the arm still at q0: gravity only).
+    s = identify.preprocess(t[:400], q[:400], qd[:400], tau[:400])
+    with pytest.raises(identify.IdentificationError, match="too little data"):
+        identify.identify(model, s, base=base)
+    t, q, qd, qdd = samples(trajectory, 20)
+    q[:] = excite.PAPER_Q0
+    qd[:] = 0
+    s = identify.preprocess(t, q, qd, np.zeros_like(q))
+    with pytest.raises(identify.IdentificationError, match="not identifiable.*lwr_joint_1.Izz"):
+        identify.identify(model, s, base=base)
+
+
+# --------------------------------------------------------------------------
+# Command line
+
+
+def write_log(path, t, q, qd, tau):
+    w = logdata.LogWriter(path)
+    for i in range(len(t)):
+        u = int(round(1_000_000 + t[i] * 1e6))
+        w.publish(contract.JOINT_STATE, u, contract.encode_joint_state_v2(u, q[i], qd[i], tau[i], 7, i + 1))
+    w.close()
+
+
+def contact_torque(plant, q, f=(0.0, 25.0, -15.0), link=4):
+    m = plant
+    d = m.createData()
+    out = np.zeros_like(q)
+    for i in range(len(q)):
+        pin.computeJointJacobians(m, d, q[i])
+        j = pin.getJointJacobian(m, d, link, pin.LOCAL_WORLD_ALIGNED)[:3]
+        out[i] = j.T @ np.asarray(f)
+    return out
+
+
+@pytest.fixture(scope="module")
+def cli_dir(tmp_path_factory, plant, trajectory, lcm_types):
+    d = tmp_path_factory.mktemp("ident")
+    cfg = yaml.safe_load(CONFIG.read_text())
+    cfg["robot"]["urdf"] = os.path.relpath(URDF, d)
+    (d / "cfg.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    rng = np.random.default_rng(11)
+    t, q, qd, qdd = samples(trajectory, 60)
+    tau = plant_torque(plant, q, qd, qdd) + 0.1 * rng.standard_normal(q.shape)
+    write_log(d / "id.lcm", t, q, qd, tau)
+    tv = t[:20001]
+    write_log(d / "val.lcm", tv, q[:20001], qd[:20001],
+              plant_torque(plant, q[:20001], qd[:20001], qdd[:20001]) + 0.1 * rng.standard_normal((20001, 7)))
+    burst = (t >= 10.0) & (t < 10.5)
+    tc = tau[:30001].copy()
+    tc[burst[:30001]] += contact_torque(plant, q[:30001][burst[:30001]])
+    write_log(d / "contact.lcm", t[:30001], q[:30001], qd[:30001], tc)
+    return d
+
+
+def test_cli_identifies_60s_and_config_checks(cli_dir):
+    out = cli_dir / "out"
+    t0 = time.perf_counter()
+    rc = identify.main(
+        [str(cli_dir / "id.lcm"), "--config", str(cli_dir / "cfg.yaml"), "--out", str(out),
+         "--validate", str(cli_dir / "val.lcm")]
+    )
+    elapsed = time.perf_counter() - t0
+    print(f"\ncontact-identify on 60 s at 1 kHz (with 20 s validation): {elapsed:.1f} s")
+    assert rc == 0
+    assert elapsed <= 60.0
+    rep = identify.json.loads((out / "report.json").read_text())
+    print("RMS id before", np.round(rep["rms_error_identification"]["before"], 3))
+    print("RMS id after ", np.round(rep["rms_error_identification"]["after"], 3))
+    print("RMS val after", np.round(rep["rms_error_validation"]["after"], 3))
+    print("base_threshold", np.round(rep["recommended_base_threshold"], 3))
+    assert all(a < 0.05 for a in rep["rms_error_validation"]["after"])
+    assert rep["unexcited_parameters"]
+    for name in ("identified.urdf", "report.md", "contactd.yaml"):
+        assert (out / name).is_file()
+    # The identified URDF loads, with the same kinematics.
+    m = pin.buildModelFromUrdf(str(out / "identified.urdf"))
+    m0 = pin.buildModelFromUrdf(str(URDF))
+    assert m.nq == m0.nq
+    for i in range(1, m.njoints):
+        np.testing.assert_allclose(m.jointPlacements[i].homogeneous, m0.jointPlacements[i].homogeneous)
+    cfg = yaml.safe_load((out / "contactd.yaml").read_text())
+    assert cfg["robot"]["urdf"] == "identified.urdf"
+    assert len(cfg["detector"]["base_threshold"]) == 7
+    # The generated config moves with its directory and passes contactd's check.
+    moved = cli_dir / "moved"
+    shutil.copytree(out, moved)
+    contactd = BUILD / "daemon" / "contactd"
+    if not contactd.is_file():
+        pytest.skip(f"{contactd} not built")
+    proc = subprocess.run(
+        [str(contactd), "--config", str(moved / "contactd.yaml"), "--check-config"],
+        cwd="/", capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_cli_refuses_contact_and_excludes_it(cli_dir, capsys):
+    args = [str(cli_dir / "contact.lcm"), "--config", str(cli_dir / "cfg.yaml")]
+    rc = identify.main(args + ["--out", str(cli_dir / "c1")])
+    err = capsys.readouterr().err
+    print(err)
+    assert rc != 0
+    assert "contact-like" in err
+    import re
+
+    spans = re.findall(r"t = ([0-9.]+)\.\.([0-9.]+) s", err)
+    assert len(spans) == 1
+    t0, t1 = map(float, spans[0])
+    assert 9.6 <= t0 <= 10.0 and 10.5 <= t1 <= 10.9
+    rc = identify.main(args + ["--out", str(cli_dir / "c2"), "--exclude-outliers"])
+    assert rc == 0
+    rep = identify.json.loads((cli_dir / "c2" / "report.json").read_text())
+    assert len(rep["outlier_spans_excluded"]) == 1
+
+
+def test_cli_joint_count_mismatch(cli_dir, tmp_path, capsys):
+    t = np.arange(3000) / RATE
+    z = np.zeros((len(t), 6))
+    w = logdata.LogWriter(tmp_path / "six.lcm")
+    for i in range(len(t)):
+        u = int(1_000_000 + t[i] * 1e6)
+        w.publish(contract.JOINT_STATE, u, contract.encode_joint_state(u, z[i], z[i], z[i]))
+    w.close()
+    rc = identify.main([str(tmp_path / "six.lcm"), "--config", str(cli_dir / "cfg.yaml"), "--out", str(tmp_path / "o")])
+    assert rc != 0
+    assert "the log has 6 joints, the URDF 7" in capsys.readouterr().err
