@@ -193,7 +193,8 @@ def write_log(path, t, q, qd, tau):
     w.close()
 
 
-def contact_torque(plant, q, f=(0.0, 25.0, -15.0), link=4):
+def contact_torque(plant, q, f=(0.0, 25.0, -15.0), link=5):
+    """J^T f of a force f (N, base frame) at joint `link`'s origin (the end of link 4)."""
     m = plant
     d = m.createData()
     out = np.zeros_like(q)
@@ -217,7 +218,7 @@ def cli_dir(tmp_path_factory, plant, trajectory, lcm_types):
     tv = t[:20001]
     write_log(d / "val.lcm", tv, q[:20001], qd[:20001],
               plant_torque(plant, q[:20001], qd[:20001], qdd[:20001]) + 0.1 * rng.standard_normal((20001, 7)))
-    burst = (t >= 10.0) & (t < 10.5)
+    burst = (t >= 15.0) & (t < 15.5)
     tc = tau[:30001].copy()
     tc[burst[:30001]] += contact_torque(plant, q[:30001][burst[:30001]])
     write_log(d / "contact.lcm", t[:30001], q[:30001], qd[:30001], tc)
@@ -278,7 +279,7 @@ def test_cli_refuses_contact_and_excludes_it(cli_dir, capsys):
     spans = re.findall(r"t = ([0-9.]+)\.\.([0-9.]+) s", err)
     assert len(spans) == 1
     t0, t1 = map(float, spans[0])
-    assert 9.6 <= t0 <= 10.0 and 10.5 <= t1 <= 10.9
+    assert 14.7 <= t0 <= 15.0 and 15.5 <= t1 <= 15.8
     rc = identify.main(args + ["--out", str(cli_dir / "c2"), "--exclude-outliers"])
     assert rc == 0
     rep = identify.json.loads((cli_dir / "c2" / "report.json").read_text())
