@@ -96,8 +96,17 @@ def test_excite_limits_rest_and_determinism(model, base, tmp_path):
         np.testing.assert_allclose(qdd[k], 0, atol=1e-9)
     # The CLI: CSV at 1 kHz and a YAML that plays the same trajectory.
     rc = excite.main(
-        [str(URDF), "--out", str(tmp_path / "ex"), "--restarts", "1", "--maxiter", "1",
-         "--period", "4"]
+        [
+            str(URDF),
+            "--out",
+            str(tmp_path / "ex"),
+            "--restarts",
+            "1",
+            "--maxiter",
+            "1",
+            "--period",
+            "4",
+        ]
     )
     assert rc == 0
     csv = np.loadtxt(tmp_path / "ex.csv", delimiter=",", skiprows=1)
@@ -128,7 +137,9 @@ def test_base_parameters_noise_free_and_noisy(model, base, plant, trajectory):
         assert identify.pseudo_inertia_eigenvalues(pi[10 * i : 10 * i + 10])[0] > 0
     names = [u["name"] for u in info["unexcited"]]
     assert "lwr_joint_1.m" in names  # link 1's mass moves nothing
-    before = identify.rms(identify.predict(model, identify.nominal_parameters(model), s.q, s.qd, s.qdd) - s.tau)
+    before = identify.rms(
+        identify.predict(model, identify.nominal_parameters(model), s.q, s.qd, s.qdd) - s.tau
+    )
     after = identify.rms(identify.predict(model, pi, s.q, s.qd, s.qdd) - s.tau)
     print("noise-free RMS before", np.round(before, 4), "after", np.round(after, 6))
     assert np.all(after < 1e-3)
@@ -189,7 +200,11 @@ def write_log(path, t, q, qd, tau):
     w = logdata.LogWriter(path)
     for i in range(len(t)):
         u = int(round(1_000_000 + t[i] * 1e6))
-        w.publish(contract.JOINT_STATE, u, contract.encode_joint_state_v2(u, q[i], qd[i], tau[i], 7, i + 1))
+        w.publish(
+            contract.JOINT_STATE,
+            u,
+            contract.encode_joint_state_v2(u, q[i], qd[i], tau[i], 7, i + 1),
+        )
     w.close()
 
 
@@ -216,8 +231,14 @@ def cli_dir(tmp_path_factory, plant, trajectory, lcm_types):
     tau = plant_torque(plant, q, qd, qdd) + 0.1 * rng.standard_normal(q.shape)
     write_log(d / "id.lcm", t, q, qd, tau)
     tv = t[:20001]
-    write_log(d / "val.lcm", tv, q[:20001], qd[:20001],
-              plant_torque(plant, q[:20001], qd[:20001], qdd[:20001]) + 0.1 * rng.standard_normal((20001, 7)))
+    write_log(
+        d / "val.lcm",
+        tv,
+        q[:20001],
+        qd[:20001],
+        plant_torque(plant, q[:20001], qd[:20001], qdd[:20001])
+        + 0.1 * rng.standard_normal((20001, 7)),
+    )
     burst = (t >= 15.0) & (t < 15.5)
     tc = tau[:30001].copy()
     tc[burst[:30001]] += contact_torque(plant, q[:30001][burst[:30001]])
@@ -229,8 +250,15 @@ def test_cli_identifies_60s_and_config_checks(cli_dir):
     out = cli_dir / "out"
     t0 = time.perf_counter()
     rc = identify.main(
-        [str(cli_dir / "id.lcm"), "--config", str(cli_dir / "cfg.yaml"), "--out", str(out),
-         "--validate", str(cli_dir / "val.lcm")]
+        [
+            str(cli_dir / "id.lcm"),
+            "--config",
+            str(cli_dir / "cfg.yaml"),
+            "--out",
+            str(out),
+            "--validate",
+            str(cli_dir / "val.lcm"),
+        ]
     )
     elapsed = time.perf_counter() - t0
     print(f"\ncontact-identify on 60 s at 1 kHz (with 20 s validation): {elapsed:.1f} s")
@@ -250,7 +278,9 @@ def test_cli_identifies_60s_and_config_checks(cli_dir):
     m0 = pin.buildModelFromUrdf(str(URDF))
     assert m.nq == m0.nq
     for i in range(1, m.njoints):
-        np.testing.assert_allclose(m.jointPlacements[i].homogeneous, m0.jointPlacements[i].homogeneous)
+        np.testing.assert_allclose(
+            m.jointPlacements[i].homogeneous, m0.jointPlacements[i].homogeneous
+        )
     cfg = yaml.safe_load((out / "contactd.yaml").read_text())
     assert cfg["robot"]["urdf"] == "identified.urdf"
     assert len(cfg["detector"]["base_threshold"]) == 7
@@ -262,7 +292,10 @@ def test_cli_identifies_60s_and_config_checks(cli_dir):
         pytest.skip(f"{contactd} not built")
     proc = subprocess.run(
         [str(contactd), "--config", str(moved / "contactd.yaml"), "--check-config"],
-        cwd="/", capture_output=True, text=True, timeout=60,
+        cwd="/",
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
@@ -294,6 +327,14 @@ def test_cli_joint_count_mismatch(cli_dir, tmp_path, capsys):
         u = int(1_000_000 + t[i] * 1e6)
         w.publish(contract.JOINT_STATE, u, contract.encode_joint_state(u, z[i], z[i], z[i]))
     w.close()
-    rc = identify.main([str(tmp_path / "six.lcm"), "--config", str(cli_dir / "cfg.yaml"), "--out", str(tmp_path / "o")])
+    rc = identify.main(
+        [
+            str(tmp_path / "six.lcm"),
+            "--config",
+            str(cli_dir / "cfg.yaml"),
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     assert rc != 0
     assert "the log has 6 joints, the URDF 7" in capsys.readouterr().err

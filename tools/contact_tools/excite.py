@@ -227,8 +227,12 @@ def write_csv(path, traj, rate=1000.0):
     header = ["t"] + [f"q{j + 1}" for j in range(n)]
     header += [f"qd{j + 1}" for j in range(n)] + [f"qdd{j + 1}" for j in range(n)]
     np.savetxt(
-        path, np.column_stack([t, q, qd, qdd]), delimiter=",", header=",".join(header),
-        comments="", fmt="%.9g",
+        path,
+        np.column_stack([t, q, qd, qdd]),
+        delimiter=",",
+        header=",".join(header),
+        comments="",
+        fmt="%.9g",
     )
     return t, q, qd, qdd
 
@@ -267,8 +271,16 @@ def main(argv=None):
         )
     try:
         traj, cond = optimise(
-            model, args.q0, args.period, args.harmonics, args.periods, bounds,
-            args.restarts, args.seed, maxiter=args.maxiter, log=print,
+            model,
+            args.q0,
+            args.period,
+            args.harmonics,
+            args.periods,
+            bounds,
+            args.restarts,
+            args.seed,
+            maxiter=args.maxiter,
+            log=print,
         )
     except ValueError as exc:
         print(f"contact-excite: {exc}", file=sys.stderr)

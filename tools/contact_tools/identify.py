@@ -105,7 +105,9 @@ def full_regressor(model, q, qd, qdd):
 
 def nominal_parameters(model):
     """The model's inertial parameters (10 n_links,)."""
-    return np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
+    return np.concatenate(
+        [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
+    )
 
 
 def parameter_names(model):
@@ -238,8 +240,14 @@ class Samples:
 
     def select(self, keep):
         return Samples(
-            self.t[keep], self.q[keep], self.qd[keep], self.qdd[keep], self.tau[keep],
-            self.log[keep], self.rate, self.cutoff,
+            self.t[keep],
+            self.q[keep],
+            self.qd[keep],
+            self.qdd[keep],
+            self.tau[keep],
+            self.log[keep],
+            self.rate,
+            self.cutoff,
         )
 
 
@@ -285,7 +293,9 @@ def preprocess(t, q, qd, tau, cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, edge=0.1
     dt = float(np.median(np.diff(t)))
     fs = 1.0 / dt
     if cutoff >= 0.5 * fs:
-        raise IdentificationError(f"cutoff {cutoff} Hz is not below half the sample rate {fs:.0f} Hz")
+        raise IdentificationError(
+            f"cutoff {cutoff} Hz is not below half the sample rate {fs:.0f} Hz"
+        )
     b, a = butter(4, cutoff / (0.5 * fs))
     if len(t) <= 3 * max(len(a), len(b)) + 2 * int(edge * fs):
         raise IdentificationError(f"{len(t)} samples are too few to filter")
@@ -297,16 +307,26 @@ def preprocess(t, q, qd, tau, cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, edge=0.1
     e = int(round(edge * fs))
     idx = np.arange(e, len(t) - e, step)
     return Samples(
-        t[idx], qf[idx], qdf[idx], qddf[idx], tauf[idx], np.full(len(idx), log_index),
-        fs / step, cutoff,
+        t[idx],
+        qf[idx],
+        qdf[idx],
+        qddf[idx],
+        tauf[idx],
+        np.full(len(idx), log_index),
+        fs / step,
+        cutoff,
     )
 
 
 def concat(samples):
     s0 = samples[0]
     return Samples(
-        *(np.concatenate([getattr(s, f) for s in samples]) for f in ("t", "q", "qd", "qdd", "tau", "log")),
-        s0.rate, s0.cutoff,
+        *(
+            np.concatenate([getattr(s, f) for s in samples])
+            for f in ("t", "q", "qd", "qdd", "tau", "log")
+        ),
+        s0.rate,
+        s0.cutoff,
     )
 
 
@@ -398,8 +418,16 @@ def _wls(a, y, w_rows):
 
 
 def identify(
-    model, s, friction=False, offsets=False, smoothing_velocity=0.01, exclude_outliers=False,
-    base=None, seed=0, k_sigma=OUTLIER_SIGMA, min_samples_per_parameter=10,
+    model,
+    s,
+    friction=False,
+    offsets=False,
+    smoothing_velocity=0.01,
+    exclude_outliers=False,
+    base=None,
+    seed=0,
+    k_sigma=OUTLIER_SIGMA,
+    min_samples_per_parameter=10,
 ):
     """Base parameters (and friction / offsets) from preprocessed Samples."""
     n = model.nv
@@ -409,7 +437,8 @@ def identify(
     if len(s) * n < min_samples_per_parameter * p:
         raise IdentificationError(
             f"too little data: {len(s)} samples ({len(s) / s.rate:.1f} s at {s.rate:.0f} Hz) for "
-            f"{p} parameters; record at least {math.ceil(min_samples_per_parameter * p / n / s.rate)} s"
+            f"{p} parameters; record at least "
+            f"{math.ceil(min_samples_per_parameter * p / n / s.rate)} s"
         )
     # Excitation: column-scaled singular values.
     norms = np.linalg.norm(a, axis=0)
@@ -479,8 +508,24 @@ def identify(
     cond_base = float(np.linalg.cond(a[:, :r]))
     poorly = [base.names[j] for j in range(r) if beta_std[j] > 0.1 * max(abs(beta[j]), 1e-3)]
     return Result(
-        base, beta, beta_std, fv, fc, off, fv_s, fc_s, off_s, sigma, cond, cond_base, spans,
-        poorly, friction, offsets, smoothing_velocity, len(s),
+        base,
+        beta,
+        beta_std,
+        fv,
+        fc,
+        off,
+        fv_s,
+        fc_s,
+        off_s,
+        sigma,
+        cond,
+        cond_base,
+        spans,
+        poorly,
+        friction,
+        offsets,
+        smoothing_velocity,
+        len(s),
     )
 
 
@@ -498,8 +543,18 @@ def log_cholesky_from_parameters(p):
     u33 = u[3, 3]
     v = u / u33
     return np.array(
-        [math.log(u33), math.log(v[0, 0]), math.log(v[1, 1]), math.log(v[2, 2]),
-         v[0, 1], v[1, 2], v[0, 2], v[0, 3], v[1, 3], v[2, 3]]
+        [
+            math.log(u33),
+            math.log(v[0, 0]),
+            math.log(v[1, 1]),
+            math.log(v[2, 2]),
+            v[0, 1],
+            v[1, 2],
+            v[0, 2],
+            v[0, 3],
+            v[1, 3],
+            v[2, 3],
+        ]
     )
 
 
@@ -529,7 +584,9 @@ def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.
         sp[10 * i + 4 : 10 * i + 10] = 0.03**2 * m
     wp = math.sqrt(prior)
     wl = math.sqrt(log_prior)
-    theta0 = np.concatenate([log_cholesky_from_parameters(pi_nom[10 * i : 10 * i + 10]) for i in range(nl)])
+    theta0 = np.concatenate(
+        [log_cholesky_from_parameters(pi_nom[10 * i : 10 * i + 10]) for i in range(nl)]
+    )
 
     def pis(theta):
         out = np.empty(10 * nl)
@@ -548,17 +605,24 @@ def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.
         _, j = pis(theta)
         return np.vstack([(e @ j) / sb[:, None], wp * j / sp[:, None], wl * np.eye(len(theta))])
 
-    res = least_squares(fun, theta0, jac=jac, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+    res = least_squares(
+        fun, theta0, jac=jac, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000
+    )
     pi, _ = pis(res.x)
     names = parameter_names(model)
     info = {
         "base_error_over_std_max": float(np.max(np.abs(e @ pi - beta) / sb)),
-        "base_error_relative_max": float(np.max(np.abs(e @ pi - beta) / np.maximum(np.abs(beta), 1e-6))),
+        "base_error_relative_max": float(
+            np.max(np.abs(e @ pi - beta) / np.maximum(np.abs(beta), 1e-6))
+        ),
         "status": int(res.status),
         "unexcited": [
-            {"name": names[i], "nominal": float(pi_nom[i]), "value": float(pi[i])} for i in base.zero
+            {"name": names[i], "nominal": float(pi_nom[i]), "value": float(pi[i])}
+            for i in base.zero
         ],
-        "min_pseudo_inertia_eigenvalue": [float(pseudo_inertia_eigenvalues(pi[10 * i : 10 * i + 10])[0]) for i in range(nl)],
+        "min_pseudo_inertia_eigenvalue": [
+            float(pseudo_inertia_eigenvalues(pi[10 * i : 10 * i + 10])[0]) for i in range(nl)
+        ],
     }
     return pi, info
 
@@ -589,12 +653,20 @@ def write_urdf(src, dst, model, pi):
         el = ET.Element("inertial")
         el.text, el.tail = "\n      ", "\n    "
         c = inertia.lever
-        ET.SubElement(el, "origin", xyz=" ".join(f"{v:.9g}" for v in c), rpy="0 0 0").tail = "\n      "
+        ET.SubElement(
+            el, "origin", xyz=" ".join(f"{v:.9g}" for v in c), rpy="0 0 0"
+        ).tail = "\n      "
         ET.SubElement(el, "mass", value=f"{inertia.mass:.9g}").tail = "\n      "
         ic = inertia.inertia
         ET.SubElement(
-            el, "inertia", ixx=f"{ic[0, 0]:.9g}", ixy=f"{ic[0, 1]:.9g}", ixz=f"{ic[0, 2]:.9g}",
-            iyy=f"{ic[1, 1]:.9g}", iyz=f"{ic[1, 2]:.9g}", izz=f"{ic[2, 2]:.9g}",
+            el,
+            "inertia",
+            ixx=f"{ic[0, 0]:.9g}",
+            ixy=f"{ic[0, 1]:.9g}",
+            ixz=f"{ic[0, 2]:.9g}",
+            iyy=f"{ic[1, 1]:.9g}",
+            iyz=f"{ic[1, 2]:.9g}",
+            izz=f"{ic[2, 2]:.9g}",
         ).tail = "\n    "
         link.insert(pos, el)
         # Fixed children are merged into this body by Pinocchio: their mass is in pi now.
@@ -649,9 +721,17 @@ def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
         "#   on the validation data (identification data if none was given).",
     ]
     if result.friction:
-        lines.append("# observer.friction: identified viscous / Coulomb friction (negative values clipped to 0).")
-    lines.append("# Identified, not a contactd key yet (no robot.torque_offset): torque offsets tau0 [N m]:")
-    lines.append("#   " + (str([round(float(v), 5) for v in result.offset]) if result.offsets else "not identified"))
+        lines.append(
+            "# observer.friction: identified viscous / Coulomb friction"
+            " (negative values clipped to 0)."
+        )
+    lines.append(
+        "# Identified, not a contactd key yet (no robot.torque_offset): torque offsets tau0 [N m]:"
+    )
+    lines.append(
+        "#   "
+        + (str([round(float(v), 5) for v in result.offset]) if result.offsets else "not identified")
+    )
     if result.friction:
         lines.append("#   viscous Fv [N m s/rad]: " + str([round(float(v), 5) for v in result.fv]))
         lines.append("#   Coulomb Fc [N m]: " + str([round(float(v), 5) for v in result.fc]))
@@ -693,8 +773,17 @@ def build_model(urdf, cfg):
 
 
 def run(
-    logs, config, out, validate=(), exclude_outliers=False, friction=False, offsets=False,
-    cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, seed=0, log=print,
+    logs,
+    config,
+    out,
+    validate=(),
+    exclude_outliers=False,
+    friction=False,
+    offsets=False,
+    cutoff=DEFAULT_CUTOFF,
+    rate=DEFAULT_RATE,
+    seed=0,
+    log=print,
 ):
     """The whole command: returns the report dict. Raises IdentificationError."""
     t_start = time.perf_counter()
@@ -742,7 +831,8 @@ def run(
         "urdf_nominal": str(urdf),
         "samples": res.n_samples,
         "rate_hz": s.rate,
-        "filter": f"Butterworth order 4, {cutoff} Hz, zero-phase (filtfilt) on q, qd, tau; qdd = d/dt filtered qd",
+        "filter": f"Butterworth order 4, {cutoff} Hz, zero-phase (filtfilt) on q, qd, tau;"
+        " qdd = d/dt filtered qd; RMS errors are of the filtered torques",
         "condition_number": res.cond,
         "condition_number_base_regressor": res.cond_base,
         "torque_noise_sigma": res.sigma.tolist(),
@@ -755,14 +845,27 @@ def run(
         ],
         "poorly_excited_base_parameters": res.poorly_excited,
         "unexcited_parameters": info["unexcited"],
-        "consistency": {k: info[k] for k in ("base_error_over_std_max", "base_error_relative_max", "min_pseudo_inertia_eigenvalue")},
+        "consistency": {
+            k: info[k]
+            for k in (
+                "base_error_over_std_max",
+                "base_error_relative_max",
+                "min_pseudo_inertia_eigenvalue",
+            )
+        },
         "friction": {
             "identified": res.friction,
-            "viscous": res.fv.tolist(), "viscous_std": res.fv_std.tolist(),
-            "coulomb": res.fc.tolist(), "coulomb_std": res.fc_std.tolist(),
+            "viscous": res.fv.tolist(),
+            "viscous_std": res.fv_std.tolist(),
+            "coulomb": res.fc.tolist(),
+            "coulomb_std": res.fc_std.tolist(),
             "smoothing_velocity": v_s,
         },
-        "torque_offsets": {"identified": res.offsets, "value": res.offset.tolist(), "std": res.offset_std.tolist()},
+        "torque_offsets": {
+            "identified": res.offsets,
+            "value": res.offset.tolist(),
+            "std": res.offset_std.tolist(),
+        },
         "rms_error_identification": {"before": rms(b_id).tolist(), "after": rms(a_id).tolist()},
     }
     thr_src = a_id
@@ -778,10 +881,18 @@ def run(
     report["elapsed_s"] = time.perf_counter() - t_start
     (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     (out / "report.md").write_text(report_markdown(report, model))
-    log(f"condition number {res.cond:.1f} (base regressor {res.cond_base:.1f}), {res.n_samples} samples")
-    log("RMS torque error per joint [N m] before -> after: " + ", ".join(
-        f"{b:.3f}->{a:.3f}" for b, a in zip(rms(b_id), rms(a_id))))
-    log(f"wrote {out}/identified.urdf, contactd.yaml, report.md, report.json ({report['elapsed_s']:.1f} s)")
+    log(
+        f"condition number {res.cond:.1f} (base regressor {res.cond_base:.1f}),"
+        f" {res.n_samples} samples"
+    )
+    log(
+        "RMS torque error per joint [N m] before -> after: "
+        + ", ".join(f"{b:.3f}->{a:.3f}" for b, a in zip(rms(b_id), rms(a_id)))
+    )
+    log(
+        f"wrote {out}/identified.urdf, contactd.yaml, report.md, report.json"
+        f" ({report['elapsed_s']:.1f} s)"
+    )
     return report
 
 
@@ -792,10 +903,13 @@ def report_markdown(r, model):
     if r["validation_logs"]:
         lines.append(f"Validation: {', '.join(r['validation_logs'])}")
     lines += [
-        "", f"Samples: {r['samples']} at {r['rate_hz']:.0f} Hz; filter: {r['filter']}.",
+        "",
+        f"Samples: {r['samples']} at {r['rate_hz']:.0f} Hz; filter: {r['filter']}.",
         f"Condition number (weighted, with friction / offsets): {r['condition_number']:.2f}; "
-        f"base regressor: {r['condition_number_base_regressor']:.2f}.", "",
-        "## RMS torque prediction error [N m]", "",
+        f"base regressor: {r['condition_number_base_regressor']:.2f}.",
+        "",
+        "## RMS torque prediction error [N m]",
+        "",
         "| joint | id. before | id. after | val. before | val. after | base_threshold |",
         "|---|---|---|---|---|---|",
     ]
@@ -816,23 +930,47 @@ def report_markdown(r, model):
         fc = f"{f['coulomb'][j]:.4f} +- {f['coulomb_std'][j]:.4f}" if f["identified"] else "-"
         to = f"{o['value'][j]:.4f} +- {o['std'][j]:.4f}" if o["identified"] else "-"
         lines.append(f"| {jn[j]} | {fv} | {fc} | {to} |")
-    lines += ["", "Torque offsets are not a contactd key yet: they are in contactd.yaml's header comment.", ""]
-    lines += ["## Base parameters", "", "| # | combination | value | std | nominal |", "|---|---|---|---|---|"]
+    lines += [
+        "",
+        "Torque offsets are not a contactd key yet: they are in contactd.yaml's header comment.",
+        "",
+    ]
+    lines += [
+        "## Base parameters",
+        "",
+        "| # | combination | value | std | nominal |",
+        "|---|---|---|---|---|",
+    ]
     for i, b in enumerate(r["base_parameters"]):
-        lines.append(f"| {i + 1} | {b['name']} | {b['value']:.6g} | {b['std']:.3g} | {b['nominal']:.6g} |")
-    lines += ["", "Poorly excited (std > 10 %): " + (", ".join(r["poorly_excited_base_parameters"]) or "none"), ""]
+        lines.append(
+            f"| {i + 1} | {b['name']} | {b['value']:.6g} | {b['std']:.3g} | {b['nominal']:.6g} |"
+        )
+    lines += [
+        "",
+        "Poorly excited (std > 10 %): "
+        + (", ".join(r["poorly_excited_base_parameters"]) or "none"),
+        "",
+    ]
     lines += ["## Unexcited parameters (in no base parameter: kept near nominal by the prior)", ""]
-    lines += [f"- {u['name']}: nominal {u['nominal']:.6g}, written {u['value']:.6g}" for u in r["unexcited_parameters"]]
+    lines += [
+        f"- {u['name']}: nominal {u['nominal']:.6g}, written {u['value']:.6g}"
+        for u in r["unexcited_parameters"]
+    ]
     if r["outlier_spans_excluded"]:
         lines += ["", "## Excluded outlier spans", ""]
-        lines += [f"- {o['log']}: {o['t_start']:.2f}..{o['t_end']:.2f} s" for o in r["outlier_spans_excluded"]]
+        lines += [
+            f"- {o['log']}: {o['t_start']:.2f}..{o['t_end']:.2f} s"
+            for o in r["outlier_spans_excluded"]
+        ]
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog="contact-identify", description=__doc__.split("\n\n")[0])
     p.add_argument("logs", nargs="+", metavar="LOG", help="contact-free JOINT_STATE logs")
-    p.add_argument("--config", required=True, help="contactd configuration (robot.urdf, conventions)")
+    p.add_argument(
+        "--config", required=True, help="contactd configuration (robot.urdf, conventions)"
+    )
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--validate", nargs="+", default=[], metavar="LOG", help="validation logs")
     p.add_argument("--exclude-outliers", action="store_true", help="leave contact-like spans out")
@@ -844,8 +982,16 @@ def main(argv=None):
     args = p.parse_args(argv)
     try:
         run(
-            args.logs, args.config, args.out, args.validate, args.exclude_outliers, args.friction,
-            args.offsets, args.cutoff, args.rate, args.seed,
+            args.logs,
+            args.config,
+            args.out,
+            args.validate,
+            args.exclude_outliers,
+            args.friction,
+            args.offsets,
+            args.cutoff,
+            args.rate,
+            args.seed,
         )
     except (IdentificationError, OSError, KeyError) as exc:
         print(f"contact-identify: {exc}", file=sys.stderr)
