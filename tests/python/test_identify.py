@@ -223,9 +223,11 @@ def contact_torque(plant, q, f=(0.0, 25.0, -15.0), link=5):
 @pytest.fixture(scope="module")
 def cli_dir(tmp_path_factory, plant, trajectory, lcm_types):
     d = tmp_path_factory.mktemp("ident")
-    cfg = yaml.safe_load(CONFIG.read_text())
-    cfg["robot"]["urdf"] = os.path.relpath(URDF, d)
-    (d / "cfg.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    # The reference config, comments and all, with its URDF path relative to d.
+    text = CONFIG.read_text().replace(
+        "urdf: lwr4plus/lwr4plus.urdf", f"urdf: {os.path.relpath(URDF, d)}"
+    )
+    (d / "cfg.yaml").write_text(text)
     rng = np.random.default_rng(11)
     t, q, qd, qdd = samples(trajectory, 60)
     tau = plant_torque(plant, q, qd, qdd) + 0.1 * rng.standard_normal(q.shape)
@@ -281,8 +283,13 @@ def test_cli_identifies_60s_and_config_checks(cli_dir):
         np.testing.assert_allclose(
             m.jointPlacements[i].homogeneous, m0.jointPlacements[i].homogeneous
         )
-    cfg = yaml.safe_load((out / "contactd.yaml").read_text())
+    text = (out / "contactd.yaml").read_text()
+    cfg = yaml.safe_load(text)
     assert cfg["robot"]["urdf"] == "identified.urdf"
+    assert "# Per-joint values: one number for every joint" in text  # comments kept
+    want = yaml.safe_load(CONFIG.read_text())
+    for section in ("lcm", "channels", "input", "realtime", "pinv", "cpf"):
+        assert cfg[section] == want[section]
     assert len(cfg["detector"]["base_threshold"]) == 7
     # The generated config moves with its directory and passes contactd's check.
     moved = cli_dir / "moved"

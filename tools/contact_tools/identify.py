@@ -697,28 +697,112 @@ def load_config(path):
     return path, cfg
 
 
+def _flow(value):
+    """One-line YAML of a value (flow style)."""
+    return (
+        yaml.safe_dump(value, default_flow_style=True, width=1 << 20)
+        .strip()
+        .removesuffix("...")
+        .strip()
+    )
+
+
+def _comment_of(rest):
+    """The trailing ' # ...' of a YAML value text (outside quotes), with its spaces."""
+    quote = None
+    for i, ch in enumerate(rest):
+        if quote:
+            if ch == quote:
+                quote = None
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#" and (i == 0 or rest[i - 1] in " \t"):
+            j = i
+            while j > 0 and rest[j - 1] in " \t":
+                j -= 1
+            return rest[j:].rstrip("\n") if j > 0 else " " + rest[i:].rstrip("\n")
+    return ""
+
+
+def edit_yaml_text(text, edits):
+    """The YAML text with the values at the key paths of `edits` replaced.
+
+    Line-based, so the file's comments stay: a block-style key line
+    ``<indent>key: value  # comment`` whose path is in edits gets the new value
+    (flow style), its comment kept. Returns (text, paths not found)."""
+    import re
+
+    line_re = re.compile(r"^(\s*)([A-Za-z0-9_]+):(\s*)(.*)$")
+    out, stack, found = [], [], set()
+    for line in text.splitlines(keepends=True):
+        m = line_re.match(line)
+        if not m or line.lstrip().startswith("#"):
+            out.append(line)
+            continue
+        indent = len(m.group(1))
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        path = tuple(k for _, k in stack) + (m.group(2),)
+        rest = m.group(4)
+        if path in edits:
+            comment = _comment_of(rest)
+            value = _flow(edits[path])
+            pad = m.group(3) or " "
+            width = len(rest.rstrip("\n")) - len(comment)
+            if comment and len(value) < width:
+                value = value.ljust(width)
+            elif comment:
+                comment = " " + comment.lstrip(" \t")
+            out.append(f"{m.group(1)}{m.group(2)}:{pad}{value}{comment}\n")
+            found.add(path)
+        else:
+            out.append(line)
+        if rest.strip() == "" or rest.lstrip().startswith("#"):
+            stack.append((indent, m.group(2)))
+    return "".join(out), [k for k in edits if k not in found]
+
+
+def _set_path(d, path, value):
+    for k in path[:-1]:
+        d = d.setdefault(k, {}) if isinstance(d.get(k), dict) or k not in d else d[k]
+    d[path[-1]] = value
+
+
 def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
-    """DIR/contactd.yaml: the config with robot.urdf -> identified.urdf, paths absolute."""
-    cfg = copy.deepcopy(cfg)
-    base_dir = pathlib.Path(cfg_path).parent
-    robot = cfg.setdefault("robot", {})
-    robot["urdf"] = "identified.urdf"
-    pk = robot.get("packages") or {}
-    robot["packages"] = {k: str((base_dir / v).resolve()) for k, v in pk.items()}
+    """DIR/contactd.yaml: the config with robot.urdf -> identified.urdf, paths absolute.
+
+    The original file's text and comments are kept (values edited line by
+    line, `edit_yaml_text`); when that cannot be done (a key missing, flow
+    style) the whole config is written again by PyYAML instead. Either way
+    the result is checked to load as the intended configuration."""
+    cfg_path = pathlib.Path(cfg_path)
+    base_dir = cfg_path.parent
+    edits = {("robot", "urdf"): "identified.urdf"}
+    robot = cfg.get("robot") or {}
+    if robot.get("packages"):
+        edits[("robot", "packages")] = {
+            k: str((base_dir / v).resolve()) for k, v in robot["packages"].items()
+        }
     inp = cfg.get("input") or {}
     if inp.get("auth_key_file"):
-        inp["auth_key_file"] = str((base_dir / inp["auth_key_file"]).resolve())
+        edits[("input", "auth_key_file")] = str((base_dir / inp["auth_key_file"]).resolve())
     if friction_written:
-        fr = cfg.setdefault("observer", {}).setdefault("friction", {})
-        fr["viscous"] = [round(float(max(v, 0.0)), 6) for v in result.fv]
-        fr["coulomb"] = [round(float(max(v, 0.0)), 6) for v in result.fc]
-    cfg.setdefault("detector", {})["base_threshold"] = [round(float(v), 4) for v in threshold]
+        edits[("observer", "friction", "viscous")] = [
+            round(float(max(v, 0.0)), 6) for v in result.fv
+        ]
+        edits[("observer", "friction", "coulomb")] = [
+            round(float(max(v, 0.0)), 6) for v in result.fc
+        ]
+    edits[("detector", "base_threshold")] = [round(float(v), 4) for v in threshold]
+    want = copy.deepcopy(cfg)
+    for path, value in edits.items():
+        _set_path(want, path, value)
     lines = [
         "# contactd configuration written by contact-identify from",
-        f"#   {pathlib.Path(cfg_path).resolve()}",
+        f"#   {cfg_path.resolve()}",
         "# robot.urdf: the identified URDF beside this file; other paths are absolute.",
         f"# detector.base_threshold: {THRESHOLD_MARGIN} x the max |tau_pred - tau_meas| per joint",
-        "#   on the validation data (identification data if none was given).",
+        "#   (filtered torques) on the validation data (identification data if none was given).",
     ]
     if result.friction:
         lines.append(
@@ -735,9 +819,12 @@ def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
     if result.friction:
         lines.append("#   viscous Fv [N m s/rad]: " + str([round(float(v), 5) for v in result.fv]))
         lines.append("#   Coulomb Fc [N m]: " + str([round(float(v), 5) for v in result.fc]))
-    text = "\n".join(lines) + "\n" + yaml.safe_dump(cfg, sort_keys=False, default_flow_style=None)
+    header = "\n".join(lines) + "\n"
+    body, missing = edit_yaml_text(cfg_path.read_text(), edits)
+    if missing or yaml.safe_load(body) != want:
+        body = yaml.safe_dump(want, sort_keys=False, default_flow_style=None)
     out = pathlib.Path(out_dir) / "contactd.yaml"
-    out.write_text(text)
+    out.write_text(header + body)
     return out
 
 
