@@ -136,7 +136,7 @@ def test_base_parameters_noise_free_and_noisy(model, base, plant, trajectory):
     for i in range(model.njoints - 1):
         assert identify.pseudo_inertia_eigenvalues(pi[10 * i : 10 * i + 10])[0] > 0
     names = [u["name"] for u in info["unexcited"]]
-    assert "lwr_joint_1.m" in names  # link 1's mass moves nothing
+    assert "lwr_link_1.m" in names  # link 1's mass moves nothing
     before = identify.rms(
         identify.predict(model, identify.nominal_parameters(model), s.q, s.qd, s.qdd) - s.tau
     )
@@ -188,7 +188,7 @@ def test_bad_input(model, base, trajectory):
     q[:] = excite.PAPER_Q0
     qd[:] = 0
     s = identify.preprocess(t, q, qd, np.zeros_like(q))
-    with pytest.raises(identify.IdentificationError, match="not identifiable.*lwr_joint_1.Izz"):
+    with pytest.raises(identify.IdentificationError, match="not identifiable.*lwr_link_1.Izz"):
         identify.identify(model, s, base=base)
 
 
@@ -230,19 +230,21 @@ def cli_dir(tmp_path_factory, plant, trajectory, lcm_types):
     (d / "cfg.yaml").write_text(text)
     rng = np.random.default_rng(11)
     t, q, qd, qdd = samples(trajectory, 60)
-    tau = plant_torque(plant, q, qd, qdd) + 0.1 * rng.standard_normal(q.shape)
+    plain = plant_torque(plant, q, qd, qdd) + 0.1 * rng.standard_normal(q.shape)
+    tau = plain + FV * qd + FC * np.tanh(qd / 0.01) + OFFSET
     write_log(d / "id.lcm", t, q, qd, tau)
-    tv = t[:20001]
-    write_log(
-        d / "val.lcm",
-        tv,
-        q[:20001],
-        qd[:20001],
-        plant_torque(plant, q[:20001], qd[:20001], qdd[:20001])
-        + 0.1 * rng.standard_normal((20001, 7)),
-    )
+    # Validation: another (random, unoptimised) Fourier trajectory of 20 s.
+    model = identify.model_with(plant, identify.nominal_parameters(plant))
+    bounds = excite.make_bounds(model)
+    tcheck = np.linspace(0, 8.0, 2000, endpoint=False)
+    x = np.random.default_rng(5).normal(0, 0.5, 2 * 7 * 4)
+    other = excite._build(x, 7, 5, 8.0, np.array(excite.PAPER_Q0), bounds, tcheck)
+    other.periods = 3
+    tv, qv, qdv, qddv = samples(other, 20)
+    tauv = plant_torque(plant, qv, qdv, qddv) + 0.1 * rng.standard_normal(qv.shape)
+    write_log(d / "val.lcm", tv, qv, qdv, tauv + FV * qdv + FC * np.tanh(qdv / 0.01) + OFFSET)
     burst = (t >= 15.0) & (t < 15.5)
-    tc = tau[:30001].copy()
+    tc = plain[:30001].copy()
     tc[burst[:30001]] += contact_torque(plant, q[:30001][burst[:30001]])
     write_log(d / "contact.lcm", t[:30001], q[:30001], qd[:30001], tc)
     return d
@@ -260,6 +262,8 @@ def test_cli_identifies_60s_and_config_checks(cli_dir):
             str(out),
             "--validate",
             str(cli_dir / "val.lcm"),
+            "--friction",
+            "--offsets",
         ]
     )
     elapsed = time.perf_counter() - t0
@@ -291,6 +295,10 @@ def test_cli_identifies_60s_and_config_checks(cli_dir):
     for section in ("lcm", "channels", "input", "realtime", "pinv", "cpf"):
         assert cfg[section] == want[section]
     assert len(cfg["detector"]["base_threshold"]) == 7
+    np.testing.assert_allclose(cfg["observer"]["friction"]["viscous"], FV, rtol=0.05, atol=0.01)
+    np.testing.assert_allclose(cfg["observer"]["friction"]["coulomb"], FC, rtol=0.05, atol=0.01)
+    np.testing.assert_allclose(rep["torque_offsets"]["value"], OFFSET, rtol=0.05, atol=0.01)
+    assert "torque offsets tau0" in text
     # The generated config moves with its directory and passes contactd's check.
     moved = cli_dir / "moved"
     shutil.copytree(out, moved)

@@ -110,8 +110,22 @@ def nominal_parameters(model):
     )
 
 
+def body_names(model):
+    """Per moving joint, the name of the link it moves (its first body frame)."""
+    import pinocchio as pin
+
+    names = [model.names[i] for i in range(model.njoints)]
+    for i in range(1, model.njoints):
+        for f in model.frames:
+            if f.type == pin.FrameType.BODY and f.parentJoint == i:
+                names[i] = f.name
+                break
+    return names[1:]
+
+
 def parameter_names(model):
-    return [f"{model.names[i]}.{p}" for i in range(1, model.njoints) for p in PARAMETER_NAMES]
+    """'<link>.<parameter>' for the 10 parameters of each moving link."""
+    return [f"{b}.{p}" for b in body_names(model) for p in PARAMETER_NAMES]
 
 
 @dataclasses.dataclass
