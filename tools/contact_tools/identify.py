@@ -22,7 +22,8 @@ Data (`preprocess`): q and qd are low-pass filtered zero-phase
 backward with scipy.signal.filtfilt: order 8, no phase lag), qdd is the
 central difference (numpy.gradient) of the filtered qd, and tau is filtered
 by the same filter so that all signals see the same attenuation ("parallel
-filtering"). The first and last 0.1 s of each log are dropped (filter edge
+filtering"); so is the Coulomb column tanh(qd / v_s) of the raw qd (the
+term is not linear in qd). The first and last 0.1 s of each log are dropped (filter edge
 effects). The samples are then decimated to 200 Hz by default (10x the
 cutoff: nothing above it is left to alias); 60 s at 1 kHz thus cost 12000
 regressor evaluations.
@@ -215,8 +216,11 @@ def model_with(model, pi):
     return m
 
 
-def predict(model, params, q, qd, qdd):
-    """Joint torques (k, n) of the parameter set (Params or pi) at the samples."""
+def predict(model, params, q, qd, qdd, coulomb=None):
+    """Joint torques (k, n) of the parameter set (Params or pi) at the samples.
+
+    coulomb: the Coulomb regressor tanh(qd / v_s) if given (Samples.coulomb),
+    else computed from qd."""
     import pinocchio as pin
 
     if not isinstance(params, Params):
@@ -224,7 +228,9 @@ def predict(model, params, q, qd, qdd):
     m = model_with(model, params.pi)
     d = m.createData()
     tau = np.array([pin.rnea(m, d, q[i], qd[i], qdd[i]) for i in range(len(q))])
-    tau += params.fv * qd + params.fc * np.tanh(qd / params.smoothing_velocity) + params.offset
+    if coulomb is None:
+        coulomb = np.tanh(qd / params.smoothing_velocity)
+    tau += params.fv * qd + params.fc * coulomb + params.offset
     return tau
 
 
@@ -238,7 +244,9 @@ def rms(err):
 
 @dataclasses.dataclass
 class Samples:
-    """Preprocessed samples: t (k,) s (of their log), q, qd, qdd, tau (k, n); log (k,) index."""
+    """Preprocessed samples: t (k,) s (of their log), q, qd, qdd, tau (k, n); log (k,)
+    index; coulomb (k, n): tanh(qd / v_s) of the raw qd, filtered like tau (None: not
+    computed, then tanh of the filtered qd is used)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -248,6 +256,7 @@ class Samples:
     log: np.ndarray
     rate: float
     cutoff: float
+    coulomb: np.ndarray | None = None
 
     def __len__(self):
         return len(self.t)
@@ -262,6 +271,7 @@ class Samples:
             self.log[keep],
             self.rate,
             self.cutoff,
+            None if self.coulomb is None else self.coulomb[keep],
         )
 
 
@@ -299,7 +309,17 @@ def check_raw(t, q, qd, tau, n_model=None, max_gap=None, name="log"):
     return med
 
 
-def preprocess(t, q, qd, tau, cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, edge=0.1, log_index=0):
+def preprocess(
+    t,
+    q,
+    qd,
+    tau,
+    cutoff=DEFAULT_CUTOFF,
+    rate=DEFAULT_RATE,
+    edge=0.1,
+    log_index=0,
+    smoothing_velocity=0.01,
+):
     """Filtered, differentiated and decimated samples of one log (see module doc)."""
     from scipy.signal import butter, filtfilt
 
@@ -317,6 +337,8 @@ def preprocess(t, q, qd, tau, cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, edge=0.1
     qdf = filtfilt(b, a, qd, axis=0)
     tauf = filtfilt(b, a, tau, axis=0)
     qddf = np.gradient(qdf, t, axis=0)
+    # The Coulomb term is not linear in qd: its regressor column is filtered itself.
+    coul = filtfilt(b, a, np.tanh(np.asarray(qd) / smoothing_velocity), axis=0)
     step = max(1, int(round(fs / rate))) if rate else 1
     e = int(round(edge * fs))
     idx = np.arange(e, len(t) - e, step)
@@ -329,6 +351,7 @@ def preprocess(t, q, qd, tau, cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, edge=0.1
         np.full(len(idx), log_index),
         fs / step,
         cutoff,
+        coul[idx],
     )
 
 
@@ -341,6 +364,9 @@ def concat(samples):
         ),
         s0.rate,
         s0.cutoff,
+        None
+        if any(s.coulomb is None for s in samples)
+        else np.concatenate([s.coulomb for s in samples]),
     )
 
 
@@ -378,7 +404,8 @@ def _design(model, base, s, friction, offsets, v_s):
     eye = np.eye(n)
     if friction:
         cols.append((s.qd[:, :, None] * eye).reshape(-1, n))
-        cols.append((np.tanh(s.qd / v_s)[:, :, None] * eye).reshape(-1, n))
+        c = np.tanh(s.qd / v_s) if s.coulomb is None else s.coulomb
+        cols.append((c[:, :, None] * eye).reshape(-1, n))
         names += [f"Fv_{j + 1}" for j in range(n)] + [f"Fc_{j + 1}" for j in range(n)]
     if offsets:
         cols.append(np.tile(eye, (len(s), 1)))
@@ -900,7 +927,9 @@ def run(
         for i, p in enumerate(paths):
             t, q, qd, tau = read_joint_log(p, n, cfg, max_gap)
             try:
-                out_s.append(preprocess(t, q, qd, tau, cutoff, rate, log_index=i))
+                out_s.append(
+                    preprocess(t, q, qd, tau, cutoff, rate, log_index=i, smoothing_velocity=v_s)
+                )
             except IdentificationError as exc:
                 raise IdentificationError(f"{p}: {exc}") from exc
         return concat(out_s)
@@ -916,7 +945,7 @@ def run(
 
     def errors(smp):
         before = predict(model, nominal, smp.q, smp.qd, smp.qdd) - smp.tau
-        after = predict(model, params, smp.q, smp.qd, smp.qdd) - smp.tau
+        after = predict(model, params, smp.q, smp.qd, smp.qdd, smp.coulomb) - smp.tau
         return before, after
 
     s_fit = s
