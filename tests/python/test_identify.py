@@ -321,7 +321,7 @@ def test_cli_refuses_contact_and_excludes_it(cli_dir, capsys):
     err = capsys.readouterr().err
     print(err)
     assert rc != 0
-    assert "contact-like" in err
+    assert "contact-like" in err and "contact.lcm t = " in err
     import re
 
     spans = re.findall(r"t = ([0-9.]+)\.\.([0-9.]+) s", err)

@@ -469,6 +469,7 @@ def identify(
     seed=0,
     k_sigma=OUTLIER_SIGMA,
     min_samples_per_parameter=10,
+    log_names=None,
 ):
     """Base parameters (and friction / offsets) from preprocessed Samples."""
     n = model.nv
@@ -511,7 +512,10 @@ def identify(
         raise IdentificationError(
             "the fit finds contact-like outliers (robust residual beyond "
             f"{k_sigma:g} sigma) at "
-            + ", ".join(f"log {li + 1} t = {t0:.2f}..{t1:.2f} s" for li, t0, t1 in spans)
+            + ", ".join(
+                f"{log_names[li] if log_names else f'log {li + 1}'} t = {t0:.2f}..{t1:.2f} s"
+                for li, t0, t1 in spans
+            )
             + ": record without contact, or pass --exclude-outliers to leave them out"
         )
     keep = ~mask
@@ -936,7 +940,17 @@ def run(
 
     s = load(logs)
     base = BaseParameters.from_model(model, seed=seed)
-    res = identify(model, s, friction, offsets, v_s, exclude_outliers, base=base, seed=seed)
+    res = identify(
+        model,
+        s,
+        friction,
+        offsets,
+        v_s,
+        exclude_outliers,
+        base=base,
+        seed=seed,
+        log_names=[str(p) for p in logs],
+    )
     pi, info = consistent_parameters(model, base, res.beta, res.beta_std)
     params = Params(pi, res.fv, res.fc, res.offset, v_s)
     nominal = Params.nominal(model, v_s)
