@@ -353,3 +353,21 @@ def test_cli_joint_count_mismatch(cli_dir, tmp_path, capsys):
     )
     assert rc != 0
     assert "the log has 6 joints, the URDF 7" in capsys.readouterr().err
+
+
+def test_cli_gap_nan_and_short_logs(cli_dir, trajectory, plant, tmp_path, capsys):
+    t, q, qd, qdd = samples(trajectory, 3)
+    tau = plant_torque(plant, q, qd, qdd)
+    cfg = ["--config", str(cli_dir / "cfg.yaml"), "--out", str(tmp_path / "o")]
+    keep = np.r_[0:1000, 1100 : len(t)]
+    write_log(tmp_path / "gap.lcm", t[keep], q[keep], qd[keep], tau[keep])
+    assert identify.main([str(tmp_path / "gap.lcm")] + cfg) != 0
+    assert "gaps longer than 5.0 ms (0.999..1.100 s)" in capsys.readouterr().err
+    bad = tau.copy()
+    bad[1500, 3] = np.nan
+    write_log(tmp_path / "nan.lcm", t, q, qd, bad)
+    assert identify.main([str(tmp_path / "nan.lcm")] + cfg) != 0
+    assert "NaN/inf tau, first at t = 1.500 s" in capsys.readouterr().err
+    write_log(tmp_path / "short.lcm", t[:1500], q[:1500], qd[:1500], tau[:1500])
+    assert identify.main([str(tmp_path / "short.lcm")] + cfg) != 0
+    assert "too little data" in capsys.readouterr().err

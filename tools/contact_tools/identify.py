@@ -28,7 +28,11 @@ effects). The samples are then decimated to 200 Hz by default (10x the
 cutoff: nothing above it is left to alias); 60 s at 1 kHz thus cost 12000
 regressor evaluations.
 
-Estimation (`identify`): a Huber-weighted iteratively reweighted least
+Estimation (`identify`): refused with too little data (fewer than 10
+decimated samples per parameter: 2.2 s at 200 Hz for the 43 base
+parameters of the LWR4+) or too little excitation (a column-scaled singular
+value below 1e-6 of the largest: the parameters of its singular vector are
+named). A Huber-weighted iteratively reweighted least
 squares gives robust residuals; contact-like spans are found on them
 (`find_outlier_spans`: the 50 ms moving mean of each joint's residual
 beyond OUTLIER_SIGMA = 8 robust standard deviations of that moving mean
@@ -297,7 +301,8 @@ def check_raw(t, q, qd, tau, n_model=None, max_gap=None, name="log"):
         i = int(np.flatnonzero(dt <= 0)[0])
         raise IdentificationError(f"{name}: time does not increase at t = {t[i]:.4f} s")
     med = float(np.median(dt))
-    limit = max_gap if max_gap is not None else 5 * med
+    # Filtering needs uniform samples: a gap is > 5 sample periods (or > max_gap).
+    limit = 5 * med if max_gap is None else min(float(max_gap), 5 * med)
     limit = max(limit, 1.5 * med)
     gaps = np.flatnonzero(dt > limit)
     if len(gaps):
@@ -476,11 +481,12 @@ def identify(
     base = base or BaseParameters.from_model(model, seed=seed)
     a, names = _design(model, base, s, friction, offsets, smoothing_velocity)
     p = a.shape[1]
-    if len(s) * n < min_samples_per_parameter * p:
+    # At least min_samples_per_parameter (decimated) samples per parameter, each of n rows.
+    if len(s) < min_samples_per_parameter * p:
         raise IdentificationError(
             f"too little data: {len(s)} samples ({len(s) / s.rate:.1f} s at {s.rate:.0f} Hz) for "
             f"{p} parameters; record at least "
-            f"{math.ceil(min_samples_per_parameter * p / n / s.rate)} s"
+            f"{math.ceil(min_samples_per_parameter * p / s.rate)} s"
         )
     # Excitation: column-scaled singular values.
     norms = np.linalg.norm(a, axis=0)
