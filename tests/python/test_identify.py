@@ -11,6 +11,7 @@ within 3 std of the identified base parameters); friction and
 offsets within 5 % / 0.01 N m.
 """
 
+import json
 import os
 import pathlib
 import shutil
@@ -250,7 +251,7 @@ def cli_dir(tmp_path_factory, plant, trajectory, lcm_types):
     return d
 
 
-def test_cli_identifies_60s_and_config_checks(cli_dir):
+def test_cli_identifies_60s_and_config_checks(cli_dir, base, plant):
     out = cli_dir / "out"
     t0 = time.perf_counter()
     rc = identify.main(
@@ -270,7 +271,7 @@ def test_cli_identifies_60s_and_config_checks(cli_dir):
     print(f"\ncontact-identify on 60 s at 1 kHz (with 20 s validation): {elapsed:.1f} s")
     assert rc == 0
     assert elapsed <= 60.0
-    rep = identify.json.loads((out / "report.json").read_text())
+    rep = json.loads((out / "report.json").read_text())
     print("RMS id before", np.round(rep["rms_error_identification"]["before"], 3))
     print("RMS id after ", np.round(rep["rms_error_identification"]["after"], 3))
     print("RMS val after", np.round(rep["rms_error_validation"]["after"], 3))
@@ -287,6 +288,15 @@ def test_cli_identifies_60s_and_config_checks(cli_dir):
         np.testing.assert_allclose(
             m.jointPlacements[i].homogeneous, m0.jointPlacements[i].homogeneous
         )
+    # Its inertials reproduce the identified base parameters, near the plant's.
+    beta = np.array([b["value"] for b in rep["base_parameters"]])
+    std = np.array([b["std"] for b in rep["base_parameters"]])
+    pi_urdf = identify.nominal_parameters(m)
+    assert np.all(np.abs(base.of(pi_urdf) - beta) < 3 * std)
+    beta_plant = base.of(identify.nominal_parameters(plant))
+    assert np.all(np.abs(beta - beta_plant) < 4 * std)
+    for i in range(m.njoints - 1):
+        assert identify.pseudo_inertia_eigenvalues(pi_urdf[10 * i : 10 * i + 10])[0] > 0
     text = (out / "contactd.yaml").read_text()
     cfg = yaml.safe_load(text)
     assert cfg["robot"]["urdf"] == "identified.urdf"
@@ -330,7 +340,7 @@ def test_cli_refuses_contact_and_excludes_it(cli_dir, capsys):
     assert 14.7 <= t0 <= 15.0 and 15.5 <= t1 <= 15.8
     rc = identify.main(args + ["--out", str(cli_dir / "c2"), "--exclude-outliers"])
     assert rc == 0
-    rep = identify.json.loads((cli_dir / "c2" / "report.json").read_text())
+    rep = json.loads((cli_dir / "c2" / "report.json").read_text())
     assert len(rep["outlier_spans_excluded"]) == 1
 
 

@@ -687,7 +687,7 @@ def write_urdf(src, dst, model, pi):
     import pinocchio as pin
 
     src = pathlib.Path(src).resolve()
-    tree = ET.parse(src)
+    tree = ET.parse(src, ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
     root = tree.getroot()
     links = {lk.get("name"): lk for lk in root.findall("link")}
     joints = {j.get("name"): j for j in root.findall("joint")}
@@ -702,7 +702,8 @@ def write_urdf(src, dst, model, pi):
         if old is not None:
             link.remove(old)
         el = ET.Element("inertial")
-        el.text, el.tail = "\n      ", "\n    "
+        el.text = "\n      "
+        el.tail = old.tail if old is not None else "\n    "
         c = inertia.lever
         ET.SubElement(
             el, "origin", xyz=" ".join(f"{v:.9g}" for v in c), rpy="0 0 0"
@@ -737,7 +738,9 @@ def write_urdf(src, dst, model, pi):
             mesh.set("filename", str((src.parent / fn).resolve()))
         elif fn.startswith("file://") and not os.path.isabs(fn[7:]):
             mesh.set("filename", "file://" + str((src.parent / fn[7:]).resolve()))
-    root.insert(0, ET.Comment(f" identified inertial parameters (contact-identify) from {src} "))
+    note = ET.Comment(f" inertial parameters identified by contact-identify; source: {src} ")
+    note.tail = "\n  "
+    root.insert(0, note)
     tree.write(dst, encoding="unicode", xml_declaration=True)
 
 
