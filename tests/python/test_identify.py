@@ -30,7 +30,7 @@ from contact_tools import contract, excite, identify, logdata  # noqa: E402
 REPO = pathlib.Path(__file__).resolve().parents[2]
 URDF = REPO / "config" / "lwr4plus" / "lwr4plus.urdf"
 CONFIG = REPO / "config" / "lwr4plus.yaml"
-BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR") or REPO / "build")
+BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR") or REPO / "build").resolve()
 RATE = 1000.0
 FV = np.array([0.8, 0.7, 0.5, 0.5, 0.3, 0.2, 0.1])
 FC = np.array([0.5, 0.6, 0.4, 0.3, 0.2, 0.1, 0.05])
