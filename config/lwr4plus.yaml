@@ -12,6 +12,7 @@ robot:
   # Message -> URDF convention per joint: q_urdf = sign * q_msg + offset (qdot and tau take the sign).
   joint_sign: [1, 1, 1, 1, 1, 1, 1] # 1 | -1 per joint, default 1.0: sign of the message's q, qdot and tau
   joint_offset: [0, 0, 0, 0, 0, 0, 0] # rad, [-6.28319, 6.28319] per joint, default 0.0: offset per joint
+  torque_offset: [0, 0, 0, 0, 0, 0, 0] # N m, [-100, 100] per joint, default 0.0: torque sensor offset per joint (URDF convention), subtracted from the measured torque (contact-identify writes it)
 
 lcm:
   # ttl=0 keeps what contactd sends on this host; recv_buf_size: a 4 MB socket buffer for bursts.

@@ -172,7 +172,7 @@ RejectReason parseJointState(const void* data, int size, const InputSpec& spec, 
   }
   for (int i = 0; i < n; ++i) {
     if (std::abs(s.tau[i]) > spec.max_torque) return RejectReason::kTorque;
-    s.tau[i] *= spec.sign[i];
+    s.tau[i] = spec.sign[i] * s.tau[i] - spec.torque_offset[i];
   }
   // Negative or absurdly large times are rejected: with every time in
   // [0, 2^62) the estimator's sums and differences cannot overflow.

@@ -56,6 +56,10 @@ const std::vector<Parameter>& table() {
    "[1, 1, 1, 1, 1, 1, 1]", "Message -> URDF convention per joint: q_urdf = sign * q_msg + offset (qdot and tau take the sign)."},
   perJoint("robot.joint_offset", CONTACTD_FIELD(mapping.offset), -2 * M_PI, 2 * M_PI, 0.0, "rad", "offset per joint",
            "[0, 0, 0, 0, 0, 0, 0]"),
+  perJoint("robot.torque_offset", CONTACTD_FIELD(mapping.torque_offset), -100, 100, 0.0, "N m",
+           "torque sensor offset per joint (URDF convention), subtracted from the measured torque (contact-identify "
+           "writes it)",
+           "[0, 0, 0, 0, 0, 0, 0]"),
   // --- lcm ---
   other("lcm.url", K::kLcmUrl, CONTACTD_FIELD(lcm_url), "LCM provider and address; --lcm-url overrides it",
         "\"udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304\"",

@@ -25,6 +25,8 @@ InputSpec makeInputSpec(const DaemonConfig& cfg) {
   spec.num_joints = m.n();
   spec.sign = cfg.mapping.sign;
   spec.offset = cfg.mapping.offset;
+  spec.torque_offset =
+      cfg.mapping.torque_offset.size() == m.n() ? cfg.mapping.torque_offset : contact::VecN::Zero(m.n());
   spec.lower.resize(m.n());
   spec.upper.resize(m.n());
   for (int i = 0; i < m.n(); ++i) {

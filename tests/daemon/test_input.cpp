@@ -43,6 +43,7 @@ contactd::InputSpec specFor(const contactd::DaemonConfig& cfg) {
   spec.num_joints = n;
   spec.sign = cfg.mapping.sign;
   spec.offset = cfg.mapping.offset;
+  spec.torque_offset = contact::VecN::Zero(n);
   spec.lower.resize(n);
   spec.upper.resize(n);
   for (int i = 0; i < n; ++i) {
@@ -140,6 +141,43 @@ TEST(ParseJointState, SourceRulesAndMacLength) {
   EXPECT_EQ(contactd::parseJointState(bad.data(), static_cast<int>(bad.size()), spec, &out), RejectReason::kSize);
   contactd_test::putBigEndian32(bad, at, 0x80000000u);
   EXPECT_EQ(contactd::parseJointState(bad.data(), static_cast<int>(bad.size()), spec, &out), RejectReason::kSize);
+}
+
+TEST(ParseJointState, TorqueOffsetIsSubtractedAfterTheSign) {
+  const auto& cfg = defaultConfig();
+  const auto& s = freeScenario();
+  auto spec = specFor(cfg);
+  spec.sign[1] = -1.0;
+  spec.torque_offset[1] = 0.4;
+  ParsedSample out;
+  out.resize(cfg.model->n());
+  const auto m = s.encoded(5);
+  ASSERT_EQ(contactd::parseJointState(m.data(), static_cast<int>(m.size()), spec, &out), RejectReason::kNone);
+  EXPECT_DOUBLE_EQ(out.sample.tau[1], -s.sample(5).tau[1] - 0.4);
+  EXPECT_DOUBLE_EQ(out.sample.tau[0], s.sample(5).tau[0]);
+}
+
+TEST(PipelineTorqueOffset, ASensorOffsetIsAContactUnlessConfigured) {
+  // The contact-free run with a 0.5 N m offset on joint 2's sensor.
+  const auto& s = freeScenario();
+  const auto flagged = [&](const contactd::DaemonConfig& cfg) {
+    RecordingSink sink(cfg.channels);
+    contactd::Pipeline p(cfg, sink);
+    int in_contact = 0;
+    for (int k = 0; k < s.size(); ++k) {
+      contact::JointSample x = s.sample(k);
+      x.tau[1] += 0.5;
+      const auto m = contactd_testing::encodeJointState(x.utime, x.q, x.qd, x.tau);
+      p.onJointState(m.data(), static_cast<int>(m.size()), x.utime);
+      in_contact += p.lastOutput().in_contact ? 1 : 0;
+    }
+    return in_contact;
+  };
+  auto cfg = defaultConfig();
+  EXPECT_GT(flagged(cfg), s.size() / 2);
+  cfg.mapping.torque_offset = contact::VecN::Zero(cfg.model->n());
+  cfg.mapping.torque_offset[1] = 0.5;
+  EXPECT_EQ(flagged(cfg), 0);
 }
 
 // --- the gate alone --------------------------------------------------------------

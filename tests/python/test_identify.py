@@ -308,13 +308,14 @@ def test_cli_identifies_60s_and_config_checks(cli_dir, base, plant):
     np.testing.assert_allclose(cfg["observer"]["friction"]["viscous"], FV, rtol=0.05, atol=0.01)
     np.testing.assert_allclose(cfg["observer"]["friction"]["coulomb"], FC, rtol=0.05, atol=0.01)
     np.testing.assert_allclose(rep["torque_offsets"]["value"], OFFSET, rtol=0.05, atol=0.01)
-    assert "torque offsets tau0" in text
+    # The offsets go to contactd's robot.torque_offset (subtracted from the measured torque).
+    np.testing.assert_allclose(cfg["robot"]["torque_offset"], OFFSET, rtol=0.05, atol=0.01)
+    assert "torque sensor offsets tau0" in text
     # The generated config moves with its directory and passes contactd's check.
     moved = cli_dir / "moved"
     shutil.copytree(out, moved)
     contactd = BUILD / "daemon" / "contactd"
-    if not contactd.is_file():
-        pytest.skip(f"{contactd} not built")
+    assert contactd.is_file(), f"{contactd} not built (build the project first)"
     proc = subprocess.run(
         [str(contactd), "--config", str(moved / "contactd.yaml"), "--check-config"],
         cwd="/",

@@ -847,6 +847,9 @@ def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
         edits[("observer", "friction", "coulomb")] = [
             round(float(max(v, 0.0)), 6) for v in result.fc
         ]
+    if result.offsets:
+        # contactd subtracts it from the measured torque (URDF convention).
+        edits[("robot", "torque_offset")] = [round(float(v), 5) for v in result.offset]
     edits[("detector", "base_threshold")] = [round(float(v), 4) for v in threshold]
     want = copy.deepcopy(cfg)
     for path, value in edits.items():
@@ -864,11 +867,9 @@ def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
             " (negative values clipped to 0)."
         )
     lines.append(
-        "# Identified, not a contactd key yet (no robot.torque_offset): torque offsets tau0 [N m]:"
-    )
-    lines.append(
-        "#   "
-        + (str([round(float(v), 5) for v in result.offset]) if result.offsets else "not identified")
+        "# robot.torque_offset: identified torque sensor offsets tau0 [N m]"
+        if result.offsets
+        else "# robot.torque_offset: not identified (kept from the given config)"
     )
     if result.friction:
         lines.append("#   viscous Fv [N m s/rad]: " + str([round(float(v), 5) for v in result.fv]))

@@ -38,7 +38,8 @@ struct Channels {
 /// q_urdf = sign * q_msg + offset, qdot_urdf = sign * qdot_msg, tau_urdf = sign * tau_msg.
 struct JointMapping {
   contact::VecN sign;
-  contact::VecN offset;  ///< rad
+  contact::VecN offset;         ///< rad
+  contact::VecN torque_offset;  ///< N m, URDF convention: tau_urdf = sign * tau_msg - torque_offset
 };
 
 /// Input checks.

@@ -73,6 +73,7 @@ struct InputSpec {
   int num_joints = 0;
   contact::VecN sign;           ///< q_urdf = sign q_msg + offset (qdot, tau take the sign)
   contact::VecN offset;         ///< rad
+  contact::VecN torque_offset;  ///< N m, subtracted after the sign (torque sensor offsets)
   contact::VecN lower, upper;   ///< URDF limits, rad
   double limit_margin = 0.2;    ///< rad
   double max_velocity = 10.0;   ///< rad/s
