@@ -37,21 +37,8 @@ const contactd_testing::SyntheticScenario& freeScenario() {
   return s;
 }
 
-contactd::InputSpec specFor(const contactd::DaemonConfig& cfg) {
-  contactd::InputSpec spec;
-  const int n = cfg.model->n();
-  spec.num_joints = n;
-  spec.sign = cfg.mapping.sign;
-  spec.offset = cfg.mapping.offset;
-  spec.torque_offset = contact::VecN::Zero(n);
-  spec.lower.resize(n);
-  spec.upper.resize(n);
-  for (int i = 0; i < n; ++i) {
-    spec.lower[i] = cfg.model->links[static_cast<std::size_t>(i)].lower;
-    spec.upper[i] = cfg.model->links[static_cast<std::size_t>(i)].upper;
-  }
-  return spec;
-}
+// The daemon's own spec of the default config (no key, joint_state_t allowed).
+contactd::InputSpec specFor(const contactd::DaemonConfig& cfg) { return contactd::makeInputSpec(cfg); }
 
 // --- authentication -----------------------------------------------------------
 

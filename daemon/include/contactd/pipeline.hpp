@@ -32,6 +32,10 @@ class Sink {
   virtual void publish(const std::string& channel, const std::uint8_t* data, int size, std::int64_t utime) = 0;
 };
 
+/// The input checks' spec from a configuration (model limits, mapping,
+/// input.* keys, the authentication key bound to the joint-state channel).
+InputSpec makeInputSpec(const DaemonConfig& cfg);
+
 /// Totals since start.  received == accepted + sum(rejected) always holds.
 struct PipelineCounters {
   std::int64_t received = 0;
