@@ -236,6 +236,64 @@ void frictionTorque(const FrictionConfig& cfg, const VecN& qdot, VecN& tau_fric)
     for (int i = 0; i < n; ++i) tau_fric[i] += cfg.coulomb[i] * std::tanh(qdot[i] / cfg.smoothing_velocity);
 }
 
+void inertialParameters(const RobotModel& model, VecParams& pi) {
+  const int n = model.n();
+  pi.resize(kLinkParameters * n);
+  for (int b = 0; b < n; ++b) {
+    const Link& l = model.links[b];
+    const Vec3 h = l.mass * l.com;
+    const Mat3 Sc = skew(l.com);
+    const Mat3 I = l.inertia - l.mass * Sc * Sc;  // about the link origin (parallel axes)
+    pi.segment<kLinkParameters>(kLinkParameters * b) << l.mass, h[0], h[1], h[2], I(0, 0), I(0, 1), I(1, 1), I(0, 2),
+        I(1, 2), I(2, 2);
+  }
+}
+
+void jointTorqueRegressor(const RobotModel& model, const DynamicsWorkspace& ws, const VecN& qdd, MatRegressor& Y) {
+  const int n = ws.n;
+  Y.setZero(n, kLinkParameters * n);
+  // Spatial acceleration about the base origin, gravity as a base acceleration.
+  Vec6 a = cat(Vec3::Zero(), -model.gravity_B);
+  Vec6 vprev = Vec6::Zero();
+  for (int b = 0; b < n; ++b) {
+    const Vec6& vb = ws.v[b];
+    a += ws.S[b] * qdd[b] + crossMotion(vb, vb - vprev);  // d/dt (S_b qd_b) = v_b x S_b qd_b
+    vprev = vb;
+    // Velocity and acceleration in the link frame (about its origin).
+    const Mat3& R = ws.T_B_L[b].R;
+    const Vec3& p = ws.T_B_L[b].p;
+    const Vec3 w = R.transpose() * ang(vb);
+    const Vec3 v = R.transpose() * (lin(vb) - p.cross(ang(vb)));
+    const Vec3 wd = R.transpose() * ang(a);
+    const Vec3 vd = R.transpose() * (lin(a) - p.cross(ang(a)));
+    // Link wrench (moment about the origin; force) = A pi_b, link-frame coordinates:
+    //   f = m (vd + w x v) + (wd x h + w x (w x h)),
+    //   n = h x (vd + w x v) + I wd + w x (I w).
+    Eigen::Matrix<double, 6, kLinkParameters> A;
+    const Vec3 ao = vd + w.cross(v);  // acceleration of the link origin
+    A.col(0) << 0.0, 0.0, 0.0, ao;
+    const Mat3 Hn = -skew(ao);                     // n = Hn h (h x ao)
+    const Mat3 Hf = skew(wd) + skew(w) * skew(w);  // f = Hf h
+    A.block<3, 3>(0, 1) = Hn;
+    A.block<3, 3>(3, 1) = Hf;
+    // I x = L(x) [Ixx, Ixy, Iyy, Ixz, Iyz, Izz].
+    const auto L = [](const Vec3& x) {
+      Eigen::Matrix<double, 3, 6> m;
+      m << x[0], x[1], 0.0, x[2], 0.0, 0.0, 0.0, x[0], x[1], 0.0, x[2], 0.0, 0.0, 0.0, 0.0, x[0], x[1], x[2];
+      return m;
+    };
+    A.block<3, 6>(0, 4) = L(wd) + skew(w) * L(w);
+    A.block<3, 6>(3, 4).setZero();
+    // tau_j = S_j . f_b (power is frame-independent): S_j in the link frame.
+    for (int j = 0; j <= b; ++j) {
+      const Vec6& S = ws.S[j];
+      Vec6 SL;
+      SL << R.transpose() * ang(S), R.transpose() * (lin(S) - p.cross(ang(S)));
+      Y.block<1, kLinkParameters>(j, kLinkParameters * b).noalias() = SL.transpose() * A;
+    }
+  }
+}
+
 void residualTerms(const RobotModel& model, const FrictionConfig& friction, const VecN& q, const VecN& qdot,
                    DynamicsWorkspace& ws, MatN& M, VecN& beta) {
   forwardKinematics(model, q, ws);

@@ -162,5 +162,46 @@ TEST_F(DynamicsTest, ResidualTermsMatchTheSeparateCalls) {
   }
 }
 
+TEST_F(DynamicsTest, RegressorTimesUrdfParametersIsInverseDynamics) {
+  // Y(q, qd, qdd) pi_urdf = M qdd + C qd + g on random states, to 1e-10 N m.
+  VecParams pi;
+  inertialParameters(model_, pi);
+  ASSERT_EQ(pi.size(), 70);
+  EXPECT_NEAR(pi[0], model_.links[0].mass, 1e-15);
+  double worst = 0.0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const VecN q = randomVec(-2.5, 2.5), qd = randomVec(-2.0, 2.0), qdd = randomVec(-10.0, 10.0);
+    forwardKinematics(model_, q, ws_);
+    velocities(model_, qd, ws_);
+    MatRegressor Y;
+    jointTorqueRegressor(model_, ws_, qdd, Y);
+    ASSERT_EQ(Y.rows(), 7);
+    ASSERT_EQ(Y.cols(), 70);
+    MatN M;
+    VecN g, Cqd;
+    inertiaMatrix(model_, ws_, M);
+    gravityTorque(model_, ws_, g);
+    coriolisTorque(model_, ws_, Cqd);
+    const VecN tau = M * qdd + Cqd + g;
+    const VecN tau_Y = Y * pi;
+    worst = std::max(worst, (tau_Y - tau).cwiseAbs().maxCoeff());
+    // Link b's parameters do not act on joints after b.
+    for (int b = 0; b < 7; ++b)
+      for (int j = b + 1; j < 7; ++j) EXPECT_EQ(Y.block(j, 10 * b, 1, 10).norm(), 0.0);
+  }
+  EXPECT_LT(worst, 1e-10) << "largest |Y pi - RNEA| " << worst << " N m";
+}
+
+TEST_F(DynamicsTest, RegressorAllocatesNothing) {
+  const VecN q = randomVec(-2.5, 2.5), qd = randomVec(-2.0, 2.0), qdd = randomVec(-10.0, 10.0);
+  MatRegressor Y;
+  forwardKinematics(model_, q, ws_);
+  velocities(model_, qd, ws_);
+  Eigen::internal::set_is_malloc_allowed(false);
+  jointTorqueRegressor(model_, ws_, qdd, Y);
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_EQ(Y.rows(), 7);
+}
+
 }  // namespace
 }  // namespace contact

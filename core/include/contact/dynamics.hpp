@@ -75,6 +75,28 @@ void coriolisMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& C);
 /// Friction torque tau_fric (size n, N m) for the model in `cfg`.
 void frictionTorque(const FrictionConfig& cfg, const VecN& qdot, VecN& tau_fric);
 
+/// Inertial parameters per link in the joint-torque regressor: Pinocchio's
+/// order [m, m c_x, m c_y, m c_z, Ixx, Ixy, Iyy, Ixz, Iyz, Izz], the first
+/// moment and the inertia about the link frame's origin, link-frame axes.
+constexpr int kLinkParameters = 10;
+/// Largest number of regressor columns: inertial parameters of every link
+/// plus viscous, Coulomb and offset columns per joint.
+constexpr int kMaxRegressorColumns = kLinkParameters * kMaxJoints + 3 * kMaxJoints;
+/// n x (10 n) joint-torque regressor, stored inline.
+using MatRegressor =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxJoints, kLinkParameters * kMaxJoints>;
+/// A vector of all links' inertial parameters (10 n).
+using VecParams = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kLinkParameters * kMaxJoints, 1>;
+
+/// The model's inertial parameters (10 n), the order of jointTorqueRegressor's columns.
+void inertialParameters(const RobotModel& model, VecParams& pi);
+
+/// Joint-torque regressor Y(q, qdot, qddot) (n x 10 n) with Y pi = M qddot + C qdot + g
+/// (inverse dynamics, gravity model.gravity_B) for the parameters pi of
+/// inertialParameters (Pinocchio's computeJointTorqueRegressor on the same
+/// chain).  Needs velocities() at (q, qdot); qdd: size n, rad/s^2.  No allocation.
+void jointTorqueRegressor(const RobotModel& model, const DynamicsWorkspace& ws, const VecN& qdd, MatRegressor& Y);
+
 /// Everything the momentum residual needs in one pass: M(q) and
 /// beta(q, qdot) = g(q) - C^T(q, qdot) qdot + tau_fric (eq. 2).
 void residualTerms(const RobotModel& model, const FrictionConfig& friction, const VecN& q, const VecN& qdot,
