@@ -56,15 +56,24 @@ observer:
     smoothing_velocity: 0.01  # rad/s, [1e-06, 10]: width of the Coulomb term's tanh
 
 detector:
-  # Threshold per joint and sample: base_threshold + k_sigma * sigma, with sigma the
-  # residual's noise predicted from the sensor noise (see README).
+  # Threshold per joint and sample: base_threshold + k_model * sigma_model + k_sigma * sigma,
+  # sigma the residual's noise predicted from the sensor noise, sigma_model the identified
+  # model's error as the residual sees it (detector.model_error; 0 without it).  See README.
   base_threshold: 0.05        # N m, [0, 10000] per joint: allowance for model error (the simulated plant has none; raise it on a real arm)
+  model_error: ""             # path or "": contact-identify's model_error.yaml (base-parameter covariance), relative to this file: adds k_model * sigma_model to the threshold; empty: none
+  k_model: 3.0                # [0, 100]: multiple of sigma_model (the model error's std per sample) in the allowance
+  acceleration_filter: 0.01   # s, [0, 1]: sigma_model's acceleration: qd low-passed with this time constant (first order), then differenced (causal)
   k_sigma: 5.0                # [0.1, 100]: noise multiple
   torque_noise: 0.1           # N m, [0, 100]: joint torque sensor noise (std)
   velocity_noise: 0.001       # rad/s, [0, 10]: velocity noise (std)
-  release_ratio: 0.5          # [0, 1]: contact ends when every |r_j| < ratio * threshold ...
+  # Release rule (changed in issue 8): a joint is released below the larger of
+  # allowance + release_sigma * sigma and release_ratio * threshold; the old rule was
+  # release_ratio * threshold alone, which latched a contact for ever when a pose-dependent
+  # model error stayed above half the threshold.
+  release_sigma: 3.0          # [0, 100]: a joint is released when |r_j| < allowance + release_sigma * sigma (allowance = base_threshold + k_model * sigma_model; must be < k_sigma) ...
+  release_ratio: 0.5          # [0, 1]: ... or when |r_j| < release_ratio * threshold, whichever is larger ...
   min_on_samples: 3           # samples, [1, 100000]: ... consecutive samples over threshold to start a contact
-  min_off_samples: 50         # samples, [1, 100000]: ... consecutive samples below release to end it
+  min_off_samples: 50         # samples, [1, 100000]: ... for this many consecutive samples (every joint) to end a contact
   significance: 1.0           # [0.01, 100]: isolation: |r_j| > significance * threshold is significant
 
 pinv:

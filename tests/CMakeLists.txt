@@ -19,6 +19,10 @@ add_executable(surface_probe tools/surface_probe.cpp)
 target_link_libraries(surface_probe PRIVATE contact_core)
 target_compile_options(surface_probe PRIVATE ${CONTACT_WARNINGS})
 
+add_executable(regressor_probe tools/regressor_probe.cpp)
+target_link_libraries(regressor_probe PRIVATE contactd_lib)
+target_compile_options(regressor_probe PRIVATE ${CONTACT_WARNINGS})
+
 add_subdirectory(daemon)
 
 # Python tests (tools and cross-checks against Pinocchio), run by CTest.

@@ -1,5 +1,6 @@
 #include "contact/collision_detector.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace contact {
@@ -16,23 +17,28 @@ void resetDetector(DetectorState& state) {
 }
 
 void detectorStep(const DetectorConfig& cfg, const VecN& r, const VecN& M_rows, const VecN& gain, double dt,
-                  double output_filter, DetectorState& state) {
+                  double output_filter, DetectorState& state, const VecN* sigma_model) {
   const double b = output_filter > 0.0 ? std::exp(-dt / output_filter) : 0.0;
   const double white = std::sqrt((1.0 - b) / (1.0 + b));
   const int n = static_cast<int>(r.size());
   state.threshold.resize(n);
   state.noise.resize(n);
+  state.release.resize(n);
   bool over = false, all_released = true;
   int last = -1;
   for (int j = 0; j < n; ++j) {
     const double s_tau = cfg.torque_noise * std::sqrt(0.5 * gain[j] * dt);
     const double s_qd = white * gain[j] * M_rows[j] * cfg.velocity_noise;
     state.noise[j] = std::sqrt(s_tau * s_tau + s_qd * s_qd);
-    const double thr = cfg.base_threshold[j] + cfg.k_sigma * state.noise[j];
+    const double allowance = cfg.base_threshold[j] + (sigma_model ? cfg.k_model * (*sigma_model)[j] : 0.0);
+    const double thr = allowance + cfg.k_sigma * state.noise[j];
     state.threshold[j] = thr;
+    state.release[j] = cfg.ratio_only_release
+                           ? cfg.release_ratio * thr
+                           : std::max(cfg.release_ratio * thr, allowance + cfg.release_sigma * state.noise[j]);
     const double a = std::abs(r[j]);
     if (a > thr) over = true;
-    if (a >= cfg.release_ratio * thr) all_released = false;
+    if (a >= state.release[j]) all_released = false;
     if (a > cfg.significance * thr) last = j;
   }
   state.started = state.ended = false;

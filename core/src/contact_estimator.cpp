@@ -6,7 +6,12 @@
 namespace contact {
 
 ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& surfaces, const EstimatorConfig& cfg)
-    : model_(model), surfaces_(surfaces), cfg_(cfg), ws_(model), cpf_(model, surfaces, cfg.cpf) {
+    : model_(model),
+      surfaces_(surfaces),
+      cfg_(cfg),
+      ws_(model),
+      model_error_(model, cfg_.detector.model_error),
+      cpf_(model, surfaces, cfg.cpf) {
   const int n = model.n();
   observer_.r.setZero(n);
   observer_.r_filtered.setZero(n);
@@ -16,6 +21,8 @@ ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& 
   observer_.beta.setZero(n);
   detector_.threshold.setZero(n);
   detector_.noise.setZero(n);
+  detector_.release.setZero(n);
+  sigma_model_.setZero(n);
   bias_.setZero(n);
   r_.setZero(n);
   reset();
@@ -24,6 +31,7 @@ ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& 
 void ContactEstimator::reset() {
   resetObserver(observer_);
   resetDetector(detector_);
+  model_error_.reset();
   cpf_.reset();
   have_last_ = false;
   bias_.setZero();
@@ -49,6 +57,9 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   have_last_ = true;
 
   observerStep(model_, cfg_.observer, sample, ws_, observer_);  // leaves ws_ at this sample's q, qd
+  model_error_.step(ws_, sample.qd, dt, cfg_.observer.gain, cfg_.observer.output_filter,
+                    cfg_.detector.acceleration_filter, sigma_model_);
+  out.sigma_model = sigma_model_;
   const double age = 1e-6 * static_cast<double>(sample.utime - start_utime_);
   const bool warming = cfg_.bias_time_constant > 0.0 && age < cfg_.warmup;
   if (cfg_.bias_time_constant > 0.0 && !detector_.in_contact && dt > 0.0) {
@@ -73,10 +84,11 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   const VecN M_rows = observer_.M.rowwise().norm();
   if (warming) {
     resetDetector(detector_);
-    detectorStep(cfg_.detector, VecN::Zero(n), M_rows, cfg_.observer.gain, dt, cfg_.observer.output_filter,
-                 detector_);  // thresholds only
+    detectorStep(cfg_.detector, VecN::Zero(n), M_rows, cfg_.observer.gain, dt, cfg_.observer.output_filter, detector_,
+                 &sigma_model_);  // thresholds only
   } else {
-    detectorStep(cfg_.detector, r, M_rows, cfg_.observer.gain, dt, cfg_.observer.output_filter, detector_);
+    detectorStep(cfg_.detector, r, M_rows, cfg_.observer.gain, dt, cfg_.observer.output_filter, detector_,
+                 &sigma_model_);
   }
   out.threshold = detector_.threshold;
   out.sigma = detector_.noise;

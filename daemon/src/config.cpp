@@ -310,6 +310,12 @@ void readParameter(const Parameter& p, Section& s, DaemonConfig& cfg, int n, con
       if (!problem.empty()) s.fail(key, problem);
       break;
     }
+    case ParamKind::kModelErrorFile: {
+      std::string* file = p.field<std::string>(cfg);
+      s.text(key, file);
+      if (!file->empty()) *file = resolve(*file);  // read once the model is built (loadConfig)
+      break;
+    }
     case ParamKind::kKeyFile: {
       std::string* file = p.field<std::string>(cfg);
       s.text(key, file);
@@ -323,6 +329,94 @@ void readParameter(const Parameter& p, Section& s, DaemonConfig& cfg, int n, con
 }
 
 }  // namespace
+
+contact::ModelErrorConfig readModelError(const std::string& path, const contact::RobotModel& model) {
+  const auto fail = [&path](const std::string& field, const std::string& what) -> void {
+    throw ConfigError(path + ": " + field + ": " + what);
+  };
+  YAML::Node root;
+  {
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec)) throw ConfigError(path + ": not found (or not a regular file)");
+    try {
+      root = YAML::LoadFile(path);
+    } catch (const YAML::Exception& e) {
+      throw ConfigError(path + ": not valid YAML: " + e.what());
+    }
+  }
+  if (!root.IsMap()) throw ConfigError(path + ": (top level): must be a mapping");
+  static const std::set<std::string> kFields = {
+      "format", "joints", "columns", "friction", "offsets", "smoothing_velocity", "cholesky", "names"};
+  for (const auto& kv : root)
+    if (!kFields.count(kv.first.Scalar())) fail(kv.first.Scalar(), "unknown field");
+  for (const char* f : {"format", "joints", "columns", "friction", "offsets", "smoothing_velocity", "cholesky"})
+    if (!root[f]) fail(f, "missing");
+  const int n = model.n();
+  contact::ModelErrorConfig me;
+  try {
+    if (root["format"].as<std::string>() != "contactd-model-error-1")
+      fail("format", "must be contactd-model-error-1, got '" + root["format"].as<std::string>() + "'");
+  } catch (const YAML::Exception&) {
+    fail("format", "must be a string");
+  }
+  const YAML::Node joints = root["joints"];
+  if (!joints.IsSequence() || static_cast<int>(joints.size()) != n)
+    fail("joints", "must list the model's " + std::to_string(n) + " joints, got " +
+                       (joints.IsSequence() ? std::to_string(joints.size()) : std::string("no list")));
+  for (int j = 0; j < n; ++j)
+    if (joints[j].Scalar() != model.links[j].joint_name)
+      fail("joints", "joint " + std::to_string(j + 1) + " is '" + joints[j].Scalar() + "', the URDF's is '" +
+                         model.links[j].joint_name + "': written for another robot");
+  try {
+    for (const auto& c : root["columns"]) me.columns.push_back(c.as<int>());
+  } catch (const YAML::Exception&) {
+    fail("columns", "must be a list of integers");
+  }
+  for (const int c : me.columns)
+    if (c < 0 || c >= contact::kLinkParameters * n)
+      fail("columns", std::to_string(c) + " is not a regressor column (0.." +
+                          std::to_string(contact::kLinkParameters * n - 1) + ")");
+  try {
+    me.friction = root["friction"].as<bool>();
+  } catch (const YAML::Exception&) {
+    fail("friction", "must be true or false");
+  }
+  try {
+    me.offsets = root["offsets"].as<bool>();
+  } catch (const YAML::Exception&) {
+    fail("offsets", "must be true or false");
+  }
+  try {
+    me.smoothing_velocity = root["smoothing_velocity"].as<double>();
+  } catch (const YAML::Exception&) {
+    fail("smoothing_velocity", "must be a number");
+  }
+  if (!(std::isfinite(me.smoothing_velocity) && me.smoothing_velocity > 0.0)) fail("smoothing_velocity", "must be > 0");
+  const int p = me.size(n);
+  if (p > contact::kMaxRegressorColumns) fail("columns", "too many parameters (" + std::to_string(p) + ")");
+  const YAML::Node chol = root["cholesky"];
+  if (!chol.IsSequence() || static_cast<int>(chol.size()) != p)
+    fail("cholesky", "must have " + std::to_string(p) + " rows (the parameters: columns, friction, offsets), got " +
+                         (chol.IsSequence() ? std::to_string(chol.size()) : std::string("no list")));
+  me.factor = Eigen::MatrixXd::Zero(p, p);
+  for (int r = 0; r < p; ++r) {
+    const YAML::Node row = chol[r];
+    if (!row.IsSequence() || static_cast<int>(row.size()) != r + 1)
+      fail("cholesky",
+           "row " + std::to_string(r + 1) + " must have " + std::to_string(r + 1) + " values (lower triangle)");
+    for (int c = 0; c <= r; ++c) {
+      double x = 0.0;
+      try {
+        x = row[c].as<double>();
+      } catch (const YAML::Exception&) {
+        fail("cholesky", "row " + std::to_string(r + 1) + ": not a number");
+      }
+      if (!std::isfinite(x)) fail("cholesky", "row " + std::to_string(r + 1) + ": not finite");
+      me.factor(r, c) = x;
+    }
+  }
+  return me;
+}
 
 DaemonConfig loadConfig(const std::string& path) {
   DaemonConfig cfg;
@@ -376,11 +470,22 @@ DaemonConfig loadConfig(const std::string& path) {
                                    "'" + name + "' is also " + q->key + ": every channel needs a name of its own");
     channels.push_back(&p);
   }
+  const contact::DetectorConfig& d = cfg.estimator.detector;
+  if (!(d.release_sigma < d.k_sigma))
+    sections["detector"].fail("release_sigma",
+                              "must be < detector.k_sigma (the release level lies below the threshold)");
   const contact::CpfConfig& c = cfg.estimator.cpf;
   if (c.uniform_share + c.hypothesis_share > 0.9)
     sections["cpf"].fail("hypothesis_share", "uniform_share + hypothesis_share must be <= 0.9");
   sections.finish();
 
+  if (!cfg.model_error_file.empty()) {
+    try {
+      cfg.estimator.detector.model_error = readModelError(cfg.model_error_file, *model);
+    } catch (const ConfigError& e) {
+      throw ConfigError(path + ": detector.model_error: " + e.what());
+    }
+  }
   model->gravity_B = cfg.gravity_B;
   cfg.model = model;
   try {

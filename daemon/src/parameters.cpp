@@ -120,19 +120,36 @@ const std::vector<Parameter>& table() {
   // --- detector ---
   perJoint("detector.base_threshold", CONTACTD_FIELD(estimator.detector.base_threshold), 0.0, 1e4, 0.05, "N m",
            "allowance for model error (the simulated plant has none; raise it on a real arm)", nullptr,
-           "Threshold per joint and sample: base_threshold + k_sigma * sigma, with sigma the\n"
-           "residual's noise predicted from the sensor noise (see README)."),
+           "Threshold per joint and sample: base_threshold + k_model * sigma_model + k_sigma * sigma,\n"
+           "sigma the residual's noise predicted from the sensor noise, sigma_model the identified\n"
+           "model's error as the residual sees it (detector.model_error; 0 without it).  See README."),
+  other("detector.model_error", K::kModelErrorFile, CONTACTD_FIELD(model_error_file),
+        "contact-identify's model_error.yaml (base-parameter covariance), relative to this file: adds k_model * "
+        "sigma_model to the threshold; empty: none"),
+  number("detector.k_model", CONTACTD_FIELD(estimator.detector.k_model), 0.0, 100.0, "",
+         "multiple of sigma_model (the model error's std per sample) in the allowance"),
+  number("detector.acceleration_filter", CONTACTD_FIELD(estimator.detector.acceleration_filter), 0.0, 1.0, "s",
+         "sigma_model's acceleration: qd low-passed with this time constant (first order), then differenced "
+         "(causal)"),
   number("detector.k_sigma", CONTACTD_FIELD(estimator.detector.k_sigma), 0.1, 100.0, "", "noise multiple"),
   number("detector.torque_noise", CONTACTD_FIELD(estimator.detector.torque_noise), 0.0, 100.0, "N m",
          "joint torque sensor noise (std)"),
   number("detector.velocity_noise", CONTACTD_FIELD(estimator.detector.velocity_noise), 0.0, 10.0, "rad/s",
          "velocity noise (std)"),
+  number("detector.release_sigma", CONTACTD_FIELD(estimator.detector.release_sigma), 0.0, 100.0, "",
+         "a joint is released when |r_j| < allowance + release_sigma * sigma (allowance = base_threshold + k_model * "
+         "sigma_model; must be < k_sigma) ...",
+         nullptr,
+         "Release rule (changed in issue 8): a joint is released below the larger of\n"
+         "allowance + release_sigma * sigma and release_ratio * threshold; the old rule was\n"
+         "release_ratio * threshold alone, which latched a contact for ever when a pose-dependent\n"
+         "model error stayed above half the threshold."),
   number("detector.release_ratio", CONTACTD_FIELD(estimator.detector.release_ratio), 0.0, 1.0, "",
-         "contact ends when every |r_j| < ratio * threshold ..."),
+         "... or when |r_j| < release_ratio * threshold, whichever is larger ..."),
   integer("detector.min_on_samples", CONTACTD_FIELD(estimator.detector.min_on_samples), 1, 100000, "samples",
           "... consecutive samples over threshold to start a contact"),
   integer("detector.min_off_samples", CONTACTD_FIELD(estimator.detector.min_off_samples), 1, 100000, "samples",
-          "... consecutive samples below release to end it"),
+          "... for this many consecutive samples (every joint) to end a contact"),
   number("detector.significance", CONTACTD_FIELD(estimator.detector.significance), 0.01, 100.0, "",
          "isolation: |r_j| > significance * threshold is significant"),
   // --- pinv ---
@@ -325,6 +342,7 @@ std::string valueText(const Parameter& p, const DaemonConfig& cfg) {
     case ParamKind::kLcmUrl:
     case ParamKind::kChannel:
     case ParamKind::kKeyFile:
+    case ParamKind::kModelErrorFile:
       return yamlString(*p.field<std::string>(c));
     case ParamKind::kPackages: {
       std::string s;
@@ -372,6 +390,7 @@ std::string rangeText(const Parameter& p) {
     case ParamKind::kChannel:
       return "letters, digits, _ - / . (<= 63)";
     case ParamKind::kKeyFile:
+    case ParamKind::kModelErrorFile:
       return "path or \"\"";
   }
   return "";

@@ -140,8 +140,22 @@ TEST(PipelineMalloc, CounterSeesEveryKindOfAllocation) {
 /// Runs the scenario (with a 0.1 s gap in the contact phase, which restarts
 /// the residual and the filter) and rejected inputs through a pipeline;
 /// counts the heap allocations after the warm-up.
-void runMeasured(bool timed) {
-  const contactd::DaemonConfig cfg = contactd::loadConfig(std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml");
+/// With model_error, the detector's model-error term is on (a dense factor
+/// over every regressor, friction and offset column: the largest it can be
+/// for this robot).
+void runMeasured(bool timed, bool model_error = false) {
+  contactd::DaemonConfig cfg = contactd::loadConfig(std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml");
+  if (model_error) {
+    contact::ModelErrorConfig& me = cfg.estimator.detector.model_error;
+    for (int c = 0; c < 70; ++c) me.columns.push_back(c);
+    me.friction = me.offsets = true;
+    const int p = me.size(7);
+    me.factor = Eigen::MatrixXd::Zero(p, p);
+    std::mt19937 rng(3);
+    std::normal_distribution<double> g(0.0, 1e-5);
+    for (int r = 0; r < p; ++r)
+      for (int c = 0; c <= r; ++c) me.factor(r, c) = g(rng) + (r == c ? 1e-4 : 0.0);
+  }
   contactd_testing::SyntheticConfig sc;
   sc.duration = 6.0;
   sc.onset = 2.0;
@@ -170,7 +184,7 @@ void runMeasured(bool timed) {
   for (int k = 0; k < warm_up; ++k)
     pipeline.onJointState(scen.encoded(k).data(), static_cast<int>(scen.encoded(k).size()));
 
-  long processed = 0, active = 0, in_contact = 0, contact_free = 0;
+  long processed = 0, active = 0, in_contact = 0, contact_free = 0, model_term = 0;
   g_allocations = 0;
   Eigen::internal::set_is_malloc_allowed(false);
   g_counting = true;
@@ -183,6 +197,7 @@ void runMeasured(bool timed) {
     active += out.cpf.active ? 1 : 0;
     in_contact += out.in_contact ? 1 : 0;
     contact_free += (!out.in_contact && !scen.truth(k).active) ? 1 : 0;
+    model_term += out.sigma_model.size() == 7 && out.sigma_model.minCoeff() > 0.0 ? 1 : 0;
     if (k % 97 == 0) {
       const auto& b = bad[static_cast<std::size_t>(k / 97) % bad.size()].bytes;
       pipeline.onJointState(b.data(), static_cast<int>(b.size()));
@@ -202,6 +217,7 @@ void runMeasured(bool timed) {
       static_cast<long long>(c.resets), allocations);
   EXPECT_EQ(allocations, 0);
   // The run must have exercised what it claims to.
+  if (model_error) EXPECT_GT(model_term, 5000);
   EXPECT_GT(contact_free, 1500);
   EXPECT_GT(active, 3000);
   EXPECT_GT(sink.particles, 10);
@@ -212,6 +228,7 @@ void runMeasured(bool timed) {
 
 TEST(PipelineMalloc, NoHeapAllocationAfterWarmUp) { runMeasured(false); }
 TEST(PipelineMalloc, NoHeapAllocationAfterWarmUpTimed) { runMeasured(true); }
+TEST(PipelineMalloc, NoHeapAllocationWithTheModelErrorTerm) { runMeasured(false, true); }
 
 }  // namespace
 

@@ -36,6 +36,7 @@ struct EstimatorOutput {
   VecN baseline;           ///< the baseline subtracted, N m
   VecN threshold;          ///< detection threshold for this sample, N m
   VecN sigma;              ///< residual's predicted noise std (detector's noise model), N m
+  VecN sigma_model;        ///< identified model's error std as r sees it, N m (0 without detector.model_error)
   bool in_contact = false;
   int isolated_link = -1;  ///< 0-based, -1 none
   unsigned candidates = 0;
@@ -66,6 +67,8 @@ class ContactEstimator {
   DynamicsWorkspace ws_;
   ObserverState observer_;
   DetectorState detector_;
+  ModelErrorTerm model_error_;
+  VecN sigma_model_;
   ContactParticleFilter cpf_;
   std::int64_t last_utime_ = 0;
   std::int64_t start_utime_ = 0;

@@ -84,6 +84,7 @@ struct DaemonConfig {
   InputConfig input;
   RealtimeConfig realtime;
   contact::EstimatorConfig estimator;
+  std::string model_error_file;  ///< detector.model_error, resolved against the file's folder ("" none)
   std::shared_ptr<const contact::RobotModel> model;
   std::shared_ptr<const contact::LinkSurfaces> surfaces;
 };
@@ -100,5 +101,11 @@ std::string channelNameProblem(const std::string& name);
 /// nothing): the file must be regular, owner-only (mode & 077 == 0), and
 /// hold at least 16 bytes once trailing white space is removed.
 std::string readKeyFile(const std::string& path, std::vector<std::uint8_t>* key);
+
+/// Read contact-identify's model_error.yaml for this model.  Throws
+/// ConfigError naming the file and the field: unknown or missing fields,
+/// another format, joints that are not the model's, columns out of range, a
+/// factor that is not p x p lower triangular with finite values.
+contact::ModelErrorConfig readModelError(const std::string& path, const contact::RobotModel& model);
 
 }  // namespace contactd

@@ -23,19 +23,20 @@ namespace contactd {
 
 /// How a parameter's YAML value is read and checked.
 enum class ParamKind {
-  kNumber,    ///< a number in [lo, hi]
-  kInteger,   ///< an integer in [lo, hi]
-  kSeed,      ///< a non-negative 64-bit integer
-  kFlag,      ///< true or false
-  kMode,      ///< off | try | enforce (RealtimeMode)
-  kPerJoint,  ///< one number in [lo, hi] per joint, or one for every joint
-  kSign,      ///< kPerJoint whose values are 1 or -1
-  kVector3,   ///< exactly three numbers in [lo, hi]
-  kUrdf,      ///< required path, relative to the file
-  kPackages,  ///< mapping of package names to folders (relative to the file)
-  kLcmUrl,    ///< PROVIDER://[ADDRESS][?OPTIONS], lcmUrlProblem
-  kChannel,   ///< LCM channel name (channelNameProblem), unique among the kChannel keys
-  kKeyFile,   ///< empty or a key file (relative to the file), readKeyFile
+  kNumber,          ///< a number in [lo, hi]
+  kInteger,         ///< an integer in [lo, hi]
+  kSeed,            ///< a non-negative 64-bit integer
+  kFlag,            ///< true or false
+  kMode,            ///< off | try | enforce (RealtimeMode)
+  kPerJoint,        ///< one number in [lo, hi] per joint, or one for every joint
+  kSign,            ///< kPerJoint whose values are 1 or -1
+  kVector3,         ///< exactly three numbers in [lo, hi]
+  kUrdf,            ///< required path, relative to the file
+  kPackages,        ///< mapping of package names to folders (relative to the file)
+  kLcmUrl,          ///< PROVIDER://[ADDRESS][?OPTIONS], lcmUrlProblem
+  kChannel,         ///< LCM channel name (channelNameProblem), unique among the kChannel keys
+  kKeyFile,         ///< empty or a key file (relative to the file), readKeyFile
+  kModelErrorFile,  ///< empty or contact-identify's model_error.yaml (relative to the file), readModelError
 };
 
 /// Where a parameter's value lives: a function giving the member of a DaemonConfig.
