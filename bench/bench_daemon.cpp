@@ -6,6 +6,10 @@
 //    synthetic link-6 scenario (paper trajectory, 20 N push): contact-free
 //    samples, and S seconds (default 60 = 60,000 samples) with the particle
 //    filter running: median, p90, p99, p99.9 and max, us.
+//    1b. Contact-free cycles with the detector's model-error term off and on
+//    (a dense 64 x 64 factor: 43 regressor columns, friction and offsets,
+//    the size contact-identify --friction --offsets writes for the LWR4+),
+//    alternating runs in the same process.
 // 2. The same with 50/100/200/500/1000 particles: with the configured
 //    particles_per_cycle, and with every particle moved every sample.
 // 3. Replay throughput: a log of the scenario through contactd's replay
@@ -22,6 +26,8 @@
 #include <cstdlib>
 #include <string>
 #include <vector>
+
+#include <random>
 
 #include <lcm/lcm-cpp.hpp>
 
@@ -131,6 +137,36 @@ int main(int argc, char** argv) {
     printStats("contact-free", stats(r.contact_free));
     printStats("filter running", stats(r.filter_active));
     printStats("contact, filter not yet running", stats(r.other));
+  }
+
+  // 1b. Model-error term off / on, contact-free cycles (the filter is off there).
+  {
+    contactd::DaemonConfig on = cfg;
+    contact::ModelErrorConfig& me = on.estimator.detector.model_error;
+    me.columns.clear();
+    for (int c = 0; c < 70 && me.columns.size() < 43; c += 1 + (c % 3 == 0)) me.columns.push_back(c);
+    me.friction = me.offsets = true;
+    const int p = me.size(cfg.model->n());
+    me.factor = Eigen::MatrixXd::Zero(p, p);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> g(0.0, 1e-5);
+    for (int r = 0; r < p; ++r)
+      for (int c = 0; c <= r; ++c) me.factor(r, c) = g(rng) + (r == c ? 1e-4 : 0.0);
+    contactd_testing::SyntheticConfig sc1 = sc;
+    sc1.onset = 20.0;
+    sc1.duration = 10.0;  // contact-free only
+    const contactd_testing::SyntheticScenario scen1(*cfg.model, *cfg.surfaces, sc1);
+    std::vector<double> off_all, on_all;
+    for (int rep = 0; rep < 3; ++rep) {
+      const Run a = runPipeline(cfg, scen1), b = runPipeline(on, scen1);
+      off_all.insert(off_all.end(), a.contact_free.begin(), a.contact_free.end());
+      on_all.insert(on_all.end(), b.contact_free.begin(), b.contact_free.end());
+    }
+    std::printf("\n1b. contact-free cycles, model-error term off and on (%d parameters), 3 x 10 s alternating:\n", p);
+    const Stats so = stats(off_all), sn = stats(on_all);
+    printStats("model-error term off", so);
+    printStats("model-error term on", sn);
+    std::printf("  added: p50 %+.1f us, mean %+.1f us\n", sn.p50 - so.p50, sn.mean - so.mean);
   }
 
   // 2. Particle count.
