@@ -56,6 +56,44 @@ theta_nominal that keeps thin links (a flange disc) away from a singular
 pseudo-inertia where the data do not say otherwise. Full parameters that enter no base
 parameter are not excited by any motion: they keep (up to the coupling of
 the log-Cholesky map) their nominal values and are listed by name.
+
+Model error for the detector (`model_error_data`, DIR/model_error.yaml,
+referenced as detector.model_error by the generated contactd.yaml): the
+covariance Sigma_b of the identified [beta, Fv, Fc, tau0] above, as a
+lower-triangular factor L (Sigma_b = L L^T; `covariance_factor` also handles
+a singular pinv covariance), the regressor columns of beta, and which
+friction / offset columns follow. contactd computes per sample
+sigma_model_j = |L^T y_b,j^T| with y_b,j row j of that base regressor from
+its own C++ regressor (core/src/dynamics.cpp, checked against
+`model_error_sigma` in tests/python/test_model_error.py), the acceleration
+estimated causally, the rows filtered like the residual.
+
+Recommended detector.base_threshold (`recommended_threshold`). The detector
+fires when |r_j| > base_j + k_sigma sigma_j (+ k_model sigma_model_j), where
+sigma_j is its predicted noise of r. The noise is therefore already covered
+by k_sigma sigma_j; base_j has to cover only what the noise model does not,
+the model error as r sees it. The old recommendation, 1.5 x max |tau_pred -
+tau_meas| of the filtered torques, counted the noise a second time (the max
+of 60,000 noisy samples is 4-5 sigma of the torque noise) and did not see
+the model error the way the residual does (through K_O and the output
+filter). So the residual itself is computed: `observer_residual` replays
+contactd's momentum observer (core/src/momentum_observer.cpp, trapezoid,
+exact first-order step, output low-pass; checked against contactd --replay
+to 1e-8 N m in tests/python/test_model_error.py) on the raw validation
+samples (identification samples without --validate, outlier spans left
+out) with the parameters as written (inertials, friction clipped at 0,
+offsets), and `detector_noise` gives the detector's sigma_j(t) at every
+sample. What base_j must cover is need_j = max_t (|r_j(t)| - k_sigma
+sigma_j(t)) after the warm-up: the smallest allowance for which this data
+would raise no detection, the noise as the detector counts it subtracted
+sample by sample. The recommendation is max(THRESHOLD_FLOOR, THRESHOLD_MARGIN
+x need_j): the margin 1.5 for motions the validation did not cover, the
+floor 0.05 N m (the default base_threshold, the allowance the exact model
+is run with) because with an exact model need_j is at or below zero (a
+5-sigma noise excursion is rare) and a zero allowance would leave only the
+noise model, which is itself an approximation. The same procedure with the
+plant's true parameters gives what the exact model needs, so the ratio of
+the two is the issue's "<= 1.5x" figure (bench/model_error.py prints it).
 """
 
 import argparse
@@ -83,8 +121,9 @@ OUTLIER_FLOOR = 0.05
 #: Default filter cutoff (Hz) and decimated rate (Hz).
 DEFAULT_CUTOFF = 20.0
 DEFAULT_RATE = 200.0
-#: Recommended detector.base_threshold = margin * validation max |tau_pred - tau_meas|.
+#: Recommended detector.base_threshold = max(floor, margin * max_t (|r_j| - k_sigma sigma_j)).
 THRESHOLD_MARGIN = 1.5
+THRESHOLD_FLOOR = 0.05
 
 
 class IdentificationError(Exception):
@@ -236,6 +275,16 @@ def predict(model, params, q, qd, qdd, coulomb=None):
         coulomb = np.tanh(qd / params.smoothing_velocity)
     tau += params.fv * qd + params.fc * coulomb + params.offset
     return tau
+
+
+def _config_per_joint(cfg, section, key, n, default=0.0):
+    v = (cfg.get(section) or {}).get(key)
+    return np.broadcast_to(np.asarray(default if v is None else v, dtype=float), (n,)).copy()
+
+
+def _config_friction(cfg, key, n):
+    v = ((cfg.get("observer") or {}).get("friction") or {}).get(key)
+    return np.broadcast_to(np.asarray(0.0 if v is None else v, dtype=float), (n,)).copy()
 
 
 def rms(err):
@@ -399,6 +448,7 @@ class Result:
     offsets: bool
     smoothing_velocity: float
     n_samples: int
+    cov: np.ndarray | None = None  # covariance of [beta, fv, fc, offset] (identified ones)
 
 
 def _design(model, base, s, friction, offsets, v_s):
@@ -577,7 +627,219 @@ def identify(
         offsets,
         smoothing_velocity,
         len(s),
+        cov,
     )
+
+
+# --------------------------------------------------------------------------
+# Model error for the detector (detector.model_error).
+
+
+def covariance_factor(cov):
+    """Lower-triangular L with L L^T = cov, also for a singular (pinv) covariance.
+
+    cov = V diag(w) V^T (w clipped at 0), F = V diag(sqrt(w)); the QR of F^T = Q R
+    gives cov = R^T R, so L = R^T, with its columns' signs made non-negative."""
+    cov = 0.5 * (np.asarray(cov, dtype=float) + np.asarray(cov, dtype=float).T)
+    w, v = np.linalg.eigh(cov)
+    f = v * np.sqrt(np.clip(w, 0.0, None))
+    r = np.linalg.qr(f.T, mode="r")
+    lo = r.T
+    sign = np.sign(np.diag(lo))
+    sign[sign == 0] = 1.0
+    return np.tril(lo * sign)
+
+
+def model_error_data(model, result):
+    """The contents of model_error.yaml (a dict) for contactd's detector.model_error."""
+    if result.cov is None:
+        raise IdentificationError("no covariance: identify() did not produce one")
+    lo = covariance_factor(result.cov)
+    names = list(result.base.names)
+    n = model.nv
+    if result.friction:
+        names += [f"Fv_{j + 1}" for j in range(n)] + [f"Fc_{j + 1}" for j in range(n)]
+    if result.offsets:
+        names += [f"tau0_{j + 1}" for j in range(n)]
+    return {
+        "format": "contactd-model-error-1",
+        "joints": [model.names[i] for i in range(1, model.njoints)],
+        "columns": [int(c) for c in result.base.independent],
+        "friction": bool(result.friction),
+        "offsets": bool(result.offsets),
+        "smoothing_velocity": float(result.smoothing_velocity),
+        "names": names,
+        "cholesky": [[float(x) for x in lo[i, : i + 1]] for i in range(lo.shape[0])],
+    }
+
+
+def write_model_error(path, data):
+    """model_error.yaml: one line per field, the factor's rows in flow style."""
+    lines = [
+        "# contactd detector.model_error, written by contact-identify.",
+        "# sigma_model_j = |L^T y_j^T|: y_j row j of the base regressor (Pinocchio's joint-torque",
+        "# regressor's `columns`, then viscous qd_j and Coulomb tanh(qd_j / smoothing_velocity)",
+        "# columns if `friction`, then an offset column if `offsets`); L (`cholesky`, lower",
+        "# triangle by rows) the factor of the parameters' covariance, Sigma_b = L L^T.",
+    ]
+    for key in (
+        "format",
+        "joints",
+        "columns",
+        "friction",
+        "offsets",
+        "smoothing_velocity",
+        "names",
+    ):
+        lines.append(f"{key}: {_flow(data[key])}")
+    lines.append("cholesky:")
+    lines += ["  - [" + ", ".join(repr(float(x)) for x in row) + "]" for row in data["cholesky"]]
+    pathlib.Path(path).write_text("\n".join(lines) + "\n")
+
+
+def read_model_error(path):
+    with open(path) as f:
+        d = yaml.safe_load(f)
+    d["L"] = read_model_error_dict(d)
+    return d
+
+
+def model_error_regressor(model, me, q, qd, qdd, data=None):
+    """y_b (n, p) at one state: the regressor's base columns, friction, offsets."""
+    import pinocchio as pin
+
+    data = data or model.createData()
+    n = model.nv
+    cols = [pin.computeJointTorqueRegressor(model, data, q, qd, qdd)[:, me["columns"]]]
+    if me["friction"]:
+        cols += [np.diag(qd), np.diag(np.tanh(np.asarray(qd) / me["smoothing_velocity"]))]
+    if me["offsets"]:
+        cols.append(np.eye(n))
+    return np.hstack(cols)
+
+
+def model_error_sigma(model, me, q, qd, qdd):
+    """sigma_model (k, n) = |L^T y_j^T| per state (unfiltered), the C++ ModelErrorTerm's."""
+    lo = me["L"] if "L" in me else read_model_error_dict(me)
+    data = model.createData()
+    return np.array(
+        [
+            np.linalg.norm(model_error_regressor(model, me, q[i], qd[i], qdd[i], data) @ lo, axis=1)
+            for i in range(len(q))
+        ]
+    )
+
+
+def read_model_error_dict(me):
+    lo = np.zeros((len(me["cholesky"]),) * 2)
+    for i, row in enumerate(me["cholesky"]):
+        lo[i, : i + 1] = row
+    return lo
+
+
+# --------------------------------------------------------------------------
+# The residual contactd computes (for the recommended threshold).
+
+#: contactd's defaults (daemon/src/parameters.cpp) of the keys the replica reads.
+CONTACTD_DEFAULTS = {
+    ("observer", "gain"): 100.0,
+    ("observer", "output_filter"): 0.0,
+    ("observer", "warmup"): 0.2,
+    ("detector", "k_sigma"): 5.0,
+    ("detector", "torque_noise"): 0.1,
+    ("detector", "velocity_noise"): 1e-3,
+}
+
+
+def config_value(cfg, section, key):
+    """A contactd key of the config dict, contactd's default when it is absent."""
+    v = (cfg.get(section) or {}).get(key)
+    return CONTACTD_DEFAULTS[(section, key)] if v is None else v
+
+
+def observer_residual(model, params, t, q, qd, tau, gain, output_filter=0.0):
+    """contactd's momentum residual r (k, n) on raw samples (core/src/momentum_observer.cpp).
+
+    params: Params (inertials, friction fv / fc with tanh smoothing, torque
+    offsets subtracted from tau, as contactd's robot.torque_offset). Also the
+    rows' norms of M(q) (k, n) for the detector's noise model. With p = M qd and
+    u = tau - beta, beta = g - C^T qd + tau_fric:
+    tau_ext = (p_k - p_{k-1}) / dt - (u_k + u_{k-1}) / 2,
+    r_k = a r_{k-1} + (1 - a) tau_ext, a = exp(-K dt), then the output low-pass."""
+    import pinocchio as pin
+
+    m = model_with(model, params.pi)
+    d = m.createData()
+    k, n = q.shape
+    gain = np.broadcast_to(np.asarray(gain, dtype=float), (n,))
+    r = np.zeros((k, n))
+    rf = np.zeros(n)
+    rr = np.zeros(n)
+    mrows = np.zeros((k, n))
+    p_prev = u_prev = None
+    for i in range(k):
+        M = pin.crba(m, d, q[i])
+        M = np.triu(M) + np.triu(M, 1).T
+        g = pin.computeGeneralizedGravity(m, d, q[i])
+        C = pin.computeCoriolisMatrix(m, d, q[i], qd[i])
+        beta = g - C.T @ qd[i] + params.fv * qd[i]
+        beta = beta + params.fc * np.tanh(qd[i] / params.smoothing_velocity)
+        p = M @ qd[i]
+        u = tau[i] - params.offset - beta
+        mrows[i] = np.linalg.norm(M, axis=1)
+        if p_prev is not None:
+            dt = t[i] - t[i - 1]
+            tau_ext = (p - p_prev) / dt - 0.5 * (u + u_prev)
+            a = np.exp(-gain * dt)
+            rr = a * rr + (1 - a) * tau_ext
+            b = math.exp(-dt / output_filter) if output_filter > 0 else 0.0
+            rf = b * rf + (1 - b) * rr
+        r[i] = rf
+        p_prev, u_prev = p, u
+    return r, mrows
+
+
+def detector_noise(mrows, dt, gain, output_filter, torque_noise, velocity_noise):
+    """The detector's predicted residual noise sigma_j (core/src/collision_detector.cpp)."""
+    gain = np.asarray(gain, dtype=float)
+    b = math.exp(-dt / output_filter) if output_filter > 0 else 0.0
+    white = math.sqrt((1 - b) / (1 + b))
+    s_tau = torque_noise * np.sqrt(0.5 * gain * dt)
+    s_qd = white * gain * mrows * velocity_noise
+    return np.sqrt(s_tau**2 + s_qd**2)
+
+
+def recommended_threshold(model, params, cfg, raw_logs, exclude=()):
+    """Per-joint detector.base_threshold from contactd's residual on raw logs (module doc).
+
+    raw_logs: [(t, q, qd, tau)] in URDF convention; exclude: [(log index, t0,
+    t1)] spans left out (outliers). Returns (threshold, info)."""
+    n = model.nv
+    gain = np.broadcast_to(np.asarray(config_value(cfg, "observer", "gain"), float), (n,))
+    tau_f = float(config_value(cfg, "observer", "output_filter"))
+    k_sigma = float(config_value(cfg, "detector", "k_sigma"))
+    warmup = float(config_value(cfg, "observer", "warmup"))
+    need = np.full(n, -np.inf)
+    peak = np.zeros(n)
+    for li, (t, q, qd, tau) in enumerate(raw_logs):
+        r, mrows = observer_residual(model, params, t, q, qd, tau, gain, tau_f)
+        dt = float(np.median(np.diff(t)))
+        sig = detector_noise(
+            mrows,
+            dt,
+            gain,
+            tau_f,
+            float(config_value(cfg, "detector", "torque_noise")),
+            float(config_value(cfg, "detector", "velocity_noise")),
+        )
+        keep = t - t[0] >= max(warmup, 5.0 / gain.min())  # start-up transient of r
+        for lj, t0, t1 in exclude:
+            if lj == li:
+                keep &= ~((t >= t0) & (t <= t1))
+        need = np.maximum(need, np.max(np.abs(r[keep]) - k_sigma * sig[keep], axis=0))
+        peak = np.maximum(peak, np.max(np.abs(r[keep]), axis=0))
+    thr = np.maximum(THRESHOLD_FLOOR, THRESHOLD_MARGIN * np.maximum(need, 0.0))
+    return thr, {"needed": need.tolist(), "residual_max": peak.tolist()}
 
 
 # --------------------------------------------------------------------------
@@ -851,6 +1113,7 @@ def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
         # contactd subtracts it from the measured torque (URDF convention).
         edits[("robot", "torque_offset")] = [round(float(v), 5) for v in result.offset]
     edits[("detector", "base_threshold")] = [round(float(v), 4) for v in threshold]
+    edits[("detector", "model_error")] = "model_error.yaml"
     want = copy.deepcopy(cfg)
     for path, value in edits.items():
         _set_path(want, path, value)
@@ -858,8 +1121,11 @@ def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
         "# contactd configuration written by contact-identify from",
         f"#   {cfg_path.resolve()}",
         "# robot.urdf: the identified URDF beside this file; other paths are absolute.",
-        f"# detector.base_threshold: {THRESHOLD_MARGIN} x the max |tau_pred - tau_meas| per joint",
-        "#   (filtered torques) on the validation data (identification data if none was given).",
+        f"# detector.base_threshold: max({THRESHOLD_FLOOR}, {THRESHOLD_MARGIN} x max_t"
+        " (|r_j| - k_sigma sigma_j)) per joint,",
+        "#   r_j contactd's residual with this model on the validation data (identification data",
+        "#   if none was given), sigma_j the detector's predicted noise.",
+        "# detector.model_error: the base-parameter covariance (model_error.yaml, beside this).",
     ]
     if result.friction:
         lines.append(
@@ -936,10 +1202,12 @@ def run(
     v_s = float(((cfg.get("observer") or {}).get("friction") or {}).get("smoothing_velocity", 0.01))
     max_gap = (cfg.get("input") or {}).get("max_gap")
 
-    def load(paths):
+    def load(paths, raw=None):
         out_s = []
         for i, p in enumerate(paths):
             t, q, qd, tau = read_joint_log(p, n, cfg, max_gap)
+            if raw is not None:
+                raw.append((t, q, qd, tau))
             try:
                 out_s.append(
                     preprocess(t, q, qd, tau, cutoff, rate, log_index=i, smoothing_velocity=v_s)
@@ -948,7 +1216,8 @@ def run(
                 raise IdentificationError(f"{p}: {exc}") from exc
         return concat(out_s)
 
-    s = load(logs)
+    raw_id = []
+    s = load(logs, raw_id)
     base = BaseParameters.from_model(model, seed=seed)
     res = identify(
         model,
@@ -1022,15 +1291,34 @@ def run(
         },
         "rms_error_identification": {"before": rms(b_id).tolist(), "after": rms(a_id).tolist()},
     }
-    thr_src = a_id
+    raw_thr, exclude = raw_id, res.outliers
     if validate:
-        sv = load(validate)
+        raw_v = []
+        sv = load(validate, raw_v)
         b_v, a_v = errors(sv)
         report["rms_error_validation"] = {"before": rms(b_v).tolist(), "after": rms(a_v).tolist()}
-        thr_src = a_v
-    threshold = THRESHOLD_MARGIN * np.max(np.abs(thr_src), axis=0)
+        raw_thr, exclude = raw_v, []
+    # contactd's residual with the parameters as written (friction clipped at 0).
+    written = Params(
+        pi,
+        np.maximum(res.fv, 0.0) if res.friction else _config_friction(cfg, "viscous", n),
+        np.maximum(res.fc, 0.0) if res.friction else _config_friction(cfg, "coulomb", n),
+        res.offset if res.offsets else _config_per_joint(cfg, "robot", "torque_offset", n),
+        v_s,
+    )
+    threshold, thr_info = recommended_threshold(model, written, cfg, raw_thr, exclude)
     report["recommended_base_threshold"] = threshold.tolist()
+    report["threshold_basis"] = {
+        "data": "validation" if validate else "identification",
+        "residual_max": thr_info["residual_max"],
+        "needed": thr_info["needed"],
+        "margin": THRESHOLD_MARGIN,
+        "floor": THRESHOLD_FLOOR,
+    }
     write_urdf(urdf, out / "identified.urdf", model, pi)
+    me = model_error_data(model, res)
+    write_model_error(out / "model_error.yaml", me)
+    report["model_error_file"] = str(out / "model_error.yaml")
     write_config(cfg_path, cfg, out, res, threshold, res.friction)
     report["elapsed_s"] = time.perf_counter() - t_start
     (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
@@ -1044,7 +1332,7 @@ def run(
         + ", ".join(f"{b:.3f}->{a:.3f}" for b, a in zip(rms(b_id), rms(a_id)))
     )
     log(
-        f"wrote {out}/identified.urdf, contactd.yaml, report.md, report.json"
+        f"wrote {out}/identified.urdf, contactd.yaml, model_error.yaml, report.md, report.json"
         f" ({report['elapsed_s']:.1f} s)"
     )
     return report
@@ -1086,7 +1374,7 @@ def report_markdown(r, model):
         lines.append(f"| {jn[j]} | {fv} | {fc} | {to} |")
     lines += [
         "",
-        "Torque offsets are not a contactd key yet: they are in contactd.yaml's header comment.",
+        "Identified torque offsets are written to robot.torque_offset in contactd.yaml.",
         "",
     ]
     lines += [
