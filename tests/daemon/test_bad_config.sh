@@ -64,6 +64,11 @@ variant duplicate_key
 sed -i 's|^  k_sigma: .*|  k_sigma: 5.0\n  k_sigma: 50.0|' "$work/duplicate_key.yaml"
 expect duplicate_key 2 "$work/duplicate_key.yaml" "$work/duplicate_key.yaml" "detector.k_sigma" "duplicate key"
 
+# The release level must lie below the threshold (issue 8's release rule).
+variant release_sigma
+sed -i 's|^  release_sigma: .*|  release_sigma: 6.0|' "$work/release_sigma.yaml"
+expect release_sigma 2 "$work/release_sigma.yaml" "$work/release_sigma.yaml" "detector.release_sigma" "must be < detector.k_sigma"
+
 variant gravity_scalar
 sed -i 's|^  gravity: .*|  gravity: 5|' "$work/gravity_scalar.yaml"
 expect gravity_scalar 2 "$work/gravity_scalar.yaml" "$work/gravity_scalar.yaml" "robot.gravity" "list of 3 numbers"
