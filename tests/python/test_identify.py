@@ -311,6 +311,26 @@ def test_cli_identifies_60s_and_config_checks(cli_dir, base, plant):
     # The offsets go to contactd's robot.torque_offset (subtracted from the measured torque).
     np.testing.assert_allclose(cfg["robot"]["torque_offset"], OFFSET, rtol=0.05, atol=0.01)
     assert "torque sensor offsets tau0" in text
+    # The detector's model-error file, referenced by the config, on the fit's covariance.
+    assert cfg["detector"]["model_error"] == "model_error.yaml"
+    me = identify.read_model_error(out / "model_error.yaml")
+    assert me["friction"] and me["offsets"]
+    assert len(me["cholesky"]) == base.size + 21
+    # The recommended threshold comes from contactd's residual on the validation
+    # data, the noise as the detector counts it subtracted: at most 1.5 x what the
+    # exact model (the plant's parameters) needs by the same procedure, and far
+    # below what the nominal (10 % off) model needs.
+    cfg_in = yaml.safe_load((cli_dir / "cfg.yaml").read_text())
+    raw = [identify.read_joint_log(cli_dir / "val.lcm", 7, cfg_in)]
+    exact = identify.Params(identify.nominal_parameters(plant), FV, FC, OFFSET, 0.01)
+    thr_exact, _ = identify.recommended_threshold(m0, exact, cfg_in, raw)
+    nominal = identify.Params(identify.nominal_parameters(m0), FV, FC, OFFSET, 0.01)
+    thr_nominal, _ = identify.recommended_threshold(m0, nominal, cfg_in, raw)
+    rec = np.array(rep["recommended_base_threshold"])
+    print("base_threshold exact", np.round(thr_exact, 3), "nominal", np.round(thr_nominal, 3))
+    assert np.all(rec <= 1.5 * thr_exact + 1e-12)
+    assert np.all(thr_nominal[1:4] > 10 * thr_exact[1:4])  # the 10 % error: joints 2-4
+    np.testing.assert_allclose(cfg["detector"]["base_threshold"], rec, atol=1e-4)
     # The generated config moves with its directory and passes contactd's check.
     moved = cli_dir / "moved"
     shutil.copytree(out, moved)
