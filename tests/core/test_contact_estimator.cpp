@@ -2,6 +2,10 @@
 // tracking against a torque-sensor offset.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
+#include <vector>
+
 #include "contact/contact_estimator.hpp"
 #include "test_support.hpp"
 
@@ -63,6 +67,80 @@ TEST_F(EstimatorTest, BaselineTrackingAbsorbsASensorOffsetButNotAContact) {
       EXPECT_NEAR(out.baseline[1], -0.3, 0.05);  // the offset shows with the residual's sign
     }
   }
+}
+
+// The latch through the whole estimator: the samples come from a plant
+// whose links 2-4 are 12 % heavier than the model, so the residual carries a
+// pose-dependent gravity error.  The base threshold is set so that this
+// error reaches 0.8 x the threshold contact-free; a 20 N-class push on link 6
+// from 2.0 s to 5.0 s (ramps 0.2 s).  The old release rule keeps the contact
+// after the force is gone, the new one ends it within 100 ms.
+TEST_F(EstimatorTest, ModelErrorAboveHalfTheThresholdNoLongerLatchesAContact) {
+  RobotModel plant = model_;
+  for (int b = 1; b <= 3; ++b) plant.links[b].mass *= 1.12;
+  testing::SyntheticSpec spec = testing::noisyWristPush(2.0, 7.0);
+  spec.end = 5.0;
+  spec.torque_noise = 0.02;
+  spec.velocity_noise = 1e-4;
+  cfg_.detector.torque_noise = 0.02;
+  cfg_.detector.velocity_noise = 1e-4;
+  testing::SyntheticSpec free_spec = spec;
+  free_spec.f_B.setZero();
+  const auto run_free = testing::makeSynthetic(plant, free_spec);
+  const auto run_push = testing::makeSynthetic(plant, spec);
+  const auto run = [&](const EstimatorConfig& cfg, const testing::SyntheticRun& data, std::vector<double>& starts,
+                       std::vector<double>& ends, VecN* peak, VecN* sigma, VecN* after) {
+    ContactEstimator est(model_, surfaces_, cfg);
+    EstimatorOutput out;
+    bool was = false;
+    for (std::size_t k = 0; k < data.samples.size(); ++k) {
+      est.step(data.samples[k], out);
+      const double t = data.t[k];
+      if (out.in_contact && !was) starts.push_back(t);
+      if (!out.in_contact && was) ends.push_back(t);
+      was = out.in_contact;
+      if (peak && t > 0.3) *peak = peak->cwiseMax(out.residual.cwiseAbs());
+      if (sigma && t > 0.3) *sigma = sigma->cwiseMax(out.sigma);
+      if (after && t > 5.0) *after = after->cwiseMin(out.residual.cwiseAbs().cwiseQuotient(out.threshold));
+    }
+  };
+  // The model error contact-free, with no detection possible.
+  EstimatorConfig probe = cfg_;
+  probe.detector.base_threshold = VecN::Constant(7, 1e3);
+  VecN peak = VecN::Zero(7), sigma = VecN::Zero(7);
+  std::vector<double> s0, e0;
+  run(probe, run_free, s0, e0, &peak, &sigma, nullptr);
+  ASSERT_GT(peak.maxCoeff(), 0.2);  // a real model error (N m)
+  // base + 5 sigma = peak / 0.8: the error reaches 0.8 x the threshold.
+  for (int j = 0; j < 7; ++j) cfg_.detector.base_threshold[j] = std::max(0.02, peak[j] / 0.8 - 5.0 * sigma[j]);
+  // Contact-free: no detection, with either rule.
+  for (const bool old_rule : {false, true}) {
+    EstimatorConfig c = cfg_;
+    c.detector.ratio_only_release = old_rule;
+    std::vector<double> starts, ends;
+    run(c, run_free, starts, ends, nullptr, nullptr, nullptr);
+    EXPECT_TRUE(starts.empty()) << "false detection at " << starts[0] << " s";
+  }
+  // After the push the error stays above half the threshold on some joint (the
+  // latch condition) for the whole remaining 2 s: min over t of |r_j| / thr_j.
+  EstimatorConfig old_cfg = cfg_;
+  old_cfg.detector.ratio_only_release = true;
+  std::vector<double> starts, ends;
+  VecN after = VecN::Constant(7, 1e9);
+  run(old_cfg, run_push, starts, ends, nullptr, nullptr, &after);
+  ASSERT_EQ(starts.size(), 1u);
+  EXPECT_NEAR(starts[0], 2.0, 0.05);
+  EXPECT_GT(after.maxCoeff(), 0.5) << "the test needs an error above half the threshold after the push";
+  EXPECT_TRUE(ends.empty()) << "old rule ended at " << ends[0] << " s";
+  starts.clear();
+  ends.clear();
+  run(cfg_, run_push, starts, ends, nullptr, nullptr, nullptr);
+  ASSERT_EQ(starts.size(), 1u);
+  ASSERT_EQ(ends.size(), 1u);
+  EXPECT_GT(ends[0], 4.8);
+  EXPECT_LE(ends[0], 5.0 + 0.1) << (ends[0] - 5.0) * 1e3 << " ms after the ramp-down";
+  std::printf("estimator latch: max |r_j| / thr_j after the push %.2f; new rule released %.0f ms after the ramp-down\n",
+              after.maxCoeff(), (ends[0] - 5.0) * 1e3);
 }
 
 }  // namespace
