@@ -5,7 +5,12 @@
 // 1. Pipeline::onJointState per sample with the default config on the
 //    synthetic link-6 scenario (paper trajectory, 20 N push): contact-free
 //    samples, and S seconds (default 60 = 60,000 samples) with the particle
-//    filter running: median, p90, p99, p99.9 and max, us.
+//    filter running: median, p90, p99, p99.9 and max, us.  Beside it, in the
+//    same loop (one after each cycle), a fixed-work baseline of about the
+//    filter cycle's median length, timed with the same clock: its tail is
+//    the machine's (preemption, steal, frequency), so the cycle's p99 is
+//    printed beside the baseline's and as a ratio to it.  The steal time of
+//    /proc/stat over the run is printed too.
 // 2. The same with 50/100/200/500/1000 particles: with the configured
 //    particles_per_cycle, and with every particle moved every sample.
 // 3. Replay throughput: a log of the scenario through contactd's replay
@@ -29,6 +34,7 @@
 #include "contactd/pipeline.hpp"
 #include "contactd/replay.hpp"
 #include "contactd_testing/synthetic_scenario.hpp"
+#include "machine_load.hpp"
 
 namespace {
 
@@ -77,27 +83,38 @@ void printStats(const char* what, const Stats& s) {
 /// Per-sample times (us) of a run, split by the filter's state.
 struct Run {
   std::vector<double> contact_free, filter_active, other;
+  std::vector<double> baseline;  ///< fixed work after each filter-running cycle, us (when asked for)
+  double steal_pct = -1.0;       ///< /proc/stat steal over the run
 };
 
-Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& s) {
+Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& s,
+                long baseline_iterations = 0) {
   NullSink sink;
   contactd::Pipeline p(cfg, sink);
   Run r;
   r.contact_free.reserve(static_cast<std::size_t>(s.size()));
   r.filter_active.reserve(static_cast<std::size_t>(s.size()));
+  if (baseline_iterations > 0) r.baseline.reserve(static_cast<std::size_t>(s.size()));
+  const bench_load::CpuStat stat0 = bench_load::readCpuStat();
   for (int k = 0; k < s.size(); ++k) {
     const auto& m = s.encoded(k);
     const std::int64_t t0 = nowNs();
     p.onJointState(m.data(), static_cast<int>(m.size()));
     const double us = 1e-3 * static_cast<double>(nowNs() - t0);
     const auto& out = p.lastOutput();
-    if (out.cpf.active)
+    if (out.cpf.active) {
       r.filter_active.push_back(us);
-    else if (!out.in_contact && !s.truth(k).active)
+      if (baseline_iterations > 0) {
+        const std::int64_t b0 = nowNs();
+        bench_load::fixedWork(baseline_iterations, us);
+        r.baseline.push_back(1e-3 * static_cast<double>(nowNs() - b0));
+      }
+    } else if (!out.in_contact && !s.truth(k).active)
       r.contact_free.push_back(us);
     else
       r.other.push_back(us);
   }
+  r.steal_pct = bench_load::stealPercent(stat0, bench_load::readCpuStat());
   return r;
 }
 
@@ -125,12 +142,20 @@ int main(int argc, char** argv) {
   const contactd_testing::SyntheticScenario scen(*cfg.model, *cfg.surfaces, sc);
   {
     const Run warm = runPipeline(cfg, scen);  // page in code and data once
-    (void)warm;
-    const Run r = runPipeline(cfg, scen);
+    const double target_us = stats(warm.filter_active).p50;
+    const long iterations = bench_load::calibrateFixedWork(target_us);
+    const Run r = runPipeline(cfg, scen, iterations);
     std::printf("\n1. per-cycle compute, Pipeline::onJointState (decode, checks, estimator, encode):\n");
     printStats("contact-free", stats(r.contact_free));
-    printStats("filter running", stats(r.filter_active));
+    const Stats f = stats(r.filter_active), b = stats(r.baseline);
+    printStats("filter running", f);
     printStats("contact, filter not yet running", stats(r.other));
+    printStats("baseline: fixed work, same loop", b);
+    std::printf("  %-34s p50 %7.2f  p99 %7.2f  p99.9 %7.2f  max %8.2f   (machine: baseline p99 / p50 %.2f)\n",
+                "ratio filter / baseline", f.p50 / b.p50, f.p99 / b.p99, f.p999 / b.p999, f.max / b.max, b.p99 / b.p50);
+    std::printf("  steal over the run: %.2f %% of CPU time (/proc/stat; -1: unknown)\n", r.steal_pct);
+    std::printf("  filter p99 %.1f us; the same ratio to a quiet baseline (p99 = p50): %.1f us\n", f.p99,
+                f.p99 * b.p50 / b.p99);
   }
 
   // 2. Particle count.

@@ -3,6 +3,11 @@
 // Run by bench/bench_latency.sh inside a private network namespace.
 //
 //   bench_daemon_latency [--url URL] [--seconds S] [--rate HZ] [--config FILE]
+//                        [--answer-channel NAME] [--dump FILE]
+//
+// --answer-channel: the channel answers are timed on (default the config's
+// CONTACT_CPF); --dump: also write one line per sample to FILE, "k latency_us"
+// (latency -1 for a lost sample), for bench/latency_summary.py.
 //
 // Publisher and subscriber are two LCM instances in one process, on one
 // clock (CLOCK_MONOTONIC).  The samples come from the synthetic link-6
@@ -60,6 +65,7 @@ void onCpf(const lcm_recv_buf_t* rbuf, const char*, void* user) {
 int main(int argc, char** argv) {
   std::string url = "udpm://239.255.76.67:7667?ttl=0";
   std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
+  std::string answer_channel, dump;
   double seconds = 60.0, rate = 1000.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
@@ -71,8 +77,17 @@ int main(int argc, char** argv) {
       rate = std::atof(argv[i + 1]);
     else if (a == "--config")
       config = argv[i + 1];
+    else if (a == "--answer-channel")
+      answer_channel = argv[i + 1];
+    else if (a == "--dump")
+      dump = argv[i + 1];
+    else {
+      std::fprintf(stderr, "bench_daemon_latency: unknown option %s\n", a.c_str());
+      return 2;
+    }
   }
   const contactd::DaemonConfig cfg = contactd::loadConfig(config);
+  if (answer_channel.empty()) answer_channel = cfg.channels.cpf;
   contactd_testing::SyntheticConfig sc;
   sc.duration = seconds;
   sc.sample_period = 1e-3;  // utimes 1 ms apart whatever the send rate (matching by utime)
@@ -89,7 +104,7 @@ int main(int argc, char** argv) {
   Receiver rx;
   rx.first_utime = s.sample(0).utime;
   rx.recv_ns.assign(static_cast<std::size_t>(s.size()), 0);
-  lcm_subscription_t* cs = lcm_subscribe(sub, cfg.channels.cpf.c_str(), &onCpf, &rx);
+  lcm_subscription_t* cs = lcm_subscribe(sub, answer_channel.c_str(), &onCpf, &rx);
   lcm_subscription_set_queue_capacity(cs, 10000);
   std::atomic<bool> stop{false};
   std::thread listener([&] {
@@ -131,7 +146,24 @@ int main(int argc, char** argv) {
     std::printf("  %-24s n=%6zu  p50 %7.1f  p90 %7.1f  p99 %7.1f  p99.9 %8.1f  max %8.1f us\n", what, v.size(), at(0.5),
                 at(0.9), at(0.99), at(0.999), v.back());
   };
-  std::printf("publish JOINT_STATE -> receive CONTACT_CPF, %s, %.0f Hz, %.0f s:\n", url.c_str(), rate, seconds);
+  if (!dump.empty()) {
+    std::FILE* f = std::fopen(dump.c_str(), "w");
+    if (!f) {
+      std::fprintf(stderr, "bench_daemon_latency: cannot write %s\n", dump.c_str());
+      return 1;
+    }
+    for (int k = 0; k < s.size(); ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      const double us = rx.recv_ns[i] == 0 ? -1.0 : 1e-3 * static_cast<double>(rx.recv_ns[i] - sent_ns[i]);
+      std::fprintf(f, "%d %.3f\n", k, us);
+    }
+    if (std::fclose(f) != 0) {
+      std::fprintf(stderr, "bench_daemon_latency: cannot write %s\n", dump.c_str());
+      return 1;
+    }
+  }
+  std::printf("publish JOINT_STATE -> receive %s, %s, %.0f Hz, %.0f s:\n", answer_channel.c_str(), url.c_str(), rate,
+              seconds);
   report("all samples", lat);
   report("filter running", lat_active);
   std::printf("  sent %d, answered %ld, lost %ld (%.3f %%), unmatched %ld\n", s.size(), rx.received.load(),
