@@ -1,0 +1,54 @@
+"""bench/latency_summary.py: percentiles, steal and targets from the block files."""
+
+import importlib.util
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "bench" / "latency_summary.py"
+spec = importlib.util.spec_from_file_location("latency_summary", SCRIPT)
+latency_summary = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(latency_summary)
+
+
+def _stat(steal, total):
+    # user nice system idle iowait irq softirq steal guest guest_nice; total = first 8
+    user = total - steal - 100
+    return f"cpu {user} 0 0 100 0 0 0 {steal} 7 7\n"
+
+
+def _write(d, who, b, latencies, steal0, total0, steal1, total1):
+    (d / f"{who}-{b}.lat").write_text("".join(f"{k} {us}\n" for k, us in enumerate(latencies)))
+    (d / f"{who}-{b}.stat0").write_text(_stat(steal0, total0))
+    (d / f"{who}-{b}.stat1").write_text(_stat(steal1, total1))
+
+
+def test_summary_pools_blocks_and_judges_targets(tmp_path):
+    # contactd: 1..100 us and one lost sample over two blocks; echo: 0.5..50 us.
+    _write(tmp_path, "contactd", 0, list(range(1, 51)) + [-1], 0, 1000, 10, 2000)
+    _write(tmp_path, "contactd", 1, list(range(51, 101)), 10, 2000, 10, 3000)
+    _write(tmp_path, "echo", 0, [0.5 * k for k in range(1, 101)], 0, 1000, 30, 2000)
+    _write(tmp_path, "echo", 1, [], 0, 1000, 0, 1000)
+    r = latency_summary.summarise(tmp_path, 2)
+    c, e = r["contactd"], r["echo"]
+    assert c["p50"] == 50 and c["p99"] == 99 and c["max"] == 100
+    assert c["sent"] == 101 and c["lost"] == 1
+    assert c["steal_pct"] == pytest.approx(100.0 * 10 / 2000)
+    assert e["p50"] == 25 and e["steal_pct"] == pytest.approx(3.0)
+    assert r["ratio"]["p50"] == pytest.approx(2.0)
+    assert r["targets"]["p99"]["bound_us"] == pytest.approx(1.5 * 49.5 + 200)
+    assert r["targets"]["p99"]["pass"] and r["targets"]["p50"]["pass"]
+    assert not r["targets"]["lost"]["pass"]  # one lost message fails the target
+
+
+def test_summary_refuses_damaged_files(tmp_path):
+    _write(tmp_path, "contactd", 0, [1, 2], 0, 10, 0, 20)
+    _write(tmp_path, "echo", 0, [1, 2], 0, 10, 0, 20)
+    (tmp_path / "echo-0.lat").write_text("0 1.0\n1\n")
+    with pytest.raises(ValueError, match="echo-0.lat:2"):
+        latency_summary.summarise(tmp_path, 1)
+    (tmp_path / "echo-0.lat").write_text("0 1.0\n")
+    (tmp_path / "echo-0.stat1").write_text("intr 1 2 3\n")
+    with pytest.raises(ValueError, match="not a /proc/stat cpu line"):
+        latency_summary.summarise(tmp_path, 1)
