@@ -13,6 +13,11 @@
 //    /proc/stat over the run is printed too.
 // 2. The same with 50/100/200/500/1000 particles: with the configured
 //    particles_per_cycle, and with every particle moved every sample.
+//    Then where the filter-running cycle goes, per stage (dynamics, residual,
+//    detector, pseudoinversion, evidence window, particle closest-point
+//    queries, particle likelihoods, mode tracking, resampling, reported
+//    modes; "other": decode, checks, encode), mean us per cycle, for each
+//    particle count (contact/stage_profile.hpp; timers on in this run only).
 // 3. Replay throughput: a log of the scenario through contactd's replay
 //    (log read, pipeline, log write), samples per second of wall and CPU time.
 // Times come from CLOCK_MONOTONIC (wall): on a loaded machine they include
@@ -30,6 +35,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "contact/stage_profile.hpp"
 #include "contactd/config.hpp"
 #include "contactd/pipeline.hpp"
 #include "contactd/replay.hpp"
@@ -85,10 +91,12 @@ struct Run {
   std::vector<double> contact_free, filter_active, other;
   std::vector<double> baseline;  ///< fixed work after each filter-running cycle, us (when asked for)
   double steal_pct = -1.0;       ///< /proc/stat steal over the run
+  contact::StageProfile stages;  ///< filter-running cycles only (when profiled)
+  double active_ns = 0.0;        ///< their total wall time
 };
 
 Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& s,
-                long baseline_iterations = 0) {
+                long baseline_iterations = 0, bool profile = false) {
   NullSink sink;
   contactd::Pipeline p(cfg, sink);
   Run r;
@@ -96,14 +104,22 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
   r.filter_active.reserve(static_cast<std::size_t>(s.size()));
   if (baseline_iterations > 0) r.baseline.reserve(static_cast<std::size_t>(s.size()));
   const bench_load::CpuStat stat0 = bench_load::readCpuStat();
+  contact::StageProfile running, before;
+  if (profile) contact::setStageProfile(&running);
   for (int k = 0; k < s.size(); ++k) {
     const auto& m = s.encoded(k);
+    before = running;
     const std::int64_t t0 = nowNs();
     p.onJointState(m.data(), static_cast<int>(m.size()));
     const double us = 1e-3 * static_cast<double>(nowNs() - t0);
     const auto& out = p.lastOutput();
     if (out.cpf.active) {
       r.filter_active.push_back(us);
+      for (int i = 0; i < contact::StageProfile::kStages; ++i) {
+        r.stages.ns[i] += running.ns[i] - before.ns[i];
+        r.stages.calls[i] += running.calls[i] - before.calls[i];
+      }
+      r.active_ns += 1e3 * us;
       if (baseline_iterations > 0) {
         const std::int64_t b0 = nowNs();
         bench_load::fixedWork(baseline_iterations, us);
@@ -114,6 +130,7 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
     else
       r.other.push_back(us);
   }
+  contact::setStageProfile(nullptr);
   r.steal_pct = bench_load::stealPercent(stat0, bench_load::readCpuStat());
   return r;
 }
@@ -178,6 +195,47 @@ int main(int argc, char** argv) {
                     c.estimator.cpf.particles_per_cycle);
       printStats(label, stats(r.filter_active));
     }
+  }
+
+  // Where the cycle goes, per particle count (configured particles per cycle).
+  {
+    const int counts[] = {50, 100, 200, 500, 1000};
+    constexpr int kCounts = 5;
+    Run runs[kCounts];
+    for (int c = 0; c < kCounts; ++c) {
+      contactd::DaemonConfig cc = cfg;
+      cc.estimator.cpf.num_particles = counts[c];
+      cc.estimator.cpf.particles_per_cycle = std::min(cfg.estimator.cpf.particles_per_cycle, counts[c]);
+      runs[c] = runPipeline(cc, scen2, 0, true);
+    }
+    std::printf("\n   where a filter-running cycle goes, mean us per cycle (%d per cycle; timers on):\n",
+                cfg.estimator.cpf.particles_per_cycle);
+    std::printf("  %-26s", "stage");
+    for (int c = 0; c < kCounts; ++c) std::printf(" %7d", counts[c]);
+    std::printf("   (particles)\n");
+    for (int i = 0; i <= contact::StageProfile::kStages; ++i) {
+      const bool other = i == contact::StageProfile::kStages;
+      std::printf("  %-26s",
+                  other ? "other (decode, encode, ...)" : contact::stageName(static_cast<contact::Stage>(i)));
+      for (int c = 0; c < kCounts; ++c) {
+        const Run& r = runs[c];
+        double ns = 0.0;
+        if (other) {
+          ns = r.active_ns;
+          for (int k = 0; k < contact::StageProfile::kStages; ++k) ns -= static_cast<double>(r.stages.ns[k]);
+        } else {
+          ns = static_cast<double>(r.stages.ns[i]);
+        }
+        std::printf(" %7.2f", r.filter_active.empty() ? 0.0 : 1e-3 * ns / static_cast<double>(r.filter_active.size()));
+      }
+      std::printf("\n");
+    }
+    std::printf("  %-26s", "total");
+    for (int c = 0; c < kCounts; ++c)
+      std::printf(" %7.2f", runs[c].filter_active.empty()
+                                ? 0.0
+                                : 1e-3 * runs[c].active_ns / static_cast<double>(runs[c].filter_active.size()));
+    std::printf("\n");
   }
 
   // 3. Replay throughput.

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "contact/stage_profile.hpp"
+
 namespace contact {
 
 ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& surfaces, const EstimatorConfig& cfg)
@@ -70,6 +72,7 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
     out.cpf = CpfOutput();
     return;
   }
+  StageTimer detector_timer(Stage::kDetector);
   const VecN M_rows = observer_.M.rowwise().norm();
   if (warming) {
     resetDetector(detector_);
@@ -83,13 +86,17 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   out.in_contact = detector_.in_contact;
   out.isolated_link = detector_.isolated_link;
   out.candidates = detector_.candidates;
+  detector_timer.stop();
   if (detector_.ended) cpf_.reset();
   if (!detector_.in_contact) {
     out.pinv = PinvResult();
     out.cpf = CpfOutput();
     return;
   }
-  pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, r, detector_.candidates, out.pinv);
+  {
+    StageTimer timer(Stage::kPinv);
+    pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, r, detector_.candidates, out.pinv);
+  }
   if (!cfg_.enable_cpf) {
     out.cpf = CpfOutput();
     return;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "contact/stage_profile.hpp"
+
 namespace contact {
 
 CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
@@ -130,12 +132,16 @@ void ContactParticleFilter::moveAndWeigh(int i) {
   const double g1 = rng_.normal();
   const double g2 = rng_.normal();
   const Vec3 x = P.point_L[i] + opts_.motion_std * Vec3(g0, g1, g2);
-  SurfacePoint sp;
-  if (surfaces_.closestTouchablePoint(P.link[i], x, &sp)) {
-    P.point_L[i] = sp.point;
-    P.normal_L[i] = sp.normal;
+  {
+    StageTimer timer(Stage::kSurface);
+    SurfacePoint sp;
+    if (surfaces_.closestTouchablePoint(P.link[i], x, &sp)) {
+      P.point_L[i] = sp.point;
+      P.normal_L[i] = sp.normal;
+    }
   }
   // Likelihood (eqs. 10-11), as a log.
+  StageTimer timer(Stage::kEvaluate);
   P.logl[i] = -0.5 * window_.evaluate(P.link[i], P.point_L[i], P.normal_L[i], &P.force_B[i]);
 }
 
@@ -158,7 +164,11 @@ void ContactParticleFilter::meanAnswer() {
 void ContactParticleFilter::finishIteration(const CpfInput& in) {
   const int M = num_particles_;
   normaliseWeights(particles_, M);  // eq. 12
-  modes_.update(particles_, M, in.utime, iteration_ == 0, surface_);
+  {
+    StageTimer timer(Stage::kModes);
+    modes_.update(particles_, M, in.utime, iteration_ == 0, surface_);
+  }
+  StageTimer timer(Stage::kResample);
   if (opts_.neighbour_links) candidates_ |= in.candidates;
   const ModeSet modes{modes_.tracks(), modes_.trackClusters(), modes_.numTracks()};
   resampler_.resample(particles_, M, modes, candidates_, rng_, next_);  // eq. 12
@@ -188,6 +198,7 @@ void ContactParticleFilter::fillMode(const DynamicsWorkspace& ws, const CpfInput
 }
 
 void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out) {
+  StageTimer timer(Stage::kReport);
   out.active = active_;
   out.iteration = iteration_;
   out.num_modes = 0;
@@ -224,6 +235,7 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
       reisolate_count_ = 0;
       start(ws, in);
     } else {
+      StageTimer timer(Stage::kWindow);
       window_.push(ws, in.utime, *in.r, *in.sigma);
     }
   }

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "contact/stage_profile.hpp"
+
 namespace contact {
 
 void resetObserver(ObserverState& state) { state.initialized = false; }
@@ -9,7 +11,11 @@ void resetObserver(ObserverState& state) { state.initialized = false; }
 void observerStep(const RobotModel& model, const ObserverConfig& cfg, const JointSample& sample, DynamicsWorkspace& ws,
                   ObserverState& state) {
   const int n = model.n();
-  residualTerms(model, cfg.friction, sample.q, sample.qd, ws, state.M, state.beta);
+  {
+    StageTimer timer(Stage::kDynamics);
+    residualTerms(model, cfg.friction, sample.q, sample.qd, ws, state.M, state.beta);
+  }
+  StageTimer timer(Stage::kResidual);
   VecN p = state.M * sample.qd;
   VecN u = sample.tau - state.beta;
   if (!state.initialized) {
