@@ -12,7 +12,7 @@
 # environment (defaults in brackets):
 #   VENV       venv with pin installed [<repo>/.venv, else /tmp/probe-venv]
 #   BUILD_DIR  configured main build tree [<repo>/build]
-#   ROUNDS     interleaved rounds [3]
+#   ROUNDS     interleaved rounds [5]
 #   BATCHES    batches per quantity and round, one pass over the states each [20]
 #   N_STATES   random states [1000]
 #   SEED       seed of the states [20261213]
@@ -32,7 +32,7 @@ fi
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD_DIR="${BUILD_DIR:-$ROOT/build}"
-ROUNDS="${ROUNDS:-3}"
+ROUNDS="${ROUNDS:-5}"
 BATCHES="${BATCHES:-20}"
 N_STATES="${N_STATES:-1000}"
 SEED="${SEED:-20261213}"
@@ -175,11 +175,13 @@ def table(name, title):
     print("ours vs Pinocchio %s: %s" % (version, title))
     print("ns per call: median and p90 over %d batches (%d rounds) of steady_clock time; ratio = ours / Pinocchio"
           % (len(next(iter(ours.values()))["wall"]), rounds))
-    print("of the medians, cpu = the same for the thread's CPU time; '=' rows give the same numbers as ours")
+    print("of the medians (round range: the lowest and highest ratio of one round's medians), cpu = the same")
+    print("for the thread's CPU time; '=' rows give the same numbers as ours")
     print("(checksums compared), '~' rows do the equivalent work with another output")
     width = max(len(label) for (_, label) in theirs)
-    fmt = "%-16s | %-" + str(width) + "s | %8s %8s | %8s %8s | %6s | %6s | %s"
-    hdr = fmt % ("quantity", "Pinocchio call", "ours", "p90", "Pinoc.", "p90", "ratio", "cpu", "check")
+    fmt = "%-16s | %-" + str(width) + "s | %8s %8s | %8s %8s | %6s | %11s | %6s | %s"
+    hdr = fmt % ("quantity", "Pinocchio call", "ours", "p90", "Pinoc.", "p90", "ratio", "round range", "cpu",
+                 "check")
     print(hdr)
     print("-" * len(hdr))
     for key in ORDER:
@@ -192,6 +194,8 @@ def table(name, title):
             om, op = np.median(o["wall"]), np.percentile(o["wall"], 90)
             tm, tp = np.median(t["wall"]), np.percentile(t["wall"], 90)
             rc = np.median(o["cpu"]) / np.median(t["cpu"])
+            per_round = [a / b for a, b in zip(o["round_medians"], t["round_medians"])]
+            spread_txt = "%.2f-%.2f" % (min(per_round), max(per_round))
             if label.startswith("="):
                 a, b = o["checksum"][0], t["checksum"][0]
                 ok = abs(a - b) <= 1e-9 * max(abs(a), abs(b), 1.0)
@@ -201,7 +205,7 @@ def table(name, title):
             else:
                 check = "-"
             print(fmt % (NAMES[key], label, "%.0f" % om, "%.0f" % op, "%.0f" % tm, "%.0f" % tp,
-                         "%.2f" % (om / tm), "%.2f" % rc, check))
+                         "%.2f" % (om / tm), spread_txt, "%.2f" % rc, check))
 
 
 print()

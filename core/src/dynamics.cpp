@@ -47,22 +47,42 @@ inline void rotationAbout(const Vec3& axis, double angle, Mat3& R) {
   R(1, 1) = cy * axis.y() + c;
   R(2, 2) = cz * axis.z() + c;
 }
-/// Rotational inertia about the base origin of link i.
-inline Mat3 inertiaAboutOrigin(const RobotModel& model, const DynamicsWorkspace& ws, int i) {
-  const Mat3 Sc = skew(ws.com_B[i]);
-  return ws.I_B[i] - model.links[i].mass * Sc * Sc;
+/// Rotational inertia about the base origin of link i (from forwardKinematics).
+inline const Mat3& inertiaAboutOrigin(const RobotModel& model, const DynamicsWorkspace& ws, int i) {
+  (void)model;
+  return ws.K_B[i];
 }
 
 }  // namespace
+
+// com_B and K_B for the current poses, computed once per forwardKinematics().
+static inline void ensureMass(const RobotModel& model, DynamicsWorkspace& ws) {
+  if (!ws.mass_current) massProperties(model, ws);
+}
 
 DynamicsWorkspace::DynamicsWorkspace(const RobotModel& model) : n(model.n()) {
   for (int i = 0; i < kMaxJoints; ++i) {
     z_B[i].setZero();
     com_B[i].setZero();
-    I_B[i].setZero();
+    K_B[i].setZero();
     S[i].setZero();
     v[i].setZero();
     F[i].setZero();
+    joint_rotation_identity[i] = false;
+    axis_index[i] = -1;
+    axis_sign[i] = 1.0;
+  }
+  for (int i = 0; i < n; ++i) {
+    const Link& b = model.links[i];
+    joint_rotation_identity[i] = b.T_parent_joint.R == Mat3::Identity();
+    for (int k = 0; k < 3; ++k) {
+      // Exactly +-e_k (the loader normalises the axis; a URDF's "0 -1 0" stays exact).
+      const bool others_zero = b.axis[(k + 1) % 3] == 0.0 && b.axis[(k + 2) % 3] == 0.0;
+      if (others_zero && (b.axis[k] == 1.0 || b.axis[k] == -1.0)) {
+        axis_index[i] = static_cast<signed char>(k);
+        axis_sign[i] = b.axis[k];
+      }
+    }
   }
 }
 
@@ -72,22 +92,40 @@ void forwardKinematics(const RobotModel& model, const VecN& q, DynamicsWorkspace
   // forwarding (perf) and made this about 1.5x Pinocchio's.  The operations
   // and their order are those of parent * T_parent_joint etc., so the outputs
   // are the same bits as before.
+  //
+  // The joint rotation of an axis along +-e_k of its joint frame (all of the
+  // LWR4+'s, as of most published arms) is applied as a plane rotation of
+  // two columns, and an identity joint-frame rotation is skipped: 12 instead
+  // of 54 multiplications per link; other axes take the general path.
   static const Pose kBase;  // root link = base frame
+  ws.mass_current = false;
   for (int i = 0; i < ws.n; ++i) {
     const Link& b = model.links[i];
     const Pose& parent = i == 0 ? kBase : ws.T_B_L[i - 1];
     Pose& T = ws.T_B_L[i];
-    Mat3 R_B_J;  // joint frame at q = 0
-    R_B_J.noalias() = parent.R * b.T_parent_joint.R;
     T.p.noalias() = parent.R * b.T_parent_joint.p;
     T.p += parent.p;
-    ws.z_B[i].noalias() = R_B_J * b.axis;
-    Mat3 R_J_L;  // joint rotation
-    rotationAbout(b.axis, q[i], R_J_L);
-    T.R.noalias() = R_B_J * R_J_L;
-    ws.com_B[i].noalias() = T.R * b.com;
-    ws.com_B[i] += T.p;
-    ws.I_B[i] = T.R * b.inertia * T.R.transpose();  // one expression: split in two, Eigen rounds differently
+    const int k = ws.axis_index[i];
+    if (k >= 0) {
+      // T.R = R_B_J Rot(+-e_k, q): columns u, w of the plane about e_k turn.
+      if (ws.joint_rotation_identity[i])
+        T.R = parent.R;
+      else
+        T.R.noalias() = parent.R * b.T_parent_joint.R;
+      ws.z_B[i] = ws.axis_sign[i] * T.R.col(k);
+      const int u = (k + 1) % 3, w = (k + 2) % 3;
+      const double c = std::cos(q[i]), s = ws.axis_sign[i] * std::sin(q[i]);
+      const Vec3 cu = T.R.col(u), cw = T.R.col(w);
+      T.R.col(u) = c * cu + s * cw;
+      T.R.col(w) = c * cw - s * cu;
+    } else {
+      Mat3 R_B_J;  // joint frame at q = 0
+      R_B_J.noalias() = parent.R * b.T_parent_joint.R;
+      ws.z_B[i].noalias() = R_B_J * b.axis;
+      Mat3 R_J_L;  // joint rotation
+      rotationAbout(b.axis, q[i], R_J_L);
+      T.R.noalias() = R_B_J * R_J_L;
+    }
     // S_i = (z; p x z), the cross product by components (as Eigen's cross).
     const Vec3& z = ws.z_B[i];
     Vec6& S = ws.S[i];
@@ -98,6 +136,32 @@ void forwardKinematics(const RobotModel& model, const VecN& q, DynamicsWorkspace
     S[4] = T.p[2] * z[0] - T.p[0] * z[2];
     S[5] = T.p[0] * z[1] - T.p[1] * z[0];
   }
+}
+
+void massProperties(const RobotModel& model, DynamicsWorkspace& ws) {
+  for (int i = 0; i < ws.n; ++i) {
+    const Link& b = model.links[i];
+    const Pose& T = ws.T_B_L[i];
+    ws.com_B[i].noalias() = T.R * b.com;
+    ws.com_B[i] += T.p;
+    // About the base origin (parallel axes): R I_c R^T + m (|c|^2 1 - c c^T),
+    // so that M, beta and the Coriolis terms use it as it is.
+    const Vec3& c = ws.com_B[i];
+    Mat3& K = ws.K_B[i];
+    K.noalias() = T.R * b.inertia * T.R.transpose();
+    const double m = b.mass, mc2 = m * c.squaredNorm();
+    K(0, 0) += mc2 - m * c[0] * c[0];
+    K(1, 1) += mc2 - m * c[1] * c[1];
+    K(2, 2) += mc2 - m * c[2] * c[2];
+    const double k01 = m * c[0] * c[1], k02 = m * c[0] * c[2], k12 = m * c[1] * c[2];
+    K(0, 1) -= k01;
+    K(1, 0) -= k01;
+    K(0, 2) -= k02;
+    K(2, 0) -= k02;
+    K(1, 2) -= k12;
+    K(2, 1) -= k12;
+  }
+  ws.mass_current = true;
 }
 
 void linkJacobian(const RobotModel& model, const DynamicsWorkspace& ws, int link, Mat6N& J) {
@@ -127,6 +191,7 @@ void pointJacobian(const RobotModel& model, const DynamicsWorkspace& ws, int lin
 }
 
 void inertiaMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& M) {
+  ensureMass(model, ws);
   const int n = ws.n;
   M.resize(n, n);
   double m = 0.0;
@@ -147,6 +212,7 @@ void inertiaMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& M) {
 }
 
 void gravityTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& g) {
+  ensureMass(model, ws);
   const int n = ws.n;
   g.resize(n);
   double m = 0.0;
@@ -170,6 +236,7 @@ void velocities(const RobotModel& model, const VecN& qdot, DynamicsWorkspace& ws
 }
 
 void coriolisTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& Cqd) {
+  ensureMass(model, ws);
   // Recursive Newton-Euler with zero acceleration and no gravity.
   const int n = ws.n;
   Cqd.resize(n);
@@ -180,7 +247,7 @@ void coriolisTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& Cqd) {
     a += crossMotion(ws.v[i], Sqd);
     const double mi = model.links[i].mass;
     const Vec3 hi = mi * ws.com_B[i];
-    const Mat3 Ki = inertiaAboutOrigin(model, ws, i);
+    const Mat3& Ki = inertiaAboutOrigin(model, ws, i);
     ws.F[i] = inertiaTimes(mi, hi, Ki, a) + crossForce(ws.v[i], inertiaTimes(mi, hi, Ki, ws.v[i]));
     vprev = ws.v[i];
   }
@@ -192,6 +259,7 @@ void coriolisTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& Cqd) {
 }
 
 void coriolisTransposeTorque(const RobotModel& model, DynamicsWorkspace& ws, VecN& CTqd) {
+  ensureMass(model, ws);
   const int n = ws.n;
   CTqd.resize(n);
   Vec6 H = Vec6::Zero();  // momentum of the subtree, spatial about the origin
@@ -203,13 +271,14 @@ void coriolisTransposeTorque(const RobotModel& model, DynamicsWorkspace& ws, Vec
 }
 
 void coriolisMatrix(const RobotModel& model, DynamicsWorkspace& ws, MatN& C) {
+  ensureMass(model, ws);
   using Mat6 = Eigen::Matrix<double, 6, 6>;
   const int n = ws.n;
   C.setZero(n, n);
   for (int b = 0; b < n; ++b) {
     const double m = model.links[b].mass;
     const Vec3 h = m * ws.com_B[b];
-    const Mat3 K = inertiaAboutOrigin(model, ws, b);
+    const Mat3& K = inertiaAboutOrigin(model, ws, b);
     Mat6 I;
     I << K, skew(h), -skew(h), m * Mat3::Identity();
     const Vec6& v = ws.v[b];
@@ -239,6 +308,7 @@ void frictionTorque(const FrictionConfig& cfg, const VecN& qdot, VecN& tau_fric)
 void residualTerms(const RobotModel& model, const FrictionConfig& friction, const VecN& q, const VecN& qdot,
                    DynamicsWorkspace& ws, MatN& M, VecN& beta) {
   forwardKinematics(model, q, ws);
+  massProperties(model, ws);
   velocities(model, qdot, ws);
   const int n = ws.n;
   M.resize(n, n);
@@ -253,7 +323,7 @@ void residualTerms(const RobotModel& model, const FrictionConfig& friction, cons
   for (int j = n - 1; j >= 0; --j) {
     const double mj = model.links[j].mass;
     const Vec3 hj = mj * ws.com_B[j];
-    const Mat3 Kj = inertiaAboutOrigin(model, ws, j);
+    const Mat3& Kj = inertiaAboutOrigin(model, ws, j);
     m += mj;
     h += hj;
     K += Kj;

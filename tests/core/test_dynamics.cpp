@@ -94,7 +94,12 @@ TEST_F(DynamicsTest, InertiaMatrixIsSymmetricPositiveDefiniteAndGivesKineticEner
       Mat6N J6;
       linkJacobian(model_, ws_, b, J6);
       const Vec3 vc = Jc * qd, w = J6.bottomRows<3>() * qd;
-      T += 0.5 * model_.links[b].mass * vc.squaredNorm() + 0.5 * w.dot(ws_.I_B[b] * w);
+      const Mat3& R = ws_.T_B_L[b].R;
+      const Mat3 I_c = R * model_.links[b].inertia * R.transpose();  // about the COM, base axes
+      T += 0.5 * model_.links[b].mass * vc.squaredNorm() + 0.5 * w.dot(I_c * w);
+      // The workspace's inertia about the base origin is I_c moved by the parallel-axis theorem.
+      const Mat3 Sc = skew(ws_.com_B[b]);
+      EXPECT_LT((ws_.K_B[b] - (I_c - model_.links[b].mass * Sc * Sc)).norm(), 1e-13);
     }
     EXPECT_NEAR(0.5 * qd.dot(M * qd), T, 1e-12 * (1.0 + T));
   }
@@ -103,6 +108,9 @@ TEST_F(DynamicsTest, InertiaMatrixIsSymmetricPositiveDefiniteAndGivesKineticEner
 TEST_F(DynamicsTest, GravityIsTheGradientOfPotentialEnergy) {
   auto potential = [&](const VecN& q) {
     forwardKinematics(model_, q, ws_);
+    EXPECT_FALSE(ws_.mass_current);  // new poses: the mass properties are stale ...
+    massProperties(model_, ws_);
+    EXPECT_TRUE(ws_.mass_current);  // ... until computed
     double U = 0.0;
     for (int b = 0; b < 7; ++b) U -= model_.links[b].mass * model_.gravity_B.dot(ws_.com_B[b]);
     return U;
@@ -160,6 +168,75 @@ TEST_F(DynamicsTest, ResidualTermsMatchTheSeparateCalls) {
     EXPECT_LT((M - M2).norm(), 1e-14);
     EXPECT_LT((beta - (g - CTqd + tf)).norm(), 1e-12);
   }
+}
+
+}  // namespace
+}  // namespace contact
+
+namespace contact {
+namespace {
+
+// Forward kinematics and mass properties against a plain composition of
+// poses, T_B_L = T_B_parent T_parent_joint Rot(axis, q) (Eigen's AngleAxis),
+// on the LWR4+ (axes along +-e_k, identity joint rotations: the plane-rotation
+// path) and on the same chain with tilted joint frames and oblique axes (the
+// general path).
+void expectForwardKinematicsMatchesComposition(const RobotModel& model, bool expect_aligned) {
+  DynamicsWorkspace ws(model);
+  for (int i = 0; i < model.n(); ++i) EXPECT_EQ(ws.axis_index[i] >= 0, expect_aligned) << "joint " << i;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  for (int trial = 0; trial < 100; ++trial) {
+    VecN q(model.n());
+    for (int i = 0; i < model.n(); ++i) q[i] = u(rng);
+    forwardKinematics(model, q, ws);
+    massProperties(model, ws);
+    Pose T;  // base
+    for (int i = 0; i < model.n(); ++i) {
+      const Link& b = model.links[i];
+      const Pose T_J = T * b.T_parent_joint;
+      T = T_J * Pose{Eigen::AngleAxisd(q[i], b.axis).toRotationMatrix(), Vec3::Zero()};
+      EXPECT_LT((ws.T_B_L[i].R - T.R).norm(), 1e-14) << "link " << i;
+      EXPECT_LT((ws.T_B_L[i].p - T.p).norm(), 1e-14) << "link " << i;
+      EXPECT_LT((ws.z_B[i] - T_J.R * b.axis).norm(), 1e-14) << "link " << i;
+      const Vec3 c = T * b.com;
+      const Mat3 Sc = skew(c);
+      const Mat3 K = T.R * b.inertia * T.R.transpose() - b.mass * Sc * Sc;
+      EXPECT_LT((ws.com_B[i] - c).norm(), 1e-14) << "link " << i;
+      EXPECT_LT((ws.K_B[i] - K).norm(), 1e-13 * (1.0 + K.norm())) << "link " << i;
+    }
+  }
+}
+
+TEST(ForwardKinematics, AlignedAxesMatchTheComposition) {
+  expectForwardKinematicsMatchesComposition(loadUrdf(kUrdf), true);
+}
+
+TEST(ForwardKinematics, ObliqueAxesAndTiltedJointFramesMatchTheComposition) {
+  RobotModel model = loadUrdf(kUrdf);
+  for (int i = 0; i < model.n(); ++i) {
+    Link& b = model.links[i];
+    b.axis = Vec3(0.3 * i - 1.0, 1.0, 0.5).normalized();
+    b.T_parent_joint.R = Eigen::AngleAxisd(0.2 + 0.1 * i, Vec3(1.0, -0.5, 0.25).normalized()).toRotationMatrix();
+  }
+  expectForwardKinematicsMatchesComposition(model, false);
+  // And the dynamics on that chain stay consistent: M from the composite
+  // inertias equals sum_b J_b^T I_b J_b.
+  DynamicsWorkspace ws(model);
+  VecN q = VecN::Constant(model.n(), 0.4);
+  forwardKinematics(model, q, ws);
+  MatN M;
+  inertiaMatrix(model, ws, M);
+  MatN M_ref = MatN::Zero(model.n(), model.n());
+  for (int b = 0; b < model.n(); ++b) {
+    Mat3N Jc;
+    pointJacobian(model, ws, b, ws.com_B[b], Jc);
+    Mat6N J6;
+    linkJacobian(model, ws, b, J6);
+    const Mat3 I_c = ws.T_B_L[b].R * model.links[b].inertia * ws.T_B_L[b].R.transpose();
+    M_ref += model.links[b].mass * Jc.transpose() * Jc + J6.bottomRows<3>().transpose() * I_c * J6.bottomRows<3>();
+  }
+  EXPECT_LT((M - M_ref).norm(), 1e-12 * M_ref.norm());
 }
 
 }  // namespace

@@ -27,18 +27,31 @@ struct DynamicsWorkspace {
   // Forward kinematics (after forwardKinematics()).
   Pose T_B_L[kMaxJoints];  ///< link frames in base frame
   Vec3 z_B[kMaxJoints];    ///< joint axes, base frame (unit)
-  Vec3 com_B[kMaxJoints];  ///< link centres of mass, base frame
-  Mat3 I_B[kMaxJoints];    ///< link inertia about com, base-frame axes
+  // Mass properties at those poses (after massProperties(), which every
+  // dynamics call below makes when forwardKinematics() has run since).
+  Vec3 com_B[kMaxJoints];     ///< link centres of mass, base frame
+  Mat3 K_B[kMaxJoints];       ///< link rotational inertia about the BASE ORIGIN, base-frame axes
+  bool mass_current = false;  ///< com_B and K_B are those of the current poses
   // Velocity-dependent terms (after velocities()).
   Vec6 S[kMaxJoints];  ///< joint motion subspace, spatial about base origin
   Vec6 v[kMaxJoints];  ///< link spatial velocity
   // Scratch.
   Vec6 F[kMaxJoints];
+  // The chain's structure, fixed at construction (forwardKinematics uses it
+  // to skip work that does not depend on q).
+  bool joint_rotation_identity[kMaxJoints];  ///< T_parent_joint.R is exactly the identity
+  signed char axis_index[kMaxJoints];        ///< the axis is +-e_k: k (0, 1, 2); -1: another axis
+  double axis_sign[kMaxJoints];              ///< +1 or -1 for an aligned axis
 };
 
-/// Forward kinematics: link poses, joint axes and inertias in the base frame.
-/// q: size n, rad.
+/// Forward kinematics: link poses, joint axes and motion subspaces in the
+/// base frame.  q: size n, rad.
 void forwardKinematics(const RobotModel& model, const VecN& q, DynamicsWorkspace& ws);
+
+/// Centres of mass and inertias about the base origin at the current poses
+/// (ws.com_B, ws.K_B).  Needs forwardKinematics(); the dynamics functions
+/// below call it themselves when the poses changed since.
+void massProperties(const RobotModel& model, DynamicsWorkspace& ws);
 
 /// Geometric Jacobian of link i's frame origin in base coordinates (6 x n:
 /// linear rows, then angular).  Needs forwardKinematics().
