@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "contact/stage_profile.hpp"
+
 namespace contact {
 
 ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& surfaces, const EstimatorConfig& cfg)
@@ -57,8 +59,11 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   have_last_ = true;
 
   observerStep(model_, cfg_.observer, sample, ws_, observer_);  // leaves ws_ at this sample's q, qd
-  model_error_.step(ws_, sample.qd, dt, cfg_.observer.gain, cfg_.observer.output_filter,
-                    cfg_.detector.acceleration_filter, sigma_model_);
+  {
+    StageTimer timer(Stage::kModelError);
+    model_error_.step(ws_, sample.qd, dt, cfg_.observer.gain, cfg_.observer.output_filter,
+                      cfg_.detector.acceleration_filter, sigma_model_);
+  }
   out.sigma_model = sigma_model_;
   const double age = 1e-6 * static_cast<double>(sample.utime - start_utime_);
   const bool warming = cfg_.bias_time_constant > 0.0 && age < cfg_.warmup;
@@ -81,6 +86,7 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
     out.cpf = CpfOutput();
     return;
   }
+  StageTimer detector_timer(Stage::kDetector);
   const VecN M_rows = observer_.M.rowwise().norm();
   if (warming) {
     resetDetector(detector_);
@@ -95,13 +101,17 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   out.in_contact = detector_.in_contact;
   out.isolated_link = detector_.isolated_link;
   out.candidates = detector_.candidates;
+  detector_timer.stop();
   if (detector_.ended) cpf_.reset();
   if (!detector_.in_contact) {
     out.pinv = PinvResult();
     out.cpf = CpfOutput();
     return;
   }
-  pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, r, detector_.candidates, out.pinv);
+  {
+    StageTimer timer(Stage::kPinv);
+    pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, r, detector_.candidates, out.pinv);
+  }
   if (!cfg_.enable_cpf) {
     out.cpf = CpfOutput();
     return;
