@@ -46,7 +46,9 @@ TEST(StageProfile, CountsEveryStageWithoutAllocatingOrChangingTheEstimate) {
     filter_samples += a.cpf.active;
     ASSERT_EQ(a.in_contact, b.in_contact) << "sample " << k;
     ASSERT_EQ(a.cpf.num_modes, b.cpf.num_modes) << "sample " << k;
-    if (a.cpf.num_modes > 0) ASSERT_EQ((a.cpf.modes[0].p_L - b.cpf.modes[0].p_L).norm(), 0.0) << "sample " << k;
+    if (a.cpf.num_modes > 0) {
+      ASSERT_EQ((a.cpf.modes[0].p_L - b.cpf.modes[0].p_L).norm(), 0.0) << "sample " << k;
+    }
   }
   EXPECT_EQ(testing::allocationCount() - before, 0u);
   ASSERT_GT(filter_samples, 1000);

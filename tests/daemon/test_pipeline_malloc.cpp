@@ -217,7 +217,9 @@ void runMeasured(bool timed, bool model_error = false) {
       static_cast<long long>(c.resets), allocations);
   EXPECT_EQ(allocations, 0);
   // The run must have exercised what it claims to.
-  if (model_error) EXPECT_GT(model_term, 5000);
+  if (model_error) {
+    EXPECT_GT(model_term, 5000);
+  }
   EXPECT_GT(contact_free, 1500);
   EXPECT_GT(active, 3000);
   EXPECT_GT(sink.particles, 10);
