@@ -18,7 +18,8 @@ trajectory:
   #   omega rad/s; each one number for every joint or a list of 7).
   type: paper
 
-controller:           # computed torque: tau = RNEA(q, v, qdd_d + kp e + kd e_dot)
+controller:           # ideal plant only (geared: plant.joint_stiffness); kept for plant.model: ideal
+  # computed torque: tau = RNEA(q, v, qdd_d + kp e + kd e_dot)
   # The gains act on accelerations, so the joint stiffness is M(q) kp: in
   # low-inertia directions (link 2 spinning about the aligned axes 1 and 3)
   # it is small, and a 20-30 N push moves the arm by ~1e-2 rad with these
@@ -40,12 +41,22 @@ measurement:
   torque_bias_drift: 0.0      # N m per minute (one number or 7), its linear drift
 
 plant:                        # the simulated arm and its mismatch with the model
-  # ideal: rigid links under the computed-torque controller above; the
-  #   measured torque is the commanded one. geared: rotor inertia, a stiff
-  #   joint PD and link-side torque sensors (keys: geared_contact_free.yaml).
-  model: ideal
-  viscous_friction: 0.0       # N m s/rad (one number or 7), plant only; tau_m stays the motor torque
-  coulomb_friction: 0.0       # N m (one number or 7), plant only
+  # geared (the default): (M(q) + B) qdd + h = tau_m - tau_fric + J^T f, B the
+  #   reflected rotor inertia; tau_m = RNEA_nominal(q, v, qdd_d) (with B) +
+  #   K e + D e_dot, K = joint_stiffness, D = 2 sqrt(K (M_jj(q0) + B_j)); the
+  #   link-side torque sensors measure tau_J = tau_m - tau_fric - B qdd.
+  # ideal: rigid links under the computed-torque controller above, the
+  #   measured torque is the commanded one (the plant of the figures before
+  #   the geared one; set model: ideal and drop the geared-only keys).
+  # Here the model is exact: no mismatch, no sensor offsets (the keys of a
+  #   mismatched arm: geared_contact_free.yaml, lwr4plus_like.yaml).
+  model: geared
+  torque_source: link_sensor  # link_sensor (tau_J, as on the LWR4+) or motor_current (tau_m)
+  rotor_inertia: 0.2          # kg m^2 (one number or 7), B = gear ratio^2 x motor inertia
+                              #   (an assumption of order 0.1-0.3, not a datasheet value)
+  joint_stiffness: 4000.0     # N m/rad (one number or 7), motor-side position gain K
+  viscous_friction: 0.0       # N m s/rad (one number or 7), motor side, not in tau_J
+  coulomb_friction: 0.0       # N m (one number or 7), motor side, not in tau_J
   coulomb_smoothing: 0.05     # rad/s, sign(v) is replaced by tanh(v / this)
   mismatch:                   # the PLANT's bodies differ; the controller keeps the URDF's
     scale: 1.0                # factor on every link mass and inertia

@@ -42,6 +42,15 @@ def _set(data, **changes):
     return data
 
 
+def _ideal(data):
+    """The scenario mapping on the ideal plant (plant.model: ideal, without
+    the geared plant's keys)."""
+    data = _set(data, **{"plant.model": "ideal"})
+    for key in ("torque_source", "rotor_inertia", "joint_stiffness"):
+        data["plant"].pop(key, None)
+    return data
+
+
 def _run(scenario_dir, data, duration, noise=False):
     sc = scenario_from_dict(data, base_dir=scenario_dir, name="test")
     simulation = sim.build_simulation(sc, duration=duration, noise=noise)
@@ -261,7 +270,7 @@ def test_bias_and_drift_as_configured(scenario_dir, geared):
     expected = np.array(bias) + np.outer(r.t, drift) / 60.0
     np.testing.assert_allclose(r.tau_meas - r.tau_sensor, expected, rtol=0, atol=1e-12)
     # The same keys on the ideal plant.
-    ideal = _set(_data(scenario_dir, "contact_free"), **{"measurement.torque_bias": 0.2})
+    ideal = _set(_ideal(_data(scenario_dir, "contact_free")), **{"measurement.torque_bias": 0.2})
     ideal["measurement"]["torque_bias_drift"] = 0.6
     _, r = _run(scenario_dir, ideal, 0.5)
     expected = np.broadcast_to(0.2 + 0.01 * r.t[:, None], r.tau_meas.shape)
@@ -305,7 +314,7 @@ def test_migrated_keys_give_the_old_results(scenario_dir, name):
 
 
 def test_geared_keys_need_the_geared_plant(scenario_dir):
-    data = _set(_data(scenario_dir, "contact_free"), **{"plant.joint_stiffness": 3000.0})
+    data = _set(_ideal(_data(scenario_dir, "contact_free")), **{"plant.joint_stiffness": 3000.0})
     with pytest.raises(ScenarioError, match="plant.joint_stiffness: only with plant.model: geared"):
         scenario_from_dict(data, base_dir=scenario_dir)
     data = _set(_data(scenario_dir, "contact_free"), **{"plant.model": "flexible"})

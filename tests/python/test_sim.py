@@ -5,6 +5,11 @@ RNEA for the rigid-body equation, a finite-difference contact Jacobian for
 the external torque, the trajectory formula for the controller, the checked log reader
 and the generated types for the log. Runs are kept short (about 1 s of
 simulated time each).
+
+The rigid-body and controller checks are of the ideal plant
+(plant.model: ideal, the computed-torque controller), which the shipped
+scenarios reach by that one key; the geared plant, their default, has its
+own tests in test_geared_plant.py.
 """
 
 import math
@@ -24,9 +29,14 @@ DT = 1e-3
 PAPER_Q0 = np.array([0.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0, math.pi / 4])
 
 
-def _scenario(scenario_dir, name, **changes):
-    """A scenario file with some keys replaced ("force.onset": 0.1, ...)."""
+def _scenario(scenario_dir, name, ideal=True, **changes):
+    """A scenario file with some keys replaced ("force.onset": 0.1, ...), on
+    the ideal plant unless ideal=False."""
     data = yaml.safe_load((scenario_dir / f"{name}.yaml").read_text())
+    if ideal:
+        data["plant"]["model"] = "ideal"
+        for key in ("torque_source", "rotor_inertia", "joint_stiffness"):
+            data["plant"].pop(key, None)
     for dotted, value in changes.items():
         node = data
         *parents, leaf = dotted.split(".")
@@ -72,7 +82,7 @@ def model(urdf_path):
 @pytest.fixture(scope="module")
 def free_run(scenario_dir):
     """1 s of the contact-free scenario, noise off."""
-    return sim.run_simulation(scenario_dir / "contact_free.yaml", duration=1.0, noise=False)
+    return sim.run_simulation(_scenario(scenario_dir, "contact_free"), duration=1.0, noise=False)
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +131,7 @@ def test_contact_free_tracking_and_controller(free_run, model, scenario_dir):
     np.testing.assert_allclose(r.v_true[0], 0.0, atol=0)
     assert np.max(np.abs(r.q_true - q_d)) < 1e-3
     # The torque is the computed-torque law on the recorded measurements.
-    sc = load_scenario(scenario_dir / "contact_free.yaml")
+    sc = _scenario(scenario_dir, "contact_free")
     kp, kd = sc.controller.kp, sc.controller.kd
     data = model.createData()
     tau = np.array(
@@ -279,9 +289,11 @@ def test_stiff_friction_shortens_the_step(scenario_dir):
 
 
 def test_noise_statistics_and_quantisation(scenario_dir):
+    # On the default (geared) plant: the noise is on the sensor's torque.
     path = scenario_dir / "contact_free.yaml"
     r = sim.run_simulation(path, duration=1.0)
-    noise = r.tau_meas - r.tau_cmd
+    assert load_scenario(path).plant.model == "geared"
+    noise = r.tau_meas - r.tau_sensor
     std = noise.std(axis=0)
     assert np.all(np.abs(std - 0.1) < 0.01), std
     assert np.all(np.abs(noise.mean(axis=0)) < 4 * 0.1 / math.sqrt(len(r.t)))

@@ -40,15 +40,18 @@ class ScenarioError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class TrajectoryConfig:
-    """q(t) = q0 + amplitude * (1 - cos(omega t)), per joint.
+    """q(t) = q0 + amplitude * (1 - cos(omega t)), per joint, or a Fourier series.
 
-    kind is "paper" (eq. 13), "hold" (amplitude 0) or "cosine" (from YAML).
+    kind is "paper" (eq. 13), "hold" (amplitude 0), "cosine" (from YAML) or
+    "fourier" (the coefficients file of contact-excite, `file`, played from
+    t = 0 and repeated with its period).
     """
 
     kind: str = "paper"
     q0: JointValue = PAPER_Q0  # rad
     amplitude: JointValue = PAPER_AMPLITUDE  # rad
     omega: JointValue = PAPER_OMEGA  # rad/s
+    file: pathlib.Path | None = None  # fourier: contact-excite's YAML, resolved
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,6 +83,27 @@ class MeasurementConfig:
     #: (1-based joint, N m) from the old keys torque_offset_joint /
     #: torque_offset, added to torque_bias; (0, 0.0) = none.
     old_torque_offset: tuple[int, float] = (0, 0.0)
+    #: A seeded random draw added to torque_bias / torque_bias_drift
+    #: (measurement.torque_bias_random): per joint U(-bias, bias) N m and
+    #: U(-drift, drift) N m per minute from numpy's default_rng(seed).
+    bias_random: "BiasRandomConfig" = None
+
+
+@dataclasses.dataclass(frozen=True)
+class BiasRandomConfig:
+    """measurement.torque_bias_random: seed and bounds of the offset draw."""
+
+    seed: int = 0
+    bias: float = 0.0  # N m, |offset at t = 0| <= bias
+    drift: float = 0.0  # N m per minute, |drift| <= drift
+
+    def draw(self, n):
+        """(bias (n,) N m, drift (n,) N m per minute): the first n draws of
+        the stream are the biases, the next n the drifts, so the same seed
+        gives the same arm for any bounds."""
+        rng = np.random.default_rng(self.seed)
+        u = rng.uniform(-1.0, 1.0, 2 * n)
+        return self.bias * u[:n], self.drift * u[n:]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,7 +158,7 @@ class PlantConfig:
     motor side's (geared).
     """
 
-    model: str = "ideal"  # "ideal" or "geared"
+    model: str = "geared"  # "geared" (the default) or "ideal"
     torque_source: str = "link_sensor"  # geared: "link_sensor" or "motor_current"
     rotor_inertia: JointValue = 0.2  # kg m^2, geared: reflected rotor inertia B
     joint_stiffness: JointValue = 4000.0  # N m/rad, geared: motor-side PD
@@ -212,8 +236,58 @@ class CosineTrajectory:
         return self.q0 + self.amplitude * (1.0 - np.cos(self.omega * t))
 
 
+class FourierPlayback:
+    """A contact-excite Fourier series (excite.FourierTrajectory) with the
+    evaluate / position interface of CosineTrajectory; periodic in t."""
+
+    def __init__(self, series):
+        self.series = series
+        self.q0 = np.asarray(series.q0, dtype=float)
+
+    def evaluate(self, t):
+        """(q_d, qdot_d, qddot_d), each of size n, rad, rad/s, rad/s^2."""
+        q, qd, qdd = self.series.evaluate(np.array([float(t)]))
+        return q[0], qd[0], qdd[0]
+
+    def position(self, t):
+        """q_d at the times t (shape (k,)): (k, n), rad."""
+        t = np.asarray(t, dtype=float)
+        return self.series.evaluate(t.reshape(-1))[0].reshape(t.shape + (-1,))
+
+
+def load_fourier(path, nq=None):
+    """The excite.FourierTrajectory of a contact-excite YAML file; errors
+    name the file and the key."""
+    from contact_tools import excite
+
+    path = pathlib.Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ScenarioError(f"trajectory.file: {path}: {exc}") from None
+    try:
+        series = excite.FourierTrajectory.from_dict(data)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ScenarioError(
+            f"trajectory.file: {path}: not a contact-excite coefficients file ({exc!r})"
+        ) from None
+    if not (series.period > 0.0 and math.isfinite(series.period)):
+        raise ScenarioError(f"trajectory.file: {path}: period must be > 0")
+    arrays = (series.a, series.b, series.q_offset, series.q0)
+    if not all(np.all(np.isfinite(x)) for x in arrays) or series.a.shape != series.b.shape:
+        raise ScenarioError(f"trajectory.file: {path}: a, b, q_offset, q0 must be finite, a ~ b")
+    if nq is not None and series.a.shape[0] != nq:
+        raise ScenarioError(
+            f"trajectory.file: {path}: {series.a.shape[0]} joints, the model has {nq}"
+        )
+    return series
+
+
 def build_trajectory(config, nq):
-    """The CosineTrajectory of a TrajectoryConfig for nq joints."""
+    """The trajectory (CosineTrajectory, FourierPlayback) of a
+    TrajectoryConfig for nq joints."""
+    if config.kind == "fourier":
+        return FourierPlayback(load_fourier(config.file, nq))
     q0 = _broadcast(config.q0, nq, "trajectory.q0")
     if config.kind == "hold":
         return CosineTrajectory(q0, 0.0, 0.0)
@@ -361,9 +435,15 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
     model.finish()
 
     traj = top.section("trajectory")
-    kind = traj.string("type", "paper", ("paper", "hold", "cosine"))
+    kind = traj.string("type", "paper", ("paper", "hold", "cosine", "fourier"))
     if kind == "paper":
         trajectory = TrajectoryConfig()
+    elif kind == "fourier":
+        if not traj.has("file"):
+            raise ScenarioError("trajectory.file: required for type fourier")
+        file = (pathlib.Path(base_dir) / traj.string("file", None)).resolve()
+        load_fourier(file)  # checked now: the error names the scenario file
+        trajectory = TrajectoryConfig(kind="fourier", q0=(), amplitude=0.0, omega=0.0, file=file)
     elif kind == "hold":
         trajectory = TrajectoryConfig(
             kind="hold", q0=traj.joint_value("q0", PAPER_Q0), amplitude=0.0, omega=0.0
@@ -403,6 +483,7 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
         torque_bias=meas.joint_value("torque_bias", 0.0),
         torque_bias_drift=meas.joint_value("torque_bias_drift", 0.0),
         old_torque_offset=_old_torque_offset(meas),
+        bias_random=_bias_random(meas),
     )
     meas.finish()
     if measurement.sample_period > duration:
@@ -438,6 +519,21 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
     )
 
 
+def _bias_random(meas):
+    """measurement.torque_bias_random (seed, bias N m in [0, 5], drift N m
+    per minute in [0, 5]) or None."""
+    if meas.raw("torque_bias_random") is None:
+        return None
+    sec = meas.section("torque_bias_random")
+    cfg = BiasRandomConfig(
+        seed=sec.integer("seed", 0, low=0),
+        bias=sec.number("bias", 0.0, low=0.0, high=5.0),
+        drift=sec.number("drift", 0.0, low=0.0, high=5.0),
+    )
+    sec.finish()
+    return cfg
+
+
 def _old_torque_offset(meas):
     """The old keys measurement.torque_offset_joint / torque_offset (one
     joint's bias), an alias kept for callers that still write them: the
@@ -448,7 +544,7 @@ def _old_torque_offset(meas):
 
 
 def _plant_from_section(pl):
-    model = pl.string("model", "ideal", ("ideal", "geared"))
+    model = pl.string("model", "geared", ("ideal", "geared"))
     geared = model == "geared"
     for key in ("torque_source", "rotor_inertia", "joint_stiffness"):
         if pl.has(key) and not geared:

@@ -173,6 +173,10 @@ class Simulation:
         #: Torque-sensor bias at t = 0, N m, and its drift, N m/s.
         self.bias = joint_vector(meas.torque_bias, n, "measurement.torque_bias")
         drift = joint_vector(meas.torque_bias_drift, n, "measurement.torque_bias_drift")
+        if meas.bias_random is not None:
+            drawn_bias, drawn_drift = meas.bias_random.draw(n)
+            self.bias = self.bias + drawn_bias
+            drift = drift + drawn_drift
         self.bias_drift = drift / 60.0
         old_joint, old_offset = meas.old_torque_offset
         if old_joint:
