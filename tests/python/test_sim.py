@@ -418,7 +418,7 @@ def test_log_round_trip(tmp_path, scenario_dir, lcm_types):
 
 
 @pytest.mark.parametrize(
-    "name", ["paper_link6", "paper_link3", "contact_free", "geared_contact_free"]
+    "name", ["paper_link6", "paper_link3", "contact_free", "geared_contact_free", "lwr4plus_like"]
 )
 def test_each_scenario_file_runs(tmp_path, scenario_dir, lcm_types, name, capsys):
     out = tmp_path / f"{name}.lcmlog"
@@ -433,7 +433,13 @@ def test_each_scenario_file_runs(tmp_path, scenario_dir, lcm_types, name, capsys
 
 def test_all_shipped_scenarios_are_tested(scenario_dir):
     names = {p.stem for p in scenario_dir.glob("*.yaml")}
-    assert names == {"paper_link6", "paper_link3", "contact_free", "geared_contact_free"}
+    assert names == {
+        "paper_link6",
+        "paper_link3",
+        "contact_free",
+        "geared_contact_free",
+        "lwr4plus_like",
+    }
 
 
 def test_live_publishing_is_paced(monkeypatch, scenario_dir, lcm_types):

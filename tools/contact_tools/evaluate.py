@@ -5,6 +5,12 @@ One row per scenario (log file stem) and method (pinv, cpf):
 * delay_ms: from the first truth sample whose force magnitude reaches
   `onset_force` (5 N) to the first sample at or after it where the method
   reports a contact (num_contacts > 0). None without a force.
+* release_ms: from the end of the force's ramp-down (the first truth
+  sample with zero force after the last one with a force) to the end of
+  the method's contact (the first sample without num_contacts > 0) that
+  is in progress then, or, when it ended earlier, the end of the last
+  contact after the onset (negative). inf: still reported at the log's
+  end (latched); None: no force, the force never ends, or no detection.
 * false_alarms: samples before that onset (the whole log when the truth
   has no force; None without truth) where the method reports a contact;
   detections: all samples where it reports one; residual_in_contact:
@@ -58,6 +64,7 @@ COLUMNS = [
     ("true_link", "true link", "{}"),
     ("link", "link", "{}"),
     ("delay_ms", "delay ms", "{:.1f}"),
+    ("release_ms", "release ms", "{:.1f}"),
     ("point_cm", "point cm", "{:.3f}"),
     ("missing_pct", "missing %", "{:.1f}"),
     ("alt_point_cm", "est/alt cm", "{:.3f}"),
@@ -106,6 +113,45 @@ def detection_delay_ms(truth_utime, truth_force, est_utime, est_detected, thresh
     if after.size == 0:
         return None
     return (int(est_utime[after[0]]) - onset) * 1e-3
+
+
+def force_end_utime(truth_utime, truth_force):
+    """utime, us, where the force has gone: the first sample with zero force
+    after the last one with a force (None: no force, or force at the end)."""
+    mag = np.linalg.norm(np.nan_to_num(np.asarray(truth_force, dtype=float).reshape(-1, 3)), axis=1)
+    on = np.flatnonzero(mag > 0.0)
+    if on.size == 0 or on[-1] + 1 >= mag.size:
+        return None
+    return int(np.asarray(truth_utime)[on[-1] + 1])
+
+
+def release_time_ms(truth_utime, truth_force, est_utime, est_detected, threshold=ONSET_FORCE_N):
+    """Release time, ms (see the module doc): the reported end of the contact
+    minus the end of the force's ramp-down. inf if the contact is still
+    reported at the last estimate sample; None without a force end, or if
+    nothing was detected after the onset."""
+    t_end = force_end_utime(truth_utime, truth_force)
+    i_on = onset_index(truth_force, threshold)
+    if t_end is None or i_on is None:
+        return None
+    onset = int(np.asarray(truth_utime)[i_on])
+    est_utime = np.asarray(est_utime, dtype=np.int64)
+    detected = np.asarray(est_detected, dtype=bool)
+    order = np.argsort(est_utime, kind="stable")
+    est_utime, detected = est_utime[order], detected[order]
+    k = int(np.searchsorted(est_utime, t_end))  # first sample at or after the force end
+    if k < est_utime.size and detected[k]:
+        after = np.flatnonzero(~detected[k:])
+        if after.size == 0:
+            return math.inf
+        return (int(est_utime[k + after[0]]) - t_end) * 1e-3
+    before = np.flatnonzero(detected[:k] & (est_utime[:k] >= onset))
+    if before.size == 0:
+        return None
+    j = before[-1] + 1  # the first sample without contact after the last detected one
+    if j >= est_utime.size:
+        return math.inf
+    return (int(est_utime[j]) - t_end) * 1e-3
 
 
 def match_samples(ref_utime, utime):
@@ -239,6 +285,9 @@ def evaluate_method(
         out["delay_ms"] = detection_delay_ms(
             truth.utime, truth.force_base, estimate.utime, detected, onset_force
         )
+        out["release_ms"] = release_time_ms(
+            truth.utime, truth.force_base, estimate.utime, detected, onset_force
+        )
     if rows.size == 0:
         return out
     idx = match_samples(truth.utime[rows], estimate.utime)
@@ -343,6 +392,7 @@ METRICS = (
     "link",
     "onset_s",
     "delay_ms",
+    "release_ms",
     "point_cm",
     "missing_pct",
     "alt_point_cm",
