@@ -15,6 +15,11 @@ over the last 0.5 s of the full-force plateau (9.3-9.8 s).  Sections:
            torque-sensor offset on joint 2 (reported, no target)
 
   python3 bench/accuracy.py [--quick] [--sections paper random options robust] [--jobs N]
+                            [--plant geared|ideal]
+
+The plant is the scenarios' (geared, the default since issue 8); --plant
+ideal runs every case on the earlier computed-torque plant (plant.model:
+ideal), which reproduces the figures measured before it.
 
 The cases are independent and run in --jobs processes (default: the cores
 this process may use); the tables are the same for any --jobs.  The wall
@@ -74,9 +79,23 @@ def log(msg):
 # ---------------------------------------------------------------- cases
 
 
+#: The plant model of every case ("geared": the scenarios' own; "ideal": --plant ideal).
+PLANT = {"model": "geared"}
+
+
+def on_plant(d):
+    """The scenario dict on the plant chosen with --plant (ideal: without
+    the geared plant's keys)."""
+    if PLANT["model"] == "ideal":
+        d.setdefault("plant", {})["model"] = "ideal"
+        for key in ("torque_source", "rotor_inertia", "joint_stiffness"):
+            d["plant"].pop(key, None)
+    return d
+
+
 def base_scenario():
     with open(SCENARIOS / "paper_link6.yaml") as f:
-        return yaml.safe_load(f)
+        return on_plant(yaml.safe_load(f))
 
 
 def surface_points(link, count, seed):
@@ -124,7 +143,7 @@ def paper_cases():
     out = []
     for name in ("paper_link6", "paper_link3", "contact_free"):
         with open(SCENARIOS / (name + ".yaml")) as f:
-            out.append((name, yaml.safe_load(f)))
+            out.append((name, on_plant(yaml.safe_load(f))))
     return out
 
 
@@ -390,8 +409,15 @@ def main(argv=None):
         help="cases run at once, in processes (default: the cores this process may use, "
         "%(default)s); the tables do not depend on it",
     )
+    ap.add_argument(
+        "--plant",
+        choices=["geared", "ideal"],
+        default="geared",
+        help="plant.model of every case (default geared, the scenarios'; ideal: the earlier plant)",
+    )
     ap.add_argument("--out", default=str(ROOT / "out" / "accuracy"))
     args = ap.parse_args(argv)
+    PLANT["model"] = args.plant
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
     wall0 = time.monotonic()
@@ -446,7 +472,11 @@ def _run(args, out_dir, n_distal, n_prox, pool, wall0):
     results = run_all(unique, args.jobs, pool)
     by = {(r["name"], r["option"]): r for r in results}
     report = {}
-    md = ["# Accuracy on the simulated LWR4+ (window %.1f-%.1f s)" % WINDOW, ""]
+    md = [
+        "# Accuracy on the simulated LWR4+ (%s plant, window %.1f-%.1f s)"
+        % ((args.plant,) + WINDOW),
+        "",
+    ]
     if "paper" in args.sections:
         md += ["## Paper cases", ""] + paper_table([by[(n, "default")] for n, _ in paper]) + [""]
         report["paper"] = [by[(n, "default")] for n, _ in paper]
