@@ -11,6 +11,8 @@ import copy
 import math
 import os
 import pathlib
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -199,3 +201,40 @@ def test_release_time_in_the_evaluation_rows():
     passed = evaluate.apply_targets(dict(row), {"release_ms": 100.0})["verdict"]
     failed = evaluate.apply_targets(dict(row), {"release_ms": 50.0})["verdict"]
     assert passed == "PASS" and failed == "FAIL (release_ms)"
+
+
+# --------------------------------------------------------------------------
+# bench/real_arm.py end to end.
+
+
+def test_real_arm_bench_tiny(tmp_path):
+    """The whole pipeline on a tiny case: 12 s excitation, identification,
+    three configurations, contact-free 4 s, the two paper pushes shortened,
+    two random pushes. Checks the structure and the physics that must hold
+    even here (the exact model raises no false detection)."""
+    out = tmp_path / "ra"
+    env = dict(os.environ, CONTACT_BUILD_DIR=str(BUILD), PYTHONPATH=str(REPO / "tools"))
+    proc = subprocess.run(
+        [sys.executable, str(REPO / "bench" / "real_arm.py"), "--tiny", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    import json
+
+    rep = json.loads((out / "real_arm.json").read_text())
+    assert (out / "real_arm.md").read_text().startswith("# Real arm")
+    (seed,) = rep["seeds"]
+    s = rep["per_seed"][str(seed)]
+    for cfg in ("nominal", "identified", "exact"):
+        assert cfg in s["configs"]
+    ex = s["configs"]["exact"]
+    assert ex["free_detections"] == 0
+    # The exact model's residual is noise: well under 0.1 N m RMS on every joint.
+    assert max(ex["free_residual_rms"]) < 0.1
+    assert 0.0 < s["identification_s"] < 300.0
+    assert len(s["thresholds"]["identified"]) == 7 and len(s["thresholds"]["exact"]) == 7
+    assert {t["name"] for t in s["targets"]} >= {"contact-free detections", "link 6 point"}
+    assert "PASS" in proc.stdout or "FAIL" in proc.stdout

@@ -6,6 +6,19 @@ contact-free run on the LWR4+ model, runs each through the contactd daemon
 real time), draws the figures of each run and prints the evaluation table
 (each run against the targets: of its scenario file), written also as
 Markdown and JSON to the output folder.
+
+After the paper's cases, the real-arm case (--no-real-arm skips it): an arm
+"like the LWR4+" (config/scenarios/lwr4plus_like.yaml, seed 1: per-link
+mismatch, sensor offsets and drift), 60 s of contact-free excitation
+(config/excitation/lwr4plus.yaml), contact-identify on it (validated on 20 s
+of another motion), then the paper's two pushes on that arm estimated by
+contactd with the nominal configuration and with the identified one
+(out/demo/real_arm/identified/contactd.yaml), side by side in the table
+(rows like_paper_link6_nominal, like_paper_link6_identified, ...). The
+identified rows carry issue 8's targets (link 6: point <= 0.2 cm, force
+<= 2 %; link 3: truth <= 1 cm from a mode, force <= 10 %; released within
+100 ms of the force's end); the nominal rows none. This case always replays
+(the identification needs the log), also with --live.
 """
 
 import argparse
@@ -17,10 +30,21 @@ import subprocess
 import sys
 import time
 
-from contact_tools import contract, evaluate, plot, sim
+import yaml
+
+from contact_tools import contract, evaluate, plot, realarm, sim
 
 ROOT = pathlib.Path(os.environ.get("CONTACT_ROOT", pathlib.Path(__file__).resolve().parents[2]))
 SCENARIOS = ("paper_link6", "paper_link3", "contact_free")
+#: The like-LWR4+ arm of the real-arm case (plant.mismatch and offset seed).
+REAL_ARM_SEED = 1
+#: Issue 8's targets for the identified model on the paper's pushes.
+REAL_ARM_TARGETS = {
+    "paper_link6": {"cpf": {"link": 6, "point_cm": 0.2, "force_pct": 2.0, "release_ms": 100.0}},
+    "paper_link3": {
+        "cpf": {"link": 3, "alt_point_cm": 1.0, "alt_force_pct": 10.0, "release_ms": 100.0}
+    },
+}
 
 
 def log(msg):
@@ -94,6 +118,60 @@ def estimate_live(contactd, config, scenario, out_log, url):
                 p.kill()
 
 
+def _absolute_paths(d, base):
+    d["model"]["urdf"] = str((pathlib.Path(base) / d["model"]["urdf"]).resolve())
+    return d
+
+
+def real_arm_case(out, contactd, nominal_config):
+    """The real-arm case (see the module doc): returns (logs, scenario files)
+    in the table's order, nominal and identified side by side."""
+    d = out / "real_arm"
+    d.mkdir(parents=True, exist_ok=True)
+    seed = REAL_ARM_SEED
+    log("real arm (lwr4plus_like, seed %d): 60 s contact-free excitation" % seed)
+    exc = realarm.simulate("excite", realarm.excitation(seed), d / "excite.sim.lcmlog")
+    val = realarm.simulate("validate", realarm.validation(seed), d / "validate.sim.lcmlog")
+    log("real arm: contact-identify (--offsets, validated on another motion)")
+    report, wall = realarm.identify_arm(exc, val, d / "identified", nominal_config)
+    log(
+        "real arm: identified in %.1f s, report %s; validation RMS torque error [N m] "
+        "%s -> %s"
+        % (
+            wall,
+            d / "identified" / "report.md",
+            ", ".join("%.3f" % v for v in report["rms_error_validation"]["before"]),
+            ", ".join("%.3f" % v for v in report["rms_error_validation"]["after"]),
+        )
+    )
+    logs, scenarios = [], []
+    for name in ("paper_link6", "paper_link3"):
+        base = yaml.safe_load((realarm.SCENARIOS / (name + ".yaml")).read_text())
+        case = _absolute_paths(realarm.arm(base, seed), realarm.SCENARIOS)
+        case["description"] = "the paper's %s push on an arm like the LWR4+ (seed %d)" % (
+            name,
+            seed,
+        )
+        sim_log = realarm.simulate(name, case, d / ("%s.sim.lcmlog" % name))
+        for model, cfg, targets in (
+            ("nominal", nominal_config, None),
+            ("identified", d / "identified" / "contactd.yaml", REAL_ARM_TARGETS[name]),
+        ):
+            stem = "like_%s_%s" % (name, model)
+            scenario = dict(case, targets=targets) if targets else case
+            scenario_file = d / (stem + ".yaml")
+            scenario_file.write_text(
+                "# written by contact-demo: the real-arm case (contact-sim runs it as it is)\n"
+                + yaml.safe_dump(scenario, sort_keys=False)
+            )
+            est_log = out / (stem + ".lcmlog")
+            log("real arm: %s estimated with the %s model" % (name, model))
+            estimate_replay(contactd, cfg, sim_log, est_log)
+            logs.append(est_log)
+            scenarios.append(scenario_file)
+    return logs, scenarios
+
+
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(
         prog="contact-demo",
@@ -117,6 +195,11 @@ def parse_args(argv=None):
     )
     ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
+    ap.add_argument(
+        "--no-real-arm",
+        action="store_true",
+        help="skip the real-arm case (like-LWR4+ arm, identification, nominal vs identified)",
+    )
     return ap.parse_args(argv)
 
 
@@ -143,6 +226,10 @@ def main(argv=None):
         if not args.no_plots:
             log("%s: figures -> %s" % (name, out / name))
             plot.main([str(est_log), "--out", str(out / name)])
+    if not args.no_real_arm:
+        arm_logs, arm_scenarios = real_arm_case(out, contactd, pathlib.Path(args.config))
+        logs += arm_logs
+        scenarios += arm_scenarios
     log("evaluating")
     # Each log is scored against its scenario's targets: section.
     scenario_args = [a for s in scenarios for a in ("--scenario", str(s))]
