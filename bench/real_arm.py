@@ -228,6 +228,7 @@ def prepare_seed(task):
         "seed": seed,
         "identification_s": id_wall,
         "identify_elapsed_s": report["elapsed_s"],
+        "identification_cpu_s": report["cpu_s"],
         "configs": {
             "nominal": str(CONFIG),
             "identified": str(id_dir / "contactd.yaml"),
@@ -565,8 +566,14 @@ def seed_table(seed, prep, agg, rows, markdown):
         )
     )
     lines.append(
-        "identification: %.1f s wall (contact-identify's own %.1f s), condition number %.1f"
-        % (prep["identification_s"], prep["identify_elapsed_s"], prep["condition_number"])
+        "identification: %.1f s wall (contact-identify's own %.1f s), %.1f s CPU, "
+        "condition number %.1f"
+        % (
+            prep["identification_s"],
+            prep["identify_elapsed_s"],
+            prep["identification_cpu_s"],
+            prep["condition_number"],
+        )
     )
     if markdown:
         lines = lines[:-6] + ["- " + x for x in lines[-6:]]

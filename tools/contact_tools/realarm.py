@@ -105,11 +105,14 @@ def simulate(name, d, path):
 
 def identify_arm(excite_log, validate_log, out_dir, config=CONFIG):
     """contact-identify EXCITE --validate VALIDATE --offsets --config CONFIG
-    --out OUT_DIR (the library call); returns (report, wall time s)."""
-    t0 = time.perf_counter()
+    --out OUT_DIR (the library call); returns (report, wall time s). The
+    report gets "cpu_s", the process's CPU time of the call (on a loaded
+    machine the wall time measures the load as well)."""
+    t0, c0 = time.perf_counter(), time.process_time()
     report = identify.run(
         [excite_log], config, out_dir, validate=[validate_log], offsets=True, log=lambda m: None
     )
+    report["cpu_s"] = time.process_time() - c0
     return report, time.perf_counter() - t0
 
 
