@@ -1086,7 +1086,8 @@ def report_markdown(r, model):
         lines.append(f"| {jn[j]} | {fv} | {fc} | {to} |")
     lines += [
         "",
-        "Torque offsets are not a contactd key yet: they are in contactd.yaml's header comment.",
+        "Identified torque offsets are written to contactd.yaml's robot.torque_offset"
+        " (contactd subtracts them from the measured torque).",
         "",
     ]
     lines += [
