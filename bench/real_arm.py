@@ -223,7 +223,6 @@ def prepare_seed(task):
         "# contact-identify's rule on the true model.\n"
     )
     (ex_dir / "contactd.yaml").write_text(header + text)
-    # The nominal config, with its URDF path absolute (the file is used as it is).
     return {
         "seed": seed,
         "identification_s": id_wall,
@@ -399,12 +398,6 @@ def aggregate(prep, results, n_distal):
 
 def _distal(name):
     return any(name.startswith("rand_link_%d" % k) for k in (4, 5, 6, 7))
-
-
-def ratio(a, b):
-    if a is None or b is None or not b > 0:
-        return None
-    return a / b
 
 
 def targets(prep, agg):
