@@ -1374,7 +1374,8 @@ def report_markdown(r, model):
         lines.append(f"| {jn[j]} | {fv} | {fc} | {to} |")
     lines += [
         "",
-        "Identified torque offsets are written to robot.torque_offset in contactd.yaml.",
+        "Identified torque offsets are written to contactd.yaml's robot.torque_offset"
+        " (contactd subtracts them from the measured torque).",
         "",
     ]
     lines += [
