@@ -161,9 +161,10 @@ def replay(config, sim_log, est_log):
 
 
 def exact_threshold(model, pi_true, offset, val_log, cfg):
-    """contact-identify's recommendation rule applied to the true model:
-    THRESHOLD_MARGIN x max |tau_pred - tau| per joint on the validation log
-    (the same filtering and decimation as contact-identify)."""
+    """contact-identify's recommendation rule (identify.recommended_threshold:
+    contactd's residual on the raw validation log, less the noise k_sigma
+    covers, with the margin and floor) applied to the true model; and the
+    RMS torque prediction error of the true model on the filtered log."""
     n = model.nv
     v_s = float(((cfg.get("observer") or {}).get("friction") or {}).get("smoothing_velocity", 0.01))
     t, q, qd, tau = identify.read_joint_log(val_log, n, cfg)
@@ -180,7 +181,8 @@ def exact_threshold(model, pi_true, offset, val_log, cfg):
     z = np.zeros(n)
     params = identify.Params(pi_true, z, z.copy(), np.asarray(offset, float), v_s)
     err = identify.predict(model, params, s.q, s.qd, s.qdd, s.coulomb) - s.tau
-    return identify.THRESHOLD_MARGIN * np.max(np.abs(err), axis=0), identify.rms(err)
+    thr, _ = identify.recommended_threshold(model, params, cfg, [(t, q, qd, tau)])
+    return thr, identify.rms(err)
 
 
 def prepare_seed(task):
