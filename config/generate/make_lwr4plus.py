@@ -6,6 +6,13 @@ rebuilt and audited from the repository:
 
     python3 config/generate/make_lwr4plus.py            # writes config/lwr4plus/
     python3 config/generate/make_lwr4plus.py --check    # fails if the files differ
+    python3 config/generate/make_lwr4plus.py --convex [--check]   # also the convex pieces
+
+--convex also writes config/lwr4plus/convex/: each link as the convex
+primitives its solid is the union of (cylinders, spheres, the clipped wrist
+sphere), one STL each, for physics engines that collide convex hulls
+(MuJoCo: contact_tools.plant_mujoco). A single hull of a housing stands up
+to 33 mm off its surface; the pieces' outer faces are the STL surface.
 
 Geometry follows ../shared/lwr4plus-facts.md (link frames, extents, shapes):
 links 1-5 are cylinders of radius 0.06 m about their own z axis with a
@@ -76,46 +83,89 @@ def sphere(r, centre):
 
 
 def column_link(z_next, side):
-    """Links 1, 3, 5: a cylinder from z = -0.008 up to the next joint's axis at
-    z_next, a dome there, and the housing around that axis bulging to `side` y."""
-    body = zcyl(R, -0.008, z_next) + sphere(R, (0, 0, z_next))
-    if side > 0:
-        body += ycyl(R, 0.0, BULGE, z_next)
-    else:
-        body += ycyl(R, -BULGE, 0.0, z_next)
-    return body
+    """Links 1, 3, 5 (convex pieces): a cylinder from z = -0.008 up to the next
+    joint's axis at z_next, a dome there, and the housing around that axis
+    bulging to `side` y."""
+    # Created in the union's order: manifold3d's output depends on it.
+    parts = [zcyl(R, -0.008, z_next), sphere(R, (0, 0, z_next))]
+    parts.append(ycyl(R, 0.0, BULGE, z_next) if side > 0 else ycyl(R, -BULGE, 0.0, z_next))
+    return parts
 
 
 def elbow_link(z_top, side):
-    """Links 2, 4: the housing around the joint axis (y) at the origin, bulging
-    to `side` y, and a cylinder up to z_top under the next joint."""
-    body = sphere(R, (0, 0, 0)) + zcyl(R, 0.0, z_top)
-    if side > 0:
-        body += ycyl(R, 0.0, BULGE, 0.0)
-    else:
-        body += ycyl(R, -BULGE, 0.0, 0.0)
-    return body
+    """Links 2, 4 (convex pieces): the housing around the joint axis (y) at the
+    origin, bulging to `side` y, and a cylinder up to z_top under the next joint."""
+    parts = [sphere(R, (0, 0, 0)), zcyl(R, 0.0, z_top)]
+    parts.append(ycyl(R, 0.0, BULGE, 0.0) if side > 0 else ycyl(R, -BULGE, 0.0, 0.0))
+    return parts
 
 
 def wrist_link():
-    """Link 6: a sphere r 0.071 about the wrist centre, cut flat at the link-7
-    flange (z = 0.057) and at +y 0.056, with the joint-6 housing to -y 0.080."""
+    """Link 6 (convex pieces): a sphere r 0.071 about the wrist centre, cut flat
+    at the link-7 flange (z = 0.057) and at +y 0.056, with the joint-6 housing
+    to -y 0.080."""
     s = sphere(0.071, (0, 0, 0))
     box = m3d.Manifold.cube((0.2, 0.2, 0.2), True).translate((0, 0.056 - 0.1, 0.057 - 0.1))
-    return (s ^ box) + ycyl(0.057, -0.080, 0.0, 0.0)
+    return [s ^ box, ycyl(0.057, -0.080, 0.0, 0.0)]
 
 
-def solids():
+def pieces():
+    """Every link as a list of convex solids whose union is the link."""
     return {
-        "lwr_base": zcyl(0.081, 0.0, 0.102),
+        "lwr_base": [zcyl(0.081, 0.0, 0.102)],
         "lwr_link_1": column_link(0.2005, +1),
         "lwr_link_2": elbow_link(0.192, -1),
         "lwr_link_3": column_link(0.20, -1),
         "lwr_link_4": elbow_link(0.192, +1),
         "lwr_link_5": column_link(0.19, +1),
         "lwr_link_6": wrist_link(),
-        "lwr_link_7": zcyl(0.04, -0.031, 0.0),
+        "lwr_link_7": [zcyl(0.04, -0.031, 0.0)],
     }
+
+
+def primitive_specs():
+    """The pieces as exact primitives, where a piece is one (the same order as
+    pieces()): ("cylinder", r, from xyz, to xyz), ("sphere", r, centre xyz) or
+    ("mesh",) for a piece that is no primitive (the clipped wrist sphere).
+    The STL facets lie within r (1 - cos(pi / SEGMENTS)) of these surfaces."""
+
+    def column(z_next, side):
+        y = BULGE if side > 0 else -BULGE
+        return [
+            ("cylinder", R, (0, 0, -0.008), (0, 0, z_next)),
+            ("sphere", R, (0, 0, z_next)),
+            ("cylinder", R, (0, 0, z_next), (0, y, z_next)),
+        ]
+
+    def elbow(z_top, side):
+        y = BULGE if side > 0 else -BULGE
+        return [
+            ("sphere", R, (0, 0, 0)),
+            ("cylinder", R, (0, 0, 0), (0, 0, z_top)),
+            ("cylinder", R, (0, 0, 0), (0, y, 0)),
+        ]
+
+    return {
+        "lwr_base": [("cylinder", 0.081, (0, 0, 0), (0, 0, 0.102))],
+        "lwr_link_1": column(0.2005, +1),
+        "lwr_link_2": elbow(0.192, -1),
+        "lwr_link_3": column(0.20, -1),
+        "lwr_link_4": elbow(0.192, +1),
+        "lwr_link_5": column(0.19, +1),
+        "lwr_link_6": [("mesh",), ("cylinder", 0.057, (0, -0.080, 0), (0, 0, 0))],
+        "lwr_link_7": [("cylinder", 0.04, (0, 0, -0.031), (0, 0, 0))],
+    }
+
+
+def union(parts):
+    body = parts[0]
+    for part in parts[1:]:
+        body += part
+    return body
+
+
+def solids():
+    return {link: union(parts) for link, parts in pieces().items()}
 
 
 def to_trimesh(solid):
@@ -213,6 +263,44 @@ def urdf_text(props, tris):
     return "\n".join(out)
 
 
+def convex_names():
+    """Relative paths of the convex pieces, per link (the --convex output)."""
+    return {
+        link: ["convex/%s_%d.stl" % (link, k) for k in range(len(parts))]
+        for link, parts in pieces().items()
+    }
+
+
+def generate_convex(outdir):
+    """convex/<link>_<k>.stl: the convex pieces of every link (for engines such
+    as MuJoCo that collide convex hulls) and convex/pieces.txt listing them.
+    Each piece is a primitive of the link's union, so its hull is the piece
+    and its outer faces lie on the link's STL surface."""
+    os.makedirs(os.path.join(outdir, "convex"), exist_ok=True)
+    lines = [
+        "# link piece-file [primitive: cylinder r x0 y0 z0 x1 y1 z1 | sphere r x y z]",
+        "# (written by make_lwr4plus.py --convex; m, link frame)",
+    ]
+    specs = primitive_specs()
+    for link, parts in pieces().items():
+        if len(specs[link]) != len(parts):
+            raise RuntimeError("%s: primitive_specs() does not match pieces()" % link)
+        for k, part in enumerate(parts):
+            tm = to_trimesh(part)
+            if not tm.is_convex:
+                raise RuntimeError("%s piece %d is not convex" % (link, k))
+            name = "convex/%s_%d.stl" % (link, k)
+            write_binary_stl(os.path.join(outdir, name), tm, "%s piece %d" % (link, k))
+            spec = specs[link][k]
+            prim = ""
+            if spec[0] != "mesh":
+                nums = [spec[1]] + [x for v in spec[2:] for x in v]
+                prim = " " + spec[0] + " " + " ".join("%.9g" % x for x in nums)
+            lines.append("%s %s%s" % (link, name, prim))
+    with open(os.path.join(outdir, "convex", "pieces.txt"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+
+
 def generate(outdir):
     os.makedirs(os.path.join(outdir, "meshes"), exist_ok=True)
     props, tris = {}, {}
@@ -240,13 +328,24 @@ def main():
     here = os.path.dirname(os.path.abspath(__file__))
     ap.add_argument("--out", default=os.path.join(here, "..", "lwr4plus"))
     ap.add_argument("--check", action="store_true", help="regenerate into a temp dir and compare")
+    ap.add_argument(
+        "--convex",
+        action="store_true",
+        help="also write convex/<link>_<k>.stl, the convex pieces of every link "
+        "(MuJoCo's collision geometry); with --check, compare them too",
+    )
     args = ap.parse_args()
     if not args.check:
         generate(args.out)
+        if args.convex:
+            generate_convex(args.out)
         return 0
     with tempfile.TemporaryDirectory() as tmp:
         generate(tmp)
         names = ["lwr4plus.urdf"] + ["meshes/%s.stl" % l for l in MASSES]
+        if args.convex:
+            generate_convex(tmp)
+            names += ["convex/pieces.txt"] + [n for v in convex_names().values() for n in v]
         bad = [
             n
             for n in names

@@ -420,7 +420,8 @@ def test_each_scenario_file_runs(tmp_path, scenario_dir, lcm_types, name, capsys
 
 
 def test_all_shipped_scenarios_are_tested(scenario_dir):
-    names = {p.stem for p in scenario_dir.glob("*.yaml")}
+    # The MuJoCo engine's scenarios (mujoco_*) are tested in test_mujoco_plant.py.
+    names = {p.stem for p in scenario_dir.glob("*.yaml") if not p.stem.startswith("mujoco_")}
     assert names == {"paper_link6", "paper_link3", "contact_free", "geared_contact_free"}
 
 

@@ -204,9 +204,10 @@ def make_contact_point(
     return pt
 
 
-def encode_ground_truth(utime, contacts):
+def encode_ground_truth(utime, contacts, alternatives=()):
     """contact_estimate_t bytes, METHOD_GROUND_TRUTH, for a list of
-    contact_point_t (empty: no contact)."""
+    contact_point_t (empty: no contact); alternatives: more contact_point_t
+    (the MuJoCo engine: its individual contact points)."""
     types = lcm_types()
     msg = types.contact_estimate_t()
     msg.utime = int(utime)
@@ -215,8 +216,8 @@ def encode_ground_truth(utime, contacts):
     msg.condition_number = 0.0
     msg.num_contacts = len(contacts)
     msg.contacts = list(contacts)
-    msg.num_alternatives = 0
-    msg.alternatives = []
+    msg.num_alternatives = len(alternatives)
+    msg.alternatives = list(alternatives)
     return msg.encode()
 
 

@@ -182,6 +182,11 @@ class Scenario:
     force: ForceConfig | None
     #: method -> metric -> bound (contact_tools.evaluate), {} for none.
     targets: dict = dataclasses.field(default_factory=dict)
+    #: "pinocchio" (ideal scripted force) or "mujoco" (a probe touches the
+    #: arm: contact_tools.plant_mujoco).
+    engine: str = "pinocchio"
+    #: engine mujoco: (MujocoConfig, ProbeConfig, pushes) of plant_mujoco.
+    mujoco: tuple | None = None
 
 
 class CosineTrajectory:
@@ -413,6 +418,16 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
     force = None
     if top.raw("force") is not None:
         force = _force_from_section(top.section("force"))
+    engine = top.string("engine", "pinocchio", ("pinocchio", "mujoco"))
+    mujoco = None
+    if engine == "mujoco":
+        from contact_tools import plant_mujoco
+
+        mujoco = plant_mujoco.parse_sections(top)
+    else:
+        for key in ("mujoco", "probe", "pushes"):
+            if top.has(key):
+                raise ScenarioError(f"{key}: only with engine: mujoco")
     from contact_tools import evaluate
 
     try:
@@ -435,6 +450,8 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
         plant=plant,
         force=force,
         targets=targets,
+        engine=engine,
+        mujoco=mujoco,
     )
 
 

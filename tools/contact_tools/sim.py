@@ -70,6 +70,10 @@ class Sample:
     point_base: np.ndarray
     qdd_true: np.ndarray | None = None
     tau_sensor: np.ndarray | None = None
+    #: engine mujoco: the truth per touched link (dicts, plant_mujoco) and
+    #: MuJoCo's individual contacts; None on the Pinocchio engine.
+    truth_contacts: list | None = None
+    raw_contacts: list | None = None
 
 
 @dataclasses.dataclass
@@ -256,6 +260,10 @@ def build_simulation(scenario_or_path, duration=None, seed=None, noise=True):
     if not hasattr(scenario, "measurement"):
         scenario = load_scenario(scenario_or_path)
     scenario = with_overrides(scenario, duration=duration, seed=seed, noise=noise)
+    if scenario.engine == "mujoco":
+        from contact_tools.plant_mujoco import MujocoSimulation
+
+        return MujocoSimulation(scenario)
     return Simulation(scenario)
 
 
@@ -309,6 +317,8 @@ def _encode_sample(sim, sample, utime, encode_joint=None):
 
     encode_joint = encode_joint or contract.encode_joint_state
     joint = encode_joint(utime, sample.q, sample.v, sample.tau_meas)
+    if sample.truth_contacts is not None:
+        return joint, _encode_mujoco_truth(sample, utime)
     contacts = []
     if sim.force is not None and np.linalg.norm(sample.force_base) > 0.0:
         contacts.append(
@@ -321,6 +331,28 @@ def _encode_sample(sim, sample, utime, encode_joint=None):
             )
         )
     return joint, contract.encode_ground_truth(utime, contacts)
+
+
+def _encode_mujoco_truth(sample, utime):
+    """CONTACT_TRUTH of the MuJoCo engine: one contact per touched link (the
+    resultant at the centre of pressure on the STL surface, spread = the
+    contact points' RMS distance from it) and MuJoCo's individual contacts
+    as the alternatives."""
+    from contact_tools import contract
+
+    def point(c, spread=0.0):
+        return contract.make_contact_point(
+            c["link_index"],
+            c["link_name"],
+            c["point_link"],
+            c["point_base"],
+            c["force_base"],
+            spread=spread,
+        )
+
+    contacts = [point(c, c["spread"]) for c in sample.truth_contacts]
+    raw = [point(c) for c in sample.raw_contacts]
+    return contract.encode_ground_truth(utime, contacts, alternatives=raw)
 
 
 def random_source_id():
@@ -542,6 +574,14 @@ def main(argv=None):
     if late:
         say(f"{late} samples published more than one period late")
     say(f"{result.summary()}; {wall:.1f} s wall; -> {where}", always=True)
+    if hasattr(sim, "surface_report"):
+        rep = sim.surface_report()
+        say(
+            f"MuJoCo contact points from the STL surface ({rep['geometry']} pieces): "
+            f"{rep['contacts']} contacts, max {rep['max_mm']:.3f} mm, p99 {rep['p99_mm']:.3f} mm, "
+            f"{rep['over']} beyond {1e3 * 0.5e-3:g} mm",
+            always=True,
+        )
     return 0
 
 

@@ -1,0 +1,893 @@
+"""The MuJoCo plant (scenario `engine: mujoco`): a probe touches the arm and
+MuJoCo's contact solver decides where and how hard.
+
+The arm is the geared plant of contact_tools.plant, rebuilt in MuJoCo:
+
+* bodies, joint placements, axes and inertias from the URDF (through the
+  same Pinocchio model the other engine uses), armature = the rotor inertia
+  B, no joint damping, friction loss, limits or springs; the plant's own
+  viscous / smoothed Coulomb friction (plant.viscous_friction, ...) is
+  applied as a generalized force, exactly as plant.Plant does;
+* the links' collision geometry is the convex pieces of
+  `make_lwr4plus.py --convex` (<urdf folder>/convex/pieces.txt) -- MuJoCo
+  collides a mesh through its convex hull, and one hull of a housing lies up
+  to 33 mm off the STL; a robot without pieces falls back to one hull per
+  link mesh, and the per-run surface report below says how far off that is;
+* the links never collide with each other: only explicit probe-link pairs
+  exist (contype = conaffinity = 0 everywhere);
+* the controller is plant.GearedJointController on the nominal model (with
+  B), fed with the measured (quantised, noisy) state at 1 kHz and held over
+  the sample (zero-order hold), and the torque sensors are link-side:
+  tau_J = tau_m - tau_fric - B qdd, qdd MuJoCo's acceleration at the sample.
+
+The probe is a sphere (or a capsule fingertip along the push) of its own mass
+on three slide joints along the base axes, gravity-compensated, coupled to a
+"hand" through springs: `stiffness_across` (N/m) across the push direction d,
+towards the path point P(t), and `stiffness_along` along d towards the hand's
+set point, which a force loop (time constant `force_time_constant`, speed
+limit `approach_speed`) moves until the spring pushes with the commanded
+force F(t). A push approaches from `gap` m before its onset, pushes from
+onset to end (trapezoid of `ramp`, optional sinusoidal modulation), then
+retracts; between pushes the probe is parked out of reach (moved while out
+of contact). The path: `hold` (P fixed in the base frame at the link pose at
+the onset: the link turns under the fingertip, which rolls), `slide` (P moves
+at `speed` m/s along a tangent direction, fixed in the base frame) or
+`follow` (P and d fixed on the link: the hand moves with the arm).
+
+Truth per sample (CONTACT_TRUTH): for each link the probe touches, the
+resultant of MuJoCo's contact forces on the robot at their centre of
+pressure (weighted by the normal force), projected onto the link's STL
+surface, with `spread` the RMS distance of the contact points from it; the
+alternatives carry MuJoCo's individual contacts (link, point, force), so
+num_alternatives is their number. Every contact point's distance from the
+STL surface is recorded (`surface_report`).
+"""
+
+import dataclasses
+import math
+import pathlib
+
+import numpy as np
+import pinocchio as pin
+
+from contact_tools import robot as robotmod
+from contact_tools.plant import GearedJointController, load_model, mismatched_model
+from contact_tools.plant_force import joint_axis_in_link, tilted_normal
+from contact_tools.scenario import ScenarioError, build_trajectory, joint_vector
+
+#: A contact point farther than this from the STL surface makes a run
+#: unreliable (the bench leaves such a case out and counts it), m.
+SURFACE_TOLERANCE = 0.5e-3
+#: Where the probe waits between pushes (base frame, m): out of reach.
+PARK = np.array([3.0, 3.0, 3.0])
+
+
+# --------------------------------------------------------------------------
+# Scenario sections (parsed by scenario.scenario_from_dict for engine mujoco).
+
+
+@dataclasses.dataclass(frozen=True)
+class MujocoConfig:
+    """MuJoCo's own settings."""
+
+    timestep: float = 1e-4  # s, divides the sample period
+    contact_timeconst: float = 1e-3  # s, solref[0] of the probe contacts (>= 2 timesteps)
+    contact_dampratio: float = 1.0  # solref[1]
+    impratio: float = 10.0  # friction-to-normal impedance ratio (elliptic cone)
+
+
+@dataclasses.dataclass(frozen=True)
+class ProbeConfig:
+    """The probe and the hand that drives it (see the module doc)."""
+
+    shape: str = "sphere"  # sphere | capsule (fingertip along the push)
+    radius: float = 0.01  # m
+    length: float = 0.04  # m, capsule: cylinder length behind the tip
+    mass: float = 0.5  # kg, the moving mass of the fingertip and hand
+    stiffness_across: float = 300.0  # N/m, across the push
+    stiffness_along: float = 2000.0  # N/m, along the push (hand to fingertip)
+    damping_ratio: float = 1.0  # of each spring with the probe mass
+    force_time_constant: float = 0.005  # s, the hand's force loop
+    approach_speed: float = 0.05  # m/s, the hand's speed approaching and retracting
+    max_speed: float = 1.0  # m/s, the hand's speed limit in its force loop
+    gap: float = 0.005  # m, approach from this far before the onset
+    friction: float = 1.0  # Coulomb coefficient, probe on arm
+
+
+@dataclasses.dataclass(frozen=True)
+class PushConfig:
+    """One push of the probe."""
+
+    link: str
+    point: tuple  # m, link frame (projected onto the surface)
+    magnitude: float  # N
+    onset: float  # s
+    ramp: float  # s
+    end: float  # s
+    tilt_deg: float = 0.0  # normal_tilt: about the link's joint axis
+    vector: tuple | None = None  # base: push direction in the base frame instead
+    modulation_amplitude: float = 0.0  # N, F += A sin(2 pi f (t - onset - ramp)) on the plateau
+    modulation_frequency: float = 0.0  # Hz
+    path: str = "hold"  # hold | slide | follow
+    speed: float = 0.0  # m/s, slide
+    slide_direction: tuple = (0.0, 0.0, 1.0)  # link frame, projected on the tangent plane
+    slide_start: float = 0.0  # s after onset + ramp
+    slide_length: float = math.inf  # m, the slide stops after this
+
+
+def parse_sections(top):
+    """(MujocoConfig, ProbeConfig, tuple of PushConfig) from the scenario's
+    `mujoco:`, `probe:` and `pushes:` keys (scenario._Section `top`)."""
+    mj = top.section("mujoco")
+    mcfg = MujocoConfig(
+        timestep=mj.number("timestep", 1e-4, low=1e-6, high=1e-3),
+        contact_timeconst=mj.number("contact_timeconst", 1e-3, low=1e-5, high=1.0),
+        contact_dampratio=mj.number("contact_dampratio", 1.0, low=0.1, high=10.0),
+        impratio=mj.number("impratio", 10.0, low=1.0, high=1000.0),
+    )
+    mj.finish()
+    if mcfg.contact_timeconst < 2.0 * mcfg.timestep:
+        raise ScenarioError("mujoco.contact_timeconst: must be >= 2 x mujoco.timestep")
+    pr = top.section("probe")
+    pcfg = ProbeConfig(
+        shape=pr.string("shape", "sphere", ("sphere", "capsule")),
+        radius=pr.number("radius", 0.01, low=1e-4, high=0.1),
+        length=pr.number("length", 0.04, low=0.0, high=0.5),
+        mass=pr.number("mass", 0.5, low=1e-3, high=100.0),
+        stiffness_across=pr.number("stiffness_across", 300.0, low=0.0, high=1e6),
+        stiffness_along=pr.number("stiffness_along", 2000.0, low=1.0, high=1e6),
+        damping_ratio=pr.number("damping_ratio", 1.0, low=0.0, high=10.0),
+        force_time_constant=pr.number("force_time_constant", 0.005, low=1e-4, high=10.0),
+        approach_speed=pr.number("approach_speed", 0.05, low=1e-4, high=10.0),
+        max_speed=pr.number("max_speed", 1.0, low=1e-4, high=100.0),
+        gap=pr.number("gap", 0.005, low=0.0, high=0.5),
+        friction=pr.number("friction", 1.0, low=0.0, high=10.0),
+    )
+    pr.finish()
+    raw = top.raw("pushes", None)
+    if raw is None:
+        raw = []
+    if not isinstance(raw, list):
+        raise ScenarioError("pushes: expected a list of pushes")
+    pushes = []
+    for i, entry in enumerate(raw):
+        pushes.append(_push(entry, f"pushes[{i}]"))
+    for a, b in zip(pushes, pushes[1:]):
+        if b.onset < a.end:
+            raise ScenarioError(
+                f"pushes: each push must start after the previous one ends "
+                f"(onset {b.onset} < end {a.end})"
+            )
+    return mcfg, pcfg, tuple(pushes)
+
+
+def _push(entry, name):
+    from contact_tools.scenario import _Section
+
+    sec = _Section(entry, name)
+    for key in ("link", "point", "magnitude", "onset", "ramp", "end"):
+        if not sec.has(key):
+            raise ScenarioError(f"{sec.key(key)}: required")
+    link = sec.string("link", None)
+    point = sec.vector3("point")
+    magnitude = sec.number("magnitude", None, low=0.0, high=1000.0)
+    onset = sec.number("onset", None, low=0.0)
+    ramp = sec.number("ramp", None, low=0.0)
+    end = sec.number("end", None, low=0.0)
+    if end < onset + 2.0 * ramp:
+        raise ScenarioError(f"{sec.key('end')}: must be >= onset + 2 ramp")
+    d = sec.section("direction")
+    kind = d.string("type", "normal_tilt", ("normal_tilt", "base"))
+    tilt, vector = 0.0, None
+    if kind == "normal_tilt":
+        tilt = d.number("tilt_deg", 0.0, low=-89.0, high=89.0)
+    else:
+        if not d.has("vector"):
+            raise ScenarioError(f"{d.key('vector')}: required for base")
+        vector = d.vector3("vector")
+        if np.linalg.norm(vector) < 1e-9:
+            raise ScenarioError(f"{d.key('vector')}: zero vector")
+    d.finish()
+    mod = sec.section("modulation")
+    amp = mod.number("amplitude", 0.0, low=0.0, high=1000.0)
+    freq = mod.number("frequency", 0.0, low=0.0, high=100.0)
+    mod.finish()
+    if amp > magnitude:
+        raise ScenarioError(f"{mod.key('amplitude')}: larger than the magnitude (force < 0)")
+    pa = sec.section("path")
+    path = pa.string("type", "hold", ("hold", "slide", "follow"))
+    speed = pa.number("speed", 0.0, low=0.0, high=1.0)
+    slide_dir = pa.vector3("direction", (0.0, 0.0, 1.0))
+    slide_start = pa.number("start", 0.0, low=0.0)
+    slide_length = pa.number("length", 1e9, low=0.0)
+    pa.finish()
+    if path == "slide" and speed <= 0.0:
+        raise ScenarioError(f"{pa.key('speed')}: a slide needs a speed > 0")
+    sec.finish()
+    return PushConfig(
+        link=link,
+        point=point,
+        magnitude=magnitude,
+        onset=onset,
+        ramp=ramp,
+        end=end,
+        tilt_deg=tilt,
+        vector=vector,
+        modulation_amplitude=amp,
+        modulation_frequency=freq,
+        path=path,
+        speed=speed,
+        slide_direction=slide_dir,
+        slide_start=slide_start,
+        slide_length=slide_length,
+    )
+
+
+# --------------------------------------------------------------------------
+# Geometry helpers.
+
+
+class SurfaceQuery:
+    """Exact closest point on a link's STL surface, pruned by bounding
+    spheres (the brute-force routine of plant_mesh on the few triangles that
+    can be closest)."""
+
+    def __init__(self, mesh):
+        self.mesh = mesh
+        tri = mesh.triangles
+        self.centre = tri.mean(axis=1)
+        self.radius = np.max(np.linalg.norm(tri - self.centre[:, None], axis=2), axis=1)
+
+    def closest(self, p):
+        """(closest point (3,), outward normal (3,), distance m)."""
+        from contact_tools.plant_mesh import closest_points_on_triangles
+
+        p = np.asarray(p, float)
+        dc = np.linalg.norm(self.centre - p, axis=1)
+        upper = np.min(dc + self.radius)
+        cand = np.flatnonzero(dc - self.radius <= upper)
+        pts = closest_points_on_triangles(p, self.mesh.triangles[cand])
+        d2 = np.einsum("ij,ij->i", pts - p, pts - p)
+        k = int(np.argmin(d2))
+        return pts[k].copy(), self.mesh.normals[cand[k]].copy(), float(np.sqrt(d2[k]))
+
+
+def convex_pieces(urdf):
+    """{link name: [(piece STL path, primitive or None), ...]} from
+    <urdf folder>/convex/pieces.txt, or None when the robot has no such
+    file. A primitive is ("cylinder", r, from (3,), to (3,)) or ("sphere",
+    r, centre (3,)), link frame, m: MuJoCo collides it exactly (smooth),
+    where the STL is faceted."""
+    listing = pathlib.Path(urdf).parent / "convex" / "pieces.txt"
+    if not listing.is_file():
+        return None
+    out = {}
+    for n, line in enumerate(listing.read_text().splitlines(), 1):
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        parts = line.split()
+        prim = None
+        try:
+            if len(parts) == 10 and parts[2] == "cylinder":
+                v = [float(x) for x in parts[3:]]
+                prim = ("cylinder", v[0], np.array(v[1:4]), np.array(v[4:7]))
+            elif len(parts) == 7 and parts[2] == "sphere":
+                v = [float(x) for x in parts[3:]]
+                prim = ("sphere", v[0], np.array(v[1:4]))
+            elif len(parts) != 2:
+                raise ValueError
+        except ValueError:
+            raise ScenarioError(
+                f"{listing}: line {n}: expected 'link file [cylinder r x0 y0 z0 x1 y1 z1 | "
+                "sphere r x y z]'"
+            ) from None
+        path = listing.parent.parent / parts[1]
+        if not path.is_file():
+            raise ScenarioError(f"{listing}: line {n}: {path} does not exist")
+        out.setdefault(parts[0], []).append((path, prim))
+    return out
+
+
+def _fmt(v):
+    return " ".join("%.17g" % float(x) for x in np.ravel(v))
+
+
+def _quat(R):
+    q = pin.Quaternion(np.asarray(R, float))
+    return np.array([q.w, q.x, q.y, q.z])
+
+
+def build_mjcf(
+    model, armature, link_names, urdf, mcfg, pcfg, gravity=(0.0, 0.0, -9.81), capsule_axis=None
+):
+    """MJCF text of the arm (Pinocchio `model`, its joint bodies) and the
+    probe. link_names[i]: URDF link of joint i; capsule_axis: the push
+    direction (base) a capsule fingertip lies along. Returns (xml, pieces
+    used: "convex" or "hull")."""
+    pieces = convex_pieces(urdf)
+    rob = robotmod.load_robot(urdf)
+    assets, bodies = [], {}
+    used = "primitives+convex" if pieces is not None else "hull"
+    n = model.njoints - 1
+    data = model.createData()
+    for j in range(1, n + 1):
+        link = link_names[j]
+        frame = model.frames[model.getFrameId(link)]
+        M_J_L = frame.placement
+        geoms = []
+        files = pieces.get(link, []) if pieces is not None else []
+        if pieces is None:
+            tri = rob.triangles(j)
+            if len(tri):
+                name = f"{link}_hull"
+                assets.append(
+                    f'<mesh name="{name}" vertex="{_fmt(tri.reshape(-1, 3))}" maxhullvert="-1"/>'
+                )
+                geoms.append((name, f'type="mesh" mesh="{name}"'))
+        else:
+            for k, (path, prim) in enumerate(files):
+                name = f"{link}_{k}"
+                if prim is None:
+                    assets.append(f'<mesh name="{name}" file="{path}" maxhullvert="-1"/>')
+                    geoms.append((name, f'type="mesh" mesh="{name}"'))
+                elif prim[0] == "cylinder":
+                    a, b = M_J_L.act(prim[2]), M_J_L.act(prim[3])
+                    geoms.append(
+                        (
+                            name,
+                            f'type="cylinder" size="{prim[1]:.17g}" fromto="{_fmt(a)} {_fmt(b)}"',
+                        )
+                    )
+                else:
+                    geoms.append(
+                        (
+                            name,
+                            f'type="sphere" size="{prim[1]:.17g}" pos="{_fmt(M_J_L.act(prim[2]))}"',
+                        )
+                    )
+        axis = joint_axis_in_link(model, data, model.getFrameId(link), pin.SE3.Identity())
+        # joint_axis_in_link with the identity gives the axis in the joint frame.
+        inertia = model.inertias[j]
+        I = inertia.inertia
+        bodies[j] = {
+            "name": link,
+            "parent": int(model.parents[j]),
+            "pos": model.jointPlacements[j].translation,
+            "quat": _quat(model.jointPlacements[j].rotation),
+            "axis": axis,
+            "mass": inertia.mass,
+            "com": inertia.lever,
+            "I": (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]),
+            "geoms": geoms,
+            "geom_pos": M_J_L.translation,
+            "geom_quat": _quat(M_J_L.rotation),
+            "armature": float(armature[j - 1]),
+        }
+
+    def body_xml(j, indent):
+        b = bodies[j]
+        pad = " " * indent
+        out = [
+            f'{pad}<body name="{b["name"]}" pos="{_fmt(b["pos"])}" quat="{_fmt(b["quat"])}">',
+            f'{pad}  <inertial pos="{_fmt(b["com"])}" mass="{b["mass"]:.17g}" '
+            f'fullinertia="{_fmt(b["I"])}"/>',
+            f'{pad}  <joint name="j{j}" type="hinge" axis="{_fmt(b["axis"])}" '
+            f'armature="{b["armature"]:.17g}" damping="0" frictionloss="0" stiffness="0" '
+            'limited="false"/>',
+        ]
+        for g, spec in b["geoms"]:
+            where = (
+                f'pos="{_fmt(b["geom_pos"])}" quat="{_fmt(b["geom_quat"])}" '
+                if 'type="mesh"' in spec
+                else ""
+            )
+            out.append(
+                f'{pad}  <geom name="{g}" {spec} {where}contype="0" conaffinity="0" '
+                'group="1" mass="0"/>'
+            )
+        for c in range(1, n + 1):
+            if bodies[c]["parent"] == j:
+                out += body_xml(c, indent + 2)
+        out.append(f"{pad}</body>")
+        return out
+
+    tree = []
+    for j in range(1, n + 1):
+        if bodies[j]["parent"] == 0:
+            tree += body_xml(j, 4)
+    if pcfg.shape == "sphere":
+        probe_geom = f'<geom name="probe" type="sphere" size="{pcfg.radius:.17g}"'
+    else:
+        # A capsule from its tip's centre (the body origin) back against the
+        # push direction (the probe does not turn).
+        axis = np.asarray(capsule_axis if capsule_axis is not None else (0, 0, -1), float)
+        back = -pcfg.length * axis / np.linalg.norm(axis)
+        probe_geom = (
+            f'<geom name="probe" type="capsule" size="{pcfg.radius:.17g}" '
+            f'fromto="0 0 0 {_fmt(back)}"'
+        )
+    probe_geom += ' contype="0" conaffinity="0" mass="0"/>'
+    tc, dr = mcfg.contact_timeconst, mcfg.contact_dampratio
+    pairs = [
+        f'<pair geom1="probe" geom2="{g}" condim="3" friction="{pcfg.friction:.17g} '
+        f'{pcfg.friction:.17g} 0.005 0.0001 0.0001" solref="{tc:.17g} {dr:.17g}"/>'
+        for j in range(1, n + 1)
+        for g, _ in bodies[j]["geoms"]
+    ]
+    xml = "\n".join(
+        [
+            '<mujoco model="contact_sim">',
+            '  <compiler angle="radian" autolimits="false" boundmass="0" boundinertia="0"'
+            ' balanceinertia="false" inertiafromgeom="false"/>',
+            f'  <option timestep="{mcfg.timestep:.17g}" gravity="{_fmt(gravity)}" '
+            f'integrator="implicitfast" cone="elliptic" impratio="{mcfg.impratio:.17g}">',
+            '    <flag contact="enable" energy="disable"/>',
+            "  </option>",
+            "  <asset>",
+            *["    " + a for a in assets],
+            "  </asset>",
+            "  <worldbody>",
+            *tree,
+            '    <body name="probe" pos="0 0 0" gravcomp="1">',
+            f'      <inertial pos="0 0 0" mass="{pcfg.mass:.17g}" diaginertia="1e-4 1e-4 1e-4"/>',
+            '      <joint name="probe_x" type="slide" axis="1 0 0" limited="false"/>',
+            '      <joint name="probe_y" type="slide" axis="0 1 0" limited="false"/>',
+            '      <joint name="probe_z" type="slide" axis="0 0 1" limited="false"/>',
+            "      " + probe_geom,
+            "    </body>",
+            "  </worldbody>",
+            "  <contact>",
+            *["    " + p for p in pairs],
+            "  </contact>",
+            "</mujoco>",
+        ]
+    )
+    return xml, used
+
+
+# --------------------------------------------------------------------------
+# The simulation.
+
+
+class _Push:
+    """A push resolved against the model: point, normal and direction."""
+
+    def __init__(self, cfg, model, rob, q_onset, link_index, radius):
+        self.cfg = cfg
+        self.link = link_index
+        mesh = rob.mesh(link_index)
+        closest, normal, _ = mesh.closest_point(np.asarray(cfg.point, float))
+        self.point_L = closest
+        self.normal_L = normal
+        frame_id = model.getFrameId(cfg.link)
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, np.asarray(q_onset, float))
+        oMf = data.oMf[frame_id]
+        self.R0 = oMf.rotation.copy()
+        self.P0 = oMf.act(closest)
+        if cfg.vector is not None:
+            d = np.asarray(cfg.vector, float)
+            self.d_base = d / np.linalg.norm(d)
+            self.d_L = self.R0.T @ self.d_base
+        else:
+            axis = joint_axis_in_link(
+                model, model.createData(), frame_id, model.frames[frame_id].placement
+            )
+            self.d_L = tilted_normal(-normal, cfg.tilt_deg, axis)
+            self.d_base = self.R0 @ self.d_L
+        u = np.asarray(cfg.slide_direction, float)
+        u = u - np.dot(u, normal) * normal
+        if np.linalg.norm(u) < 1e-9:
+            raise ScenarioError(f"pushes ({cfg.link}): path.direction is along the normal")
+        self.u_base = self.R0 @ (u / np.linalg.norm(u))
+        self.n_base = self.R0 @ normal
+        self.radius = radius
+        self.approach_start = cfg.onset
+
+    def force(self, t):
+        """Commanded force magnitude at t, N."""
+        c = self.cfg
+        if t <= c.onset or t >= c.end:
+            return 0.0
+        shape = 1.0
+        if c.ramp > 0.0:
+            shape = min((t - c.onset) / c.ramp, (c.end - t) / c.ramp, 1.0)
+        f = c.magnitude * shape
+        if c.modulation_amplitude > 0.0 and shape >= 1.0:
+            tau = t - c.onset - c.ramp
+            f += c.modulation_amplitude * math.sin(2.0 * math.pi * c.modulation_frequency * tau)
+        return f
+
+    def frame(self, t, R_link, p_link):
+        """(path point P (3,), push direction d (3,), outward normal n (3,),
+        path velocity (3,) or None for follow) in the base frame at t;
+        R_link, p_link: the link's current pose."""
+        c = self.cfg
+        if c.path == "follow":
+            return (
+                p_link + R_link @ self.point_L,
+                R_link @ self.d_L,
+                R_link @ self.normal_L,
+                None,
+            )
+        P = self.P0
+        vel = np.zeros(3)
+        if c.path == "slide":
+            start = c.onset + c.ramp + c.slide_start
+            stop = min(c.end - c.ramp, start + c.slide_length / c.speed)
+            s = min(max(t - start, 0.0), max(stop - start, 0.0))
+            P = self.P0 + c.speed * s * self.u_base
+            if start < t < stop:
+                vel = c.speed * self.u_base
+        return P, self.d_base, self.n_base, vel
+
+
+class MujocoSimulation:
+    """A scenario with engine: mujoco, made runnable (the interface of
+    sim.Simulation: samples(), n, dt, num_samples, force = None)."""
+
+    def __init__(self, scenario):
+        import mujoco
+
+        self.mujoco = mujoco
+        self.scenario = scenario
+        pc = scenario.plant
+        if pc.model != "geared":
+            raise ScenarioError("engine mujoco: needs plant.model: geared (the arm's plant model)")
+        if scenario.force is not None:
+            raise ScenarioError("engine mujoco: the probe's pushes replace force (set force: null)")
+        self.model = load_model(scenario.urdf)
+        n = self.model.nv
+        self.n = n
+        self.trajectory = build_trajectory(scenario.trajectory, n)
+        mis = pc.mismatch
+        self.mismatch_draws = None
+        if mis.scale != 1.0 or mis.links or mis.random:
+            plant_model, self.mismatch_draws = mismatched_model(self.model, mis)
+        else:
+            plant_model = self.model.copy()
+        self.rotor = joint_vector(pc.rotor_inertia, n, "plant.rotor_inertia")
+        plant_model.armature = self.rotor.copy()
+        self.plant_model = plant_model
+        self.control_model = self.model.copy()
+        self.control_model.armature = self.rotor.copy()
+        self.controller = GearedJointController(
+            self.control_model, self.trajectory, pc.joint_stiffness
+        )
+        self.viscous = joint_vector(pc.viscous_friction, n, "plant.viscous_friction")
+        self.coulomb = joint_vector(pc.coulomb_friction, n, "plant.coulomb_friction")
+        self.coulomb_smoothing = pc.coulomb_smoothing
+        self.robot = robotmod.load_robot(scenario.urdf)
+        self.link_names = self.robot.link_names
+        self.mcfg, self.pcfg, push_cfgs = scenario.mujoco
+        self.force = None  # no scripted force: the probe decides
+        self.pushes = []
+        for pcfg in push_cfgs:
+            try:
+                index = self.robot.link_index(pcfg.link)
+            except robotmod.ModelError as exc:
+                raise ScenarioError(f"pushes: {exc}") from None
+            if index == 0:
+                raise ScenarioError(f"pushes: {pcfg.link} does not move")
+            q_onset = self.trajectory.evaluate(pcfg.onset)[0]
+            self.pushes.append(
+                _Push(pcfg, self.model, self.robot, q_onset, index, self.pcfg.radius)
+            )
+        xml, self.geometry = build_mjcf(
+            plant_model,
+            self.rotor,
+            self.link_names,
+            scenario.urdf,
+            self.mcfg,
+            self.pcfg,
+            gravity=tuple(self.model.gravity.linear),
+            capsule_axis=self.pushes[0].d_base if self.pushes else None,
+        )
+        self.xml = xml
+        self.m = mujoco.MjModel.from_xml_string(xml)
+        self.d = mujoco.MjData(self.m)
+        self.probe_geom = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_GEOM, "probe")
+        self.probe_body = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, "probe")
+        self.link_body = np.zeros(n + 1, dtype=int)
+        for j in range(1, n + 1):
+            self.link_body[j] = mujoco.mj_name2id(
+                self.m, mujoco.mjtObj.mjOBJ_BODY, self.link_names[j]
+            )
+        self.body_link = {int(b): j for j, b in enumerate(self.link_body) if j > 0}
+        self.surfaces = {}
+        meas = scenario.measurement
+        self.dt = meas.sample_period
+        self.num_samples = int(math.floor(scenario.duration / self.dt + 1e-9)) + 1
+        self.num_substeps = max(1, int(round(self.dt / self.mcfg.timestep)))
+        if abs(self.num_substeps * self.mcfg.timestep - self.dt) > 1e-12:
+            raise ScenarioError("mujoco.timestep: must divide measurement.sample_period")
+        self.h = self.mcfg.timestep
+        self.bias = joint_vector(meas.torque_bias, n, "measurement.torque_bias")
+        self.bias_drift = (
+            joint_vector(meas.torque_bias_drift, n, "measurement.torque_bias_drift") / 60.0
+        )
+        k = self.pcfg.stiffness_across
+        ka = self.pcfg.stiffness_along
+        zeta, mp = self.pcfg.damping_ratio, self.pcfg.mass
+        self.c_across = 2.0 * zeta * math.sqrt(k * mp)
+        self.c_along = 2.0 * zeta * math.sqrt(ka * mp)
+        #: Every contact point's distance from the STL surface, m (one per
+        #: contact and sample).
+        self.surface_distances = []
+        self.max_contacts = 0
+
+    # ---- the probe ---------------------------------------------------------
+
+    @property
+    def link_index(self):
+        """1-based link of the first push (0 without pushes), as sim.Simulation."""
+        return self.pushes[0].link if self.pushes else 0
+
+    def _active_push(self, t):
+        """The push whose [approach, retract] span contains t, else None."""
+        for p in self.pushes:
+            c = p.cfg
+            start = c.onset - self.pcfg.gap / self.pcfg.approach_speed
+            stop = c.end + max(self.pcfg.gap, 2e-3) / self.pcfg.approach_speed
+            if start <= t < stop:
+                return p, start
+        return None, None
+
+    def _probe_start(self, push, t):
+        """The probe centre gap off the surface at the push's point (along
+        the outward normal)."""
+        R, p = self._link_pose(push.link)
+        P, _, n_out, _ = push.frame(t, R, p)
+        return P + (self.pcfg.radius + self.pcfg.gap) * n_out
+
+    def _link_pose(self, j):
+        b = self.link_body[j]
+        return self.d.xmat[b].reshape(3, 3).copy(), self.d.xpos[b].copy()
+
+    def _probe_force(self, t, dt):
+        """Set the probe's generalized force for the next step; integrates
+        the hand's along-push set point h over dt."""
+        push, start = self._active_push(t)
+        d = self.d
+        probe = slice(self.n, self.n + 3)
+        if push is not self._push:
+            # Between pushes: park, or take up the next push (out of contact).
+            self._push = push
+            if push is None:
+                d.qpos[probe] = PARK
+            else:
+                d.qpos[probe] = self._probe_start(push, t)
+                self._h = -self.pcfg.gap
+            d.qvel[probe] = 0.0
+            self.mujoco.mj_forward(self.m, d)
+            if push is not None and self.pcfg.gap > 0.0:
+                touching = sorted({c[0] for c in self.contacts()})
+                if touching:
+                    names = ", ".join(self.link_names[j] for j in touching)
+                    raise ScenarioError(
+                        f"pushes ({push.cfg.link} at {push.cfg.onset:g} s): the probe's start "
+                        f"position, {self.pcfg.gap:g} m off the surface, already touches {names}"
+                    )
+        if push is None:
+            d.qfrc_applied[probe] = 0.0
+            return
+        pc = self.pcfg
+        R, pl = self._link_pose(push.link)
+        P, dvec, n_out, vel = push.frame(t, R, pl)
+        # The probe centre when it touches at P; the hand pushes along d
+        # from there (the approach runs along the normal).
+        rest = P + pc.radius * n_out
+        c = push.cfg
+        if t < c.onset or t >= c.end:
+            dvec = -n_out  # approach and retract along the normal
+        x = d.qpos[probe].copy()
+        v = d.qvel[probe].copy()
+        e = x - rest
+        along = float(np.dot(e, dvec))
+        f_spring = pc.stiffness_along * (self._h - along)
+        F_cmd = push.force(t)
+        if t < c.onset:
+            rate = pc.approach_speed if self._h < 0.0 else 0.0
+        elif t < c.end:
+            rate = (F_cmd - f_spring) / (pc.stiffness_along * pc.force_time_constant)
+            rate = min(max(rate, -pc.max_speed), pc.max_speed)
+        else:
+            rate = -pc.approach_speed
+        self._h += rate * dt
+        if t < c.onset:
+            self._h = min(self._h, 0.0)
+        across = e - along * dvec
+        v_ref = vel if vel is not None else self._follow_velocity(push)
+        dv = v - v_ref
+        dv_along = float(np.dot(dv, dvec))
+        F = (
+            f_spring * dvec
+            - pc.stiffness_across * across
+            - self.c_across * (dv - dv_along * dvec)
+            - self.c_along * dv_along * dvec
+        )
+        d.qfrc_applied[probe] = F
+
+    def _follow_velocity(self, push):
+        """Velocity (base) of the push's point on its link."""
+        j = push.link
+        R, p = self._link_pose(j)
+        point = p + R @ push.point_L
+        jacp = np.zeros((3, self.m.nv))
+        self.mujoco.mj_jac(self.m, self.d, jacp, None, point, self.link_body[j])
+        return jacp @ self.d.qvel
+
+    # ---- truth -------------------------------------------------------------
+
+    def surface(self, j):
+        if j not in self.surfaces:
+            self.surfaces[j] = SurfaceQuery(self.robot.mesh(j))
+        return self.surfaces[j]
+
+    def contacts(self):
+        """MuJoCo's probe contacts now: list of (link, point base (3,),
+        force on the robot base (3,), normal force N)."""
+        mj, m, d = self.mujoco, self.m, self.d
+        out = []
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if con.geom1 == self.probe_geom:
+                other, sign = con.geom2, 1.0
+            elif con.geom2 == self.probe_geom:
+                other, sign = con.geom1, -1.0
+            else:
+                continue
+            if con.exclude != 0 or con.efc_address < 0:
+                continue  # within the detection margin but not touching
+            mj.mj_contactForce(m, d, i, f6)
+            frame = con.frame.reshape(3, 3)  # rows: normal, tangent 1, tangent 2
+            # f6 is the force of geom1 on geom2 in the contact frame (the
+            # normal points from geom1 to geom2).
+            f_on_geom2 = frame.T @ f6[:3]
+            f_robot = sign * f_on_geom2
+            link = self.body_link[int(m.geom_bodyid[other])]
+            out.append((link, con.pos.copy(), f_robot, float(f6[0])))
+        return out
+
+    def truth(self, contacts):
+        """Per touched link: dict(link_index, link_name, point_link,
+        point_base, force_base, spread, count); and the raw contacts in link
+        coordinates (list of dicts)."""
+        per_link, raw = {}, []
+        for link, p, f, fn in contacts:
+            per_link.setdefault(link, []).append((p, f, fn))
+        out = []
+        for link, items in sorted(per_link.items()):
+            R, o = self._link_pose(link)
+            pts = np.array([p for p, _, _ in items])
+            fs = np.array([f for _, f, _ in items])
+            fn = np.array([max(x, 0.0) for _, _, x in items])
+            w = fn / fn.sum() if fn.sum() > 0.0 else np.full(len(items), 1.0 / len(items))
+            cop = w @ pts
+            surf = self.surface(link)
+            for p, f in zip(pts, fs):
+                p_L = R.T @ (p - o)
+                _, _, dist = surf.closest(p_L)
+                self.surface_distances.append(dist)
+                raw.append(
+                    {
+                        "link_index": link,
+                        "link_name": self.link_names[link],
+                        "point_link": p_L,
+                        "point_base": p,
+                        "force_base": f,
+                        "distance": dist,
+                    }
+                )
+            cop_L, _, _ = surf.closest(R.T @ (cop - o))
+            spread = float(np.sqrt(np.mean(np.sum((pts - cop) ** 2, axis=1))))
+            out.append(
+                {
+                    "link_index": link,
+                    "link_name": self.link_names[link],
+                    "point_link": cop_L,
+                    "point_base": o + R @ cop_L,
+                    "force_base": fs.sum(axis=0),
+                    "spread": spread,
+                    "count": len(items),
+                }
+            )
+        self.max_contacts = max(self.max_contacts, len(raw))
+        return out, raw
+
+    def surface_report(self):
+        """{"contacts": n, "max_mm", "p99_mm", "over": count beyond
+        SURFACE_TOLERANCE, "geometry": convex | hull}."""
+        dist = np.asarray(self.surface_distances)
+        return {
+            "contacts": int(dist.size),
+            "max_mm": float(dist.max() * 1e3) if dist.size else 0.0,
+            "p99_mm": float(np.percentile(dist, 99) * 1e3) if dist.size else 0.0,
+            "over": int(np.count_nonzero(dist > SURFACE_TOLERANCE)),
+            "geometry": self.geometry,
+        }
+
+    # ---- running -----------------------------------------------------------
+
+    def friction(self, v):
+        return self.viscous * v + self.coulomb * np.tanh(v / self.coulomb_smoothing)
+
+    def torque_bias(self, t):
+        return self.bias + self.bias_drift * t
+
+    def reset(self):
+        """The arm at q_d(0) at rest, the probe parked."""
+        mj = self.mujoco
+        mj.mj_resetData(self.m, self.d)
+        self.d.qpos[: self.n] = self.trajectory.evaluate(0.0)[0]
+        self.d.qpos[self.n : self.n + 3] = PARK
+        self._push = None
+        self._h = 0.0
+        mj.mj_forward(self.m, self.d)
+
+    def samples(self):
+        """Yield a sim.Sample per sample period, with the MuJoCo truth."""
+        from contact_tools.sim import Sample
+
+        sc = self.scenario
+        meas = sc.measurement
+        n, k_total = self.n, self.num_samples
+        rng = np.random.default_rng(sc.seed)
+        tau_noise = rng.standard_normal((k_total, n)) * meas.torque_noise_std
+        vel_noise = rng.standard_normal((k_total, n)) * meas.velocity_noise_std
+        quantum = meas.position_quantum
+        feedback_true = sc.controller.feedback == "true"
+        mj, m, d = self.mujoco, self.m, self.d
+        self.reset()
+        arm = slice(0, n)
+        for k in range(k_total):
+            t = k * self.dt
+            q = d.qpos[arm].copy()
+            v = d.qvel[arm].copy()
+            q_meas = np.round(q / quantum) * quantum if quantum > 0 else q
+            v_meas = v + vel_noise[k]
+            if feedback_true:
+                tau_cmd = self.controller.torque(t, q, v)
+            else:
+                tau_cmd = self.controller.torque(t, q_meas, v_meas)
+            d.qfrc_applied[arm] = tau_cmd - self.friction(v)
+            self._probe_force(t, 0.0)
+            mj.mj_forward(m, d)
+            qdd = d.qacc[arm].copy()
+            tau_sensor = tau_cmd - self.friction(v) - self.rotor * qdd
+            tau_meas = tau_sensor + tau_noise[k] + self.torque_bias(t)
+            cons = self.contacts()
+            truth, raw = self.truth(cons)
+            tau_ext = d.qfrc_constraint[arm].copy()
+            if truth:
+                force_base, point_base = truth[0]["force_base"], truth[0]["point_base"]
+            else:
+                force_base, point_base = np.zeros(3), np.zeros(3)
+            sample = Sample(
+                index=k,
+                t=t,
+                q=q_meas.copy(),
+                v=v_meas,
+                tau_meas=tau_meas,
+                q_true=q,
+                v_true=v,
+                q_des=self.trajectory.evaluate(t)[0],
+                tau_cmd=tau_cmd,
+                tau_ext=tau_ext,
+                force_base=np.asarray(force_base),
+                point_base=np.asarray(point_base),
+                qdd_true=qdd,
+                tau_sensor=tau_sensor,
+            )
+            sample.truth_contacts = truth
+            sample.raw_contacts = raw
+            yield sample
+            if k + 1 < k_total:
+                for s in range(self.num_substeps):
+                    ts = t + s * self.h
+                    if s:
+                        d.qfrc_applied[arm] = tau_cmd - self.friction(d.qvel[arm])
+                    self._probe_force(ts, self.h)
+                    mj.mj_step(m, d)
