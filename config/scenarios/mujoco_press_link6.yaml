@@ -42,6 +42,15 @@ mujoco:
                               #   stiffer contact, smaller penetration
   contact_dampratio: 1.0      # solref damping ratio
   impratio: 10.0              # friction/normal impedance ratio (elliptic cone): less creep when sticking
+  average: true               # truth = the contacts of the steps over each sample period (force-weighted
+                              #   centre of pressure, mean force), tau_J a 1-ms boxcar; false: at the
+                              #   sample instant
+  friction_model: bristle     # bristle: MuJoCo's contacts give the normal force (condim 1), the friction
+                              #   is a stick-slip spring from the point where the fingertip stuck, capped
+                              #   at friction x f_n (then it slips); mujoco: MuJoCo's soft friction
+                              #   (condim 3), which lets a fingertip slipping on a moving link bounce
+                              #   off it (0-110 N at a 20 N push)
+  tangential_stiffness: 50000.0  # N/m, bristle: tangential stiffness before slip (0.4 mm at 20 N)
 
 probe:                        # the fingertip and the hand behind it
   shape: sphere               # sphere | capsule (a fingertip: hemispherical tip along the push)
@@ -49,7 +58,8 @@ probe:                        # the fingertip and the hand behind it
   length: 0.04                # m, capsule only: cylinder behind the tip
   mass: 0.5                   # kg, moving mass of fingertip and hand (gravity-compensated)
   stiffness_across: 300.0     # N/m, spring across the push to the path point (a hand: hundreds)
-  stiffness_along: 2000.0     # N/m, spring along the push to the hand's set point
+  stiffness_along: 2000.0     # N/m, spring along the push to the hand's set point (0: a pure
+                              #   force source along the push, no force loop)
   damping_ratio: 1.0          # of each spring with the probe mass
   force_time_constant: 0.005  # s, the hand's force loop moves the set point until the spring
                               #   force is the commanded one

@@ -81,7 +81,9 @@ def test_link_side_identity_equals_contact_forces(scenario_dir):
     """Without noise, M qdd + n - tau_J = sum_c J_c^T f_c (rigid arm's M, n
     from Pinocchio; J_c at MuJoCo's contact points, f_c its forces)."""
     tilted = {"type": "normal_tilt", "tilt_deg": 20.0}
-    s = _simulation(scenario_dir, _press(scenario_dir, direction=tilted))
+    data = _press(scenario_dir, direction=tilted)
+    data["mujoco"]["average"] = False  # at the sample instant: the exact identity
+    s = _simulation(scenario_dir, data)
     rigid = s.model  # nominal bodies, no armature (the plant has no mismatch here)
     data = rigid.createData()
     worst, checked, peak = 0.0, 0, 0.0
@@ -101,10 +103,10 @@ def test_link_side_identity_equals_contact_forces(scenario_dir):
         checked += 1
     assert checked > 300
     assert peak > 2.0  # a real push: N m on the joints
-    # Measured 1.6e-6 N m at torques of several N m (1e-7 relative; MuJoCo's
-    # contact frame and point round-trip): 1e-5 N m is far below the
-    # 0.1 N m sensor noise and any contact a test would miss.
-    assert worst < 1e-5, worst
+    # Measured 1.7e-14 N m at torques of 4 N m (the normal force is
+    # MuJoCo's contact, the friction an applied force at the same point).
+    print(f"identity: worst {worst:.2e} N m over {checked} samples, peak {peak:.2f} N m")
+    assert worst < 1e-9, worst
 
 
 def test_press_on_known_point_gives_truth_there(scenario_dir):
@@ -183,3 +185,39 @@ def test_shipped_mujoco_scenarios_run(scenario_dir):
     for path in paths:
         s = sim.build_simulation(path, duration=0.05)
         assert sum(1 for _ in s.samples()) == 51, path.name
+
+
+def test_fingertip_slips_on_the_moving_arm_without_losing_contact(scenario_dir):
+    """The paper's link-6 press: the wrist moves under the held fingertip
+    until the across spring and the 25 deg tilt exceed mu f_n (~2.6 s), then
+    it slips. The contact holds (MuJoCo's own soft friction bounced it off
+    here: 0 to 110 N), and every contact force stays in the friction cone."""
+    d = _data(scenario_dir)
+    d["duration"] = 3.2
+    d["mujoco"]["average"] = False
+    s = _simulation(scenario_dir, d)
+    mu = d["probe"]["friction"]
+    forces, slips = [], 0
+    anchor_prev = None
+    for smp in s.samples():
+        if smp.t < 2.25:
+            continue
+        assert len(smp.raw_contacts) >= 1, smp.t
+        for c in smp.raw_contacts:
+            n_in = s._normal_contacts()[c["link_index"]][2]  # probe -> link
+            f = c["force_base"]
+            fn = float(np.dot(f, n_in))  # the robot is pushed along +n_in
+            ft = np.linalg.norm(f - fn * n_in)
+            # The friction's cap uses the normal force of the previous 0.1 ms
+            # step: within 0.1 % of mu f_n (measured: 6e-5).
+            assert fn > 0.0 and ft <= mu * fn * (1.0 + 1e-3), (smp.t, fn, ft)
+        anchor = s._anchor[smp.truth_contacts[0]["link_index"]].copy()
+        if anchor_prev is not None and np.linalg.norm(anchor - anchor_prev) > 1e-7:
+            slips += 1
+        anchor_prev = anchor
+        forces.append(np.linalg.norm(smp.force_base))
+    forces = np.array(forces)
+    assert slips > 50  # it did slip
+    # 20 N along the push plus the across spring (300 N/m over the link's
+    # travel): measured 13.3-22.8 N.
+    assert 10.0 < forces.min() and forces.max() < 30.0, (forces.min(), forces.max())

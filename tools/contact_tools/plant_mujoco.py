@@ -34,10 +34,22 @@ the onset: the link turns under the fingertip, which rolls), `slide` (P moves
 at `speed` m/s along a tangent direction, fixed in the base frame) or
 `follow` (P and d fixed on the link: the hand moves with the arm).
 
+Friction (mujoco.friction_model): "bristle" (default) takes the normal force
+from MuJoCo's contact (condim 1) and applies a stick-slip friction at the
+same point, on the probe and (through J^T) on the link: a tangential spring
+(mujoco.tangential_stiffness) to the point where the fingertip stuck, capped
+at friction x f_n, where the anchor follows (slip). MuJoCo's own soft
+friction ("mujoco", condim 3) solves normal and tangential force as one cost;
+a fingertip slipping on the moving arm then bounces off it (measured: 0 to
+110 N under a 20 N push, contact lost in 1,260 of 1,700 samples), which a
+hand does not.
+
 Truth per sample (CONTACT_TRUTH): for each link the probe touches, the
 resultant of MuJoCo's contact forces on the robot at their centre of
 pressure (weighted by the normal force), projected onto the link's STL
-surface, with `spread` the RMS distance of the contact points from it; the
+surface, with `spread` the RMS distance of the contact points from it -- by
+default (mujoco.average) over the steps of the sample period, what acted on
+the arm since the last sample, with the torque sensor a 1-ms boxcar; the
 alternatives carry MuJoCo's individual contacts (link, point, force), so
 num_alternatives is their number. Every contact point's distance from the
 STL surface is recorded (`surface_report`).
@@ -74,6 +86,17 @@ class MujocoConfig:
     contact_timeconst: float = 1e-3  # s, solref[0] of the probe contacts (>= 2 timesteps)
     contact_dampratio: float = 1.0  # solref[1]
     impratio: float = 10.0  # friction-to-normal impedance ratio (elliptic cone)
+    #: Truth and torque sensor over the sample period (the steps' contacts,
+    #: a 1-ms boxcar of tau_J) instead of at the sample instant.
+    average: bool = True
+    #: "bristle": MuJoCo's contacts carry the normal force only (condim 1)
+    #: and the friction is a stick-slip (bristle) model at the contact point:
+    #: a tangential spring to the point where the fingertip stuck, capped at
+    #: mu f_n, where it slips; "mujoco": MuJoCo's own soft friction (condim
+    #: 3), whose elliptic-cone solve trades normal against tangential force
+    #: while sliding: the fingertip bounces off a moving link.
+    friction_model: str = "bristle"
+    tangential_stiffness: float = 5e4  # N/m, bristle: before slip (0.4 mm at 20 N)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,6 +147,9 @@ def parse_sections(top):
         contact_timeconst=mj.number("contact_timeconst", 1e-3, low=1e-5, high=1.0),
         contact_dampratio=mj.number("contact_dampratio", 1.0, low=0.1, high=10.0),
         impratio=mj.number("impratio", 10.0, low=1.0, high=1000.0),
+        average=mj.boolean("average", True),
+        friction_model=mj.string("friction_model", "bristle", ("bristle", "mujoco")),
+        tangential_stiffness=mj.number("tangential_stiffness", 5e4, low=1.0, high=1e7),
     )
     mj.finish()
     if mcfg.contact_timeconst < 2.0 * mcfg.timestep:
@@ -135,7 +161,7 @@ def parse_sections(top):
         length=pr.number("length", 0.04, low=0.0, high=0.5),
         mass=pr.number("mass", 0.5, low=1e-3, high=100.0),
         stiffness_across=pr.number("stiffness_across", 300.0, low=0.0, high=1e6),
-        stiffness_along=pr.number("stiffness_along", 2000.0, low=1.0, high=1e6),
+        stiffness_along=pr.number("stiffness_along", 2000.0, low=0.0, high=1e6),
         damping_ratio=pr.number("damping_ratio", 1.0, low=0.0, high=10.0),
         force_time_constant=pr.number("force_time_constant", 0.005, low=1e-4, high=10.0),
         approach_speed=pr.number("approach_speed", 0.05, low=1e-4, high=10.0),
@@ -409,8 +435,9 @@ def build_mjcf(
         )
     probe_geom += ' contype="0" conaffinity="0" mass="0"/>'
     tc, dr = mcfg.contact_timeconst, mcfg.contact_dampratio
+    condim = 1 if mcfg.friction_model == "bristle" else 3
     pairs = [
-        f'<pair geom1="probe" geom2="{g}" condim="3" friction="{pcfg.friction:.17g} '
+        f'<pair geom1="probe" geom2="{g}" condim="{condim}" friction="{pcfg.friction:.17g} '
         f'{pcfg.friction:.17g} 0.005 0.0001 0.0001" solref="{tc:.17g} {dr:.17g}"/>'
         for j in range(1, n + 1)
         for g, _ in bodies[j]["geoms"]
@@ -611,11 +638,14 @@ class MujocoSimulation:
         ka = self.pcfg.stiffness_along
         zeta, mp = self.pcfg.damping_ratio, self.pcfg.mass
         self.c_across = 2.0 * zeta * math.sqrt(k * mp)
-        self.c_along = 2.0 * zeta * math.sqrt(ka * mp)
+        # With stiffness_along 0 (a force source) the damping along the push
+        # is that of 2000 N/m.
+        self.c_along = 2.0 * zeta * math.sqrt((ka or 2000.0) * mp)
         #: Every contact point's distance from the STL surface, m (one per
         #: contact and sample).
         self.surface_distances = []
         self.max_contacts = 0
+        self.average = self.mcfg.average
 
     # ---- the probe ---------------------------------------------------------
 
@@ -685,8 +715,29 @@ class MujocoSimulation:
         v = d.qvel[probe].copy()
         e = x - rest
         along = float(np.dot(e, dvec))
-        f_spring = pc.stiffness_along * (self._h - along)
         F_cmd = push.force(t)
+        if pc.stiffness_along == 0.0:
+            # A pure force source along the push; the hand moves at its
+            # approach speed before the onset and after the end.
+            v_ref = vel if vel is not None else self._follow_velocity(push)
+            dv = d.qvel[probe] - v_ref
+            dv_along = float(np.dot(dv, dvec))
+            if c.onset <= t < c.end:
+                f_along = F_cmd - self.c_along * dv_along
+            elif t < c.onset and along < 0.0:
+                f_along = self.c_along * (pc.approach_speed - dv_along)
+            elif t >= c.end:
+                f_along = -self.c_along * (pc.approach_speed + dv_along)
+            else:
+                f_along = -self.c_along * dv_along
+            across = e - along * dvec
+            d.qfrc_applied[probe] = (
+                f_along * dvec
+                - pc.stiffness_across * across
+                - self.c_across * (dv - dv_along * dvec)
+            )
+            return
+        f_spring = pc.stiffness_along * (self._h - along)
         if t < c.onset:
             rate = pc.approach_speed if self._h < 0.0 else 0.0
         elif t < c.end:
@@ -727,7 +778,8 @@ class MujocoSimulation:
 
     def contacts(self):
         """MuJoCo's probe contacts now: list of (link, point base (3,),
-        force on the robot base (3,), normal force N)."""
+        force on the robot base (3,) -- MuJoCo's, plus the bristle friction
+        at its point --, normal force N)."""
         mj, m, d = self.mujoco, self.m, self.d
         out = []
         f6 = np.zeros(6)
@@ -749,40 +801,129 @@ class MujocoSimulation:
             f_robot = sign * f_on_geom2
             link = self.body_link[int(m.geom_bodyid[other])]
             out.append((link, con.pos.copy(), f_robot, float(f6[0])))
+        for link, (point, f_robot) in self._friction.items():
+            # The bristle friction acts at the link's deepest contact point:
+            # it belongs to that contact.
+            mine = [i for i, c in enumerate(out) if c[0] == link]
+            if not mine:
+                out.append((link, point.copy(), f_robot.copy(), 0.0))
+                continue
+            i = min(mine, key=lambda i: np.linalg.norm(out[i][1] - point))
+            out[i] = (link, out[i][1], out[i][2] + f_robot, out[i][3])
         return out
 
-    def truth(self, contacts):
-        """Per touched link: dict(link_index, link_name, point_link,
-        point_base, force_base, spread, count); and the raw contacts in link
-        coordinates (list of dicts)."""
-        per_link, raw = {}, []
-        for link, p, f, fn in contacts:
-            per_link.setdefault(link, []).append((p, f, fn))
-        out = []
-        for link, items in sorted(per_link.items()):
+    def _normal_contacts(self):
+        """{link: (normal force N, contact point base (3,), unit normal from
+        the probe into the link (3,))} of MuJoCo's probe contacts now (the
+        deepest one per link)."""
+        mj, m, d = self.mujoco, self.m, self.d
+        out = {}
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if con.exclude != 0 or con.efc_address < 0:
+                continue
+            if con.geom1 == self.probe_geom:
+                other, sign = con.geom2, 1.0
+            elif con.geom2 == self.probe_geom:
+                other, sign = con.geom1, -1.0
+            else:
+                continue
+            link = self.body_link[int(m.geom_bodyid[other])]
+            mj.mj_contactForce(m, d, i, f6)
+            if link not in out or con.dist < out[link][3]:
+                out[link] = (float(f6[0]), con.pos.copy(), sign * con.frame[:3].copy(), con.dist)
+        return out
+
+    def _apply_friction(self, fn_prev):
+        """The bristle friction for the coming step: sets self._friction
+        {link: (point base, force on the robot)} and returns the generalized
+        forces (arm, probe). fn_prev: {link: normal force} of the last solve
+        (the friction lags the normal force by one step)."""
+        mj, m, d = self.mujoco, self.m, self.d
+        n = self.n
+        arm_q = np.zeros(m.nv)
+        probe_f = np.zeros(3)
+        self._friction = {}
+        if self.mcfg.friction_model != "bristle":
+            return arm_q[:n], probe_f
+        touching = self._normal_contacts()
+        for link in list(self._anchor):
+            if link not in touching:
+                del self._anchor[link]  # the contact broke: a new one sticks afresh
+        mu = self.pcfg.friction
+        kt = self.mcfg.tangential_stiffness
+        ct = 2.0 * math.sqrt(kt * self.pcfg.mass)
+        x = d.qpos[n : n + 3]
+        v = d.qvel[n : n + 3]
+        for link, (_, point, normal, _) in touching.items():
             R, o = self._link_pose(link)
-            pts = np.array([p for p, _, _ in items])
-            fs = np.array([f for _, f, _ in items])
-            fn = np.array([max(x, 0.0) for _, _, x in items])
-            w = fn / fn.sum() if fn.sum() > 0.0 else np.full(len(items), 1.0 / len(items))
+            tip = x + self.pcfg.radius * normal  # the fingertip's surface point
+            if link not in self._anchor:
+                self._anchor[link] = R.T @ (tip - o)
+            anchor = o + R @ self._anchor[link]
+            delta = tip - anchor
+            delta -= np.dot(delta, normal) * normal
+            jacp = np.zeros((3, m.nv))
+            mj.mj_jac(m, d, jacp, None, point, self.link_body[link])
+            vrel = v - jacp @ d.qvel
+            vrel -= np.dot(vrel, normal) * normal
+            f_probe = -kt * delta - ct * vrel
+            limit = mu * max(fn_prev.get(link, 0.0), 0.0)
+            mag = np.linalg.norm(f_probe)
+            if mag > limit:
+                # Slip: the force on the cone, the anchor where the spring
+                # holds it there.
+                f_probe = f_probe * (limit / mag) if mag > 0.0 else f_probe
+                dn = np.linalg.norm(delta)
+                if dn > 0.0:
+                    anchor = tip - delta * min(1.0, (limit / kt) / dn)
+                    self._anchor[link] = R.T @ (anchor - o)
+            f_robot = -f_probe
+            qf = np.zeros(m.nv)
+            mj.mj_applyFT(m, d, f_robot, np.zeros(3), point, self.link_body[link], qf)
+            arm_q += qf
+            probe_f += f_probe
+            self._friction[link] = (point, f_robot)
+        return arm_q[:n], probe_f
+
+    def _normal_forces(self):
+        return {link: v[0] for link, v in self._normal_contacts().items()}
+
+    def link_contacts(self, weight=1.0):
+        """The probe contacts now in link coordinates: list of (link, point
+        link frame (3,), force on the robot in the base frame (3,), normal
+        force N, weight)."""
+        out = []
+        for link, p, f, fn in self.contacts():
+            R, o = self._link_pose(link)
+            out.append((link, R.T @ (p - o), f, fn, weight))
+        return out
+
+    def truth(self, items, raw_items):
+        """The truth of a sample from contacts gathered over it (items, each
+        with a weight: the share of the sample period it acted over) and the
+        individual contacts to report (raw_items, the last step's).
+
+        Per touched link: dict(link_index, link_name, point_link, point_base,
+        force_base (the weighted sum), spread, count); the centre of pressure
+        weighs the points by normal force x weight and is projected onto the
+        STL surface. raw: dicts of the individual contacts, with their
+        distance from the STL surface (recorded for surface_report)."""
+        per_link = {}
+        for link, p_L, f, fn, w in items:
+            per_link.setdefault(link, []).append((p_L, f, fn, w))
+        out, raw = [], []
+        for link, group in sorted(per_link.items()):
+            R, o = self._link_pose(link)
+            pts = np.array([g[0] for g in group])
+            fs = np.array([g[1] * g[3] for g in group])
+            wn = np.array([max(g[2], 0.0) * g[3] for g in group])
+            w = wn / wn.sum() if wn.sum() > 0.0 else np.full(len(group), 1.0 / len(group))
             cop = w @ pts
             surf = self.surface(link)
-            for p, f in zip(pts, fs):
-                p_L = R.T @ (p - o)
-                _, _, dist = surf.closest(p_L)
-                self.surface_distances.append(dist)
-                raw.append(
-                    {
-                        "link_index": link,
-                        "link_name": self.link_names[link],
-                        "point_link": p_L,
-                        "point_base": p,
-                        "force_base": f,
-                        "distance": dist,
-                    }
-                )
-            cop_L, _, _ = surf.closest(R.T @ (cop - o))
-            spread = float(np.sqrt(np.mean(np.sum((pts - cop) ** 2, axis=1))))
+            cop_L, _, _ = surf.closest(cop)
+            spread = float(np.sqrt(w @ np.sum((pts - cop) ** 2, axis=1)))
             out.append(
                 {
                     "link_index": link,
@@ -791,7 +932,21 @@ class MujocoSimulation:
                     "point_base": o + R @ cop_L,
                     "force_base": fs.sum(axis=0),
                     "spread": spread,
-                    "count": len(items),
+                    "count": sum(1 for r in raw_items if r[0] == link),
+                }
+            )
+        for link, p_L, f, _, _ in raw_items:
+            R, o = self._link_pose(link)
+            _, _, dist = self.surface(link).closest(p_L)
+            self.surface_distances.append(dist)
+            raw.append(
+                {
+                    "link_index": link,
+                    "link_name": self.link_names[link],
+                    "point_link": p_L,
+                    "point_base": o + R @ p_L,
+                    "force_base": f,
+                    "distance": dist,
                 }
             )
         self.max_contacts = max(self.max_contacts, len(raw))
@@ -825,6 +980,9 @@ class MujocoSimulation:
         self.d.qpos[self.n : self.n + 3] = PARK
         self._push = None
         self._h = 0.0
+        self._anchor = {}
+        self._friction = {}
+        self._fn = {}
         mj.mj_forward(self.m, self.d)
 
     def samples(self):
@@ -842,6 +1000,12 @@ class MujocoSimulation:
         mj, m, d = self.mujoco, self.m, self.d
         self.reset()
         arm = slice(0, n)
+        probe = slice(n, n + 3)
+        bristle = self.mcfg.friction_model == "bristle"
+        # What the steps since the last sample gathered (self.average).
+        acc_items, acc_last = [], []
+        acc_ext, acc_fric, acc_cmd = np.zeros(n), np.zeros(n), np.zeros(n)
+        v_prev = d.qvel[arm].copy()
         for k in range(k_total):
             t = k * self.dt
             q = d.qpos[arm].copy()
@@ -855,12 +1019,29 @@ class MujocoSimulation:
             d.qfrc_applied[arm] = tau_cmd - self.friction(v)
             self._probe_force(t, 0.0)
             mj.mj_forward(m, d)
+            if bristle:
+                fa, fp = self._apply_friction(self._fn)
+                d.qfrc_applied[arm] += fa
+                d.qfrc_applied[probe] += fp
+                mj.mj_forward(m, d)
+                self._fn = self._normal_forces()
             qdd = d.qacc[arm].copy()
-            tau_sensor = tau_cmd - self.friction(v) - self.rotor * qdd
+            now = self.link_contacts()
+            if self.average and k > 0:
+                # What the arm felt over the last sample period: the contacts
+                # of its steps, weighted by step; the link-side torque as a
+                # 1-ms boxcar (B times the mean acceleration).
+                items, raw_items = acc_items, acc_last
+                tau_ext = acc_ext / self.num_substeps
+                tau_sensor = (
+                    acc_cmd - acc_fric / self.num_substeps - self.rotor * (v - v_prev) / self.dt
+                )
+            else:
+                items, raw_items = now, now
+                tau_ext = d.qfrc_constraint[arm].copy()
+                tau_sensor = tau_cmd - self.friction(v) - self.rotor * qdd
             tau_meas = tau_sensor + tau_noise[k] + self.torque_bias(t)
-            cons = self.contacts()
-            truth, raw = self.truth(cons)
-            tau_ext = d.qfrc_constraint[arm].copy()
+            truth, raw = self.truth(items, raw_items)
             if truth:
                 force_base, point_base = truth[0]["force_base"], truth[0]["point_base"]
             else:
@@ -880,14 +1061,34 @@ class MujocoSimulation:
                 point_base=np.asarray(point_base),
                 qdd_true=qdd,
                 tau_sensor=tau_sensor,
+                truth_contacts=truth,
+                raw_contacts=raw,
             )
-            sample.truth_contacts = truth
-            sample.raw_contacts = raw
             yield sample
             if k + 1 < k_total:
+                acc_items, acc_last = [], []
+                acc_ext = np.zeros(n)
+                acc_fric = np.zeros(n)
+                acc_cmd, v_prev = tau_cmd, v
+                w = 1.0 / self.num_substeps
                 for s in range(self.num_substeps):
                     ts = t + s * self.h
-                    if s:
-                        d.qfrc_applied[arm] = tau_cmd - self.friction(d.qvel[arm])
+                    fric = self.friction(d.qvel[arm])
+                    d.qfrc_applied[arm] = tau_cmd - fric
                     self._probe_force(ts, self.h)
-                    mj.mj_step(m, d)
+                    mj.mj_step1(m, d)
+                    if bristle:
+                        fa, fp = self._apply_friction(self._fn)
+                        d.qfrc_applied[arm] += fa
+                        d.qfrc_applied[probe] += fp
+                    mj.mj_step2(m, d)
+                    if bristle:
+                        self._fn = self._normal_forces()
+                    if self.average:
+                        # mj_step's contacts and poses are those of the state
+                        # it stepped from: the forces that acted over the step.
+                        step = self.link_contacts(w)
+                        acc_items += step
+                        acc_last = step or acc_last
+                        acc_ext += d.qfrc_constraint[arm]
+                        acc_fric += fric

@@ -1,0 +1,473 @@
+#!/usr/bin/env python3
+"""Contact families on the MuJoCo plant (issue 9): today's estimator, with the
+issue's targets, PASS/FAIL.
+
+Every case goes the product's way: contact-sim's MuJoCo engine (a probe
+touches the arm, config/scenarios/mujoco_press_link6.yaml is the base: 1 cm
+sphere, 300 N/m across, friction 1.0) writes a log, `contactd --replay`
+estimates with the shipped config/lwr4plus.yaml, and the per-sample errors
+of the published estimate (CONTACT_CPF contacts[0]) against the MuJoCo truth
+are summarised per family:
+
+  press    press and hold, fingertip radius 2 mm / 1 cm / 2 cm, random points
+           on links 4-7, 20-35 N tilted 10-35 deg, paper trajectory; last
+           0.5 s of full force
+  slide    links 4-5 along the link at 1, 2, 5 cm/s; over the slide after its
+           first 0.5 s
+  varying  10-40 N at 0.2 and 1 Hz, links 4-7; over the plateau after 1 s
+  taps     four taps per run, 50-200 ms, 20-60 N, rising in 20 ms
+  make     make and break: four pushes on links 4-7, each 1.5 s, 1 s apart
+  fast     links 4-7 while every joint moves at up to 1 rad/s (the hand
+           follows the point), and a contact-free run of the same motion
+
+A case whose MuJoCo contact points lie more than 0.5 mm from the STL surface
+is left out and counted. Point errors are link-frame distances where the
+published link is right; "right link" counts every evaluated sample.
+
+  python3 bench/contacts.py [--quick] [--jobs N] [--families press slide ...]
+
+Writes out/contacts/contacts.{md,json}; needs the build (build/daemon/contactd,
+build/tests/surface_probe or $CONTACT_BUILD_DIR) and mujoco (requirements).
+"""
+
+import argparse
+import json
+import multiprocessing
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+import numpy as np
+import yaml
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+from contact_tools import contract, logdata  # noqa: E402
+from contact_tools import scenario as scn  # noqa: E402
+from contact_tools import sim as simmod  # noqa: E402
+from contact_tools.plant_mujoco import SURFACE_TOLERANCE  # noqa: E402
+
+BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR", ROOT / "build"))
+CONTACTD = BUILD / "daemon" / "contactd"
+PROBE = BUILD / "tests" / "surface_probe"
+URDF = ROOT / "config" / "lwr4plus" / "lwr4plus.urdf"
+CONFIG = ROOT / "config" / "lwr4plus.yaml"
+SCENARIOS = ROOT / "config" / "scenarios"
+DISTAL = ["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"]
+
+#: The issue's targets: family -> metric -> (bound, "<=" or ">=").
+TARGETS = {
+    "press_r10": {"median_cm": (0.15, "<="), "p90_cm": (0.5, "<="), "force_pct": (2.0, "<=")},
+    "slide_1cm/s": {"median_cm": (0.5, "<=")},
+    "slide_2cm/s": {"median_cm": (1.0, "<=")},
+    "slide_5cm/s": {"median_cm": (2.0, "<=")},
+    "varying": {"median_cm": (0.3, "<="), "force_pct": (5.0, "<=")},
+    "taps": {"delay_ms": (15.0, "<="), "right_link_pct": (90.0, ">="), "peak_cm": (2.0, "<=")},
+    "make": {"right_link_pct": (95.0, ">="), "release_ms": (100.0, "<="), "old_mode": (0, "<=")},
+    "fast": {"median_cm": (0.5, "<=")},
+    "fast_contact_free": {"false_detections": (0, "<=")},
+}
+
+
+def log(msg):
+    print("contacts: " + msg, file=sys.stderr, flush=True)
+
+
+def base():
+    return yaml.safe_load((SCENARIOS / "mujoco_press_link6.yaml").read_text())
+
+
+def surface_point(link, seed):
+    out = subprocess.run(
+        [str(PROBE), str(URDF), link, "1", str(seed)], capture_output=True, text=True, check=True
+    ).stdout
+    return [float(x) for x in out.split()[:3]]
+
+
+def push(link, point, magnitude, onset, end, tilt, ramp=0.2, **extra):
+    p = {
+        "link": link,
+        "point": point,
+        "magnitude": float(magnitude),
+        "onset": float(onset),
+        "ramp": float(ramp),
+        "end": float(end),
+        "direction": {"type": "normal_tilt", "tilt_deg": float(tilt)},
+    }
+    p.update(extra)
+    return p
+
+
+def cases(quick):
+    """(name, family, scenario dict, evaluation spec) of every case."""
+    rng = np.random.default_rng(9)
+    out = []
+    n_press = 2 if quick else 8
+
+    def rand_push(k, seed, **kw):
+        link = DISTAL[k % 4]
+        tilt = float(rng.uniform(10, 35)) * float(rng.choice([-1, 1]))
+        return link, surface_point(link, seed), float(rng.uniform(20, 35)), tilt
+
+    for radius, tag in ((0.002, "r2"), (0.01, "r10"), (0.02, "r20")):
+        for k in range(n_press):
+            d = base()
+            d["probe"]["radius"] = radius
+            d["seed"] = 100 + k
+            link, pt, mag, tilt = rand_push(k, 9000 + k)
+            d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt)]
+            out.append((f"press_{tag}_{k}", f"press_{tag}", d, {"span": (9.3, 9.8)}))
+    for speed in (0.01, 0.02, 0.05):
+        for k, link in enumerate(["lwr_link_4", "lwr_link_5"][: 1 if quick else 2]):
+            d = base()
+            d["seed"] = 200 + k
+            pt = [0.06, 0.0, 0.05] if link == "lwr_link_4" else [0.06, 0.0, 0.03]
+            length = min(0.12, speed * 6.0)
+            d["pushes"] = [
+                push(
+                    link,
+                    pt,
+                    25.0,
+                    2.0,
+                    10.0,
+                    15.0,
+                    path={
+                        "type": "slide",
+                        "speed": speed,
+                        "direction": [0, 0, 1],
+                        "start": 0.5,
+                        "length": length,
+                    },
+                )
+            ]
+            t0 = 2.2 + 0.5 + 0.5
+            out.append(
+                (
+                    f"slide_{int(speed * 100)}_{k}",
+                    f"slide_{int(speed * 100)}cm/s",
+                    d,
+                    {"span": (t0, 2.7 + length / speed)},
+                )
+            )
+    for freq in (0.2, 1.0):
+        for k in range(1 if quick else 4):
+            d = base()
+            d["seed"] = 300 + k
+            link, pt, _, tilt = rand_push(k, 9100 + k)
+            d["pushes"] = [
+                push(
+                    link,
+                    pt,
+                    25.0,
+                    2.0,
+                    10.0,
+                    tilt,
+                    modulation={"amplitude": 15.0, "frequency": freq},
+                )
+            ]
+            out.append((f"varying_{freq:g}_{k}", "varying", d, {"span": (3.2, 9.8)}))
+    for k in range(1 if quick else 4):
+        d = base()
+        d["seed"] = 400 + k
+        d["probe"]["gap"] = 0.0
+        link, pt, _, tilt = rand_push(k, 9200 + k)
+        taps, t = [], 2.0
+        for _ in range(4):
+            dur = float(rng.uniform(0.05, 0.2))
+            peak = float(rng.uniform(20, 60))
+            taps.append(push(link, pt, peak, t, t + dur, tilt, ramp=min(0.02, dur / 2)))
+            t += 1.0
+        d["pushes"] = taps
+        d["duration"] = t + 0.5
+        out.append((f"taps_{k}", "taps", d, {}))
+    for k in range(1 if quick else 3):
+        d = base()
+        d["seed"] = 500 + k
+        pushes, t = [], 2.0
+        for j in range(4):
+            link = DISTAL[(j * 2 + k) % 4]
+            pt = surface_point(link, 9300 + 10 * k + j)
+            tilt = float(rng.uniform(10, 35))
+            pushes.append(push(link, pt, float(rng.uniform(20, 35)), t, t + 1.5, tilt))
+            t += 2.5
+        d["pushes"] = pushes
+        d["duration"] = t + 0.5
+        out.append((f"make_{k}", "make", d, {}))
+    fast_traj = {"type": "cosine", "q0": list(scn.PAPER_Q0), "amplitude": 0.5, "omega": 2.0}
+    for k in range(1 if quick else 4):
+        d = base()
+        d["seed"] = 600 + k
+        d["trajectory"] = fast_traj
+        link, pt, mag, tilt = rand_push(k, 9400 + k)
+        d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt, path={"type": "follow"})]
+        out.append((f"fast_{k}", "fast", d, {"span": (3.0, 9.8)}))
+    d = base()
+    d["trajectory"] = fast_traj
+    d["pushes"] = []
+    d["duration"] = 10.0 if quick else 60.0
+    out.append(("fast_contact_free", "fast_contact_free", d, {}))
+    return out
+
+
+def simulate(name, d, out_dir):
+    path = out_dir / "sim" / (name + ".lcmlog")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
+    s = simmod.build_simulation(sc)
+    with logdata.LogWriter(path) as ev:
+        for smp in s.samples():
+            utime = int(round(smp.t * 1e6))
+            joint, truth = simmod._encode_sample(s, smp, utime)
+            ev.write_event(utime, contract.JOINT_STATE, joint)
+            ev.write_event(utime, contract.CONTACT_TRUTH, truth)
+    return path, s.surface_report(), [p.cfg for p in s.pushes]
+
+
+def job(task):
+    name, family, d, spec, out_dir = task
+    out_dir = pathlib.Path(out_dir)
+    t0 = time.time()
+    try:
+        sim_log, surface, pushes = simulate(name, d, out_dir)
+    except scn.ScenarioError as exc:
+        # A point the fingertip cannot reach (its start position touches a
+        # neighbour, e.g. in the crease at a joint): counted, not scored.
+        log(f"{name}: left out: {exc}")
+        return {"name": name, "family": family, "unreachable": str(exc)}
+    est = out_dir / "est" / (name + ".lcmlog")
+    est.parent.mkdir(parents=True, exist_ok=True)
+    cfg = out_dir / "contactd.yaml"
+    subprocess.run(
+        [
+            str(CONTACTD),
+            "--config",
+            str(cfg),
+            "--replay",
+            str(sim_log),
+            "--output",
+            str(est),
+            "--force",
+            "--quiet",
+        ],
+        check=True,
+    )
+    data = logdata.read_log(str(est))
+    res = {"name": name, "family": family, "surface": surface, "wall_s": time.time() - t0}
+    res.update(score(family, data, spec, pushes))
+    os.remove(est)
+    os.remove(sim_log)
+    return res
+
+
+def _align(data):
+    truth, cpf = data.truth, data.cpf
+    idx = {int(u): i for i, u in enumerate(cpf.utime)}
+    sel = np.array([idx.get(int(u), -1) for u in truth.utime])
+    return truth, cpf, sel
+
+
+def per_sample(data, span):
+    """Point error (m, NaN where the link is wrong or no estimate), force error
+    (relative), right link (bool) per truth sample in span with force >= 5 N."""
+    truth, cpf, sel = _align(data)
+    t = truth.t
+    f = np.linalg.norm(np.nan_to_num(truth.force_base), axis=1)
+    rows = np.flatnonzero((t >= span[0]) & (t <= span[1]) & (f >= 5.0) & (sel >= 0))
+    e = sel[rows]
+    right = cpf.link_index[e] == truth.link_index[rows]
+    err = np.linalg.norm(cpf.point_link[e] - truth.point_link[rows], axis=1)
+    err = np.where(right, err, np.nan)
+    ferr = np.linalg.norm(cpf.force_base[e] - truth.force_base[rows], axis=1) / f[rows]
+    ferr = np.where(right, ferr, np.nan)
+    return err, ferr, right
+
+
+def score(family, data, spec, pushes):
+    truth, cpf, sel = _align(data)
+    t = truth.t
+    f = np.linalg.norm(np.nan_to_num(truth.force_base), axis=1)
+    det = cpf.num_contacts > 0
+    if family == "fast_contact_free":
+        return {"false_detections": int(np.count_nonzero(det[t >= 0.5]))}
+    if family in ("taps", "make"):
+        out = {"delays_ms": [], "right": [], "peak_err": [], "release_ms": [], "old_mode": 0}
+        prev_point = None
+        prev_link = None
+        for p in pushes:
+            inside = (t >= p.onset) & (t <= p.end + 0.2)
+            over = np.flatnonzero(inside & (f >= 10.0))
+            if over.size == 0:
+                continue
+            i10 = over[0]
+            after = np.flatnonzero((cpf.utime >= truth.utime[i10]) & det & (cpf.t <= p.end + 0.3))
+            if after.size:
+                out["delays_ms"].append((cpf.utime[after[0]] - truth.utime[i10]) * 1e-3)
+            if family == "taps":
+                ipk = np.flatnonzero(inside)[np.argmax(f[inside])]
+                e = sel[ipk]
+                ok = e >= 0 and cpf.link_index[e] == truth.link_index[ipk]
+                out["right"].append(bool(ok))
+                if ok:
+                    out["peak_err"].append(
+                        float(np.linalg.norm(cpf.point_link[e] - truth.point_link[ipk]))
+                    )
+            else:
+                if after.size:
+                    j = np.searchsorted(cpf.utime, cpf.utime[after[0]] + 100000)
+                    j = min(j, len(cpf.utime) - 1)
+                    ti = np.searchsorted(truth.utime, cpf.utime[j])
+                    ti = min(ti, len(truth.utime) - 1)
+                    out["right"].append(bool(cpf.link_index[j] == truth.link_index[ti]))
+                    # A mode near the previous push's point on its link.
+                    if prev_point is not None:
+                        for m in range(cpf.num_modes):
+                            if (
+                                cpf.mode_link[j, m] == prev_link
+                                and np.linalg.norm(cpf.mode_point_link[j, m] - prev_point) <= 0.02
+                            ):
+                                out["old_mode"] += 1
+                                break
+                else:
+                    out["right"].append(False)
+                # Release: from the truth's force going (< 1 N after end -
+                # ramp) to the estimate's end of contact.
+                gone = np.flatnonzero((t >= p.end - p.ramp) & (f < 1.0))
+                if gone.size:
+                    ug = truth.utime[gone[0]]
+                    off = np.flatnonzero((cpf.utime >= ug) & ~det)
+                    if off.size:
+                        out["release_ms"].append((cpf.utime[off[0]] - ug) * 1e-3)
+                prev_link = int(truth.link_index[over[0]])
+                prev_point = truth.point_link[over[min(len(over) - 1, len(over) // 2)]]
+        return out
+    err, ferr, right = per_sample(data, spec["span"])
+    return {"err": err.tolist(), "ferr": ferr.tolist(), "right": right.tolist()}
+
+
+def summarise(results):
+    fams = {}
+    for r in results:
+        fams.setdefault(r["family"], []).append(r)
+    table = {}
+    for fam, rs in sorted(fams.items()):
+        reach = [r for r in rs if "unreachable" not in r]
+        ok = [r for r in reach if r["surface"]["over"] == 0]
+        row = {
+            "cases": len(rs),
+            "unreachable": len(rs) - len(reach),
+            "left_out": len(reach) - len(ok),
+            "max_surface_mm": max((r["surface"]["max_mm"] for r in reach), default=float("nan")),
+        }
+        if fam == "fast_contact_free":
+            row["false_detections"] = sum(r["false_detections"] for r in ok)
+        elif fam in ("taps", "make"):
+            delays = [x for r in ok for x in r["delays_ms"]]
+            right = [x for r in ok for x in r["right"]]
+            row["delay_ms"] = float(np.median(delays)) if delays else float("nan")
+            row["delay_p90_ms"] = float(np.percentile(delays, 90)) if delays else float("nan")
+            row["right_link_pct"] = 100.0 * float(np.mean(right)) if right else float("nan")
+            if fam == "taps":
+                pk = [x for r in ok for x in r["peak_err"]]
+                row["peak_cm"] = 100.0 * float(np.median(pk)) if pk else float("nan")
+                row["taps"] = len(right)
+            else:
+                rel = [x for r in ok for x in r["release_ms"]]
+                row["release_ms"] = float(np.median(rel)) if rel else float("nan")
+                row["release_max_ms"] = float(np.max(rel)) if rel else float("nan")
+                row["old_mode"] = sum(r["old_mode"] for r in ok)
+                row["contacts"] = len(right)
+        else:
+            err = np.array([x for r in ok for x in r["err"]], float)
+            ferr = np.array([x for r in ok for x in r["ferr"]], float)
+            right = np.array([x for r in ok for x in r["right"]], bool)
+            per_case = [np.nanmedian(np.array(r["err"], float)) for r in ok if r["err"]]
+            row["median_cm"] = 100.0 * float(np.nanmedian(err)) if err.size else float("nan")
+            row["p90_cm"] = 100.0 * float(np.nanpercentile(err, 90)) if err.size else float("nan")
+            row["force_pct"] = 100.0 * float(np.nanmedian(ferr)) if ferr.size else float("nan")
+            row["right_link_pct"] = 100.0 * float(np.mean(right)) if right.size else float("nan")
+            row["case_medians_cm"] = [round(100.0 * x, 3) for x in per_case]
+        verdicts = []
+        for metric, (bound, op) in TARGETS.get(fam, {}).items():
+            v = row.get(metric)
+            passed = (
+                v is not None and not np.isnan(v) and (v <= bound if op == "<=" else v >= bound)
+            )
+            verdicts.append(f"{metric} {op} {bound:g}: {'PASS' if passed else 'FAIL'}")
+        row["verdict"] = "; ".join(verdicts) if verdicts else "(reported)"
+        table[fam] = row
+    return table
+
+
+def markdown(table):
+    keys = [
+        "median_cm",
+        "p90_cm",
+        "force_pct",
+        "right_link_pct",
+        "delay_ms",
+        "peak_cm",
+        "release_ms",
+        "old_mode",
+        "false_detections",
+    ]
+    lines = [
+        "| family | cases (unreachable, left out) | "
+        + " | ".join(keys)
+        + " | surface max mm | verdict |",
+        "|" + "---|" * (len(keys) + 4),
+    ]
+    for fam, row in table.items():
+        cells = []
+        for k in keys:
+            v = row.get(k)
+            cells.append("" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v)))
+        lines.append(
+            f"| {fam} | {row['cases']} ({row['unreachable']}, {row['left_out']}) | "
+            + " | ".join(cells)
+            + f" | {row['max_surface_mm']:.3f} | {row['verdict']} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--quick", action="store_true", help="one or two cases per family")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument(
+        "--families", nargs="+", default=None, help="prefixes: press slide varying taps make fast"
+    )
+    ap.add_argument("--out", default=str(ROOT / "out" / "contacts"))
+    args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error("--jobs must be at least 1")
+    out_dir = pathlib.Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    cfg = yaml.safe_load(CONFIG.read_text())
+    cfg["robot"]["urdf"] = str((CONFIG.parent / cfg["robot"]["urdf"]).resolve())
+    (out_dir / "contactd.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    all_cases = cases(args.quick)
+    if args.families:
+        all_cases = [c for c in all_cases if any(c[1].startswith(f) for f in args.families)]
+    tasks = [(n, f, d, s, str(out_dir)) for n, f, d, s in all_cases]
+    log(f"{len(tasks)} cases on {args.jobs} processes")
+    t0 = time.time()
+    if args.jobs > 1:
+        with multiprocessing.Pool(args.jobs) as pool:
+            results = pool.map(job, tasks, chunksize=1)
+    else:
+        results = [job(t) for t in tasks]
+    table = summarise(results)
+    text = markdown(table)
+    print(text)
+    (out_dir / "contacts.md").write_text(text + "\n")
+    (out_dir / "contacts.json").write_text(json.dumps(table, indent=1, default=str) + "\n")
+    log(f"wall {time.time() - t0:.0f} s; surface tolerance {SURFACE_TOLERANCE * 1e3:g} mm")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
