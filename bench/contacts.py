@@ -60,6 +60,8 @@ DISTAL = ["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"]
 #: The issue's targets: family -> metric -> (bound, "<=" or ">=").
 TARGETS = {
     "press_r10": {"median_cm": (0.15, "<="), "p90_cm": (0.5, "<="), "force_pct": (2.0, "<=")},
+    "press_paper6": {"median_cm": (0.3, "<=")},
+    "press_paper3": {"alt_cm": (1.0, "<=")},
     "slide_1cm/s": {"median_cm": (0.5, "<=")},
     "slide_2cm/s": {"median_cm": (1.0, "<=")},
     "slide_5cm/s": {"median_cm": (2.0, "<=")},
@@ -119,6 +121,13 @@ def cases(quick):
             link, pt, mag, tilt = rand_push(k, 9000 + k)
             d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt)]
             out.append((f"press_{tag}_{k}", f"press_{tag}", d, {"span": (9.3, 9.8)}))
+    # The paper's points (its link-6 and link-3 cases, 1 cm fingertip).
+    d = base()
+    out.append(("press_paper6", "press_paper6", d, {"span": (9.3, 9.8)}))
+    d = base()
+    d["seed"] = 3
+    d["pushes"] = [push("lwr_link_3", [-0.032, -0.052, 0.061], 30.0, 2.0, 10.0, 25.0)]
+    out.append(("press_paper3", "press_paper3", d, {"span": (9.3, 9.8)}))
     for speed in (0.01, 0.02, 0.05):
         for k, link in enumerate(["lwr_link_4", "lwr_link_5"][: 1 if quick else 2]):
             d = base()
@@ -195,7 +204,14 @@ def cases(quick):
         d["pushes"] = pushes
         d["duration"] = t + 0.5
         out.append((f"make_{k}", "make", d, {}))
-    fast_traj = {"type": "cosine", "q0": list(scn.PAPER_Q0), "amplitude": 0.5, "omega": 2.0}
+    # Every joint at up to 1 rad/s (a omega), inside the joint limits (joint 4
+    # bends back from pi/2).
+    fast_traj = {
+        "type": "cosine",
+        "q0": list(scn.PAPER_Q0),
+        "amplitude": [0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5],
+        "omega": 2.0,
+    }
     for k in range(1 if quick else 4):
         d = base()
         d["seed"] = 600 + k
@@ -228,14 +244,28 @@ def simulate(name, d, out_dir):
 def job(task):
     name, family, d, spec, out_dir = task
     out_dir = pathlib.Path(out_dir)
+    # One result file per case: a second run reuses them (delete the folder
+    # to measure again).
+    cached = out_dir / "results" / (name + ".json")
+    if cached.exists():
+        return json.loads(cached.read_text())
     t0 = time.time()
-    try:
-        sim_log, surface, pushes = simulate(name, d, out_dir)
-    except scn.ScenarioError as exc:
-        # A point the fingertip cannot reach (its start position touches a
-        # neighbour, e.g. in the crease at a joint): counted, not scored.
-        log(f"{name}: left out: {exc}")
-        return {"name": name, "family": family, "unreachable": str(exc)}
+    redrawn = 0
+    while True:
+        try:
+            sim_log, surface, pushes = simulate(name, d, out_dir)
+            break
+        except scn.ScenarioError as exc:
+            # A point the fingertip cannot reach (its start position touches
+            # a neighbour, e.g. in the crease at a joint): another point on
+            # the same link (seeded), at most 5 times, then counted.
+            hit = [p for p in d["pushes"] if f"({p['link']} at {p['onset']:g} s)" in str(exc)]
+            if not hit or redrawn >= 5:
+                log(f"{name}: left out: {exc}")
+                return {"name": name, "family": family, "unreachable": str(exc)}
+            redrawn += 1
+            for p in hit:
+                p["point"] = surface_point(p["link"], 77000 + 1000 * redrawn + int(p["onset"] * 10))
     est = out_dir / "est" / (name + ".lcmlog")
     est.parent.mkdir(parents=True, exist_ok=True)
     cfg = out_dir / "contactd.yaml"
@@ -254,10 +284,22 @@ def job(task):
         check=True,
     )
     data = logdata.read_log(str(est))
-    res = {"name": name, "family": family, "surface": surface, "wall_s": time.time() - t0}
+    # Every sample must be answered (a rejected sample, e.g. beyond a joint
+    # limit, would be scored as a miss).
+    unanswered = len(data.truth) - len(data.cpf)
+    res = {
+        "name": name,
+        "family": family,
+        "surface": surface,
+        "wall_s": time.time() - t0,
+        "redrawn": redrawn,
+        "unanswered": unanswered,
+    }
     res.update(score(family, data, spec, pushes))
     os.remove(est)
     os.remove(sim_log)
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    cached.write_text(json.dumps(res, default=float))
     return res
 
 
@@ -281,7 +323,14 @@ def per_sample(data, span):
     err = np.where(right, err, np.nan)
     ferr = np.linalg.norm(cpf.force_base[e] - truth.force_base[rows], axis=1) / f[rows]
     ferr = np.where(right, ferr, np.nan)
-    return err, ferr, right
+    # The reported mode (published or alternative) on the true link closest
+    # to the truth.
+    alt = np.full(rows.size, np.nan)
+    for m in range(cpf.num_modes):
+        on = cpf.mode_link[e, m] == truth.link_index[rows]
+        dm = np.linalg.norm(cpf.mode_point_link[e, m] - truth.point_link[rows], axis=1)
+        alt = np.where(on & ~(dm >= alt), dm, alt)
+    return err, ferr, right, alt
 
 
 def score(family, data, spec, pushes):
@@ -290,7 +339,7 @@ def score(family, data, spec, pushes):
     f = np.linalg.norm(np.nan_to_num(truth.force_base), axis=1)
     det = cpf.num_contacts > 0
     if family == "fast_contact_free":
-        return {"false_detections": int(np.count_nonzero(det[t >= 0.5]))}
+        return {"false_detections": int(np.count_nonzero(det[cpf.t >= 0.5]))}
     if family in ("taps", "make"):
         out = {"delays_ms": [], "right": [], "peak_err": [], "release_ms": [], "old_mode": 0}
         prev_point = None
@@ -342,8 +391,13 @@ def score(family, data, spec, pushes):
                 prev_link = int(truth.link_index[over[0]])
                 prev_point = truth.point_link[over[min(len(over) - 1, len(over) // 2)]]
         return out
-    err, ferr, right = per_sample(data, spec["span"])
-    return {"err": err.tolist(), "ferr": ferr.tolist(), "right": right.tolist()}
+    err, ferr, right, alt = per_sample(data, spec["span"])
+    return {
+        "err": err.tolist(),
+        "ferr": ferr.tolist(),
+        "right": right.tolist(),
+        "alt": alt.tolist(),
+    }
 
 
 def summarise(results):
@@ -359,6 +413,7 @@ def summarise(results):
             "unreachable": len(rs) - len(reach),
             "left_out": len(reach) - len(ok),
             "max_surface_mm": max((r["surface"]["max_mm"] for r in reach), default=float("nan")),
+            "unanswered": sum(r["unanswered"] for r in reach),
         }
         if fam == "fast_contact_free":
             row["false_detections"] = sum(r["false_detections"] for r in ok)
@@ -387,6 +442,10 @@ def summarise(results):
             row["p90_cm"] = 100.0 * float(np.nanpercentile(err, 90)) if err.size else float("nan")
             row["force_pct"] = 100.0 * float(np.nanmedian(ferr)) if ferr.size else float("nan")
             row["right_link_pct"] = 100.0 * float(np.mean(right)) if right.size else float("nan")
+            alt = np.array([x for r in ok for x in r["alt"]], float)
+            row["alt_cm"] = (
+                100.0 * float(np.nanmedian(alt)) if np.any(np.isfinite(alt)) else float("nan")
+            )
             row["case_medians_cm"] = [round(100.0 * x, 3) for x in per_case]
         verdicts = []
         for metric, (bound, op) in TARGETS.get(fam, {}).items():
@@ -404,6 +463,7 @@ def markdown(table):
     keys = [
         "median_cm",
         "p90_cm",
+        "alt_cm",
         "force_pct",
         "right_link_pct",
         "delay_ms",
