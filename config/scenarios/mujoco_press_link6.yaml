@@ -63,7 +63,8 @@ probe:                        # the fingertip and the hand behind it
   damping_ratio: 1.0          # of each spring with the probe mass
   force_time_constant: 0.005  # s, the hand's force loop moves the set point until the spring
                               #   force is the commanded one
-  approach_speed: 0.05        # m/s, the hand's speed approaching and retracting (along the normal)
+  approach_speed: 0.02        # m/s, the hand's speed approaching and retracting (along the normal),
+                              #   and until the fingertip touches (0.5 kg at 2 cm/s: a ~10 N impact)
   max_speed: 1.0              # m/s, the hand's speed limit in its force loop
   gap: 0.005                  # m, the probe starts this far off the surface, gap / speed before onset
   friction: 1.0               # Coulomb coefficient fingertip-arm

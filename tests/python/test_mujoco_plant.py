@@ -24,18 +24,18 @@ def _data(scenario_dir):
 
 
 def _press(scenario_dir, **push):
-    """A 0.6 s run, arm held at q0, one push 0.1-0.5 s on link 4."""
+    """A 0.8 s run, arm held at q0, one push 0.3-0.7 s on link 4."""
     d = _data(scenario_dir)
-    d["duration"] = 0.6
+    d["duration"] = 0.8
     d["trajectory"] = {"type": "hold"}
     p = d["pushes"][0]
     p.update(
         link="lwr_link_4",
         point=[0.06, 0.0, 0.12],
         magnitude=20.0,
-        onset=0.15,
+        onset=0.3,
         ramp=0.05,
-        end=0.5,
+        end=0.7,
         direction={"type": "normal_tilt", "tilt_deg": 0.0},
     )
     p.update(push)
@@ -112,7 +112,7 @@ def test_link_side_identity_equals_contact_forces(scenario_dir):
 def test_press_on_known_point_gives_truth_there(scenario_dir):
     s = _simulation(scenario_dir, _press(scenario_dir))
     target = np.array([0.06, 0.0, 0.12])  # on the link-4 cylinder, outward normal +x
-    rows = [smp for smp in s.samples() if 0.3 <= smp.t <= 0.45]
+    rows = [smp for smp in s.samples() if 0.45 <= smp.t <= 0.6]
     assert len(rows) == 151
     for smp in rows:
         assert len(smp.truth_contacts) == 1
@@ -135,9 +135,9 @@ def test_truth_is_encoded_with_mujoco_contacts(scenario_dir):
 
     s = _simulation(scenario_dir, _press(scenario_dir))
     for smp in s.samples():
-        if smp.t >= 0.3:
+        if smp.t >= 0.5:
             break
-    _, truth = sim._encode_sample(s, smp, 300000)
+    _, truth = sim._encode_sample(s, smp, 500000)
     msg = contract.lcm_types().contact_estimate_t.decode(truth)
     assert msg.num_contacts == 1 and msg.contacts[0].link_index == 4
     assert msg.num_alternatives == len(smp.raw_contacts) >= 1
@@ -163,6 +163,10 @@ def test_scenario_errors_name_the_key(scenario_dir):
     bad = copy.deepcopy(d)
     bad["pushes"][0]["modulation"]["amplitude"] = 30.0
     with pytest.raises(ScenarioError, match=r"pushes\[0\].modulation.amplitude"):
+        scenario_from_dict(bad, base_dir=scenario_dir)
+    bad = copy.deepcopy(d)
+    bad["pushes"][0]["onset"] = 0.2  # the approach takes 0.25 s
+    with pytest.raises(ScenarioError, match=r"pushes\[0\].onset: .* must be >= 0.25"):
         scenario_from_dict(bad, base_dir=scenario_dir)
     bad = copy.deepcopy(d)
     bad["pushes"][0]["wobble"] = 1
@@ -209,8 +213,8 @@ def test_fingertip_slips_on_the_moving_arm_without_losing_contact(scenario_dir):
             fn = float(np.dot(f, n_in))  # the robot is pushed along +n_in
             ft = np.linalg.norm(f - fn * n_in)
             # The friction's cap uses the normal force of the previous 0.1 ms
-            # step: within 0.1 % of mu f_n (measured: 6e-5).
-            assert fn > 0.0 and ft <= mu * fn * (1.0 + 1e-3), (smp.t, fn, ft)
+            # step: within 1 % of mu f_n (measured: up to 0.13 %).
+            assert fn > 0.0 and ft <= mu * fn * (1.0 + 1e-2), (smp.t, fn, ft)
         anchor = s._anchor[smp.truth_contacts[0]["link_index"]].copy()
         if anchor_prev is not None and np.linalg.norm(anchor - anchor_prev) > 1e-7:
             slips += 1
@@ -221,3 +225,25 @@ def test_fingertip_slips_on_the_moving_arm_without_losing_contact(scenario_dir):
     # 20 N along the push plus the across spring (300 N/m over the link's
     # travel): measured 13.3-22.8 N.
     assert 10.0 < forces.min() and forces.max() < 30.0, (forces.min(), forces.max())
+
+
+def test_contact_sim_reports_the_surface_distance(scenario_dir, tmp_path, capsys, lcm_types):
+    """contact-sim on a MuJoCo scenario writes the log and reports how far
+    MuJoCo's contact points lie from the STL surface."""
+    from contact_tools import logdata
+
+    out = tmp_path / "press.lcmlog"
+    d = _press(scenario_dir, onset=0.3, ramp=0.02, end=0.45)
+    d["duration"] = 0.5
+    path = tmp_path / "press.yaml"
+    d["model"]["urdf"] = str((scenario_dir / d["model"]["urdf"]).resolve())
+    path.write_text(yaml.safe_dump(d))
+    assert sim.main([str(path), "-o", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    line = [x for x in err.splitlines() if "from the STL surface" in x]
+    assert len(line) == 1, err
+    assert "0 beyond 0.5 mm" in line[0] and "primitives+convex" in line[0]
+    truth = logdata.read_log(str(out)).truth
+    assert len(truth) == 501
+    f = np.linalg.norm(np.nan_to_num(truth.force_base), axis=1)
+    assert abs(np.max(f) - 20.0) < 1.0 and np.all(truth.link_index[f > 1.0] == 4)

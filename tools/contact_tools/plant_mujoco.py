@@ -111,7 +111,7 @@ class ProbeConfig:
     stiffness_along: float = 2000.0  # N/m, along the push (hand to fingertip)
     damping_ratio: float = 1.0  # of each spring with the probe mass
     force_time_constant: float = 0.005  # s, the hand's force loop
-    approach_speed: float = 0.05  # m/s, the hand's speed approaching and retracting
+    approach_speed: float = 0.02  # m/s, the hand's speed approaching and retracting
     max_speed: float = 1.0  # m/s, the hand's speed limit in its force loop
     gap: float = 0.005  # m, approach from this far before the onset
     friction: float = 1.0  # Coulomb coefficient, probe on arm
@@ -164,7 +164,7 @@ def parse_sections(top):
         stiffness_along=pr.number("stiffness_along", 2000.0, low=0.0, high=1e6),
         damping_ratio=pr.number("damping_ratio", 1.0, low=0.0, high=10.0),
         force_time_constant=pr.number("force_time_constant", 0.005, low=1e-4, high=10.0),
-        approach_speed=pr.number("approach_speed", 0.05, low=1e-4, high=10.0),
+        approach_speed=pr.number("approach_speed", 0.02, low=1e-4, high=10.0),
         max_speed=pr.number("max_speed", 1.0, low=1e-4, high=100.0),
         gap=pr.number("gap", 0.005, low=0.0, high=0.5),
         friction=pr.number("friction", 1.0, low=0.0, high=10.0),
@@ -178,11 +178,19 @@ def parse_sections(top):
     pushes = []
     for i, entry in enumerate(raw):
         pushes.append(_push(entry, f"pushes[{i}]"))
-    for a, b in zip(pushes, pushes[1:]):
-        if b.onset < a.end:
+    approach = pcfg.gap / pcfg.approach_speed
+    retract = max(pcfg.gap, 2e-3) / pcfg.approach_speed
+    for i, p in enumerate(pushes):
+        if p.onset < approach:
             raise ScenarioError(
-                f"pushes: each push must start after the previous one ends "
-                f"(onset {b.onset} < end {a.end})"
+                f"pushes[{i}].onset: the fingertip approaches for probe.gap / "
+                f"probe.approach_speed = {approach:g} s before it: must be >= {approach:g}"
+            )
+        if i and p.onset - approach < pushes[i - 1].end + retract:
+            raise ScenarioError(
+                f"pushes[{i}].onset: must be >= the previous end + its retraction "
+                f"({retract:g} s) + the approach ({approach:g} s) = "
+                f"{pushes[i - 1].end + retract + approach:g}"
             )
     return mcfg, pcfg, tuple(pushes)
 
@@ -585,6 +593,7 @@ class MujocoSimulation:
         self.viscous = joint_vector(pc.viscous_friction, n, "plant.viscous_friction")
         self.coulomb = joint_vector(pc.coulomb_friction, n, "plant.coulomb_friction")
         self.coulomb_smoothing = pc.coulomb_smoothing
+        self._has_friction = bool(np.any(self.viscous) or np.any(self.coulomb))
         self.robot = robotmod.load_robot(scenario.urdf)
         self.link_names = self.robot.link_names
         self.mcfg, self.pcfg, push_cfgs = scenario.mujoco
@@ -666,10 +675,10 @@ class MujocoSimulation:
 
     def _probe_start(self, push, t):
         """The probe centre gap off the surface at the push's point (along
-        the outward normal)."""
+        the outward normal), at the link's pose now (a held point is fixed
+        in the base frame at the onset pose, which the link reaches later)."""
         R, p = self._link_pose(push.link)
-        P, _, n_out, _ = push.frame(t, R, p)
-        return P + (self.pcfg.radius + self.pcfg.gap) * n_out
+        return p + R @ (push.point_L + (self.pcfg.radius + self.pcfg.gap) * push.normal_L)
 
     def _link_pose(self, j):
         b = self.link_body[j]
@@ -742,7 +751,9 @@ class MujocoSimulation:
             rate = pc.approach_speed if self._h < 0.0 else 0.0
         elif t < c.end:
             rate = (F_cmd - f_spring) / (pc.stiffness_along * pc.force_time_constant)
-            rate = min(max(rate, -pc.max_speed), pc.max_speed)
+            # Not yet touching: the hand still approaches at its speed.
+            top = pc.max_speed if self._normal_contacts() else pc.approach_speed
+            rate = min(max(rate, -pc.max_speed), top)
         else:
             rate = -pc.approach_speed
         self._h += rate * dt
@@ -967,6 +978,9 @@ class MujocoSimulation:
     # ---- running -----------------------------------------------------------
 
     def friction(self, v):
+        """The plant's joint friction (size n), N m, as plant.Plant.friction."""
+        if not self._has_friction:
+            return np.zeros(self.n)
         return self.viscous * v + self.coulomb * np.tanh(v / self.coulomb_smoothing)
 
     def torque_bias(self, t):
