@@ -85,9 +85,12 @@ pushes:                       # in time order; between pushes the probe is parke
       amplitude: 0.0          # N (<= magnitude)
       frequency: 0.0          # Hz
     path:
-      type: hold              # hold: the hand holds P fixed in the base frame (the link turns under
-                              #   it); slide: P moves at speed along direction; follow: P and the
-                              #   push direction fixed on the link (the hand moves with the arm)
+      type: hold              # hold: the hand goes with the point on the moving link, pushing along
+                              #   a direction fixed in the base frame at the onset (the link turns
+                              #   under the fingertip, which rolls); slide: the same point moving along
+                              #   the link at speed along direction; follow: point and push direction
+                              #   fixed on the link; base: both fixed in the base frame (the link moves
+                              #   away under the hand, which slips)
       speed: 0.0              # m/s, slide
       direction: [0.0, 0.0, 1.0]  # link frame, projected onto the tangent plane, slide
       start: 0.0              # s after the plateau starts, slide

@@ -192,17 +192,18 @@ def test_shipped_mujoco_scenarios_run(scenario_dir):
 
 
 def test_fingertip_slips_on_the_moving_arm_without_losing_contact(scenario_dir):
-    """The paper's link-6 press: the wrist moves under the held fingertip
-    until the across spring and the 25 deg tilt exceed mu f_n (~2.6 s), then
-    it slips. The contact holds (MuJoCo's own soft friction bounced it off
-    here: 0 to 110 N), and every contact force stays in the friction cone."""
+    """The paper's link-6 press with the hand fixed in the base frame: the
+    wrist moves under the fingertip until the across spring and the 25 deg
+    tilt exceed mu f_n (~2.6 s), then it slips. The contact holds (MuJoCo's
+    own soft friction bounced it off here: 0 to 110 N), and every contact
+    force stays in the friction cone."""
     d = _data(scenario_dir)
     d["duration"] = 3.2
     d["mujoco"]["average"] = False
+    d["pushes"][0]["path"] = {"type": "base"}
     s = _simulation(scenario_dir, d)
     mu = d["probe"]["friction"]
-    forces, slips = [], 0
-    anchor_prev = None
+    forces = []
     for smp in s.samples():
         if smp.t < 2.25:
             continue
@@ -215,13 +216,10 @@ def test_fingertip_slips_on_the_moving_arm_without_losing_contact(scenario_dir):
             # The friction's cap uses the normal force of the previous 0.1 ms
             # step: within 1 % of mu f_n (measured: up to 0.13 %).
             assert fn > 0.0 and ft <= mu * fn * (1.0 + 1e-2), (smp.t, fn, ft)
-        anchor = s._anchor[smp.truth_contacts[0]["link_index"]].copy()
-        if anchor_prev is not None and np.linalg.norm(anchor - anchor_prev) > 1e-7:
-            slips += 1
-        anchor_prev = anchor
         forces.append(np.linalg.norm(smp.force_base))
     forces = np.array(forces)
-    assert slips > 50  # it did slip
+    slips = s._slips
+    assert slips > 500  # steps of 0.1 ms that slipped
     # 20 N along the push plus the across spring (300 N/m over the link's
     # travel): measured 13.3-22.8 N.
     assert 10.0 < forces.min() and forces.max() < 30.0, (forces.min(), forces.max())
@@ -247,3 +245,23 @@ def test_contact_sim_reports_the_surface_distance(scenario_dir, tmp_path, capsys
     assert len(truth) == 501
     f = np.linalg.norm(np.nan_to_num(truth.force_base), axis=1)
     assert abs(np.max(f) - 20.0) < 1.0 and np.all(truth.link_index[f > 1.0] == 4)
+
+
+def test_held_fingertip_rolls_with_its_radius(scenario_dir):
+    """Press and hold on the moving arm (the paper's trajectory): the hand
+    goes with the point, the link turns under the fingertip, whose contact
+    point rolls over the link by about radius x the turn (issue 9: 0.6-4.4 mm
+    for 1 cm over an 8 s hold, 0.1-1.1 mm for 2 mm)."""
+    travel = {}
+    for radius in (0.002, 0.01):
+        d = _data(scenario_dir)
+        d["duration"] = 6.0
+        d["probe"]["radius"] = radius
+        d["pushes"][0].update(end=6.0)
+        s = _simulation(scenario_dir, d)
+        pts = [smp.truth_contacts[0]["point_link"] for smp in s.samples() if smp.t >= 2.3]
+        pts = np.array(pts)
+        travel[radius] = float(np.max(np.linalg.norm(pts - pts[0], axis=1)))
+    print(f"rolling over 3.7 s of hold: {travel}")
+    assert 0.3e-3 < travel[0.01] < 6e-3, travel
+    assert travel[0.002] < 0.5 * travel[0.01], travel

@@ -29,16 +29,19 @@ limit `approach_speed`) moves until the spring pushes with the commanded
 force F(t). A push approaches from `gap` m before its onset, pushes from
 onset to end (trapezoid of `ramp`, optional sinusoidal modulation), then
 retracts; between pushes the probe is parked out of reach (moved while out
-of contact). The path: `hold` (P fixed in the base frame at the link pose at
-the onset: the link turns under the fingertip, which rolls), `slide` (P moves
-at `speed` m/s along a tangent direction, fixed in the base frame) or
-`follow` (P and d fixed on the link: the hand moves with the arm).
+of contact). The path (`path.type`): `hold` (the hand goes with the push's
+point on the moving link, pushing along a direction fixed in the base frame
+at the onset: the link turns under the fingertip, which rolls), `slide` (the
+same point moving along the link at `speed` m/s), `follow` (point and
+direction fixed on the link) or `base` (point and direction fixed in the
+base frame: the link moves away under the hand, which then slips).
 
 Friction (mujoco.friction_model): "bristle" (default) takes the normal force
 from MuJoCo's contact (condim 1) and applies a stick-slip friction at the
 same point, on the probe and (through J^T) on the link: a tangential spring
-(mujoco.tangential_stiffness) to the point where the fingertip stuck, capped
-at friction x f_n, where the anchor follows (slip). MuJoCo's own soft
+(mujoco.tangential_stiffness) over the slip of the fingertip's material point
+relative to the link's since it stuck, capped at friction x f_n (slip); the
+contact point itself rolls freely. MuJoCo's own soft
 friction ("mujoco", condim 3) solves normal and tangential force as one cost;
 a fingertip slipping on the moving arm then bounces off it (measured: 0 to
 110 N under a 20 N push, contact lost in 1,260 of 1,700 samples), which a
@@ -131,7 +134,7 @@ class PushConfig:
     vector: tuple | None = None  # base: push direction in the base frame instead
     modulation_amplitude: float = 0.0  # N, F += A sin(2 pi f (t - onset - ramp)) on the plateau
     modulation_frequency: float = 0.0  # Hz
-    path: str = "hold"  # hold | slide | follow
+    path: str = "hold"  # hold | slide | follow | base (see _Push.frame)
     speed: float = 0.0  # m/s, slide
     slide_direction: tuple = (0.0, 0.0, 1.0)  # link frame, projected on the tangent plane
     slide_start: float = 0.0  # s after onset + ramp
@@ -229,7 +232,7 @@ def _push(entry, name):
     if amp > magnitude:
         raise ScenarioError(f"{mod.key('amplitude')}: larger than the magnitude (force < 0)")
     pa = sec.section("path")
-    path = pa.string("type", "hold", ("hold", "slide", "follow"))
+    path = pa.string("type", "hold", ("hold", "slide", "follow", "base"))
     speed = pa.number("speed", 0.0, low=0.0, high=1.0)
     slide_dir = pa.vector3("direction", (0.0, 0.0, 1.0))
     slide_start = pa.number("start", 0.0, low=0.0)
@@ -515,7 +518,7 @@ class _Push:
         u = u - np.dot(u, normal) * normal
         if np.linalg.norm(u) < 1e-9:
             raise ScenarioError(f"pushes ({cfg.link}): path.direction is along the normal")
-        self.u_base = self.R0 @ (u / np.linalg.norm(u))
+        self.u_L = u / np.linalg.norm(u)
         self.n_base = self.R0 @ normal
         self.radius = radius
         self.approach_start = cfg.onset
@@ -536,26 +539,32 @@ class _Push:
 
     def frame(self, t, R_link, p_link):
         """(path point P (3,), push direction d (3,), outward normal n (3,),
-        path velocity (3,) or None for follow) in the base frame at t;
-        R_link, p_link: the link's current pose."""
+        path point on the link (3,) link frame or None, its speed along the
+        link (3,) base) in the base frame at t; R_link, p_link: the link's
+        current pose.
+
+        hold: P is the push's point on the link as it moves (the hand goes
+        with the arm), d and the fingertip's offset n fixed in the base frame
+        at the onset pose: the link turns under the fingertip, which rolls. slide: the same, with P
+        moving along the link. follow: P and d fixed on the link. base: P
+        and d fixed in the base frame (the link moves away under the hand)."""
         c = self.cfg
-        if c.path == "follow":
-            return (
-                p_link + R_link @ self.point_L,
-                R_link @ self.d_L,
-                R_link @ self.normal_L,
-                None,
-            )
-        P = self.P0
-        vel = np.zeros(3)
+        if c.path == "base":
+            return self.P0, self.d_base, self.n_base, None, np.zeros(3)
+        point = self.point_L
+        speed = np.zeros(3)
         if c.path == "slide":
             start = c.onset + c.ramp + c.slide_start
             stop = min(c.end - c.ramp, start + c.slide_length / c.speed)
             s = min(max(t - start, 0.0), max(stop - start, 0.0))
-            P = self.P0 + c.speed * s * self.u_base
+            point = self.point_L + s * c.speed * self.u_L
             if start < t < stop:
-                vel = c.speed * self.u_base
-        return P, self.d_base, self.n_base, vel
+                speed = c.speed * (R_link @ self.u_L)
+        if c.path == "follow":
+            return p_link + R_link @ point, R_link @ self.d_L, R_link @ self.normal_L, point, speed
+        # The hand holds the fingertip's centre at the onset's offset (radius
+        # x normal, fixed in the base frame) from the moving point.
+        return p_link + R_link @ point, self.d_base, self.n_base, point, speed
 
 
 class MujocoSimulation:
@@ -713,7 +722,8 @@ class MujocoSimulation:
             return
         pc = self.pcfg
         R, pl = self._link_pose(push.link)
-        P, dvec, n_out, vel = push.frame(t, R, pl)
+        P, dvec, n_out, on_link, speed = push.frame(t, R, pl)
+        vel = speed if on_link is None else speed + self._point_velocity(push.link, P)
         # The probe centre when it touches at P; the hand pushes along d
         # from there (the approach runs along the normal).
         rest = P + pc.radius * n_out
@@ -728,7 +738,7 @@ class MujocoSimulation:
         if pc.stiffness_along == 0.0:
             # A pure force source along the push; the hand moves at its
             # approach speed before the onset and after the end.
-            v_ref = vel if vel is not None else self._follow_velocity(push)
+            v_ref = vel
             dv = d.qvel[probe] - v_ref
             dv_along = float(np.dot(dv, dvec))
             if c.onset <= t < c.end:
@@ -760,7 +770,7 @@ class MujocoSimulation:
         if t < c.onset:
             self._h = min(self._h, 0.0)
         across = e - along * dvec
-        v_ref = vel if vel is not None else self._follow_velocity(push)
+        v_ref = vel
         dv = v - v_ref
         dv_along = float(np.dot(dv, dvec))
         F = (
@@ -771,11 +781,8 @@ class MujocoSimulation:
         )
         d.qfrc_applied[probe] = F
 
-    def _follow_velocity(self, push):
-        """Velocity (base) of the push's point on its link."""
-        j = push.link
-        R, p = self._link_pose(j)
-        point = p + R @ push.point_L
+    def _point_velocity(self, j, point):
+        """Velocity (base) of the point (base) fixed on link j."""
         jacp = np.zeros((3, self.m.nv))
         self.mujoco.mj_jac(self.m, self.d, jacp, None, point, self.link_body[j])
         return jacp @ self.d.qvel
@@ -846,11 +853,18 @@ class MujocoSimulation:
                 out[link] = (float(f6[0]), con.pos.copy(), sign * con.frame[:3].copy(), con.dist)
         return out
 
-    def _apply_friction(self, fn_prev):
+    def _apply_friction(self, fn_prev, dt):
         """The bristle friction for the coming step: sets self._friction
         {link: (point base, force on the robot)} and returns the generalized
         forces (arm, probe). fn_prev: {link: normal force} of the last solve
-        (the friction lags the normal force by one step)."""
+        (the friction lags the normal force by one step); dt: the step the
+        bristle's deflection is integrated over (0 at a sample's re-solve).
+
+        The deflection delta (base frame, in the tangent plane) integrates the
+        tangential velocity of the fingertip's material point relative to the
+        link's at the contact (the fingertip does not turn), so the contact
+        point rolls freely; the force is -k delta - c v_rel, capped at mu f_n,
+        where delta is reset to the cap (slip)."""
         mj, m, d = self.mujoco, self.m, self.d
         n = self.n
         arm_q = np.zeros(m.nv)
@@ -865,31 +879,24 @@ class MujocoSimulation:
         mu = self.pcfg.friction
         kt = self.mcfg.tangential_stiffness
         ct = 2.0 * math.sqrt(kt * self.pcfg.mass)
-        x = d.qpos[n : n + 3]
         v = d.qvel[n : n + 3]
         for link, (_, point, normal, _) in touching.items():
-            R, o = self._link_pose(link)
-            tip = x + self.pcfg.radius * normal  # the fingertip's surface point
-            if link not in self._anchor:
-                self._anchor[link] = R.T @ (tip - o)
-            anchor = o + R @ self._anchor[link]
-            delta = tip - anchor
-            delta -= np.dot(delta, normal) * normal
             jacp = np.zeros((3, m.nv))
             mj.mj_jac(m, d, jacp, None, point, self.link_body[link])
             vrel = v - jacp @ d.qvel
             vrel -= np.dot(vrel, normal) * normal
+            delta = self._anchor.get(link, np.zeros(3)) + vrel * dt
+            delta -= np.dot(delta, normal) * normal
             f_probe = -kt * delta - ct * vrel
             limit = mu * max(fn_prev.get(link, 0.0), 0.0)
             mag = np.linalg.norm(f_probe)
             if mag > limit:
-                # Slip: the force on the cone, the anchor where the spring
-                # holds it there.
-                f_probe = f_probe * (limit / mag) if mag > 0.0 else f_probe
-                dn = np.linalg.norm(delta)
-                if dn > 0.0:
-                    anchor = tip - delta * min(1.0, (limit / kt) / dn)
-                    self._anchor[link] = R.T @ (anchor - o)
+                # Slip: the force on the cone, the deflection that holds it.
+                f_probe = f_probe * (limit / mag)
+                delta = -f_probe / kt
+                if dt > 0.0:
+                    self._slips += 1
+            self._anchor[link] = delta
             f_robot = -f_probe
             qf = np.zeros(m.nv)
             mj.mj_applyFT(m, d, f_robot, np.zeros(3), point, self.link_body[link], qf)
@@ -994,9 +1001,10 @@ class MujocoSimulation:
         self.d.qpos[self.n : self.n + 3] = PARK
         self._push = None
         self._h = 0.0
-        self._anchor = {}
+        self._anchor = {}  # link -> bristle deflection (base frame), m
         self._friction = {}
         self._fn = {}
+        self._slips = 0  # steps that slipped
         mj.mj_forward(self.m, self.d)
 
     def samples(self):
@@ -1034,7 +1042,7 @@ class MujocoSimulation:
             self._probe_force(t, 0.0)
             mj.mj_forward(m, d)
             if bristle:
-                fa, fp = self._apply_friction(self._fn)
+                fa, fp = self._apply_friction(self._fn, 0.0)
                 d.qfrc_applied[arm] += fa
                 d.qfrc_applied[probe] += fp
                 mj.mj_forward(m, d)
@@ -1092,7 +1100,7 @@ class MujocoSimulation:
                     self._probe_force(ts, self.h)
                     mj.mj_step1(m, d)
                     if bristle:
-                        fa, fp = self._apply_friction(self._fn)
+                        fa, fp = self._apply_friction(self._fn, self.h)
                         d.qfrc_applied[arm] += fa
                         d.qfrc_applied[probe] += fp
                     mj.mj_step2(m, d)
