@@ -501,6 +501,11 @@ def main(argv=None):
         "--families", nargs="+", default=None, help="prefixes: press slide varying taps make fast"
     )
     ap.add_argument("--out", default=str(ROOT / "out" / "contacts"))
+    ap.add_argument(
+        "--report-only",
+        action="store_true",
+        help="summarise the cases already measured in --out (results/*.json), run none",
+    )
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
@@ -513,13 +518,22 @@ def main(argv=None):
     if args.families:
         all_cases = [c for c in all_cases if any(c[1].startswith(f) for f in args.families)]
     tasks = [(n, f, d, s, str(out_dir)) for n, f, d, s in all_cases]
-    log(f"{len(tasks)} cases on {args.jobs} processes")
     t0 = time.time()
-    if args.jobs > 1:
+    if args.report_only:
+        have = out_dir / "results"
+        results = [
+            json.loads((have / (t[0] + ".json")).read_text())
+            for t in tasks
+            if (have / (t[0] + ".json")).exists()
+        ]
+        log(f"{len(results)} of {len(tasks)} cases measured")
+    elif args.jobs > 1:
         with multiprocessing.Pool(args.jobs) as pool:
             results = pool.map(job, tasks, chunksize=1)
     else:
         results = [job(t) for t in tasks]
+    if not args.report_only:
+        log(f"{len(tasks)} cases on {args.jobs} processes")
     table = summarise(results)
     text = markdown(table)
     print(text)
