@@ -7,16 +7,15 @@ MuJoCo's own contacts; the truth against a press on a known point.
 
 import copy
 
+import mujoco  # tools/requirements.txt pins it: missing is a failure, not a skip
 import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
 
-mujoco = pytest.importorskip("mujoco")  # tools/requirements.txt pins it
-
-from contact_tools import plant_mujoco, sim  # noqa: E402
-from contact_tools.plant import contact_jacobian  # noqa: E402
-from contact_tools.scenario import ScenarioError, scenario_from_dict  # noqa: E402
+from contact_tools import plant_mujoco, sim
+from contact_tools.plant import contact_jacobian
+from contact_tools.scenario import ScenarioError, scenario_from_dict
 
 
 def _data(scenario_dir):
