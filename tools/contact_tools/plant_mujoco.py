@@ -517,7 +517,9 @@ class _Push:
         u = np.asarray(cfg.slide_direction, float)
         u = u - np.dot(u, normal) * normal
         if np.linalg.norm(u) < 1e-9:
-            raise ScenarioError(f"pushes ({cfg.link}): path.direction is along the normal")
+            if cfg.path == "slide":
+                raise ScenarioError(f"pushes ({cfg.link}): path.direction is along the normal")
+            u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
         self.u_L = u / np.linalg.norm(u)
         self.n_base = self.R0 @ normal
         self.radius = radius
