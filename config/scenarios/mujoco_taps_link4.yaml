@@ -1,0 +1,101 @@
+# MuJoCo plant: four taps on link 4, 50-200 ms, 20-60 N, rising in 20 ms.
+# Every key is documented in mujoco_press_link6.yaml (contact family of issue 9;
+# bench/contacts.py runs the whole family).
+description: "MuJoCo plant: four taps on link 4, 50-200 ms, 20-60 N, rising in 20 ms"
+
+model:
+  urdf: ../lwr4plus/lwr4plus.urdf    # robot model; MuJoCo collides <urdf folder>/convex/ pieces
+
+engine: mujoco        # pinocchio (default: the scripted ideal force) or mujoco (a probe touches the arm)
+duration: 6.0        # s
+seed: 6               # seed of the measurement noise
+
+trajectory:
+  type: paper         # paper | hold | cosine (keys: geared_contact_free.yaml)
+
+integration:
+  substep: 0.00025    # s (Pinocchio engine only; MuJoCo steps mujoco.timestep)
+
+measurement:
+  sample_period: 0.001
+  torque_noise_std: 0.1
+  velocity_noise_std: 0.001
+  position_quantum: 1.0e-5
+  torque_bias: 0.0
+  torque_bias_drift: 0.0
+
+plant:                # engine mujoco needs the geared plant (keys: geared_contact_free.yaml)
+  model: geared
+  torque_source: link_sensor
+  rotor_inertia: 0.2          # kg m^2 -> MuJoCo joint armature
+  joint_stiffness: 4000.0     # N m/rad
+  viscous_friction: 0.0       # N m s/rad, applied as a generalized force (MuJoCo has none of its own)
+  coulomb_friction: 0.0       # N m
+  coulomb_smoothing: 0.05     # rad/s
+
+mujoco:
+  timestep: 0.0001            # s, MuJoCo's step (implicitfast), divides the sample period
+  contact_timeconst: 0.001    # s, solref time constant of the probe contacts (>= 2 timesteps):
+                              #   stiffer contact, smaller penetration
+  contact_dampratio: 1.0      # solref damping ratio
+  impratio: 10.0              # friction/normal impedance ratio (elliptic cone): less creep when sticking
+  average: true               # truth = the contacts of the steps over each sample period (force-weighted
+                              #   centre of pressure, mean force), tau_J a 1-ms boxcar; false: at the
+                              #   sample instant
+  friction_model: bristle     # bristle: MuJoCo's contacts give the normal force (condim 1), the friction
+                              #   is a stick-slip spring from the point where the fingertip stuck, capped
+                              #   at friction x f_n (then it slips); mujoco: MuJoCo's soft friction
+                              #   (condim 3), which lets a fingertip slipping on a moving link bounce
+                              #   off it (0-110 N at a 20 N push)
+  tangential_stiffness: 50000.0  # N/m, bristle: tangential stiffness before slip (0.4 mm at 20 N)
+
+probe:                        # the fingertip and the hand behind it
+  shape: sphere               # sphere | capsule (a fingertip: hemispherical tip along the push)
+  radius: 0.01                # m
+  length: 0.04                # m, capsule only: cylinder behind the tip
+  mass: 0.5                   # kg, moving mass of fingertip and hand (gravity-compensated)
+  stiffness_across: 300.0     # N/m, spring across the push to the path point (a hand: hundreds)
+  stiffness_along: 2000.0     # N/m, spring along the push to the hand's set point (0: a pure
+                              #   force source along the push, no force loop)
+  damping_ratio: 1.0          # of each spring with the probe mass
+  force_time_constant: 0.005  # s, the hand's force loop moves the set point until the spring
+                              #   force is the commanded one
+  approach_speed: 0.02        # m/s, the hand's speed approaching and retracting (along the normal),
+                              #   and until the fingertip touches (0.5 kg at 2 cm/s: a ~10 N impact)
+  max_speed: 1.0              # m/s, the hand's speed limit in its force loop
+  gap: 0.0                  # m, the probe starts this far off the surface, gap / speed before onset
+  friction: 1.0               # Coulomb coefficient fingertip-arm
+
+force: null                   # engine mujoco: the pushes below, no scripted force
+
+pushes:
+  - link: lwr_link_4
+    point: [0.06, 0.0, 0.1]
+    magnitude: 20.0
+    onset: 2.0
+    ramp: 0.02
+    end: 2.05
+    direction: {type: normal_tilt, tilt_deg: 20.0}
+  - link: lwr_link_4
+    point: [0.06, 0.0, 0.1]
+    magnitude: 40.0
+    onset: 3.0
+    ramp: 0.02
+    end: 3.1
+    direction: {type: normal_tilt, tilt_deg: 20.0}
+  - link: lwr_link_4
+    point: [0.06, 0.0, 0.1]
+    magnitude: 60.0
+    onset: 4.0
+    ramp: 0.02
+    end: 4.2
+    direction: {type: normal_tilt, tilt_deg: 20.0}
+  - link: lwr_link_4
+    point: [0.06, 0.0, 0.1]
+    magnitude: 30.0
+    onset: 5.0
+    ramp: 0.02
+    end: 5.15
+    direction: {type: normal_tilt, tilt_deg: 20.0}
+
+targets: {}
