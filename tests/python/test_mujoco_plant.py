@@ -68,6 +68,7 @@ def test_mass_matrix_and_bias_equal_pinocchio(scenario_dir):
         worst_b = max(worst_b, np.max(np.abs(s.d.qfrc_bias[:n] - nle)))
         # The probe is a separate body: no coupling with the arm.
         assert np.max(np.abs(full[:n, n:])) == 0.0
+    print(f"M: worst {worst_m:.1e}, bias: worst {worst_b:.1e} (20 random states)")
     assert worst_m < 1e-6, worst_m
     assert worst_b < 1e-6, worst_b
     # The rotor inertia is in: M_jj exceeds the rigid arm's by B.
