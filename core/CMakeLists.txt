@@ -5,7 +5,7 @@ add_library(contact_core STATIC ${CONTACT_CORE_SOURCES})
 target_include_directories(contact_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(contact_core
   PUBLIC Eigen3::Eigen
-  PRIVATE PkgConfig::URDFDOM PkgConfig::BULLET)
+  PRIVATE PkgConfig::URDFDOM PkgConfig::BULLET PkgConfig::ASSIMP)
 # Bullet's double-precision define must reach every unit that sees its headers;
 # none of core's public headers include Bullet, so PRIVATE is enough.
 target_compile_options(contact_core PRIVATE ${CONTACT_WARNINGS})

@@ -20,6 +20,7 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -27,7 +28,7 @@
 #include <BulletCollision/CollisionShapes/btTriangleIndexVertexArray.h>
 #include <BulletCollision/NarrowPhaseCollision/btRaycastCallback.h>
 
-#include "contact/stl_reader.hpp"
+#include "contact/mesh_reader.hpp"
 
 #ifndef BT_USE_DOUBLE_PRECISION
 #error "mesh_surface.cpp needs Bullet's double-precision build (pkg-config bullet-float64)"
@@ -137,6 +138,7 @@ struct Mesh {
   int last_touchable = -1;
   Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
   std::vector<Node> nodes;  // Bullet's BVH, root first, exact boxes
+  MeshTopology topology;    // summed over the pieces
   // Declared in this order so the shape goes before the array it reads.
   std::unique_ptr<btTriangleIndexVertexArray> iva;
   std::unique_ptr<btBvhTriangleMeshShape> shape;
@@ -286,20 +288,54 @@ class LineCallback : public btTriangleRaycastCallback {
   int count_ = 0;
 };
 
-/// Appends one mesh file to `mesh`, in the link frame.
-void appendFile(const LinkMesh& lm, Mesh* mesh) {
-  const StlMesh stl = readStl(lm.path);
-  if (!lm.scale.allFinite() || (lm.scale.array() == 0.0).any()) {
-    throw ModelError("mesh '" + lm.path + "': scale has a zero or non-finite component");
+/// No link geometry reaches this far from its link frame, m: a mesh in
+/// millimetres without its scale 0.001 does, and so does a garbage vertex.
+constexpr double kMaxCoordinate = 10.0;
+
+/// The triangles of one piece of link geometry, in its own frame and unit.
+TriangleMesh pieceMesh(const LinkMesh& lm) {
+  switch (lm.kind) {
+    case GeometryKind::kBox:
+      return boxMesh(lm.size);
+    case GeometryKind::kCylinder:
+      return cylinderMesh(lm.size.x(), lm.size.y());
+    case GeometryKind::kSphere:
+      return sphereMesh(lm.size.x());
+    case GeometryKind::kMesh:
+      break;
   }
-  const bool mirror = lm.scale.prod() < 0.0;  // a mirror reverses the winding
+  try {
+    return readMesh(lm.path);
+  } catch (const ModelError& e) {
+    throw ModelError(lm.describe() + ": " + e.what());
+  }
+}
+
+/// Appends one piece of geometry to `mesh`, in the link frame; adds its edge
+/// topology to `topo`.
+void appendFile(const LinkMesh& lm, Mesh* mesh, MeshTopology* topo) {
+  const TriangleMesh tm = pieceMesh(lm);
+  if (!lm.scale.allFinite() || !(lm.scale.array() > 0.0).all()) {
+    throw ModelError(lm.describe() + ": scale must have three positive components");
+  }
   const int base = static_cast<int>(mesh->vertices.size());
-  for (const Vec3& v : stl.vertices) mesh->vertices.push_back(lm.T_L_M * Vec3(lm.scale.cwiseProduct(v)));
-  for (const auto& t : stl.triangles) {
+  for (std::size_t k = 0; k < tm.vertices.size(); ++k) {
+    const Vec3 x = lm.T_L_M * Vec3(lm.scale.cwiseProduct(tm.vertices[k]));
+    if (!(x.cwiseAbs().maxCoeff() <= kMaxCoordinate)) {
+      std::ostringstream os;
+      os << lm.describe() << ": vertex " << k << " is at (" << x.transpose() << ") m in the link frame, more than "
+         << kMaxCoordinate << " m from it (a unit error? a mesh in mm needs scale=\"0.001 0.001 0.001\")";
+      throw ModelError(os.str());
+    }
+    mesh->vertices.push_back(x);
+  }
+  std::vector<std::array<int, 3>> kept;
+  kept.reserve(tm.triangles.size());
+  for (const auto& t : tm.triangles) {
     if (t[0] == t[1] || t[1] == t[2] || t[2] == t[0]) continue;  // collapsed by welding
     const int i0 = base + t[0];
-    const int i1 = base + (mirror ? t[2] : t[1]);
-    const int i2 = base + (mirror ? t[1] : t[2]);
+    const int i1 = base + t[1];
+    const int i2 = base + t[2];
     const Vec3& a = mesh->vertices[i0];
     const Vec3& b = mesh->vertices[i1];
     const Vec3& c = mesh->vertices[i2];
@@ -309,7 +345,12 @@ void appendFile(const LinkMesh& lm, Mesh* mesh) {
     mesh->indices.insert(mesh->indices.end(), {i0, i1, i2});
     mesh->tris.push_back(Tri{a, b, c, cr / len});
     mesh->area.push_back(0.5 * len);
+    kept.push_back(t);
   }
+  const MeshTopology part = meshTopology(kept);
+  topo->boundary_edges += part.boundary_edges;
+  topo->non_manifold_edges += part.non_manifold_edges;
+  topo->misoriented_edges += part.misoriented_edges;
 }
 
 /// Copies the subtree of Bullet's quantized node `i` into m->nodes (preorder,
@@ -420,9 +461,9 @@ void finish(Mesh* m, const std::string& what) {
 std::unique_ptr<Mesh> buildMesh(const std::vector<LinkMesh>& files, const std::string& what) {
   if (files.empty()) return nullptr;
   auto m = std::make_unique<Mesh>();
-  for (const LinkMesh& f : files) appendFile(f, m.get());
+  for (const LinkMesh& f : files) appendFile(f, m.get(), &m->topology);
   std::string names;
-  for (const LinkMesh& f : files) names += (names.empty() ? "'" : ", '") + f.path + "'";
+  for (const LinkMesh& f : files) names += (names.empty() ? "" : ", ") + f.describe();
   finish(m.get(), what + " (" + names + ")");
   return m;
 }
@@ -569,6 +610,27 @@ double LinkSurfaces::touchableArea(int link) const {
 int LinkSurfaces::numTouchable(int link) const {
   const Mesh* m = impl_->mesh(link);
   return m == nullptr ? 0 : m->num_touchable;
+}
+
+double LinkSurfaces::totalArea(int link) const {
+  const Mesh* m = impl_->mesh(link);
+  double sum = 0.0;
+  if (m != nullptr)
+    for (double a : m->area) sum += a;
+  return sum;
+}
+
+bool LinkSurfaces::bounds(int link, Vec3* lo, Vec3* hi) const {
+  const Mesh* m = impl_->mesh(link);
+  if (m == nullptr) return false;
+  *lo = m->lo;
+  *hi = m->hi;
+  return true;
+}
+
+MeshTopology LinkSurfaces::topology(int link) const {
+  const Mesh* m = impl_->mesh(link);
+  return m == nullptr ? MeshTopology{} : m->topology;
 }
 
 bool LinkSurfaces::touchable(int link, int tri) const {

@@ -1,11 +1,13 @@
 #include "contact/robot_model.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <sstream>
 
+#include <console_bridge/console.h>
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
 #include <Eigen/Eigenvalues>
@@ -83,14 +85,72 @@ struct MassAccumulator {
   }
 };
 
+/// Collects what urdfdom logs through console_bridge while it parses, so
+/// that its errors become ours instead of lines on stderr.
+class ParseLog : public console_bridge::OutputHandler {
+ public:
+  ParseLog() { console_bridge::useOutputHandler(this); }
+  ~ParseLog() override { console_bridge::restorePreviousOutputHandler(); }
+  ParseLog(const ParseLog&) = delete;
+  ParseLog& operator=(const ParseLog&) = delete;
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR)
+      errors += (errors.empty() ? "" : "; ") + text;
+    else if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN)
+      std::fprintf(stderr, "urdfdom warning: %s\n", text.c_str());
+  }
+  std::string errors;
+};
+
+std::string vec(const Vec3& v) {
+  std::ostringstream os;
+  os << v.x() << " " << v.y() << " " << v.z();
+  return os.str();
+}
+
+}  // namespace
+
+std::string LinkMesh::describe() const {
+  std::string what;
+  switch (kind) {
+    case GeometryKind::kMesh:
+      what = "mesh '" + path + "'";
+      break;
+    case GeometryKind::kBox:
+      what = "box " + vec(size) + " m";
+      break;
+    case GeometryKind::kCylinder: {
+      std::ostringstream os;
+      os << "cylinder radius " << size.x() << " m length " << size.y() << " m";
+      what = os.str();
+      break;
+    }
+    case GeometryKind::kSphere: {
+      std::ostringstream os;
+      os << "sphere radius " << size.x() << " m";
+      what = os.str();
+      break;
+    }
+  }
+  return (urdf.empty() ? "" : urdf + ": ") + "link '" + link + "' " + element + " (" + what + ")";
+}
+
+namespace {
+
 class Loader {
  public:
-  Loader(const std::string& path, const PackageMap& packages) : path_(path), packages_(packages) {}
+  Loader(const std::string& path, const LoadOptions& options)
+      : path_(path), packages_(options.packages), options_(options) {}
 
   RobotModel load() {
     std::error_code ec;
     if (!fs::is_regular_file(path_, ec)) fail(path_, "file not found");
-    urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDFFile(path_);
+    urdf::ModelInterfaceSharedPtr urdf;
+    {
+      ParseLog log;
+      urdf = urdf::parseURDFFile(path_);
+      if (!log.errors.empty()) fail(path_, "urdfdom: " + log.errors);
+    }
     if (!urdf) fail(path_, "not a valid URDF (urdfdom could not parse it)");
     RobotModel model;
     model.urdf_path = fs::absolute(path_).lexically_normal().string();
@@ -134,10 +194,33 @@ class Loader {
       model.links.push_back(b);
     }
     if (model.n() == 0) fail(path_, "no revolute joint: nothing to estimate");
+    for (const std::string& name : options_.no_surface) {
+      if (model.linkIndex(name) < 0) {
+        std::string names;
+        for (const Link& b : model.links) names += (names.empty() ? "" : ", ") + b.link_name;
+        fail(path_, "no_surface names '" + name + "', which is not a moving link (moving links: " + names + ")");
+      }
+      Link& b = model.links[static_cast<std::size_t>(model.linkIndex(name))];
+      b.no_surface = true;
+      b.meshes.clear();  // named by the user: no surface, whatever the URDF has
+    }
     for (const Link& b : model.links) {
       Eigen::SelfAdjointEigenSolver<Mat3> es(b.inertia);
       if (b.mass < 0.0 || es.eigenvalues().minCoeff() < -1e-12)
         fail(path_, "link '" + b.link_name + "': <inertial> is not physically consistent");
+      if (!options_.strict) continue;
+      if (!(b.mass > 0.0) || !(es.eigenvalues().minCoeff() > 0.0)) {
+        std::ostringstream os;
+        os << "link '" << b.link_name << "' (moved by joint '" << b.joint_name << "'): <inertial> gives mass " << b.mass
+           << " kg and principal inertias " << es.eigenvalues().transpose()
+           << " kg m^2 (with its fixed children); a moving link needs a positive mass and a positive-definite "
+              "inertia (a missing or unparsed <inertial>?)";
+        fail(path_, os.str());
+      }
+      if (b.meshes.empty() && !b.no_surface)
+        fail(path_, "link '" + b.link_name + "' (moved by joint '" + b.joint_name +
+                        "') has no collision or visual geometry (nor has any link fixed to it): give it one, or name "
+                        "it in robot.no_surface to run without a surface there");
     }
     return model;
   }
@@ -195,24 +278,79 @@ class Loader {
   }
 
   void addMeshes(const urdf::LinkConstSharedPtr& link, const Pose& T_B_link, std::vector<LinkMesh>* meshes) {
-    auto take = [&](const urdf::GeometrySharedPtr& g, const urdf::Pose& origin) {
-      if (!g || g->type != urdf::Geometry::MESH) return false;
-      const auto* mesh = static_cast<const urdf::Mesh*>(g.get());
+    auto take = [&](const urdf::GeometrySharedPtr& g, const urdf::Pose& origin, const std::string& element) {
+      if (!g) return false;
       LinkMesh lm;
-      lm.path = resolveMesh(path_, link->name, mesh->filename, packages_);
+      lm.urdf = path_;
+      lm.link = link->name;
+      lm.element = element;
       lm.T_L_M = T_B_link * toPose(origin);
-      lm.scale = Vec3(mesh->scale.x, mesh->scale.y, mesh->scale.z);
+      const std::string where = "link '" + link->name + "' " + element;
+      auto positive = [&](double x, const char* what) {
+        if (!(x > 0.0) || !std::isfinite(x)) {
+          std::ostringstream os;
+          os << where << ": " << what << " must be positive and finite, got " << x;
+          fail(path_, os.str());
+        }
+      };
+      switch (g->type) {
+        case urdf::Geometry::MESH: {
+          const auto* mesh = static_cast<const urdf::Mesh*>(g.get());
+          lm.path = resolveMesh(path_, link->name, mesh->filename, packages_);
+          lm.scale = Vec3(mesh->scale.x, mesh->scale.y, mesh->scale.z);
+          if (!lm.scale.allFinite() || !(lm.scale.array() > 0.0).all())
+            fail(path_, where + " mesh '" + mesh->filename + "': scale \"" + vec(lm.scale) +
+                            "\" must have three positive components (a mirroring or zero scale is refused)");
+          break;
+        }
+        case urdf::Geometry::BOX: {
+          const auto* box = static_cast<const urdf::Box*>(g.get());
+          lm.kind = GeometryKind::kBox;
+          lm.size = Vec3(box->dim.x, box->dim.y, box->dim.z);
+          positive(lm.size.x(), "box size x");
+          positive(lm.size.y(), "box size y");
+          positive(lm.size.z(), "box size z");
+          break;
+        }
+        case urdf::Geometry::CYLINDER: {
+          const auto* cyl = static_cast<const urdf::Cylinder*>(g.get());
+          lm.kind = GeometryKind::kCylinder;
+          lm.size = Vec3(cyl->radius, cyl->length, 0.0);
+          positive(cyl->radius, "cylinder radius");
+          positive(cyl->length, "cylinder length");
+          break;
+        }
+        case urdf::Geometry::SPHERE: {
+          const auto* sph = static_cast<const urdf::Sphere*>(g.get());
+          lm.kind = GeometryKind::kSphere;
+          lm.size = Vec3(sph->radius, 0.0, 0.0);
+          positive(sph->radius, "sphere radius");
+          break;
+        }
+        default:
+          fail(path_, where + ": unknown geometry type");
+      }
       meshes->push_back(lm);
       return true;
     };
-    bool any = false;
-    for (const auto& c : link->collision_array) any |= take(c->geometry, c->origin);
-    if (!any)
-      for (const auto& v : link->visual_array) take(v->geometry, v->origin);
+    const bool visual_first = options_.geometry == GeometryPreference::kVisual;
+    auto takeAll = [&](bool visual) {
+      bool any = false;
+      int k = 0;
+      if (visual) {
+        for (const auto& v : link->visual_array) any |= take(v->geometry, v->origin, "visual " + std::to_string(++k));
+      } else {
+        for (const auto& c : link->collision_array)
+          any |= take(c->geometry, c->origin, "collision " + std::to_string(++k));
+      }
+      return any;
+    };
+    if (!takeAll(visual_first)) takeAll(!visual_first);
   }
 
   std::string path_;
   const PackageMap& packages_;
+  const LoadOptions& options_;
   Pose pending_;
 };
 
@@ -224,6 +362,12 @@ int RobotModel::linkIndex(const std::string& link_name) const {
   return -1;
 }
 
-RobotModel loadUrdf(const std::string& path, const PackageMap& packages) { return Loader(path, packages).load(); }
+RobotModel loadUrdf(const std::string& path, const PackageMap& packages) {
+  LoadOptions options;
+  options.packages = packages;
+  return Loader(path, options).load();
+}
+
+RobotModel loadUrdf(const std::string& path, const LoadOptions& options) { return Loader(path, options).load(); }
 
 }  // namespace contact

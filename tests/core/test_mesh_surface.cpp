@@ -23,9 +23,9 @@
 
 #include <unistd.h>
 
+#include "contact/mesh_reader.hpp"
 #include "contact/mesh_surface.hpp"
 #include "contact/robot_model.hpp"
-#include "contact/stl_reader.hpp"
 
 namespace contact {
 namespace {
@@ -218,7 +218,13 @@ RobotModel singleLink(const std::string& mesh, const Pose& T_L_M = Pose(), const
   b.joint_name = "joint";
   b.lower = -1.0;
   b.upper = 1.0;
-  b.meshes.push_back(LinkMesh{mesh, T_L_M, scale});
+  LinkMesh lm;
+  lm.path = mesh;
+  lm.T_L_M = T_L_M;
+  lm.scale = scale;
+  lm.link = "link";
+  lm.element = "collision 1";
+  b.meshes.push_back(lm);
   m.links.push_back(b);
   return m;
 }
@@ -235,7 +241,7 @@ std::string errorOf(const std::string& path) {
 // ---------------------------------------------------------------------------
 // STL reading
 
-TEST(StlReader, AsciiAndBinaryCubeLoadIdentically) {
+TEST(StlThroughAssimp, AsciiAndBinaryCubeLoadIdentically) {
   TempDir dir;
   const std::string ascii = dir.file("cube_ascii.stl");
   const std::string binary = dir.file("cube_binary.stl");
@@ -243,8 +249,8 @@ TEST(StlReader, AsciiAndBinaryCubeLoadIdentically) {
   // A binary file whose header starts with "solid", as some exporters write:
   // only the size check can tell it is binary.
   writeBinaryStl(binary, cube(0.5), "solid cube exported as binary");
-  const StlMesh ma = readStl(ascii);
-  const StlMesh mb = readStl(binary);
+  const TriangleMesh ma = readMesh(ascii);
+  const TriangleMesh mb = readMesh(binary);
   ASSERT_EQ(ma.vertices.size(), 8u);  // welded: 36 corners, 8 vertices
   ASSERT_EQ(ma.triangles.size(), 12u);
   ASSERT_EQ(mb.vertices.size(), ma.vertices.size());
@@ -275,7 +281,7 @@ TEST(StlReader, AsciiAndBinaryCubeLoadIdentically) {
   EXPECT_NEAR(sb.signedDistance(0, Vec3(1.0, 0.25, 0.25)), 0.5, 1e-15);
 }
 
-TEST(StlReader, BadFilesThrowModelErrorNamingTheFile) {
+TEST(StlThroughAssimp, BadFilesThrowModelErrorNamingTheFile) {
   TempDir dir;
   const std::string good = dir.file("good.stl");
   writeBinaryStl(good, cube(1.0), "binary");
@@ -309,27 +315,34 @@ TEST(StlReader, BadFilesThrowModelErrorNamingTheFile) {
   struct Case {
     std::string path, words;
   };
-  for (const Case& c :
-       {Case{missing, "cannot open"}, Case{truncated, "truncated"}, Case{garbage, "binary STL"},
-        Case{bad_ascii, "line 4"}, Case{empty, "empty"}, Case{zero, "0 triangles"}, Case{no_facets, "no facets"}}) {
+  for (const Case& c : {Case{missing, "cannot open"}, Case{truncated, "STL file"}, Case{garbage, "STL storage"},
+                        Case{bad_ascii, "as a real number"}, Case{empty, "empty"}, Case{zero, "no facets"},
+                        Case{no_facets, "no vertices"}}) {
     const std::string msg = errorOf(c.path);
     EXPECT_NE(msg.find(c.path), std::string::npos) << "message '" << msg << "' does not name " << c.path;
     EXPECT_NE(msg.find(c.words), std::string::npos) << "message '" << msg << "' does not say '" << c.words << "'";
-    EXPECT_THROW(readStl(c.path), ModelError) << c.path;
+    EXPECT_THROW(readMesh(c.path), ModelError) << c.path;
   }
-  EXPECT_NO_THROW(readStl(good));
+  EXPECT_NO_THROW(readMesh(good));
 }
 
-TEST(LinkSurfaces, MeshPoseScaleAndMirrorAreApplied) {
+TEST(LinkSurfaces, MeshPoseAndScaleAreAppliedAndAMirrorIsRefused) {
   TempDir dir;
   const std::string path = dir.file("cube.stl");
   writeBinaryStl(path, cube(1.0), "binary");
   Pose T;
   T.R = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
   T.p = Vec3(0.1, -0.2, 0.3);
-  const Vec3 scale(0.2, 0.1, -0.05);  // the negative component mirrors
+  try {
+    LinkSurfaces mirrored(singleLink(path, T, Vec3(0.2, 0.1, -0.05)));
+    ADD_FAILURE() << "a mirroring scale was accepted";
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("link 'link' collision 1 (mesh '" + path + "'): scale"), std::string::npos)
+        << e.what();
+  }
+  const Vec3 scale(0.2, 0.1, 0.05);
   LinkSurfaces s(singleLink(path, T, scale));
-  const StlMesh raw = readStl(path);
+  const TriangleMesh raw = readMesh(path);
   ASSERT_EQ(s.numTriangles(0), 12);
   const Vec3 centre = T * Vec3(scale.cwiseProduct(Vec3(0.5, 0.5, 0.5)));
   for (int t = 0; t < 12; ++t) {

@@ -7,7 +7,9 @@
 
 #include <unistd.h>
 
+#include "contact/mesh_surface.hpp"
 #include "contact/robot_model.hpp"
+#include "mesh_fixtures.hpp"
 
 namespace contact {
 namespace {
@@ -106,7 +108,7 @@ TEST(RobotModel, RejectsWhatItCannotUseNamingTheElement) {
   }
   {
     UrdfFile f("<link name=\"base\"/><joint name=\"broken\"");
-    EXPECT_NE(errorOf(f.path()).find("not a valid URDF"), std::string::npos);
+    EXPECT_NE(errorOf(f.path()).find(f.path() + ": urdfdom: "), std::string::npos) << errorOf(f.path());
   }
   EXPECT_NE(errorOf("/nonexistent/robot.urdf").find("/nonexistent/robot.urdf: file not found"), std::string::npos);
 }
@@ -121,6 +123,137 @@ TEST(RobotModel, ResolvesPackageUrisThroughTheMap) {
   const RobotModel m = loadUrdf(f.path(), {{"mypkg", (f.dir() / "share").string()}});
   ASSERT_EQ(m.links[0].meshes.size(), 1u);
   EXPECT_EQ(m.links[0].meshes[0].path, (f.dir() / "share" / "m.stl").string());
+}
+
+std::string errorOf(const std::string& path, const LoadOptions& options, bool surfaces = false) {
+  try {
+    const RobotModel m = loadUrdf(path, options);
+    if (surfaces) LinkSurfaces s(m);
+  } catch (const ModelError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string geomLink(const std::string& name, const std::string& body) {
+  return "<link name=\"" + name +
+         "\"><inertial><mass value=\"1\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" "
+         "izz=\"0.01\"/></inertial>" +
+         body + "</link>\n";
+}
+
+TEST(RobotModel, PrimitivesBecomeSurfacesAndTheGeometrySwitchPicksTheElements) {
+  UrdfFile f(link("base") +
+             geomLink("a",
+                      "<collision><origin xyz=\"0 0 0.1\"/><geometry><box size=\"0.1 0.2 0.3\"/></geometry></collision>"
+                      "<collision><geometry><cylinder radius=\"0.05\" length=\"0.2\"/></geometry></collision>"
+                      "<collision><geometry><sphere radius=\"0.04\"/></geometry></collision>"
+                      "<visual><geometry><mesh filename=\"m.stl\" scale=\"0.5 0.5 0.5\"/></geometry></visual>") +
+             geomLink("b", "<visual><geometry><box size=\"0.1 0.1 0.1\"/></geometry></visual>") +
+             joint("j1", "revolute", "base", "a") + joint("j2", "revolute", "a", "b"));
+  testing::writeBinaryStl((f.dir() / "m.stl").string(), testing::boxSoup(Vec3(0.2, 0.2, 0.2), Vec3::Zero()));
+  LoadOptions options;
+  options.strict = true;
+  {
+    const RobotModel m = loadUrdf(f.path(), options);
+    ASSERT_EQ(m.links[0].meshes.size(), 3u);
+    EXPECT_EQ(m.links[0].meshes[0].kind, GeometryKind::kBox);
+    EXPECT_EQ(m.links[0].meshes[0].element, "collision 1");
+    EXPECT_NEAR(m.links[0].meshes[0].T_L_M.p.z(), 0.1, 1e-15);
+    EXPECT_EQ(m.links[0].meshes[1].kind, GeometryKind::kCylinder);
+    EXPECT_EQ(m.links[0].meshes[2].kind, GeometryKind::kSphere);
+    ASSERT_EQ(m.links[1].meshes.size(), 1u);  // no collision element: the visual one
+    EXPECT_EQ(m.links[1].meshes[0].element, "visual 1");
+    const LinkSurfaces s(m);
+    EXPECT_EQ(s.numTriangles(0), 12 + 4 * kCircleSegments + 2 * kCircleSegments * (kSphereStacks - 1));
+    EXPECT_TRUE(s.topology(0).closed());
+    Vec3 lo, hi;
+    ASSERT_TRUE(s.bounds(0, &lo, &hi));
+    EXPECT_NEAR(hi.z(), 0.25, 1e-15);  // the box's top at 0.1 + 0.15
+    EXPECT_NEAR(lo.z(), -0.1, 1e-15);  // the cylinder's bottom
+    EXPECT_NEAR(s.totalArea(1), 0.06, 1e-15);
+  }
+  options.geometry = GeometryPreference::kVisual;
+  const RobotModel v = loadUrdf(f.path(), options);
+  ASSERT_EQ(v.links[0].meshes.size(), 1u);
+  EXPECT_EQ(v.links[0].meshes[0].kind, GeometryKind::kMesh);
+  EXPECT_EQ(v.links[0].meshes[0].element, "visual 1");
+  const LinkSurfaces s(v);
+  EXPECT_NEAR(s.totalArea(0), 6 * 0.01, 1e-8);  // 0.2 m box at scale 0.5 (float32 file)
+}
+
+TEST(RobotModel, NoSilentEmptyModel) {
+  LoadOptions strict;
+  strict.strict = true;
+  {  // a moving link without geometry
+    UrdfFile f(link("base") + link("a") + joint("j1", "revolute", "base", "a"));
+    const std::string e = errorOf(f.path(), strict);
+    EXPECT_NE(e.find(f.path() + ": link 'a' (moved by joint 'j1') has no collision or visual geometry"),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("robot.no_surface"), std::string::npos) << e;
+    strict.no_surface = {"a"};
+    const RobotModel m = loadUrdf(f.path(), strict);
+    EXPECT_TRUE(m.links[0].no_surface);
+    strict.no_surface = {"nolink"};
+    EXPECT_NE(errorOf(f.path(), strict).find("no_surface names 'nolink', which is not a moving link (moving links: a)"),
+              std::string::npos)
+        << errorOf(f.path(), strict);
+    strict.no_surface.clear();
+  }
+  {  // zero inertia: refused when strict
+    UrdfFile f(link("base") +
+               "<link name=\"a\"><inertial><mass value=\"1\"/><inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" "
+               "iyz=\"0\" izz=\"0\"/></inertial><collision><geometry><sphere radius=\"0.1\"/></geometry></collision>"
+               "</link>" +
+               joint("j1", "revolute", "base", "a"));
+    EXPECT_EQ(errorOf(f.path(), LoadOptions{}), "");
+    const std::string e = errorOf(f.path(), strict);
+    EXPECT_NE(e.find("link 'a' (moved by joint 'j1'): <inertial> gives mass 1 kg"), std::string::npos) << e;
+    EXPECT_NE(e.find("positive-definite"), std::string::npos) << e;
+  }
+  {  // what an unexpanded xacro leaves: urdfdom's error is fatal, naming link and element
+    UrdfFile f(link("base") +
+               "<link name=\"lwr_1_link\"><inertial><mass value=\"${m}\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" "
+               "iyy=\"0.01\" iyz=\"0\" izz=\"0.01\"/></inertial></link>" +
+               joint("j1", "revolute", "base", "lwr_1_link"));
+    const std::string e = errorOf(f.path(), LoadOptions{});
+    EXPECT_NE(e.find(f.path() + ": urdfdom: "), std::string::npos) << e;
+    EXPECT_NE(e.find("lwr_1_link"), std::string::npos) << e;
+    EXPECT_NE(e.find("nertial"), std::string::npos) << e;
+  }
+  {  // negative mesh scale: file, link and element
+    UrdfFile f(
+        link("base") +
+        geomLink("a", "<collision><geometry><mesh filename=\"m.stl\" scale=\"1 -1 1\"/></geometry></collision>") +
+        joint("j1", "revolute", "base", "a"));
+    testing::writeBinaryStl((f.dir() / "m.stl").string(), testing::boxSoup(Vec3::Constant(0.1), Vec3::Zero()));
+    const std::string e = errorOf(f.path(), LoadOptions{});
+    EXPECT_NE(e.find(f.path() + ": link 'a' collision 1 mesh 'm.stl': scale \"1 -1 1\""), std::string::npos) << e;
+  }
+  {  // an absurd vertex (3e38 m): file, link, element and the vertex
+    UrdfFile f(link("base") + geomLink("a", "<visual><geometry><mesh filename=\"m.obj\"/></geometry></visual>") +
+               joint("j1", "revolute", "base", "a"));
+    testing::SoupMesh bad = testing::boxSoup(Vec3::Constant(0.1), Vec3::Zero());
+    bad.v[3] = Vec3(3e38, 0, 0);
+    testing::writeObj((f.dir() / "m.obj").string(), bad);
+    const std::string e = errorOf(f.path(), LoadOptions{}, true);
+    EXPECT_NE(e.find(f.path() + ": link 'a' visual 1 (mesh '" + (f.dir() / "m.obj").string() + "'): vertex "),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("is at (3e+38"), std::string::npos) << e;
+  }
+  {  // an open mesh is loaded and its open edges are counted
+    UrdfFile f(link("base") + geomLink("a", "<collision><geometry><mesh filename=\"m.ply\"/></geometry></collision>") +
+               joint("j1", "revolute", "base", "a"));
+    testing::SoupMesh open = testing::boxSoup(Vec3::Constant(0.1), Vec3::Zero());
+    open.f.resize(10);  // the last face (two triangles) removed
+    testing::writePly((f.dir() / "m.ply").string(), open);
+    const LinkSurfaces s(loadUrdf(f.path(), strict));
+    EXPECT_EQ(s.numTriangles(0), 10);
+    EXPECT_EQ(s.topology(0).boundary_edges, 4);
+    EXPECT_EQ(s.topology(0).non_manifold_edges, 0);
+  }
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 
 #include <memory>
 
+#include "contact/mesh_reader.hpp"
 #include "contact/robot_model.hpp"
 #include "contact/types.hpp"
 
@@ -93,6 +94,13 @@ class LinkSurfaces {
   double touchableArea(int link) const;
   /// Number of touchable faces of the link.
   int numTouchable(int link) const;
+  /// Total area of the link's triangles, m^2 (0 without a surface).
+  double totalArea(int link) const;
+  /// Bounding box of the link's triangles, link frame, m; false without a surface.
+  bool bounds(int link, Vec3* lo, Vec3* hi) const;
+  /// Edge topology of the link's geometry, summed over its pieces (each file
+  /// or primitive on its own): open and non-manifold edges are counted.
+  MeshTopology topology(int link) const;
   /// False if the face is hidden inside a neighbouring link (see class comment).
   bool touchable(int link, int tri) const;
 

@@ -18,11 +18,42 @@ class ModelError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// A mesh attached to a link: file and its pose in the link frame.
+/// What a piece of link geometry is.
+enum class GeometryKind { kMesh, kBox, kCylinder, kSphere };
+
+/// One piece of a link's geometry (a mesh file or a primitive) and its pose
+/// in the link frame.
 struct LinkMesh {
-  std::string path;           ///< resolved absolute path
+  GeometryKind kind = GeometryKind::kMesh;
+  std::string path;           ///< kMesh: resolved absolute path
   Pose T_L_M;                 ///< mesh frame in link frame
-  Vec3 scale = Vec3::Ones();  ///< URDF mesh scale
+  Vec3 scale = Vec3::Ones();  ///< kMesh: URDF mesh scale (every component > 0)
+  Vec3 size = Vec3::Zero();   ///< kBox: full sizes x, y, z; kCylinder: radius, length, 0; kSphere: radius, 0, 0 (m)
+  std::string urdf;           ///< the URDF that names it (for messages)
+  std::string link;           ///< the URDF link that carries it (a folded link keeps its own name)
+  std::string element;        ///< "collision 1", "visual 2" (1-based, in the link's order)
+  /// "link 'L' collision 1 (mesh 'FILE')" or "(box 0.1 0.2 0.3 m)", for messages.
+  std::string describe() const;
+};
+
+/// Which geometry of a link becomes its surface.
+enum class GeometryPreference {
+  kCollision,  ///< the collision elements; the visual ones for a link without collision geometry
+  kVisual,     ///< the visual elements; the collision ones for a link without visual geometry
+};
+
+/// Where to find `package://NAME/...` mesh files.
+using PackageMap = std::map<std::string, std::string>;
+
+/// How a URDF is read.
+struct LoadOptions {
+  PackageMap packages;
+  GeometryPreference geometry = GeometryPreference::kCollision;
+  /// Refuse a moving link whose inertia is not positive definite or that
+  /// has no geometry, unless it is named in no_surface (for contactd; tools
+  /// that need only the dynamics leave it off).
+  bool strict = false;
+  std::vector<std::string> no_surface;  ///< moving links allowed to have no surface (strict)
 };
 
 /// One moving link: link i, moved by revolute joint i (1-based in messages,
@@ -39,11 +70,9 @@ struct Link {
   double mass = 0.0;             ///< kg, with the fixed children folded in
   Vec3 com = Vec3::Zero();       ///< centre of mass, link frame, m
   Mat3 inertia = Mat3::Zero();   ///< inertia about the com, link-frame axes, kg m^2
-  std::vector<LinkMesh> meshes;  ///< collision meshes (visual if none)
+  std::vector<LinkMesh> meshes;  ///< geometry (collision, else visual; see GeometryPreference)
+  bool no_surface = false;       ///< named in LoadOptions::no_surface
 };
-
-/// Where to find `package://NAME/...` mesh files.
-using PackageMap = std::map<std::string, std::string>;
 
 /// The robot: a chain of n revolute joints from the URDF root link.
 struct RobotModel {
@@ -66,5 +95,8 @@ struct RobotModel {
 /// missing mesh files and inconsistent inertials are rejected with a
 /// ModelError that names the file and the element.
 RobotModel loadUrdf(const std::string& path, const PackageMap& packages = {});
+/// Same, with options.  urdfdom's own parse errors are fatal (ModelError
+/// with urdfdom's message, which names the link and the element).
+RobotModel loadUrdf(const std::string& path, const LoadOptions& options);
 
 }  // namespace contact
