@@ -4,7 +4,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <limits>
+#include <set>
 #include <sstream>
 
 #include <console_bridge/console.h>
@@ -159,8 +161,9 @@ class Loader {
     if (!root) fail(path_, "no root link");
     model.root_link = root->name;
 
+    selectChain(*urdf, root, &model);
     MassAccumulator root_mass;  // the base's mass does not enter the dynamics
-    urdf::JointConstSharedPtr next = foldLink(root, Pose(), &root_mass, &model.root_meshes);
+    urdf::JointConstSharedPtr next = foldLink(root, Pose(), &root_mass, &model.root_meshes, root->name, &model);
     while (next) {
       if (model.n() >= kMaxJoints)
         fail(path_, "more than " + std::to_string(kMaxJoints) + " revolute joints (kMaxJoints)");
@@ -189,11 +192,17 @@ class Loader {
       urdf::LinkConstSharedPtr child = urdf->getLink(next->child_link_name);
       if (!child) fail(path_, "joint '" + next->name + "': child link missing");
       MassAccumulator acc;
-      next = foldLink(child, Pose(), &acc, &b.meshes);
+      next = foldLink(child, Pose(), &acc, &b.meshes, child->name, &model);
       acc.store(&b);
       model.links.push_back(b);
     }
     if (model.n() == 0) fail(path_, "no revolute joint: nothing to estimate");
+    for (const auto& [name, q] : options_.fixed_positions) {
+      if (!used_positions_.count(name)) {
+        fail(path_, "fixed_positions names joint '" + name + "', which is not a joint folded off the chain (" +
+                        (urdf->getJoint(name) ? "it is on the chain or fixed" : "no such joint") + ")");
+      }
+    }
     for (const std::string& name : options_.no_surface) {
       if (model.linkIndex(name) < 0) {
         std::string names;
@@ -226,12 +235,132 @@ class Loader {
   }
 
  private:
+  /// Picks the chain: drops the dummy subtrees, chooses the tip, marks the
+  /// links from the root to it (on_path_).
+  void selectChain(const urdf::ModelInterface& urdf, const urdf::LinkConstSharedPtr& root, RobotModel* model) {
+    // Dummy subtrees: no link in them has mass or geometry (Gazebo's *_stiffness joints).
+    std::function<bool(const urdf::LinkConstSharedPtr&)> empty = [&](const urdf::LinkConstSharedPtr& l) {
+      if (l->name == options_.tip_link) return false;
+      if (l->inertial && l->inertial->mass != 0.0) return false;
+      if (!l->collision_array.empty() || !l->visual_array.empty()) return false;
+      for (const auto& c : l->child_links)
+        if (!empty(c)) return false;
+      return true;
+    };
+    std::function<void(const urdf::LinkConstSharedPtr&)> findDummies = [&](const urdf::LinkConstSharedPtr& l) {
+      for (const urdf::JointSharedPtr& j : l->child_joints) {
+        const urdf::LinkConstSharedPtr c = urdf.getLink(j->child_link_name);
+        if (!c) fail(path_, "joint '" + j->name + "': child link missing");
+        if (empty(c)) {
+          dropped_.insert(j->name);
+          model->dropped.push_back("dropped link '" + c->name + "' (joint '" + j->name + "', " + typeName(j->type) +
+                                   ", from '" + l->name + "'): no mass and no geometry");
+        } else {
+          findDummies(c);
+        }
+      }
+    };
+    findDummies(root);
+    // Leaves of the moving chain: links moved by a revolute or continuous
+    // joint with none below them.
+    auto revolute = [](const urdf::JointConstSharedPtr& j) {
+      return j->type == urdf::Joint::REVOLUTE || j->type == urdf::Joint::CONTINUOUS;
+    };
+    std::function<bool(const urdf::LinkConstSharedPtr&)> revoluteBelow = [&](const urdf::LinkConstSharedPtr& l) {
+      for (const urdf::JointSharedPtr& j : l->child_joints) {
+        if (dropped_.count(j->name)) continue;
+        if (revolute(j) || revoluteBelow(urdf.getLink(j->child_link_name))) return true;
+      }
+      return false;
+    };
+    std::string tip = options_.tip_link;
+    if (tip.empty()) {
+      std::vector<std::string> leaves;
+      std::function<void(const urdf::LinkConstSharedPtr&)> walk = [&](const urdf::LinkConstSharedPtr& l) {
+        for (const urdf::JointSharedPtr& j : l->child_joints) {
+          if (dropped_.count(j->name)) continue;
+          const urdf::LinkConstSharedPtr c = urdf.getLink(j->child_link_name);
+          if (revolute(j) && !revoluteBelow(c)) leaves.push_back(c->name);
+          walk(c);
+        }
+      };
+      walk(root);
+      if (leaves.empty()) fail(path_, "no revolute joint: nothing to estimate");
+      if (leaves.size() > 1) {
+        std::string names;
+        for (const auto& l : leaves) names += (names.empty() ? "'" : ", '") + l + "'";
+        fail(path_, "the moving chain has " + std::to_string(leaves.size()) + " leaves (" + names +
+                        "): name the chain's last link in robot.tip_link");
+      }
+      tip = leaves.front();
+    }
+    urdf::LinkConstSharedPtr t = urdf.getLink(tip);
+    if (!t) fail(path_, "tip_link '" + tip + "' is not a link of the URDF");
+    model->tip_link = tip;
+    for (; t; t = t->getParent()) on_path_.insert(t->name);
+  }
+
+  static const char* typeName(int type) {
+    switch (type) {
+      case urdf::Joint::REVOLUTE:
+        return "revolute";
+      case urdf::Joint::CONTINUOUS:
+        return "continuous";
+      case urdf::Joint::PRISMATIC:
+        return "prismatic";
+      case urdf::Joint::FLOATING:
+        return "floating";
+      case urdf::Joint::PLANAR:
+        return "planar";
+      case urdf::Joint::FIXED:
+        return "fixed";
+      default:
+        return "unknown";
+    }
+  }
+
+  /// The pose of a joint's child frame in its parent link frame, the joint at its fixed position.
+  Pose foldedJointPose(const urdf::JointConstSharedPtr& j, const std::string& parent, const std::string& into,
+                       RobotModel* model) {
+    const Pose origin = toPose(j->parent_to_joint_origin_transform);
+    if (j->type == urdf::Joint::FIXED) return origin;
+    if (j->type != urdf::Joint::REVOLUTE && j->type != urdf::Joint::CONTINUOUS && j->type != urdf::Joint::PRISMATIC)
+      fail(path_, "joint '" + j->name + "' (" + typeName(j->type) +
+                      ", off the chain): only revolute, continuous, "
+                      "prismatic and fixed joints can be folded");
+    double q = 0.0;
+    const auto it = options_.fixed_positions.find(j->name);
+    if (it != options_.fixed_positions.end()) q = it->second;
+    used_positions_.insert(j->name);
+    if (!std::isfinite(q)) fail(path_, "fixed_positions: joint '" + j->name + "': not a finite number");
+    if (j->limits && j->type != urdf::Joint::CONTINUOUS && (q < j->limits->lower || q > j->limits->upper)) {
+      std::ostringstream os;
+      os << "fixed_positions: joint '" << j->name << "' at " << q << " is outside its <limit> [" << j->limits->lower
+         << ", " << j->limits->upper << "]";
+      fail(path_, os.str());
+    }
+    Vec3 axis(j->axis.x, j->axis.y, j->axis.z);
+    if (!(axis.norm() > 1e-12)) fail(path_, "joint '" + j->name + "': <axis> is zero");
+    axis.normalize();
+    Pose motion;
+    if (j->type == urdf::Joint::PRISMATIC)
+      motion.p = q * axis;
+    else
+      motion.R = Eigen::AngleAxisd(q, axis).toRotationMatrix();
+    std::ostringstream os;
+    os << "folded joint '" << j->name << "' (" << typeName(j->type) << ", '" << parent << "' -> '" << j->child_link_name
+       << "') at " << q << (j->type == urdf::Joint::PRISMATIC ? " m" : " rad") << " into link '" << into << "'";
+    model->folded.push_back(os.str());
+    return origin * motion;
+  }
+
   /// Add link `link` (at T_B_link in the current link's frame) and every link
-  /// hanging from it by fixed joints to the current link.  Returns the one
-  /// moving joint below them (or null at the end of the chain), with
-  /// pending_ set to that joint's parent link frame in the link frame.
+  /// hanging from it off the chain, or by fixed joints on it, to the current
+  /// link `into`.  Returns the one moving joint of the chain below them (or
+  /// null at the tip), with pending_ set to that joint's parent link frame in
+  /// the link frame.
   urdf::JointConstSharedPtr foldLink(const urdf::LinkConstSharedPtr& link, const Pose& T_B_link, MassAccumulator* acc,
-                                     std::vector<LinkMesh>* meshes) {
+                                     std::vector<LinkMesh>* meshes, const std::string& into, RobotModel* model) {
     if (link->inertial) {
       const urdf::Inertial& in = *link->inertial;
       const Pose T_B_I = T_B_link * toPose(in.origin);
@@ -243,35 +372,30 @@ class Loader {
     addMeshes(link, T_B_link, meshes);
     urdf::JointConstSharedPtr moving;
     Pose moving_parent;
+    const bool on_chain = on_path_.count(link->name) > 0 && link->name != model->tip_link;
     for (const urdf::JointSharedPtr& j : link->child_joints) {
-      switch (j->type) {
-        case urdf::Joint::FIXED: {
-          urdf::LinkConstSharedPtr child;
-          for (const auto& c : link->child_links)
-            if (c->name == j->child_link_name) child = c;
-          if (!child) fail(path_, "joint '" + j->name + "': child link missing");
-          const Pose T_B_child = T_B_link * toPose(j->parent_to_joint_origin_transform);
-          urdf::JointConstSharedPtr below = foldLink(child, T_B_child, acc, meshes);
-          if (below) {
-            if (moving)
-              fail(path_, "link '" + link->name + "': the tree branches (joints '" + moving->name + "' and '" +
-                              below->name + "'); only serial chains are supported");
-            moving = below;
-            moving_parent = pending_;
-          }
-          break;
-        }
-        case urdf::Joint::REVOLUTE:
-        case urdf::Joint::CONTINUOUS:
-          if (moving)
-            fail(path_, "link '" + link->name + "': the tree branches (joints '" + moving->name + "' and '" + j->name +
-                            "'); only serial chains are supported");
+      if (dropped_.count(j->name)) continue;
+      urdf::LinkConstSharedPtr child;
+      for (const auto& c : link->child_links)
+        if (c->name == j->child_link_name) child = c;
+      if (!child) fail(path_, "joint '" + j->name + "': child link missing");
+      if (on_chain && on_path_.count(child->name)) {
+        if (j->type == urdf::Joint::REVOLUTE || j->type == urdf::Joint::CONTINUOUS) {
           moving = j;
           moving_parent = T_B_link;
-          break;
-        default:
-          fail(path_, "joint '" + j->name + "': only revolute, continuous and fixed joints are supported");
+        } else if (j->type == urdf::Joint::FIXED) {
+          moving = foldLink(child, T_B_link * toPose(j->parent_to_joint_origin_transform), acc, meshes, into, model);
+          moving_parent = pending_;
+        } else {
+          fail(path_, "joint '" + j->name + "' (" + typeName(j->type) + ") is on the chain from the root to '" +
+                          model->tip_link +
+                          "': the estimated chain has revolute, continuous and fixed joints only (choose another "
+                          "robot.tip_link to fold it)");
+        }
+        continue;
       }
+      const Pose T_B_child = T_B_link * foldedJointPose(j, link->name, into, model);
+      foldLink(child, T_B_child, acc, meshes, into, model);  // off the chain: nothing moving comes back
     }
     pending_ = moving_parent;
     return moving;
@@ -351,6 +475,9 @@ class Loader {
   std::string path_;
   const PackageMap& packages_;
   const LoadOptions& options_;
+  std::set<std::string> on_path_;         // links from the root to the tip
+  std::set<std::string> dropped_;         // joints to dummy subtrees
+  std::set<std::string> used_positions_;  // folded movable joints
   Pose pending_;
 };
 

@@ -79,16 +79,26 @@ TEST(RobotModel, FoldsFixedJointsIntoTheMovingBody) {
 
 TEST(RobotModel, RejectsWhatItCannotUseNamingTheElement) {
   {
-    UrdfFile f(link("base") + link("a") + joint("slide", "prismatic", "base", "a"));
+    UrdfFile f(link("base") + link("a") + link("b") + joint("slide", "prismatic", "base", "a") +
+               joint("j1", "revolute", "a", "b"));
     const std::string e = errorOf(f.path());
     EXPECT_NE(e.find(f.path()), std::string::npos) << e;
-    EXPECT_NE(e.find("'slide'"), std::string::npos) << e;
+    EXPECT_NE(e.find("joint 'slide' (prismatic) is on the chain from the root to 'b'"), std::string::npos) << e;
   }
   {
     UrdfFile f(link("base") + link("a") + link("b") + joint("j1", "revolute", "base", "a") +
                joint("j2", "revolute", "base", "b"));
     const std::string e = errorOf(f.path());
-    EXPECT_NE(e.find("branches"), std::string::npos) << e;
+    EXPECT_NE(e.find("the moving chain has 2 leaves ('a', 'b'): name the chain's last link in robot.tip_link"),
+              std::string::npos)
+        << e;
+    LoadOptions tip;
+    tip.tip_link = "b";
+    const RobotModel m = loadUrdf(f.path(), tip);  // a is folded into the base at j1 = 0
+    ASSERT_EQ(m.n(), 1);
+    EXPECT_EQ(m.links[0].link_name, "b");
+    ASSERT_EQ(m.folded.size(), 1u);
+    EXPECT_EQ(m.folded[0], "folded joint 'j1' (revolute, 'base' -> 'a') at 0 rad into link 'base'");
   }
   {
     UrdfFile f(link("base") +
@@ -180,6 +190,61 @@ TEST(RobotModel, PrimitivesBecomeSurfacesAndTheGeometrySwitchPicksTheElements) {
   EXPECT_EQ(v.links[0].meshes[0].element, "visual 1");
   const LinkSurfaces s(v);
   EXPECT_NEAR(s.totalArea(0), 6 * 0.01, 1e-8);  // 0.2 m box at scale 0.5 (float32 file)
+}
+
+TEST(RobotModel, AGripperIsFoldedAtItsFixedPositionsAndDummyLinksAreDropped) {
+  const std::string box = "<collision><geometry><box size=\"0.02 0.02 0.02\"/></geometry></collision>";
+  const std::string finger = "<limit lower=\"0\" upper=\"0.04\" effort=\"20\" velocity=\"0.2\"/>";
+  auto prismatic = [&](const std::string& name, const std::string& child, const std::string& axis) {
+    return "<joint name=\"" + name + "\" type=\"prismatic\"><parent link=\"hand\"/><child link=\"" + child +
+           "\"/><origin xyz=\"0 0 0.05\"/><axis xyz=\"" + axis + "\"/>" + finger + "</joint>\n";
+  };
+  UrdfFile f(link("base") + geomLink("l1", box) + "<link name=\"l1_dummy\"/>" + geomLink("l2", box) +
+             "<link name=\"hand\"><inertial><mass value=\"0.5\"/><inertia ixx=\"0.001\" ixy=\"0\" ixz=\"0\" "
+             "iyy=\"0.001\" iyz=\"0\" izz=\"0.001\"/></inertial>" +
+             box + "</link>" + geomLink("finger1", box) + geomLink("finger2", box) +
+             joint("j1", "revolute", "base", "l1") + joint("j1_stiffness", "revolute", "l1", "l1_dummy") +
+             joint("j2", "revolute", "l1", "l2") + joint("hand_joint", "fixed", "l2", "hand", "0 0 0.1") +
+             prismatic("finger_joint1", "finger1", "0 1 0") + prismatic("finger_joint2", "finger2", "0 -1 0"));
+  LoadOptions options;
+  options.strict = true;
+  options.fixed_positions = {{"finger_joint1", 0.04}};
+  const RobotModel m = loadUrdf(f.path(), options);
+  ASSERT_EQ(m.n(), 2);
+  EXPECT_EQ(m.tip_link, "l2");  // the fingers are prismatic: the last revolute link is the tip
+  ASSERT_EQ(m.dropped.size(), 1u);
+  EXPECT_EQ(m.dropped[0],
+            "dropped link 'l1_dummy' (joint 'j1_stiffness', revolute, from 'l1'): no mass and no geometry");
+  ASSERT_EQ(m.folded.size(), 2u);
+  EXPECT_EQ(m.folded[0], "folded joint 'finger_joint1' (prismatic, 'hand' -> 'finger1') at 0.04 m into link 'l2'");
+  EXPECT_EQ(m.folded[1], "folded joint 'finger_joint2' (prismatic, 'hand' -> 'finger2') at 0 m into link 'l2'");
+  const Link& l2 = m.links[1];
+  EXPECT_NEAR(l2.mass, 1.0 + 0.5 + 1.0 + 1.0, 1e-15);
+  ASSERT_EQ(l2.meshes.size(), 4u);
+  EXPECT_EQ(l2.meshes[2].link, "finger1");
+  EXPECT_NEAR(l2.meshes[2].T_L_M.p.y(), 0.04, 1e-15);  // opened 4 cm along +y
+  EXPECT_NEAR(l2.meshes[2].T_L_M.p.z(), 0.15, 1e-15);  // hand at 0.1, finger origin 0.05 above it
+  EXPECT_NEAR(l2.meshes[3].T_L_M.p.y(), 0.0, 1e-15);
+  // com: l2's 1 kg at its origin, the hand's 0.5 kg at z 0.1, the fingers' 1 kg each at z 0.15.
+  EXPECT_NEAR(l2.com.z(), (0.5 * 0.1 + 2 * 0.15) / 3.5, 1e-15);
+  EXPECT_NEAR(l2.com.y(), 0.04 / 3.5, 1e-15);
+  const LinkSurfaces s(m);
+  EXPECT_EQ(s.numTriangles(1), 48);
+
+  options.fixed_positions = {{"finger_joint1", 0.05}};
+  EXPECT_NE(errorOf(f.path(), options)
+                .find("fixed_positions: joint 'finger_joint1' at 0.05 is outside its <limit> [0, 0.04]"),
+            std::string::npos)
+      << errorOf(f.path(), options);
+  options.fixed_positions = {{"j2", 0.1}};
+  EXPECT_NE(
+      errorOf(f.path(), options).find("fixed_positions names joint 'j2', which is not a joint folded off the chain"),
+      std::string::npos)
+      << errorOf(f.path(), options);
+  options.fixed_positions = {};
+  options.tip_link = "finger1";  // a prismatic joint on the chain
+  EXPECT_NE(errorOf(f.path(), options).find("joint 'finger_joint1' (prismatic) is on the chain"), std::string::npos)
+      << errorOf(f.path(), options);
 }
 
 TEST(RobotModel, NoSilentEmptyModel) {

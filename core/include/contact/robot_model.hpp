@@ -54,6 +54,12 @@ struct LoadOptions {
   /// that need only the dynamics leave it off).
   bool strict = false;
   std::vector<std::string> no_surface;  ///< moving links allowed to have no surface (strict)
+  /// The last link of the estimated chain; empty: the single leaf of the
+  /// moving chain (an error naming the leaves where there are several).
+  std::string tip_link;
+  /// Position (rad or m) of a joint off the chain, folded into its parent
+  /// there; a folded joint not named is at 0.
+  std::map<std::string, double> fixed_positions;
 };
 
 /// One moving link: link i, moved by revolute joint i (1-based in messages,
@@ -80,8 +86,11 @@ struct RobotModel {
   std::string name;
   std::string root_link;  ///< base frame B
   std::vector<LinkMesh> root_meshes;
-  std::vector<Link> links;          ///< chain order, size n
-  Vec3 gravity_B{0.0, 0.0, -9.81};  ///< gravity acceleration in base frame, m/s^2
+  std::vector<Link> links;           ///< chain order, size n
+  Vec3 gravity_B{0.0, 0.0, -9.81};   ///< gravity acceleration in base frame, m/s^2
+  std::string tip_link;              ///< the chain's last link (given or chosen)
+  std::vector<std::string> folded;   ///< one line per movable joint off the chain folded into its parent
+  std::vector<std::string> dropped;  ///< one line per massless, geometry-less dummy link dropped
 
   int n() const { return static_cast<int>(links.size()); }
   /// Index 0..n-1 of the link with this link name, or -1.
