@@ -8,6 +8,10 @@
 robot:
   urdf: lwr4plus/lwr4plus.urdf # path: the robot's URDF, relative to this file (required)
   packages: {}                # {name: folder}: folders of the package:// URIs in the URDF, relative to this file
+  geometry: collision         # collision | visual: which URDF geometry is a link's surface: collision (visual for a link without), or visual (collision for a link without)
+  tip_link: ""                # link name or "": last link of the estimated chain; "": the single leaf of the revolute chain (links off it are folded into their parent)
+  fixed_positions: {}         # rad or m, {joint: [-100, 100]}: position of a joint off the chain (a gripper's finger), folded into its parent there; a joint not named is at 0
+  no_surface: []              # [link names]: moving links that have no surface (no geometry, or ignored): never a contact candidate
   gravity: [0.0, 0.0, -9.81]  # m/s^2, [-100, 100]: gravity in the base frame (URDF root): x, y, z; a wall or ceiling mount is a change here
   # Message -> URDF convention per joint: q_urdf = sign * q_msg + offset (qdot and tau take the sign).
   joint_sign: [1, 1, 1, 1, 1, 1, 1] # 1 | -1 per joint, default 1.0: sign of the message's q, qdot and tau

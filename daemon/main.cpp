@@ -203,24 +203,50 @@ int parseInt(const std::string& opt, const std::string& text, int lo, int hi) {
   return static_cast<int>(v);
 }
 
+/// What the loader did to the URDF and what is odd about the surfaces: one
+/// line each (folded joints, dropped links, links without a surface, open or
+/// non-manifold meshes).
+std::vector<std::string> robotNotes(const contactd::DaemonConfig& cfg) {
+  const contact::RobotModel& m = *cfg.model;
+  std::vector<std::string> notes(m.folded.begin(), m.folded.end());
+  notes.insert(notes.end(), m.dropped.begin(), m.dropped.end());
+  for (int i = 0; i < m.n(); ++i) {
+    const contact::Link& b = m.links[static_cast<std::size_t>(i)];
+    if (b.no_surface)
+      notes.push_back("link '" + b.link_name + "' has no surface (robot.no_surface): never a candidate");
+    const contact::MeshTopology t = cfg.surfaces->topology(i);
+    if (!t.closed())
+      notes.push_back("link '" + b.link_name + "': surface not closed: " + std::to_string(t.boundary_edges) +
+                      " open edges, " + std::to_string(t.non_manifold_edges) + " non-manifold edges, " +
+                      std::to_string(t.misoriented_edges) + " edges with inconsistent winding");
+  }
+  return notes;
+}
+
 void printSummary(const contactd::DaemonConfig& cfg) {
   const contact::RobotModel& m = *cfg.model;
   std::printf("config: %s\n", cfg.path.c_str());
-  std::printf("robot: %s (%s), base link %s, gravity [%g, %g, %g] m/s^2\n", m.name.c_str(), m.urdf_path.c_str(),
-              m.root_link.c_str(), m.gravity_B.x(), m.gravity_B.y(), m.gravity_B.z());
+  std::printf("robot: %s (%s), base link %s, tip link %s, gravity [%g, %g, %g] m/s^2\n", m.name.c_str(),
+              m.urdf_path.c_str(), m.root_link.c_str(), m.tip_link.c_str(), m.gravity_B.x(), m.gravity_B.y(),
+              m.gravity_B.z());
   std::printf("joints: %d\n", m.n());
   int total = 0;
+  double area = 0.0;
   for (int i = 0; i < m.n(); ++i) {
     const contact::Link& b = m.links[static_cast<std::size_t>(i)];
     const int tris = cfg.surfaces->numTriangles(i);
     total += tris;
+    area += cfg.surfaces->totalArea(i);
     std::printf(
         "  %d %-12s -> %-12s limits [%8.4f, %8.4f] rad, |qdot| <= %g rad/s, |tau| <= %g N m, %.3f kg, "
-        "%d triangles (%d touchable), sign %+g offset %g rad\n",
+        "%d triangles (%d touchable), %.4f m^2, %zu pieces, sign %+g offset %g rad\n",
         i + 1, b.joint_name.c_str(), b.link_name.c_str(), b.lower, b.upper, b.velocity, b.effort, b.mass, tris,
-        cfg.surfaces->numTouchable(i), cfg.mapping.sign[i], cfg.mapping.offset[i]);
+        cfg.surfaces->numTouchable(i), cfg.surfaces->totalArea(i), b.meshes.size(), cfg.mapping.sign[i],
+        cfg.mapping.offset[i]);
   }
-  std::printf("triangles: %d on %d links\n", total, m.n());
+  std::printf("triangles: %d on %d links, %.4f m^2; folded joints: %zu; dropped links: %zu\n", total, m.n(), area,
+              m.folded.size(), m.dropped.size());
+  for (const std::string& note : robotNotes(cfg)) std::printf("  note: %s\n", note.c_str());
   const contactd::Channels& c = cfg.channels;
   std::printf("lcm: %s, queue %d messages\n", cfg.lcm_url.c_str(), cfg.input.queue_capacity);
   std::printf("channels: in %s; out %s, %s, %s, %s (every %d samples), %s (%g Hz)\n", c.joint_state.c_str(),
@@ -311,6 +337,7 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
 
+  for (const std::string& note : robotNotes(cfg)) std::fprintf(stderr, "contactd: robot: %s\n", note.c_str());
   installSignalHandlers();
   if (!args.replay.empty()) {
     try {

@@ -27,6 +27,26 @@ constexpr double kPi = 3.14159265358979323846;
   throw ModelError((format.empty() ? std::string("mesh") : format) + " file '" + path + "': " + what);
 }
 
+/// A message as it may appear on a terminal: bytes outside printable ASCII
+/// as \xNN, at most 300 characters (assimp quotes what it could not parse,
+/// and a garbage file holds any bytes).
+std::string printable(const std::string& t) {
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (const char ch : t) {
+    if (out.size() >= 300) return out + "...";
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 0x20 && c < 0x7f) {
+      out += ch;
+    } else {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  return out;
+}
+
 /// Merges exactly-equal corners of a triangle soup (3 corners a triangle).
 void weld(const std::vector<Vec3>& soup, TriangleMesh* mesh) {
   const std::size_t n = soup.size();
@@ -89,7 +109,7 @@ TriangleMesh readMesh(const std::string& path) {
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_PreTransformVertices |
                                                      aiProcess_SortByPType | aiProcess_ValidateDataStructure);
-  if (scene == nullptr) fail(path, format, std::string("assimp cannot read it: ") + importer.GetErrorString());
+  if (scene == nullptr) fail(path, format, "assimp cannot read it: " + printable(importer.GetErrorString()));
   // assimp turns a DAE's up axis into its own Y up; glTF is Y up already.
   const bool y_up = format == "DAE" || format == "glTF" || format == "GLB";
   std::vector<Vec3> soup;

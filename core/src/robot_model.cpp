@@ -238,7 +238,7 @@ class Loader {
   /// Picks the chain: drops the dummy subtrees, chooses the tip, marks the
   /// links from the root to it (on_path_).
   void selectChain(const urdf::ModelInterface& urdf, const urdf::LinkConstSharedPtr& root, RobotModel* model) {
-    // Dummy subtrees: no link in them has mass or geometry (Gazebo's *_stiffness joints).
+    // Dummy subtrees: hung by a movable joint, no link in them has mass or geometry (Gazebo's *_stiffness joints).
     std::function<bool(const urdf::LinkConstSharedPtr&)> empty = [&](const urdf::LinkConstSharedPtr& l) {
       if (l->name == options_.tip_link) return false;
       if (l->inertial && l->inertial->mass != 0.0) return false;
@@ -251,7 +251,7 @@ class Loader {
       for (const urdf::JointSharedPtr& j : l->child_joints) {
         const urdf::LinkConstSharedPtr c = urdf.getLink(j->child_link_name);
         if (!c) fail(path_, "joint '" + j->name + "': child link missing");
-        if (empty(c)) {
+        if (j->type != urdf::Joint::FIXED && empty(c)) {  // an empty fixed link changes nothing
           dropped_.insert(j->name);
           model->dropped.push_back("dropped link '" + c->name + "' (joint '" + j->name + "', " + typeName(j->type) +
                                    ", from '" + l->name + "'): no mass and no geometry");

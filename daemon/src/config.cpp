@@ -302,6 +302,37 @@ void readParameter(const Parameter& p, Section& s, DaemonConfig& cfg, int n, con
       pk.finish();
       break;
     }
+    case ParamKind::kGeometry:
+      s.text(key, p.field<std::string>(cfg), {"collision", "visual"});
+      break;
+    case ParamKind::kLinkName:
+      s.text(key, p.field<std::string>(cfg));
+      break;
+    case ParamKind::kNames: {
+      if (!s.has(key)) break;
+      auto* names = p.field<std::vector<std::string>>(cfg);
+      const YAML::Node v = s.node()[key];
+      if (!v.IsSequence()) s.fail(key, "must be a list of link names");
+      for (const auto& item : v) {
+        if (!item.IsScalar() || item.Scalar().empty()) s.fail(key, "must be a list of link names");
+        names->push_back(item.Scalar());
+      }
+      break;
+    }
+    case ParamKind::kPositions: {
+      if (!s.has(key)) break;
+      Section pk = s.sub(key);
+      if (!pk.node().IsMap()) s.fail(key, "must map joint names to positions (rad or m)");
+      auto* positions = p.field<std::map<std::string, double>>(cfg);
+      for (const auto& kv : pk.node()) {
+        const std::string name = kv.first.as<std::string>();
+        double q = 0.0;
+        pk.number(name, &q, p.lo, p.hi);
+        (*positions)[name] = q;
+      }
+      pk.finish();
+      break;
+    }
     case ParamKind::kLcmUrl:
     case ParamKind::kChannel: {
       std::string* text = p.field<std::string>(cfg);
@@ -347,7 +378,8 @@ DaemonConfig loadConfig(const std::string& path) {
   Sections sections(path, root);
   const fs::path dir = fs::absolute(path).parent_path();
   const auto isRobotFile = [](const Parameter& p) {
-    return p.kind == ParamKind::kUrdf || p.kind == ParamKind::kPackages;
+    return p.kind == ParamKind::kUrdf || p.kind == ParamKind::kPackages || p.kind == ParamKind::kGeometry ||
+           p.kind == ParamKind::kLinkName || p.kind == ParamKind::kNames || p.kind == ParamKind::kPositions;
   };
 
   // The URDF first: the per-joint values need the joint count.
@@ -355,7 +387,15 @@ DaemonConfig loadConfig(const std::string& path) {
     if (isRobotFile(p)) readParameter(p, sections[p.section()], cfg, 0, dir);
   auto model = std::make_shared<contact::RobotModel>();
   try {
-    *model = contact::loadUrdf(cfg.urdf, cfg.packages);
+    contact::LoadOptions options;
+    options.packages = cfg.packages;
+    options.geometry =
+        cfg.geometry == "visual" ? contact::GeometryPreference::kVisual : contact::GeometryPreference::kCollision;
+    options.strict = true;
+    options.no_surface = cfg.no_surface;
+    options.tip_link = cfg.tip_link;
+    options.fixed_positions = cfg.fixed_positions;
+    *model = contact::loadUrdf(cfg.urdf, options);
   } catch (const contact::ModelError& e) {
     throw ConfigError(path + ": robot.urdf: " + e.what());
   }

@@ -50,6 +50,17 @@ const std::vector<Parameter>& table() {
         "lwr4plus/lwr4plus.urdf"),
   other("robot.packages", K::kPackages, CONTACTD_FIELD(packages),
         "folders of the package:// URIs in the URDF, relative to this file"),
+  other("robot.geometry", K::kGeometry, CONTACTD_FIELD(geometry),
+        "which URDF geometry is a link's surface: collision (visual for a link without), or visual (collision for a "
+        "link without)"),
+  other("robot.tip_link", K::kLinkName, CONTACTD_FIELD(tip_link),
+        "last link of the estimated chain; \"\": the single leaf of the revolute chain (links off it are folded "
+        "into their parent)"),
+  {"robot.fixed_positions", K::kPositions, CONTACTD_FIELD(fixed_positions), -100, 100, "rad or m",
+   "position of a joint off the chain (a gripper's finger), folded into its parent there; a joint not named is at 0",
+   kNone, nullptr, nullptr},
+  other("robot.no_surface", K::kNames, CONTACTD_FIELD(no_surface),
+        "moving links that have no surface (no geometry, or ignored): never a contact candidate"),
   {"robot.gravity", K::kVector3, CONTACTD_FIELD(gravity_B), -100, 100, "m/s^2",
    "gravity in the base frame (URDF root): x, y, z; a wall or ceiling mount is a change here", kNone, nullptr, nullptr},
   {"robot.joint_sign", K::kSign, CONTACTD_FIELD(mapping.sign), -1, 1, "", "sign of the message's q, qdot and tau", 1.0,
@@ -332,6 +343,21 @@ std::string valueText(const Parameter& p, const DaemonConfig& cfg) {
         s += (s.empty() ? "" : ", ") + yamlString(name) + ": " + yamlString(folder);
       return "{" + s + "}";
     }
+    case ParamKind::kGeometry:
+    case ParamKind::kLinkName:
+      return yamlString(*p.field<std::string>(c));
+    case ParamKind::kNames: {
+      std::string s;
+      for (const std::string& name : *p.field<std::vector<std::string>>(c))
+        s += (s.empty() ? "" : ", ") + yamlString(name);
+      return "[" + s + "]";
+    }
+    case ParamKind::kPositions: {
+      std::string s;
+      for (const auto& [name, q] : *p.field<std::map<std::string, double>>(c))
+        s += (s.empty() ? "" : ", ") + yamlString(name) + ": " + yamlFloat(q);
+      return "{" + s + "}";
+    }
   }
   return "";
 }
@@ -367,6 +393,14 @@ std::string rangeText(const Parameter& p) {
       return "path";
     case ParamKind::kPackages:
       return "{name: folder}";
+    case ParamKind::kGeometry:
+      return "collision | visual";
+    case ParamKind::kLinkName:
+      return "link name or \"\"";
+    case ParamKind::kNames:
+      return "[link names]";
+    case ParamKind::kPositions:
+      return "{joint: [" + rangeNumber(p.lo) + ", " + rangeNumber(p.hi) + "]}";
     case ParamKind::kLcmUrl:
       return "udpm | memq | file | tcpq://...";
     case ParamKind::kChannel:

@@ -95,13 +95,13 @@ def variant(tmp_path_factory):
     expected["lwr_link_3"] = (_stl(mesh_dir / "lwr_link_3.stl") * [0.9, 1.1, 1.0]) @ _rpy(
         0.3, -0.2, 0.5
     ).T + [0.01, -0.02, 0.03]
-    # link 4: a primitive collision only, so its visual mesh (file://).
+    # link 4: a primitive collision (the surface) and a visual mesh (file://, not used).
     replace_link(
         "lwr_link_4",
         '<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>'
         + _mesh_el("visual", f"file://{mesh_dir / 'lwr_link_4.stl'}"),
     )
-    expected["lwr_link_4"] = _stl(mesh_dir / "lwr_link_4.stl")
+    expected["lwr_link_4"] = None  # the 0.1 m box: checked by its numbers
     # link 5: visual only, two meshes.
     replace_link(
         "lwr_link_5",
@@ -153,6 +153,13 @@ def test_variant_rules_in_python(variant, monkeypatch):
     assert r.link_names[1:] == [f"lwr_link_{i}" for i in range(1, 8)]
     for name, tri in expected.items():
         got = r.triangles(name)
+        if tri is None:  # the box
+            stats = r.surface_stats(name)
+            assert stats["triangles"] == 12
+            assert stats["area"] == pytest.approx(0.06, abs=1e-15)
+            np.testing.assert_allclose(stats["lo"], [-0.05] * 3, atol=1e-15)
+            np.testing.assert_allclose(stats["hi"], [0.05] * 3, atol=1e-15)
+            continue
         assert got.shape == tri.shape, name
         np.testing.assert_allclose(_sorted(got), _sorted(tri), atol=2e-6, err_msg=name)
     # The same map from the config file.

@@ -5,6 +5,7 @@
 /// names the file and the key.  Paths inside the file are relative to it.
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -77,6 +78,10 @@ struct DaemonConfig {
   std::string path;                                           ///< the YAML file
   std::string urdf;                                           ///< robot.urdf, resolved against the file's folder
   contact::PackageMap packages;                               ///< robot.packages, folders resolved likewise
+  std::string geometry = "collision";                         ///< robot.geometry: collision | visual
+  std::string tip_link;                                       ///< robot.tip_link ("": the chain's single leaf)
+  std::map<std::string, double> fixed_positions;              ///< robot.fixed_positions, rad or m
+  std::vector<std::string> no_surface;                        ///< robot.no_surface: moving links without a surface
   contact::Vec3 gravity_B = contact::RobotModel().gravity_B;  ///< robot.gravity, m/s^2, copied into model
   std::string lcm_url = contract::kDefaultLcmUrl;
   Channels channels;

@@ -13,6 +13,7 @@
 /// sized once the URDF is read: their value for every joint is in the table.
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <variant>
 #include <vector>
@@ -23,19 +24,23 @@ namespace contactd {
 
 /// How a parameter's YAML value is read and checked.
 enum class ParamKind {
-  kNumber,    ///< a number in [lo, hi]
-  kInteger,   ///< an integer in [lo, hi]
-  kSeed,      ///< a non-negative 64-bit integer
-  kFlag,      ///< true or false
-  kMode,      ///< off | try | enforce (RealtimeMode)
-  kPerJoint,  ///< one number in [lo, hi] per joint, or one for every joint
-  kSign,      ///< kPerJoint whose values are 1 or -1
-  kVector3,   ///< exactly three numbers in [lo, hi]
-  kUrdf,      ///< required path, relative to the file
-  kPackages,  ///< mapping of package names to folders (relative to the file)
-  kLcmUrl,    ///< PROVIDER://[ADDRESS][?OPTIONS], lcmUrlProblem
-  kChannel,   ///< LCM channel name (channelNameProblem), unique among the kChannel keys
-  kKeyFile,   ///< empty or a key file (relative to the file), readKeyFile
+  kNumber,     ///< a number in [lo, hi]
+  kInteger,    ///< an integer in [lo, hi]
+  kSeed,       ///< a non-negative 64-bit integer
+  kFlag,       ///< true or false
+  kMode,       ///< off | try | enforce (RealtimeMode)
+  kPerJoint,   ///< one number in [lo, hi] per joint, or one for every joint
+  kSign,       ///< kPerJoint whose values are 1 or -1
+  kVector3,    ///< exactly three numbers in [lo, hi]
+  kUrdf,       ///< required path, relative to the file
+  kPackages,   ///< mapping of package names to folders (relative to the file)
+  kGeometry,   ///< collision | visual
+  kLinkName,   ///< a URDF link name, or empty
+  kNames,      ///< a list of URDF link names
+  kPositions,  ///< mapping of URDF joint names to numbers
+  kLcmUrl,     ///< PROVIDER://[ADDRESS][?OPTIONS], lcmUrlProblem
+  kChannel,    ///< LCM channel name (channelNameProblem), unique among the kChannel keys
+  kKeyFile,    ///< empty or a key file (relative to the file), readKeyFile
 };
 
 /// Where a parameter's value lives: a function giving the member of a DaemonConfig.
@@ -43,7 +48,8 @@ template <typename T>
 using Field = T* (*)(DaemonConfig&);
 using ParamTarget =
     std::variant<Field<double>, Field<int>, Field<std::uint64_t>, Field<bool>, Field<RealtimeMode>,
-                 Field<contact::VecN>, Field<contact::Vec3>, Field<std::string>, Field<contact::PackageMap>>;
+                 Field<contact::VecN>, Field<contact::Vec3>, Field<std::string>, Field<contact::PackageMap>,
+                 Field<std::vector<std::string>>, Field<std::map<std::string, double>>>;
 
 struct Parameter {
   const char* key;     ///< YAML key path, e.g. "detector.base_threshold"
