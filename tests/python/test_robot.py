@@ -15,6 +15,7 @@ import pathlib
 import re
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -22,6 +23,8 @@ import yaml
 
 from contact_tools import robot
 from contact_tools.plant_mesh import closest_points_on_triangles
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR", ROOT / "build"))
@@ -257,3 +260,77 @@ def test_cpp_and_python_see_the_same_surfaces_on_the_variant(variant):
     # surface_probe has no package map: give it lwr_mapped on the path too.
     shutil.copytree(packages["lwr_mapped"], pathlib.Path(ros) / "lwr_mapped", dirs_exist_ok=True)
     _compare_with_cpp(r, config, env)
+
+
+@pytest.fixture(scope="module")
+def formats_robot(tmp_path_factory):
+    """(urdf, config) of a 7-joint robot whose links are meshes in every
+    format (generated here: the same box in each, with the format's unit and
+    axis conventions) and, on a fixed child of link 7, the three primitives."""
+    import mesh_fixtures as mf
+
+    d = tmp_path_factory.mktemp("formats")
+    (d / "meshes").mkdir()
+    v, f = mf.box([0.04, 0.07, 0.11], [0.013, -0.021, 0.052])
+    mf.write_stl(d / "meshes" / "a.stl", v, f)
+    mf.write_obj(d / "meshes" / "b.obj", v, f)
+    mf.write_ply(d / "meshes" / "c.ply", v, f)
+    mf.write_dae(d / "meshes" / "d.dae", v * 1000, f, unit=0.001, up="Z_UP")
+    mf.write_dae(d / "meshes" / "e.dae", mf.to_y_up(v), f, unit=1.0, up="Y_UP")
+    mf.write_gltf(d / "meshes" / "f.gltf", mf.to_y_up(v), f)
+    mf.write_gltf(d / "meshes" / "g.glb", mf.to_y_up(v), f, glb=True)
+    names = ["a.stl", "b.obj", "c.ply", "d.dae", "e.dae", "f.gltf", "g.glb"]
+    inertial = (
+        '<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" '
+        'izz="0.01"/></inertial>'
+    )
+    text = ['<?xml version="1.0"?>\n<robot name="formats">', '<link name="base"/>']
+    for i, name in enumerate(names, 1):
+        scale = ' scale="1.5 1 0.5"' if i == 2 else ""
+        text.append(
+            f'<link name="l{i}">{inertial}<collision><origin xyz="0.1 0 0" rpy="0.2 0 0.3"/>'
+            f'<geometry><mesh filename="meshes/{name}"{scale}/></geometry></collision></link>'
+        )
+        parent = "base" if i == 1 else f"l{i - 1}"
+        text.append(
+            f'<joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="l{i}"/>'
+            f'<origin xyz="0 0 0.3"/><axis xyz="0 {i % 2} {1 - i % 2}"/>'
+            '<limit lower="-2" upper="2" effort="50" velocity="2"/></joint>'
+        )
+    text.append(
+        '<link name="tool"><collision><origin xyz="0 0 0.2"/><geometry><box size="0.1 0.2 0.3"/>'
+        '</geometry></collision><collision><origin xyz="0.3 0 0" rpy="1.5707963 0 0"/><geometry>'
+        '<cylinder radius="0.05" length="0.2"/></geometry></collision><collision>'
+        '<origin xyz="-0.3 0 0"/><geometry><sphere radius="0.04"/></geometry></collision></link>'
+        '<joint name="tool_joint" type="fixed"><parent link="l7"/><child link="tool"/>'
+        '<origin xyz="0 0 0.1"/></joint></robot>'
+    )
+    urdf = d / "formats.urdf"
+    urdf.write_text("\n".join(text))
+    cfg = yaml.safe_load(CONFIG.read_text())
+    cfg["robot"]["urdf"] = "formats.urdf"
+    config = d / "formats.yaml"
+    config.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return urdf, config, v, f
+
+
+@needs_build
+def test_every_format_and_primitive_the_same_in_cpp_and_python(formats_robot):
+    urdf, config, v, f = formats_robot
+    r = robot.Robot(urdf)
+    _compare_with_cpp(r, config, None)
+    # Every format is the same box (scaled on link 2), float32 storage.
+    box = v[f]
+    area = (
+        0.5 * np.linalg.norm(np.cross(box[:, 1] - box[:, 0], box[:, 2] - box[:, 0]), axis=1).sum()
+    )
+    ref = r.surface_stats(1)
+    assert ref["triangles"] == 12 and ref["area"] == pytest.approx(area, rel=1e-6)
+    for i in range(3, 7):
+        s = r.surface_stats(i)
+        assert s["triangles"] == 12, i
+        assert s["area"] == pytest.approx(ref["area"], rel=1e-6), i
+        np.testing.assert_allclose(s["lo"], ref["lo"], atol=1e-7, err_msg=str(i))
+        np.testing.assert_allclose(s["hi"], ref["hi"], atol=1e-7, err_msg=str(i))
+    # Link 7: the box and the tool's three primitives.
+    assert r.surface_stats(7)["triangles"] == 12 + 12 + 4 * 32 + 2 * 32 * 15
