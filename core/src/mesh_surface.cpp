@@ -115,6 +115,26 @@ inline double boxDistance2(const Node& n, const Vec3& p) {
   return (n.lo - p).cwiseMax(p - n.hi).cwiseMax(0.0).squaredNorm();
 }
 
+/// What the winding-number walk needs of a BVH node (kept apart from Node so
+/// that the closest-point walk's nodes stay small).
+struct WindingNode {
+  Vec3 normal_area = Vec3::Zero();  // sum of area * outward normal below
+  Vec3 centre = Vec3::Zero();       // area-weighted centroid of the triangles below
+  double area = 0.0;
+  double radius = 0.0;  // every triangle below lies within this of centre
+};
+
+/// Solid angle of triangle abc seen from p, signed (positive when p sees its
+/// back, i.e. p is on the inner side of a counter-clockwise outward face);
+/// Van Oosterom and Strackee 1983.
+inline double solidAngle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 A = a - p, B = b - p, C = c - p;
+  const double la = A.norm(), lb = B.norm(), lc = C.norm();
+  const double num = A.dot(B.cross(C));
+  const double den = la * lb * lc + A.dot(B) * lc + A.dot(C) * lb + B.dot(C) * la;
+  return 2.0 * std::atan2(num, den);
+}
+
 /// Result of a closest-feature search.
 struct Closest {
   Vec3 point = Vec3::Zero();
@@ -137,8 +157,11 @@ struct Mesh {
   int num_touchable = 0;
   int last_touchable = -1;
   Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
-  std::vector<Node> nodes;  // Bullet's BVH, root first, exact boxes
-  MeshTopology topology;    // summed over the pieces
+  std::vector<Node> nodes;          // Bullet's BVH, root first, exact boxes
+  MeshTopology topology;            // summed over the pieces
+  std::vector<int> piece_start;     // first triangle of each piece (file or primitive), then size()
+  bool watertight = true;           // one piece, closed: the pseudo-normal sign is exact
+  std::vector<WindingNode> wnodes;  // per node, for the winding number
   // Declared in this order so the shape goes before the array it reads.
   std::unique_ptr<btTriangleIndexVertexArray> iva;
   std::unique_ptr<btBvhTriangleMeshShape> shape;
@@ -149,7 +172,20 @@ struct Mesh {
   double signedDistance(const Vec3& p) const;
   bool inside(const Vec3& p) const {
     if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) return false;
-    return signedDistance(p) < 0.0;
+    return watertight ? signedDistance(p) < 0.0 : winding(p) > 0.5;
+  }
+  /// Generalised winding number of the whole surface at p (Jacobson et al.
+  /// 2013): 1 inside a closed surface, 0 outside, the sum over overlapping
+  /// parts, and a graceful fraction near the hole of an open one.  Far
+  /// subtrees are taken as one dipole (Barill et al. 2018, first order),
+  /// the near ones triangle by triangle.
+  double winding(const Vec3& p) const { return nodes.empty() ? 0.0 : windingBelow(0, p) / (4.0 * kPi); }
+  double windingBelow(int node, const Vec3& p) const;
+  /// Winding number of the triangles [begin, end) at p, exact (every triangle).
+  double windingOf(int begin, int end, const Vec3& p) const {
+    double w = 0.0;
+    for (int t = begin; t < end; ++t) w += solidAngle(p, tris[t].a, tris[t].b, tris[t].c);
+    return w / (4.0 * kPi);
   }
   const Vec3& pseudoNormal(int tri, int feature) const {
     switch (feature) {
@@ -216,9 +252,26 @@ bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out) const {
 double Mesh::signedDistance(const Vec3& p) const {
   Closest c;
   if (!closest(p, false, &c)) return kInf;
-  const Vec3 r = p - c.point;
   const double d = std::sqrt(c.d2);
+  if (!watertight) return winding(p) > 0.5 ? -d : d;
+  const Vec3 r = p - c.point;
   return r.dot(pseudoNormal(c.tri, c.feature)) < 0.0 ? -d : d;
+}
+
+/// A subtree farther than this many of its radii is one dipole.
+constexpr double kWindingFar = 3.0;
+
+double Mesh::windingBelow(int i, const Vec3& p) const {
+  const Node& n = nodes[i];
+  if (n.left < 0) {
+    const Tri& t = tris[n.second];
+    return solidAngle(p, t.a, t.b, t.c);
+  }
+  const WindingNode& w = wnodes[i];
+  const Vec3 r = w.centre - p;
+  const double d = r.norm();
+  if (d > kWindingFar * w.radius) return w.normal_area.dot(r) / (d * d * d);  // solid angle of the dipole
+  return windingBelow(n.left, p) + windingBelow(n.second, p);
 }
 
 /// performRaycast callback: re-intersects every reported triangle exactly with
@@ -455,13 +508,40 @@ void finish(Mesh* m, const std::string& what) {
   if (std::count(seen.begin(), seen.end(), 1) != nt) {
     throw ModelError(what + ": Bullet's BVH does not hold every triangle exactly once");
   }
+  // Winding-number moments; children come after their parent.
+  m->wnodes.assign(m->nodes.size(), WindingNode());
+  for (int k = static_cast<int>(m->nodes.size()) - 1; k >= 0; --k) {
+    const Node& nd = m->nodes[k];
+    WindingNode& w = m->wnodes[k];
+    if (nd.left < 0) {
+      const Tri& t = m->tris[nd.second];
+      w.area = m->area[nd.second];
+      w.normal_area = w.area * t.n;
+      w.centre = (t.a + t.b + t.c) / 3.0;
+      w.radius = std::max({(t.a - w.centre).norm(), (t.b - w.centre).norm(), (t.c - w.centre).norm()});
+      continue;
+    }
+    const WindingNode& l = m->wnodes[nd.left];
+    const WindingNode& r = m->wnodes[nd.second];
+    w.area = l.area + r.area;
+    w.normal_area = l.normal_area + r.normal_area;
+    w.centre =
+        w.area > 0.0 ? Vec3((l.area * l.centre + r.area * r.centre) / w.area) : Vec3(0.5 * (l.centre + r.centre));
+    w.radius = std::max((l.centre - w.centre).norm() + l.radius, (r.centre - w.centre).norm() + r.radius);
+  }
 }
 
 /// Builds the mesh of a list of files; nullptr if the list is empty.
 std::unique_ptr<Mesh> buildMesh(const std::vector<LinkMesh>& files, const std::string& what) {
   if (files.empty()) return nullptr;
   auto m = std::make_unique<Mesh>();
-  for (const LinkMesh& f : files) appendFile(f, m.get(), &m->topology);
+  for (const LinkMesh& f : files) {
+    const int before = m->size();
+    appendFile(f, m.get(), &m->topology);
+    if (m->size() > before) m->piece_start.push_back(before);
+  }
+  m->piece_start.push_back(m->size());
+  m->watertight = m->piece_start.size() == 2 && m->topology.closed();
   std::string names;
   for (const LinkMesh& f : files) names += (names.empty() ? "" : ", ") + f.describe();
   finish(m.get(), what + " (" + names + ")");
@@ -540,11 +620,18 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
       }
       return true;
     };
-    for (int t = 0; t < m->size(); ++t) {
-      const Tri& tr = m->tris[t];
-      const Vec3 x = (tr.a + tr.b + tr.c) / 3.0 + options.hidden_offset * tr.n;
-      const bool hidden = insideAll(parent, to_parent, x) || insideAll(child, to_child, x);
-      m->touchable[t] = hidden ? 0 : 1;
+    const int pieces = static_cast<int>(m->piece_start.size()) - 1;
+    for (int k = 0; k < pieces; ++k) {
+      for (int t = m->piece_start[k]; t < m->piece_start[k + 1]; ++t) {
+        const Tri& tr = m->tris[t];
+        const Vec3 x = (tr.a + tr.b + tr.c) / 3.0 + options.hidden_offset * tr.n;
+        bool hidden = insideAll(parent, to_parent, x) || insideAll(child, to_child, x);
+        // Inside another part of the same body (a finger in the hand): the
+        // winding number of the other parts, the whole less this one's own.
+        if (!hidden && pieces > 1)
+          hidden = m->winding(x) - m->windingOf(m->piece_start[k], m->piece_start[k + 1], x) > 0.5;
+        m->touchable[t] = hidden ? 0 : 1;
+      }
     }
   }
   for (auto& mp : impl_->links) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include <unistd.h>
 
@@ -179,6 +180,104 @@ TEST(MeshReader, TopologyCountsOpenAndNonManifoldEdges) {
   std::vector<std::array<int, 3>> flipped = box;
   std::swap(flipped[0][1], flipped[0][2]);
   EXPECT_EQ(meshTopology(flipped).misoriented_edges, 3);
+}
+
+RobotModel oneLink(const std::vector<LinkMesh>& pieces) {
+  RobotModel m;
+  m.name = "one";
+  m.root_link = "base";
+  Link b;
+  b.link_name = "link";
+  b.joint_name = "joint";
+  b.lower = -1.0;
+  b.upper = 1.0;
+  b.meshes = pieces;
+  m.links.push_back(b);
+  return m;
+}
+
+LinkMesh boxPiece(const Vec3& size, const Vec3& centre) {
+  LinkMesh lm;
+  lm.kind = GeometryKind::kBox;
+  lm.size = size;
+  lm.T_L_M.p = centre;
+  lm.link = "link";
+  lm.element = "collision";
+  return lm;
+}
+
+bool inBox(const Vec3& x, const Vec3& size, const Vec3& centre) {
+  return ((x - centre).cwiseAbs() - 0.5 * size).maxCoeff() < 0.0;
+}
+
+TEST(Winding, OpenBoxInsideAndOutside) {
+  TempDir d;
+  SoupMesh open = testing::boxSoup(Vec3::Constant(0.1), Vec3::Zero());
+  // Remove the two triangles of the +z face.
+  std::vector<std::array<int, 3>> kept;
+  for (const auto& t : open.f)
+    if (!(open.v[t[0]].z() > 0 && open.v[t[1]].z() > 0 && open.v[t[2]].z() > 0)) kept.push_back(t);
+  ASSERT_EQ(kept.size(), 10u);
+  open.f = kept;
+  testing::writeObj(d / "open.obj", open);
+  LinkMesh lm;
+  lm.path = d / "open.obj";
+  lm.link = "link";
+  lm.element = "collision 1";
+  const LinkSurfaces s(oneLink({lm}));
+  EXPECT_EQ(s.topology(0).boundary_edges, 4);
+  // (float32 OBJ: 1e-8 m)
+  EXPECT_NEAR(s.signedDistance(0, Vec3::Zero()), -0.05, 1e-8);           // centre: inside
+  EXPECT_NEAR(s.signedDistance(0, Vec3(0.0, 0.0, -0.04)), -0.01, 1e-8);  // near the bottom: inside
+  EXPECT_NEAR(s.signedDistance(0, Vec3(0.06, 0.0, 0.0)), 0.01, 1e-8);    // beside a wall: outside
+  EXPECT_GT(s.signedDistance(0, Vec3(0.0, 0.0, 0.07)), 0.0);             // above the hole: outside
+  EXPECT_GT(s.signedDistance(0, Vec3(0.0, 0.0, -0.2)), 0.0);             // far below: outside
+  EXPECT_LT(s.signedDistance(0, Vec3(0.01, 0.02, 0.03)), 0.0);           // just under the hole: inside
+  // The closest point is exact whatever the topology: from above the hole, the rim.
+  SurfacePoint sp;
+  ASSERT_TRUE(s.closestPoint(0, Vec3(0.0, 0.0, 0.07), &sp));
+  EXPECT_NEAR(sp.distance, std::hypot(0.05, 0.02), 1e-8);
+}
+
+TEST(Winding, OverlappingPartsOfOneBody) {
+  const Vec3 sa = Vec3::Constant(0.1), ca = Vec3::Zero();
+  const Vec3 sb(0.06, 0.05, 0.07), cb(0.05, 0.011, -0.013);
+  const LinkSurfaces s(oneLink({boxPiece(sa, ca), boxPiece(sb, cb)}));
+  ASSERT_EQ(s.numTriangles(0), 24);
+  EXPECT_TRUE(s.topology(0).closed());  // each piece is closed
+  // A face is hidden where its centroid (1 mm outward) is inside the other box.
+  int hidden = 0;
+  for (int t = 0; t < 24; ++t) {
+    Vec3 a, b, c;
+    s.triangle(0, t, &a, &b, &c);
+    const Vec3 x = (a + b + c) / 3.0 + 1e-3 * s.triangleNormal(0, t);
+    const bool want = t < 12 ? inBox(x, sb, cb) : inBox(x, sa, ca);
+    EXPECT_EQ(s.touchable(0, t), !want) << t;
+    hidden += want;
+  }
+  EXPECT_GE(hidden, 2);  // box a's +x face lies inside b
+  // Inside the union, outside it, and in the overlap: the sign is the union's.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.1, 0.12);
+  int checked = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Vec3 x(u(rng), u(rng), u(rng));
+    const bool in = inBox(x, sa, ca) || inBox(x, sb, cb);
+    const double sd = s.signedDistance(0, x);
+    if (std::abs(sd) < 1e-6) continue;  // on a face
+    EXPECT_EQ(sd < 0.0, in) << x.transpose();
+    ++checked;
+  }
+  EXPECT_GT(checked, 1900);
+  // 1 mm under box a's +x face, which is inside b: the closest point is on
+  // that face, the closest touchable point is not (hiding is per triangle).
+  SurfacePoint sp;
+  ASSERT_TRUE(s.closestPoint(0, Vec3(0.049, 0.01, -0.01), &sp));
+  EXPECT_NEAR(sp.distance, 1e-3, 1e-12);
+  EXPECT_FALSE(s.touchable(0, sp.triangle));
+  ASSERT_TRUE(s.closestTouchablePoint(0, Vec3(0.049, 0.01, -0.01), &sp));
+  EXPECT_TRUE(s.touchable(0, sp.triangle));
+  EXPECT_GT(sp.distance, 5e-3);
 }
 
 }  // namespace
