@@ -37,8 +37,9 @@ ERD = (
     pathlib.Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data"
 )
 ROBOTS = {
-    "panda": "robots/panda_description/urdf/panda.urdf",
-    "ur5": "robots/ur_description/urdf/ur5_robot.urdf",
+    "panda": ERD / "robots/panda_description/urdf/panda.urdf",
+    "ur5": ERD / "robots/ur_description/urdf/ur5_robot.urdf",
+    "lwr4plus": ROOT / "config/lwr4plus/lwr4plus.urdf",
 }
 
 
@@ -49,10 +50,19 @@ def sh(cmd, env, **kw):
     return r.stdout
 
 
-def chain_urdf(urdf, out, fixed_positions):
+def chain_urdf(urdf, out, fixed_positions, geometry="collision"):
     """The URDF with every prismatic/revolute joint off the chain locked
-    (type fixed) at 0, where contact-config folds it by default."""
+    (type fixed) at 0, where contact-config folds it by default; with
+    geometry "visual", each link's visual elements become its collision ones
+    (so that the plant, the probe and the estimator all use them)."""
     tree = ET.parse(urdf)
+    if geometry == "visual":
+        for link in tree.getroot().findall("link"):
+            if link.findall("visual"):
+                for c in link.findall("collision"):
+                    link.remove(c)
+                for v in link.findall("visual"):
+                    v.tag = "collision"
     from contact_tools import robot
 
     _, on_path, off, _ = robot.select_chain(urdf)
@@ -71,16 +81,24 @@ def run_robot(name, args, env, out):
     d = out / name
     d.mkdir(parents=True, exist_ok=True)
     said = sh(
-        [sys.executable, "-m", "contact_tools.config_tool", ERD / ROBOTS[name], "--package",
-         f"example-robot-data={ERD}", "-o", d / f"{name}.yaml"],
+        [sys.executable, "-m", "contact_tools.config_tool", ROBOTS[name], "--package",
+         f"example-robot-data={ERD}", "--geometry", args.geometry, "-o", d / f"{name}.yaml"],
         env,
     )  # fmt: skip
     tri = re.search(
         r"triangles: (\d+) on (\d+) links.*folded joints: (\d+); dropped links: (\d+)", said
     )
     cfg = yaml.safe_load((d / f"{name}.yaml").read_text())
-    chain_urdf(d / f"{name}.urdf", d / f"{name}_chain.urdf", cfg["robot"]["fixed_positions"] or {})
+    chain_urdf(
+        d / f"{name}.urdf",
+        d / f"{name}_chain.urdf",
+        cfg["robot"]["fixed_positions"] or {},
+        args.geometry,
+    )
     cfg["robot"]["urdf"] = f"{name}_chain.urdf"
+    cfg["robot"]["geometry"] = (
+        "collision"  # the chain URDF's collision elements are the chosen ones
+    )
     (d / "chain.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     base = yaml.safe_load((SCENARIOS / f"{name}_geared.yaml").read_text())
     base["model"]["urdf"] = str(d / f"{name}_chain.urdf")
@@ -176,7 +194,7 @@ def summary(res):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=list(ROBOTS))
+    p.add_argument("--robots", nargs="+", default=["panda", "ur5"], choices=list(ROBOTS))
     p.add_argument("--distal", type=int, default=9, help="pushes on the last three links")
     p.add_argument("--proximal", type=int, default=4, help="pushes on the proximal links")
     p.add_argument(
