@@ -200,6 +200,7 @@ def main(argv=None):
     p.add_argument(
         "--quick", action="store_true", help="CI: the Panda, 3 distal and 1 proximal push"
     )
+    p.add_argument("--geometry", choices=("collision", "visual"), default="collision")
     p.add_argument("--out", default=str(ROOT / "out" / "bench_robots"))
     a = p.parse_args(argv)
     if a.quick:
