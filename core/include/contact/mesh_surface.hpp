@@ -64,13 +64,18 @@ struct SurfaceOptions {
 /// and closestTouchablePoint skips them.
 class LinkSurfaces {
  public:
-  /// Loads every link's meshes (Link::meshes, with LinkMesh::T_L_M and scale
-  /// applied; a mirroring scale flips the winding back to outward) into one
-  /// mesh per link, in the link frame, and marks the hidden faces with the
-  /// default SurfaceOptions.  Meshes must be closed and wound counter-clockwise
-  /// seen from outside; the file normals are ignored.  Throws ModelError naming
-  /// the mesh file and what is wrong (missing, empty, truncated, bad size,
-  /// malformed, no triangles).
+  /// Loads every link's geometry (Link::meshes: mesh files through assimp,
+  /// primitives tessellated, LinkMesh::T_L_M and scale applied) into one mesh
+  /// per link, in the link frame, and marks the hidden faces with the
+  /// default SurfaceOptions.  Meshes should be wound counter-clockwise seen
+  /// from outside (the file normals are ignored); open, non-manifold and
+  /// overlapping pieces are accepted and counted (topology()).  Where a link
+  /// is not one closed piece, inside/outside (signedDistance's sign, the
+  /// hidden-face test) comes from the generalised winding number, and faces
+  /// inside another piece of the same link are hidden too.  Throws
+  /// ModelError naming the file, the link and the element and what is wrong
+  /// (missing, unreadable, unknown format, no triangles, a vertex beyond
+  /// 10 m, a non-positive scale).
   explicit LinkSurfaces(const RobotModel& model);
   /// Same, with explicit options.  Throws ModelError on invalid options.
   LinkSurfaces(const RobotModel& model, const SurfaceOptions& options);
@@ -111,10 +116,12 @@ class LinkSurfaces {
   bool closestPoint(int link, const Vec3& p_L, SurfacePoint* out) const;
   /// Same, over the touchable faces only; false if there are none.
   bool closestTouchablePoint(int link, const Vec3& p_L, SurfacePoint* out) const;
-  /// Signed distance from p_L to the link's closed surface, m: negative
-  /// inside.  The sign comes from the angle-weighted pseudo-normal of the
-  /// closest feature (face, edge or vertex), so it is right at edges and
-  /// vertices too.  +infinity if the link has no surface.  No heap allocation.
+  /// Signed distance from p_L to the link's surface, m: negative inside.  On
+  /// a single closed piece the sign comes from the angle-weighted
+  /// pseudo-normal of the closest feature (face, edge or vertex), so it is
+  /// right at edges and vertices too; otherwise from the generalised winding
+  /// number (> 1/2 inside: the union of overlapping pieces, the inside of an
+  /// open box).  +infinity if the link has no surface.  No heap allocation.
   double signedDistance(int link, const Vec3& p_L) const;
 
   /// All intersections of the infinite line origin_L + t dir_L (link frame;
