@@ -1,7 +1,7 @@
 """Accuracy on the public arms of example-robot-data 6.0.0 (Panda, UR5).
 
 For each robot: contact-config on the published URDF (unedited) writes the
-config; the plant runs the robot's scenario (config/scenarios/ROBOT_geared.yaml:
+config; the plant runs the robot's scenario (bench/scenarios/ROBOT_geared.yaml:
 start pose and trajectory, geared plant, exact model) on a chain URDF in
 which the joints contact-config folded are locked (fixed) where it folded
 them; pushes at random touchable points of the last three links and of the
@@ -32,7 +32,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR", ROOT / "build"))
 CONTACTD = BUILD / "daemon" / "contactd"
 PROBE = BUILD / "tests" / "surface_probe"
-SCENARIOS = ROOT / "config" / "scenarios"
+SCENARIOS = ROOT / "bench" / "scenarios"
 ERD = (
     pathlib.Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data"
 )

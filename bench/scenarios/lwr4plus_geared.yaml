@@ -3,7 +3,7 @@
 # q0, eq. 13, as a cosine of 0.1 rad).
 description: "lwr4plus, geared plant, exact model"
 model:
-  urdf: ../lwr4plus/lwr4plus.urdf   # replaced by bench/robots.py (its chain URDF)
+  urdf: lwr4plus_chain.urdf       # replaced by bench/robots.py (its chain URDF)
 duration: 6.0                  # s
 seed: 11
 trajectory:
