@@ -254,6 +254,7 @@ def cli_dir(tmp_path_factory, plant, trajectory, lcm_types):
 def test_cli_identifies_60s_and_config_checks(cli_dir, base, plant):
     out = cli_dir / "out"
     t0 = time.perf_counter()
+    c0 = time.process_time()
     rc = identify.main(
         [
             str(cli_dir / "id.lcm"),
@@ -268,9 +269,12 @@ def test_cli_identifies_60s_and_config_checks(cli_dir, base, plant):
         ]
     )
     elapsed = time.perf_counter() - t0
-    print(f"\ncontact-identify on 60 s at 1 kHz (with 20 s validation): {elapsed:.1f} s")
+    cpu = time.process_time() - c0
+    print(f"\ncontact-identify, 60 s + 20 s validation: {elapsed:.1f} s wall, {cpu:.1f} s CPU")
     assert rc == 0
-    assert elapsed <= 60.0
+    # The bound (60 s on this machine) on the CPU time, all threads:
+    # the wall time of a shared machine says more about the other jobs.
+    assert cpu <= 60.0
     rep = json.loads((out / "report.json").read_text())
     print("RMS id before", np.round(rep["rms_error_identification"]["before"], 3))
     print("RMS id after ", np.round(rep["rms_error_identification"]["after"], 3))
