@@ -68,7 +68,7 @@ import pinocchio as pin
 from contact_tools import robot as robotmod
 from contact_tools.plant import GearedJointController, load_model, mismatched_model
 from contact_tools.plant_force import joint_axis_in_link, tilted_normal
-from contact_tools.scenario import ScenarioError, build_trajectory, joint_vector
+from contact_tools.scenario import ScenarioError, build_trajectory, force_direction, joint_vector
 
 #: A contact point farther than this from the STL surface makes a run
 #: unreliable (the bench leaves such a case out and counts it), m.
@@ -213,18 +213,7 @@ def _push(entry, name):
     end = sec.number("end", None, low=0.0)
     if end < onset + 2.0 * ramp:
         raise ScenarioError(f"{sec.key('end')}: must be >= onset + 2 ramp")
-    d = sec.section("direction")
-    kind = d.string("type", "normal_tilt", ("normal_tilt", "base"))
-    tilt, vector = 0.0, None
-    if kind == "normal_tilt":
-        tilt = d.number("tilt_deg", 0.0, low=-89.0, high=89.0)
-    else:
-        if not d.has("vector"):
-            raise ScenarioError(f"{d.key('vector')}: required for base")
-        vector = d.vector3("vector")
-        if np.linalg.norm(vector) < 1e-9:
-            raise ScenarioError(f"{d.key('vector')}: zero vector")
-    d.finish()
+    kind, tilt, vector = force_direction(sec.section("direction"), ("normal_tilt", "base"))
     mod = sec.section("modulation")
     amp = mod.number("amplitude", 0.0, low=0.0, high=1000.0)
     freq = mod.number("frequency", 0.0, low=0.0, high=100.0)
@@ -1011,14 +1000,12 @@ class MujocoSimulation:
 
     def samples(self):
         """Yield a sim.Sample per sample period, with the MuJoCo truth."""
-        from contact_tools.sim import Sample
+        from contact_tools.sim import Sample, measurement_noise
 
         sc = self.scenario
         meas = sc.measurement
         n, k_total = self.n, self.num_samples
-        rng = np.random.default_rng(sc.seed)
-        tau_noise = rng.standard_normal((k_total, n)) * meas.torque_noise_std
-        vel_noise = rng.standard_normal((k_total, n)) * meas.velocity_noise_std
+        tau_noise, vel_noise = measurement_noise(sc, n, k_total)
         quantum = meas.position_quantum
         feedback_true = sc.controller.feedback == "true"
         mj, m, d = self.mujoco, self.m, self.d

@@ -620,6 +620,24 @@ def _plant_from_section(pl):
     return plant
 
 
+def force_direction(d, kinds=("normal_tilt", "base", "link")):
+    """A force's direction section (`type` in kinds, `tilt_deg` or `vector`);
+    finished. Returns (type, tilt_deg, vector or None)."""
+    kind = d.string("type", "normal_tilt", kinds)
+    vector = None
+    tilt_deg = 0.0
+    if kind == "normal_tilt":
+        tilt_deg = d.number("tilt_deg", 0.0, low=-89.0, high=89.0)
+    else:
+        if not d.has("vector"):
+            raise ScenarioError(f"{d.key('vector')}: required for {kind}")
+        vector = d.vector3("vector")
+        if np.linalg.norm(vector) < 1e-9:
+            raise ScenarioError(f"{d.key('vector')}: zero vector")
+    d.finish()
+    return kind, tilt_deg, vector
+
+
 def _force_from_section(sec):
     for key in ("link", "point", "magnitude", "onset", "ramp", "end"):
         if not sec.has(key):
@@ -634,19 +652,7 @@ def _force_from_section(sec):
         raise ScenarioError(f"{sec.key('end')}: must be >= onset + 2 ramp")
     project = sec.boolean("project_to_surface", False)
 
-    d = sec.section("direction")
-    kind = d.string("type", "normal_tilt", ("normal_tilt", "base", "link"))
-    vector = None
-    tilt_deg = 0.0
-    if kind == "normal_tilt":
-        tilt_deg = d.number("tilt_deg", 0.0, low=-89.0, high=89.0)
-    else:
-        if not d.has("vector"):
-            raise ScenarioError(f"{d.key('vector')}: required for {kind}")
-        vector = d.vector3("vector")
-        if np.linalg.norm(vector) < 1e-9:
-            raise ScenarioError(f"{d.key('vector')}: zero vector")
-    d.finish()
+    kind, tilt_deg, vector = force_direction(sec.section("direction"))
     sec.finish()
     return ForceConfig(
         link=link,

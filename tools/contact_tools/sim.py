@@ -41,6 +41,16 @@ from contact_tools.scenario import (
 )
 
 
+def measurement_noise(sc, n, k_total):
+    """The torque and velocity noise of every sample (k_total, n), drawn up
+    front from the scenario's seed, so a run is reproducible whatever is done
+    with the samples (the same stream for every engine)."""
+    rng = np.random.default_rng(sc.seed)
+    tau_noise = rng.standard_normal((k_total, n)) * sc.measurement.torque_noise_std
+    vel_noise = rng.standard_normal((k_total, n)) * sc.measurement.velocity_noise_std
+    return tau_noise, vel_noise
+
+
 @dataclasses.dataclass
 class Sample:
     """One sample of the simulation (all sizes n unless noted).
@@ -202,11 +212,7 @@ class Simulation:
         sc = self.scenario
         meas = sc.measurement
         n, k_total = self.n, self.num_samples
-        # All noise is drawn up front, so a run is reproducible whatever is
-        # done with the samples.
-        rng = np.random.default_rng(sc.seed)
-        tau_noise = rng.standard_normal((k_total, n)) * meas.torque_noise_std
-        vel_noise = rng.standard_normal((k_total, n)) * meas.velocity_noise_std
+        tau_noise, vel_noise = measurement_noise(sc, n, k_total)
         quantum = meas.position_quantum
         feedback_true = sc.controller.feedback == "true"
 
