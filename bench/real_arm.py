@@ -32,9 +32,20 @@ Per mismatch seed (each seed its own rows, never only the best):
    release_ms: from the end of the force's ramp-down to the reported end of
    the contact) and the recommended thresholds identified / exact.
 
-Every simulated log starts at t = 0 with the offsets at their t = 0 value;
-the excitation sees them drift over its 60 s, so the identified offsets are
-their mean over that minute.
+The sensors' time line (measurement.sensor_clock_start): the excitation is
+its first minute (clock 0-60 s; the identified offsets are their mean over
+that minute, i.e. their value at 30 s), the validation log is recorded on
+its own at clock 0; every evaluation run is what a user does next: the arm
+holds the run's start pose for REST = 2 s (clock 60-62 s, a separate
+contact-free "hold" log of the same arm, noise seed 5000 + seed + 1000 x
+case, logged after SETTLE = 0.5 s of settling from the simulation's start), then
+the run starts at clock 62 s (each run as if it were the first after the
+identification). Four configurations replay each run:
+   identified  DIR/contactd.yaml as contact-identify wrote it (offsets of
+             clock 30 s, drifted by up to 0.1 N m/min x 32 s at the start);
+   rezeroed  that config after `contact-identify --rezero REST_LOG` of the
+             run's own rest log (offsets of clock 61 s);
+   exact     the true offsets at the run's start (clock 62 s).
 
   python3 bench/real_arm.py [--seeds 1 2 3] [--jobs N] [--quick] [--out DIR]
 
@@ -73,7 +84,11 @@ EXCITATION = realarm.EXCITATION
 EXCITATION_FILE = [EXCITATION]
 CONFIG = ROOT / "config" / "lwr4plus.yaml"
 URDF = ROOT / "config" / "lwr4plus" / "lwr4plus.urdf"
-CONFIGS = ("nominal", "identified", "exact")
+CONFIGS = ("nominal", "identified", "rezeroed", "exact")
+#: s, the rest before every evaluation run (contact-identify --rezero) ...
+REST = 2.0
+#: ... logged after this settling time (s) of the simulated arm placed at rest.
+SETTLE = 0.5
 
 #: The second contact-free evaluation motion (the first is trajectory (13)).
 OTHER_MOTION = {
@@ -116,7 +131,8 @@ motion_case = realarm.motion
 
 
 def eval_cases(seed, size, distal, prox):
-    """(name, kind, dict) of one seed: contact-free, paper and random pushes."""
+    """(name, kind, dict) of one seed: contact-free, paper and random pushes.
+    Each run's sensor clock starts at the excitation's end + REST."""
     cases = [
         ("free_paper", "free", motion_case(seed, {"type": "paper"}, size["free"], 2000 + seed)),
         ("free_other", "free", motion_case(seed, OTHER_MOTION, size["free"], 3000 + seed)),
@@ -134,7 +150,20 @@ def eval_cases(seed, size, distal, prox):
             d["force"].update(onset=0.5, ramp=0.2, end=2.5)
             d["duration"] = 3.5
         cases.append((name, "push", d))
+    for _, _, d in cases:
+        d["measurement"]["sensor_clock_start"] = float(size["excite"]) + REST
     return cases
+
+
+def rest_case(seed, size, d, index):
+    """The rest before run d: the same arm holding d's start pose for REST s,
+    contact-free, on the sensor clock just before d's start."""
+    sc = realarm.scn.scenario_from_dict(d, str(SCENARIOS), name="run")
+    q0 = realarm.scn.build_trajectory(sc.trajectory, len(sc.trajectory.q0) or 7).evaluate(0.0)[0]
+    r = realarm.motion(seed, {"type": "hold", "q0": [float(v) for v in q0]}, SETTLE + REST, 0)
+    r["seed"] = 5000 + seed + 1000 * index
+    r["measurement"]["sensor_clock_start"] = float(size["excite"]) - SETTLE
+    return r
 
 
 # ------------------------------------------------------------------ running
@@ -190,6 +219,7 @@ def prepare_seed(task):
     the exact model's URDF and config. Returns a dict (JSON-safe)."""
     seed, size, out_dir = task
     out_dir = pathlib.Path(out_dir)
+    clock = float(size["excite"]) + REST  # the sensor clock at each run's start
     sd = out_dir / ("seed%d" % seed)
     sd.mkdir(parents=True, exist_ok=True)
     exc = simulate(
@@ -203,17 +233,19 @@ def prepare_seed(task):
     id_dir = sd / "identified"
     report, id_wall = realarm.identify_arm(exc, val, id_dir, CONFIG)
 
-    # The exact model: the plant's bodies and its offsets at t = 0.
+    # The exact model: the plant's bodies and its offsets at the runs' start.
     sim, pi_true, _ = realarm.true_model(seed)
+    true_start = sim.bias + sim.bias_drift * clock
     _, cfg = identify.load_config(CONFIG)
     model = identify.build_model(URDF, cfg)
     ex_dir = sd / "exact"
     ex_dir.mkdir(exist_ok=True)
     identify.write_urdf(URDF, ex_dir / "exact.urdf", model, pi_true)
+    # The validation log is at clock 0: its threshold with the offsets of then.
     thr_exact, rms_exact = exact_threshold(model, pi_true, sim.bias, val, cfg)
     edits = {
         ("robot", "urdf"): str((ex_dir / "exact.urdf").resolve()),
-        ("robot", "torque_offset"): [round(float(v), 6) for v in sim.bias],
+        ("robot", "torque_offset"): [round(float(v), 6) for v in true_start],
         ("detector", "base_threshold"): [round(float(v), 4) for v in thr_exact],
     }
     text, missing = identify.edit_yaml_text(CONFIG.read_text(), edits)
@@ -221,8 +253,8 @@ def prepare_seed(task):
         raise RuntimeError("config/lwr4plus.yaml: keys not found: %s" % missing)
     header = (
         "# contactd configuration of the EXACT model (bench/real_arm.py): the plant's true\n"
-        "# inertials, its torque offsets at t = 0 (not their drift), base_threshold from\n"
-        "# contact-identify's rule on the true model.\n"
+        "# inertials, its torque offsets at the runs' start (not their drift),\n"
+        "# base_threshold from contact-identify's rule on the true model.\n"
     )
     (ex_dir / "contactd.yaml").write_text(header + text)
     return {
@@ -246,6 +278,8 @@ def prepare_seed(task):
         },
         "offsets": {
             "true_t0": sim.bias.tolist(),
+            "true_run_start": true_start.tolist(),
+            "run_start_clock_s": clock,
             "true_drift_per_min": (sim.bias_drift * 60.0).tolist(),
             "identified": report["torque_offsets"]["value"],
         },
@@ -284,10 +318,21 @@ def score(kind, data):
 
 def eval_job(task):
     """Phase 2: one case of one seed through the three configurations."""
-    seed, name, kind, d, configs, out_dir = task
+    seed, name, kind, d, rest, configs, out_dir = task
     sd = pathlib.Path(out_dir) / ("seed%d" % seed)
     sim_log = simulate(name, d, sd / "sim" / (name + ".lcmlog"))
-    result = {"seed": seed, "name": name, "kind": kind, "by_config": {}}
+    rest_log = simulate(name + "_rest", rest, sd / "sim" / (name + "_rest.lcmlog"), SETTLE)
+    rz_dir = sd / "rezero" / name
+    rz = identify.rezero([rest_log], configs["identified"], rz_dir, log=lambda m: None)
+    configs = {**configs, "rezeroed": str(rz_dir / "contactd.yaml")}
+    result = {
+        "seed": seed,
+        "name": name,
+        "kind": kind,
+        "by_config": {},
+        "rezero_offset": rz["offset"],
+        "rezero_std": rz["offset_std"],
+    }
     for cfg_name in CONFIGS:
         est = sd / "est" / cfg_name / (name + ".lcmlog")
         est.parent.mkdir(parents=True, exist_ok=True)
@@ -297,6 +342,7 @@ def eval_job(task):
         os.remove(est)
     if name.startswith("rand_") or name.startswith("free_"):
         os.remove(sim_log)  # bounded disk use; the excitation and paper logs stay
+        os.remove(rest_log)
     return result
 
 
@@ -403,20 +449,26 @@ def _distal(name):
 
 
 def targets(prep, agg):
-    """Rows: name, target text, values (nominal, identified, exact), pass (of
-    the identified model)."""
+    """Rows: name, target text, values (per configuration), pass (of the
+    re-zeroed identified model, the user's workflow) and pass_identified
+    (without re-zeroing)."""
     rows = []
     ex = agg["exact"]
 
     def add(name, text, key, ok, fmt="%.3f", values=None):
         vals = values or {c: agg[c].get(key) for c in CONFIGS}
+
+        def ok_of(c):
+            return bool(ok(vals[c])) if vals.get(c) is not None else False
+
         rows.append(
             {
                 "name": name,
                 "target": text,
                 "values": vals,
                 "fmt": fmt,
-                "pass": bool(ok(vals["identified"])) if vals["identified"] is not None else False,
+                "pass": ok_of("rezeroed"),
+                "pass_identified": ok_of("identified"),
             }
         )
 
@@ -475,7 +527,12 @@ def targets(prep, agg):
         None,
         lambda v: v <= 1.5,
         "%.2f",
-        {"nominal": None, "identified": float(np.max(thr_id / thr_ex)), "exact": 1.0},
+        {
+            "nominal": None,
+            "identified": float(np.max(thr_id / thr_ex)),
+            "rezeroed": float(np.max(thr_id / thr_ex)),
+            "exact": 1.0,
+        },
     )
     add(
         "identification wall time",
@@ -483,7 +540,12 @@ def targets(prep, agg):
         None,
         lambda v: v <= 60.0,
         "%.1f",
-        {"nominal": None, "identified": prep["identification_s"], "exact": None},
+        {
+            "nominal": None,
+            "identified": prep["identification_s"],
+            "rezeroed": prep["identification_s"],
+            "exact": None,
+        },
     )
     return rows
 
@@ -496,15 +558,23 @@ def _f(v, fmt):
     return fmt % v
 
 
-def seed_table(seed, prep, agg, rows, markdown):
-    head = ["target", "bound", "nominal", "identified", "exact", "identified vs bound"]
+def seed_table(seed, prep, agg, rows, markdown, rezero_example):
+    head = [
+        "target",
+        "bound",
+        "nominal",
+        "identified",
+        "id. + re-zero",
+        "exact",
+        "identified",
+        "id. + re-zero",
+    ]
     cells = [
         [
             r["name"],
             r["target"],
-            _f(r["values"]["nominal"], r["fmt"]),
-            _f(r["values"]["identified"], r["fmt"]),
-            _f(r["values"]["exact"], r["fmt"]),
+            *(_f(r["values"][c], r["fmt"]) for c in CONFIGS),
+            "PASS" if r["pass_identified"] else "FAIL",
             "PASS" if r["pass"] else "FAIL",
         ]
         for r in rows
@@ -521,7 +591,8 @@ def seed_table(seed, prep, agg, rows, markdown):
     lines.append("")
     j = ", ".join
     lines.append(
-        "per joint: residual RMS contact-free [N m] nominal %s; identified %s; exact %s"
+        "per joint: residual RMS contact-free [N m] nominal %s; identified %s;"
+        " identified + re-zero %s; exact %s"
         % tuple(j("%.3f" % v for v in agg[c]["free_residual_rms"]) for c in CONFIGS)
     )
     lines.append(
@@ -532,15 +603,19 @@ def seed_table(seed, prep, agg, rows, markdown):
         )
     )
     lines.append(
-        "torque offsets [N m] true at t=0 %s; identified %s; true drift %s N m/min"
+        "torque offsets [N m] true at clock 0 %s; identified %s; true at the runs' start"
+        " (clock %.0f s) %s; re-zeroed (paper link-6 run) %s; true drift %s N m/min"
         % (
             j("%.3f" % v for v in prep["offsets"]["true_t0"]),
             j("%.3f" % v for v in prep["offsets"]["identified"]),
+            prep["offsets"]["run_start_clock_s"],
+            j("%.3f" % v for v in prep["offsets"]["true_run_start"]),
+            j("%.3f" % v for v in rezero_example),
             j("%.3f" % v for v in prep["offsets"]["true_drift_per_min"]),
         )
     )
     lines.append(
-        "contact-free detections by run (nominal / identified / exact): "
+        "contact-free detections by run (nominal / identified / re-zeroed / exact): "
         + "; ".join(
             "%s %s"
             % (
@@ -551,7 +626,8 @@ def seed_table(seed, prep, agg, rows, markdown):
         )
     )
     lines.append(
-        "pushes: latched (never released) nominal / identified / exact %s; undetected %s; "
+        "pushes: latched (never released) nominal / identified / re-zeroed / exact %s;"
+        " undetected %s; "
         "release median %s ms; delay max %s ms"
         % (
             " / ".join(str(agg[c]["latched_pushes"]) for c in CONFIGS),
@@ -620,9 +696,10 @@ def main(argv=None):
         prox = accuracy.random_cases(["lwr_link_2", "lwr_link_3"], size["prox"], 13, pool)
         tasks = []
         for prep in preps:
-            for name, kind, d in eval_cases(prep["seed"], size, distal, prox):
-                tasks.append((prep["seed"], name, kind, d, prep["configs"], str(out_dir)))
-        log("%d cases x 3 configurations on %d processes" % (len(tasks), args.jobs))
+            for i, (name, kind, d) in enumerate(eval_cases(prep["seed"], size, distal, prox)):
+                rest = rest_case(prep["seed"], size, d, i)
+                tasks.append((prep["seed"], name, kind, d, rest, prep["configs"], str(out_dir)))
+        log("%d cases x %d configurations on %d processes" % (len(tasks), len(CONFIGS), args.jobs))
         results = run_tasks(_eval_indexed, tasks, pool, "cases")
     finally:
         if pool is not None:
@@ -633,8 +710,12 @@ def main(argv=None):
         "# Real arm: identification on an arm like the LWR4+",
         "",
         "bench/real_arm.py: per seed, 60 s contact-excite trajectory -> contact-identify "
-        "--offsets --validate (20 s other motion) -> contactd with the nominal, identified "
-        "and exact model. PASS/FAIL is the identified model's.",
+        "--offsets --validate (20 s other motion) -> before every run a 2 s rest at its start "
+        "pose -> contactd with the nominal, the identified (as identified: offsets of the "
+        "excitation's mid-minute), the identified re-zeroed on the run's rest log "
+        "(contact-identify --rezero) and the exact model (true offsets at the run's start). "
+        "Every run starts 62 s into the sensors' time line (the excitation is its first minute). "
+        "PASS/FAIL columns: identified without and with re-zeroing.",
         "",
     ]
     text = []
@@ -645,12 +726,21 @@ def main(argv=None):
         rows = targets(prep, agg)
         report["per_seed"][str(seed)] = {
             **prep,
-            "configs": {c: {**agg[c], "file": prep["configs"][c]} for c in CONFIGS},
+            "configs": {
+                c: {
+                    **agg[c],
+                    "file": prep["configs"].get(
+                        c, "per run: seed%d/rezero/RUN/contactd.yaml" % seed
+                    ),
+                }
+                for c in CONFIGS
+            },
             "targets": rows,
             "cases": rs,
         }
-        text.append(seed_table(seed, prep, agg, rows, False))
-        md.append(seed_table(seed, prep, agg, rows, True))
+        ex = next((r["rezero_offset"] for r in rs if r["name"] == "paper_link6"), [])
+        text.append(seed_table(seed, prep, agg, rows, False, ex))
+        md.append(seed_table(seed, prep, agg, rows, True, ex))
     wall = time.monotonic() - wall0
     md.append("Wall time %.0f s (--jobs %d)." % (wall, args.jobs))
     print("\n".join(text))

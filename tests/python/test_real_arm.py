@@ -228,8 +228,31 @@ def test_real_arm_bench_tiny(tmp_path):
     assert (out / "real_arm.md").read_text().startswith("# Real arm")
     (seed,) = rep["seeds"]
     s = rep["per_seed"][str(seed)]
-    for cfg in ("nominal", "identified", "exact"):
+    for cfg in ("nominal", "identified", "rezeroed", "exact"):
         assert cfg in s["configs"]
+    # Every run re-zeroed on its own 2 s rest log. At the paper's start pose
+    # the re-zeroed offset is the true one at the runs' start plus the
+    # identified model's gravity error there, g_true(q0) - g_id(q0): within
+    # 0.02 N m (std of a 2 s mean 0.002-0.005 N m, drift over the 1 s from
+    # the rest's mid-point to the start <= 0.0017 N m).
+    import pinocchio as pin
+
+    from contact_tools import scenario as scn
+
+    sd = out / ("seed%d" % seed)
+    q0 = np.array(scn.PAPER_Q0, dtype=float)
+    g = {}
+    for name, urdf in (
+        ("id", sd / "identified" / "identified.urdf"),
+        ("ex", sd / "exact" / "exact.urdf"),
+    ):
+        m = pin.buildModelFromUrdf(str(urdf))
+        g[name] = pin.computeGeneralizedGravity(m, m.createData(), q0)
+    expected = np.array(s["offsets"]["true_run_start"]) + g["ex"] - g["id"]
+    for case in s["cases"]:
+        if case["name"] in ("free_paper", "paper_link6", "paper_link3"):
+            err = np.abs(np.array(case["rezero_offset"]) - expected)
+            assert err.max() < 0.02, (case["name"], err)
     ex = s["configs"]["exact"]
     assert ex["free_detections"] == 0
     # The exact model's residual is noise: well under 0.1 N m RMS on every joint.

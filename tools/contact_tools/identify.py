@@ -1338,6 +1338,221 @@ def run(
     return report
 
 
+# --------------------------------------------------------------------------
+# Re-zeroing the torque offsets with the arm at rest (contact-identify --rezero).
+
+#: The arm is at rest when its zero-phase filtered velocity stays below this (rad/s) ...
+REST_VELOCITY = 0.01
+#: ... and its position within this range per joint (rad).
+REST_POSITION = 0.005
+#: Block length (s) of the batch-means standard error of the offsets.
+REST_BATCH = 0.1
+#: A rest log needs at least this long (s).
+REST_MIN_DURATION = 0.2
+
+
+def rest_offsets(model, t, q, qd, tau, name="log", cutoff=DEFAULT_CUTOFF):
+    """Torque offsets of one rest log: mean(tau - g(q)) per joint (URDF convention).
+
+    At rest tau_J = g(q) + tau0 (no inertial, Coriolis or friction term: qd =
+    qdd = 0), so the offsets need only the model's gravity. Refused
+    (IdentificationError, naming the time span) when the arm moves (filtered
+    |qd| > REST_VELOCITY or a joint's position range > REST_POSITION) or is
+    touched / the offsets jump (tau - g(q): 50 ms moving mean beyond
+    max(OUTLIER_SIGMA robust std, OUTLIER_FLOOR) of its median, as
+    find_outlier_spans). Returns a dict: offset, std (its standard error:
+    robust std / sqrt(N) for white noise, or the batch-means estimate over
+    REST_BATCH blocks when larger: the held arm's jitter is correlated),
+    trend (least-squares slope, N m per minute), residual std, max filtered
+    |qd|, samples, duration."""
+    import pinocchio as pin
+    from scipy.signal import butter, filtfilt
+
+    t = np.asarray(t, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    if t[-1] - t[0] < REST_MIN_DURATION:
+        raise IdentificationError(
+            f"{name}: {t[-1] - t[0]:.3f} s at rest, too short (at least {REST_MIN_DURATION} s)"
+        )
+    fs = 1.0 / dt
+    b, a = butter(4, min(cutoff, 0.4 * fs) / (0.5 * fs))
+    qdf = filtfilt(b, a, qd, axis=0) if len(t) > 3 * max(len(a), len(b)) else np.asarray(qd)
+    problems = []
+    moving = np.any(np.abs(qdf) > REST_VELOCITY, axis=1)
+    span = np.ptp(q, axis=0)
+    if moving.any():
+        i0, i1 = np.flatnonzero(moving)[[0, -1]]
+        j = int(np.argmax(np.max(np.abs(qdf), axis=0)))
+        problems.append(
+            f"the arm moves at t = {t[i0]:.3f}..{t[i1]:.3f} s (joint {j + 1}: filtered "
+            f"|qd| up to {np.max(np.abs(qdf[:, j])):.4f} rad/s > {REST_VELOCITY} rad/s)"
+        )
+    elif np.any(span > REST_POSITION):
+        j = int(np.argmax(span))
+        problems.append(
+            f"the arm moves over t = {t[0]:.3f}..{t[-1]:.3f} s (joint {j + 1} position "
+            f"range {span[j]:.4f} rad > {REST_POSITION} rad)"
+        )
+    d = model.createData()
+    g = np.array([pin.computeGeneralizedGravity(model, d, qi) for qi in q])
+    e = np.asarray(tau) - g
+    smp = Samples(t, q, qd, np.zeros_like(q), tau, np.zeros(len(t), dtype=int), fs, cutoff)
+    spans, _ = find_outlier_spans(smp, e)
+    if spans:
+        problems.append(
+            "tau - g(q) is not constant (touched, or the offsets jump) at "
+            + ", ".join(f"t = {t0:.2f}..{t1:.2f} s" for _, t0, t1 in spans)
+        )
+    if problems:
+        raise IdentificationError(
+            f"{name}: not at rest: " + "; ".join(problems) + ": re-zero with the arm at rest"
+            " and untouched"
+        )
+    med = np.median(e, axis=0)
+    sig = 1.4826 * np.median(np.abs(e - med), axis=0)
+    # Standard error of the mean: white noise gives sig / sqrt(N); the held arm's
+    # own jitter (the joint PD on noisy velocities) is correlated, so batch means
+    # over REST_BATCH s blocks are used when they say more.
+    nb = int((t[-1] - t[0]) // REST_BATCH)
+    se = sig / math.sqrt(len(t))
+    if nb >= 8:
+        w = len(t) // nb
+        bm = e[: nb * w].reshape(nb, w, -1).mean(axis=1)
+        se = np.maximum(se, np.std(bm, axis=0, ddof=1) / math.sqrt(nb))
+    tc = t - t.mean()
+    trend = (tc @ (e - e.mean(axis=0))) / max(float(tc @ tc), 1e-300) * 60.0
+    return {
+        "offset": e.mean(axis=0),
+        "std": se,
+        "residual_std": sig,
+        "trend_per_min": trend,
+        "qd_filtered_max": float(np.max(np.abs(qdf))),
+        "samples": int(len(t)),
+        "t_start": float(t[0]),
+        "t_end": float(t[-1]),
+    }
+
+
+def write_rezeroed_config(cfg_path, cfg, out_dir, offset):
+    """DIR2/contactd.yaml: the config with robot.torque_offset = offset, every path absolute."""
+    cfg_path = pathlib.Path(cfg_path).resolve()
+    base_dir = cfg_path.parent
+    robot = cfg.get("robot") or {}
+    edits = {
+        ("robot", "urdf"): str((base_dir / robot["urdf"]).resolve()),
+        ("robot", "torque_offset"): [round(float(v), 5) for v in offset],
+    }
+    if robot.get("packages"):
+        edits[("robot", "packages")] = {
+            k: str((base_dir / v).resolve()) for k, v in robot["packages"].items()
+        }
+    inp = cfg.get("input") or {}
+    if inp.get("auth_key_file"):
+        edits[("input", "auth_key_file")] = str((base_dir / inp["auth_key_file"]).resolve())
+    det = cfg.get("detector") or {}
+    if det.get("model_error"):
+        edits[("detector", "model_error")] = str((base_dir / det["model_error"]).resolve())
+    want = copy.deepcopy(cfg)
+    for path, value in edits.items():
+        _set_path(want, path, value)
+    text = cfg_path.read_text()
+    body, missing = edit_yaml_text(text, edits)
+    if missing or yaml.safe_load(body) != want:
+        body = yaml.safe_dump(want, sort_keys=False, default_flow_style=None)
+    # Keep the source's own header comments after ours.
+    header = (
+        "# contactd configuration re-zeroed by contact-identify --rezero from\n"
+        f"#   {cfg_path}\n"
+        "# robot.torque_offset: mean(tau - g(q)) per joint of the rest log(s) (rezero.md);\n"
+        "# every other setting as in the source, its paths made absolute.\n"
+    )
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "contactd.yaml").write_text(header + body)
+    return out / "contactd.yaml"
+
+
+def rezero(rest_logs, config, out, log=print):
+    """contact-identify --rezero: new torque offsets from rest logs; returns the report."""
+    t_start = time.perf_counter()
+    cfg_path, cfg = load_config(config)
+    if not (cfg.get("robot") or {}).get("urdf"):
+        raise IdentificationError(f"{cfg_path}: robot.urdf: missing")
+    urdf = (cfg_path.parent / cfg["robot"]["urdf"]).resolve()
+    model = build_model(urdf, cfg)
+    n = model.nv
+    old = _config_per_joint(cfg, "robot", "torque_offset", n)
+    max_gap = (cfg.get("input") or {}).get("max_gap")
+    parts = []
+    for p in rest_logs:
+        t, q, qd, tau = read_joint_log(p, n, cfg, max_gap)
+        parts.append(rest_offsets(model, t, q, qd, tau, name=str(p)))
+    k = np.array([r["samples"] for r in parts], dtype=float)
+    offset = np.sum([r["offset"] * ki for r, ki in zip(parts, k)], axis=0) / k.sum()
+    std = np.sqrt(np.sum([(r["std"] * ki) ** 2 for r, ki in zip(parts, k)], axis=0)) / k.sum()
+    path = write_rezeroed_config(cfg_path, cfg, out, offset)
+    report = {
+        "config": str(cfg_path),
+        "urdf": str(urdf),
+        "rest_logs": [
+            {
+                "log": str(p),
+                "t_start": r["t_start"],
+                "t_end": r["t_end"],
+                "samples": r["samples"],
+                "qd_filtered_max": r["qd_filtered_max"],
+                "offset": r["offset"].tolist(),
+                "trend_per_min": r["trend_per_min"].tolist(),
+                "residual_std": r["residual_std"].tolist(),
+            }
+            for p, r in zip(rest_logs, parts)
+        ],
+        "offset_before": old.tolist(),
+        "offset": offset.tolist(),
+        "offset_std": std.tolist(),
+        "written": str(path),
+        "elapsed_s": time.perf_counter() - t_start,
+    }
+    out = pathlib.Path(out)
+    (out / "rezero.json").write_text(json.dumps(report, indent=2) + "\n")
+    jn = [model.names[i] for i in range(1, model.njoints)]
+    md = [
+        "# contact-identify --rezero report",
+        "",
+        f"Config: {cfg_path} (gravity of {urdf})",
+        "",
+        "Rest logs: "
+        + "; ".join(
+            f"{x['log']} ({x['t_end'] - x['t_start']:.2f} s, {x['samples']} samples, filtered "
+            f"|qd| <= {x['qd_filtered_max']:.4f} rad/s)"
+            for x in report["rest_logs"]
+        ),
+        "",
+        "| joint | offset before [N m] | offset now [N m] | std [N m] | change [N m] |"
+        " trend in log [N m/min] |",
+        "|---|---|---|---|---|---|",
+    ]
+    trend = parts[0]["trend_per_min"]
+    for j in range(n):
+        md.append(
+            f"| {jn[j]} | {old[j]:.4f} | {offset[j]:.4f} | {std[j]:.4f} | "
+            f"{offset[j] - old[j]:+.4f} | {trend[j]:+.3f} |"
+        )
+    md += [
+        "",
+        "offset = mean(tau - g(q)) at rest with this config's model (friction and inertia do"
+        " not act at rest); std = robust noise std / sqrt(samples). The trend is the first"
+        " log's (a short log's trend is mostly noise).",
+    ]
+    (out / "rezero.md").write_text("\n".join(md) + "\n")
+    log(
+        "torque offsets [N m] "
+        + ", ".join(f"{a:.4f}->{b:.4f}" for a, b in zip(old, offset))
+        + f" (std <= {std.max():.4f}); wrote {path}, rezero.md, rezero.json"
+    )
+    return report
+
+
 def report_markdown(r, model):
     n = model.nv
     jn = [model.names[i] for i in range(1, model.njoints)]
@@ -1410,7 +1625,7 @@ def report_markdown(r, model):
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog="contact-identify", description=__doc__.split("\n\n")[0])
-    p.add_argument("logs", nargs="+", metavar="LOG", help="contact-free JOINT_STATE logs")
+    p.add_argument("logs", nargs="*", metavar="LOG", help="contact-free JOINT_STATE logs")
     p.add_argument(
         "--config", required=True, help="contactd configuration (robot.urdf, conventions)"
     )
@@ -1422,8 +1637,21 @@ def main(argv=None):
     p.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF, help="Hz, low-pass filter")
     p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="Hz, decimated rate (0: none)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--rezero",
+        nargs="+",
+        metavar="REST_LOG",
+        help="only re-zero the torque offsets of --config from logs of the arm at rest",
+    )
     args = p.parse_args(argv)
+    if args.rezero and args.logs:
+        p.error("--rezero takes the rest logs; give no identification LOG with it")
+    if not args.rezero and not args.logs:
+        p.error("the following arguments are required: LOG")
     try:
+        if args.rezero:
+            rezero(args.rezero, args.config, args.out)
+            return 0
         run(
             args.logs,
             args.config,

@@ -83,9 +83,13 @@ def validation(seed, duration=20.0):
     return motion(seed, VALIDATION, duration, 4000 + seed)
 
 
-def simulate(name, d, path):
+def simulate(name, d, path, start=0.0):
     """Simulate the scenario mapping d into the LCM log `path` (JOINT_STATE
-    and the ground truth, as contact-sim writes them); kept if it exists."""
+    and the ground truth, as contact-sim writes them); kept if it exists.
+    start: the samples before it (s) are simulated but not written (a rest
+    log without the simulation's start transient: the plant is placed at
+    rest at the trajectory's start, where the mismatched arm is not quite
+    in equilibrium under the nominal feed-forward, and settles in ~0.15 s)."""
     path = pathlib.Path(path)
     if path.exists():
         return path
@@ -95,6 +99,8 @@ def simulate(name, d, path):
     sim = simmod.build_simulation(sc)
     with logdata.LogWriter(tmp) as ev:
         for s in sim.samples():
+            if s.t < start - 1e-9:
+                continue
             utime = int(round(s.t * 1e6))
             joint, truth = simmod._encode_sample(sim, s, utime)
             ev.write_event(utime, contract.JOINT_STATE, joint)

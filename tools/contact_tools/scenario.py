@@ -80,6 +80,11 @@ class MeasurementConfig:
     position_quantum: float = 1e-5  # rad, q rounded to it; 0 = off
     torque_bias: JointValue = 0.0  # N m, torque-sensor offset at t = 0
     torque_bias_drift: JointValue = 0.0  # N m per minute, linear drift of it
+    #: s, the torque sensors' clock at the run's t = 0: the offset at t is
+    #: torque_bias + torque_bias_drift * (sensor_clock_start + t), so a run
+    #: can continue the sensor time line of an earlier one (a rest log, the
+    #: excitation) instead of starting its drift again.
+    sensor_clock_start: float = 0.0
     #: (1-based joint, N m) from the old keys torque_offset_joint /
     #: torque_offset, added to torque_bias; (0, 0.0) = none.
     old_torque_offset: tuple[int, float] = (0, 0.0)
@@ -482,6 +487,7 @@ def scenario_from_dict(data, base_dir, name="scenario", path=None):
         position_quantum=meas.number("position_quantum", 1e-5, low=0.0, high=0.1),
         torque_bias=meas.joint_value("torque_bias", 0.0),
         torque_bias_drift=meas.joint_value("torque_bias_drift", 0.0),
+        sensor_clock_start=meas.number("sensor_clock_start", 0.0, low=0.0),
         old_torque_offset=_old_torque_offset(meas),
         bias_random=_bias_random(meas),
     )

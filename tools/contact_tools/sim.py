@@ -178,6 +178,8 @@ class Simulation:
             self.bias = self.bias + drawn_bias
             drift = drift + drawn_drift
         self.bias_drift = drift / 60.0
+        #: The sensors' clock at t = 0 (measurement.sensor_clock_start), s.
+        self.sensor_clock_start = float(meas.sensor_clock_start)
         old_joint, old_offset = meas.old_torque_offset
         if old_joint:
             if old_joint > n:
@@ -185,8 +187,10 @@ class Simulation:
             self.bias[old_joint - 1] += old_offset
 
     def torque_bias(self, t):
-        """The torque sensors' bias at t (size n), N m."""
-        return self.bias + self.bias_drift * t
+        """The torque sensors' bias at the run's t (size n), N m: self.bias is
+        its value at the sensors' clock 0, which is sensor_clock_start before
+        the run's t = 0."""
+        return self.bias + self.bias_drift * (self.sensor_clock_start + t)
 
     @property
     def link_index(self):
