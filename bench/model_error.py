@@ -184,7 +184,7 @@ def measure(res_free, res_push, force):
     }
 
 
-def run_seed(seed, out, log):
+def run_seed(seed, out, log, projection="covariance", refit=True):
     import pinocchio as pin
 
     d = out / f"seed{seed}"
@@ -243,6 +243,8 @@ def run_seed(seed, out, log):
                 validate=[str(free)],
                 offsets=True,
                 log=lambda *_: None,
+                projection=projection,
+                refit=refit,
             )
         ident[name] = json.loads((od / "report.json").read_text())
         # The recommendation before issue 8: 1.5 x max |tau_pred - tau_meas| of the
@@ -305,6 +307,9 @@ def run_seed(seed, out, log):
         "rms_validation_after": {
             k: np.round(v["rms_error_validation"]["after"], 4).tolist() for k, v in ident.items()
         },
+        "rms_validation_ls": {
+            k: np.round(v["rms_error_validation"]["after_ls"], 4).tolist() for k, v in ident.items()
+        },
     }
 
 
@@ -312,12 +317,24 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[7])
     p.add_argument("--out", default=str(ROOT / "out" / "model_error"))
+    p.add_argument(
+        "--projection",
+        choices=("covariance", "diagonal"),
+        default="covariance",
+        help="consistent set weighted by the base-parameter covariance (default) or by each"
+        " parameter's own std (before: with --no-refit the figures of the note above)",
+    )
+    p.add_argument(
+        "--no-refit", action="store_true", help="keep friction / offsets of the joint fit"
+    )
     a = p.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     for seed in a.seeds:
-        results[seed] = run_seed(seed, out, lambda m: print(m, flush=True))
+        results[seed] = run_seed(
+            seed, out, lambda m: print(m, flush=True), a.projection, not a.no_refit
+        )
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     print()
     print(
@@ -345,7 +362,9 @@ def main(argv=None):
         for k, v in r["sigma_model_max"].items():
             print(f"  {k}: max sigma_model per joint (unfiltered) {v} N m")
         for k, v in r["rms_validation_after"].items():
-            print(f"  {k}: validation RMS torque error {v} N m")
+            ls = np.array(r["rms_validation_ls"][k])
+            print(f"  {k}: validation RMS torque error {v} N m (least-squares fit {ls.tolist()})")
+            print(f"  {k}: consistent / least-squares RMS, worst joint {np.max(v / ls):.2f}")
     return 0
 
 

@@ -402,3 +402,144 @@ def test_cli_gap_nan_and_short_logs(cli_dir, trajectory, plant, tmp_path, capsys
     write_log(tmp_path / "short.lcm", t[:1500], q[:1500], qd[:1500], tau[:1500])
     assert identify.main([str(tmp_path / "short.lcm")] + cfg) != 0
     assert "too little data" in capsys.readouterr().err
+
+
+def _cosine(seconds, q0, amp, omega):
+    t = np.arange(int(seconds * RATE) + 1) / RATE
+    wt = np.outer(t, omega)
+    return t, q0 + amp * (1 - np.cos(wt)), amp * omega * np.sin(wt), amp * omega**2 * np.cos(wt)
+
+
+def _consistent_rms(model, base, s, sv, projection, refit):
+    """Validation RMS of the least-squares fit and of the consistent set written."""
+    r = identify.identify(model, s, offsets=True, base=base)
+    cov = r.cov[: base.size, : base.size] if projection == "covariance" else None
+    pi, _ = identify.consistent_parameters(model, base, r.beta, r.beta_std, beta_cov=cov)
+    ls = identify.rms(identify.predict_base(model, base, r.beta, r, sv) - sv.tau)
+    if refit:
+        r = identify.refit_friction_offsets(model, base, s, pi, r)
+    params = identify.Params(pi, r.fv, r.fc, r.offset, 0.01)
+    return ls, identify.rms(identify.predict(model, params, sv.q, sv.qd, sv.qdd) - sv.tau)
+
+
+def test_consistent_set_after_a_short_identification(model, base, plant, trajectory):
+    """3 s of the 10 s-period excitation (about the least data identify accepts
+    with offsets): the consistent set, whitened by the base-parameter covariance
+    and with the offsets refitted, predicts a different motion within 1.3x of
+    the least-squares fit's RMS on every joint (bench/model_error.py, seed 7:
+    1.04x; the per-parameter-std projection without refit: 16.8x on joint 2)
+    and below 0.05 N m; here the old projection is > 2x worse on some joint
+    (measured 3.2x on joint 2). At 30 s within 1.05x."""
+    rng = np.random.default_rng(5)
+    t, q, qd, qdd = samples(trajectory, 30.0)
+    tau = plant_torque(plant, q, qd, qdd) + OFFSET + 0.1 * rng.standard_normal(q.shape)
+    q0 = np.array(excite.PAPER_Q0)
+    amp = np.array([0.4, 0.3, 0.4, 0.3, 0.5, 0.4, 0.5])
+    omega = np.array([0.9, 1.3, 0.7, 1.1, 1.5, 0.8, 1.2])
+    tv, qv, qdv, qddv = _cosine(10.0, q0, amp, omega)
+    tauv = plant_torque(plant, qv, qdv, qddv) + OFFSET + 0.1 * rng.standard_normal(qv.shape)
+    sv = identify.preprocess(tv, qv, qdv, tauv)
+    for seconds, factor in ((3.0, 1.3), (30.0, 1.05)):
+        k = int(seconds * RATE) + 1
+        s = identify.preprocess(t[:k], q[:k], qd[:k], tau[:k])
+        ls, new = _consistent_rms(model, base, s, sv, "covariance", True)
+        _, old = _consistent_rms(model, base, s, sv, "diagonal", False)
+        print(
+            f"\n{seconds:.0f} s: validation RMS [N m] LS {np.round(ls, 4)}\n"
+            f"  consistent (covariance, refit) {np.round(new, 4)}\n"
+            f"  consistent (own std, no refit) {np.round(old, 4)}"
+        )
+        assert np.all(new <= factor * ls), (seconds, new / ls)
+        # At noise level (0.1 N m filtered to 20 Hz: about 0.02 N m) on every joint.
+        assert np.all(new < 0.05), new
+        if seconds == 3.0:  # what the projection fixes: the old one is far off
+            assert np.max(old / new) > 2.0, old / new
+
+
+# --------------------------------------------------------------------------
+# A changed tool (--payload)
+
+#: +1 kg at 5 cm along the flange axis of link 7, a 3 cm sphere.
+PAYLOAD_MASS = 1.0
+PAYLOAD_COM = np.array([0.0, 0.0, 0.05])
+
+
+def test_payload_recovers_an_added_mass(model, trajectory, lcm_types, tmp_path):
+    """10 s of the excitation on the URDF's arm whose link 7 carries +1 kg at
+    5 cm (a 3 cm solid sphere), torque noise 0.1 N m, torque offsets OFFSET:
+    contact-identify --payload --offsets on the URDF's own config recovers
+    the added mass within 0.03 kg, the link's COM within 2 mm, its rotational
+    inertia about the COM within 0.005 kg m^2 per element and the offsets
+    within 0.01 N m; links 1-6 are written unchanged."""
+    plant = identify.model_with(model, identify.nominal_parameters(model))
+    i_sphere = 0.4 * PAYLOAD_MASS * 0.03**2 * np.eye(3)
+    extra = pin.Inertia(PAYLOAD_MASS, PAYLOAD_COM, i_sphere)
+    plant.inertias[7] = plant.inertias[7] + extra
+    truth = plant.inertias[7]
+    text = CONFIG.read_text().replace(
+        "urdf: lwr4plus/lwr4plus.urdf", f"urdf: {os.path.relpath(URDF, tmp_path)}"
+    )
+    (tmp_path / "cfg.yaml").write_text(text)
+    cfg = yaml.safe_load(text)
+    fv = identify._config_friction(cfg, "viscous", 7)
+    fc = identify._config_friction(cfg, "coulomb", 7)
+    rng = np.random.default_rng(17)
+    t, q, qd, qdd = samples(trajectory, 10.0)
+    tau = plant_torque(plant, q, qd, qdd) + fv * qd + fc * np.tanh(qd / 0.01) + OFFSET
+    write_log(tmp_path / "tool.lcm", t, q, qd, tau + 0.1 * rng.standard_normal(q.shape))
+    out = tmp_path / "out"
+    rc = identify.main(
+        [str(tmp_path / "tool.lcm"), "--payload", "--offsets", "--config"]
+        + [str(tmp_path / "cfg.yaml"), "--out", str(out)]
+    )
+    assert rc == 0
+    rep = json.loads((out / "payload.json").read_text())
+    m0 = model.inertias[7].mass
+    print(
+        f"\npayload: mass {rep['before']['mass']:.4f} -> {rep['after']['mass']:.4f} kg"
+        f" (true {truth.mass:.4f}), COM {np.round(rep['after']['com'], 4)}"
+        f" (true {np.round(truth.lever, 4)}), offsets {np.round(rep['torque_offsets']['value'], 4)}"
+    )
+    assert abs(rep["after"]["mass"] - m0 - PAYLOAD_MASS) < 0.03
+    assert np.max(np.abs(np.array(rep["after"]["com"]) - truth.lever)) < 0.002
+    assert np.max(np.abs(np.array(rep["after"]["inertia"]) - truth.inertia)) < 0.005
+    np.testing.assert_allclose(rep["torque_offsets"]["value"], OFFSET, atol=0.01)
+    # The written model: links 1-6 as they were, link 7 the new one, config runs.
+    new = pin.buildModelFromUrdf(str(out / "identified.urdf"))
+    for i in range(1, 7):
+        np.testing.assert_allclose(
+            new.inertias[i].toDynamicParameters(),
+            model.inertias[i].toDynamicParameters(),
+            atol=1e-7,
+        )
+    assert abs(new.inertias[7].mass - rep["after"]["mass"]) < 1e-6
+    c = yaml.safe_load((out / "contactd.yaml").read_text())
+    assert c["robot"]["urdf"] == "identified.urdf"
+    np.testing.assert_allclose(c["robot"]["torque_offset"], OFFSET, atol=0.01)
+    before, after = (np.array(rep["rms_error"][k]) for k in ("before", "after"))
+    assert np.max(before) > 0.5 and np.max(after) < 0.05, (before, after)
+    contactd = BUILD / "daemon" / "contactd"
+    assert contactd.is_file(), f"{contactd} not built (build the project first)"
+    r = subprocess.run(
+        [str(contactd), "--config", str(out / "contactd.yaml"), "--check-config"],
+        cwd="/",
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_payload_refuses_a_still_arm(model, trajectory):
+    """The arm held at one pose (gravity only) cannot tell the last link's
+    inertia: refused, the parameters named; too short a log likewise."""
+    t, q, qd, qdd = samples(trajectory, 6.0)
+    q[:], qd[:], qdd[:] = excite.PAPER_Q0, 0.0, 0.0
+    tau = plant_torque(model, q, qd, qdd)
+    s = identify.preprocess(t, q, qd, tau)
+    params = identify.Params.nominal(model)
+    with pytest.raises(
+        identify.IdentificationError, match="payload: not identifiable.*lwr_link_7.Ixx"
+    ):
+        identify.identify_payload(model, s, params)
+    with pytest.raises(identify.IdentificationError, match="too little data"):
+        identify.identify_payload(model, s.select(np.arange(100)), params)

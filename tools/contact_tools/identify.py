@@ -48,14 +48,32 @@ Physical consistency (`consistent_parameters`): per link the log-Cholesky
 parameters theta (pin.LogCholeskyParameters; pseudo-inertia = U U^T, so
 mass > 0, inertia positive definite, triangle inequalities hold for every
 theta) and a scipy.optimize.least_squares over all links of
-[(E pi(theta) - beta) / std_beta ; sqrt(prior) (pi(theta) - pi_nominal) /
-scale]: the identified base parameters within their std, otherwise as close
+[W (E pi(theta) - beta) ; sqrt(prior) (pi(theta) - pi_nominal) / scale],
+W^T W the inverse of the base parameters' covariance (`whitening`: the
+Mahalanobis distance, so that a combination the data fix well, e.g. joint
+2's gravity terms against its offset, is kept even when its parameters'
+own std are large; projection "diagonal", W = diag(1 / std_beta), was the
+rule before): the identified base parameters within their covariance, otherwise as close
 to the nominal URDF as possible (scale: 10 % of the nominal mass, 1 cm lever
 arm, (3 cm)^2 gyration per link), plus a weak prior (weight 0.1) on theta -
 theta_nominal that keeps thin links (a flange disc) away from a singular
 pseudo-inertia where the data do not say otherwise. Full parameters that enter no base
 parameter are not excited by any motion: they keep (up to the coupling of
 the log-Cholesky map) their nominal values and are listed by name.
+Friction and offsets are then fitted again with the consistent set fixed
+(`refit_friction_offsets`). Measured (bench/model_error.py, seed 7, 3 s of
+excitation, validation RMS on joint 2 of the consistent set over the
+least-squares fit's): own-std weights, no refit 16.8x; covariance, no
+refit 16.2x; own std with refit 3.8x; covariance with refit 1.04x (60 s:
+1.00x in every case).
+
+Re-zeroing (`rezero`, --rezero REST_LOG): offsets = mean(tau - g(q)) of a
+log of the arm at rest with the config's model (see `rest_offsets`).
+A changed tool (`payload`, --payload LOG): the last body's 10 parameters
+(and with --offsets the offsets) by weighted least squares with every
+other parameter, friction and (without --offsets) the offsets of the
+config fixed, projected onto a physically consistent set in the metric of
+their covariance (`project_link`).
 
 Model error for the detector (`model_error_data`, DIR/model_error.yaml,
 referenced as detector.model_error by the generated contactd.yaml): the
@@ -877,9 +895,32 @@ def pseudo_inertia_eigenvalues(p):
     return np.linalg.eigvalsh(pin.PseudoInertia.FromDynamicParameters(np.asarray(p)).toMatrix())
 
 
-def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.0, log_prior=0.1):
+def whitening(cov, beta):
+    """W with W^T W = cov^-1 (eigen-decomposition; eigenvalues floored at
+    (1e-7 max |beta|)^2 so that an exactly determined combination stays finite)."""
+    cov = 0.5 * (np.asarray(cov) + np.asarray(cov).T)
+    w, v = np.linalg.eigh(cov)
+    floor = (1e-7 * max(np.abs(beta).max(), 1e-9)) ** 2
+    return (v / np.sqrt(np.maximum(w, floor))).T
+
+
+def consistent_parameters(
+    model,
+    base,
+    beta,
+    beta_std,
+    pi_nominal=None,
+    prior=1.0,
+    log_prior=0.1,
+    beta_cov=None,
+):
     """A physically consistent full pi close to the nominal reproducing beta.
 
+    beta_cov: the base parameters' covariance; when given, E pi - beta is
+    whitened by it (`whitening`: the Mahalanobis distance, so a combination
+    the data fix well is kept even when its parameters' own std are large);
+    otherwise each base parameter is weighted by its own std (the behaviour
+    before, kept as projection "diagonal").
     Returns (pi, info): info has the base-parameter fit error relative to
     std, the least-squares status and the unexcited parameter names."""
     import pinocchio as pin
@@ -889,6 +930,7 @@ def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.
     nl = len(pi_nom) // 10
     e = base.E
     sb = np.maximum(beta_std, 1e-7 * max(np.abs(beta).max(), 1e-9))
+    wb = np.diag(1.0 / sb) if beta_cov is None else whitening(beta_cov, beta)
     sp = np.empty_like(pi_nom)
     for i in range(nl):
         m = max(pi_nom[10 * i], 0.1)
@@ -912,11 +954,11 @@ def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.
 
     def fun(theta):
         p, _ = pis(theta)
-        return np.concatenate([(e @ p - beta) / sb, wp * (p - pi_nom) / sp, wl * (theta - theta0)])
+        return np.concatenate([wb @ (e @ p - beta), wp * (p - pi_nom) / sp, wl * (theta - theta0)])
 
     def jac(theta):
         _, j = pis(theta)
-        return np.vstack([(e @ j) / sb[:, None], wp * j / sp[:, None], wl * np.eye(len(theta))])
+        return np.vstack([wb @ (e @ j), wp * j / sp[:, None], wl * np.eye(len(theta))])
 
     res = least_squares(
         fun, theta0, jac=jac, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000
@@ -925,6 +967,7 @@ def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.
     names = parameter_names(model)
     info = {
         "base_error_over_std_max": float(np.max(np.abs(e @ pi - beta) / sb)),
+        "base_error_mahalanobis": float(np.linalg.norm(wb @ (e @ pi - beta))),
         "base_error_relative_max": float(
             np.max(np.abs(e @ pi - beta) / np.maximum(np.abs(beta), 1e-6))
         ),
@@ -938,6 +981,47 @@ def consistent_parameters(model, base, beta, beta_std, pi_nominal=None, prior=1.
         ],
     }
     return pi, info
+
+
+def refit_friction_offsets(model, base, s, pi, res):
+    """Friction and offsets again with the consistent pi fixed (Result fields
+    fv, fc, offset replaced; their std kept from the joint fit).
+
+    The projection moves E pi away from beta along the directions the data
+    fix least; the constant (offset) and velocity (friction) columns that
+    were fitted together with beta then no longer match. A weighted least
+    squares of tau - Y_b E pi on those columns alone (rows / sigma_j, the
+    outlier spans left out) puts them back."""
+    if not (res.friction or res.offsets):
+        return res
+    n = model.nv
+    y = s.tau - (base.regressor(model, s.q, s.qd, s.qdd) @ (base.E @ pi)).reshape(-1, n)
+    cols = []
+    eye = np.eye(n)
+    if res.friction:
+        cols.append((s.qd[:, :, None] * eye).reshape(-1, n))
+        c = np.tanh(s.qd / res.smoothing_velocity) if s.coulomb is None else s.coulomb
+        cols.append((c[:, :, None] * eye).reshape(-1, n))
+    if res.offsets:
+        cols.append(np.tile(eye, (len(s), 1)))
+    a = np.hstack(cols)
+    x = _wls(a, y.reshape(-1), np.tile(1.0 / res.sigma, len(s)))
+    i = 0
+    fv, fc, off = res.fv, res.fc, res.offset
+    if res.friction:
+        fv, fc = x[:n], x[n : 2 * n]
+        i = 2 * n
+    if res.offsets:
+        off = x[i : i + n]
+    return dataclasses.replace(res, fv=fv, fc=fc, offset=off)
+
+
+def predict_base(model, base, beta, res, s):
+    """The least-squares fit's own prediction Y_b beta + friction + offsets (k, n)."""
+    n = model.nv
+    tau = (base.regressor(model, s.q, s.qd, s.qdd) @ beta).reshape(-1, n)
+    c = np.tanh(s.qd / res.smoothing_velocity) if s.coulomb is None else s.coulomb
+    return tau + res.fv * s.qd + res.fc * c + res.offset
 
 
 # --------------------------------------------------------------------------
@@ -1192,8 +1276,18 @@ def run(
     rate=DEFAULT_RATE,
     seed=0,
     log=print,
+    projection="covariance",
+    refit=True,
 ):
-    """The whole command: returns the report dict. Raises IdentificationError."""
+    """The whole command: returns the report dict. Raises IdentificationError.
+
+    projection: "covariance" (the consistent set whitened by the
+    base-parameter covariance) or "diagonal" (each base parameter by its own
+    std, as before); refit: friction and offsets fitted again with the
+    consistent set (`refit_friction_offsets`). The defaults are the better
+    ones; the others reproduce earlier figures (bench/model_error.py)."""
+    if projection not in ("covariance", "diagonal"):
+        raise IdentificationError(f"projection: {projection!r}: covariance or diagonal")
     t_start = time.perf_counter()
     cfg_path, cfg = load_config(config)
     urdf = (cfg_path.parent / cfg["robot"]["urdf"]).resolve()
@@ -1230,7 +1324,23 @@ def run(
         seed=seed,
         log_names=[str(p) for p in logs],
     )
-    pi, info = consistent_parameters(model, base, res.beta, res.beta_std)
+    r_b = base.size
+    res_ls = res
+    pi, info = consistent_parameters(
+        model,
+        base,
+        res.beta,
+        res.beta_std,
+        beta_cov=res.cov[:r_b, :r_b] if projection == "covariance" else None,
+    )
+    s_fit = s
+    if res.outliers:
+        keep = np.ones(len(s), dtype=bool)
+        for li, t0, t1 in res.outliers:
+            keep &= ~((s.log == li) & (s.t >= t0) & (s.t <= t1))
+        s_fit = s.select(keep)
+    if refit:
+        res = refit_friction_offsets(model, base, s_fit, pi, res)
     params = Params(pi, res.fv, res.fc, res.offset, v_s)
     nominal = Params.nominal(model, v_s)
     out = pathlib.Path(out)
@@ -1241,12 +1351,9 @@ def run(
         after = predict(model, params, smp.q, smp.qd, smp.qdd, smp.coulomb) - smp.tau
         return before, after
 
-    s_fit = s
-    if res.outliers:
-        keep = np.ones(len(s), dtype=bool)
-        for li, t0, t1 in res.outliers:
-            keep &= ~((s.log == li) & (s.t >= t0) & (s.t <= t1))
-        s_fit = s.select(keep)
+    def ls_error(smp):
+        return predict_base(model, base, res_ls.beta, res_ls, smp) - smp.tau
+
     b_id, a_id = errors(s_fit)
     report = {
         "logs": [str(p) for p in logs],
@@ -1289,14 +1396,23 @@ def run(
             "value": res.offset.tolist(),
             "std": res.offset_std.tolist(),
         },
-        "rms_error_identification": {"before": rms(b_id).tolist(), "after": rms(a_id).tolist()},
+        "projection": {"weights": projection, "friction_offsets_refit": bool(refit)},
+        "rms_error_identification": {
+            "before": rms(b_id).tolist(),
+            "after": rms(a_id).tolist(),
+            "after_ls": rms(ls_error(s_fit)).tolist(),
+        },
     }
     raw_thr, exclude = raw_id, res.outliers
     if validate:
         raw_v = []
         sv = load(validate, raw_v)
         b_v, a_v = errors(sv)
-        report["rms_error_validation"] = {"before": rms(b_v).tolist(), "after": rms(a_v).tolist()}
+        report["rms_error_validation"] = {
+            "before": rms(b_v).tolist(),
+            "after": rms(a_v).tolist(),
+            "after_ls": rms(ls_error(sv)).tolist(),
+        }
         raw_thr, exclude = raw_v, []
     # contactd's residual with the parameters as written (friction clipped at 0).
     written = Params(
@@ -1433,13 +1549,14 @@ def rest_offsets(model, t, q, qd, tau, name="log", cutoff=DEFAULT_CUTOFF):
     }
 
 
-def write_rezeroed_config(cfg_path, cfg, out_dir, offset):
-    """DIR2/contactd.yaml: the config with robot.torque_offset = offset, every path absolute."""
+def write_rezeroed_config(cfg_path, cfg, out_dir, offset, urdf=None, what=None):
+    """DIR2/contactd.yaml: the config with robot.torque_offset = offset, every path
+    absolute (robot.urdf: `urdf` if given, relative to DIR2, e.g. a new URDF there)."""
     cfg_path = pathlib.Path(cfg_path).resolve()
     base_dir = cfg_path.parent
     robot = cfg.get("robot") or {}
     edits = {
-        ("robot", "urdf"): str((base_dir / robot["urdf"]).resolve()),
+        ("robot", "urdf"): urdf or str((base_dir / robot["urdf"]).resolve()),
         ("robot", "torque_offset"): [round(float(v), 5) for v in offset],
     }
     if robot.get("packages"):
@@ -1460,12 +1577,18 @@ def write_rezeroed_config(cfg_path, cfg, out_dir, offset):
     if missing or yaml.safe_load(body) != want:
         body = yaml.safe_dump(want, sort_keys=False, default_flow_style=None)
     # Keep the source's own header comments after ours.
-    header = (
-        "# contactd configuration re-zeroed by contact-identify --rezero from\n"
-        f"#   {cfg_path}\n"
-        "# robot.torque_offset: mean(tau - g(q)) per joint of the rest log(s) (rezero.md);\n"
-        "# every other setting as in the source, its paths made absolute.\n"
-    )
+    if what is None:
+        header = (
+            "# contactd configuration re-zeroed by contact-identify --rezero from\n"
+            f"#   {cfg_path}\n"
+            "# robot.torque_offset: mean(tau - g(q)) per joint of the rest log(s) (rezero.md);\n"
+            "# every other setting as in the source, its paths made absolute.\n"
+        )
+    else:
+        header = (
+            f"# contactd configuration: {what}, from\n#   {cfg_path}\n"
+            "# every other setting as in the source, its paths made absolute.\n"
+        )
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "contactd.yaml").write_text(header + body)
@@ -1549,6 +1672,220 @@ def rezero(rest_logs, config, out, log=print):
         "torque offsets [N m] "
         + ", ".join(f"{a:.4f}->{b:.4f}" for a, b in zip(old, offset))
         + f" (std <= {std.max():.4f}); wrote {path}, rezero.md, rezero.json"
+    )
+    return report
+
+
+# --------------------------------------------------------------------------
+# A changed tool: the last link's inertials only (contact-identify --payload).
+
+
+def project_link(p, cov, p_prior, prior=1e-4):
+    """The physically consistent 10 parameters of one link nearest to p in the
+    metric of cov (log-Cholesky, unconstrained), with a weak pull (prior,
+    relative to cov's metric) to p_prior that only matters where cov is flat."""
+    import pinocchio as pin
+    from scipy.optimize import least_squares
+
+    w = whitening(cov, p)
+    sp = np.empty(10)
+    m = max(abs(p_prior[0]), 0.1)
+    sp[0], sp[1:4], sp[4:] = 0.1 * m, 0.01 * m, 0.03**2 * m
+    wp = math.sqrt(prior)
+    try:
+        theta0 = log_cholesky_from_parameters(p)
+    except np.linalg.LinAlgError:
+        theta0 = log_cholesky_from_parameters(p_prior)
+
+    def fun(theta):
+        x = pin.LogCholeskyParameters(theta).toDynamicParameters()
+        return np.concatenate([w @ (x - p), wp * (x - p_prior) / sp])
+
+    def jac(theta):
+        j = pin.LogCholeskyParameters(theta).calculateJacobian()
+        return np.vstack([w @ j, wp * j / sp[:, None]])
+
+    res = least_squares(fun, theta0, jac=jac, method="trf", xtol=1e-12, ftol=1e-12, max_nfev=500)
+    return pin.LogCholeskyParameters(res.x).toDynamicParameters()
+
+
+def identify_payload(model, s, params, offsets=False, min_samples=200):
+    """The last body's 10 inertial parameters (and optionally the offsets) from
+    Samples s, every other parameter kept from `params` (Params: the config's
+    model, friction, offsets). Returns a dict: pi (full, consistent), p_ls
+    (the last body's least-squares values), std, offset, offset_std, sigma,
+    cond."""
+    n = model.nv
+    nl = model.njoints - 1
+    if len(s) < min_samples:
+        raise IdentificationError(
+            f"too little data: {len(s)} samples ({len(s) / s.rate:.1f} s at {s.rate:.0f} Hz); "
+            f"the payload needs at least {math.ceil(min_samples / s.rate)} s of motion"
+        )
+    y_full = full_regressor(model, s.q, s.qd, s.qdd)
+    pi = np.asarray(params.pi, dtype=float)
+    c = np.tanh(s.qd / params.smoothing_velocity) if s.coulomb is None else s.coulomb
+    y = s.tau - (y_full[:, : 10 * (nl - 1)] @ pi[: 10 * (nl - 1)]).reshape(-1, n)
+    y = y - params.fv * s.qd - params.fc * c
+    if not offsets:
+        y = y - params.offset
+    a = y_full[:, 10 * (nl - 1) :]
+    names = [f"{body_names(model)[-1]}.{p}" for p in PARAMETER_NAMES]
+    if offsets:
+        a = np.hstack([a, np.tile(np.eye(n), (len(s), 1))])
+        names += [f"tau0_{j + 1}" for j in range(n)]
+    norms = np.linalg.norm(a, axis=0)
+    dead = norms < 1e-9 * norms.max()
+    _, sv, vt = np.linalg.svd(a / np.where(dead, 1.0, norms), full_matrices=False)
+    weak = sv < 1e-4 * sv[0]
+    if dead.any() or weak.any():
+        bad = set(np.flatnonzero(dead))
+        for v in vt[weak]:
+            bad |= set(np.flatnonzero(np.abs(v) > 0.3))
+        raise IdentificationError(
+            "too little excitation for the payload: not identifiable from this motion: "
+            + "; ".join(names[i] for i in sorted(bad))
+            + " (move every joint, the wrist ones most)"
+        )
+    yv = y.reshape(-1)
+    x = _wls(a, yv, np.ones(len(yv)))
+    for _ in range(2):
+        e = (yv - a @ x).reshape(-1, n)
+        sigma = np.maximum(np.sqrt(np.mean(e**2, axis=0)), 1e-9)
+        w_rows = np.tile(1.0 / sigma, len(s))
+        x = _wls(a, yv, w_rows)
+    aw = a * w_rows[:, None]
+    cov = np.linalg.pinv(aw.T @ aw) * max(1.0, s.rate / (2 * s.cutoff))
+    std = np.sqrt(np.diag(cov))
+    p_ls = x[:10]
+    p_old = pi[10 * (nl - 1) :]
+    p_new = project_link(p_ls, cov[:10, :10], p_old)
+    out = pi.copy()
+    out[10 * (nl - 1) :] = p_new
+    return {
+        "pi": out,
+        "p_ls": p_ls,
+        "std": std[:10],
+        "offset": x[10:] if offsets else np.asarray(params.offset, dtype=float),
+        "offset_std": std[10:] if offsets else np.zeros(n),
+        "sigma": sigma,
+        "cond": float(np.linalg.cond(aw)),
+        "names": names,
+    }
+
+
+def _mass_props(p):
+    """(mass, COM (3,), inertia about the COM (3, 3)) of 10 parameters."""
+    import pinocchio as pin
+
+    i = pin.Inertia.FromDynamicParameters(np.asarray(p, dtype=float))
+    return float(i.mass), np.array(i.lever), np.array(i.inertia)
+
+
+def payload(logs, config, out, offsets=False, cutoff=DEFAULT_CUTOFF, rate=DEFAULT_RATE, log=print):
+    """contact-identify --payload: re-identify the last link; returns the report."""
+    t_start = time.perf_counter()
+    cfg_path, cfg = load_config(config)
+    if not (cfg.get("robot") or {}).get("urdf"):
+        raise IdentificationError(f"{cfg_path}: robot.urdf: missing")
+    urdf = (cfg_path.parent / cfg["robot"]["urdf"]).resolve()
+    model = build_model(urdf, cfg)
+    n = model.nv
+    v_s = float(((cfg.get("observer") or {}).get("friction") or {}).get("smoothing_velocity", 0.01))
+    max_gap = (cfg.get("input") or {}).get("max_gap")
+    params = Params(
+        nominal_parameters(model),
+        _config_friction(cfg, "viscous", n),
+        _config_friction(cfg, "coulomb", n),
+        _config_per_joint(cfg, "robot", "torque_offset", n),
+        v_s,
+    )
+    parts = []
+    for i, p in enumerate(logs):
+        t, q, qd, tau = read_joint_log(p, n, cfg, max_gap)
+        try:
+            parts.append(
+                preprocess(t, q, qd, tau, cutoff, rate, log_index=i, smoothing_velocity=v_s)
+            )
+        except IdentificationError as exc:
+            raise IdentificationError(f"{p}: {exc}") from exc
+    s = concat(parts)
+    r = identify_payload(model, s, params, offsets)
+    new = Params(r["pi"], params.fv, params.fc, r["offset"], v_s)
+    before = rms(predict(model, params, s.q, s.qd, s.qdd, s.coulomb) - s.tau)
+    after = rms(predict(model, new, s.q, s.qd, s.qdd, s.coulomb) - s.tau)
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_urdf(urdf, out / "identified.urdf", model, r["pi"])
+    path = write_rezeroed_config(
+        cfg_path,
+        cfg,
+        out,
+        r["offset"],
+        urdf="identified.urdf",
+        what="the last link's inertials re-identified by contact-identify --payload"
+        + (" (and robot.torque_offset)" if offsets else ""),
+    )
+    link = body_names(model)[-1]
+    m0, c0, i0 = _mass_props(params.pi[-10:])
+    m1, c1, i1 = _mass_props(r["pi"][-10:])
+    report = {
+        "config": str(cfg_path),
+        "logs": [str(p) for p in logs],
+        "link": link,
+        "samples": len(s),
+        "condition_number": r["cond"],
+        "before": {"mass": m0, "com": c0.tolist(), "inertia": i0.tolist()},
+        "after": {"mass": m1, "com": c1.tolist(), "inertia": i1.tolist()},
+        "parameters_ls": dict(zip(PARAMETER_NAMES, r["p_ls"].tolist())),
+        "parameters_std": dict(zip(PARAMETER_NAMES, r["std"].tolist())),
+        "parameters_written": dict(zip(PARAMETER_NAMES, r["pi"][-10:].tolist())),
+        "torque_offsets": {
+            "identified": bool(offsets),
+            "value": np.asarray(r["offset"]).tolist(),
+            "std": np.asarray(r["offset_std"]).tolist(),
+        },
+        "rms_error": {"before": before.tolist(), "after": after.tolist()},
+        "written": str(path),
+        "elapsed_s": time.perf_counter() - t_start,
+    }
+    (out / "payload.json").write_text(json.dumps(report, indent=2) + "\n")
+    sd = r["std"]
+    md = [
+        "# contact-identify --payload report",
+        "",
+        f"Config: {cfg_path}; logs: {', '.join(report['logs'])}; {len(s)} samples at "
+        f"{s.rate:.0f} Hz; condition number {r['cond']:.1f}.",
+        f"Only {link} (the last body, with everything fixed to it) is re-identified; every"
+        " other link, friction" + ("" if offsets else " and the torque offsets") + " are kept.",
+        "",
+        "| | before | after (written) | least squares +- std |",
+        "|---|---|---|---|",
+        f"| mass [kg] | {m0:.4f} | {m1:.4f} | {r['p_ls'][0]:.4f} +- {sd[0]:.4f} |",
+    ]
+    for k, ax in enumerate("xyz"):
+        md.append(
+            f"| m c_{ax} [kg m] | {params.pi[-10 + 1 + k]:.5f} | {r['pi'][-10 + 1 + k]:.5f} |"
+            f" {r['p_ls'][1 + k]:.5f} +- {sd[1 + k]:.5f} |"
+        )
+    md.append(f"| COM [m] | {np.round(c0, 4).tolist()} | {np.round(c1, 4).tolist()} | |")
+    for k in range(4, 10):
+        md.append(
+            f"| {PARAMETER_NAMES[k]} (joint frame) [kg m^2] | {params.pi[-10 + k]:.5f} |"
+            f" {r['pi'][-10 + k]:.5f} | {r['p_ls'][k]:.5f} +- {sd[k]:.5f} |"
+        )
+    md += [
+        "",
+        "RMS torque error on these logs [N m] before -> after: "
+        + ", ".join(f"{a:.3f}->{b:.3f}" for a, b in zip(before, after)),
+        "",
+        "detector.base_threshold and detector.model_error are kept from the source config"
+        " (the latter's covariance is the earlier identification's, without the payload's).",
+    ]
+    (out / "payload.md").write_text("\n".join(md) + "\n")
+    log(
+        f"{link}: mass {m0:.3f} -> {m1:.3f} kg, COM {np.round(c0, 4).tolist()} ->"
+        f" {np.round(c1, 4).tolist()} m; wrote {path}, identified.urdf, payload.md, payload.json"
     )
     return report
 
@@ -1638,6 +1975,12 @@ def main(argv=None):
     p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="Hz, decimated rate (0: none)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
+        "--payload",
+        action="store_true",
+        help="re-identify only the last link (a changed tool) from LOG, keeping the rest of"
+        " --config's model (with --offsets: the torque offsets too)",
+    )
+    p.add_argument(
         "--rezero",
         nargs="+",
         metavar="REST_LOG",
@@ -1646,11 +1989,16 @@ def main(argv=None):
     args = p.parse_args(argv)
     if args.rezero and args.logs:
         p.error("--rezero takes the rest logs; give no identification LOG with it")
+    if args.rezero and args.payload:
+        p.error("--rezero and --payload: one at a time")
     if not args.rezero and not args.logs:
         p.error("the following arguments are required: LOG")
     try:
         if args.rezero:
             rezero(args.rezero, args.config, args.out)
+            return 0
+        if args.payload:
+            payload(args.logs, args.config, args.out, args.offsets, args.cutoff, args.rate)
             return 0
         run(
             args.logs,
