@@ -14,11 +14,12 @@ Per mismatch seed (each seed its own rows, never only the best):
    it, and 20 s of a different contact-free motion (per-joint cosines) for
    `contact-identify --validate`; identify.run(..., offsets=True) writes
    DIR/contactd.yaml (its wall time is the identification time).
-3. Three contactd configurations, each replaying the same simulated logs:
+3. Four contactd configurations, each replaying the same simulated logs (the
+   fourth, "rezeroed", is described below):
    nominal   config/lwr4plus.yaml (the URDF's model, no offsets);
    identified  DIR/contactd.yaml;
    exact     the plant's true inertials as a URDF (identify.write_urdf) and
-             its true sensor offsets at t = 0 in robot.torque_offset, with
+             its true sensor offsets at the run's start in robot.torque_offset, with
              detector.base_threshold from the same recommendation rule as
              contact-identify's (identify.THRESHOLD_MARGIN x the max
              filtered |tau_pred - tau_meas| on the validation log) applied
@@ -317,7 +318,8 @@ def score(kind, data):
 
 
 def eval_job(task):
-    """Phase 2: one case of one seed through the three configurations."""
+    """Phase 2: one case of one seed: its rest log, the re-zeroed config, the four
+    configurations."""
     seed, name, kind, d, rest, configs, out_dir = task
     sd = pathlib.Path(out_dir) / ("seed%d" % seed)
     sim_log = simulate(name, d, sd / "sim" / (name + ".lcmlog"))

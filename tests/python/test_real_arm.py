@@ -209,7 +209,7 @@ def test_release_time_in_the_evaluation_rows():
 
 def test_real_arm_bench_tiny(tmp_path):
     """The whole pipeline on a tiny case: 12 s excitation, identification,
-    three configurations, contact-free 4 s, the two paper pushes shortened,
+    four configurations (one re-zeroed per run), contact-free 4 s, the two paper pushes shortened,
     two random pushes. Checks the structure and the physics that must hold
     even here (the exact model raises no false detection)."""
     out = tmp_path / "ra"
