@@ -38,6 +38,9 @@ measurement:
     seed: 1                   #   numpy default_rng(seed): 7 offsets, then 7 drifts
     bias: 0.4                 # N m, offset at t = 0 uniform in +-0.4, [0, 5]
     drift: 0.1                # N m per minute, drift uniform in +-0.1, [0, 5]
+  sensor_clock_start: 0.0     # s, >= 0: the sensors' clock at this run's t = 0 (offset at t:
+                              #   bias + drift x (sensor_clock_start + t)); bench/real_arm.py
+                              #   continues the excitation's time line with it
 
 plant:                        # the simulated arm (keys: geared_contact_free.yaml)
   model: geared
