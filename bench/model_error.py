@@ -37,7 +37,14 @@ N m there: identify.consistent_parameters weights each base parameter by
 its own std, not by the covariance, and the offsets are not re-fitted
 after it, so the projection leaves combinations the data fix well (joint 2's
 gravity terms against its offset). The recommended threshold (0.77-0.87 N m
-on joint 2) then covers that error; sigma_model does not.
+on joint 2) then covers that error; sigma_model does not. That was the
+rule before (--projection diagonal --no-refit reproduce it). Now the
+projection is whitened by the base-parameter covariance and friction /
+offsets are refitted after it: after 3 s joint 2's validation RMS is
+0.039 / 0.041 / 0.038 N m (seeds 7 / 8 / 9), 1.04 / 1.10 / 1.04 x the
+least-squares fit's on the worst joint, and the recommended threshold is
+0.05 N m on every joint (the exact model's). Seed 7, 3 s, the ratio with
+each part alone: covariance without refit 16.2, own std with refit 3.8.
 """
 
 import argparse
