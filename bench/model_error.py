@@ -37,7 +37,14 @@ N m there: identify.consistent_parameters weights each base parameter by
 its own std, not by the covariance, and the offsets are not re-fitted
 after it, so the projection leaves combinations the data fix well (joint 2's
 gravity terms against its offset). The recommended threshold (0.77-0.87 N m
-on joint 2) then covers that error; sigma_model does not.
+on joint 2) then covers that error; sigma_model does not. That was the
+rule before (--projection diagonal --no-refit reproduce it). Now the
+projection is whitened by the base-parameter covariance and friction /
+offsets are refitted after it: after 3 s joint 2's validation RMS is
+0.039 / 0.041 / 0.038 N m (seeds 7 / 8 / 9), 1.04 / 1.10 / 1.04 x the
+least-squares fit's on the worst joint, and the recommended threshold is
+0.05 N m on every joint (the exact model's). Seed 7, 3 s, the ratio with
+each part alone: covariance without refit 16.2, own std with refit 3.8.
 """
 
 import argparse
@@ -184,7 +191,7 @@ def measure(res_free, res_push, force):
     }
 
 
-def run_seed(seed, out, log):
+def run_seed(seed, out, log, projection="covariance", refit=True):
     import pinocchio as pin
 
     d = out / f"seed{seed}"
@@ -243,6 +250,8 @@ def run_seed(seed, out, log):
                 validate=[str(free)],
                 offsets=True,
                 log=lambda *_: None,
+                projection=projection,
+                refit=refit,
             )
         ident[name] = json.loads((od / "report.json").read_text())
         # The recommendation before issue 8: 1.5 x max |tau_pred - tau_meas| of the
@@ -305,6 +314,9 @@ def run_seed(seed, out, log):
         "rms_validation_after": {
             k: np.round(v["rms_error_validation"]["after"], 4).tolist() for k, v in ident.items()
         },
+        "rms_validation_ls": {
+            k: np.round(v["rms_error_validation"]["after_ls"], 4).tolist() for k, v in ident.items()
+        },
     }
 
 
@@ -312,12 +324,24 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[7])
     p.add_argument("--out", default=str(ROOT / "out" / "model_error"))
+    p.add_argument(
+        "--projection",
+        choices=("covariance", "diagonal"),
+        default="covariance",
+        help="consistent set weighted by the base-parameter covariance (default) or by each"
+        " parameter's own std (before: with --no-refit the figures of the note above)",
+    )
+    p.add_argument(
+        "--no-refit", action="store_true", help="keep friction / offsets of the joint fit"
+    )
     a = p.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     for seed in a.seeds:
-        results[seed] = run_seed(seed, out, lambda m: print(m, flush=True))
+        results[seed] = run_seed(
+            seed, out, lambda m: print(m, flush=True), a.projection, not a.no_refit
+        )
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     print()
     print(
@@ -345,7 +369,9 @@ def main(argv=None):
         for k, v in r["sigma_model_max"].items():
             print(f"  {k}: max sigma_model per joint (unfiltered) {v} N m")
         for k, v in r["rms_validation_after"].items():
-            print(f"  {k}: validation RMS torque error {v} N m")
+            ls = np.array(r["rms_validation_ls"][k])
+            print(f"  {k}: validation RMS torque error {v} N m (least-squares fit {ls.tolist()})")
+            print(f"  {k}: consistent / least-squares RMS, worst joint {np.max(v / ls):.2f}")
     return 0
 
 
