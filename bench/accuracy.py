@@ -47,7 +47,7 @@ import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
-from contact_tools import contract, evaluate, logdata  # noqa: E402
+from contact_tools import evaluate, logdata  # noqa: E402
 from contact_tools import scenario as scn  # noqa: E402
 from contact_tools import sim as simmod  # noqa: E402
 
@@ -187,16 +187,7 @@ def simulate(name, d, sim_dir):
         return path
     sim_dir.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
-    tmp = path.with_suffix(".%d.tmp" % os.getpid())
-    sim = simmod.build_simulation(sc)
-    with logdata.LogWriter(tmp) as ev:
-        for s in sim.samples():
-            utime = int(round(s.t * 1e6))
-            joint, truth = simmod._encode_sample(sim, s, utime)
-            ev.write_event(utime, contract.JOINT_STATE, joint)
-            ev.write_event(utime, contract.CONTACT_TRUTH, truth)
-    os.replace(tmp, path)
-    return path
+    return simmod.write_log(simmod.build_simulation(sc), path)
 
 
 def honest_share(data):

@@ -44,7 +44,7 @@ import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
-from contact_tools import contract, logdata  # noqa: E402
+from contact_tools import logdata  # noqa: E402
 from contact_tools import scenario as scn  # noqa: E402
 from contact_tools import sim as simmod  # noqa: E402
 from contact_tools.plant_mujoco import SURFACE_TOLERANCE  # noqa: E402
@@ -232,12 +232,7 @@ def simulate(name, d, out_dir):
     path.parent.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
     s = simmod.build_simulation(sc)
-    with logdata.LogWriter(path) as ev:
-        for smp in s.samples():
-            utime = int(round(smp.t * 1e6))
-            joint, truth = simmod._encode_sample(s, smp, utime)
-            ev.write_event(utime, contract.JOINT_STATE, joint)
-            ev.write_event(utime, contract.CONTACT_TRUTH, truth)
+    simmod.write_log(s, path)
     return path, s.surface_report(), [p.cfg for p in s.pushes]
 
 

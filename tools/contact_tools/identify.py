@@ -525,6 +525,26 @@ def find_outlier_spans(
     return spans, mask
 
 
+def check_excitation(a, names, rel_tol, what, hint):
+    """Refuse a design matrix a (rows: samples, columns: parameters `names`)
+    whose column-scaled singular values fall below rel_tol of the largest:
+    IdentificationError naming the parameters of the weak singular vectors
+    (|component| > 0.3) and the columns that are zero."""
+    norms = np.linalg.norm(a, axis=0)
+    dead = norms < 1e-9 * max(norms.max(), 1e-300)
+    _, sv, vt = np.linalg.svd(a / np.where(dead, 1.0, norms), full_matrices=False)
+    weak = sv < rel_tol * sv[0]
+    if dead.any() or weak.any():
+        bad = set(np.flatnonzero(dead))
+        for v in vt[weak]:
+            bad |= set(np.flatnonzero(np.abs(v) > 0.3))
+        raise IdentificationError(
+            f"{what}: not identifiable from this motion: "
+            + "; ".join(names[i] for i in sorted(bad))
+            + f" ({hint})"
+        )
+
+
 def _wls(a, y, w_rows):
     aw = a * w_rows[:, None]
     x, *_ = np.linalg.lstsq(aw, y * w_rows, rcond=None)
@@ -557,20 +577,13 @@ def identify(
             f"{math.ceil(min_samples_per_parameter * p / s.rate)} s"
         )
     # Excitation: column-scaled singular values.
-    norms = np.linalg.norm(a, axis=0)
-    dead = norms < 1e-9 * max(norms.max(), 1e-300)
-    an = a / np.where(dead, 1.0, norms)
-    u, sv, vt = np.linalg.svd(an, full_matrices=False)
-    weak = sv < 1e-6 * sv[0]
-    if dead.any() or weak.any():
-        bad = set(np.flatnonzero(dead))
-        for v in vt[weak]:
-            bad |= set(np.flatnonzero(np.abs(v) > 0.3))
-        raise IdentificationError(
-            "too little excitation: not identifiable from this motion: "
-            + "; ".join(names[i] for i in sorted(bad))
-            + " (use a contact-excite trajectory, or leave friction / offsets out)"
-        )
+    check_excitation(
+        a,
+        names,
+        1e-6,
+        "too little excitation",
+        "use a contact-excite trajectory, or leave friction / offsets out",
+    )
     y = s.tau.reshape(-1)
     # Robust fit (Huber IRLS, per-joint scale).
     w_rows = np.ones(len(y))
@@ -1734,19 +1747,8 @@ def identify_payload(model, s, params, offsets=False, min_samples=200):
     if offsets:
         a = np.hstack([a, np.tile(np.eye(n), (len(s), 1))])
         names += [f"tau0_{j + 1}" for j in range(n)]
-    norms = np.linalg.norm(a, axis=0)
-    dead = norms < 1e-9 * norms.max()
-    _, sv, vt = np.linalg.svd(a / np.where(dead, 1.0, norms), full_matrices=False)
-    weak = sv < 1e-4 * sv[0]
-    if dead.any() or weak.any():
-        bad = set(np.flatnonzero(dead))
-        for v in vt[weak]:
-            bad |= set(np.flatnonzero(np.abs(v) > 0.3))
-        raise IdentificationError(
-            "too little excitation for the payload: not identifiable from this motion: "
-            + "; ".join(names[i] for i in sorted(bad))
-            + " (move every joint, the wrist ones most)"
-        )
+    hint = "move every joint, the wrist ones most"
+    check_excitation(a, names, 1e-4, "too little excitation for the payload", hint)
     yv = y.reshape(-1)
     x = _wls(a, yv, np.ones(len(yv)))
     for _ in range(2):

@@ -22,7 +22,7 @@ import time
 import numpy as np
 import yaml
 
-from contact_tools import contract, identify, logdata
+from contact_tools import identify
 from contact_tools import scenario as scn
 from contact_tools import sim as simmod
 
@@ -95,18 +95,7 @@ def simulate(name, d, path, start=0.0):
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
-    tmp = path.with_suffix(".%d.tmp" % os.getpid())
-    sim = simmod.build_simulation(sc)
-    with logdata.LogWriter(tmp) as ev:
-        for s in sim.samples():
-            if s.t < start - 1e-9:
-                continue
-            utime = int(round(s.t * 1e6))
-            joint, truth = simmod._encode_sample(sim, s, utime)
-            ev.write_event(utime, contract.JOINT_STATE, joint)
-            ev.write_event(utime, contract.CONTACT_TRUTH, truth)
-    os.replace(tmp, path)
-    return path
+    return simmod.write_log(simmod.build_simulation(sc), path, start)
 
 
 def identify_arm(excite_log, validate_log, out_dir, config=CONFIG):

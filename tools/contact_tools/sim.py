@@ -18,6 +18,7 @@ import argparse
 import dataclasses
 import math
 import os
+import pathlib
 import sys
 import time
 
@@ -320,6 +321,27 @@ def run_simulation(scenario_or_path, duration=None, seed=None, noise=True):
 
 # --------------------------------------------------------------------------
 # Command line.
+
+
+def write_log(sim, path, start=0.0):
+    """Run the simulation `sim` into the LCM log `path` (JOINT_STATE and
+    CONTACT_TRUTH per sample, as contact-sim writes them), through a
+    temporary file renamed at the end, so that a log that exists is whole.
+    start: samples before it (s) are simulated but not written."""
+    from contact_tools import contract, logdata
+
+    path = pathlib.Path(path)
+    tmp = path.with_suffix(".%d.tmp" % os.getpid())
+    with logdata.LogWriter(tmp) as ev:
+        for s in sim.samples():
+            if s.t < start - 1e-9:
+                continue
+            utime = int(round(s.t * 1e6))
+            joint, truth = _encode_sample(sim, s, utime)
+            ev.write_event(utime, contract.JOINT_STATE, joint)
+            ev.write_event(utime, contract.CONTACT_TRUTH, truth)
+    os.replace(tmp, path)
+    return path
 
 
 def _encode_sample(sim, sample, utime, encode_joint=None):
