@@ -97,7 +97,12 @@ cpf:
   window: 6.0                 # s, [0, 60]: of residual evidence, point fixed on the link, force fixed in base (0: current sample only)
   window_samples: 30          # [1, 1000]: snapshots over the window (independent noise when >> 1/K_O apart)
   steady_interval: 0.05       # s, [0, 10]: a snapshot is taken only while |r(t) - r(t - interval)| ...
-  steady_tolerance: 0.05      # [0, 100]: ... <= this * |r(t)| (a ramping force stays out of the window)
+  steady_tolerance: 0.05      # [0, 100]: ... <= this * |r(t)| (a ramping force stays out of the window; with force_scale: on r / |r|)
+  force_scale: true           # true | false: the window may give each snapshot its own force magnitude (a force that grows and fades), used where that explains it better, charged for the freedom; then published: the live sample's magnitude
+  force_frame: auto           # base | link | auto: frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better fit at the published mode)
+  forgetting: true            # true | false: drop the snapshots that disagree with the recent ones at the published point (a point that moved, a force that turned), with all older ones
+  forget_threshold: 3.0       # [0.5, 1000]: misfit per joint (chi-square / n) that marks a snapshot for forgetting
+  forget_recent: 0.3          # s, [0, 10]: the recent snapshots (and the live sample) the older ones must agree with
   push_only: true             # true | false: the force must push into the surface
   friction_coefficient: 0.0   # [0, 10]: > 0: the force within this friction cone instead
   neighbour_links: true       # true | false: particles on every candidate link, not only the isolated one

@@ -124,6 +124,7 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   in.have_seed = out.pinv.valid;
   in.seed_link = out.pinv.link;
   in.seed_p_L = out.pinv.p_L;
+  in.seed_f_B = out.pinv.f_B;
   cpf_.step(ws_, in, out.cpf);
 }
 

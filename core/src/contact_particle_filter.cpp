@@ -28,6 +28,13 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   e.friction_coefficient = cfg.friction_coefficient;
   e.laplace_step = cfg.laplace_step;
   e.max_spread = cfg.max_spread;
+  e.force_scale = cfg.force_scale;
+  e.force_frame = cfg.force_frame == "link"   ? ForceFrame::kLink
+                  : cfg.force_frame == "auto" ? ForceFrame::kAuto
+                                              : ForceFrame::kBase;
+  e.forgetting = cfg.forgetting;
+  e.forget_threshold = cfg.forget_threshold;
+  e.forget_recent = cfg.forget_recent;
 
   ModeTrackerOptions& m = o.modes;
   m.cluster_radius = cfg.cluster_radius;
@@ -47,6 +54,9 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   if (cfg.paper_mode) {  // the plain filter of the paper
     e.window = 0.0;
     e.push_only = false;
+    e.force_scale = false;
+    e.force_frame = ForceFrame::kBase;
+    e.forgetting = false;
     e.friction_coefficient = 0.0;
     o.neighbour_links = false;
     r.uniform_share = 0.0;
@@ -123,6 +133,11 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
   adopt(num_particles_);
   for (int i = 0; i < num_particles_; ++i) particles_.weight[i] = 1.0 / num_particles_;
   window_.push(ws, in.utime, *in.r, *in.sigma);
+  // The first reference for the snapshots' magnitudes: pseudoinversion's
+  // point and force.
+  SurfacePoint sp;
+  const Vec3 n_L = surfaces_.closestTouchablePoint(in.seed_link, in.seed_p_L, &sp) ? sp.normal : Vec3(Vec3::UnitZ());
+  window_.setReference(in.seed_link, in.seed_p_L, n_L, in.seed_f_B, false);
 }
 
 void ContactParticleFilter::moveAndWeigh(int i) {
@@ -168,6 +183,20 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
     StageTimer timer(Stage::kModes);
     modes_.update(particles_, M, in.utime, iteration_ == 0, surface_);
   }
+  if (!opts_.mean_answer) {
+    // The published mode is the window's new reference (magnitudes,
+    // forgetting, the force's frame).
+    StageTimer timer(Stage::kWindow);
+    int idx[kMaxModes];
+    if (modes_.reportOrder(idx) > 0) {
+      const Track& tr = modes_.track(idx[0]);
+      SurfacePoint sp;
+      const Vec3 n_L = surfaces_.closestTouchablePoint(tr.link, tr.p_L, &sp) ? sp.normal : Vec3(Vec3::UnitZ());
+      Vec3 f_B;
+      window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
+      window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
+    }
+  }
   StageTimer timer(Stage::kResample);
   if (opts_.neighbour_links) candidates_ |= in.candidates;
   const ModeSet modes{modes_.tracks(), modes_.trackClusters(), modes_.numTracks()};
@@ -189,6 +218,7 @@ void ContactParticleFilter::fillMode(const DynamicsWorkspace& ws, const CpfInput
     Vec3 n_L = Vec3::UnitZ();
     if (surfaces_.closestTouchablePoint(link, p_L, &sp)) n_L = sp.normal;
     window_.evaluate(link, p_L, n_L, &m.f_B);
+    m.f_B = window_.liveForce(link, p_L, m.f_B);
   }
   m.probability = probability;
   m.spread = spread;

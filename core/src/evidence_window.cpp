@@ -73,9 +73,10 @@ void LinkStats::add(const LinkStats& o) {
   s += o.s;
 }
 
-void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats) {
+void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame, double scale) {
   // Joint j's scaled Jacobian row for a point p on link b:
   //   a = s_j z_j x (R_b p + o_b - o_j) = B p + d,  B = s_j S(z_j) R_b,  d = s_j z_j x (o_b - o_j).
+  // For a force f = scale R phi the row on phi is scale R^T a.
   double s = 0.0;
   for (int j = 0; j < num_joints; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
   for (int b = 0; b < num_joints; ++b) {
@@ -85,8 +86,12 @@ void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats) {
     for (int j = 0; j <= b; ++j) {
       const double sj = snap.inv_sigma[j];
       const double y = snap.r[j] * sj;
-      const Mat3 B = sj * skew(snap.z[j]) * snap.R[b];
-      const Vec3 d = sj * snap.z[j].cross(snap.o[b] - snap.o[j]);
+      Mat3 B = (scale * sj) * skew(snap.z[j]) * snap.R[b];
+      Vec3 d = (scale * sj) * snap.z[j].cross(snap.o[b] - snap.o[j]);
+      if (frame == ForceFrame::kLink) {
+        B = snap.R[b].transpose() * B;
+        d = snap.R[b].transpose() * d;
+      }
       for (int a = 0; a < 3; ++a) {
         for (int c = a; c < 3; ++c) st.T[a][c].noalias() += B.col(a) * B.col(c).transpose();
         st.U[a].noalias() += B.col(a) * d.transpose() + d * B.col(a).transpose();
@@ -100,18 +105,31 @@ void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats) {
   }
 }
 
+void quadraticAt(const LinkStats& st, const Vec3& p_L, Mat3* A, Vec3* c, double* s) {
+  *A += st.V;
+  *c += st.C * p_L + st.c0;
+  *s += st.s;
+  for (int a = 0; a < 3; ++a) {
+    *A += p_L[a] * st.U[a];
+    for (int b = 0; b < 3; ++b) *A += (p_L[a] * p_L[b]) * st.T[a][b];
+  }
+}
+
 EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : opts_(opts), num_joints_(num_joints) {
   const int W = opts_.window > 0.0 ? std::max(1, opts_.window_samples) : 0;
   window_.assign(W, 0);
   live_.r.setZero(num_joints_);
   live_.inv_sigma.setZero(num_joints_);
   snapshot_period_us_ = W > 0 ? static_cast<std::int64_t>(1e6 * opts_.window / W) : 0;
-  snap_stats_.resize(static_cast<std::size_t>(W) * num_joints_);
-  window_stats_.resize(num_joints_);
-  live_stats_.resize(num_joints_);
-  for (LinkStats& b : snap_stats_) b.setZero();
-  for (LinkStats& b : window_stats_) b.setZero();
-  for (LinkStats& b : live_stats_) b.setZero();
+  for (int sl = 0; sl < numSlots(); ++sl) {
+    snap_stats_[sl].resize(static_cast<std::size_t>(W) * num_joints_);
+    window_stats_[sl].resize(num_joints_);
+    live_stats_[sl].resize(num_joints_);
+    for (LinkStats& b : snap_stats_[sl]) b.setZero();
+    for (LinkStats& b : live_stats_[sl]) b.setZero();
+  }
+  misfit_.assign(W, 0.0);
+  reset();
 }
 
 void EvidenceWindow::reset() {
@@ -119,10 +137,18 @@ void EvidenceWindow::reset() {
   history_head_ = 0;
   win_count_ = 0;
   win_head_ = 0;
+  have_ref_ = false;
+  frame_ = opts_.force_frame == ForceFrame::kLink ? ForceFrame::kLink : ForceFrame::kBase;
+  scaled_ = false;
+  for (double& s : live_scale_) s = 1.0;
+  forgotten_ = 0;
+  for (int sl = 0; sl < numSlots(); ++sl)
+    for (LinkStats& b : window_stats_[sl]) b.setZero();
 }
 
 bool EvidenceWindow::steady(std::int64_t utime, const VecN& r) {
-  // Compare with the newest stored residual at least steady_interval old.
+  // Compare with the newest stored residual at least steady_interval old;
+  // with force_scale only the residual's direction must hold still.
   history_r_[history_head_] = r;
   history_t_[history_head_] = utime;
   history_head_ = (history_head_ + 1) % kHistory;
@@ -130,10 +156,44 @@ bool EvidenceWindow::steady(std::int64_t utime, const VecN& r) {
   const std::int64_t interval_us = static_cast<std::int64_t>(1e6 * opts_.steady_interval);
   for (int k = 1; k < history_count_; ++k) {
     const int idx = (history_head_ - 1 - k + kHistory) % kHistory;
-    if (utime - history_t_[idx] >= interval_us)
-      return (r - history_r_[idx]).norm() <= opts_.steady_tolerance * r.norm();
+    if (utime - history_t_[idx] >= interval_us) {
+      if (!opts_.force_scale) return (r - history_r_[idx]).norm() <= opts_.steady_tolerance * r.norm();
+      const double a = r.norm(), b = history_r_[idx].norm();
+      if (a <= 0.0 || b <= 0.0) return false;
+      return (r / a - history_r_[idx] / b).norm() <= opts_.steady_tolerance;
+    }
   }
   return false;
+}
+
+double EvidenceWindow::scaleOf(const Snapshot& snap, ForceFrame frame) const {
+  if (!opts_.force_scale || !have_ref_) return 1.0;
+  // Weighted least-squares magnitude of the snapshot's residual along the
+  // reference force direction at the reference point.
+  const int b = ref_link_;
+  const Vec3 u = frame == ForceFrame::kLink ? Vec3(snap.R[b] * ref_u_L_) : ref_u_B_;
+  const Vec3 p_B = snap.R[b] * ref_p_L_ + snap.o[b];
+  double num = 0.0, den = 0.0;
+  for (int j = 0; j <= b; ++j) {
+    const double a = snap.inv_sigma[j] * snap.z[j].cross(p_B - snap.o[j]).dot(u);
+    num += a * snap.r[j] * snap.inv_sigma[j];
+    den += a * a;
+  }
+  return den > 1e-12 ? num / den : 0.0;
+}
+
+void EvidenceWindow::resum() {
+  // Re-sum rather than add and subtract, so no rounding drifts in.
+  const int W = static_cast<int>(window_.size());
+  for (int sl = 0; sl < numSlots(); ++sl) {
+    for (int b = 0; b < num_joints_; ++b) {
+      window_stats_[sl][b].setZero();
+      for (int i = 0; i < win_count_; ++i) {
+        const int k = (win_head_ - 1 - i + 2 * W) % W;
+        window_stats_[sl][b].add(snap_stats_[sl][static_cast<std::size_t>(k) * num_joints_ + b]);
+      }
+    }
+  }
 }
 
 void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma) {
@@ -148,66 +208,192 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     const double s = std::hypot(sigma[j], opts_.model_error);
     live_.inv_sigma[j] = 1.0 / (opts_.meas_scale * std::max(s, 1e-6));
   }
+  // A snapshot's magnitude floor: a sample that points against the
+  // reference barely constrains the direction, and its misfit shows.
+  for (int sl = 0; sl < numSlots(); ++sl)
+    live_scale_[sl] = slotScaled(sl) ? std::max(scaleOf(live_, slotFrame(sl)), 1e-3) : 1.0;
   live_in_window_ = false;
   const bool is_steady = steady(utime, r);
   if (!window_.empty()) {
     const int W = static_cast<int>(window_.size());
+    // Snapshots older than the window leave it, even while none is added.
+    const std::int64_t span_us = static_cast<std::int64_t>(1e6 * opts_.window);
+    bool changed = false;
+    while (win_count_ > 0 && utime - window_[(win_head_ - win_count_ + W) % W] > span_us) {
+      --win_count_;
+      changed = true;
+    }
     const int newest = (win_head_ + W - 1) % W;
     const bool due = win_count_ == 0 || utime - window_[newest] >= snapshot_period_us_;
     if (due && is_steady) {
       window_[win_head_] = live_.utime;
-      snapshotStats(live_, num_joints_, &snap_stats_[static_cast<std::size_t>(win_head_) * num_joints_]);
+      for (int sl = 0; sl < numSlots(); ++sl)
+        snapshotStats(live_, num_joints_, &snap_stats_[sl][static_cast<std::size_t>(win_head_) * num_joints_],
+                      slotFrame(sl), live_scale_[sl]);
       win_head_ = (win_head_ + 1) % W;
       win_count_ = std::min(win_count_ + 1, W);
-      // Re-sum rather than add and subtract, so no rounding drifts in.
-      for (int b = 0; b < num_joints_; ++b) {
-        window_stats_[b].setZero();
-        for (int k = 0; k < win_count_; ++k)
-          window_stats_[b].add(snap_stats_[static_cast<std::size_t>(k) * num_joints_ + b]);
-      }
       live_in_window_ = true;
+      changed = true;
     }
+    if (changed) resum();
   }
-  if (!live_in_window_) snapshotStats(live_, num_joints_, live_stats_.data());
+  // The particles see only the model in use; the others' live statistics
+  // are made when the models are compared (setReference).
+  if (!live_in_window_) liveStats(active());
+}
+
+void EvidenceWindow::liveStats(int sl) {
+  snapshotStats(live_, num_joints_, live_stats_[sl].data(), slotFrame(sl), live_scale_[sl]);
 }
 
 double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+  return evaluateSlot(active(), link, p_L, n_L, f_B);
+}
+
+double EvidenceWindow::evaluateIn(ForceFrame frame, bool scaled, int link, const Vec3& p_L, const Vec3& n_L,
+                                  Vec3* f_B) const {
+  return evaluateSlot(slot(frame, scaled), link, p_L, n_L, f_B);
+}
+
+double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+  const ForceFrame frame = slotFrame(sl);
   Mat3 A = Mat3::Zero();
   Vec3 c = Vec3::Zero();
   double s = 0.0;
-  auto accumulate = [&](const LinkStats& st) {
-    A += st.V;
-    c += st.C * p_L + st.c0;
-    s += st.s;
-    for (int a = 0; a < 3; ++a) {
-      A += p_L[a] * st.U[a];
-      for (int b = 0; b < 3; ++b) A += (p_L[a] * p_L[b]) * st.T[a][b];
-    }
-  };
   const bool windowed = !window_.empty();
-  if (windowed) accumulate(window_stats_[link]);
-  if (!windowed || !live_in_window_) accumulate(live_stats_[link]);
+  if (windowed) quadraticAt(window_stats_[sl][link], p_L, &A, &c, &s);
+  if (!windowed || !live_in_window_) quadraticAt(live_stats_[sl][link], p_L, &A, &c, &s);
+  // The fit is for phi, f = scale R phi at the live sample.
+  const double scale = live_scale_[sl];
+  const Mat3& R = live_.R[link];
   // A weak Gaussian prior on the force: bounds it in directions the torques
   // do not see (along the shoulder ray of links 1-3), negligible elsewhere.
-  if (opts_.force_prior > 0.0) A.diagonal().array() += 1.0 / (opts_.force_prior * opts_.force_prior);
+  if (opts_.force_prior > 0.0) A.diagonal().array() += (scale * scale) / (opts_.force_prior * opts_.force_prior);
 
   Vec3 f = solvePsd(A, c);
-  const Vec3 n_B = live_.R[link] * n_L;
+  const Vec3 n = frame == ForceFrame::kLink ? n_L : Vec3(R * n_L);  // f . n in phi's frame
   const double mu = opts_.friction_coefficient;
   if (mu > 0.0) {
-    if (-f.dot(n_B) < 0.0 || (f + f.dot(n_B) * n_B * -1.0).norm() > mu * -f.dot(n_B)) {
+    if (-f.dot(n) < 0.0 || (f + f.dot(n) * n * -1.0).norm() > mu * -f.dot(n)) {
       // Projected gradient on the cone (A is 3 x 3: a few dozen cheap steps).
       const double L = std::max(A.trace(), 1e-12);
-      Vec3 x = projectCone(f, n_B, mu);
-      for (int it = 0; it < 60; ++it) x = projectCone(x - (A * x - c) / L, n_B, mu);
+      Vec3 x = projectCone(f, n, mu);
+      for (int it = 0; it < 60; ++it) x = projectCone(x - (A * x - c) / L, n, mu);
       f = x;
     }
-  } else if (opts_.push_only && f.dot(n_B) > 0.0) {
-    f = solveOnPlane(A, c, n_B);
+  } else if (opts_.push_only && f.dot(n) > 0.0) {
+    f = solveOnPlane(A, c, n);
   }
-  *f_B = f;
   const double H = std::max(0.0, f.dot(A * f) - 2.0 * c.dot(f) + s);
+  *f_B = scale * (frame == ForceFrame::kLink ? Vec3(R * f) : f);
   return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
+}
+
+void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, const Vec3& f_B, bool adapt) {
+  Vec3 f = f_B;
+  if (adapt && !window_.empty() && win_count_ > 0 && numSlots() > 1) {
+    // The model that explains the window best at the filter's estimate.  A
+    // per-snapshot magnitude is charged for its extra freedom (about one
+    // unit of H per term when the force is steady, plus 3 of its standard
+    // deviations); a change needs a likelihood ratio of e^2 beyond that, so
+    // the choice does not flicker.
+    if (!live_in_window_)
+      for (int sl = 0; sl < numSlots(); ++sl)
+        if (sl != active()) liveStats(sl);
+    const int terms = win_count_ + (live_in_window_ ? 0 : 1);
+    const double charge = terms + 3.0 * std::sqrt(2.0 * terms);
+    double cost[kSlots];
+    Vec3 fit[kSlots];
+    for (int sl = 0; sl < numSlots(); ++sl)
+      cost[sl] = evaluateSlot(sl, link, p_L, n_L, &fit[sl]) + (slotScaled(sl) ? charge : 0.0);
+    int best = active();
+    for (int sl = 0; sl < numSlots(); ++sl)
+      if (cost[sl] + 4.0 < cost[best]) best = sl;
+    frame_ = slotFrame(best);
+    scaled_ = slotScaled(best);
+    f = fit[best];
+  }
+  if (adapt && opts_.forgetting && !window_.empty() && win_count_ >= 1) {
+    // Do the old snapshots still agree with the recent ones?  The force of
+    // the recent ones (the live sample and the snapshots of the last
+    // forget_recent s) at the estimate's point gives a direction; each
+    // snapshot's misfit is its cost along that direction with its own best
+    // magnitude.  A point that moved or a force that turned shows in the
+    // old snapshots, not in the recent ones.
+    const int sl = active();
+    const int W = static_cast<int>(window_.size());
+    auto ring = [&](int i) { return (win_head_ - 1 - i + 2 * W) % W; };
+    auto stats = [&](int i) -> const LinkStats& {
+      return snap_stats_[sl][static_cast<std::size_t>(ring(i)) * num_joints_ + link];
+    };
+    Mat3 Ar = Mat3::Zero();
+    Vec3 cr = Vec3::Zero();
+    double sr = 0.0;
+    if (!live_in_window_) quadraticAt(live_stats_[sl][link], p_L, &Ar, &cr, &sr);
+    const std::int64_t recent_us = static_cast<std::int64_t>(1e6 * opts_.forget_recent);
+    for (int i = 0; i < win_count_; ++i)
+      if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) quadraticAt(stats(i), p_L, &Ar, &cr, &sr);
+    Vec3 dir = solvePsd(Ar, cr);
+    dir = dir.norm() > 1e-12 ? Vec3(dir.normalized()) : Vec3::Zero();
+    auto misfit = [&](const LinkStats& st) {
+      Mat3 A = Mat3::Zero();
+      Vec3 c = Vec3::Zero();
+      double s = 0.0;
+      quadraticAt(st, p_L, &A, &c, &s);
+      const double a = dir.dot(A * dir), b = std::max(0.0, c.dot(dir));
+      return std::max(0.0, a > 1e-300 ? s - b * b / a : s);
+    };
+    for (int i = 0; i < win_count_; ++i) misfit_[i] = misfit(stats(i));
+    double newer = 0.0;
+    int n_newer = 0;
+    if (!live_in_window_) {
+      newer = misfit(live_stats_[sl][link]);
+      n_newer = 1;
+    }
+    const double thr = opts_.forget_threshold * num_joints_;
+    for (int i = 0; i < win_count_; ++i) {
+      // Snapshot i (0 newest) and the next older one both misfit, while
+      // the newer ones are explained twice as well: the contact has moved
+      // or changed since; i and everything older go.
+      const bool bad = misfit_[i] > thr && (i + 1 >= win_count_ || misfit_[i + 1] > thr);
+      if (bad && n_newer > 0 && newer / n_newer < 0.5 * misfit_[i]) {
+        forgotten_ += win_count_ - i;
+        win_count_ = i;
+        resum();
+        break;
+      }
+      newer += misfit_[i];
+      ++n_newer;
+    }
+  }
+  const double norm = f.norm();
+  const Vec3 u = norm > 1e-9 ? Vec3(f / norm) : Vec3(-(live_.R[link] * n_L));
+  have_ref_ = true;
+  ref_link_ = link;
+  ref_p_L_ = p_L;
+  ref_u_B_ = u;
+  ref_u_L_ = live_.R[link].transpose() * u;
+  if (!opts_.force_scale) return;
+  // The live sample against the new reference.
+  for (int sl = 0; sl < numSlots(); ++sl)
+    if (slotScaled(sl)) live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), 1e-3);
+  if (!live_in_window_) liveStats(active());
+}
+
+Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const {
+  if (!scaled_) return f_B;
+  const double norm = f_B.norm();
+  if (norm <= 1e-12) return f_B;
+  const Vec3 u = f_B / norm;
+  const Vec3 p_B = live_.R[link] * p_L + live_.o[link];
+  double num = 0.0, den = 0.0;
+  for (int j = 0; j <= link; ++j) {
+    const double a = live_.inv_sigma[j] * live_.z[j].cross(p_B - live_.o[j]).dot(u);
+    num += a * live_.r[j] * live_.inv_sigma[j];
+    den += a * a;
+  }
+  if (den <= 1e-12) return f_B;
+  return std::max(0.0, num / den) * u;
 }
 
 double EvidenceWindow::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const {

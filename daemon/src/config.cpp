@@ -305,6 +305,9 @@ void readParameter(const Parameter& p, Section& s, DaemonConfig& cfg, int n, con
     case ParamKind::kGeometry:
       s.text(key, p.field<std::string>(cfg), {"collision", "visual"});
       break;
+    case ParamKind::kForceFrame:
+      s.text(key, p.field<std::string>(cfg), {"base", "link", "auto"});
+      break;
     case ParamKind::kLinkName:
       s.text(key, p.field<std::string>(cfg));
       break;

@@ -192,7 +192,20 @@ const std::vector<Parameter>& table() {
   number("cpf.steady_interval", CONTACTD_FIELD(estimator.cpf.steady_interval), 0.0, 10.0, "s",
          "a snapshot is taken only while |r(t) - r(t - interval)| ..."),
   number("cpf.steady_tolerance", CONTACTD_FIELD(estimator.cpf.steady_tolerance), 0.0, 100.0, "",
-         "... <= this * |r(t)| (a ramping force stays out of the window)"),
+         "... <= this * |r(t)| (a ramping force stays out of the window; with force_scale: on r / |r|)"),
+  flag("cpf.force_scale", CONTACTD_FIELD(estimator.cpf.force_scale),
+       "the window may give each snapshot its own force magnitude (a force that grows and fades), used where "
+       "that explains it better, charged for the freedom; then published: the live sample's magnitude"),
+  other("cpf.force_frame", K::kForceFrame, CONTACTD_FIELD(estimator.cpf.force_frame),
+        "frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better "
+        "fit at the published mode)"),
+  flag("cpf.forgetting", CONTACTD_FIELD(estimator.cpf.forgetting),
+       "drop the snapshots that disagree with the recent ones at the published point (a point that moved, a force "
+       "that turned), with all older ones"),
+  number("cpf.forget_threshold", CONTACTD_FIELD(estimator.cpf.forget_threshold), 0.5, 1000.0, "",
+         "misfit per joint (chi-square / n) that marks a snapshot for forgetting"),
+  number("cpf.forget_recent", CONTACTD_FIELD(estimator.cpf.forget_recent), 0.0, 10.0, "s",
+         "the recent snapshots (and the live sample) the older ones must agree with"),
   flag("cpf.push_only", CONTACTD_FIELD(estimator.cpf.push_only), "the force must push into the surface"),
   number("cpf.friction_coefficient", CONTACTD_FIELD(estimator.cpf.friction_coefficient), 0.0, 10.0, "",
          "> 0: the force within this friction cone instead"),
@@ -362,6 +375,7 @@ std::string valueText(const Parameter& p, const DaemonConfig& cfg) {
       return "{" + s + "}";
     }
     case ParamKind::kGeometry:
+    case ParamKind::kForceFrame:
     case ParamKind::kLinkName:
       return yamlString(*p.field<std::string>(c));
     case ParamKind::kNames: {
@@ -413,6 +427,8 @@ std::string rangeText(const Parameter& p) {
       return "{name: folder}";
     case ParamKind::kGeometry:
       return "collision | visual";
+    case ParamKind::kForceFrame:
+      return "base | link | auto";
     case ParamKind::kLinkName:
       return "link name or \"\"";
     case ParamKind::kNames:

@@ -125,5 +125,140 @@ TEST_F(EvidenceWindowTest, LaplaceSpreadIsBoundedByTheCap) {
   EXPECT_NEAR(none.laplaceSpread(kLink, sp_.point, sp_.normal), o.max_spread, 1e-12);
 }
 
+TEST_F(EvidenceWindowTest, SnapshotsLeaveTheWindowWithAge) {
+  EvidenceOptions o = currentOnly();
+  o.window = 1.0;
+  o.window_samples = 10;
+  EvidenceWindow w(7, o);
+  const VecN r = residual(-20.0 * n_B_);
+  for (int k = 0; k <= 500; ++k) w.push(ws_, 1000 + 1000 * k, r, sigma_);
+  EXPECT_EQ(w.snapshots(), 5);  // 50, 150, ..., 450 ms
+  // No new snapshot (doubling every 50 ms: never steady), but time goes on:
+  // at 1.3 s only the snapshots of the last second remain (350, 450 ms).
+  for (int k = 501; k <= 1300; ++k) w.push(ws_, 1000 + 1000 * k, std::exp2((k - 500) / 50.0) * r, sigma_);
+  EXPECT_EQ(w.snapshots(), 2);
+}
+
+// A force of 10-40 N at 1 Hz at the surface point for 2 s at 1 kHz, the
+// reference set at the true point every 8 samples (as the filter does after
+// every iteration).
+TEST_F(EvidenceWindowTest, ForceScaleSharesTheDirectionNotTheMagnitude) {
+  EvidenceOptions o = currentOnly();
+  o.window = 2.0;
+  o.window_samples = 40;
+  o.steady_interval = 0.05;
+  o.steady_tolerance = 0.05;
+  EvidenceWindow fixed(7, o);
+  o.force_scale = true;
+  EvidenceWindow scaled(7, o);
+  const Vec3 dir = (-n_B_ + 0.2 * n_B_.unitOrthogonal()).normalized();
+  for (int k = 0; k < 2000; ++k) {
+    const double mag = 25.0 + 15.0 * std::sin(2.0 * M_PI * 1.0 * k * 1e-3);  // 10-40 N at 1 Hz
+    const VecN r = residual(mag * dir);
+    for (EvidenceWindow* w : {&fixed, &scaled}) {
+      w->push(ws_, 1000 + 1000 * k, r, sigma_);
+      if (k % 8 == 0) w->setReference(kLink, sp_.point, sp_.normal, 20.0 * dir, true);
+    }
+  }
+  const double mag = 25.0 + 15.0 * std::sin(2.0 * M_PI * 1.0 * 1999 * 1e-3);
+  // Steady in direction throughout: the scaled window takes a snapshot
+  // every 50 ms, the fixed one only near the extremes.
+  EXPECT_GE(scaled.snapshots(), 35);
+  EXPECT_LT(fixed.snapshots(), scaled.snapshots());
+  Vec3 fs, ff;
+  const double hs = scaled.evaluate(kLink, sp_.point, sp_.normal, &fs);
+  const double hf = fixed.evaluate(kLink, sp_.point, sp_.normal, &ff);
+  EXPECT_TRUE(scaled.scaled());  // the per-snapshot magnitude explains it far better
+  EXPECT_LT(hs, 1e-6);           // exact torques: explained at the true point
+  EXPECT_GT(hf, 100.0);          // one force for 10 and 40 N: not
+  // The published force: the live sample's magnitude along the window's direction.
+  const Vec3 live = scaled.liveForce(kLink, sp_.point, fs);
+  EXPECT_LT((live - mag * dir).norm(), 1e-6 * mag);
+  // 2 cm off the point the scaled window still tells the points apart.
+  const Vec3 off = sp_.point + 0.02 * sp_.normal.unitOrthogonal();
+  EXPECT_GT(scaled.evaluate(kLink, off, sp_.normal, &fs), 1.0);
+}
+
+TEST_F(EvidenceWindowTest, AutoFrameFollowsAForceFixedOnTheMovingLink) {
+  EvidenceOptions o = currentOnly();
+  o.window = 2.0;
+  o.window_samples = 40;
+  o.steady_tolerance = 0.2;
+  o.force_scale = true;
+  o.force_frame = ForceFrame::kAuto;
+  EvidenceWindow w(7, o);
+  const Vec3 f_L = ws_.T_B_L[kLink].R.transpose() * (-20.0 * n_B_);  // pushing along the normal, on the link
+  VecN q(7);
+  DynamicsWorkspace ws(model_);
+  for (int k = 0; k < 2000; ++k) {
+    const double t = k * 1e-3;
+    q << 0.1 + 0.5 * std::sin(t), 0.2, 0.0, 1.6 - 0.5 * std::sin(t), 0.1, 0.1 + 0.5 * std::sin(t), 0.8;
+    forwardKinematics(model_, q, ws);
+    Mat3N J;
+    pointJacobian(model_, ws, kLink, ws.T_B_L[kLink] * sp_.point, J);
+    const Vec3 f_B = ws.T_B_L[kLink].R * f_L;
+    w.push(ws, 1000 + 1000 * k, J.transpose() * f_B, sigma_);
+    if (k % 8 == 0) {
+      Vec3 f;
+      w.evaluate(kLink, sp_.point, sp_.normal, &f);
+      w.setReference(kLink, sp_.point, sp_.normal, f, true);
+    }
+  }
+  EXPECT_EQ(w.frame(), ForceFrame::kLink);
+  Vec3 fl, fb;
+  const double hl = w.evaluateIn(ForceFrame::kLink, true, kLink, sp_.point, sp_.normal, &fl);
+  const double hb = w.evaluateIn(ForceFrame::kBase, true, kLink, sp_.point, sp_.normal, &fb);
+  // Noise-free torques: next to nothing left in the link frame (the first
+  // magnitudes were taken along the base frame's fit), against 40 snapshots
+  // that a force fixed in the base frame cannot explain.
+  EXPECT_LT(hl, 0.1);
+  EXPECT_GT(hb, 100.0);
+}
+
+TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
+  EvidenceOptions o = currentOnly();
+  o.window = 6.0;
+  o.window_samples = 60;
+  o.force_scale = true;
+  o.forgetting = true;
+  EvidenceWindow w(7, o);
+  SurfacePoint sp2;
+  surfaces_.closestTouchablePoint(kLink, sp_.point + 0.03 * sp_.normal.unitOrthogonal(), &sp2);
+  // Exact torques plus noise of the assumed sigma (seeded), so misfits are
+  // chi-square like.
+  std::uint64_t state = 12345;
+  auto noise = [&]() {
+    double s = 0.0;  // sum of 12 uniforms - 6: about N(0, 1)
+    for (int i = 0; i < 12; ++i) {
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      s += static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
+    }
+    return s - 6.0;
+  };
+  auto feed = [&](const SurfacePoint& p, int from, int to) {
+    Mat3N J;
+    pointJacobian(model_, ws_, kLink, ws_.T_B_L[kLink] * p.point, J);
+    const Vec3 f = -20.0 * (ws_.T_B_L[kLink].R * p.normal);
+    for (int k = from; k < to; ++k) {
+      VecN r = J.transpose() * f;
+      for (int j = 0; j < 7; ++j) r[j] += 0.05 * noise();
+      w.push(ws_, 1000 + 1000 * k, r, VecN::Constant(7, 0.05));
+      if (k % 8 == 0) {
+        Vec3 fit;
+        w.evaluate(kLink, p.point, p.normal, &fit);
+        w.setReference(kLink, p.point, p.normal, fit, true);
+      }
+    }
+  };
+  feed(sp_, 0, 4000);  // 4 s still at the first point
+  EXPECT_EQ(w.forgotten(), 0);
+  EXPECT_GE(w.snapshots(), 35);
+  feed(sp2, 4000, 4300);  // the point jumps 3 cm; the estimate follows it
+  EXPECT_GT(w.forgotten(), 30);
+  EXPECT_LE(w.snapshots(), 4);
+  Vec3 f1, f2;
+  EXPECT_LT(w.evaluate(kLink, sp2.point, sp2.normal, &f2), w.evaluate(kLink, sp_.point, sp_.normal, &f1));
+}
+
 }  // namespace
 }  // namespace contact

@@ -9,6 +9,7 @@
 /// off for comparison.
 
 #include <cstdint>
+#include <string>
 
 #include "contact/dynamics.hpp"
 #include "contact/evidence_window.hpp"
@@ -36,7 +37,18 @@ struct CpfConfig {
   int window_samples = 30;             ///< residual snapshots kept over the window
   double steady_interval = 0.05;       ///< s; a snapshot is taken only while the residual is steady:
   double steady_tolerance = 0.05;      ///< |r(t) - r(t - interval)| <= tolerance |r(t)| (the window
-                                       ///< assumes a force fixed in the base frame; a ramp is left out)
+                                       ///< assumes a force fixed in the base frame; a ramp is left out);
+                                       ///< with force_scale the same on r / |r|
+  bool force_scale = true;             ///< the window may give each snapshot its own force magnitude (a
+                                       ///< force that grows and fades), used where that explains it better
+                                       ///< (charged for the freedom); then the published force is the live
+                                       ///< sample's magnitude along the window's direction
+  std::string force_frame = "auto";    ///< base | link | auto: frame in which the window's force is shared
+                                       ///< (link: a hand that follows a moving link); auto: the better fit
+  bool forgetting = true;              ///< drop the snapshots that disagree with the recent ones at the
+                                       ///< published point (it moved, or the force turned), with all older
+  double forget_threshold = 3.0;       ///< misfit per joint (chi-square / n) that marks a snapshot
+  double forget_recent = 0.3;          ///< s: the recent snapshots the old ones must agree with
   bool push_only = true;               ///< the force must push into the surface (f . n <= 0)
   double friction_coefficient = 0.0;   ///< > 0: force inside the friction cone |f_t| <= mu |f_n|
   bool neighbour_links = true;         ///< particles on every candidate link, not only the isolated one
@@ -87,6 +99,7 @@ struct CpfInput {
   bool have_seed = false;       ///< a pseudoinversion point to start from
   int seed_link = -1;
   Vec3 seed_p_L = Vec3::Zero();
+  Vec3 seed_f_B = Vec3::Zero();  ///< pseudoinversion's force (the first reference direction)
 };
 
 /// The units' settings from a CpfConfig: the one place paper_mode is read.

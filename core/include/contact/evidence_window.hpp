@@ -1,10 +1,19 @@
 #pragma once
 /// \file evidence_window.hpp
 /// The filter's evidence: residual snapshots over a window (eq. 10 summed
-/// over time, for a force fixed in the base frame), kept as per-link
-/// sufficient statistics so a point's cost is O(1) in the window length; the
-/// steadiness test that decides which samples enter; and the constrained
-/// force fit behind every particle's likelihood.
+/// over time), kept as per-link sufficient statistics so a point's cost is
+/// O(1) in the window length; the steadiness test that decides which samples
+/// enter; and the constrained force fit behind every particle's likelihood.
+///
+/// What the window shares across its snapshots is the contact point and the
+/// force's direction, in the base frame or in the link's (a hand that follows
+/// a moving link); with force_scale each snapshot may carry its own
+/// magnitude, its projection on the direction fitted at the filter's
+/// reference point, so a force that grows and fades is still one contact.
+/// The window keeps statistics for every model the options allow and uses
+/// the one that explains it best at the reference.
+/// With forgetting, snapshots that the reference no longer explains while
+/// newer ones do (the point has moved) are dropped with all older ones.
 
 #include <cstdint>
 #include <vector>
@@ -12,6 +21,9 @@
 #include "contact/dynamics.hpp"
 
 namespace contact {
+
+/// The frame in which the window's snapshots share one force.
+enum class ForceFrame { kBase = 0, kLink = 1, kAuto = 2 };
 
 /// Settings of the evidence window (see CpfConfig for their meaning).
 struct EvidenceOptions {
@@ -26,6 +38,12 @@ struct EvidenceOptions {
   double friction_coefficient = 0.0;  ///< > 0: friction cone
   double laplace_step = 0.003;        ///< m, finite-difference step of laplaceSpread
   double max_spread = 0.15;           ///< m, cap of laplaceSpread
+  // Beyond a fixed force at a fixed point (all off: the window of issue 2).
+  bool force_scale = false;                    ///< per-snapshot magnitude, shared direction
+  ForceFrame force_frame = ForceFrame::kBase;  ///< frame of the shared force
+  bool forgetting = false;                     ///< drop snapshots the reference no longer explains
+  double forget_threshold = 3.0;               ///< misfit per joint (chi-square / n) that marks a snapshot
+  double forget_recent = 0.3;                  ///< s: the snapshots the old ones are compared with
 };
 
 /// The windowed cost of a point p (link frame) on one link is a polynomial
@@ -54,8 +72,14 @@ struct Snapshot {
   VecN inv_sigma;
 };
 
-/// Per-link statistics of one snapshot (stats has num_joints entries).
-void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats);
+/// Per-link statistics of one snapshot (stats has num_joints entries), for a
+/// force f = scale R phi (R = I in the base frame, R_b in link b's frame).
+void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame = ForceFrame::kBase,
+                   double scale = 1.0);
+
+/// The windowed cost's quadratic form in the force at point p_L:
+/// H(f) = f^T A f - 2 c^T f + s.
+void quadraticAt(const LinkStats& st, const Vec3& p_L, Mat3* A, Vec3* c, double* s);
 
 class EvidenceWindow {
  public:
@@ -70,6 +94,26 @@ class EvidenceWindow {
   /// cost H (squared Mahalanobis mismatch summed over the window) for a point
   /// on a link.  loglik = -H / 2.
   double evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
+  /// The same for a given force model: frame (kBase or kLink), magnitudes
+  /// per snapshot or shared (as far as the options keep that model).
+  double evaluateIn(ForceFrame frame, bool scaled, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
+  /// The filter's current estimate (link, point, normal, force at the live
+  /// sample, base frame): the reference for the snapshots' magnitudes.
+  /// Called when the filter starts (pseudoinversion point and force) and after
+  /// every iteration (the published mode); with forgetting it drops the
+  /// snapshots the reference no longer explains, and it picks the force
+  /// model (frame in kAuto; shared or per-snapshot magnitude with
+  /// force_scale) that explains the window best, a per-snapshot magnitude
+  /// charged for its extra freedom.
+  void setReference(int link, const Vec3& p_L, const Vec3& n_L, const Vec3& f_B, bool adapt);
+  /// The live sample's force magnitude along f_B's direction at p_L (weighted
+  /// least squares over the joints): the window's direction with the live
+  /// sample's magnitude.  Returns f_B unchanged unless per-snapshot
+  /// magnitudes are in use.
+  Vec3 liveForce(int link, const Vec3& p_L, const Vec3& f_B) const;
+  ForceFrame frame() const { return frame_; }   ///< the frame in use (kBase or kLink)
+  bool scaled() const { return scaled_; }       ///< per-snapshot magnitudes in use
+  int forgotten() const { return forgotten_; }  ///< snapshots dropped by forgetting since reset
   /// Posterior RMS extent of a mode along the surface, from the curvature of
   /// the cost at p_L in the tangent plane (Laplace approximation), capped at max_spread.
   double laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const;
@@ -81,6 +125,27 @@ class EvidenceWindow {
 
  private:
   bool steady(std::int64_t utime, const VecN& r);
+  /// Magnitude of snapshot snap along the reference direction in a frame.
+  double scaleOf(const Snapshot& snap, ForceFrame frame) const;
+  void resum();
+  /// The force models the window keeps statistics for: frames (base, link)
+  /// x magnitudes (shared, per snapshot), as far as the options allow.
+  int numFrames() const { return opts_.force_frame == ForceFrame::kAuto ? 2 : 1; }
+  int numScales() const { return opts_.force_scale ? 2 : 1; }
+  int numSlots() const { return numFrames() * numScales(); }
+  int slot(ForceFrame f, bool scaled) const {
+    const int fi = opts_.force_frame == ForceFrame::kAuto && f == ForceFrame::kLink ? 1 : 0;
+    return fi * numScales() + (scaled && opts_.force_scale ? 1 : 0);
+  }
+  ForceFrame slotFrame(int sl) const {
+    return opts_.force_frame == ForceFrame::kAuto ? static_cast<ForceFrame>(sl / numScales()) : opts_.force_frame;
+  }
+  bool slotScaled(int sl) const { return opts_.force_scale && sl % numScales() == 1; }
+  int active() const { return slot(frame_, scaled_); }
+  /// The live sample's statistics in slot sl (its magnitude from the reference).
+  void liveStats(int sl);
+  /// Windowed cost and force (N, base frame, live sample) in slot sl.
+  double evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
 
   EvidenceOptions opts_;
   int num_joints_ = 0;
@@ -89,11 +154,22 @@ class EvidenceWindow {
   int win_head_ = 0;
   Snapshot live_;
   std::int64_t snapshot_period_us_ = 0;
-  std::vector<LinkStats> snap_stats_;    ///< per snapshot and link, W x n
-  std::vector<LinkStats> window_stats_;  ///< sum over the window, per link
-  std::vector<LinkStats> live_stats_;    ///< the live sample, per link
-  bool live_in_window_ = false;          ///< the live sample is the newest snapshot
-  static constexpr int kHistory = 128;   ///< recent residuals, for the steadiness test
+  static constexpr int kSlots = 4;
+  std::vector<LinkStats> snap_stats_[kSlots];         ///< per model slot, snapshot and link, W x n
+  std::vector<LinkStats> window_stats_[kSlots];       ///< per model slot, sum over the window, per link
+  std::vector<LinkStats> live_stats_[kSlots];         ///< per model slot, the live sample, per link
+  double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};  ///< the live sample's magnitude per slot
+  std::vector<double> misfit_;                        ///< scratch, W
+  ForceFrame frame_ = ForceFrame::kBase;              ///< the frame evaluate() uses
+  bool scaled_ = false;                               ///< evaluate() uses per-snapshot magnitudes
+  bool have_ref_ = false;
+  int ref_link_ = 0;
+  Vec3 ref_p_L_ = Vec3::Zero();
+  Vec3 ref_u_B_ = Vec3::Zero();  ///< reference direction at the live sample, base frame
+  Vec3 ref_u_L_ = Vec3::Zero();  ///< the same in the reference link's frame
+  int forgotten_ = 0;
+  bool live_in_window_ = false;         ///< the live sample is the newest snapshot
+  static constexpr int kHistory = 128;  ///< recent residuals, for the steadiness test
   VecN history_r_[kHistory];
   std::int64_t history_t_[kHistory] = {};
   int history_head_ = 0;

@@ -35,6 +35,7 @@ enum class ParamKind {
   kUrdf,            ///< required path, relative to the file
   kPackages,        ///< mapping of package names to folders (relative to the file)
   kGeometry,        ///< collision | visual
+  kForceFrame,      ///< base | link | auto
   kLinkName,        ///< a URDF link name, or empty
   kNames,           ///< a list of URDF link names
   kPositions,       ///< mapping of URDF joint names to numbers
