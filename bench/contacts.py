@@ -11,7 +11,8 @@ are summarised per family:
 
   press    press and hold, fingertip radius 2 mm / 1 cm / 2 cm, random points
            on links 4-7, 20-35 N tilted 10-35 deg, paper trajectory; last
-           0.5 s of full force
+           0.5 s of full force; and 1 cm on random points of links 2-3
+           (truth within max(2 cm, 2 x spread) of a reported mode)
   slide    links 4-5 along the link at 1, 2, 5 cm/s; over the slide after its
            first 0.5 s
   varying  10-40 N at 0.2 and 1 Hz, links 4-7; over the plateau after 1 s
@@ -25,12 +26,20 @@ is left out and counted. Point errors are link-frame distances where the
 published link is right; "right link" counts every evaluated sample.
 
   python3 bench/contacts.py [--quick] [--jobs N] [--families press slide ...]
+                            [--set cpf.KEY=VALUE ...] [--config YAML]
 
-Writes out/contacts/contacts.{md,json}; needs the build (build/daemon/contactd,
+The simulated logs are kept in OUT/sim (about 250 MB for the full set) and
+reused while a case's scenario is unchanged, so a second run with another
+estimator configuration (--set, --config) only replays: that is how each of
+the filter's options is measured on and off. Per case the point error over
+time (from the push's onset) is kept for the figures (bench/contacts_plot.py).
+
+Writes OUT/contacts.{md,json}; needs the build (build/daemon/contactd,
 build/tests/surface_probe or $CONTACT_BUILD_DIR) and mujoco (requirements).
 """
 
 import argparse
+import hashlib
 import json
 import multiprocessing
 import os
@@ -38,6 +47,7 @@ import pathlib
 import subprocess
 import sys
 import time
+import types
 
 import numpy as np
 import yaml
@@ -56,12 +66,14 @@ URDF = ROOT / "config" / "lwr4plus" / "lwr4plus.urdf"
 CONFIG = ROOT / "config" / "lwr4plus.yaml"
 SCENARIOS = ROOT / "config" / "scenarios"
 DISTAL = ["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"]
+PROXIMAL = ["lwr_link_2", "lwr_link_3"]
 
 #: The issue's targets: family -> metric -> (bound, "<=" or ">=").
 TARGETS = {
     "press_r10": {"median_cm": (0.15, "<="), "p90_cm": (0.5, "<="), "force_pct": (2.0, "<=")},
     "press_paper6": {"median_cm": (0.3, "<=")},
     "press_paper3": {"alt_cm": (1.0, "<=")},
+    "press_l23": {"within_pct": (90.0, ">=")},
     "slide_1cm/s": {"median_cm": (0.5, "<=")},
     "slide_2cm/s": {"median_cm": (1.0, "<=")},
     "slide_5cm/s": {"median_cm": (2.0, "<=")},
@@ -121,6 +133,14 @@ def cases(quick):
             link, pt, mag, tilt = rand_push(k, 9000 + k)
             d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt)]
             out.append((f"press_{tag}_{k}", f"press_{tag}", d, {"span": (9.3, 9.8)}))
+    for k in range(2 if quick else 8):
+        d = base()
+        d["seed"] = 150 + k
+        link = PROXIMAL[k % 2]
+        tilt = float(rng.uniform(10, 35)) * float(rng.choice([-1, 1]))
+        pt = surface_point(link, 9500 + k)
+        d["pushes"] = [push(link, pt, float(rng.uniform(20, 35)), 2.0, 10.0, tilt)]
+        out.append((f"press_l23_{k}", "press_l23", d, {"span": (9.3, 9.8)}))
     # The paper's points (its link-6 and link-3 cases, 1 cm fingertip).
     d = base()
     out.append(("press_paper6", "press_paper6", d, {"span": (9.3, 9.8)}))
@@ -227,28 +247,32 @@ def cases(quick):
     return out
 
 
+def _digest(*parts):
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(json.dumps(p, sort_keys=True, default=str).encode())
+    return h.hexdigest()[:16]
+
+
 def simulate(name, d, out_dir):
-    path = out_dir / "sim" / (name + ".lcmlog")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
-    s = simmod.build_simulation(sc)
-    simmod.write_log(s, path)
-    return path, s.surface_report(), [p.cfg for p in s.pushes]
-
-
-def job(task):
-    name, family, d, spec, out_dir = task
-    out_dir = pathlib.Path(out_dir)
-    # One result file per case: a second run reuses them (delete the folder
-    # to measure again).
-    cached = out_dir / "results" / (name + ".json")
-    if cached.exists():
-        return json.loads(cached.read_text())
-    t0 = time.time()
+    """The case's log in OUT/sim, simulated unless one of the same scenario
+    is there. Returns (log, surface report, pushes, redrawn)."""
+    sim_dir = out_dir / "sim"
+    sim_dir.mkdir(parents=True, exist_ok=True)
+    path = sim_dir / (name + ".lcmlog")
+    meta_path = sim_dir / (name + ".json")
+    key = _digest(d)
+    if path.exists() and meta_path.exists():
+        meta = json.loads(meta_path.read_text())
+        if meta.get("key") == key:
+            pushes = [types.SimpleNamespace(**p) for p in meta["pushes"]]
+            return path, meta["surface"], pushes, meta["redrawn"]
     redrawn = 0
     while True:
         try:
-            sim_log, surface, pushes = simulate(name, d, out_dir)
+            sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
+            s = simmod.build_simulation(sc)
+            simmod.write_log(s, path)
             break
         except scn.ScenarioError as exc:
             # A point the fingertip cannot reach (its start position touches
@@ -256,14 +280,40 @@ def job(task):
             # the same link (seeded), at most 5 times, then counted.
             hit = [p for p in d["pushes"] if f"({p['link']} at {p['onset']:g} s)" in str(exc)]
             if not hit or redrawn >= 5:
-                log(f"{name}: left out: {exc}")
-                return {"name": name, "family": family, "unreachable": str(exc)}
+                raise
             redrawn += 1
             for p in hit:
                 p["point"] = surface_point(p["link"], 77000 + 1000 * redrawn + int(p["onset"] * 10))
-    est = out_dir / "est" / (name + ".lcmlog")
+    pushes = [
+        {"link": p.cfg.link, "onset": p.cfg.onset, "end": p.cfg.end, "ramp": p.cfg.ramp}
+        for p in s.pushes
+    ]
+    meta = {"key": key, "surface": s.surface_report(), "pushes": pushes, "redrawn": redrawn}
+    meta_path.write_text(json.dumps(meta, default=float))
+    return path, meta["surface"], [types.SimpleNamespace(**p) for p in pushes], redrawn
+
+
+def job(task):
+    name, family, d, spec, out_dir, tag, cfg_key = task
+    out_dir = pathlib.Path(out_dir)
+    # One result file per case, reused while the scenario, the estimator's
+    # configuration and contactd are unchanged.
+    key = _digest(d, cfg_key)
+    cached = out_dir / ("results" + tag) / (name + ".json")
+    if cached.exists():
+        res = json.loads(cached.read_text())
+        if res.get("key") == key:
+            return res
+    t0 = time.time()
+    try:
+        sim_log, surface, pushes, redrawn = simulate(name, d, out_dir)
+    except scn.ScenarioError as exc:
+        log(f"{name}: left out: {exc}")
+        return {"name": name, "family": family, "unreachable": str(exc), "key": key}
+    est = out_dir / ("est" + tag) / (name + ".lcmlog")
     est.parent.mkdir(parents=True, exist_ok=True)
-    cfg = out_dir / "contactd.yaml"
+    cfg = out_dir / f"contactd{tag}.yaml"
+    t1 = time.time()
     subprocess.run(
         [
             str(CONTACTD),
@@ -285,14 +335,15 @@ def job(task):
     res = {
         "name": name,
         "family": family,
+        "key": key,
         "surface": surface,
         "wall_s": time.time() - t0,
+        "replay_s": time.time() - t1,
         "redrawn": redrawn,
         "unanswered": unanswered,
     }
     res.update(score(family, data, spec, pushes))
     os.remove(est)
-    os.remove(sim_log)
     cached.parent.mkdir(parents=True, exist_ok=True)
     cached.write_text(json.dumps(res, default=float))
     return res
@@ -319,13 +370,48 @@ def per_sample(data, span):
     ferr = np.linalg.norm(cpf.force_base[e] - truth.force_base[rows], axis=1) / f[rows]
     ferr = np.where(right, ferr, np.nan)
     # The reported mode (published or alternative) on the true link closest
-    # to the truth.
+    # to the truth; and whether some mode on it holds the truth within
+    # max(2 cm, 2 x its spread).
     alt = np.full(rows.size, np.nan)
+    within = np.zeros(rows.size, bool)
     for m in range(cpf.num_modes):
         on = cpf.mode_link[e, m] == truth.link_index[rows]
         dm = np.linalg.norm(cpf.mode_point_link[e, m] - truth.point_link[rows], axis=1)
         alt = np.where(on & ~(dm >= alt), dm, alt)
-    return err, ferr, right, alt
+        reach = np.maximum(0.02, 2.0 * np.nan_to_num(cpf.mode_spread[e, m]))
+        within |= on & (dm <= reach)
+    return err, ferr, right, alt, within
+
+
+def series(data, pushes, step=10):
+    """The published estimate over each push, every `step` samples: time
+    from the onset (s), point error (m; NaN: wrong link or none), right
+    link, force error (relative), the truth's and the estimate's point in
+    the link frame (m)."""
+    truth, cpf, sel = _align(data)
+    t = truth.t
+    out = []
+    for p in pushes:
+        rows = np.flatnonzero((t >= p.onset) & (t <= p.end + 0.3) & (sel >= 0))[::step]
+        e = sel[rows]
+        right = cpf.link_index[e] == truth.link_index[rows]
+        err = np.linalg.norm(cpf.point_link[e] - truth.point_link[rows], axis=1)
+        f = np.linalg.norm(np.nan_to_num(truth.force_base[rows]), axis=1)
+        ferr = np.linalg.norm(
+            np.nan_to_num(cpf.force_base[e]) - np.nan_to_num(truth.force_base[rows]), axis=1
+        )
+        ferr = ferr / np.maximum(f, 1e-9)
+        out.append(
+            {
+                "t": np.round(t[rows] - p.onset, 4).tolist(),
+                "err": np.where(right, err, np.nan).round(5).tolist(),
+                "force": f.round(3).tolist(),
+                "ferr": np.where(right & (f >= 5.0), ferr, np.nan).round(4).tolist(),
+                "truth_p": np.round(truth.point_link[rows], 5).tolist(),
+                "est_p": np.where(right[:, None], cpf.point_link[e], np.nan).round(5).tolist(),
+            }
+        )
+    return out
 
 
 def score(family, data, spec, pushes):
@@ -385,13 +471,16 @@ def score(family, data, spec, pushes):
                         out["release_ms"].append((cpf.utime[off[0]] - ug) * 1e-3)
                 prev_link = int(truth.link_index[over[0]])
                 prev_point = truth.point_link[over[min(len(over) - 1, len(over) // 2)]]
+        out["series"] = series(data, pushes, step=5)
         return out
-    err, ferr, right, alt = per_sample(data, spec["span"])
+    err, ferr, right, alt, within = per_sample(data, spec["span"])
     return {
         "err": err.tolist(),
         "ferr": ferr.tolist(),
         "right": right.tolist(),
         "alt": alt.tolist(),
+        "within": within.tolist(),
+        "series": series(data, pushes),
     }
 
 
@@ -441,6 +530,8 @@ def summarise(results):
             row["alt_cm"] = (
                 100.0 * float(np.nanmedian(alt)) if np.any(np.isfinite(alt)) else float("nan")
             )
+            within = np.array([x for r in ok for x in r.get("within", [])], bool)
+            row["within_pct"] = 100.0 * float(np.mean(within)) if within.size else float("nan")
             row["case_medians_cm"] = [round(100.0 * x, 3) for x in per_case]
         verdicts = []
         for metric, (bound, op) in TARGETS.get(fam, {}).items():
@@ -459,6 +550,7 @@ def markdown(table):
         "median_cm",
         "p90_cm",
         "alt_cm",
+        "within_pct",
         "force_pct",
         "right_link_pct",
         "delay_ms",
@@ -497,6 +589,21 @@ def main(argv=None):
     )
     ap.add_argument("--out", default=str(ROOT / "out" / "contacts"))
     ap.add_argument(
+        "--config", default=str(CONFIG), help="contactd configuration (default: the shipped one)"
+    )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration key (dotted, value in YAML), e.g. cpf.forgetting=false",
+    )
+    ap.add_argument(
+        "--tag",
+        default="",
+        help="name of this configuration: results in OUT/results-TAG, table OUT/contacts-TAG.md",
+    )
+    ap.add_argument(
         "--report-only",
         action="store_true",
         help="summarise the cases already measured in --out (results/*.json), run none",
@@ -506,16 +613,31 @@ def main(argv=None):
         ap.error("--jobs must be at least 1")
     out_dir = pathlib.Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cfg = yaml.safe_load(CONFIG.read_text())
-    cfg["robot"]["urdf"] = str((CONFIG.parent / cfg["robot"]["urdf"]).resolve())
-    (out_dir / "contactd.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    tag = "-" + args.tag if args.tag else ""
+    config = pathlib.Path(args.config)
+    cfg = yaml.safe_load(config.read_text())
+    cfg["robot"]["urdf"] = str((config.parent / cfg["robot"]["urdf"]).resolve())
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            ap.error(f"--set {item}: expected KEY=VALUE")
+        node = cfg
+        *parents, leaf = key.split(".")
+        for k in parents:
+            node = node.setdefault(k, {})
+            if not isinstance(node, dict):
+                ap.error(f"--set {item}: {k} is not a section")
+        node[leaf] = yaml.safe_load(value)
+    (out_dir / f"contactd{tag}.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    st = CONTACTD.stat()
+    cfg_key = [cfg, st.st_size, st.st_mtime_ns]
     all_cases = cases(args.quick)
     if args.families:
         all_cases = [c for c in all_cases if any(c[1].startswith(f) for f in args.families)]
-    tasks = [(n, f, d, s, str(out_dir)) for n, f, d, s in all_cases]
+    tasks = [(n, f, d, s, str(out_dir), tag, cfg_key) for n, f, d, s in all_cases]
     t0 = time.time()
     if args.report_only:
-        have = out_dir / "results"
+        have = out_dir / ("results" + tag)
         results = [
             json.loads((have / (t[0] + ".json")).read_text())
             for t in tasks
@@ -532,8 +654,8 @@ def main(argv=None):
     table = summarise(results)
     text = markdown(table)
     print(text)
-    (out_dir / "contacts.md").write_text(text + "\n")
-    (out_dir / "contacts.json").write_text(json.dumps(table, indent=1, default=str) + "\n")
+    (out_dir / f"contacts{tag}.md").write_text(text + "\n")
+    (out_dir / f"contacts{tag}.json").write_text(json.dumps(table, indent=1, default=str) + "\n")
     log(f"wall {time.time() - t0:.0f} s; surface tolerance {SURFACE_TOLERANCE * 1e3:g} mm")
     return 0
 
