@@ -99,10 +99,12 @@ cpf:
   steady_interval: 0.05       # s, [0, 10]: a snapshot is taken only while |r(t) - r(t - interval)| ...
   steady_tolerance: 0.05      # [0, 100]: ... <= this * |r(t)| (a ramping force stays out of the window; with force_scale: on r / |r|)
   force_scale: true           # true | false: the window may give each snapshot its own force magnitude (a force that grows and fades), used where that explains it better, charged for the freedom; then published: the live sample's magnitude
+  force_free: false           # true | false: the window may solve the force per snapshot with the point shared (a force that turns), used where that explains it better, charged for the freedom (its particles cost O(snapshots))
   force_frame: auto           # base | link | auto: frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better fit at the published mode)
   forgetting: true            # true | false: drop the snapshots that disagree with the recent ones at the published point (a point that moved, a force that turned), with all older ones
   forget_threshold: 3.0       # [0.5, 1000]: misfit per joint (chi-square / n) that marks a snapshot for forgetting
-  forget_recent: 0.3          # s, [0, 10]: the recent snapshots (and the live sample) the older ones must agree with
+  forget_recent: 0.3          # s, [0, 10]: the recent snapshots (and the live sample) the older ones must agree with ...
+  forget_spread: 0.01         # m, [0.0001, 1]: ... where those alone pin the point down this well (Laplace extent; else nothing is forgotten)
   push_only: true             # true | false: the force must push into the surface
   friction_coefficient: 0.0   # [0, 10]: > 0: the force within this friction cone instead
   neighbour_links: true       # true | false: particles on every candidate link, not only the isolated one
@@ -117,5 +119,6 @@ cpf:
   max_spread: 0.15            # m, [0.001, 10]: cap on a reported spread
   probability_smoothing: 0.1  # s, [0, 100]: time constant of the mode probabilities
   switch_ratio: 1.5           # [1, 100]: the published mode changes only when another is this much more probable
+  settle_time: 0.3            # s, [0, 100]: over a contact's first settle_time the smoothing and the switch ratio grow from nothing to their values
   paper_mode: false           # true | false: true: the paper's plain filter, for comparison
   seed: 1                     # [0, 2^64 - 1]: random generator seed (deterministic output)

@@ -29,18 +29,21 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   e.laplace_step = cfg.laplace_step;
   e.max_spread = cfg.max_spread;
   e.force_scale = cfg.force_scale;
+  e.force_free = cfg.force_free;
   e.force_frame = cfg.force_frame == "link"   ? ForceFrame::kLink
                   : cfg.force_frame == "auto" ? ForceFrame::kAuto
                                               : ForceFrame::kBase;
   e.forgetting = cfg.forgetting;
   e.forget_threshold = cfg.forget_threshold;
   e.forget_recent = cfg.forget_recent;
+  e.forget_spread = cfg.forget_spread;
 
   ModeTrackerOptions& m = o.modes;
   m.cluster_radius = cfg.cluster_radius;
   m.keep_probability = cfg.keep_probability;
   m.probability_smoothing = cfg.probability_smoothing;
   m.switch_ratio = cfg.switch_ratio;
+  m.settle_time = cfg.settle_time;
 
   ResamplerOptions& r = o.resampling;
   r.uniform_share = cfg.uniform_share;
@@ -55,6 +58,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
     e.window = 0.0;
     e.push_only = false;
     e.force_scale = false;
+    e.force_free = false;
     e.force_frame = ForceFrame::kBase;
     e.forgetting = false;
     e.friction_coefficient = 0.0;

@@ -129,6 +129,7 @@ EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : op
     for (LinkStats& b : live_stats_[sl]) b.setZero();
   }
   misfit_.assign(W, 0.0);
+  snap_R_.assign(static_cast<std::size_t>(W) * num_joints_, Mat3::Identity());
   reset();
 }
 
@@ -140,6 +141,7 @@ void EvidenceWindow::reset() {
   have_ref_ = false;
   frame_ = opts_.force_frame == ForceFrame::kLink ? ForceFrame::kLink : ForceFrame::kBase;
   scaled_ = false;
+  free_ = false;
   for (double& s : live_scale_) s = 1.0;
   forgotten_ = 0;
   for (int sl = 0; sl < numSlots(); ++sl)
@@ -227,6 +229,7 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     const bool due = win_count_ == 0 || utime - window_[newest] >= snapshot_period_us_;
     if (due && is_steady) {
       window_[win_head_] = live_.utime;
+      for (int b = 0; b < num_joints_; ++b) snap_R_[static_cast<std::size_t>(win_head_) * num_joints_ + b] = live_.R[b];
       for (int sl = 0; sl < numSlots(); ++sl)
         snapshotStats(live_, num_joints_, &snap_stats_[sl][static_cast<std::size_t>(win_head_) * num_joints_],
                       slotFrame(sl), live_scale_[sl]);
@@ -243,6 +246,7 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
 }
 
 void EvidenceWindow::liveStats(int sl) {
+  if (sl == kFree) sl = kFreeStats;
   snapshotStats(live_, num_joints_, live_stats_[sl].data(), slotFrame(sl), live_scale_[sl]);
 }
 
@@ -255,23 +259,12 @@ double EvidenceWindow::evaluateIn(ForceFrame frame, bool scaled, int link, const
   return evaluateSlot(slot(frame, scaled), link, p_L, n_L, f_B);
 }
 
-double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
-  const ForceFrame frame = slotFrame(sl);
-  Mat3 A = Mat3::Zero();
-  Vec3 c = Vec3::Zero();
-  double s = 0.0;
-  const bool windowed = !window_.empty();
-  if (windowed) quadraticAt(window_stats_[sl][link], p_L, &A, &c, &s);
-  if (!windowed || !live_in_window_) quadraticAt(live_stats_[sl][link], p_L, &A, &c, &s);
-  // The fit is for phi, f = scale R phi at the live sample.
-  const double scale = live_scale_[sl];
-  const Mat3& R = live_.R[link];
+double EvidenceWindow::fit(const Mat3& A_in, const Vec3& c, double s, const Vec3& n, double prior, Vec3* f_out) const {
   // A weak Gaussian prior on the force: bounds it in directions the torques
   // do not see (along the shoulder ray of links 1-3), negligible elsewhere.
-  if (opts_.force_prior > 0.0) A.diagonal().array() += (scale * scale) / (opts_.force_prior * opts_.force_prior);
-
+  Mat3 A = A_in;
+  A.diagonal().array() += prior;
   Vec3 f = solvePsd(A, c);
-  const Vec3 n = frame == ForceFrame::kLink ? n_L : Vec3(R * n_L);  // f . n in phi's frame
   const double mu = opts_.friction_coefficient;
   if (mu > 0.0) {
     if (-f.dot(n) < 0.0 || (f + f.dot(n) * n * -1.0).norm() > mu * -f.dot(n)) {
@@ -284,9 +277,60 @@ double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec
   } else if (opts_.push_only && f.dot(n) > 0.0) {
     f = solveOnPlane(A, c, n);
   }
-  const double H = std::max(0.0, f.dot(A * f) - 2.0 * c.dot(f) + s);
+  *f_out = f;
+  return std::max(0.0, f.dot(A * f) - 2.0 * c.dot(f) + s);
+}
+
+double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+  if (sl == kFree) return evaluateFree(link, p_L, n_L, f_B);
+  const ForceFrame frame = slotFrame(sl);
+  Mat3 A = Mat3::Zero();
+  Vec3 c = Vec3::Zero();
+  double s = 0.0;
+  const bool windowed = !window_.empty();
+  if (windowed) quadraticAt(window_stats_[sl][link], p_L, &A, &c, &s);
+  if (!windowed || !live_in_window_) quadraticAt(live_stats_[sl][link], p_L, &A, &c, &s);
+  // The fit is for phi, f = scale R phi at the live sample.
+  const double scale = live_scale_[sl];
+  const Mat3& R = live_.R[link];
+  const double prior = opts_.force_prior > 0.0 ? (scale * scale) / (opts_.force_prior * opts_.force_prior) : 0.0;
+  const Vec3 n = frame == ForceFrame::kLink ? n_L : Vec3(R * n_L);  // f . n in phi's frame
+  Vec3 f;
+  const double H = fit(A, c, s, n, prior, &f);
   *f_B = scale * (frame == ForceFrame::kLink ? Vec3(R * f) : f);
   return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
+}
+
+double EvidenceWindow::evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+  // The point shared, the force solved per snapshot (each under the same
+  // constraints, in its own pose): a force that turns, grows and fades.
+  // O(snapshots) per point, where the shared models are O(1).
+  const int W = static_cast<int>(window_.size());
+  const double prior = opts_.force_prior > 0.0 ? 1.0 / (opts_.force_prior * opts_.force_prior) : 0.0;
+  double H = 0.0;
+  Vec3 f;
+  for (int i = 0; i < win_count_; ++i) {
+    const int k = (win_head_ - 1 - i + 2 * W) % W;
+    Mat3 A = Mat3::Zero();
+    Vec3 c = Vec3::Zero();
+    double s = 0.0;
+    quadraticAt(snap_stats_[kFreeStats][static_cast<std::size_t>(k) * num_joints_ + link], p_L, &A, &c, &s);
+    const Vec3 n = slotFrame(kFreeStats) == ForceFrame::kLink
+                       ? n_L
+                       : Vec3(snap_R_[static_cast<std::size_t>(k) * num_joints_ + link] * n_L);
+    H += fit(A, c, s, n, prior, &f);
+    if (i == 0 && live_in_window_) *f_B = slotFrame(kFreeStats) == ForceFrame::kLink ? Vec3(live_.R[link] * f) : f;
+  }
+  if (!live_in_window_) {
+    Mat3 A = Mat3::Zero();
+    Vec3 c = Vec3::Zero();
+    double s = 0.0;
+    quadraticAt(live_stats_[kFreeStats][link], p_L, &A, &c, &s);
+    const Vec3 n = slotFrame(kFreeStats) == ForceFrame::kLink ? n_L : Vec3(live_.R[link] * n_L);
+    H += fit(A, c, s, n, prior, &f);
+    *f_B = slotFrame(kFreeStats) == ForceFrame::kLink ? Vec3(live_.R[link] * f) : f;
+  }
+  return H;
 }
 
 void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, const Vec3& f_B, bool adapt) {
@@ -299,19 +343,37 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // the choice does not flicker.
     if (!live_in_window_)
       for (int sl = 0; sl < numSlots(); ++sl)
-        if (sl != active()) liveStats(sl);
+        if (sl != active() && !(free_ && sl == kFreeStats)) liveStats(sl);
     const int terms = win_count_ + (live_in_window_ ? 0 : 1);
+    // Expected drop of H under a steady force: one per term for a magnitude,
+    // three per term (less the shared model's three) for a whole force.
     const double charge = terms + 3.0 * std::sqrt(2.0 * terms);
-    double cost[kSlots];
-    Vec3 fit[kSlots];
+    const double charge_free = 3.0 * (terms - 1) + 3.0 * std::sqrt(6.0 * terms);
+    double cost[kSlots + 1];
+    Vec3 fits[kSlots + 1];
     for (int sl = 0; sl < numSlots(); ++sl)
-      cost[sl] = evaluateSlot(sl, link, p_L, n_L, &fit[sl]) + (slotScaled(sl) ? charge : 0.0);
+      cost[sl] = evaluateSlot(sl, link, p_L, n_L, &fits[sl]) + (slotScaled(sl) ? charge : 0.0);
+    // A force per snapshot leaves the point to the torques beyond the
+    // force's three in every snapshot: only where at least five joints see
+    // the link (two constraints per snapshot); elsewhere the shared force is
+    // what locates the point, and a free force would fit anywhere.
+    const bool free_allowed = opts_.force_free && link + 1 >= 5;
+    if (!free_allowed && free_) free_ = false;
+    if (free_allowed) {
+      if (!live_in_window_ && !free_) liveStats(kFree);
+      cost[kFree] = evaluateFree(link, p_L, n_L, &fits[kFree]) + charge_free;
+    }
     int best = active();
-    for (int sl = 0; sl < numSlots(); ++sl)
+    for (int sl = 0; sl <= kSlots; ++sl) {
+      if (sl >= numSlots() && !(sl == kFree && free_allowed)) continue;
       if (cost[sl] + 4.0 < cost[best]) best = sl;
-    frame_ = slotFrame(best);
-    scaled_ = slotScaled(best);
-    f = fit[best];
+    }
+    free_ = best == kFree;
+    if (!free_) {
+      frame_ = slotFrame(best);
+      scaled_ = slotScaled(best);
+    }
+    f = fits[best];
   }
   if (adapt && opts_.forgetting && !window_.empty() && win_count_ >= 1) {
     // Do the old snapshots still agree with the recent ones?  The force of
@@ -320,7 +382,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // snapshot's misfit is its cost along that direction with its own best
     // magnitude.  A point that moved or a force that turned shows in the
     // old snapshots, not in the recent ones.
-    const int sl = active();
+    const int sl = free_ ? kFreeStats : active();
     const int W = static_cast<int>(window_.size());
     auto ring = [&](int i) { return (win_head_ - 1 - i + 2 * W) % W; };
     auto stats = [&](int i) -> const LinkStats& {
@@ -335,11 +397,27 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
       if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) quadraticAt(stats(i), p_L, &Ar, &cr, &sr);
     Vec3 dir = solvePsd(Ar, cr);
     dir = dir.norm() > 1e-12 ? Vec3(dir.normalized()) : Vec3::Zero();
+    // Old snapshots that disagree with the recent ones at the published
+    // point say the contact changed only if the recent ones pin the point
+    // down by themselves; otherwise (a link few joints see, a short window
+    // on a still arm) the published point may be what is wrong, and the old
+    // snapshots are the evidence that corrects it.
+    auto recentCost = [&](const Vec3& q) {
+      Mat3 A = Mat3::Zero();
+      Vec3 c = Vec3::Zero();
+      double s = 0.0;
+      if (!live_in_window_) quadraticAt(live_stats_[sl][link], q, &A, &c, &s);
+      for (int i = 0; i < win_count_; ++i)
+        if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) quadraticAt(stats(i), q, &A, &c, &s);
+      return std::max(0.0, s - c.dot(solvePsd(A, c)));
+    };
+    const bool pinned = curvatureSpread(recentCost, p_L, n_L) <= opts_.forget_spread;
     auto misfit = [&](const LinkStats& st) {
       Mat3 A = Mat3::Zero();
       Vec3 c = Vec3::Zero();
       double s = 0.0;
       quadraticAt(st, p_L, &A, &c, &s);
+      if (free_) return std::max(0.0, s - c.dot(solvePsd(A, c)));  // the point with its own force
       const double a = dir.dot(A * dir), b = std::max(0.0, c.dot(dir));
       return std::max(0.0, a > 1e-300 ? s - b * b / a : s);
     };
@@ -356,7 +434,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
       // the newer ones are explained twice as well: the contact has moved
       // or changed since; i and everything older go.
       const bool bad = misfit_[i] > thr && (i + 1 >= win_count_ || misfit_[i + 1] > thr);
-      if (bad && n_newer > 0 && newer / n_newer < 0.5 * misfit_[i]) {
+      if (pinned && bad && n_newer > 0 && newer / n_newer < 0.5 * misfit_[i]) {
         forgotten_ += win_count_ - i;
         win_count_ = i;
         resum();
@@ -381,7 +459,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
 }
 
 Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const {
-  if (!scaled_) return f_B;
+  if (!scaled_ || free_) return f_B;
   const double norm = f_B.norm();
   if (norm <= 1e-12) return f_B;
   const Vec3 u = f_B / norm;
@@ -397,25 +475,8 @@ Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const
 }
 
 double EvidenceWindow::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const {
-  // loglik = -H / 2, so the posterior precision in the tangent plane is half
-  // the Hessian of H; its inverse is the covariance.
-  const double h = opts_.laplace_step;
-  const Vec3 t1 = n_L.unitOrthogonal();
-  const Vec3 t2 = n_L.cross(t1);
   Vec3 f;
-  auto H = [&](double a, double b) { return evaluate(link, p_L + h * (a * t1 + b * t2), n_L, &f); };
-  const double c0 = H(0, 0);
-  const double h11 = (H(1, 0) - 2 * c0 + H(-1, 0)) / (h * h);
-  const double h22 = (H(0, 1) - 2 * c0 + H(0, -1)) / (h * h);
-  const double h12 = (H(1, 1) - H(1, -1) - H(-1, 1) + H(-1, -1)) / (4 * h * h);
-  Eigen::Matrix2d P;
-  P << 0.5 * h11, 0.5 * h12, 0.5 * h12, 0.5 * h22;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
-  es.computeDirect(P);
-  const double floor = 1.0 / (opts_.max_spread * opts_.max_spread);
-  double var = 0.0;
-  for (int k = 0; k < 2; ++k) var += 1.0 / std::max(es.eigenvalues()[k], floor);
-  return std::min(std::sqrt(var), opts_.max_spread);
+  return curvatureSpread([&](const Vec3& q) { return evaluate(link, q, n_L, &f); }, p_L, n_L);
 }
 
 }  // namespace contact

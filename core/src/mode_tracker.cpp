@@ -113,8 +113,9 @@ void ModeTracker::match(const Particles& P, int* cluster_track, int* track_match
     }
 }
 
-int ModeTracker::candidates(const Particles& P, double alpha, double score_total, const int* cluster_track,
-                            const int* track_match, const ModeSurface& surface, Track* cand, int* cand_cluster) {
+int ModeTracker::candidates(const Particles& P, double alpha, double alpha_choice, double score_total,
+                            const int* cluster_track, const int* track_match, const ModeSurface& surface, Track* cand,
+                            int* cand_cluster) {
   // Matched tracks (updated), unmatched old ones (kept for a grace period,
   // decaying), new clusters (born at their own probability; the hysteresis
   // guards the top).
@@ -137,10 +138,12 @@ int ModeTracker::candidates(const Particles& P, double alpha, double score_total
     const int c = track_match[t];
     if (c >= 0) {
       tr.probability = alpha * (cluster_score_[c] / score_total) + (1.0 - alpha) * tr.probability;
+      tr.choice = alpha_choice * (cluster_score_[c] / score_total) + (1.0 - alpha_choice) * tr.choice;
       tr.missed = 0;
       finishTrack(tr, c);
     } else {
       tr.probability *= 1.0 - alpha;
+      tr.choice *= 1.0 - alpha_choice;
       if (++tr.missed > kMaxMissed) continue;
     }
     cand_cluster[nc] = c;
@@ -160,6 +163,7 @@ int ModeTracker::candidates(const Particles& P, double alpha, double score_total
     tr.link = P.link[cluster_seed_[c]];
     tr.id = next_id_++;
     tr.probability = prob;
+    tr.choice = prob;
     finishTrack(tr, c);
     cand_cluster[nc] = c;
     cand[nc++] = tr;
@@ -188,17 +192,22 @@ void ModeTracker::keepBest(const Track* cand, const int* cand_cluster, int nc) {
     ++num_next;
   }
   num_tracks_ = num_next;
-  for (int t = 0; t < num_tracks_; ++t) tracks_[t].probability /= std::max(ptot, 1e-300);
+  double ctot = 0.0;
+  for (int t = 0; t < num_tracks_; ++t) ctot += tracks_[t].choice;
+  for (int t = 0; t < num_tracks_; ++t) {
+    tracks_[t].probability /= std::max(ptot, 1e-300);
+    tracks_[t].choice /= std::max(ctot, 1e-300);
+  }
 }
 
-void ModeTracker::chooseTop() {
+void ModeTracker::chooseTop(double switch_ratio) {
   // The top changes only when another mode is switch_ratio times more probable.
   int top = -1, best = -1;
   for (int t = 0; t < num_tracks_; ++t) {
     if (tracks_[t].id == top_id_) top = t;
-    if (best < 0 || tracks_[t].probability > tracks_[best].probability) best = t;
+    if (best < 0 || tracks_[t].choice > tracks_[best].choice) best = t;
   }
-  if (top < 0 || (best != top && tracks_[best].probability > opts_.switch_ratio * tracks_[top].probability)) top = best;
+  if (top < 0 || (best != top && tracks_[best].choice > switch_ratio * tracks_[top].choice)) top = best;
   top_id_ = top >= 0 ? tracks_[top].id : -1;
 }
 
@@ -209,9 +218,18 @@ void ModeTracker::update(Particles& P, int M, std::int64_t utime, bool first, co
   // Probabilities smoothed with time constant probability_smoothing.
   const double dt = last_utime_ > 0 ? 1e-6 * static_cast<double>(utime - last_utime_) : 0.0;
   last_utime_ = utime;
-  const double alpha = (first || opts_.probability_smoothing <= 0.0)
-                           ? 1.0
-                           : 1.0 - std::exp(-std::max(dt, 1e-6) / opts_.probability_smoothing);
+  if (first) start_utime_ = utime;
+  // Early in a contact the published mode is picked with a short smoothing
+  // and hysteresis, growing linearly to their settings over settle_time; the
+  // probabilities (reported, and behind letting a mode go) keep the full
+  // smoothing, so an alternative is not dropped on the first few samples.
+  const double age = 1e-6 * static_cast<double>(utime - start_utime_);
+  const double grown = opts_.settle_time > 0.0 ? std::min(1.0, age / opts_.settle_time) : 1.0;
+  auto weight = [&](double smoothing) {
+    return (first || smoothing <= 0.0) ? 1.0 : 1.0 - std::exp(-std::max(dt, 1e-6) / std::max(smoothing, 1e-6));
+  };
+  const double alpha = weight(opts_.probability_smoothing);
+  const double alpha_choice = weight(grown * opts_.probability_smoothing);
   int cluster_track[kMaxClusters];
   std::fill(cluster_track, cluster_track + kMaxClusters, -1);
   int track_match[kMaxModes];
@@ -219,9 +237,10 @@ void ModeTracker::update(Particles& P, int M, std::int64_t utime, bool first, co
   match(P, cluster_track, track_match);
   Track cand[kMaxModes + kMaxClusters];
   int cand_cluster[kMaxModes + kMaxClusters];
-  const int nc = candidates(P, alpha, score_total, cluster_track, track_match, surface, cand, cand_cluster);
+  const int nc =
+      candidates(P, alpha, alpha_choice, score_total, cluster_track, track_match, surface, cand, cand_cluster);
   keepBest(cand, cand_cluster, nc);
-  chooseTop();
+  chooseTop(1.0 + grown * (opts_.switch_ratio - 1.0));
 }
 
 int ModeTracker::reportOrder(int* idx) const {

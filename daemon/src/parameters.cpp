@@ -196,6 +196,9 @@ const std::vector<Parameter>& table() {
   flag("cpf.force_scale", CONTACTD_FIELD(estimator.cpf.force_scale),
        "the window may give each snapshot its own force magnitude (a force that grows and fades), used where "
        "that explains it better, charged for the freedom; then published: the live sample's magnitude"),
+  flag("cpf.force_free", CONTACTD_FIELD(estimator.cpf.force_free),
+       "the window may solve the force per snapshot with the point shared (a force that turns), used where that "
+       "explains it better, charged for the freedom (its particles cost O(snapshots))"),
   other("cpf.force_frame", K::kForceFrame, CONTACTD_FIELD(estimator.cpf.force_frame),
         "frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better "
         "fit at the published mode)"),
@@ -205,7 +208,9 @@ const std::vector<Parameter>& table() {
   number("cpf.forget_threshold", CONTACTD_FIELD(estimator.cpf.forget_threshold), 0.5, 1000.0, "",
          "misfit per joint (chi-square / n) that marks a snapshot for forgetting"),
   number("cpf.forget_recent", CONTACTD_FIELD(estimator.cpf.forget_recent), 0.0, 10.0, "s",
-         "the recent snapshots (and the live sample) the older ones must agree with"),
+         "the recent snapshots (and the live sample) the older ones must agree with ..."),
+  number("cpf.forget_spread", CONTACTD_FIELD(estimator.cpf.forget_spread), 1e-4, 1.0, "m",
+         "... where those alone pin the point down this well (Laplace extent; else nothing is forgotten)"),
   flag("cpf.push_only", CONTACTD_FIELD(estimator.cpf.push_only), "the force must push into the surface"),
   number("cpf.friction_coefficient", CONTACTD_FIELD(estimator.cpf.friction_coefficient), 0.0, 10.0, "",
          "> 0: the force within this friction cone instead"),
@@ -232,6 +237,8 @@ const std::vector<Parameter>& table() {
          "time constant of the mode probabilities"),
   number("cpf.switch_ratio", CONTACTD_FIELD(estimator.cpf.switch_ratio), 1.0, 100.0, "",
          "the published mode changes only when another is this much more probable"),
+  number("cpf.settle_time", CONTACTD_FIELD(estimator.cpf.settle_time), 0.0, 100.0, "s",
+         "over a contact's first settle_time the smoothing and the switch ratio grow from nothing to their values"),
   flag("cpf.paper_mode", CONTACTD_FIELD(estimator.cpf.paper_mode), "true: the paper's plain filter, for comparison"),
   other("cpf.seed", K::kSeed, CONTACTD_FIELD(estimator.cpf.seed), "random generator seed (deterministic output)"),
 };

@@ -43,12 +43,16 @@ struct CpfConfig {
                                        ///< force that grows and fades), used where that explains it better
                                        ///< (charged for the freedom); then the published force is the live
                                        ///< sample's magnitude along the window's direction
+  bool force_free = false;             ///< the window may solve the force per snapshot, the point shared (a
+                                       ///< force that turns: a soft hand dragged by the arm), used where that
+                                       ///< explains it better, charged for the freedom; O(snapshots) per particle
   std::string force_frame = "auto";    ///< base | link | auto: frame in which the window's force is shared
                                        ///< (link: a hand that follows a moving link); auto: the better fit
   bool forgetting = true;              ///< drop the snapshots that disagree with the recent ones at the
                                        ///< published point (it moved, or the force turned), with all older
   double forget_threshold = 3.0;       ///< misfit per joint (chi-square / n) that marks a snapshot
-  double forget_recent = 0.3;          ///< s: the recent snapshots the old ones must agree with
+  double forget_recent = 0.3;          ///< s: the recent snapshots the old ones must agree with ...
+  double forget_spread = 0.01;         ///< m: ... where those alone pin the point down this well
   bool push_only = true;               ///< the force must push into the surface (f . n <= 0)
   double friction_coefficient = 0.0;   ///< > 0: force inside the friction cone |f_t| <= mu |f_n|
   bool neighbour_links = true;         ///< particles on every candidate link, not only the isolated one
@@ -63,6 +67,8 @@ struct CpfConfig {
   double max_spread = 0.15;            ///< m, cap on a mode's reported spread (a flat direction)
   double probability_smoothing = 0.1;  ///< time constant of the mode probabilities, s
   double switch_ratio = 1.5;           ///< the top mode changes only when another is this much more probable
+  double settle_time = 0.3;            ///< s: over a contact's first settle_time the smoothing and the
+                                       ///< hysteresis grow from nothing to the two above (a tap is short)
   bool paper_mode = false;             ///< plain CPF: current sample only, free force, standard resampling,
                                        ///< one answer = weighted mean of all particles
   std::uint64_t seed = 1;              ///< generator seed (deterministic output)

@@ -15,6 +15,9 @@
 /// With forgetting, snapshots that the reference no longer explains while
 /// newer ones do (the point has moved) are dropped with all older ones.
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -40,10 +43,12 @@ struct EvidenceOptions {
   double max_spread = 0.15;           ///< m, cap of laplaceSpread
   // Beyond a fixed force at a fixed point (all off: the window of issue 2).
   bool force_scale = false;                    ///< per-snapshot magnitude, shared direction
+  bool force_free = false;                     ///< per-snapshot force, shared point
   ForceFrame force_frame = ForceFrame::kBase;  ///< frame of the shared force
   bool forgetting = false;                     ///< drop snapshots the reference no longer explains
   double forget_threshold = 3.0;               ///< misfit per joint (chi-square / n) that marks a snapshot
   double forget_recent = 0.3;                  ///< s: the snapshots the old ones are compared with
+  double forget_spread = 0.01;                 ///< m: ... if those alone pin the point down this well
 };
 
 /// The windowed cost of a point p (link frame) on one link is a polynomial
@@ -94,8 +99,8 @@ class EvidenceWindow {
   /// cost H (squared Mahalanobis mismatch summed over the window) for a point
   /// on a link.  loglik = -H / 2.
   double evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
-  /// The same for a given force model: frame (kBase or kLink), magnitudes
-  /// per snapshot or shared (as far as the options keep that model).
+  /// The same for a given shared-force model: frame (kBase or kLink),
+  /// magnitudes per snapshot or shared (as far as the options keep that model).
   double evaluateIn(ForceFrame frame, bool scaled, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// The filter's current estimate (link, point, normal, force at the live
   /// sample, base frame): the reference for the snapshots' magnitudes.
@@ -111,9 +116,10 @@ class EvidenceWindow {
   /// sample's magnitude.  Returns f_B unchanged unless per-snapshot
   /// magnitudes are in use.
   Vec3 liveForce(int link, const Vec3& p_L, const Vec3& f_B) const;
-  ForceFrame frame() const { return frame_; }   ///< the frame in use (kBase or kLink)
-  bool scaled() const { return scaled_; }       ///< per-snapshot magnitudes in use
-  int forgotten() const { return forgotten_; }  ///< snapshots dropped by forgetting since reset
+  ForceFrame frame() const { return frame_; }      ///< the frame in use (kBase or kLink)
+  bool scaled() const { return scaled_; }          ///< per-snapshot magnitudes in use
+  bool perSnapshotForce() const { return free_; }  ///< a force per snapshot in use
+  int forgotten() const { return forgotten_; }     ///< snapshots dropped by forgetting since reset
   /// Posterior RMS extent of a mode along the surface, from the curvature of
   /// the cost at p_L in the tangent plane (Laplace approximation), capped at max_spread.
   double laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const;
@@ -125,6 +131,30 @@ class EvidenceWindow {
 
  private:
   bool steady(std::int64_t utime, const VecN& r);
+  /// RMS extent along the surface (tangent plane of n_L at p_L) of the
+  /// posterior exp(-cost / 2), from cost's finite-difference curvature
+  /// (Laplace approximation), capped at max_spread.
+  template <typename Cost>
+  double curvatureSpread(const Cost& cost, const Vec3& p_L, const Vec3& n_L) const {
+    // loglik = -H / 2, so the posterior precision in the tangent plane is half
+    // the Hessian of H; its inverse is the covariance.
+    const double h = opts_.laplace_step;
+    const Vec3 t1 = n_L.unitOrthogonal();
+    const Vec3 t2 = n_L.cross(t1);
+    auto H = [&](double a, double b) { return cost(Vec3(p_L + h * (a * t1 + b * t2))); };
+    const double c0 = H(0, 0);
+    const double h11 = (H(1, 0) - 2 * c0 + H(-1, 0)) / (h * h);
+    const double h22 = (H(0, 1) - 2 * c0 + H(0, -1)) / (h * h);
+    const double h12 = (H(1, 1) - H(1, -1) - H(-1, 1) + H(-1, -1)) / (4 * h * h);
+    Eigen::Matrix2d P;
+    P << 0.5 * h11, 0.5 * h12, 0.5 * h12, 0.5 * h22;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
+    es.computeDirect(P);
+    const double floor = 1.0 / (opts_.max_spread * opts_.max_spread);
+    double var = 0.0;
+    for (int k = 0; k < 2; ++k) var += 1.0 / std::max(es.eigenvalues()[k], floor);
+    return std::min(std::sqrt(var), opts_.max_spread);
+  }
   /// Magnitude of snapshot snap along the reference direction in a frame.
   double scaleOf(const Snapshot& snap, ForceFrame frame) const;
   void resum();
@@ -141,7 +171,11 @@ class EvidenceWindow {
     return opts_.force_frame == ForceFrame::kAuto ? static_cast<ForceFrame>(sl / numScales()) : opts_.force_frame;
   }
   bool slotScaled(int sl) const { return opts_.force_scale && sl % numScales() == 1; }
-  int active() const { return slot(frame_, scaled_); }
+  int active() const { return free_ ? kFree : slot(frame_, scaled_); }
+  /// The per-snapshot force's cost: the point shared, a force per snapshot.
+  double evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
+  /// The constrained force fit of H(f) = f^T (A + prior I) f - 2 c^T f + s.
+  double fit(const Mat3& A, const Vec3& c, double s, const Vec3& n, double prior, Vec3* f) const;
   /// The live sample's statistics in slot sl (its magnitude from the reference).
   void liveStats(int sl);
   /// Windowed cost and force (N, base frame, live sample) in slot sl.
@@ -155,6 +189,8 @@ class EvidenceWindow {
   Snapshot live_;
   std::int64_t snapshot_period_us_ = 0;
   static constexpr int kSlots = 4;
+  static constexpr int kFree = kSlots;                ///< the per-snapshot force's evaluation "slot"
+  static constexpr int kFreeStats = 0;                ///< ... which reads the unscaled statistics
   std::vector<LinkStats> snap_stats_[kSlots];         ///< per model slot, snapshot and link, W x n
   std::vector<LinkStats> window_stats_[kSlots];       ///< per model slot, sum over the window, per link
   std::vector<LinkStats> live_stats_[kSlots];         ///< per model slot, the live sample, per link
@@ -162,6 +198,8 @@ class EvidenceWindow {
   std::vector<double> misfit_;                        ///< scratch, W
   ForceFrame frame_ = ForceFrame::kBase;              ///< the frame evaluate() uses
   bool scaled_ = false;                               ///< evaluate() uses per-snapshot magnitudes
+  bool free_ = false;                                 ///< evaluate() uses a force per snapshot
+  std::vector<Mat3> snap_R_;                          ///< per snapshot and link, W x n: link orientations
   bool have_ref_ = false;
   int ref_link_ = 0;
   Vec3 ref_p_L_ = Vec3::Zero();

@@ -23,6 +23,8 @@ struct ModeTrackerOptions {
   double keep_probability = 0.02;      ///< modes below this are let go
   double probability_smoothing = 0.1;  ///< s
   double switch_ratio = 1.5;           ///< hysteresis of the top mode
+  double settle_time = 0.0;            ///< s: over a contact's first settle_time both grow from nothing
+                                       ///< (a tap is over before a 0.1 s average has moved)
   bool single_cluster = false;         ///< all particles in one cluster (the plain filter)
   bool equal_scores = false;           ///< every cluster scores 1 (the plain filter)
 };
@@ -32,6 +34,7 @@ struct Track {
   int link = -1;
   Vec3 p_L = Vec3::Zero();
   double probability = 0.0;
+  double choice = 0.0;  ///< the same smoothed over the contact's age (settle_time): picks the top
   double spread = 0.0;  ///< m, max(RMS distance of the cluster's particles, the surface's extent)
   int id = 0;
   int missed = 0;  ///< iterations without a matching cluster
@@ -74,10 +77,10 @@ class ModeTracker {
   double score(const Particles& P, int M);
   void moments(const Particles& P, int M);
   void match(const Particles& P, int* cluster_track, int* track_match) const;
-  int candidates(const Particles& P, double alpha, double score_total, const int* cluster_track, const int* track_match,
-                 const ModeSurface& surface, Track* cand, int* cand_cluster);
+  int candidates(const Particles& P, double alpha, double alpha_choice, double score_total, const int* cluster_track,
+                 const int* track_match, const ModeSurface& surface, Track* cand, int* cand_cluster);
   void keepBest(const Track* cand, const int* cand_cluster, int nc);
-  void chooseTop();
+  void chooseTop(double switch_ratio);
 
   ModeTrackerOptions opts_;
   int num_clusters_ = 0;
@@ -91,6 +94,7 @@ class ModeTracker {
   int top_id_ = -1;
   int next_id_ = 0;
   std::int64_t last_utime_ = 0;
+  std::int64_t start_utime_ = 0;  ///< the contact's first update
 };
 
 }  // namespace contact
