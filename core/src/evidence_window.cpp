@@ -476,7 +476,11 @@ Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const
 
 double EvidenceWindow::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const {
   Vec3 f;
-  return curvatureSpread([&](const Vec3& q) { return evaluate(link, q, n_L, &f); }, p_L, n_L);
+  // Degrees of freedom of the fit: every joint of every term, less the
+  // force's three and the point's two (a force per snapshot: three per term).
+  const int terms = window_.empty() ? 1 : win_count_ + (live_in_window_ ? 0 : 1);
+  const double dof = std::max(1.0, terms * num_joints_ - (free_ ? 3.0 * terms : 3.0) - 2.0);
+  return curvatureSpread([&](const Vec3& q) { return evaluate(link, q, n_L, &f); }, p_L, n_L, dof);
 }
 
 }  // namespace contact

@@ -215,6 +215,42 @@ TEST_F(EvidenceWindowTest, AutoFrameFollowsAForceFixedOnTheMovingLink) {
   EXPECT_GT(hb, 100.0);
 }
 
+TEST_F(EvidenceWindowTest, AForcePerSnapshotFollowsAForceThatTurns) {
+  // A soft hand dragged by the arm: the force at a fixed point on link 6
+  // turns by 40 degrees over 2 s while the arm holds still.  One shared
+  // direction cannot explain it; a force per snapshot can, and still tells
+  // points 2 cm apart.
+  EvidenceOptions o = currentOnly();
+  o.window = 2.0;
+  o.window_samples = 40;
+  o.steady_tolerance = 0.2;
+  o.force_scale = true;
+  o.force_free = true;
+  EvidenceWindow w(7, o);
+  const Vec3 t = n_B_.unitOrthogonal();
+  auto force = [&](int k) {
+    const double a = (40.0 * M_PI / 180.0) * k / 2000.0;
+    return Vec3(25.0 * (-std::cos(a) * n_B_ + std::sin(a) * t));
+  };
+  for (int k = 0; k < 2000; ++k) {
+    w.push(ws_, 1000 + 1000 * k, residual(force(k)), sigma_);
+    if (k % 8 == 0) {
+      Vec3 f;
+      w.evaluate(kLink, sp_.point, sp_.normal, &f);
+      w.setReference(kLink, sp_.point, sp_.normal, f, true);
+    }
+  }
+  EXPECT_TRUE(w.perSnapshotForce());
+  Vec3 f;
+  EXPECT_LT(w.evaluate(kLink, sp_.point, sp_.normal, &f), 1e-6);
+  EXPECT_LT((f - force(1999)).norm(), 1e-6 * 25.0);  // the live sample's own force
+  EXPECT_LT((w.liveForce(kLink, sp_.point, f) - f).norm(), 1e-12);
+  Vec3 fs;
+  EXPECT_GT(w.evaluateIn(ForceFrame::kBase, true, kLink, sp_.point, sp_.normal, &fs), 100.0);
+  const Vec3 off = sp_.point + 0.02 * sp_.normal.unitOrthogonal();
+  EXPECT_GT(w.evaluate(kLink, off, sp_.normal, &f), 10.0);
+}
+
 TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
   EvidenceOptions o = currentOnly();
   o.window = 6.0;

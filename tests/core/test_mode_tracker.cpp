@@ -89,6 +89,43 @@ TEST(ModeTracker, KeepsIdentitiesAndHoldsTheTopWithHysteresis) {
   EXPECT_EQ(t.topId(), id_b);
 }
 
+TEST(ModeTracker, EarlyInAContactTheTopFollowsTheEvidenceFaster) {
+  // Smoothing 0.1 s and hysteresis 1.5 as shipped; B turns twice as likely
+  // as A 8 ms into the contact (iterations every 8 ms).  With settle_time the
+  // top follows within the first iterations; without it the smoothed
+  // probabilities hold A for longer than a tap lasts.  The probabilities that are
+  // reported (and let a mode go) keep the full smoothing either way.
+  auto run = [](double settle, int* first_b, double* p_b) {
+    ModeTrackerOptions o;
+    o.probability_smoothing = 0.1;
+    o.switch_ratio = 1.5;
+    o.settle_time = settle;
+    ModeTracker t(o);
+    Particles P = twoModes(0.5);
+    t.update(P, kM, 1000, true, FlatSurface());
+    int idx[kMaxModes];
+    t.reportOrder(idx);
+    const int id_b = t.track(idx[1]).id;
+    *first_b = -1;
+    for (int k = 1; k <= 50; ++k) {
+      P = twoModes(2.0);
+      t.update(P, kM, 1000 + 8000 * k, false, FlatSurface());
+      if (*first_b < 0 && t.topId() == id_b) *first_b = k;
+    }
+    for (int i = 0; i < t.numTracks(); ++i)
+      if (t.track(i).id == id_b) *p_b = t.track(i).probability;
+  };
+  int fast = 0, slow = 0;
+  double p_fast = 0.0, p_slow = 0.0;
+  run(0.3, &fast, &p_fast);
+  run(0.0, &slow, &p_slow);
+  ASSERT_GT(fast, 0);
+  ASSERT_GT(slow, 0);
+  EXPECT_LE(fast, 2);   // within 16 ms
+  EXPECT_GE(slow, 15);  // after 120 ms or more
+  EXPECT_NEAR(p_fast, p_slow, 1e-12);  // the same reported probabilities
+}
+
 TEST(ModeTracker, AnUnmatchedTrackDecaysAndIsLetGo) {
   ModeTrackerOptions o;
   o.probability_smoothing = 0.1;

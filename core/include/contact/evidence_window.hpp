@@ -121,7 +121,8 @@ class EvidenceWindow {
   bool perSnapshotForce() const { return free_; }  ///< a force per snapshot in use
   int forgotten() const { return forgotten_; }     ///< snapshots dropped by forgetting since reset
   /// Posterior RMS extent of a mode along the surface, from the curvature of
-  /// the cost at p_L in the tangent plane (Laplace approximation), capped at max_spread.
+  /// the cost at p_L in the tangent plane (Laplace approximation), scaled by
+  /// the reduced chi-square of the fit where it exceeds 1, capped at max_spread.
   double laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const;
 
   bool windowed() const { return !window_.empty(); }
@@ -134,8 +135,11 @@ class EvidenceWindow {
   /// RMS extent along the surface (tangent plane of n_L at p_L) of the
   /// posterior exp(-cost / 2), from cost's finite-difference curvature
   /// (Laplace approximation), capped at max_spread.
+  /// With dof > 0 the covariance is scaled by the reduced chi-square
+  /// max(1, cost(p_L) / dof): a cost the noise does not explain (a force the
+  /// model does not describe) widens the extent, as in least squares.
   template <typename Cost>
-  double curvatureSpread(const Cost& cost, const Vec3& p_L, const Vec3& n_L) const {
+  double curvatureSpread(const Cost& cost, const Vec3& p_L, const Vec3& n_L, double dof = 0.0) const {
     // loglik = -H / 2, so the posterior precision in the tangent plane is half
     // the Hessian of H; its inverse is the covariance.
     const double h = opts_.laplace_step;
@@ -153,6 +157,7 @@ class EvidenceWindow {
     const double floor = 1.0 / (opts_.max_spread * opts_.max_spread);
     double var = 0.0;
     for (int k = 0; k < 2; ++k) var += 1.0 / std::max(es.eigenvalues()[k], floor);
+    if (dof > 0.0) var *= std::max(1.0, c0 / dof);
     return std::min(std::sqrt(var), opts_.max_spread);
   }
   /// Magnitude of snapshot snap along the reference direction in a frame.
