@@ -69,6 +69,18 @@ OPTIONS = {  # name -> cpf overrides
     "no_uniform_share": {"uniform_share": 0.0},
     "no_structure_hypotheses": {"structure_hypotheses": False},
     "no_mode_preserving": {"mode_preserving": False},
+    # Issue 9's options (the filter that follows moving and changing contacts).
+    "before_issue9": {
+        "force_scale": False,
+        "forgetting": False,
+        "force_frame": "base",
+        "settle_time": 0.0,
+    },
+    "no_force_scale": {"force_scale": False},
+    "no_forgetting": {"forgetting": False},
+    "force_frame_base": {"force_frame": "base"},
+    "no_settle_time": {"settle_time": 0.0},
+    "force_free": {"force_free": True},
 }
 
 
