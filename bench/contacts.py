@@ -328,6 +328,7 @@ def job(task):
         ],
         check=True,
     )
+    replay_s = time.time() - t1
     data = logdata.read_log(str(est))
     # Every sample must be answered (a rejected sample, e.g. beyond a joint
     # limit, would be scored as a miss).
@@ -338,7 +339,7 @@ def job(task):
         "key": key,
         "surface": surface,
         "wall_s": time.time() - t0,
-        "replay_s": time.time() - t1,
+        "replay_s": replay_s,
         "redrawn": redrawn,
         "unanswered": unanswered,
     }

@@ -108,7 +108,7 @@ def slide_figure(fams, path):
         for r in fams.get(fam, []):
             for s in r["series"]:
                 tp = np.asarray(s["truth_p"], float)
-                ok = np.all(np.isfinite(tp), axis=1)
+                ok = np.all(np.isfinite(tp), axis=1) & (np.asarray(s["force"], float) >= 5.0)
                 if ok.sum() < 2:
                     continue
                 travel = np.linalg.norm(tp[ok][-1] - tp[ok][0])
@@ -122,15 +122,26 @@ def slide_figure(fams, path):
     t = np.asarray(s["t"], float)
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    ok = np.all(np.isfinite(tp), axis=1)
+    pushing = np.asarray(s["force"], float) >= 5.0
+    ok = np.all(np.isfinite(tp), axis=1) & pushing
     ax.plot(*tp[ok].T, color="k", lw=2, label="truth (MuJoCo)")
-    oe = np.all(np.isfinite(ep), axis=1)
+    oe = np.all(np.isfinite(ep), axis=1) & pushing
+    # Equal scales on the three axes, around the truth's path.
+    both = np.vstack([tp[ok], ep[oe]])
+    centre = 0.5 * (both.min(axis=0) + both.max(axis=0))
+    half = 0.5 * float(np.max(both.max(axis=0) - both.min(axis=0))) + 0.5
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
     sc = ax.scatter(*ep[oe].T, c=t[oe], cmap="viridis", s=6, label="published estimate")
     fig.colorbar(sc, ax=ax, shrink=0.6, label="time from onset, s")
     ax.set_xlabel("x, cm")
     ax.set_ylabel("y, cm")
     ax.set_zlabel("z, cm")
-    ax.set_title(f"{name}: the point in the link's frame (truth travels {100 * travel:.1f} cm)")
+    ax.set_title(
+        f"{name}: link-frame point while pushing (truth travels {100 * travel:.1f} cm)",
+        fontsize=9,
+    )
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
