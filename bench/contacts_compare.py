@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """One table of bench/contacts.py runs side by side: each family's headline
-figures per configuration (--tag of contacts.py; "" is the shipped one), and
-the replay's CPU cost per configuration, summed over every case.
+figures per configuration (--tag of contacts.py; "default" is the shipped
+one). The filter's cost per cycle is bench_daemon's (build/bench/bench_daemon
+--config FILE), not the replays' wall time, which on a shared machine
+measures the load.
 
   python3 bench/contacts_compare.py [--out out/contacts] default off noscale ...
 
-A tag's table is OUT/contacts-TAG.json ("default" reads OUT/contacts.json);
-its cases' replay times come from OUT/results-TAG/*.json.
+A tag's table is OUT/contacts-TAG.json ("default" reads OUT/contacts.json).
 """
 
 import argparse
@@ -63,7 +64,7 @@ def main(argv=None):
     ap.add_argument("tags", nargs="+")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
-    tables, cost = {}, {}
+    tables = {}
     for tag in args.tags:
         sfx = "" if tag == "default" else "-" + tag
         path = out / f"contacts{sfx}.json"
@@ -71,19 +72,11 @@ def main(argv=None):
             print(f"contacts_compare: {path}: no such table (run bench/contacts.py --tag {tag})")
             return 1
         tables[tag] = json.loads(path.read_text())
-        times = [
-            json.loads(f.read_text()).get("replay_s", float("nan"))
-            for f in sorted((out / f"results{sfx}").glob("*.json"))
-        ]
-        cost[tag] = sum(t for t in times if not math.isnan(t))
     fams = [f for f in HEADLINE if any(f in t for t in tables.values())]
     print("| family | " + " | ".join(args.tags) + " |")
     print("|---|" + "---|" * len(args.tags))
     for fam in fams:
         print(f"| {fam} | " + " | ".join(cell(tables[t].get(fam), fam) for t in args.tags) + " |")
-    print(
-        "| replay wall, all cases (s) | " + " | ".join(f"{cost[t]:.0f}" for t in args.tags) + " |"
-    )
     return 0
 
 
