@@ -1,6 +1,6 @@
 // contactd's per-cycle compute and replay throughput (no timing asserts).
 //
-//   bench_daemon [--config FILE] [--seconds S]
+//   bench_daemon [--config FILE] [--seconds S] [--joints-config FILE]
 //
 // 1. Pipeline::onJointState per sample with the default config on the
 //    synthetic link-6 scenario (paper trajectory, 20 N push): contact-free
@@ -24,6 +24,12 @@
 //    particle count (contact/stage_profile.hpp; timers on in this run only).
 // 3. Replay throughput: a log of the scenario through contactd's replay
 //    (log read, pipeline, log write), samples per second of wall and CPU time.
+// 4. Cost against joint count: the LWR4+ (7 joints, --config) and a
+//    generated 12-joint arm (--joints-config, default config/serial12/contactd.yaml,
+//    written by config/generate/make_serial12.py), the same defaults, the same
+//    scenario shape (trajectory (13) about a bent pose, a 20 N push tilted
+//    25 deg on the second-to-last link from 0.5 s, 10 s of contact), run
+//    alternately 3 times each: contact-free and filter-running cycles.
 // Times come from CLOCK_MONOTONIC (wall): on a loaded machine they include
 // preemption; the CPU-time figure of the replay does not.
 
@@ -146,12 +152,15 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
 int main(int argc, char** argv) {
   std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
   double seconds = 60.0;
+  std::string joints_config = std::string(CONTACT_SOURCE_DIR) + "/config/serial12/contactd.yaml";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--config")
       config = argv[i + 1];
     else if (a == "--seconds")
       seconds = std::atof(argv[i + 1]);
+    else if (a == "--joints-config")
+      joints_config = argv[i + 1];
   }
   const contactd::DaemonConfig cfg = contactd::loadConfig(config);
   std::printf("bench_daemon: %s, %d particles (%d per cycle), 1 kHz synthetic link-6 scenario\n", config.c_str(),
@@ -305,5 +314,54 @@ int main(int argc, char** argv) {
   }
   std::remove(in.c_str());
   std::remove(out.c_str());
+
+  // 4. Cost against joint count.
+  {
+    const contactd::DaemonConfig cfg12 = contactd::loadConfig(joints_config);
+    const contactd::DaemonConfig* cfgs[2] = {&cfg, &cfg12};
+    std::vector<contactd_testing::SyntheticScenario> scens;
+    for (const contactd::DaemonConfig* c : cfgs) {
+      const int n = c->model->n();
+      contactd_testing::SyntheticConfig s4;
+      s4.onset = 0.5;
+      s4.duration = 10.5;
+      if (n != 7) {
+        // A bent pose (no straight, singular arm), a point on the side of the
+        // second-to-last link, tilted about its own joint axis (z or y).
+        s4.q0 = contact::VecN::Zero(n);
+        for (int j = 0; j < n; ++j) s4.q0(j) = (j % 2 == 0) ? 0.2 : 0.35;
+        s4.link = n - 2;
+        s4.point_L = contact::Vec3(0.04, 0.0, 0.04);
+        s4.tilt_axis_L = (s4.link % 2 == 0) ? contact::Vec3::UnitZ() : contact::Vec3::UnitY();
+      } else {
+        s4.tilt_axis_L = contact::Vec3::UnitY();
+      }
+      scens.emplace_back(*c->model, *c->surfaces, s4);
+    }
+    std::vector<double> free_us[2], active_us[2];
+    for (int rep = 0; rep < 3; ++rep) {
+      for (int m = 0; m < 2; ++m) {
+        const Run r = runPipeline(*cfgs[m], scens[static_cast<std::size_t>(m)]);
+        free_us[m].insert(free_us[m].end(), r.contact_free.begin(), r.contact_free.end());
+        active_us[m].insert(active_us[m].end(), r.filter_active.begin(), r.filter_active.end());
+      }
+    }
+    std::printf("\n4. cost against joint count (%s; 3 x 10 s alternating, %d particles):\n", joints_config.c_str(),
+                cfg.estimator.cpf.num_particles);
+    Stats sf[2], sa[2];
+    for (int m = 0; m < 2; ++m) {
+      char label[96];
+      const int n = cfgs[m]->model->n();
+      sf[m] = stats(free_us[m]);
+      sa[m] = stats(active_us[m]);
+      std::snprintf(label, sizeof label, "%2d joints, contact-free", n);
+      printStats(label, sf[m]);
+      std::snprintf(label, sizeof label, "%2d joints, filter running", n);
+      printStats(label, sa[m]);
+    }
+    std::printf("  %-34s contact-free p50 %.2fx, filter running p50 %.2fx, p99 %.2fx, mean %.2fx\n",
+                "ratio 12 / 7 joints", sf[1].p50 / sf[0].p50, sa[1].p50 / sa[0].p50, sa[1].p99 / sa[0].p99,
+                sa[1].mean / sa[0].mean);
+  }
   return 0;
 }
