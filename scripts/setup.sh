@@ -55,6 +55,12 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "$want" > "$stamp"
 fi
 
+# contact-sim's C++ plant (contact_tools/fastplant.cpp against the pin wheel's
+# Pinocchio), compiled once into ~/.cache/contact_tools (about two minutes; a
+# no-op when cached for this source and pin version).
+log "contact-sim's C++ plant"
+"$VENV/bin/python" -m contact_tools.fastplant >/dev/null
+
 # --- C++ build (also generates the LCM bindings) ------------------------------
 if [ ! -f "$BUILD_DIR/CMakeCache.txt" ]; then
   log "configuring $BUILD_DIR ($BUILD_TYPE)"

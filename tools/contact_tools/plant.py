@@ -215,9 +215,10 @@ class ComputedTorqueController:
         self.kp = joint_vector(controller_config.kp, n, "controller.kp")
         self.kd = joint_vector(controller_config.kd, n, "controller.kd")
 
-    def torque(self, t, q, v):
-        """Commanded joint torque (size n), N m, for the state (q, v) at t."""
-        q_d, qd_d, qdd_d = self.trajectory.evaluate(t)
+    def torque(self, t, q, v, desired=None):
+        """Commanded joint torque (size n), N m, for the state (q, v) at t
+        (desired: trajectory.evaluate(t) when the caller has it)."""
+        q_d, qd_d, qdd_d = desired if desired is not None else self.trajectory.evaluate(t)
         a_ref = qdd_d + self.kp * (q_d - q) + self.kd * (qd_d - v)
         return pin.rnea(self.model, self.data, q, v, a_ref).copy()
 
@@ -241,9 +242,10 @@ class GearedJointController:
         M = pin.crba(model, model.createData(), q0)  # includes the armature
         self.kd = 2.0 * np.sqrt(self.kp * np.diag(M))
 
-    def torque(self, t, q, v):
-        """Commanded motor torque (size n), N m, for the state (q, v) at t."""
-        q_d, qd_d, qdd_d = self.trajectory.evaluate(t)
+    def torque(self, t, q, v, desired=None):
+        """Commanded motor torque (size n), N m, for the state (q, v) at t
+        (desired: trajectory.evaluate(t) when the caller has it)."""
+        q_d, qd_d, qdd_d = desired if desired is not None else self.trajectory.evaluate(t)
         tau_ff = pin.rnea(self.model, self.data, q, v, qdd_d)
         return tau_ff + self.kp * (q_d - q) + self.kd * (qd_d - v)
 

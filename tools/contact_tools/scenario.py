@@ -245,6 +245,16 @@ class CosineTrajectory:
         t = np.asarray(t, dtype=float)[..., None]
         return self.q0 + self.amplitude * (1.0 - np.cos(self.omega * t))
 
+    def evaluate_many(self, t):
+        """evaluate at the times t (shape (k,)): three (k, n) arrays."""
+        wt = self.omega * np.asarray(t, dtype=float)[:, None]
+        a = self.amplitude
+        return (
+            self.q0 + a * (1.0 - np.cos(wt)),
+            a * self.omega * np.sin(wt),
+            a * self.omega**2 * np.cos(wt),
+        )
+
 
 class FourierPlayback:
     """A contact-excite Fourier series (excite.FourierTrajectory) with the
@@ -263,6 +273,10 @@ class FourierPlayback:
         """q_d at the times t (shape (k,)): (k, n), rad."""
         t = np.asarray(t, dtype=float)
         return self.series.evaluate(t.reshape(-1))[0].reshape(t.shape + (-1,))
+
+    def evaluate_many(self, t):
+        """evaluate at the times t (shape (k,)): three (k, n) arrays."""
+        return self.series.evaluate(np.asarray(t, dtype=float).reshape(-1))
 
 
 def load_fourier(path, nq=None):

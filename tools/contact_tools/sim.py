@@ -131,9 +131,19 @@ class SimResult:
 
 
 class Simulation:
-    """A scenario made runnable: models, plant, controller, force, noise."""
+    """A scenario made runnable: models, plant, controller, force, noise.
 
-    def __init__(self, scenario):
+    reference: integrate with plant.Plant in Python (the reference path)
+    instead of its C++ twin fastplant.FastPlant with the controller
+    (the same trajectories to rounding, several times faster; compiled on
+    first use). Where the C++ plant
+    cannot be built the Python one is used and a line on stderr says why.
+    """
+
+    #: Samples per C++ call of the fast path (a run streams in chunks).
+    CHUNK = 250
+
+    def __init__(self, scenario, reference=False):
         self.scenario = scenario
         self.model = load_model(scenario.urdf)
         n = self.model.nv
@@ -175,6 +185,20 @@ class Simulation:
                 self.model, self.trajectory, scenario.controller
             )
         self._kin_data = plant_model.createData()
+        #: fastplant.FastPlant, or None on the reference path.
+        self.fast_plant = None
+        if not reference:
+            from contact_tools import fastplant
+
+            try:
+                self.fast_plant = fastplant.FastPlant(self.plant)
+                self.fast_plant.set_controller(self.controller)
+            except fastplant.Unavailable as exc:
+                self.fast_plant = None
+                print(
+                    f"contact-sim: the C++ plant is unavailable, using the Python one: {exc}",
+                    file=sys.stderr,
+                )
 
         meas = scenario.measurement
         self.dt = meas.sample_period
@@ -214,23 +238,87 @@ class Simulation:
 
     def samples(self):
         """Yield a Sample per sample period, from t = 0 to the duration."""
+        if self.fast_plant is None:
+            yield from self._samples_reference()
+            return
+        # The same computation as _samples_reference, in chunks of samples:
+        # the trajectory and the torque-sensor bias vectorised, the
+        # controller and the plant of each sample (measured state, command,
+        # acceleration, truth, the RK4 substeps) in one C++ call per chunk.
+        sc = self.scenario
+        meas = sc.measurement
+        n, k_total = self.n, self.num_samples
+        tau_noise, vel_noise = measurement_noise(sc, n, k_total)
+        link_sensor = self.geared and not self.motor_current
+        plant, dt = self.plant, self.dt
+        rotor = plant.rotor_inertia
+        state = [self.trajectory.evaluate(0.0)[0], np.zeros(n)]
+        for k0 in range(0, k_total, self.CHUNK):
+            k1 = min(k_total, k0 + self.CHUNK)
+            times = np.arange(k0, k1) * dt
+            desired = self.trajectory.evaluate_many(times)
+            r = self.fast_plant.run(
+                k0,
+                k1,
+                k_total,
+                dt,
+                self.h,
+                self.num_substeps,
+                meas.position_quantum,
+                sc.controller.feedback == "true",
+                state,
+                desired,
+                vel_noise[k0:k1],
+            )
+            tau_cmd, qdd = r["tau_cmd"], r["qdd"]
+            if link_sensor:
+                tau_sensor = tau_cmd - plant.friction(r["v_true"]) - rotor * qdd
+            else:
+                tau_sensor = tau_cmd.copy()
+            bias = self.bias + self.bias_drift * (self.sensor_clock_start + times[:, None])
+            tau_meas = tau_sensor + tau_noise[k0:k1] + bias
+            q_meas, v_meas, q_true, v_true = r["q_meas"], r["v_meas"], r["q_true"], r["v_true"]
+            tau_ext, force_base, point_base = r["tau_ext"], r["force_base"], r["point_base"]
+            q_des = desired[0]
+            for j in range(k1 - k0):
+                yield Sample(
+                    index=k0 + j,
+                    t=(k0 + j) * dt,
+                    q=q_meas[j],
+                    v=v_meas[j],
+                    tau_meas=tau_meas[j],
+                    q_true=q_true[j],
+                    v_true=v_true[j],
+                    q_des=q_des[j],
+                    tau_cmd=tau_cmd[j],
+                    tau_ext=tau_ext[j],
+                    force_base=force_base[j],
+                    point_base=point_base[j],
+                    qdd_true=qdd[j],
+                    tau_sensor=tau_sensor[j],
+                )
+
+    def _samples_reference(self):
+        """samples() with the Python plant (plant.Plant): the reference path."""
         sc = self.scenario
         meas = sc.measurement
         n, k_total = self.n, self.num_samples
         tau_noise, vel_noise = measurement_noise(sc, n, k_total)
         quantum = meas.position_quantum
         feedback_true = sc.controller.feedback == "true"
+        plant = self.plant
 
         q, v = self.trajectory.evaluate(0.0)[0], np.zeros(n)
         for k in range(k_total):
             t = k * self.dt
             q_meas = np.round(q / quantum) * quantum if quantum > 0 else q
             v_meas = v + vel_noise[k]
+            desired = self.trajectory.evaluate(t)
             if feedback_true:
-                tau_cmd = self.controller.torque(t, q, v)
+                tau_cmd = self.controller.torque(t, q, v, desired)
             else:
-                tau_cmd = self.controller.torque(t, q_meas, v_meas)
-            qdd = self.plant.acceleration(t, q, v, tau_cmd, self.force is not None)
+                tau_cmd = self.controller.torque(t, q_meas, v_meas, desired)
+            qdd = plant.acceleration(t, q, v, tau_cmd, self.force is not None)
             if self.geared and not self.motor_current:
                 tau_sensor = tau_cmd - self.plant.friction(v) - self.plant.rotor_inertia * qdd
             else:
@@ -255,7 +343,7 @@ class Simulation:
                 tau_meas=tau_meas,
                 q_true=q.copy(),
                 v_true=v.copy(),
-                q_des=self.trajectory.evaluate(t)[0],
+                q_des=desired[0],
                 tau_cmd=tau_cmd,
                 tau_ext=tau_ext,
                 force_base=force_base,
@@ -269,8 +357,9 @@ class Simulation:
                     q, v = self.plant.step(t + s * self.h, q, v, tau_cmd, self.h)
 
 
-def build_simulation(scenario_or_path, duration=None, seed=None, noise=True):
-    """A Simulation from a Scenario or a scenario file, with overrides."""
+def build_simulation(scenario_or_path, duration=None, seed=None, noise=True, reference=False):
+    """A Simulation from a Scenario or a scenario file, with overrides
+    (reference: the Python plant, see Simulation)."""
     scenario = scenario_or_path
     if not hasattr(scenario, "measurement"):
         scenario = load_scenario(scenario_or_path)
@@ -279,7 +368,7 @@ def build_simulation(scenario_or_path, duration=None, seed=None, noise=True):
         from contact_tools.plant_mujoco import MujocoSimulation
 
         return MujocoSimulation(scenario)
-    return Simulation(scenario)
+    return Simulation(scenario, reference=reference)
 
 
 def collect(simulation, samples):
@@ -505,6 +594,12 @@ def parse_args(argv=None):
         help="turn off torque/velocity noise and position quantisation",
     )
     parser.add_argument(
+        "--python-plant",
+        action="store_true",
+        help="integrate with the Python plant (the reference path, about 3x slower) "
+        "instead of its C++ twin (contact_tools/fastplant.py)",
+    )
+    parser.add_argument(
         "-q",
         "--quiet",
         action="store_true",
@@ -533,7 +628,11 @@ def main(argv=None):
 
     try:
         sim = build_simulation(
-            args.scenario, duration=args.duration, seed=args.seed, noise=not args.no_noise
+            args.scenario,
+            duration=args.duration,
+            seed=args.seed,
+            noise=not args.no_noise,
+            reference=args.python_plant,
         )
         contract.lcm_types()
         if args.legacy_joint_state:
