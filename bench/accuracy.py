@@ -79,8 +79,9 @@ def log(msg):
 # ---------------------------------------------------------------- cases
 
 
-#: The plant model of every case ("geared": the scenarios' own; "ideal": --plant ideal).
-PLANT = {"model": "geared"}
+#: The plant model of every case ("geared": the scenarios' own; "ideal": --plant
+#: ideal) and its integrator (python: the reference plant, --python-plant).
+PLANT = {"model": "geared", "python": False}
 
 
 def on_plant(d):
@@ -187,7 +188,7 @@ def simulate(name, d, sim_dir):
         return path
     sim_dir.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
-    return simmod.write_log(simmod.build_simulation(sc), path)
+    return simmod.write_log(simmod.build_simulation(sc, reference=PLANT["python"]), path)
 
 
 def honest_share(data):
@@ -219,7 +220,10 @@ def honest_share(data):
 def job(task):
     name, d, option, out_dir = task
     out_dir = pathlib.Path(out_dir)
+    t0 = time.perf_counter()
+    cached = (out_dir / "sim" / (name + ".lcmlog")).exists()
     sim_log = simulate(name, d, out_dir / "sim")
+    t1 = time.perf_counter()
     est_dir = out_dir / "est" / option
     est_dir.mkdir(parents=True, exist_ok=True)
     est_log = est_dir / (name + ".lcmlog")
@@ -237,6 +241,7 @@ def job(task):
         ],
         check=True,
     )
+    t2 = time.perf_counter()
     data = logdata.read_log(str(est_log))
     # The targets are the scenario's (its targets: section; random cases
     # have none), never chosen by the case's name.
@@ -246,9 +251,22 @@ def job(task):
         "option": option,
         "rows": [evaluate._json_safe(r) for r in rows],
         "honest": honest_share(data),
+        # Wall time of this case's parts, s (sim_s 0 when its log was cached).
+        "timing": {
+            "sim_s": 0.0 if cached else t1 - t0,
+            "substeps_per_sample": _substeps(d),
+            "replay_s": t2 - t1,
+            "score_s": time.perf_counter() - t2,
+        },
     }
     os.remove(est_log)  # keep the disk use bounded; the sim logs stay cached
     return out
+
+
+def _substeps(d):
+    """RK4 substeps per sample of a scenario dict (the plant's cost per sample)."""
+    dt = d.get("measurement", {}).get("sample_period", 0.001)
+    return max(1, math.ceil(dt / d.get("integration", {}).get("substep", dt) - 1e-9))
 
 
 def default_jobs():
@@ -373,6 +391,71 @@ def paper_table(results):
     return lines
 
 
+def build_tasks(args, paper, distal, prox, out):
+    """(unique tasks (name, scenario dict, option, out), robust cases) of the
+    sections and options of args."""
+    tasks = []
+    if "paper" in args.sections:
+        tasks += [(n, d, "default", out) for n, d in paper]
+    if "random" in args.sections:
+        tasks += [(n, d, "default", out) for n, d in distal + prox]
+    subset = paper[:2] + distal[:8] + prox[:6]
+    if "options" in args.sections:
+        for opt in args.options:
+            if opt != "default":
+                tasks += [(n, d, opt, out) for n, d in subset]
+        if "paper" not in args.sections or "random" not in args.sections:
+            tasks += [(n, d, "default", out) for n, d in subset]
+    robust = []
+    if "robust" in args.sections:
+        base = paper[:2] + distal[:8]
+        robust = (
+            with_plant(base, "inertia105", inertia=1.05)
+            + with_plant(base, "inertia110", inertia=1.10)
+            + with_plant(base, "offset03j2", offset_joint=2, offset=0.3)
+        )
+        tasks += [(n, d, "default", out) for n, d in robust]
+    seen, unique = set(), []
+    for t in tasks:
+        if (t[0], t[2]) not in seen:
+            seen.add((t[0], t[2]))
+            unique.append(t)
+    return unique, robust
+
+
+def count_tasks(args, n_distal, n_prox):
+    """The number of simulations (by RK4 substeps per sample) and replays a
+    run with these settings makes (the random points are not probed: the
+    counts do not depend on them)."""
+    paper = paper_cases()
+    if set(args.sections) & {"random", "options", "robust"}:
+        fake = random_cases_unprobed
+        distal = fake(["lwr_link_4", "lwr_link_5", "lwr_link_6", "lwr_link_7"], n_distal, 11)
+        prox = fake(["lwr_link_2", "lwr_link_3"], n_prox, 13)
+    else:
+        distal, prox = [], []
+    unique, _ = build_tasks(args, paper, distal, prox, "")
+    sims = {}
+    for name, d, _, _ in unique:
+        sims[name] = _substeps(d)
+    by_substeps = {}
+    for k in sims.values():
+        by_substeps[str(k)] = by_substeps.get(str(k), 0) + 1
+    return {"replays": len(unique), "simulations": len(sims), "by_substeps": by_substeps}
+
+
+def random_cases_unprobed(links, count, seed):
+    """random_cases with a placeholder point (for count_tasks only)."""
+    base = base_scenario()
+    cases = []
+    for k in range(count):
+        link = links[k % len(links)]
+        d = copy.deepcopy(base)
+        d["integration"] = {"substep": 0.001}  # as random_cases
+        cases.append(("rand_%s_%03d" % (link.replace("lwr_", ""), k), d))
+    return cases
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -406,15 +489,29 @@ def main(argv=None):
         default="geared",
         help="plant.model of every case (default geared, the scenarios'; ideal: the earlier plant)",
     )
+    ap.add_argument(
+        "--python-plant",
+        action="store_true",
+        help="simulate with the Python reference plant (the plant before issue 13's C++ one)",
+    )
+    ap.add_argument(
+        "--count",
+        action="store_true",
+        help="print the number of simulations and replays of these settings as JSON, run nothing",
+    )
     ap.add_argument("--out", default=str(ROOT / "out" / "accuracy"))
     args = ap.parse_args(argv)
     PLANT["model"] = args.plant
+    PLANT["python"] = args.python_plant
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
     wall0 = time.monotonic()
     out_dir = pathlib.Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     n_distal, n_prox = (8, 6) if args.quick else (100, 50)
+    if args.count:
+        print(json.dumps(count_tasks(args, n_distal, n_prox)))
+        return 0
     pool = multiprocessing.Pool(args.jobs) if args.jobs > 1 else None
     try:
         return _run(args, out_dir, n_distal, n_prox, pool, wall0)
@@ -433,32 +530,8 @@ def _run(args, out_dir, n_distal, n_prox, pool, wall0):
         prox = random_cases(["lwr_link_2", "lwr_link_3"], n_prox, 13, pool)
     else:
         distal, prox = [], []  # not needed: no probe runs
-    tasks = []
-    if "paper" in args.sections:
-        tasks += [(n, d, "default", str(out_dir)) for n, d in paper]
-    if "random" in args.sections:
-        tasks += [(n, d, "default", str(out_dir)) for n, d in distal + prox]
-    subset = paper[:2] + distal[:8] + prox[:6]
-    if "options" in args.sections:
-        for opt in args.options:
-            if opt != "default":
-                tasks += [(n, d, opt, str(out_dir)) for n, d in subset]
-        if "paper" not in args.sections or "random" not in args.sections:
-            tasks += [(n, d, "default", str(out_dir)) for n, d in subset]
-    robust = []
-    if "robust" in args.sections:
-        base = paper[:2] + distal[:8]
-        robust = (
-            with_plant(base, "inertia105", inertia=1.05)
-            + with_plant(base, "inertia110", inertia=1.10)
-            + with_plant(base, "offset03j2", offset_joint=2, offset=0.3)
-        )
-        tasks += [(n, d, "default", str(out_dir)) for n, d in robust]
-    seen, unique = set(), []
-    for t in tasks:
-        if (t[0], t[2]) not in seen:
-            seen.add((t[0], t[2]))
-            unique.append(t)
+    unique, robust = build_tasks(args, paper, distal, prox, str(out_dir))
+    subset = paper[:2] + distal[:8] + prox[:6]  # the options section's cases
     log("%d cases on %d processes" % (len(unique), args.jobs))
     results = run_all(unique, args.jobs, pool)
     by = {(r["name"], r["option"]): r for r in results}
@@ -557,6 +630,11 @@ def _run(args, out_dir, n_distal, n_prox, pool, wall0):
     text = "\n".join(md)
     print(text)
     (out_dir / "accuracy.md").write_text(text + "\n")
+    timing = {"wall_s": time.monotonic() - wall0, "jobs": args.jobs, "cases": []}
+    timing["python_plant"] = args.python_plant
+    for r in results:
+        timing["cases"].append(dict(name=r["name"], option=r["option"], **r["timing"]))
+    report["timing"] = timing
     (out_dir / "accuracy.json").write_text(json.dumps(report, indent=1, default=str) + "\n")
     log("wrote %s" % (out_dir / "accuracy.md"))
     log(
