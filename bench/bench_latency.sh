@@ -66,7 +66,7 @@ while [ $b -lt "$blocks" ]; do
     fi
     pid=$!
     i=0
-    until grep -q "live on" "$log"; do
+    until grep -q "live on" "$log" 2>/dev/null; do
       i=$((i + 1))
       if [ $i -gt 100 ]; then
         echo "$who did not start:" >&2

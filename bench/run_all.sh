@@ -1,0 +1,177 @@
+#!/usr/bin/env bash
+# Every benchmark of issue 13 in one run, each figure beside its baseline
+# measured in the same run, in one table (and out/bench/summary.json).
+#
+#   bash bench/run_all.sh            # about 10-14 minutes on a 2-core machine
+#
+# Steps (raw outputs in $OUT, default out/bench):
+#   1. build the benchmark targets (timed apart: the 15-minute budget is the
+#      benchmarks', a fresh build of bench/pinocchio adds about 3 minutes once)
+#   2. e2e latency over udpm: bench/bench_latency.sh $E2E_SECONDS (60 s per
+#      responder at 1 kHz, contactd and the bare LCM echo in alternating blocks)
+#   3. build/bench/bench_daemon --seconds $DAEMON_SECONDS (default 60, the
+#      issue's; shorter is labelled in the table): the filter cycle beside the fixed-work
+#      baseline of the same loop and the steal, cost against particle count,
+#      against joint count (7 and the generated 12-joint arm)
+#   4. replay speed: contactd --replay on the contact interval (2-10 s) of the
+#      paper's link-6 scenario, $REPLAY_RUNS runs; beside it the same with
+#      $BASELINE_CONTACTD (main's contactd at the issue's start) when given,
+#      interleaved, else the baseline is left empty (say so)
+#   5. contact-sim: bench/sim_speed.py (the C++ plant against the Python
+#      reference plant, median of 3 runs each, same trajectories to 1e-9)
+#   6. dynamics against Pinocchio: bench/run_dynamics_bench.sh (5 rounds)
+#   7. accuracy benchmark wall time, single process: a reduced run
+#      (accuracy.py --quick --sections paper random --jobs 1, labelled) with
+#      the C++ plant and with the Python plant (today's), and the projection
+#      of both to the full run from its counts of simulations and replays
+# then bench/run_all_summary.py prints the table and writes summary.json.
+#
+# Environment: BUILD_DIR [<repo>/build], PYTHON [<repo>/.venv/bin/python,
+# else /work/main/.venv/bin/python], OUT [<repo>/out/bench], E2E_SECONDS [60],
+# DAEMON_SECONDS [60], REPLAY_RUNS [3], BASELINE_CONTACTD [empty],
+# SKIP (space-separated step names to leave out: e2e daemon replay sim
+# dynamics accuracy; their rows say "not run").
+set -euo pipefail
+
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then
+  sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'
+  exit 0
+fi
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BUILD_DIR="${BUILD_DIR:-$ROOT/build}"
+OUT="${OUT:-$ROOT/out/bench}"
+E2E_SECONDS="${E2E_SECONDS:-60}"
+DAEMON_SECONDS="${DAEMON_SECONDS:-60}"
+REPLAY_RUNS="${REPLAY_RUNS:-3}"
+BASELINE_CONTACTD="${BASELINE_CONTACTD:-}"
+SKIP=" ${SKIP:-} "
+PYTHON="${PYTHON:-$ROOT/.venv/bin/python}"
+[[ -x "$PYTHON" ]] || PYTHON=/work/main/.venv/bin/python
+export PYTHONPATH="$ROOT/tools${PYTHONPATH:+:$PYTHONPATH}"
+export CONTACT_BUILD_DIR="$BUILD_DIR"
+export CONTACT_LCM_PY="${CONTACT_LCM_PY:-$BUILD_DIR/lcm_py}"
+CONTACTD="$BUILD_DIR/daemon/contactd"
+
+mkdir -p "$OUT"
+rm -f "$OUT"/*.txt "$OUT"/*.json "$OUT"/*.stat
+T0=$(date +%s)
+stamp() { echo "== [$(($(date +%s) - T0)) s] $*"; }
+skip() { [[ "$SKIP" == *" $1 "* ]]; }
+cpu_line() { head -n 1 /proc/stat; }
+# Step timings and steal: one line per step in steps.txt.
+step_begin() { STEP_T=$(date +%s.%N); cpu_line >"$OUT/$1.stat0"; }
+step_end() {
+  cpu_line >"$OUT/$1.stat1"
+  echo "$1 $(awk -v a="$STEP_T" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')" >>"$OUT/steps.txt"
+}
+: >"$OUT/steps.txt"
+
+stamp "1. build ($BUILD_DIR)"
+step_begin build
+[[ -f "$BUILD_DIR/CMakeCache.txt" ]] || { echo "$0: $BUILD_DIR is not a configured build tree" >&2; exit 1; }
+cmake --build "$BUILD_DIR" -j2 --target contactd bench_daemon bench_daemon_latency lcm_echo bench_dynamics_loop
+"$PYTHON" -m contact_tools.fastplant >/dev/null
+# bench/pinocchio, as run_dynamics_bench.sh configures it (it is then a no-op there).
+PIN_PREFIX="$("$PYTHON" -c 'from contact_tools import fastplant; print(fastplant.pin_prefix())')"
+GEN=()
+[[ -f "$BUILD_DIR/bench-pinocchio/CMakeCache.txt" ]] || GEN=(-G Ninja)
+cmake -S "$ROOT/bench/pinocchio" -B "$BUILD_DIR/bench-pinocchio" "${GEN[@]}" -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_PREFIX_PATH="$PIN_PREFIX" >/dev/null
+cmake --build "$BUILD_DIR/bench-pinocchio" -j2
+step_end build
+T0=$(date +%s)  # the budget counts from here
+
+if ! skip e2e; then
+  stamp "2. e2e latency, $E2E_SECONDS s per responder"
+  step_begin e2e
+  mkdir -p "$OUT/e2e"
+  OUT="$OUT/e2e" PYTHON="$PYTHON" BUILD_DIR="$BUILD_DIR" sh "$ROOT/bench/bench_latency.sh" "$E2E_SECONDS" | tee "$OUT/e2e.txt"
+  cp "$OUT/e2e/latency.json" "$OUT/e2e.json"
+  step_end e2e
+fi
+
+if ! skip daemon; then
+  stamp "3. bench_daemon --seconds $DAEMON_SECONDS"
+  step_begin daemon
+  "$BUILD_DIR/bench/bench_daemon" --seconds "$DAEMON_SECONDS" | tee "$OUT/daemon.txt"
+  step_end daemon
+fi
+
+if ! skip replay; then
+  stamp "4. replay speed (paper link 6, contact interval 2-10 s, $REPLAY_RUNS runs)"
+  step_begin replay
+  LOG="$OUT/replay_in.lcmlog"
+  "$PYTHON" - "$ROOT/config/scenarios/paper_link6.yaml" "$LOG" <<'EOF'
+import sys
+from contact_tools import sim
+s = sim.build_simulation(sys.argv[1], duration=10.0)
+sim.write_log(s, sys.argv[2], start=2.0)
+EOF
+  "$PYTHON" - "$LOG" "$OUT/replay_input.json" <<'EOF'
+import json, sys
+from contact_tools import logdata
+d = logdata.read_log(sys.argv[1])
+t = d.joint.utime
+json.dump({"samples": int(len(t)), "data_s": float((t[-1] - t[0]) * 1e-6)}, open(sys.argv[2], "w"))
+EOF
+  : >"$OUT/replay.txt"
+  for r in $(seq 1 "$REPLAY_RUNS"); do
+    for who in new baseline; do
+      bin="$CONTACTD"
+      if [[ $who == baseline ]]; then
+        [[ -n "$BASELINE_CONTACTD" ]] || continue
+        bin="$BASELINE_CONTACTD"
+      fi
+      a=$(date +%s.%N)
+      "$bin" --config "$ROOT/config/lwr4plus.yaml" --replay "$LOG" --output "$OUT/replay_out.lcmlog" --force --quiet
+      b=$(date +%s.%N)
+      echo "$who $r $(awk -v a="$a" -v b="$b" 'BEGIN { printf "%.4f", b - a }')" | tee -a "$OUT/replay.txt"
+    done
+  done
+  "$PYTHON" - "$OUT/replay_out.lcmlog" "$OUT/replay_check.json" <<'EOF'
+import json, sys
+from contact_tools import logdata
+d = logdata.read_log(sys.argv[1])
+n = int(len(d.cpf.utime)) if d.cpf is not None else 0
+json.dump({"filter_estimates": n}, open(sys.argv[2], "w"))
+EOF
+  rm -f "$LOG" "$OUT/replay_out.lcmlog"
+  step_end replay
+fi
+
+if ! skip sim; then
+  stamp "5. contact-sim speed"
+  step_begin sim
+  "$PYTHON" "$ROOT/bench/sim_speed.py" --runs 3 --json "$OUT/sim.json" | tee "$OUT/sim.txt"
+  step_end sim
+fi
+
+if ! skip dynamics; then
+  stamp "6. dynamics against Pinocchio"
+  step_begin dynamics
+  VENV="$(dirname "$(dirname "$PYTHON")")" BUILD_DIR="$BUILD_DIR" JOBS=2 bash "$ROOT/bench/run_dynamics_bench.sh" | tee "$OUT/dynamics.txt"
+  step_end dynamics
+fi
+
+if ! skip accuracy; then
+  stamp "7. accuracy benchmark, reduced (--quick --sections paper random --jobs 1), C++ and Python plant"
+  step_begin accuracy
+  "$PYTHON" "$ROOT/bench/accuracy.py" --count >"$OUT/accuracy_full_counts.json"
+  "$PYTHON" "$ROOT/bench/accuracy.py" --count --quick --sections paper random >"$OUT/accuracy_quick_counts.json"
+  for who in python fast; do
+    rm -rf "$OUT/accuracy_$who"
+    flag=()
+    [[ $who == python ]] && flag=(--python-plant)
+    "$PYTHON" "$ROOT/bench/accuracy.py" --quick --sections paper random --jobs 1 "${flag[@]}" \
+      --out "$OUT/accuracy_$who" >"$OUT/accuracy_$who.txt"
+    cp "$OUT/accuracy_$who/accuracy.json" "$OUT/accuracy_$who.json"
+    rm -rf "$OUT/accuracy_$who/sim"
+  done
+  step_end accuracy
+fi
+
+stamp "summary"
+echo "total $(($(date +%s) - T0))" >>"$OUT/steps.txt"
+"$PYTHON" "$ROOT/bench/run_all_summary.py" "$OUT" \
+  --daemon-seconds "$DAEMON_SECONDS" --e2e-seconds "$E2E_SECONDS" | tee "$OUT/summary.txt"
