@@ -166,3 +166,19 @@ def test_build_failure_is_reported(tmp_path, monkeypatch):
     with pytest.raises(fastplant.Unavailable, match="compiling .*fastplant.cpp failed"):
         fastplant.build(verbose=False)
     assert not list(tmp_path.glob("*.so"))
+
+
+def test_unavailable_falls_back_with_a_message(scenario_dir, monkeypatch, capsys):
+    """Without the C++ library the simulation runs on the Python plant and
+    says why on stderr (the same run as the reference)."""
+
+    def broken():
+        raise fastplant.Unavailable("no compiler here")
+
+    monkeypatch.setattr(fastplant, "_library", broken)
+    s = sim.build_simulation(scenario_dir / "contact_free.yaml", duration=0.05)
+    assert s.fast_plant is None
+    assert "C++ plant is unavailable" in capsys.readouterr().err
+    ref = sim.build_simulation(scenario_dir / "contact_free.yaml", duration=0.05, reference=True)
+    a, b = sim.collect(s, s.samples()), sim.collect(ref, ref.samples())
+    assert np.array_equal(a.tau_meas, b.tau_meas) and len(a.t) == 51
