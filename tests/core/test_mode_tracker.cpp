@@ -121,8 +121,8 @@ TEST(ModeTracker, EarlyInAContactTheTopFollowsTheEvidenceFaster) {
   run(0.0, &slow, &p_slow);
   ASSERT_GT(fast, 0);
   ASSERT_GT(slow, 0);
-  EXPECT_LE(fast, 2);   // within 16 ms
-  EXPECT_GE(slow, 15);  // after 120 ms or more
+  EXPECT_LE(fast, 2);                  // within 16 ms
+  EXPECT_GE(slow, 15);                 // after 120 ms or more
   EXPECT_NEAR(p_fast, p_slow, 1e-12);  // the same reported probabilities
 }
 
