@@ -51,6 +51,22 @@ Vec3 projectCone(const Vec3& f, const Vec3& n, double mu) {
   return -s2 * n + (tau > 0.0 ? Vec3(t * (mu * s2 / tau)) : Vec3::Zero());
 }
 
+/// Weighted least-squares magnitude m of a snapshot's residual for a force
+/// m u (u unit, base frame) at p_L on link b: false where the joints do not
+/// see that force.
+bool magnitudeAlong(const Snapshot& snap, int b, const Vec3& p_L, const Vec3& u, double* m) {
+  const Vec3 p_B = snap.R[b] * p_L + snap.o[b];
+  double num = 0.0, den = 0.0;
+  for (int j = 0; j <= b; ++j) {
+    const double a = snap.inv_sigma[j] * snap.z[j].cross(p_B - snap.o[j]).dot(u);
+    num += a * snap.r[j] * snap.inv_sigma[j];
+    den += a * a;
+  }
+  if (den <= 1e-12) return false;
+  *m = num / den;
+  return true;
+}
+
 }  // namespace
 
 void LinkStats::setZero() {
@@ -174,14 +190,8 @@ double EvidenceWindow::scaleOf(const Snapshot& snap, ForceFrame frame) const {
   // reference force direction at the reference point.
   const int b = ref_link_;
   const Vec3 u = frame == ForceFrame::kLink ? Vec3(snap.R[b] * ref_u_L_) : ref_u_B_;
-  const Vec3 p_B = snap.R[b] * ref_p_L_ + snap.o[b];
-  double num = 0.0, den = 0.0;
-  for (int j = 0; j <= b; ++j) {
-    const double a = snap.inv_sigma[j] * snap.z[j].cross(p_B - snap.o[j]).dot(u);
-    num += a * snap.r[j] * snap.inv_sigma[j];
-    den += a * a;
-  }
-  return den > 1e-12 ? num / den : 0.0;
+  double m = 0.0;
+  return magnitudeAlong(snap, b, ref_p_L_, u, &m) ? m : 0.0;
 }
 
 void EvidenceWindow::resum() {
@@ -463,15 +473,9 @@ Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const
   const double norm = f_B.norm();
   if (norm <= 1e-12) return f_B;
   const Vec3 u = f_B / norm;
-  const Vec3 p_B = live_.R[link] * p_L + live_.o[link];
-  double num = 0.0, den = 0.0;
-  for (int j = 0; j <= link; ++j) {
-    const double a = live_.inv_sigma[j] * live_.z[j].cross(p_B - live_.o[j]).dot(u);
-    num += a * live_.r[j] * live_.inv_sigma[j];
-    den += a * a;
-  }
-  if (den <= 1e-12) return f_B;
-  return std::max(0.0, num / den) * u;
+  double m = 0.0;
+  if (!magnitudeAlong(live_, link, p_L, u, &m)) return f_B;
+  return std::max(0.0, m) * u;
 }
 
 double EvidenceWindow::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L) const {
