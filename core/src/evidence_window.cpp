@@ -196,14 +196,11 @@ double EvidenceWindow::scaleOf(const Snapshot& snap, ForceFrame frame) const {
 
 void EvidenceWindow::resum() {
   // Re-sum rather than add and subtract, so no rounding drifts in.
-  const int W = static_cast<int>(window_.size());
   for (int sl = 0; sl < numSlots(); ++sl) {
     for (int b = 0; b < num_joints_; ++b) {
       window_stats_[sl][b].setZero();
-      for (int i = 0; i < win_count_; ++i) {
-        const int k = (win_head_ - 1 - i + 2 * W) % W;
-        window_stats_[sl][b].add(snap_stats_[sl][static_cast<std::size_t>(k) * num_joints_ + b]);
-      }
+      for (int i = 0; i < win_count_; ++i)
+        window_stats_[sl][b].add(snap_stats_[sl][static_cast<std::size_t>(ring(i)) * num_joints_ + b]);
     }
   }
 }
@@ -294,19 +291,17 @@ double EvidenceWindow::fit(const Mat3& A_in, const Vec3& c, double s, const Vec3
 double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
   if (sl == kFree) return evaluateFree(link, p_L, n_L, f_B);
   const ForceFrame frame = slotFrame(sl);
-  Mat3 A = Mat3::Zero();
-  Vec3 c = Vec3::Zero();
-  double s = 0.0;
+  Quadratic q;
   const bool windowed = !window_.empty();
-  if (windowed) quadraticAt(window_stats_[sl][link], p_L, &A, &c, &s);
-  if (!windowed || !live_in_window_) quadraticAt(live_stats_[sl][link], p_L, &A, &c, &s);
+  if (windowed) q.add(window_stats_[sl][link], p_L);
+  if (!windowed || !live_in_window_) q.add(live_stats_[sl][link], p_L);
   // The fit is for phi, f = scale R phi at the live sample.
   const double scale = live_scale_[sl];
   const Mat3& R = live_.R[link];
   const double prior = opts_.force_prior > 0.0 ? (scale * scale) / (opts_.force_prior * opts_.force_prior) : 0.0;
   const Vec3 n = frame == ForceFrame::kLink ? n_L : Vec3(R * n_L);  // f . n in phi's frame
   Vec3 f;
-  const double H = fit(A, c, s, n, prior, &f);
+  const double H = fit(q.A, q.c, q.s, n, prior, &f);
   *f_B = scale * (frame == ForceFrame::kLink ? Vec3(R * f) : f);
   return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
 }
@@ -315,31 +310,23 @@ double EvidenceWindow::evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, 
   // The point shared, the force solved per snapshot (each under the same
   // constraints, in its own pose): a force that turns, grows and fades.
   // O(snapshots) per point, where the shared models are O(1).
-  const int W = static_cast<int>(window_.size());
   const double prior = opts_.force_prior > 0.0 ? 1.0 / (opts_.force_prior * opts_.force_prior) : 0.0;
+  const bool in_link = slotFrame(kFreeStats) == ForceFrame::kLink;
   double H = 0.0;
-  Vec3 f;
+  // One term: its constrained fit, the normal in its own pose (R_b);
+  // *f_B takes the live sample's force.
+  auto term = [&](const LinkStats& st, const Mat3& R_b, bool live) {
+    Quadratic q;
+    q.add(st, p_L);
+    Vec3 f;
+    H += fit(q.A, q.c, q.s, in_link ? n_L : Vec3(R_b * n_L), prior, &f);
+    if (live) *f_B = in_link ? Vec3(live_.R[link] * f) : f;
+  };
   for (int i = 0; i < win_count_; ++i) {
-    const int k = (win_head_ - 1 - i + 2 * W) % W;
-    Mat3 A = Mat3::Zero();
-    Vec3 c = Vec3::Zero();
-    double s = 0.0;
-    quadraticAt(snap_stats_[kFreeStats][static_cast<std::size_t>(k) * num_joints_ + link], p_L, &A, &c, &s);
-    const Vec3 n = slotFrame(kFreeStats) == ForceFrame::kLink
-                       ? n_L
-                       : Vec3(snap_R_[static_cast<std::size_t>(k) * num_joints_ + link] * n_L);
-    H += fit(A, c, s, n, prior, &f);
-    if (i == 0 && live_in_window_) *f_B = slotFrame(kFreeStats) == ForceFrame::kLink ? Vec3(live_.R[link] * f) : f;
+    const std::size_t k = static_cast<std::size_t>(ring(i)) * num_joints_ + link;
+    term(snap_stats_[kFreeStats][k], snap_R_[k], i == 0 && live_in_window_);
   }
-  if (!live_in_window_) {
-    Mat3 A = Mat3::Zero();
-    Vec3 c = Vec3::Zero();
-    double s = 0.0;
-    quadraticAt(live_stats_[kFreeStats][link], p_L, &A, &c, &s);
-    const Vec3 n = slotFrame(kFreeStats) == ForceFrame::kLink ? n_L : Vec3(live_.R[link] * n_L);
-    H += fit(A, c, s, n, prior, &f);
-    *f_B = slotFrame(kFreeStats) == ForceFrame::kLink ? Vec3(live_.R[link] * f) : f;
-  }
+  if (!live_in_window_) term(live_stats_[kFreeStats][link], live_.R[link], true);
   return H;
 }
 
@@ -393,66 +380,25 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // magnitude.  A point that moved or a force that turned shows in the
     // old snapshots, not in the recent ones.
     const int sl = free_ ? kFreeStats : active();
-    const int W = static_cast<int>(window_.size());
-    auto ring = [&](int i) { return (win_head_ - 1 - i + 2 * W) % W; };
-    auto stats = [&](int i) -> const LinkStats& {
-      return snap_stats_[sl][static_cast<std::size_t>(ring(i)) * num_joints_ + link];
-    };
-    Mat3 Ar = Mat3::Zero();
-    Vec3 cr = Vec3::Zero();
-    double sr = 0.0;
-    if (!live_in_window_) quadraticAt(live_stats_[sl][link], p_L, &Ar, &cr, &sr);
     const std::int64_t recent_us = static_cast<std::int64_t>(1e6 * opts_.forget_recent);
-    for (int i = 0; i < win_count_; ++i)
-      if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) quadraticAt(stats(i), p_L, &Ar, &cr, &sr);
-    Vec3 dir = solvePsd(Ar, cr);
-    dir = dir.norm() > 1e-12 ? Vec3(dir.normalized()) : Vec3::Zero();
+    // The recent terms' quadratic form at a point.
+    auto recent = [&](const Vec3& q) {
+      Quadratic r;
+      if (!live_in_window_) r.add(live_stats_[sl][link], q);
+      for (int i = 0; i < win_count_; ++i)
+        if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) r.add(snapStats(sl, i, link), q);
+      return r;
+    };
     // Old snapshots that disagree with the recent ones at the published
     // point say the contact changed only if the recent ones pin the point
     // down by themselves; otherwise (a link few joints see, a short window
     // on a still arm) the published point may be what is wrong, and the old
     // snapshots are the evidence that corrects it.
     auto recentCost = [&](const Vec3& q) {
-      Mat3 A = Mat3::Zero();
-      Vec3 c = Vec3::Zero();
-      double s = 0.0;
-      if (!live_in_window_) quadraticAt(live_stats_[sl][link], q, &A, &c, &s);
-      for (int i = 0; i < win_count_; ++i)
-        if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) quadraticAt(stats(i), q, &A, &c, &s);
-      return std::max(0.0, s - c.dot(solvePsd(A, c)));
+      const Quadratic r = recent(q);
+      return std::max(0.0, r.s - r.c.dot(solvePsd(r.A, r.c)));
     };
-    const bool pinned = curvatureSpread(recentCost, p_L, n_L) <= opts_.forget_spread;
-    auto misfit = [&](const LinkStats& st) {
-      Mat3 A = Mat3::Zero();
-      Vec3 c = Vec3::Zero();
-      double s = 0.0;
-      quadraticAt(st, p_L, &A, &c, &s);
-      if (free_) return std::max(0.0, s - c.dot(solvePsd(A, c)));  // the point with its own force
-      const double a = dir.dot(A * dir), b = std::max(0.0, c.dot(dir));
-      return std::max(0.0, a > 1e-300 ? s - b * b / a : s);
-    };
-    for (int i = 0; i < win_count_; ++i) misfit_[i] = misfit(stats(i));
-    double newer = 0.0;
-    int n_newer = 0;
-    if (!live_in_window_) {
-      newer = misfit(live_stats_[sl][link]);
-      n_newer = 1;
-    }
-    const double thr = opts_.forget_threshold * num_joints_;
-    for (int i = 0; i < win_count_; ++i) {
-      // Snapshot i (0 newest) and the next older one both misfit, while
-      // the newer ones are explained twice as well: the contact has moved
-      // or changed since; i and everything older go.
-      const bool bad = misfit_[i] > thr && (i + 1 >= win_count_ || misfit_[i + 1] > thr);
-      if (pinned && bad && n_newer > 0 && newer / n_newer < 0.5 * misfit_[i]) {
-        forgotten_ += win_count_ - i;
-        win_count_ = i;
-        resum();
-        break;
-      }
-      newer += misfit_[i];
-      ++n_newer;
-    }
+    if (curvatureSpread(recentCost, p_L, n_L) <= opts_.forget_spread) forgetOld(link, p_L, sl, recent(p_L));
   }
   const double norm = f.norm();
   const Vec3 u = norm > 1e-9 ? Vec3(f / norm) : Vec3(-(live_.R[link] * n_L));
@@ -466,6 +412,43 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
   for (int sl = 0; sl < numSlots(); ++sl)
     if (slotScaled(sl)) live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), 1e-3);
   if (!live_in_window_) liveStats(active());
+}
+
+void EvidenceWindow::forgetOld(int link, const Vec3& p_L, int sl, const Quadratic& r) {
+  // The recent terms' force direction at the point; each snapshot's misfit
+  // is its cost along it with its own best magnitude (with a force per
+  // snapshot: its cost with its own force).
+  Vec3 dir = solvePsd(r.A, r.c);
+  dir = dir.norm() > 1e-12 ? Vec3(dir.normalized()) : Vec3::Zero();
+  auto misfit = [&](const LinkStats& st) {
+    Quadratic q;
+    q.add(st, p_L);
+    if (free_) return std::max(0.0, q.s - q.c.dot(solvePsd(q.A, q.c)));  // the point with its own force
+    const double a = dir.dot(q.A * dir), b = std::max(0.0, q.c.dot(dir));
+    return std::max(0.0, a > 1e-300 ? q.s - b * b / a : q.s);
+  };
+  for (int i = 0; i < win_count_; ++i) misfit_[i] = misfit(snapStats(sl, i, link));
+  double newer = 0.0;
+  int n_newer = 0;
+  if (!live_in_window_) {
+    newer = misfit(live_stats_[sl][link]);
+    n_newer = 1;
+  }
+  const double thr = opts_.forget_threshold * num_joints_;
+  for (int i = 0; i < win_count_; ++i) {
+    // Snapshot i (0 newest) and the next older one both misfit, while
+    // the newer ones are explained twice as well: the contact has moved
+    // or changed since; i and everything older go.
+    const bool bad = misfit_[i] > thr && (i + 1 >= win_count_ || misfit_[i + 1] > thr);
+    if (bad && n_newer > 0 && newer / n_newer < 0.5 * misfit_[i]) {
+      forgotten_ += win_count_ - i;
+      win_count_ = i;
+      resum();
+      break;
+    }
+    newer += misfit_[i];
+    ++n_newer;
+  }
 }
 
 Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const {

@@ -86,6 +86,14 @@ void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, Force
 /// H(f) = f^T A f - 2 c^T f + s.
 void quadraticAt(const LinkStats& st, const Vec3& p_L, Mat3* A, Vec3* c, double* s);
 
+/// That quadratic form, summed over terms (LinkStats) at one point.
+struct Quadratic {
+  Mat3 A = Mat3::Zero();
+  Vec3 c = Vec3::Zero();
+  double s = 0.0;
+  void add(const LinkStats& st, const Vec3& p_L) { quadraticAt(st, p_L, &A, &c, &s); }
+};
+
 class EvidenceWindow {
  public:
   /// Allocates the ring; nothing afterwards.
@@ -163,6 +171,19 @@ class EvidenceWindow {
   /// Magnitude of snapshot snap along the reference direction in a frame.
   double scaleOf(const Snapshot& snap, ForceFrame frame) const;
   void resum();
+  /// Forgetting's last step, once the recent terms (r: their quadratic form
+  /// at p_L, in slot sl) pin the point down: drop the old snapshots that
+  /// disagree with them, with everything older.
+  void forgetOld(int link, const Vec3& p_L, int sl, const Quadratic& r);
+  /// Ring index of the i-th newest snapshot (0: the newest).
+  int ring(int i) const {
+    const int W = static_cast<int>(window_.size());
+    return (win_head_ - 1 - i + 2 * W) % W;
+  }
+  /// Slot sl's statistics of the i-th newest snapshot for link b.
+  const LinkStats& snapStats(int sl, int i, int b) const {
+    return snap_stats_[sl][static_cast<std::size_t>(ring(i)) * num_joints_ + b];
+  }
   /// The force models the window keeps statistics for: frames (base, link)
   /// x magnitudes (shared, per snapshot), as far as the options allow.
   int numFrames() const { return opts_.force_frame == ForceFrame::kAuto ? 2 : 1; }
