@@ -120,8 +120,8 @@ def cases(quick):
     out = []
     n_press = 2 if quick else 8
 
-    def rand_push(k, seed, **kw):
-        link = DISTAL[k % 4]
+    def rand_push(k, seed, links=DISTAL):
+        link = links[k % len(links)]
         tilt = float(rng.uniform(10, 35)) * float(rng.choice([-1, 1]))
         return link, surface_point(link, seed), float(rng.uniform(20, 35)), tilt
 
@@ -136,10 +136,8 @@ def cases(quick):
     for k in range(2 if quick else 8):
         d = base()
         d["seed"] = 150 + k
-        link = PROXIMAL[k % 2]
-        tilt = float(rng.uniform(10, 35)) * float(rng.choice([-1, 1]))
-        pt = surface_point(link, 9500 + k)
-        d["pushes"] = [push(link, pt, float(rng.uniform(20, 35)), 2.0, 10.0, tilt)]
+        link, pt, mag, tilt = rand_push(k, 9500 + k, PROXIMAL)
+        d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt)]
         out.append((f"press_l23_{k}", "press_l23", d, {"span": (9.3, 9.8)}))
     # The paper's points (its link-6 and link-3 cases, 1 cm fingertip).
     d = base()
