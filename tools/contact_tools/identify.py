@@ -1181,6 +1181,21 @@ def _set_path(d, path, value):
     d[path[-1]] = value
 
 
+def _absolute_paths(cfg, base_dir):
+    """Edits that make a config's package folders and key file absolute
+    (relative to base_dir), for a config written into another folder."""
+    edits = {}
+    packages = (cfg.get("robot") or {}).get("packages")
+    if packages:
+        edits[("robot", "packages")] = {
+            k: str((base_dir / v).resolve()) for k, v in packages.items()
+        }
+    key_file = (cfg.get("input") or {}).get("auth_key_file")
+    if key_file:
+        edits[("input", "auth_key_file")] = str((base_dir / key_file).resolve())
+    return edits
+
+
 def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
     """DIR/contactd.yaml: the config with robot.urdf -> identified.urdf, paths absolute.
 
@@ -1191,14 +1206,7 @@ def write_config(cfg_path, cfg, out_dir, result, threshold, friction_written):
     cfg_path = pathlib.Path(cfg_path)
     base_dir = cfg_path.parent
     edits = {("robot", "urdf"): "identified.urdf"}
-    robot = cfg.get("robot") or {}
-    if robot.get("packages"):
-        edits[("robot", "packages")] = {
-            k: str((base_dir / v).resolve()) for k, v in robot["packages"].items()
-        }
-    inp = cfg.get("input") or {}
-    if inp.get("auth_key_file"):
-        edits[("input", "auth_key_file")] = str((base_dir / inp["auth_key_file"]).resolve())
+    edits.update(_absolute_paths(cfg, base_dir))
     if friction_written:
         edits[("observer", "friction", "viscous")] = [
             round(float(max(v, 0.0)), 6) for v in result.fv
@@ -1572,13 +1580,7 @@ def write_rezeroed_config(cfg_path, cfg, out_dir, offset, urdf=None, what=None):
         ("robot", "urdf"): urdf or str((base_dir / robot["urdf"]).resolve()),
         ("robot", "torque_offset"): [round(float(v), 5) for v in offset],
     }
-    if robot.get("packages"):
-        edits[("robot", "packages")] = {
-            k: str((base_dir / v).resolve()) for k, v in robot["packages"].items()
-        }
-    inp = cfg.get("input") or {}
-    if inp.get("auth_key_file"):
-        edits[("input", "auth_key_file")] = str((base_dir / inp["auth_key_file"]).resolve())
+    edits.update(_absolute_paths(cfg, base_dir))
     det = cfg.get("detector") or {}
     if det.get("model_error"):
         edits[("detector", "model_error")] = str((base_dir / det["model_error"]).resolve())
