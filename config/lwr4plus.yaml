@@ -100,6 +100,7 @@ cpf:
   steady_tolerance: 0.05      # [0, 100]: ... <= this * |r(t)| (a ramping force stays out of the window; with force_scale: on r / |r|)
   force_scale: true           # true | false: the window may give each snapshot its own force magnitude (a force that grows and fades), used where that explains it better, charged for the freedom; then published: the live sample's magnitude
   force_free: false           # true | false: the window may solve the force per snapshot with the point shared (a force that turns), used where that explains it better, charged for the freedom (its particles cost O(snapshots))
+  force_drift: true           # true | false: the window may let the force change at a constant rate with the point shared (a fingertip held by friction while the hand moves on: its push turns), used where that explains it better, charged for the freedom
   force_frame: auto           # base | link | auto: frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better fit at the published mode)
   forgetting: true            # true | false: drop the snapshots that disagree with the recent ones at the published point (a point that moved, a force that turned), with all older ones
   forget_threshold: 3.0       # [0.5, 1000]: misfit per joint (chi-square / n) that marks a snapshot for forgetting

@@ -30,6 +30,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   e.max_spread = cfg.max_spread;
   e.force_scale = cfg.force_scale;
   e.force_free = cfg.force_free;
+  e.force_drift = cfg.force_drift;
   e.force_frame = cfg.force_frame == "link"   ? ForceFrame::kLink
                   : cfg.force_frame == "auto" ? ForceFrame::kAuto
                                               : ForceFrame::kBase;
@@ -59,6 +60,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
     e.push_only = false;
     e.force_scale = false;
     e.force_free = false;
+    e.force_drift = false;
     e.force_frame = ForceFrame::kBase;
     e.forgetting = false;
     e.friction_coefficient = 0.0;

@@ -89,6 +89,16 @@ void LinkStats::add(const LinkStats& o) {
   s += o.s;
 }
 
+void LinkStats::addScaled(const LinkStats& o, double w) {
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) T[a][b] += w * o.T[a][b];
+  for (int a = 0; a < 3; ++a) U[a] += w * o.U[a];
+  V += w * o.V;
+  C += w * o.C;
+  c0 += w * o.c0;
+  s += w * o.s;
+}
+
 void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame, double scale) {
   // Joint j's scaled Jacobian row for a point p on link b:
   //   a = s_j z_j x (R_b p + o_b - o_j) = B p + d,  B = s_j S(z_j) R_b,  d = s_j z_j x (o_b - o_j).
@@ -141,6 +151,10 @@ EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : op
     snap_stats_[sl].resize(static_cast<std::size_t>(W) * num_joints_);
     window_stats_[sl].resize(num_joints_);
     live_stats_[sl].resize(num_joints_);
+    if (opts_.force_drift && !slotScaled(sl)) {
+      drift1_[sl].resize(num_joints_);
+      drift2_[sl].resize(num_joints_);
+    }
     for (LinkStats& b : snap_stats_[sl]) b.setZero();
     for (LinkStats& b : live_stats_[sl]) b.setZero();
   }
@@ -158,10 +172,14 @@ void EvidenceWindow::reset() {
   frame_ = opts_.force_frame == ForceFrame::kLink ? ForceFrame::kLink : ForceFrame::kBase;
   scaled_ = false;
   free_ = false;
+  drift_ = false;
   for (double& s : live_scale_) s = 1.0;
   forgotten_ = 0;
-  for (int sl = 0; sl < numSlots(); ++sl)
+  for (int sl = 0; sl < numSlots(); ++sl) {
     for (LinkStats& b : window_stats_[sl]) b.setZero();
+    for (LinkStats& b : drift1_[sl]) b.setZero();
+    for (LinkStats& b : drift2_[sl]) b.setZero();
+  }
 }
 
 bool EvidenceWindow::steady(std::int64_t utime, const VecN& r) {
@@ -201,6 +219,18 @@ void EvidenceWindow::resum() {
       window_stats_[sl][b].setZero();
       for (int i = 0; i < win_count_; ++i)
         window_stats_[sl][b].add(snap_stats_[sl][static_cast<std::size_t>(ring(i)) * num_joints_ + b]);
+    }
+    if (drift1_[sl].empty()) continue;
+    // Time-weighted sums for the drifting force, about the newest snapshot.
+    drift_epoch_ = win_count_ > 0 ? window_[ring(0)] : 0;
+    for (int b = 0; b < num_joints_; ++b) {
+      drift1_[sl][b].setZero();
+      drift2_[sl][b].setZero();
+      for (int i = 0; i < win_count_; ++i) {
+        const double tau = 1e-6 * static_cast<double>(window_[ring(i)] - drift_epoch_);
+        drift1_[sl][b].addScaled(snapStats(sl, i, b), tau);
+        drift2_[sl][b].addScaled(snapStats(sl, i, b), tau * tau);
+      }
     }
   }
 }
@@ -258,6 +288,7 @@ void EvidenceWindow::liveStats(int sl) {
 }
 
 double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+  if (drift_) return evaluateDrift(active(), link, p_L, n_L, f_B);
   return evaluateSlot(active(), link, p_L, n_L, f_B);
 }
 
@@ -306,6 +337,44 @@ double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec
   return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
 }
 
+double EvidenceWindow::evaluateDrift(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+  // Snapshot i's force is f + tau_i g, tau_i = t_i - t (s, t the live
+  // sample): with the sums about the epoch (tau'_i = t_i - epoch, dt = t -
+  // epoch) the cost is
+  //   H = f^T A0 f + 2 f^T A1 g + g^T A2 g - 2 c0^T f - 2 c1^T g + s,
+  //   A1 = S1 - dt Sw, A2 = S2 - 2 dt S1 + dt^2 Sw, c1 = s1 - dt sw
+  // (S, s: the window's A and c weighted by 1, tau', tau'^2; the live sample
+  // has tau = 0).  g is eliminated in closed form (its Schur complement), so
+  // the constrained fit is the shared force's, on f.
+  if (window_.empty() || win_count_ == 0) return evaluateSlot(sl, link, p_L, n_L, f_B);
+  Quadratic w, q1, q2;
+  w.add(window_stats_[sl][link], p_L);
+  q1.add(drift1_[sl][link], p_L);
+  q2.add(drift2_[sl][link], p_L);
+  Quadratic q = w;
+  if (!live_in_window_) q.add(live_stats_[sl][link], p_L);
+  const double dt = 1e-6 * static_cast<double>(live_.utime - drift_epoch_);
+  const Mat3 A1 = q1.A - dt * w.A;
+  const Vec3 c1 = q1.c - dt * w.c;
+  Mat3 A2 = q2.A - 2.0 * dt * q1.A + (dt * dt) * w.A;
+  // A weak prior on the rate: the change over the window about force_prior.
+  const double span = std::max(opts_.window, 1e-3);
+  A2.diagonal().array() +=
+      opts_.force_prior > 0.0 ? (span * span) / (opts_.force_prior * opts_.force_prior) : 1e-9 * A2.trace() + 1e-300;
+  const Mat3 M = A2.inverse();
+  const Mat3 A = q.A - A1 * M * A1.transpose();
+  const Vec3 c = q.c - A1 * (M * c1);
+  const double s = q.s - c1.dot(M * c1);
+  const ForceFrame frame = slotFrame(sl);
+  const Mat3& R = live_.R[link];
+  const double prior = opts_.force_prior > 0.0 ? 1.0 / (opts_.force_prior * opts_.force_prior) : 0.0;
+  const Vec3 n = frame == ForceFrame::kLink ? n_L : Vec3(R * n_L);
+  Vec3 f;
+  const double H = fit(0.5 * (A + A.transpose()), c, s, n, prior, &f);
+  *f_B = frame == ForceFrame::kLink ? Vec3(R * f) : f;
+  return H;
+}
+
 double EvidenceWindow::evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
   // The point shared, the force solved per snapshot (each under the same
   // constraints, in its own pose): a force that turns, grows and fades.
@@ -332,7 +401,7 @@ double EvidenceWindow::evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, 
 
 void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, const Vec3& f_B, bool adapt) {
   Vec3 f = f_B;
-  if (adapt && !window_.empty() && win_count_ > 0 && numSlots() > 1) {
+  if (adapt && !window_.empty() && win_count_ > 0 && (numSlots() > 1 || opts_.force_free || opts_.force_drift)) {
     // The model that explains the window best at the filter's estimate.  A
     // per-snapshot magnitude is charged for its extra freedom (about one
     // unit of H per term when the force is steady, plus 3 of its standard
@@ -346,8 +415,8 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // three per term (less the shared model's three) for a whole force.
     const double charge = terms + 3.0 * std::sqrt(2.0 * terms);
     const double charge_free = 3.0 * (terms - 1) + 3.0 * std::sqrt(6.0 * terms);
-    double cost[kSlots + 1];
-    Vec3 fits[kSlots + 1];
+    double cost[kSlots + 3];
+    Vec3 fits[kSlots + 3];
     for (int sl = 0; sl < numSlots(); ++sl)
       cost[sl] = evaluateSlot(sl, link, p_L, n_L, &fits[sl]) + (slotScaled(sl) ? charge : 0.0);
     // A force per snapshot leaves the point to the torques beyond the
@@ -360,13 +429,54 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
       if (!live_in_window_ && !free_) liveStats(kFree);
       cost[kFree] = evaluateFree(link, p_L, n_L, &fits[kFree]) + charge_free;
     }
-    int best = active();
-    for (int sl = 0; sl <= kSlots; ++sl) {
-      if (sl >= numSlots() && !(sl == kFree && free_allowed)) continue;
-      if (cost[sl] + 4.0 < cost[best]) best = sl;
+    // A force changing at a constant rate: three more unknowns in all.
+    // Charged its expected drop (3) plus 3 standard deviations.  Only where
+    // at least drift_min_joints see the link (links 1-3 are located by the
+    // window's force holding still: with a drift, three torques per snapshot
+    // leave the point to the motion alone) and the window holds
+    // drift_min_terms terms (a rate from fewer is their noise).
+    const double charge_drift = 3.0 + 3.0 * std::sqrt(6.0);
+    const bool drift_allowed =
+        opts_.force_drift && link + 1 >= opts_.drift_min_joints && terms >= opts_.drift_min_terms;
+    if (!drift_allowed) drift_ = false;
+    if (drift_allowed)
+      for (int fi = 0; fi < numFrames(); ++fi) {
+        cost[kDrift + fi] = evaluateDrift(driftSlot(fi), link, p_L, n_L, &fits[kDrift + fi]) + charge_drift;
+      }
+    const int in_use = drift_ ? kDrift + (frame_ == ForceFrame::kLink && numFrames() == 2 ? 1 : 0) : active();
+    auto pick = [&](bool with_drift) {
+      // From the model in use, a change needs e^2 beyond the charges; without
+      // the drift, from a drift in use, the best fixed model is taken.
+      int b = in_use >= kDrift && !with_drift ? -1 : in_use;
+      const double margin = b < 0 ? 0.0 : 4.0;
+      for (int sl = 0; sl < kSlots + 3; ++sl) {
+        if (sl < kSlots && sl >= numSlots()) continue;
+        if (sl == kFree && !free_allowed) continue;
+        if (sl >= kDrift && !(with_drift && drift_allowed && sl - kDrift < numFrames())) continue;
+        if (b < 0 || cost[sl] + margin < cost[b]) b = sl;
+      }
+      return b;
+    };
+    int best = pick(true);
+    if (best >= kDrift) {
+      // The drifting force must explain the window better without leaving
+      // the point much less determined (Laplace extent) than the best fixed
+      // model does there: on a fast arm with few snapshots a drift absorbs
+      // what a wrong point leaves, and the particles spread.
+      const int fixed = pick(false);
+      Vec3 ff;
+      const double sp_drift = curvatureSpread(
+          [&](const Vec3& q) { return evaluateDrift(driftSlot(best - kDrift), link, q, n_L, &ff); }, p_L, n_L);
+      const double sp_fixed =
+          curvatureSpread([&](const Vec3& q) { return evaluateSlot(fixed, link, q, n_L, &ff); }, p_L, n_L);
+      if (sp_drift > opts_.drift_spread_ratio * sp_fixed) best = fixed;
     }
     free_ = best == kFree;
-    if (!free_) {
+    drift_ = best >= kDrift;
+    if (drift_) {
+      frame_ = numFrames() == 2 ? static_cast<ForceFrame>(best - kDrift) : slotFrame(0);
+      scaled_ = false;
+    } else if (!free_) {
       frame_ = slotFrame(best);
       scaled_ = slotScaled(best);
     }
@@ -452,7 +562,7 @@ void EvidenceWindow::forgetOld(int link, const Vec3& p_L, int sl, const Quadrati
 }
 
 Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const {
-  if (!scaled_ || free_) return f_B;
+  if (!(scaled_ || drift_) || free_) return f_B;
   const double norm = f_B.norm();
   if (norm <= 1e-12) return f_B;
   const Vec3 u = f_B / norm;
@@ -466,7 +576,7 @@ double EvidenceWindow::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L)
   // Degrees of freedom of the fit: every joint of every term, less the
   // force's three and the point's two (a force per snapshot: three per term).
   const int terms = window_.empty() ? 1 : win_count_ + (live_in_window_ ? 0 : 1);
-  const double dof = std::max(1.0, terms * num_joints_ - (free_ ? 3.0 * terms : 3.0) - 2.0);
+  const double dof = std::max(1.0, terms * num_joints_ - (free_ ? 3.0 * terms : drift_ ? 6.0 : 3.0) - 2.0);
   return curvatureSpread([&](const Vec3& q) { return evaluate(link, q, n_L, &f); }, p_L, n_L, dof);
 }
 

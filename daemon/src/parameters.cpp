@@ -199,6 +199,9 @@ const std::vector<Parameter>& table() {
   flag("cpf.force_free", CONTACTD_FIELD(estimator.cpf.force_free),
        "the window may solve the force per snapshot with the point shared (a force that turns), used where that "
        "explains it better, charged for the freedom (its particles cost O(snapshots))"),
+  flag("cpf.force_drift", CONTACTD_FIELD(estimator.cpf.force_drift),
+       "the window may let the force change at a constant rate with the point shared (a fingertip held by friction "
+       "while the hand moves on: its push turns), used where that explains it better, charged for the freedom"),
   other("cpf.force_frame", K::kForceFrame, CONTACTD_FIELD(estimator.cpf.force_frame),
         "frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better "
         "fit at the published mode)"),

@@ -251,6 +251,93 @@ TEST_F(EvidenceWindowTest, AForcePerSnapshotFollowsAForceThatTurns) {
   EXPECT_GT(w.evaluate(kLink, off, sp_.normal, &f), 10.0);
 }
 
+TEST_F(EvidenceWindowTest, ADriftingForceFollowsAFingertipHeldByFriction) {
+  // A fingertip stuck by friction at a fixed point on link 6 while the hand
+  // moves on at 1 cm/s through a 300 N/m spring: the push stays 25 N into
+  // the surface and the tangential pull grows by 3 N/s, so over 4 s the
+  // force turns by 26 degrees and grows by 10 %.  A force changing at a
+  // constant rate explains it exactly; one direction with a magnitude per
+  // snapshot does not.
+  EvidenceOptions o = currentOnly();
+  o.window = 6.0;
+  o.window_samples = 60;
+  o.force_scale = true;
+  o.force_frame = ForceFrame::kAuto;
+  EvidenceWindow fixed(7, o);
+  o.force_drift = true;
+  EvidenceWindow drift(7, o);
+  const Vec3 t = n_B_.unitOrthogonal();
+  auto force = [&](int k) { return Vec3(-25.0 * n_B_ + 3.0 * (k * 1e-3) * t); };
+  for (int k = 0; k < 4000; ++k) {
+    const VecN r = residual(force(k));
+    for (EvidenceWindow* w : {&fixed, &drift}) {
+      w->push(ws_, 1000 + 1000 * k, r, sigma_);
+      if (k % 8 == 0) {
+        Vec3 f;
+        w->evaluate(kLink, sp_.point, sp_.normal, &f);
+        w->setReference(kLink, sp_.point, sp_.normal, f, true);
+      }
+    }
+  }
+  EXPECT_GE(drift.snapshots(), 35);
+  EXPECT_TRUE(drift.drifting());
+  EXPECT_FALSE(fixed.drifting());
+  Vec3 fd, ff;
+  const double hd = drift.evaluate(kLink, sp_.point, sp_.normal, &fd);
+  const double hf = fixed.evaluate(kLink, sp_.point, sp_.normal, &ff);
+  // Exact torques: explained at the true point, but for rounding in the
+  // rate's elimination (the window's sum of squares is about 1e5).
+  EXPECT_LT(hd, 1e-3);
+  EXPECT_GT(hf, 100.0);  // the best fixed model is not
+  // The published force is the live sample's (the rate times zero).
+  EXPECT_LT((drift.liveForce(kLink, sp_.point, fd) - force(3999)).norm(), 1e-6 * 25.0);
+  // 2 cm off the point the drifting window still tells the points apart.
+  const Vec3 off = sp_.point + 0.02 * sp_.normal.unitOrthogonal();
+  EXPECT_GT(drift.evaluate(kLink, off, sp_.normal, &fd), 10.0);
+}
+
+TEST_F(EvidenceWindowTest, AStillForceKeepsTheFixedModel) {
+  // A steady 20 N push with noise of the assumed sigma: a drift would only
+  // fit the noise (its expected drop of 3 is charged), so it is not used
+  // and the cost is the fixed model's.
+  EvidenceOptions o = currentOnly();
+  o.window = 6.0;
+  o.window_samples = 60;
+  o.force_scale = true;
+  o.force_frame = ForceFrame::kAuto;
+  o.force_drift = true;
+  EvidenceWindow w(7, o);
+  std::uint64_t state = 777;
+  auto noise = [&]() {
+    double s = 0.0;  // sum of 12 uniforms - 6: about N(0, 1)
+    for (int i = 0; i < 12; ++i) {
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      s += static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
+    }
+    return s - 6.0;
+  };
+  const VecN r0 = residual(-20.0 * n_B_);
+  int drifting = 0, checks = 0;
+  for (int k = 0; k < 6000; ++k) {
+    VecN r = r0;
+    for (int j = 0; j < 7; ++j) r[j] += 0.05 * noise();
+    w.push(ws_, 1000 + 1000 * k, r, VecN::Constant(7, 0.05));
+    if (k % 8 == 0) {
+      Vec3 f;
+      w.evaluate(kLink, sp_.point, sp_.normal, &f);
+      w.setReference(kLink, sp_.point, sp_.normal, f, true);
+      if (k >= 1000) {
+        ++checks;
+        drifting += w.drifting() ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_GE(w.snapshots(), 50);
+  // At most a few per cent of the iterations (a 3-sigma charge).
+  EXPECT_LE(drifting, checks / 20);
+  EXPECT_FALSE(w.drifting());
+}
+
 TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
   EvidenceOptions o = currentOnly();
   o.window = 6.0;

@@ -46,6 +46,9 @@ struct CpfConfig {
   bool force_free = false;             ///< the window may solve the force per snapshot, the point shared (a
                                        ///< force that turns: a soft hand dragged by the arm), used where that
                                        ///< explains it better, charged for the freedom; O(snapshots) per particle
+  bool force_drift = true;             ///< the window may let the force change at a constant rate, the point
+                                       ///< shared (a fingertip held by friction while the hand moves on: its
+                                       ///< push turns), used where that explains it better, charged for the freedom
   std::string force_frame = "auto";    ///< base | link | auto: frame in which the window's force is shared
                                        ///< (link: a hand that follows a moving link); auto: the better fit
   bool forgetting = true;              ///< drop the snapshots that disagree with the recent ones at the

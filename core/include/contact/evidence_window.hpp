@@ -10,6 +10,9 @@
 /// a moving link); with force_scale each snapshot may carry its own
 /// magnitude, its projection on the direction fitted at the filter's
 /// reference point, so a force that grows and fades is still one contact.
+/// With force_drift the force may change at a constant rate over the window
+/// (f_i = f + (t_i - t) g: a hand that stays on a point while its push turns,
+/// as a fingertip stuck by friction while the hand moves on).
 /// The window keeps statistics for every model the options allow and uses
 /// the one that explains it best at the reference.
 /// With forgetting, snapshots that the reference no longer explains while
@@ -44,6 +47,10 @@ struct EvidenceOptions {
   // Beyond a fixed force at a fixed point (all off: the window of issue 2).
   bool force_scale = false;                    ///< per-snapshot magnitude, shared direction
   bool force_free = false;                     ///< per-snapshot force, shared point
+  bool force_drift = false;                    ///< a force that changes at a constant rate, shared point
+  int drift_min_joints = 4;                    ///< ... only on links at least this many joints see
+  int drift_min_terms = 5;                     ///< ... and with this many terms in the window
+  double drift_spread_ratio = 2.0;             ///< ... and a point at most this much less determined
   ForceFrame force_frame = ForceFrame::kBase;  ///< frame of the shared force
   bool forgetting = false;                     ///< drop snapshots the reference no longer explains
   double forget_threshold = 3.0;               ///< misfit per joint (chi-square / n) that marks a snapshot
@@ -65,6 +72,7 @@ struct LinkStats {
   double s = 0.0;
   void setZero();
   void add(const LinkStats& o);
+  void addScaled(const LinkStats& o, double w);  ///< every sum of o times w
 };
 
 /// One sample's kinematics and scaled residual.
@@ -127,6 +135,7 @@ class EvidenceWindow {
   ForceFrame frame() const { return frame_; }      ///< the frame in use (kBase or kLink)
   bool scaled() const { return scaled_; }          ///< per-snapshot magnitudes in use
   bool perSnapshotForce() const { return free_; }  ///< a force per snapshot in use
+  bool drifting() const { return drift_; }         ///< a force changing at a constant rate in use
   int forgotten() const { return forgotten_; }     ///< snapshots dropped by forgetting since reset
   /// Posterior RMS extent of a mode along the surface, from the curvature of
   /// the cost at p_L in the tangent plane (Laplace approximation), scaled by
@@ -197,7 +206,12 @@ class EvidenceWindow {
     return opts_.force_frame == ForceFrame::kAuto ? static_cast<ForceFrame>(sl / numScales()) : opts_.force_frame;
   }
   bool slotScaled(int sl) const { return opts_.force_scale && sl % numScales() == 1; }
-  int active() const { return free_ ? kFree : slot(frame_, scaled_); }
+  /// The unscaled slot the drifting force of frame index fi reads.
+  int driftSlot(int fi) const { return slot(fi == 0 ? slotFrame(0) : ForceFrame::kLink, false); }
+  int active() const { return free_ ? kFree : slot(frame_, scaled_ && !drift_); }
+  /// The drifting force's cost in (unscaled) slot sl: f_i = f + (t_i - t) g
+  /// at the point, g eliminated; *f_B the live sample's force f.
+  double evaluateDrift(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// The per-snapshot force's cost: the point shared, a force per snapshot.
   double evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// The constrained force fit of H(f) = f^T (A + prior I) f - 2 c^T f + s.
@@ -217,14 +231,19 @@ class EvidenceWindow {
   static constexpr int kSlots = 4;
   static constexpr int kFree = kSlots;                ///< the per-snapshot force's evaluation "slot"
   static constexpr int kFreeStats = 0;                ///< ... which reads the unscaled statistics
+  static constexpr int kDrift = kSlots + 1;           ///< the drifting force's "slots", one per frame
   std::vector<LinkStats> snap_stats_[kSlots];         ///< per model slot, snapshot and link, W x n
   std::vector<LinkStats> window_stats_[kSlots];       ///< per model slot, sum over the window, per link
   std::vector<LinkStats> live_stats_[kSlots];         ///< per model slot, the live sample, per link
+  std::vector<LinkStats> drift1_[kSlots];             ///< unscaled slots: sum of (t_i - epoch) x stats, per link
+  std::vector<LinkStats> drift2_[kSlots];             ///< ... of (t_i - epoch)^2 x stats (A terms used)
+  std::int64_t drift_epoch_ = 0;                      ///< us: the newest snapshot's time at the last resum
   double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};  ///< the live sample's magnitude per slot
   std::vector<double> misfit_;                        ///< scratch, W
   ForceFrame frame_ = ForceFrame::kBase;              ///< the frame evaluate() uses
   bool scaled_ = false;                               ///< evaluate() uses per-snapshot magnitudes
   bool free_ = false;                                 ///< evaluate() uses a force per snapshot
+  bool drift_ = false;                                ///< evaluate() uses a force changing at a constant rate
   std::vector<Mat3> snap_R_;                          ///< per snapshot and link, W x n: link orientations
   bool have_ref_ = false;
   int ref_link_ = 0;
