@@ -75,12 +75,14 @@ OPTIONS = {  # name -> cpf overrides
         "forgetting": False,
         "force_frame": "base",
         "settle_time": 0.0,
+        "force_drift": False,
     },
     "no_force_scale": {"force_scale": False},
     "no_forgetting": {"forgetting": False},
     "force_frame_base": {"force_frame": "base"},
     "no_settle_time": {"settle_time": 0.0},
     "force_free": {"force_free": True},
+    "no_force_drift": {"force_drift": False},
 }
 
 

@@ -13,8 +13,8 @@ are summarised per family:
            on links 4-7, 20-35 N tilted 10-35 deg, paper trajectory; last
            0.5 s of full force; and 1 cm on random points of links 2-3
            (truth within max(2 cm, 2 x spread) of a reported mode)
-  slide    links 4-5 along the link at 1, 2, 5 cm/s; over the slide after its
-           first 0.5 s
+  slide    links 4-7 along the link at 1, 2, 5 cm/s (links 6 and 7: at most
+           6 and 3 cm of path); over the slide after its first 0.5 s
   varying  10-40 N at 0.2 and 1 Hz, links 4-7; over the plateau after 1 s
   taps     four taps per run, 50-200 ms, 20-60 N, rising in 20 ms
   make     make and break: four pushes on links 4-7, each 1.5 s, 1 s apart
@@ -147,11 +147,19 @@ def cases(quick):
     d["pushes"] = [push("lwr_link_3", [-0.032, -0.052, 0.061], 30.0, 2.0, 10.0, 25.0)]
     out.append(("press_paper3", "press_paper3", d, {"span": (9.3, 9.8)}))
     for speed in (0.01, 0.02, 0.05):
-        for k, link in enumerate(["lwr_link_4", "lwr_link_5"][: 1 if quick else 2]):
+        # Links 4 and 5 at fixed points, 6 and 7 at drawn ones; the small
+        # wrist links take at most 6 and 3 cm of path.
+        for k, link in enumerate(DISTAL[: 1 if quick else 4]):
             d = base()
             d["seed"] = 200 + k
-            pt = [0.06, 0.0, 0.05] if link == "lwr_link_4" else [0.06, 0.0, 0.03]
-            length = min(0.12, speed * 6.0)
+            if link == "lwr_link_4":
+                pt = [0.06, 0.0, 0.05]
+            elif link == "lwr_link_5":
+                pt = [0.06, 0.0, 0.03]
+            else:
+                pt = surface_point(link, 9700 + k)
+            cap = {"lwr_link_6": 0.06, "lwr_link_7": 0.03}.get(link, 0.12)
+            length = min(cap, speed * 6.0)
             d["pushes"] = [
                 push(
                     link,
@@ -163,7 +171,8 @@ def cases(quick):
                     path={
                         "type": "slide",
                         "speed": speed,
-                        "direction": [0, 0, 1],
+                        # link 7's drawn point is on the flange's face
+                        "direction": [1, 0, 0] if link == "lwr_link_7" else [0, 0, 1],
                         "start": 0.5,
                         "length": length,
                     },
