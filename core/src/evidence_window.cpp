@@ -288,7 +288,10 @@ void EvidenceWindow::liveStats(int sl) {
 }
 
 double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
-  if (drift_) return evaluateDrift(active(), link, p_L, n_L, f_B);
+  // The drift only where it may be chosen: on links 1-3 a drift would leave
+  // the point to three torques per snapshot (their particles keep the fixed
+  // force of the same frame).
+  if (drift_ && link + 1 >= opts_.drift_min_joints) return evaluateDrift(active(), link, p_L, n_L, f_B);
   return evaluateSlot(active(), link, p_L, n_L, f_B);
 }
 
@@ -576,7 +579,11 @@ double EvidenceWindow::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L)
   // Degrees of freedom of the fit: every joint of every term, less the
   // force's three and the point's two (a force per snapshot: three per term).
   const int terms = window_.empty() ? 1 : win_count_ + (live_in_window_ ? 0 : 1);
-  const double dof = std::max(1.0, terms * num_joints_ - (free_ ? 3.0 * terms : drift_ ? 6.0 : 3.0) - 2.0);
+  const double dof = std::max(1.0, terms * num_joints_ -
+                                       (free_                                          ? 3.0 * terms
+                                        : drift_ && link + 1 >= opts_.drift_min_joints ? 6.0
+                                                                                       : 3.0) -
+                                       2.0);
   return curvatureSpread([&](const Vec3& q) { return evaluate(link, q, n_L, &f); }, p_L, n_L, dof);
 }
 
