@@ -9,8 +9,9 @@ The format (LCM event log): events back to back, each a big-endian header
 -- uint32 sync word 0xEDA1DA01, int64 event number, int64 timestamp (us),
 int32 channel length, int32 data length -- then the channel name and the
 data. The reader (`iter_events`, `read_events`, `read_log`) parses it in pure
-Python from a memory map and checks every header (channel length 1..1024,
-data length 0..min(bytes left, 64 MiB)). Damage (a bad header, bytes that
+Python (iter_events from a memory map, read_log from the file's bytes) and
+checks every header (channel length 1..1024, data length 0..min(bytes left,
+64 MiB)). Damage (a bad header, bytes that
 are not an event, a file cut mid-event) raises `LogError` naming the file,
 the byte offset and the event; with allow_damaged=True the reader skips to
 the next sync word whose header is valid, records a `Damage` (offset, bytes
@@ -31,7 +32,11 @@ time-ordered arrays (time along the first axis):
   `Status`
 
 (channel names: `contract`; a channel carrying two types is decoded by each
-message's fingerprint). A channel missing from the log gives None (a log
+message's fingerprint). read_log decodes the messages of each channel in
+bulk with numpy (big-endian structured dtypes; see `_read_log_bulk`); the
+generated LCM decoders, one message at a time, stay as the reference
+(`read_log(..., decoder="generated")`: the same LogData and the same
+errors, tests/python/test_logdata_bulk.py). A channel missing from the log gives None (a log
 recorded on the real robot has no truth). Times: ``utime`` is the message's
 own utime (us), ``t`` is seconds from the log's first utime
 (`LogData.t0_utime`: the earliest utime of the joint states, truth, residual
@@ -451,6 +456,74 @@ def _channel(buf, start, chlen, cache):
     return name
 
 
+def _open_log(path):
+    """(path, size) of a log file that exists and is not empty, else LogError."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise LogError(f"{path}: no such log file")
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    if size == 0:
+        raise LogError(f"{path}: the log is empty (no events)")
+    return path, size
+
+
+def _scan(buf, size, path, progress, allow_damaged, damage):
+    """Yield (event index, log timestamp us, channel, data start, data end)
+    of the events in buf (the whole file, size bytes): the checked framing
+    shared by iter_events and read_log (see iter_events)."""
+    channels = {}
+    check = _check_header
+    header_bytes = EVENT_HEADER_BYTES
+    off = 0
+    index = 0
+    last_number = None
+    last_report = time.monotonic()
+    while off < size:
+        header = check(buf, off, size)
+        name = None
+        if not isinstance(header, str):
+            number, stamp, chlen, datalen = header
+            start = off + header_bytes
+            try:
+                name = _channel(buf, start, chlen, channels)
+            except UnicodeDecodeError:
+                header = "bad header: the channel name is not ASCII"
+        if name is not None:
+            start += chlen
+            end = start + datalen
+            yield index, stamp, name, start, end
+            index += 1
+            last_number = number
+            off = end
+            if progress is not None and time.monotonic() - last_report > 1.0:
+                last_report = time.monotonic()
+                progress(off / size)
+            continue
+        reason = header
+        where = (
+            "the first event" if index == 0 else f"event {index} (after event number {last_number})"
+        )
+        if not allow_damaged:
+            if index == 0 and reason.startswith("no sync"):
+                kind = "not an LCM log"
+            elif "cut" in reason:
+                kind = "truncated log"
+            else:
+                kind = "corrupt log"
+            raise LogError(
+                f"{path}: {kind}: {where} at byte offset {off}: {reason} ({size} bytes in the file)"
+            )
+        nxt = _resync(buf, off, size, channels)
+        damage.append(Damage(offset=off, skipped=nxt - off, reason=reason, after_event=index - 1))
+        off = nxt
+    if index == 0:
+        skipped = f"; {len(damage)} damaged stretch(es) skipped" if damage else ""
+        raise LogError(f"{path}: not an LCM log ({size} bytes, no event found{skipped})")
+
+
 def iter_events(path, progress=None, allow_damaged=False, damage=None):
     """Yield (event index, log timestamp us, channel, data bytes) of a log.
 
@@ -460,9 +533,7 @@ def iter_events(path, progress=None, allow_damaged=False, damage=None):
     header and appends a Damage to the list `damage` (if given).
     progress: optional callable(fraction 0..1) called about once a second.
     """
-    path = pathlib.Path(path)
-    if not path.is_file():
-        raise LogError(f"{path}: no such log file")
+    path, _ = _open_log(path)
     try:
         with open(path, "rb") as f:
             size = os.fstat(f.fileno()).st_size
@@ -473,60 +544,11 @@ def iter_events(path, progress=None, allow_damaged=False, damage=None):
         raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from exc
     if damage is None:
         damage = []
-    channels = {}
-    check = _check_header
-    header_bytes = EVENT_HEADER_BYTES
     try:
-        off = 0
-        index = 0
-        last_number = None
-        last_report = time.monotonic()
-        while off < size:
-            header = check(buf, off, size)
-            name = None
-            if not isinstance(header, str):
-                number, stamp, chlen, datalen = header
-                start = off + header_bytes
-                try:
-                    name = _channel(buf, start, chlen, channels)
-                except UnicodeDecodeError:
-                    header = "bad header: the channel name is not ASCII"
-            if name is not None:
-                start += chlen
-                end = start + datalen
-                yield index, stamp, name, buf[start:end]
-                index += 1
-                last_number = number
-                off = end
-                if progress is not None and time.monotonic() - last_report > 1.0:
-                    last_report = time.monotonic()
-                    progress(off / size)
-                continue
-            reason = header
-            where = (
-                "the first event"
-                if index == 0
-                else f"event {index} (after event number {last_number})"
-            )
-            if not allow_damaged:
-                if index == 0 and reason.startswith("no sync"):
-                    kind = "not an LCM log"
-                elif "cut" in reason:
-                    kind = "truncated log"
-                else:
-                    kind = "corrupt log"
-                raise LogError(
-                    f"{path}: {kind}: {where} at byte offset "
-                    f"{off}: {reason} ({size} bytes in the file)"
-                )
-            nxt = _resync(buf, off, size, channels)
-            damage.append(
-                Damage(offset=off, skipped=nxt - off, reason=reason, after_event=index - 1)
-            )
-            off = nxt
-        if index == 0:
-            skipped = f"; {len(damage)} damaged stretch(es) skipped" if damage else ""
-            raise LogError(f"{path}: not an LCM log ({size} bytes, no event found{skipped})")
+        for index, stamp, name, start, end in _scan(
+            buf, size, path, progress, allow_damaged, damage
+        ):
+            yield index, stamp, name, buf[start:end]
     finally:
         buf.close()
 
@@ -609,7 +631,7 @@ def _check_sizes(type_name, msg):
     return ""
 
 
-def read_log(path, channels=None, progress=False, allow_damaged=False):
+def read_log(path, channels=None, progress=False, allow_damaged=False, decoder="numpy"):
     """Read a log into a LogData.
 
     channels: optional dict role -> channel name overriding DEFAULT_CHANNELS
@@ -617,8 +639,21 @@ def read_log(path, channels=None, progress=False, allow_damaged=False):
     progress: True to print progress on stderr, or a callable(str).
     allow_damaged: skip damaged stretches of the file (listed in
     LogData.damage) instead of raising.
+    decoder: "numpy" (default) decodes the messages of each channel in bulk
+    (see `_read_log_bulk`); "generated" decodes them one at a time through the
+    generated LCM classes (the reference: the same LogData, the same errors,
+    about ten times slower).
     Raises LogError for an unreadable log (see module doc).
     """
+    if decoder == "generated":
+        return _read_log_generated(path, channels, progress, allow_damaged)
+    if decoder != "numpy":
+        raise ValueError(f"decoder must be 'numpy' or 'generated', not {decoder!r}")
+    return _read_log_bulk(path, channels, progress, allow_damaged)
+
+
+def _read_setup(path, channels):
+    """(path, roles, channel -> roles, generated types) of a read_log call."""
     path = pathlib.Path(path)
     roles = dict(DEFAULT_CHANNELS)
     if channels:
@@ -633,6 +668,21 @@ def read_log(path, channels=None, progress=False, allow_damaged=False):
         types = lcm_types()
     except ImportError as exc:
         raise LogError(str(exc)) from exc
+    return path, roles, by_channel, types
+
+
+def _read_log_generated(path, channels=None, progress=False, allow_damaged=False):
+    """read_log through the generated LCM decoders, one message at a time
+    (the reference the bulk decoder is tested against).
+
+    channels: optional dict role -> channel name overriding DEFAULT_CHANNELS
+    (roles: joint, truth, residual, pinv, cpf, particles, status).
+    progress: True to print progress on stderr, or a callable(str).
+    allow_damaged: skip damaged stretches of the file (listed in
+    LogData.damage) instead of raising.
+    Raises LogError for an unreadable log (see module doc).
+    """
+    path, roles, by_channel, types = _read_setup(path, channels)
 
     report = _progress_callback(progress, path)
     raw = {role: [] for role in roles}
@@ -671,6 +721,544 @@ def read_log(path, channels=None, progress=False, allow_damaged=False):
             ) from exc
         setattr(out, role, value)
     return out
+
+
+# --------------------------------------------------------------------------
+# Bulk decoding: the messages of a channel at once, with numpy.
+#
+# The framing is the same checked walk over the event headers (_scan); the
+# events of each role are then decoded together: the fixed-layout messages
+# (joint_state_t, joint_state_v2_t, residual_t) grouped by fingerprint and
+# size and read through one big-endian structured dtype per group; the
+# contact_estimate_t (variable: strings and two arrays of contact_point_t)
+# all walked field by field in step, each step a vector over the messages;
+# contact_particles_t one message at a time with struct.unpack_from and
+# np.frombuffer; contactd_status_t (a few a second) through the generated
+# decoder. A message the bulk decoders cannot take as it is (an unknown
+# fingerprint, a size or length field that does not add up, a negative
+# count) goes to the generated decoder, in event order, which raises the
+# reference's LogError for it; should one of them decode there after all,
+# the whole log is read the reference way (_read_log_generated).
+
+
+@dataclasses.dataclass
+class _RoleEvents:
+    """The events of one role: event index, log timestamp, data start and
+    end (byte offsets in the file), (k,) int64 each."""
+
+    index: np.ndarray
+    stamp: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+
+    def __len__(self):
+        return len(self.index)
+
+
+def _take(u8, pos, width):
+    """(len(pos), width) uint8: the bytes u8[pos_i : pos_i + width]."""
+    return u8[pos[:, None] + np.arange(width)]
+
+
+def _fingerprints(u8, ev):
+    """(k,) uint64 fingerprint of each event's data (0 when shorter than 8)."""
+    fp = np.zeros(len(ev), dtype=np.uint64)
+    ok = ev.end - ev.start >= 8
+    if ok.any():
+        fp[ok] = _take(u8, ev.start[ok], 8).view(">u8").reshape(-1)
+    return fp
+
+
+def _joined(mv, ev, rows):
+    """The data of the events `rows`, back to back (one bytes object)."""
+    return b"".join([mv[s:e] for s, e in zip(ev.start[rows].tolist(), ev.end[rows].tolist())])
+
+
+def _fp_value(types, name):
+    return np.uint64(int.from_bytes(getattr(types, name)._get_packed_fingerprint(), "big"))
+
+
+def _joint_dtype(n, v2, mac):
+    fields = [("fp", ">u8"), ("utime", ">i8")]
+    if v2:
+        fields += [("source_id", ">i8"), ("sequence", ">i8")]
+    fields += [("num_joints", ">i4")]
+    fields += [(f, ">f8", (n,)) for f in ("position", "velocity", "torque")]
+    if v2:
+        fields += [("mac_length", ">i4")]
+        if mac:
+            fields += [("mac", f"V{mac}")]
+    return np.dtype(fields)
+
+
+def _bulk_joint(types, mv, u8, ev):
+    """Columns of joint_state_v2_t / joint_state_t events, and the (k,) bool
+    of events to hand to the generated decoder."""
+    k = len(ev)
+    size = ev.end - ev.start
+    fp = _fingerprints(u8, ev)
+    bad = np.ones(k, dtype=bool)
+    cols = {
+        name: np.zeros(k, dtype=np.int64)
+        for name in ("utime", "source_id", "sequence", "mac_length")
+    }
+    groups = []  # (rows, n, position, velocity, torque)
+    for name, v2 in (("joint_state_v2_t", True), ("joint_state_t", False)):
+        of_type = fp == _fp_value(types, name)
+        base = 8 + (28 if v2 else 12) + (4 if v2 else 0)  # all but the arrays and mac
+        for length in np.unique(size[of_type]).tolist():
+            rows = np.flatnonzero(of_type & (size == length))
+            layout = None
+            for mac in (0, contract.MAC_LENGTH) if v2 else (0,):
+                rest = length - base - mac
+                if rest >= 0 and rest % 24 == 0:
+                    layout = (rest // 24, mac)
+                    break
+            if layout is None:
+                continue
+            n, mac = layout
+            rec = np.frombuffer(_joined(mv, ev, rows), dtype=_joint_dtype(n, v2, mac))
+            fits = rec["num_joints"] == n
+            if v2:
+                fits &= rec["mac_length"] == mac
+            rows, rec = rows[fits], rec[fits]
+            bad[rows] = False
+            cols["utime"][rows] = rec["utime"]
+            if v2:
+                cols["source_id"][rows] = rec["source_id"]
+                cols["sequence"][rows] = rec["sequence"]
+                cols["mac_length"][rows] = rec["mac_length"]
+            groups.append((rows, n, rec["position"], rec["velocity"], rec["torque"]))
+    cols["groups"] = groups
+    return cols, bad
+
+
+def _bulk_residual(types, mv, u8, ev):
+    """Columns of residual_t events, and the events for the generated decoder."""
+    k = len(ev)
+    size = ev.end - ev.start
+    of_type = _fingerprints(u8, ev) == _fp_value(types, "residual_t")
+    bad = np.ones(k, dtype=bool)
+    cols = {"utime": np.zeros(k, dtype=np.int64), "in_contact": np.zeros(k, dtype=bool)}
+    cols["link_index"] = np.zeros(k, dtype=np.int64)
+    groups = []
+    for length in np.unique(size[of_type]).tolist():
+        rest = length - 8 - 12 - 5
+        if rest < 0 or rest % 16:
+            continue
+        n = rest // 16
+        rows = np.flatnonzero(of_type & (size == length))
+        dtype = np.dtype(
+            [("fp", ">u8"), ("utime", ">i8"), ("num_joints", ">i4")]
+            + [(f, ">f8", (n,)) for f in ("residual", "threshold")]
+            + [("in_contact", "i1"), ("link_index", ">i4")]
+        )
+        rec = np.frombuffer(_joined(mv, ev, rows), dtype=dtype)
+        fits = rec["num_joints"] == n
+        rows, rec = rows[fits], rec[fits]
+        bad[rows] = False
+        cols["utime"][rows] = rec["utime"]
+        cols["in_contact"][rows] = rec["in_contact"] != 0
+        cols["link_index"][rows] = rec["link_index"]
+        groups.append((rows, n, rec["residual"], rec["threshold"]))
+    cols["groups"] = groups
+    return cols, bad
+
+
+_ESTIMATE_HEAD = np.dtype(
+    [
+        ("utime", ">i8"),
+        ("method", "i1"),
+        ("fit_error", ">f8"),
+        ("condition_number", ">f8"),
+        ("num_contacts", ">i4"),
+    ]
+)
+_POINT_HEAD = np.dtype([("link_index", ">i4"), ("name_length", ">u4")])
+#: point_link, point_base, force_base (3 each), probability, spread.
+_POINT_VALUES = 11 * 8
+
+
+def _bulk_estimates(types, mv, u8, ev):
+    """Columns of contact_estimate_t events, and the events for the
+    generated decoder. The messages are walked in step: the header of all,
+    then contacts[0] of those that have one, contacts[1], ..., then
+    num_alternatives, alternatives[0], ... (a vector operation each)."""
+    k = len(ev)
+    start, end = ev.start, ev.end
+    head_bytes = 8 + _ESTIMATE_HEAD.itemsize
+    bad = end - start < head_bytes + 4
+    bad |= _fingerprints(u8, ev) != _fp_value(types, "contact_estimate_t")
+    alive = np.flatnonzero(~bad)
+    head = np.zeros(k, dtype=_ESTIMATE_HEAD)
+    head[alive] = _take(u8, start[alive] + 8, _ESTIMATE_HEAD.itemsize).view(_ESTIMATE_HEAD)[:, 0]
+    num_contacts = head["num_contacts"].astype(np.int64)
+    bad |= num_contacts < 0
+    pos = start + head_bytes
+
+    def points(rows):
+        """Decode the contact_point_t at pos[rows]; advance pos; mark the
+        ones that do not fit in their message bad. Returns the rows that
+        fit, their link index, (r, 11) values, name start and length."""
+        fits = pos[rows] + _POINT_HEAD.itemsize <= end[rows]
+        bad[rows[~fits]] = True
+        rows = rows[fits]
+        hdr = _take(u8, pos[rows], _POINT_HEAD.itemsize).view(_POINT_HEAD)[:, 0]
+        name_start = pos[rows] + _POINT_HEAD.itemsize
+        name_length = hdr["name_length"].astype(np.int64)
+        values_at = name_start + name_length
+        fits = values_at + _POINT_VALUES <= end[rows]
+        bad[rows[~fits]] = True
+        rows, values_at = rows[fits], values_at[fits]
+        values = _take(u8, values_at, _POINT_VALUES).view(">f8").astype(np.float64)
+        pos[rows] = values_at + _POINT_VALUES
+        return (
+            rows,
+            hdr["link_index"][fits].astype(np.int64),
+            values,
+            name_start[fits],
+            name_length[fits],
+        )
+
+    modes = {}  # column -> points(...) of that mode
+    j = 0
+    while True:  # contacts[j]: only contacts[0] is kept (the answer)
+        rows = np.flatnonzero(~bad & (num_contacts > j))
+        if rows.size == 0:
+            break
+        got = points(rows)
+        if j == 0:
+            modes[0] = got
+        j += 1
+    rows = np.flatnonzero(~bad)
+    fits = pos[rows] + 4 <= end[rows]
+    bad[rows[~fits]] = True
+    rows = rows[fits]
+    num_alternatives = np.zeros(k, dtype=np.int64)
+    num_alternatives[rows] = _take(u8, pos[rows], 4).view(">i4")[:, 0]
+    pos[rows] += 4
+    bad |= num_alternatives < 0
+    j = 0
+    while True:
+        rows = np.flatnonzero(~bad & (num_alternatives > j))
+        if rows.size == 0:
+            break
+        modes[1 + j] = points(rows)
+        j += 1
+    bad |= pos != end  # bytes left over (or a short message)
+    cols = {
+        "utime": head["utime"].astype(np.int64),
+        "method": head["method"].astype(np.int64),
+        "fit_error": head["fit_error"].astype(np.float64),
+        "condition_number": head["condition_number"].astype(np.float64),
+        "num_contacts": num_contacts,
+        "num_alternatives": num_alternatives,
+        "modes": modes,
+    }
+    return cols, bad
+
+
+def _bulk_particles(types, mv, u8, ev):
+    """Columns of contact_particles_t events (one message at a time: a few
+    hundred a log), and the events for the generated decoder."""
+    k = len(ev)
+    fp = types.contact_particles_t._get_packed_fingerprint()
+    bad = np.zeros(k, dtype=bool)
+    head = struct.Struct(">qii")
+    utime = np.zeros(k, dtype=np.int64)
+    link = np.zeros(k, dtype=np.int64)
+    count = np.zeros(k, dtype=np.int64)
+    points, weights = [], []
+    for i, (s, e) in enumerate(zip(ev.start.tolist(), ev.end.tolist())):
+        if e - s < 24 or mv[s : s + 8] != fp:
+            bad[i] = True
+            continue
+        utime[i], link[i], m = head.unpack_from(mv, s + 8)
+        if m < 0 or e - s != 24 + 32 * m:
+            bad[i] = True
+            continue
+        count[i] = m
+        points.append(np.frombuffer(mv, ">f8", 3 * m, s + 24).astype(np.float64).reshape(m, 3))
+        weights.append(np.frombuffer(mv, ">f8", m, s + 24 + 24 * m).astype(np.float64))
+    cols = {"utime": utime, "link_index": link, "num_particles": count}
+    cols["point_link"], cols["weight"] = points, weights
+    return cols, bad
+
+
+_BULK = {
+    "joint": _bulk_joint,
+    "truth": _bulk_estimates,
+    "residual": _bulk_residual,
+    "pinv": _bulk_estimates,
+    "cpf": _bulk_estimates,
+    "particles": _bulk_particles,
+    # status: a few messages a second, through the generated decoder.
+}
+
+
+def _read_log_bulk(path, channels, progress, allow_damaged):
+    """read_log with the bulk decoders (see the section's comment)."""
+    path, roles, _, types = _read_setup(path, channels)
+    path, _ = _open_log(path)
+    try:
+        buf = path.read_bytes()
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    size = len(buf)
+    if size == 0:
+        raise LogError(f"{path}: the log is empty (no events)")
+    report = _progress_callback(progress, path)
+    damage = []
+    framing_error = None
+    framed = _frame_whole(buf, size)
+    if framed is None:  # damage somewhere (or a non-ASCII name): the checked walk
+        channel_ids = {}
+        ev_channel, ev_stamp, ev_start, ev_end = [], [], [], []
+        try:
+            for _, stamp, name, start, end in _scan(buf, size, path, report, allow_damaged, damage):
+                cid = channel_ids.get(name)
+                if cid is None:
+                    cid = channel_ids[name] = len(channel_ids)
+                ev_channel.append(cid)
+                ev_stamp.append(stamp)
+                ev_start.append(start)
+                ev_end.append(end)
+        except LogError as exc:
+            # The reference decodes as it goes: a message that does not
+            # decode before this point is its error, not this one.
+            framing_error = exc
+    else:
+        channel_ids, ev_channel, ev_stamp, ev_start, ev_end = framed
+    ev_channel = np.array(ev_channel, dtype=np.int64)
+    ev_stamp = np.array(ev_stamp, dtype=np.int64)
+    ev_start = np.array(ev_start, dtype=np.int64)
+    ev_end = np.array(ev_end, dtype=np.int64)
+    per_channel = np.bincount(ev_channel, minlength=len(channel_ids))
+    counts = {name: int(per_channel[cid]) for name, cid in channel_ids.items()}
+
+    mv = memoryview(buf)
+    u8 = np.frombuffer(buf, dtype=np.uint8)
+    columns, events, generated = {}, {}, []
+    for rank, (role, channel) in enumerate(roles.items()):
+        cid = channel_ids.get(channel)
+        if cid is None:
+            continue
+        sel = np.flatnonzero(ev_channel == cid)
+        ev = _RoleEvents(index=sel, stamp=ev_stamp[sel], start=ev_start[sel], end=ev_end[sel])
+        events[role] = ev
+        if role in _BULK:
+            columns[role], bad = _BULK[role](types, mv, u8, ev)
+        else:
+            bad = np.ones(len(ev), dtype=bool)
+        generated += [(i, rank, role) for i in sel[bad].tolist()]
+    decoded = {}  # role -> [(stamp, msg, index)] through the generated decoder
+    for index, _, role in sorted(generated):
+        msg = _decode(
+            types,
+            ROLE_TYPES[role],
+            buf[ev_start[index] : ev_end[index]],
+            path,
+            index,
+            roles[role],
+        )
+        if role in _BULK:
+            # Decodes after all: read the reference way (never seen; kept
+            # so that such a log reads the same either way).
+            return _read_log_generated(path, channels, progress, allow_damaged)
+        decoded.setdefault(role, []).append((int(ev_stamp[index]), msg, index))
+    if framing_error is not None:
+        raise framing_error
+    if report is not None:
+        report(1.0)
+
+    t0 = _bulk_time_origin(columns, decoded)
+    link_names = {}
+    out = LogData(path=path, t0_utime=t0, counts=counts, link_names=link_names, damage=damage)
+    for role in roles:
+        if role not in events:
+            continue
+        try:
+            if role in decoded:
+                value = {"status": _status}[role](decoded[role], t0)
+            elif role in ("joint", "residual", "particles"):
+                build = {"joint": _joint_columns, "residual": _residual_columns}
+                value = build.get(role, _particle_columns)(columns[role], events[role], t0)
+            else:
+                value = _estimate_columns(columns[role], events[role], t0, buf, link_names)
+        except ValueError as exc:
+            raise LogError(
+                f"{path}: channel {roles[role]!r}: inconsistent messages: {exc}"
+            ) from exc
+        setattr(out, role, value)
+    return out
+
+
+def _frame_whole(buf, size):
+    """The events of a log without damage, in one tight loop: (channel ->
+    id, and per event the channel id, log timestamp, data start and end as
+    lists), or None at the first header that _check_header would not take
+    as it is (or a channel name that is not ASCII), for _scan to handle
+    with its errors, damage records and resynchronisation."""
+    unpack = _HEADER.unpack_from
+    header_bytes = EVENT_HEADER_BYTES
+    names = {}
+    ids = {}
+    ev_channel, ev_stamp, ev_start, ev_end = [], [], [], []
+    add_channel, add_stamp = ev_channel.append, ev_stamp.append
+    add_start, add_end = ev_start.append, ev_end.append
+    off = 0
+    while off < size:
+        if size - off < header_bytes:
+            return None
+        sync, _, stamp, chlen, datalen = unpack(buf, off)
+        start = off + header_bytes + chlen
+        end = start + datalen
+        if (
+            sync != SYNC
+            or not 1 <= chlen <= MAX_CHANNEL_BYTES
+            or not 0 <= datalen <= MAX_DATA_BYTES
+            or end > size
+        ):
+            return None
+        raw = buf[off + header_bytes : start]
+        cid = names.get(raw)
+        if cid is None:
+            if not raw.isascii():
+                return None
+            cid = names[raw] = len(names)
+            ids[raw.decode("ascii")] = cid
+        add_channel(cid)
+        add_stamp(stamp)
+        add_start(start)
+        add_end(end)
+        off = end
+    return ids, ev_channel, ev_stamp, ev_start, ev_end
+
+
+def _bulk_time_origin(columns, decoded):
+    """_time_origin of the bulk columns (and the generated messages)."""
+    firsts = [
+        int(columns[role]["utime"].min())
+        for role in ("joint", "truth", "residual", "pinv", "cpf")
+        if role in columns
+    ]
+    if not firsts:
+        firsts = [int(c["utime"].min()) for c in columns.values()]
+        firsts += [min(msg.utime for _, msg, _ in items) for items in decoded.values()]
+    return int(min(firsts)) if firsts else 0
+
+
+def _column_times(cols, ev, t0):
+    utime = cols["utime"]
+    return utime, (utime - t0) * 1e-6, ev.stamp.copy()
+
+
+def _stack(groups, k, field, width_name):
+    """(k, n) float array of groups' field (index 2.. of each group),
+    checking n is fixed (the reference's message when it is not)."""
+    widths = {n for _, n, *_ in groups}
+    if len(widths) > 1:
+        raise ValueError(f"{width_name} changes within the log: {sorted(widths)}")
+    n = widths.pop()
+    out = np.empty((k, n))
+    for group in groups:
+        out[group[0]] = group[field]
+    return out
+
+
+def _joint_columns(cols, ev, t0):
+    utime, t, recv = _column_times(cols, ev, t0)
+    groups, k = cols["groups"], len(ev)
+    return JointStates(
+        utime=utime,
+        t=t,
+        recv_utime=recv,
+        position=_stack(groups, k, 2, "num_joints"),
+        velocity=_stack(groups, k, 3, "num_joints"),
+        torque=_stack(groups, k, 4, "num_joints"),
+        source_id=cols["source_id"],
+        sequence=cols["sequence"],
+        mac_length=cols["mac_length"],
+    )
+
+
+def _residual_columns(cols, ev, t0):
+    utime, t, recv = _column_times(cols, ev, t0)
+    groups, k = cols["groups"], len(ev)
+    return Residuals(
+        utime=utime,
+        t=t,
+        recv_utime=recv,
+        residual=_stack(groups, k, 2, "num_joints"),
+        threshold=_stack(groups, k, 3, "num_joints"),
+        in_contact=cols["in_contact"],
+        link_index=cols["link_index"],
+    )
+
+
+def _particle_columns(cols, ev, t0):
+    utime, t, recv = _column_times(cols, ev, t0)
+    return Particles(
+        utime=utime,
+        t=t,
+        recv_utime=recv,
+        link_index=cols["link_index"],
+        num_particles=cols["num_particles"],
+        point_link=cols["point_link"],
+        weight=cols["weight"],
+    )
+
+
+def _estimate_columns(cols, ev, t0, buf, link_names):
+    utime, t, recv = _column_times(cols, ev, t0)
+    k = len(ev)
+    m = 1 + int(cols["num_alternatives"].max())
+    link = np.zeros((k, m), dtype=np.int64)
+    p_link = np.full((k, m, 3), np.nan)
+    p_base = np.full((k, m, 3), np.nan)
+    f_base = np.full((k, m, 3), np.nan)
+    prob = np.full((k, m), np.nan)
+    spread = np.full((k, m), np.nan)
+    named = []  # (row, column, link, name start, name length) of non-empty names
+    for j, (rows, links, values, name_start, name_length) in cols["modes"].items():
+        link[rows, j] = links
+        p_link[rows, j] = values[:, 0:3]
+        p_base[rows, j] = values[:, 3:6]
+        f_base[rows, j] = values[:, 6:9]
+        prob[rows, j] = values[:, 9]
+        spread[rows, j] = values[:, 10]
+        has = name_length >= 2  # the string's bytes end in its NUL
+        named.append(
+            np.stack(
+                [rows[has], np.full(has.sum(), j), links[has], name_start[has], name_length[has]],
+                axis=1,
+            )
+        )
+    if named:
+        # The first non-empty name of each link in (sample, mode) order, as
+        # the reference fills link_names.
+        named = np.concatenate(named)
+        named = named[np.lexsort((named[:, 1], named[:, 0]))]
+        _, first = np.unique(named[:, 2], return_index=True)
+        for _, _, lk, ns, nl in sorted(named[first].tolist()):
+            if lk not in link_names:
+                link_names[lk] = buf[ns : ns + nl - 1].decode("utf-8", "replace")
+    return Estimates(
+        utime=utime,
+        t=t,
+        recv_utime=recv,
+        method=cols["method"],
+        fit_error=cols["fit_error"],
+        condition_number=cols["condition_number"],
+        num_contacts=cols["num_contacts"],
+        num_alternatives=cols["num_alternatives"],
+        mode_link=link,
+        mode_point_link=p_link,
+        mode_point_base=p_base,
+        mode_force_base=f_base,
+        mode_probability=prob,
+        mode_spread=spread,
+    )
 
 
 # --------------------------------------------------------------------------
