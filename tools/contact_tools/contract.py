@@ -221,6 +221,68 @@ def encode_ground_truth(utime, contacts, alternatives=()):
     return msg.encode()
 
 
+# The same bytes with one struct.pack per message: contact-sim writes two
+# messages a sample, and the generated encoders (an object, a BytesIO and
+# a pack per field) were a third of its time. tests/python/
+# test_fast_encoders.py holds them to the generated encoders byte for byte.
+
+_JOINT_STATE_STRUCTS = {}  # n -> struct of joint_state_t with n joints
+_ESTIMATE_HEAD = struct.Struct(">8sqbddi")  # fingerprint .. num_contacts
+_POINT_HEAD = struct.Struct(">iI")  # link_index, link_name length + 1
+_POINT_VALUES = struct.Struct(">11d")  # point_link, point_base, force_base, probability, spread
+_NO_ALTERNATIVES = struct.pack(">i", 0)
+
+
+def pack_joint_state(utime, q, v, tau):
+    """encode_joint_state's bytes (joint_state_t) by one struct.pack; q, v
+    and tau of the same length n."""
+    n = len(q)
+    if len(v) != n or len(tau) != n:
+        raise ValueError(f"joint state sizes differ: q {n}, v {len(v)}, tau {len(tau)}")
+    packer = _JOINT_STATE_STRUCTS.get(n)
+    if packer is None:
+        packer = struct.Struct(">8sqi%dd" % (3 * n))
+        _JOINT_STATE_STRUCTS[n] = packer
+    fingerprint = lcm_types().joint_state_t._get_packed_fingerprint()
+    return packer.pack(fingerprint, int(utime), n, *q, *v, *tau)
+
+
+def pack_ground_truth(utime, contact=None):
+    """encode_ground_truth's bytes for no contact (contact None) or one:
+    contact = (link_index, link_name, point_link, point_base, force_base[,
+    probability 1.0[, spread 0.0]]), the arguments of make_contact_point."""
+    types = lcm_types()
+    fingerprint = types.contact_estimate_t._get_packed_fingerprint()
+    method = types.contact_estimate_t.METHOD_GROUND_TRUTH
+    head = _ESTIMATE_HEAD.pack(
+        fingerprint, int(utime), method, 0.0, 0.0, 0 if contact is None else 1
+    )
+    if contact is None:
+        return head + _NO_ALTERNATIVES
+    link_index, link_name, point_link, point_base, force_base, *rest = contact
+    probability, spread = (list(rest) + [1.0, 0.0][len(rest) :])[:2]
+    for name, value in (
+        ("point_link", point_link),
+        ("point_base", point_base),
+        ("force_base", force_base),
+    ):
+        if len(value) != 3:
+            raise ValueError(f"{name} has {len(value)} components, not 3")
+    name = str(link_name).encode("utf-8")
+    return b"".join(
+        (
+            head,
+            _POINT_HEAD.pack(int(link_index), len(name) + 1),
+            name,
+            b"\0",
+            _POINT_VALUES.pack(
+                *point_link, *point_base, *force_base, float(probability), float(spread)
+            ),
+            _NO_ALTERNATIVES,
+        )
+    )
+
+
 # --------------------------------------------------------------------------
 # Keys.
 

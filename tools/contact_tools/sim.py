@@ -437,25 +437,25 @@ def _encode_sample(sim, sample, utime, encode_joint=None):
     """(joint state bytes, contact_estimate_t bytes) of one sample.
 
     encode_joint: callable(utime, q, v, tau) -> bytes (default
-    joint_state_t, contract.encode_joint_state)."""
+    joint_state_t, contract.pack_joint_state)."""
     from contact_tools import contract
 
-    encode_joint = encode_joint or contract.encode_joint_state
+    encode_joint = encode_joint or contract.pack_joint_state
     joint = encode_joint(utime, sample.q, sample.v, sample.tau_meas)
     if sample.truth_contacts is not None:
         return joint, _encode_mujoco_truth(sample, utime)
-    contacts = []
+    contact = None
     if sim.force is not None and np.linalg.norm(sample.force_base) > 0.0:
-        contacts.append(
-            contract.make_contact_point(
-                sim.link_index,
-                sim.force.link_name,
-                sim.force.point_L,
-                sample.point_base,
-                sample.force_base,
-            )
+        contact = (
+            sim.link_index,
+            sim.force.link_name,
+            sim.force.point_L,
+            sample.point_base,
+            sample.force_base,
         )
-    return joint, contract.encode_ground_truth(utime, contacts)
+    # The generated encoders' bytes (contract.encode_joint_state,
+    # encode_ground_truth of make_contact_point), packed at once.
+    return joint, contract.pack_ground_truth(utime, contact)
 
 
 def _encode_mujoco_truth(sample, utime):
