@@ -756,8 +756,11 @@ class _RoleEvents:
 
 
 def _take(u8, pos, width):
-    """(len(pos), width) uint8: the bytes u8[pos_i : pos_i + width]."""
-    return u8[pos[:, None] + np.arange(width)]
+    """(len(pos), width) uint8: the bytes u8[pos_i : pos_i + width] (each
+    pos_i + width <= len(u8)), one row copy each from a strided view."""
+    if width == 0 or len(pos) == 0:
+        return np.zeros((len(pos), width), dtype=np.uint8)
+    return np.lib.stride_tricks.sliding_window_view(u8, width)[pos]
 
 
 def _fingerprints(u8, ev):
@@ -769,9 +772,10 @@ def _fingerprints(u8, ev):
     return fp
 
 
-def _joined(mv, ev, rows):
-    """The data of the events `rows`, back to back (one bytes object)."""
-    return b"".join([mv[s:e] for s, e in zip(ev.start[rows].tolist(), ev.end[rows].tolist())])
+def _records(u8, ev, rows, dtype):
+    """The data of the events `rows` (all dtype.itemsize bytes) as (r,)
+    records of dtype."""
+    return np.ascontiguousarray(_take(u8, ev.start[rows], dtype.itemsize)).view(dtype)[:, 0]
 
 
 def _fp_value(types, name):
@@ -817,7 +821,7 @@ def _bulk_joint(types, mv, u8, ev):
             if layout is None:
                 continue
             n, mac = layout
-            rec = np.frombuffer(_joined(mv, ev, rows), dtype=_joint_dtype(n, v2, mac))
+            rec = _records(u8, ev, rows, _joint_dtype(n, v2, mac))
             fits = rec["num_joints"] == n
             if v2:
                 fits &= rec["mac_length"] == mac
@@ -853,7 +857,7 @@ def _bulk_residual(types, mv, u8, ev):
             + [(f, ">f8", (n,)) for f in ("residual", "threshold")]
             + [("in_contact", "i1"), ("link_index", ">i4")]
         )
-        rec = np.frombuffer(_joined(mv, ev, rows), dtype=dtype)
+        rec = _records(u8, ev, rows, dtype)
         fits = rec["num_joints"] == n
         rows, rec = rows[fits], rec[fits]
         bad[rows] = False
