@@ -92,8 +92,10 @@ def log(msg):
 
 
 #: The plant model of every case ("geared": the scenarios' own; "ideal": --plant
-#: ideal) and its integrator (python: the reference plant, --python-plant).
-PLANT = {"model": "geared", "python": False}
+#: ideal), its integrator (python: the reference plant, --python-plant) and
+#: the logs' encoding and decoding (generated_lcm: through the generated LCM
+#: classes, one message at a time, --generated-lcm; the same bytes and arrays).
+PLANT = {"model": "geared", "python": False, "generated_lcm": False}
 
 
 def on_plant(d):
@@ -200,7 +202,8 @@ def simulate(name, d, sim_dir):
         return path
     sim_dir.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
-    return simmod.write_log(simmod.build_simulation(sc, reference=PLANT["python"]), path)
+    sim = simmod.build_simulation(sc, reference=PLANT["python"])
+    return simmod.write_log(sim, path, generated=PLANT["generated_lcm"])
 
 
 def honest_share(data):
@@ -212,21 +215,21 @@ def honest_share(data):
     mask = evaluate.window_mask(truth.utime, data.t0_utime, WINDOW) & (
         np.linalg.norm(truth.force_base, axis=1) >= 5.0
     )
-    idx = evaluate.match_samples(truth.utime[mask], est.utime)
-    ok = []
-    for ti, ei in zip(np.nonzero(mask)[0], idx):
-        if ei < 0:
-            ok.append(False)
-            continue
-        good = False
-        for m in range(est.num_modes):
-            if est.mode_link[ei, m] != truth.link_index[ti] or est.mode_link[ei, m] == 0:
-                continue
-            dist = np.linalg.norm(est.mode_point_link[ei, m] - truth.point_link[ti])
-            if dist <= max(0.02, 2.0 * est.mode_spread[ei, m]):
-                good = True
-        ok.append(good)
-    return float(np.mean(ok)) if ok else float("nan")
+    rows = np.flatnonzero(mask)
+    if rows.size == 0:
+        return float("nan")
+    idx = evaluate.match_samples(truth.utime[rows], est.utime)
+    found = idx >= 0
+    ti, ei = rows[found], idx[found]
+    link = est.mode_link[ei]  # (r, M)
+    on_link = (link == truth.link_index[ti][:, None]) & (link != 0)
+    diff = est.mode_point_link[ei] - truth.point_link[ti][:, None, :]
+    dist = np.sqrt(np.sum(diff * diff, axis=2))
+    reach = 2.0 * est.mode_spread[ei]
+    reach = np.where(reach > 0.02, reach, 0.02)  # max(0.02, 2 x spread), NaN -> 0.02
+    ok = np.zeros(rows.size, dtype=bool)
+    ok[found] = np.any(on_link & (dist <= reach), axis=1)
+    return float(np.mean(ok))
 
 
 def job(task):
@@ -254,7 +257,9 @@ def job(task):
         check=True,
     )
     t2 = time.perf_counter()
-    data = logdata.read_log(str(est_log))
+    data = logdata.read_log(
+        str(est_log), decoder="generated" if PLANT["generated_lcm"] else "numpy"
+    )
     # The targets are the scenario's (its targets: section; random cases
     # have none), never chosen by the case's name.
     rows = evaluate.evaluate_log(data, window=WINDOW, targets=d.get("targets"))
@@ -507,6 +512,12 @@ def main(argv=None):
         help="simulate with the Python reference plant (the plant before issue 13's C++ one)",
     )
     ap.add_argument(
+        "--generated-lcm",
+        action="store_true",
+        help="write and read the logs through the generated LCM classes, one message at a "
+        "time (the Python paths before issue 13's bulk coding; the same logs and tables)",
+    )
+    ap.add_argument(
         "--count",
         action="store_true",
         help="print the number of simulations and replays of these settings as JSON, run nothing",
@@ -515,6 +526,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     PLANT["model"] = args.plant
     PLANT["python"] = args.python_plant
+    PLANT["generated_lcm"] = args.generated_lcm
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
     wall0 = time.monotonic()
@@ -644,6 +656,7 @@ def _run(args, out_dir, n_distal, n_prox, pool, wall0):
     (out_dir / "accuracy.md").write_text(text + "\n")
     timing = {"wall_s": time.monotonic() - wall0, "jobs": args.jobs, "cases": []}
     timing["python_plant"] = args.python_plant
+    timing["generated_lcm"] = args.generated_lcm
     for r in results:
         timing["cases"].append(dict(name=r["name"], option=r["option"], **r["timing"]))
     report["timing"] = timing

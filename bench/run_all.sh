@@ -21,9 +21,13 @@
 #      reference plant, median of 3 runs each, same trajectories to 1e-9)
 #   6. dynamics against Pinocchio: bench/run_dynamics_bench.sh (5 rounds)
 #   7. accuracy benchmark wall time, single process: a reduced run
-#      (accuracy.py --quick --sections paper random --jobs 1, labelled) with
-#      the C++ plant and with the Python plant (today's), and the projection
-#      of both to the full run from its counts of simulations and replays
+#      (accuracy.py --quick --sections paper random --jobs 1, labelled) as
+#      it runs now (C++ plant, bulk log coding) and as at the start
+#      (--python-plant --generated-lcm: the Python plant, logs written and
+#      read through the generated LCM classes; the same contactd), and the
+#      projection of both to the full run from its counts of simulations
+#      and replays (the two plants agree to 1e-13, which the filter can
+#      carry to a last digit of a table: the tables are not compared here)
 # then bench/run_all_summary.py prints the table and writes summary.json.
 #
 # Environment: BUILD_DIR [<repo>/build], PYTHON [<repo>/.venv/bin/python,
@@ -155,14 +159,14 @@ if ! skip dynamics; then
 fi
 
 if ! skip accuracy; then
-  stamp "7. accuracy benchmark, reduced (--quick --sections paper random --jobs 1), C++ and Python plant"
+  stamp "7. accuracy benchmark, reduced (--quick --sections paper random --jobs 1), now and as at the issue's start"
   step_begin accuracy
   "$PYTHON" "$ROOT/bench/accuracy.py" --count >"$OUT/accuracy_full_counts.json"
   "$PYTHON" "$ROOT/bench/accuracy.py" --count --quick --sections paper random >"$OUT/accuracy_quick_counts.json"
   for who in python fast; do
     rm -rf "$OUT/accuracy_$who"
     flag=()
-    [[ $who == python ]] && flag=(--python-plant)
+    [[ $who == python ]] && flag=(--python-plant --generated-lcm)
     "$PYTHON" "$ROOT/bench/accuracy.py" --quick --sections paper random --jobs 1 "${flag[@]}" \
       --out "$OUT/accuracy_$who" >"$OUT/accuracy_$who.txt"
     cp "$OUT/accuracy_$who/accuracy.json" "$OUT/accuracy_$who.json"

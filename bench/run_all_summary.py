@@ -129,6 +129,10 @@ def accuracy(directory):
         out[who] = {
             "reduced_wall_s": t["wall_s"],
             "reduced_cases": len(cases),
+            "per_case_s": {
+                key: statistics.mean(c[key] for c in cases if key != "sim_s" or c[key] > 0)
+                for key in ("sim_s", "replay_s", "score_s")
+            },
             "sim_s_by_substeps": {k: statistics.mean(v) for k, v in sims.items()},
             "replay_and_score_s": replay,
             "projected_full_s": projected,
@@ -392,9 +396,22 @@ def main(argv=None):
         add(
             f"accuracy wall, reduced ({fa['reduced_cases']} cases, 1 proc) (s)",
             fmt(fa["reduced_wall_s"]),
-            fmt(py["reduced_wall_s"]) + " Python plant",
+            fmt(py["reduced_wall_s"]) + " as at the start (Python plant, generated LCM)",
             fmt(fa["reduced_wall_s"] / py["reduced_wall_s"], "%.2f"),
             "reported (reduced)",
+            "-",
+            st,
+        )
+        split = {
+            who: " / ".join("%.2f" % x[k] for k in ("sim_s", "replay_s", "score_s"))
+            for who, x in (("fast", fa["per_case_s"]), ("python", py["per_case_s"]))
+        }
+        add(
+            "  per case: simulate / replay / score (s)",
+            split["fast"],
+            split["python"] + " as at the start",
+            "",
+            "reported",
             "-",
             st,
         )
@@ -403,7 +420,7 @@ def main(argv=None):
             f"  projected full run ({ac['full_counts']['simulations']} sims, "
             f"{ac['full_counts']['replays']} replays) (s)",
             fmt(fa["projected_full_s"], "%.0f"),
-            fmt(py["projected_full_s"], "%.0f") + " Python plant",
+            fmt(py["projected_full_s"], "%.0f") + " as at the start",
             f"{ratio:.2f}",
             "<= 0.4x",
             "PASS" if ratio <= 0.4 else "FAIL",
@@ -412,7 +429,9 @@ def main(argv=None):
         notes.append(
             "accuracy: a reduced run (--quick --sections paper random --jobs 1), projected "
             "to the full run as sims x mean sim time (by RK4 substeps) + replays x mean "
-            "replay-and-score time"
+            "replay-and-score time; its baseline runs as at the issue's start "
+            "(--python-plant --generated-lcm: the Python plant and the generated LCM "
+            "encoders/decoders) with today's contactd"
         )
 
     try:

@@ -58,6 +58,7 @@ def test_contact_sim_samples_encode_as_before():
     for s in sim.samples():
         utime = int(round(s.t * 1e6))
         joint, truth = simmod._encode_sample(sim, s, utime)
+        assert (joint, truth) == simmod._encode_sample(sim, s, utime, generated=True)
         assert joint == contract.encode_joint_state(utime, s.q, s.v, s.tau_meas)
         contacts = []
         if np.linalg.norm(s.force_base) > 0.0:

@@ -412,11 +412,13 @@ def run_simulation(scenario_or_path, duration=None, seed=None, noise=True):
 # Command line.
 
 
-def write_log(sim, path, start=0.0):
+def write_log(sim, path, start=0.0, generated=False):
     """Run the simulation `sim` into the LCM log `path` (JOINT_STATE and
     CONTACT_TRUTH per sample, as contact-sim writes them), through a
     temporary file renamed at the end, so that a log that exists is whole.
-    start: samples before it (s) are simulated but not written."""
+    start: samples before it (s) are simulated but not written. generated:
+    encode through the generated LCM classes (the same bytes, slower: the
+    reference, see _encode_sample)."""
     from contact_tools import contract, logdata
 
     path = pathlib.Path(path)
@@ -426,21 +428,26 @@ def write_log(sim, path, start=0.0):
             if s.t < start - 1e-9:
                 continue
             utime = int(round(s.t * 1e6))
-            joint, truth = _encode_sample(sim, s, utime)
+            joint, truth = _encode_sample(sim, s, utime, generated=generated)
             ev.write_event(utime, contract.JOINT_STATE, joint)
             ev.write_event(utime, contract.CONTACT_TRUTH, truth)
     os.replace(tmp, path)
     return path
 
 
-def _encode_sample(sim, sample, utime, encode_joint=None):
+def _encode_sample(sim, sample, utime, encode_joint=None, generated=False):
     """(joint state bytes, contact_estimate_t bytes) of one sample.
 
     encode_joint: callable(utime, q, v, tau) -> bytes (default
-    joint_state_t, contract.pack_joint_state)."""
+    joint_state_t). The messages are packed by one struct.pack each
+    (contract.pack_joint_state, pack_ground_truth); generated: through the
+    generated LCM classes instead (contract.encode_joint_state,
+    encode_ground_truth of make_contact_point), the reference for the same
+    bytes."""
     from contact_tools import contract
 
-    encode_joint = encode_joint or contract.pack_joint_state
+    if encode_joint is None:
+        encode_joint = contract.encode_joint_state if generated else contract.pack_joint_state
     joint = encode_joint(utime, sample.q, sample.v, sample.tau_meas)
     if sample.truth_contacts is not None:
         return joint, _encode_mujoco_truth(sample, utime)
@@ -453,8 +460,9 @@ def _encode_sample(sim, sample, utime, encode_joint=None):
             sample.point_base,
             sample.force_base,
         )
-    # The generated encoders' bytes (contract.encode_joint_state,
-    # encode_ground_truth of make_contact_point), packed at once.
+    if generated:
+        contacts = [] if contact is None else [contract.make_contact_point(*contact)]
+        return joint, contract.encode_ground_truth(utime, contacts)
     return joint, contract.pack_ground_truth(utime, contact)
 
 

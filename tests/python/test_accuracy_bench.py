@@ -1,0 +1,128 @@
+"""bench/accuracy.py's honest share (vectorised) against the per-sample loop
+it replaced, and run_all_summary's accuracy rows on known timings."""
+
+import importlib.util
+import json
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from contact_tools import logdata
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+accuracy = _load("accuracy")
+summary = _load("run_all_summary")
+
+
+def honest_share_loop(data):
+    """The per-sample loop of bench/accuracy.py before it was vectorised."""
+    truth, est = data.truth, data.cpf
+    if truth is None or est is None or len(est) == 0:
+        return float("nan")
+    ev = accuracy.evaluate
+    mask = ev.window_mask(truth.utime, data.t0_utime, accuracy.WINDOW) & (
+        np.linalg.norm(truth.force_base, axis=1) >= 5.0
+    )
+    idx = ev.match_samples(truth.utime[mask], est.utime)
+    ok = []
+    for ti, ei in zip(np.nonzero(mask)[0], idx):
+        if ei < 0:
+            ok.append(False)
+            continue
+        good = False
+        for m in range(est.num_modes):
+            if est.mode_link[ei, m] != truth.link_index[ti] or est.mode_link[ei, m] == 0:
+                continue
+            dist = np.linalg.norm(est.mode_point_link[ei, m] - truth.point_link[ti])
+            if dist <= max(0.02, 2.0 * est.mode_spread[ei, m]):
+                good = True
+        ok.append(good)
+    return float(np.mean(ok)) if ok else float("nan")
+
+
+def _case(seed, k=12000):
+    """A LogData with a truth and a filter estimate (3 alternatives) whose
+    points are 0-6 cm off, on the true link or not, some samples missing."""
+    rng = np.random.default_rng(seed)
+    utime = np.arange(k, dtype=np.int64) * 1000
+    f = np.where((utime >= 1_000_000)[:, None], [[3.0, 4.0, 12.0 * rng.uniform(0.3, 1.0)]], 0.0)
+    f[rng.random(k) < 0.1] *= 0.2  # below 5 N now and then
+    p_true = rng.normal(0.0, 0.05, (k, 3))
+    truth = logdata.Estimates.from_arrays(
+        utime, np.full(k, 6), p_true, f, t0_utime=0, method=logdata.METHOD_GROUND_TRUTH
+    )
+    keep = rng.random(k) > 0.05  # estimates missing for some samples
+    e_ut = utime[keep]
+    m = keep.sum()
+    link = rng.choice([0, 5, 6], size=m, p=[0.1, 0.3, 0.6])
+    alt_link = rng.choice([0, 5, 6, 7], size=(m, 3))
+    off = rng.normal(0.0, 0.02, (m, 3))
+    alt_off = rng.normal(0.0, 0.02, (m, 3, 3))
+    spread = rng.uniform(0.0, 0.02, m)
+    spread[rng.random(m) < 0.05] = np.nan
+    alt_spread = rng.uniform(0.0, 0.02, (m, 3))
+    est = logdata.Estimates.from_arrays(
+        e_ut,
+        link,
+        p_true[keep] + off,
+        f[keep],
+        spread=spread,
+        alt_link=alt_link,
+        alt_point_link=p_true[keep][:, None, :] + alt_off,
+        alt_spread=alt_spread,
+        t0_utime=0,
+    )
+    return logdata.LogData(
+        path=pathlib.Path("x.lcmlog"), t0_utime=0, counts={}, link_names={}, truth=truth, cpf=est
+    )
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_honest_share_is_the_loop(seed):
+    data = _case(seed)
+    got, ref = accuracy.honest_share(data), honest_share_loop(data)
+    assert 0.2 < ref < 0.95  # neither all nor nothing: the comparison means something
+    assert got == ref
+
+
+def test_honest_share_without_window_samples():
+    data = _case(0, k=500)  # ends before the window
+    assert math.isnan(accuracy.honest_share(data)) and math.isnan(honest_share_loop(data))
+
+
+def test_summary_accuracy_rows(tmp_path):
+    (tmp_path / "accuracy_full_counts.json").write_text(
+        json.dumps({"replays": 311, "simulations": 183, "by_substeps": {"1": 180, "4": 3}})
+    )
+
+    def cases(sim1, sim4, replay, score):
+        out = [dict(sim_s=sim1, substeps_per_sample=1, replay_s=replay, score_s=score)] * 14
+        out += [dict(sim_s=sim4, substeps_per_sample=4, replay_s=replay, score_s=score)] * 3
+        return out + [dict(sim_s=0.0, substeps_per_sample=1, replay_s=replay, score_s=score)]
+
+    for who, c, wall in (
+        ("fast", cases(0.5, 1.0, 0.7, 0.2), 25.0),
+        ("python", cases(2.0, 6.0, 0.7, 1.7), 80.0),
+    ):
+        (tmp_path / f"accuracy_{who}.json").write_text(
+            json.dumps({"timing": {"wall_s": wall, "cases": c}})
+        )
+    ac = summary.accuracy(tmp_path)
+    fast, py = ac["fast"], ac["python"]
+    assert fast["projected_full_s"] == pytest.approx(180 * 0.5 + 3 * 1.0 + 311 * 0.9)
+    assert py["projected_full_s"] == pytest.approx(180 * 2.0 + 3 * 6.0 + 311 * 2.4)
+    # The cached simulation (sim_s 0) is not a simulation's time.
+    assert fast["per_case_s"]["sim_s"] == pytest.approx((14 * 0.5 + 3 * 1.0) / 17)
+    assert fast["per_case_s"]["score_s"] == pytest.approx(0.2)
+    assert py["per_case_s"]["replay_s"] == pytest.approx(0.7)
