@@ -123,19 +123,30 @@ def surface_points(link, count, seed):
     return [[float(x) for x in line.split()[:3]] for line in out.strip().splitlines()]
 
 
-def _probe_point(item):
-    link, seed = item
-    return surface_points(link, 1, seed)[0]
+def probe_points(probes):
+    """The first point of `surface_probe URDF LINK 1 SEED` for each (LINK,
+    SEED) of probes, from one surface_probe --batch process (the model and
+    meshes loaded once, not once per point)."""
+    if not probes:
+        return []
+    text = "".join("%s 1 %d\n" % (link, seed) for link, seed in probes)
+    out = subprocess.run(
+        [str(PROBE), str(URDF), "--batch"], input=text, capture_output=True, text=True, check=True
+    ).stdout
+    lines = out.strip().splitlines()
+    if len(lines) != len(probes):
+        raise RuntimeError("%s --batch: %d points for %d probes" % (PROBE, len(lines), len(probes)))
+    return [[float(x) for x in line.split()[:3]] for line in lines]
 
 
 def random_cases(links, count, seed, pool=None):
-    """Scenario dicts: random touchable points, forces and tilts (seeded);
-    the surface probe runs in `pool` when given (the same points)."""
+    """Scenario dicts: random touchable points, forces and tilts (seeded).
+    pool: unused (the surface probe runs once for all points, probe_points);
+    kept for callers."""
     rng = np.random.default_rng(seed)
     base = base_scenario()
     probes = [(links[k % len(links)], seed * 1000 + k) for k in range(count)]
-    points = (pool.map if pool is not None else map)(_probe_point, probes)
-    points = list(points)
+    points = probe_points(probes)
     cases = []
     for k in range(count):
         link = links[k % len(links)]

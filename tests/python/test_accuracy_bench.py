@@ -5,6 +5,7 @@ import importlib.util
 import json
 import math
 import pathlib
+import subprocess
 
 import numpy as np
 import pytest
@@ -126,3 +127,16 @@ def test_summary_accuracy_rows(tmp_path):
     assert fast["per_case_s"]["sim_s"] == pytest.approx((14 * 0.5 + 3 * 1.0) / 17)
     assert fast["per_case_s"]["score_s"] == pytest.approx(0.2)
     assert py["per_case_s"]["replay_s"] == pytest.approx(0.7)
+
+
+def test_probe_points_in_one_process_are_the_single_probes():
+    """surface_probe --batch gives, per (link, seed), the point of its own
+    `surface_probe URDF LINK 1 SEED` run (the random cases unchanged)."""
+    assert accuracy.PROBE.is_file(), f"{accuracy.PROBE} not built"
+    probes = [("lwr_link_%d" % (2 + k % 6), 11000 + 37 * k) for k in range(12)]
+    got = accuracy.probe_points(probes)
+    assert got == [accuracy.surface_points(link, 1, seed)[0] for link, seed in probes]
+    assert len({tuple(p) for p in got}) == len(probes)  # distinct points
+    with pytest.raises(subprocess.CalledProcessError) as err:
+        accuracy.probe_points([("no_such_link", 1)])
+    assert "no moving link 'no_such_link'" in err.value.stderr
