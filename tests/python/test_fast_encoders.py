@@ -74,3 +74,41 @@ def test_contact_sim_samples_encode_as_before():
             ]
         assert truth == contract.encode_ground_truth(utime, contacts)
     assert 1100 <= forced <= 1300
+
+
+def _scenario(name, **force):
+    with open(os.path.join(SCEN, name + ".yaml")) as f:
+        d = copy.deepcopy(yaml.safe_load(f))
+    d["duration"] = 2.0
+    if force:
+        d["force"].update(force)
+    return scn.scenario_from_dict(d, SCEN, name=name)
+
+
+@pytest.mark.parametrize(
+    "name, force, start",
+    [
+        ("paper_link6", {"onset": 0.5, "ramp": 0.2, "end": 1.4}, 0.0),  # on and off mid-chunk
+        ("paper_link3", {"onset": 0.9, "ramp": 0.05}, 0.75),  # a start inside a chunk
+        ("contact_free", {}, 0.0),  # no force at all
+    ],
+)
+def test_write_log_in_chunks_is_byte_identical(tmp_path, name, force, start):
+    """sim.write_log's chunked writer (numpy records per chunk) against the
+    per-sample writer through the generated LCM encoders: the same file."""
+    bulk, ref = tmp_path / "bulk.lcmlog", tmp_path / "ref.lcmlog"
+    sim = simmod.build_simulation(_scenario(name, **force))
+    assert sim.fast_plant is not None, "the C++ plant is needed here"
+    simmod.write_log(sim, bulk, start=start)
+    simmod.write_log(simmod.build_simulation(_scenario(name, **force)), ref, start, generated=True)
+    a, b = bulk.read_bytes(), ref.read_bytes()
+    assert len(a) == len(b) and a == b
+    from contact_tools import logdata
+
+    data = logdata.read_log(bulk)
+    assert len(data.joint) == round((2.0 - start) / sim.dt) + 1
+    forced = np.count_nonzero(data.truth.num_contacts)
+    if force:
+        assert 0 < forced < len(data.truth)
+    else:
+        assert forced == 0

@@ -1379,6 +1379,26 @@ class LogWriter:
         if len(buf) >= self.buffer_bytes:
             self.flush()
 
+    @property
+    def next_number(self):
+        """The event number the next event gets (0, 1, 2, ...)."""
+        return self._number
+
+    def write_encoded(self, data, channels):
+        """Append len(channels) whole events already encoded back to back in
+        data (encode_event's bytes, numbered next_number on, on those
+        channels, in order). Raises LogWriteError."""
+        if self._fd is None:
+            raise LogWriteError(
+                f"{self.path}: the log is closed"
+                + (f" after an error ({self.error})" if self.error else "")
+            )
+        self._buf += data
+        self._number += len(channels)
+        self._pending.extend(channels)
+        if len(self._buf) >= self.buffer_bytes:
+            self.flush()
+
     def publish(self, channel, utime, data):
         """write_event with log timestamp utime, us (sink interface)."""
         self.write_event(utime, channel, data)

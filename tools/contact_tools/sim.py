@@ -241,6 +241,38 @@ class Simulation:
         if self.fast_plant is None:
             yield from self._samples_reference()
             return
+        for c in self.sample_chunks():
+            k0 = c["k0"]
+            q_meas, v_meas, tau_meas = c["q_meas"], c["v_meas"], c["tau_meas"]
+            q_true, v_true, q_des, tau_cmd = c["q_true"], c["v_true"], c["q_des"], c["tau_cmd"]
+            tau_ext, force_base, point_base = c["tau_ext"], c["force_base"], c["point_base"]
+            qdd, tau_sensor = c["qdd"], c["tau_sensor"]
+            for j in range(len(q_meas)):
+                yield Sample(
+                    index=k0 + j,
+                    t=(k0 + j) * self.dt,
+                    q=q_meas[j],
+                    v=v_meas[j],
+                    tau_meas=tau_meas[j],
+                    q_true=q_true[j],
+                    v_true=v_true[j],
+                    q_des=q_des[j],
+                    tau_cmd=tau_cmd[j],
+                    tau_ext=tau_ext[j],
+                    force_base=force_base[j],
+                    point_base=point_base[j],
+                    qdd_true=qdd[j],
+                    tau_sensor=tau_sensor[j],
+                )
+
+    def sample_chunks(self):
+        """The samples of the C++ plant (fast_plant) a chunk at a time: yield
+        dicts of (k, ...) arrays, rows = samples k0 .. k0 + k - 1 (key k0,
+        times (k,) s, and the Sample fields: q_meas, v_meas, tau_meas,
+        q_true, v_true, q_des, tau_cmd, tau_ext, force_base, point_base, qdd,
+        tau_sensor). samples() yields their rows."""
+        if self.fast_plant is None:
+            raise RuntimeError("sample_chunks needs the C++ plant (fast_plant)")
         # The same computation as _samples_reference, in chunks of samples:
         # the trajectory and the torque-sensor bias vectorised, the
         # controller and the plant of each sample (measured state, command,
@@ -277,26 +309,22 @@ class Simulation:
                 tau_sensor = tau_cmd.copy()
             bias = self.bias + self.bias_drift * (self.sensor_clock_start + times[:, None])
             tau_meas = tau_sensor + tau_noise[k0:k1] + bias
-            q_meas, v_meas, q_true, v_true = r["q_meas"], r["v_meas"], r["q_true"], r["v_true"]
-            tau_ext, force_base, point_base = r["tau_ext"], r["force_base"], r["point_base"]
-            q_des = desired[0]
-            for j in range(k1 - k0):
-                yield Sample(
-                    index=k0 + j,
-                    t=(k0 + j) * dt,
-                    q=q_meas[j],
-                    v=v_meas[j],
-                    tau_meas=tau_meas[j],
-                    q_true=q_true[j],
-                    v_true=v_true[j],
-                    q_des=q_des[j],
-                    tau_cmd=tau_cmd[j],
-                    tau_ext=tau_ext[j],
-                    force_base=force_base[j],
-                    point_base=point_base[j],
-                    qdd_true=qdd[j],
-                    tau_sensor=tau_sensor[j],
-                )
+            yield {
+                "k0": k0,
+                "times": times,
+                "q_meas": r["q_meas"],
+                "v_meas": r["v_meas"],
+                "tau_meas": tau_meas,
+                "q_true": r["q_true"],
+                "v_true": r["v_true"],
+                "q_des": desired[0],
+                "tau_cmd": tau_cmd,
+                "tau_ext": r["tau_ext"],
+                "force_base": r["force_base"],
+                "point_base": r["point_base"],
+                "qdd": qdd,
+                "tau_sensor": tau_sensor,
+            }
 
     def _samples_reference(self):
         """samples() with the Python plant (plant.Plant): the reference path."""
@@ -423,16 +451,125 @@ def write_log(sim, path, start=0.0, generated=False):
 
     path = pathlib.Path(path)
     tmp = path.with_suffix(".%d.tmp" % os.getpid())
+    bulk = not generated and getattr(sim, "fast_plant", None) is not None
     with logdata.LogWriter(tmp) as ev:
-        for s in sim.samples():
-            if s.t < start - 1e-9:
-                continue
-            utime = int(round(s.t * 1e6))
-            joint, truth = _encode_sample(sim, s, utime, generated=generated)
-            ev.write_event(utime, contract.JOINT_STATE, joint)
-            ev.write_event(utime, contract.CONTACT_TRUTH, truth)
+        if bulk:  # the same events, a chunk of samples at a time
+            for c in sim.sample_chunks():
+                keep = c["times"] >= start - 1e-9
+                data, channels = _chunk_events(sim, c, keep, ev.next_number)
+                ev.write_encoded(data, channels)
+        else:
+            for s in sim.samples():
+                if s.t < start - 1e-9:
+                    continue
+                utime = int(round(s.t * 1e6))
+                joint, truth = _encode_sample(sim, s, utime, generated=generated)
+                ev.write_event(utime, contract.JOINT_STATE, joint)
+                ev.write_event(utime, contract.CONTACT_TRUTH, truth)
     os.replace(tmp, path)
     return path
+
+
+def _chunk_events(sim, chunk, keep, number):
+    """(bytes, channels) of the JOINT_STATE and CONTACT_TRUTH events of the
+    rows `keep` of a sample_chunks() chunk, event numbers from `number`:
+    what write_event(utime, ..., _encode_sample(...)) writes for each of
+    those samples, built as numpy records (one per sample and kind: with a
+    contact or without) instead of message by message."""
+    from contact_tools import contract, logdata
+
+    types = contract.lcm_types()
+    rows = np.flatnonzero(keep)
+    if rows.size == 0:
+        return b"", []
+    n = sim.n
+    # utime as int(round(t * 1e6)) of t = (k0 + j) * dt: both round half to even.
+    utime = np.round(chunk["times"][rows] * 1e6).astype(np.int64)
+    contact = np.zeros(rows.size, dtype=bool)
+    if sim.force is not None:
+        contact = np.linalg.norm(chunk["force_base"][rows], axis=1) > 0.0
+    joint_ch, truth_ch = contract.JOINT_STATE.encode(), contract.CONTACT_TRUTH.encode()
+    joint_data = 8 + 8 + 4 + 24 * n
+
+    def header(prefix, channel, datalen):
+        fields = [
+            (prefix + "sync", ">u4"),
+            (prefix + "number", ">i8"),
+            (prefix + "stamp", ">i8"),
+            (prefix + "chlen", ">i4"),
+            (prefix + "datalen", ">i4"),
+            (prefix + "channel", "S%d" % len(channel)),
+        ]
+        return fields, {prefix + "chlen": len(channel), prefix + "datalen": datalen}
+
+    name = sim.force.link_name.encode("utf-8") if sim.force is not None else b""
+    point = [
+        ("link_index", ">i4"),
+        ("name_length", ">u4"),
+        ("name", "S%d" % (len(name) + 1)),
+        ("values", ">f8", (11,)),
+    ]
+    layouts = {}
+    for with_contact in (False, True):
+        truth_data = 8 + 29 + (8 + len(name) + 1 + 88 if with_contact else 0) + 4
+        jf, jc = header("j_", joint_ch, joint_data)
+        tf, tc = header("t_", truth_ch, truth_data)
+        fields = jf + [
+            ("j_fp", "S8"),
+            ("j_utime", ">i8"),
+            ("num_joints", ">i4"),
+            ("q", ">f8", (n,)),
+            ("v", ">f8", (n,)),
+            ("tau", ">f8", (n,)),
+        ]
+        fields += tf + [
+            ("t_fp", "S8"),
+            ("t_utime", ">i8"),
+            ("method", "i1"),
+            ("fit_error", ">f8"),
+            ("condition_number", ">f8"),
+            ("num_contacts", ">i4"),
+        ]
+        fields += (point if with_contact else []) + [("num_alternatives", ">i4")]
+        layouts[with_contact] = (np.dtype(fields), {**jc, **tc})
+    parts = []
+    # Runs of samples of one kind, in order.
+    cuts = np.concatenate([[0], np.flatnonzero(np.diff(contact.astype(np.int8))) + 1, [rows.size]])
+    for a, b in zip(cuts[:-1].tolist(), cuts[1:].tolist()):
+        with_contact = bool(contact[a])
+        dtype, constants = layouts[with_contact]
+        rec = np.zeros(b - a, dtype=dtype)
+        for key, value in constants.items():
+            rec[key] = value
+        at = rows[a:b]
+        ids = number + 2 * np.arange(a, b, dtype=np.int64)
+        rec["j_sync"] = rec["t_sync"] = logdata.SYNC
+        rec["j_number"], rec["t_number"] = ids, ids + 1
+        rec["j_stamp"] = rec["t_stamp"] = rec["j_utime"] = rec["t_utime"] = utime[a:b]
+        rec["j_channel"], rec["t_channel"] = joint_ch, truth_ch
+        rec["j_fp"] = types.joint_state_t._get_packed_fingerprint()
+        rec["num_joints"] = n
+        rec["q"], rec["v"], rec["tau"] = (
+            chunk["q_meas"][at],
+            chunk["v_meas"][at],
+            chunk["tau_meas"][at],
+        )
+        rec["t_fp"] = types.contact_estimate_t._get_packed_fingerprint()
+        rec["method"] = types.contact_estimate_t.METHOD_GROUND_TRUTH
+        if with_contact:
+            rec["num_contacts"] = 1
+            rec["link_index"] = sim.link_index
+            rec["name_length"] = len(name) + 1
+            rec["name"] = name
+            values = rec["values"]
+            values[:, 0:3] = np.asarray(sim.force.point_L, dtype=float)
+            values[:, 3:6] = chunk["point_base"][at]
+            values[:, 6:9] = chunk["force_base"][at]
+            values[:, 9] = 1.0  # probability
+            values[:, 10] = 0.0  # spread
+        parts.append(rec.tobytes())
+    channels = [contract.JOINT_STATE, contract.CONTACT_TRUTH] * rows.size
+    return b"".join(parts), channels
 
 
 def _encode_sample(sim, sample, utime, encode_joint=None, generated=False):
