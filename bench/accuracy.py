@@ -93,9 +93,11 @@ def log(msg):
 
 #: The plant model of every case ("geared": the scenarios' own; "ideal": --plant
 #: ideal), its integrator (python: the reference plant, --python-plant) and
-#: the logs' encoding and decoding (generated_lcm: through the generated LCM
-#: classes, one message at a time, --generated-lcm; the same bytes and arrays).
-PLANT = {"model": "geared", "python": False, "generated_lcm": False}
+#: the Python paths around it (reference_paths, --reference-paths: the logs
+#: written and read through the generated LCM classes one message at a time,
+#: one surface_probe process per random point, as at issue 13's start; the
+#: same logs, points and tables).
+PLANT = {"model": "geared", "python": False, "reference_paths": False}
 
 
 def on_plant(d):
@@ -146,7 +148,10 @@ def random_cases(links, count, seed, pool=None):
     rng = np.random.default_rng(seed)
     base = base_scenario()
     probes = [(links[k % len(links)], seed * 1000 + k) for k in range(count)]
-    points = probe_points(probes)
+    if PLANT["reference_paths"]:
+        points = [surface_points(link, 1, s)[0] for link, s in probes]
+    else:
+        points = probe_points(probes)
     cases = []
     for k in range(count):
         link = links[k % len(links)]
@@ -214,7 +219,7 @@ def simulate(name, d, sim_dir):
     sim_dir.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
     sim = simmod.build_simulation(sc, reference=PLANT["python"])
-    return simmod.write_log(sim, path, generated=PLANT["generated_lcm"])
+    return simmod.write_log(sim, path, generated=PLANT["reference_paths"])
 
 
 def honest_share(data):
@@ -269,7 +274,7 @@ def job(task):
     )
     t2 = time.perf_counter()
     data = logdata.read_log(
-        str(est_log), decoder="generated" if PLANT["generated_lcm"] else "numpy"
+        str(est_log), decoder="generated" if PLANT["reference_paths"] else "numpy"
     )
     # The targets are the scenario's (its targets: section; random cases
     # have none), never chosen by the case's name.
@@ -523,10 +528,11 @@ def main(argv=None):
         help="simulate with the Python reference plant (the plant before issue 13's C++ one)",
     )
     ap.add_argument(
-        "--generated-lcm",
+        "--reference-paths",
         action="store_true",
-        help="write and read the logs through the generated LCM classes, one message at a "
-        "time (the Python paths before issue 13's bulk coding; the same logs and tables)",
+        help="the Python paths as at issue 13's start: logs written and read through the "
+        "generated LCM classes one message at a time, one surface_probe process per random "
+        "point (the same logs, points and tables; the baseline of bench/run_all.sh)",
     )
     ap.add_argument(
         "--count",
@@ -537,7 +543,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     PLANT["model"] = args.plant
     PLANT["python"] = args.python_plant
-    PLANT["generated_lcm"] = args.generated_lcm
+    PLANT["reference_paths"] = args.reference_paths
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
     wall0 = time.monotonic()
@@ -667,7 +673,7 @@ def _run(args, out_dir, n_distal, n_prox, pool, wall0):
     (out_dir / "accuracy.md").write_text(text + "\n")
     timing = {"wall_s": time.monotonic() - wall0, "jobs": args.jobs, "cases": []}
     timing["python_plant"] = args.python_plant
-    timing["generated_lcm"] = args.generated_lcm
+    timing["reference_paths"] = args.reference_paths
     for r in results:
         timing["cases"].append(dict(name=r["name"], option=r["option"], **r["timing"]))
     report["timing"] = timing

@@ -23,8 +23,9 @@
 #   7. accuracy benchmark wall time, single process: a reduced run
 #      (accuracy.py --quick --sections paper random --jobs 1, labelled) as
 #      it runs now (C++ plant, bulk log coding) and as at the start
-#      (--python-plant --generated-lcm: the Python plant, logs written and
-#      read through the generated LCM classes; the same contactd), and the
+#      (--python-plant --reference-paths: the Python plant, logs written and
+#      read through the generated LCM classes, a surface_probe process per
+#      random point; the same contactd), and the
 #      projection of both to the full run from its counts of simulations
 #      and replays (the two plants agree to 1e-13, which the filter can
 #      carry to a last digit of a table: the tables are not compared here)
@@ -166,7 +167,7 @@ if ! skip accuracy; then
   for who in python fast; do
     rm -rf "$OUT/accuracy_$who"
     flag=()
-    [[ $who == python ]] && flag=(--python-plant --generated-lcm)
+    [[ $who == python ]] && flag=(--python-plant --reference-paths)
     "$PYTHON" "$ROOT/bench/accuracy.py" --quick --sections paper random --jobs 1 "${flag[@]}" \
       --out "$OUT/accuracy_$who" >"$OUT/accuracy_$who.txt"
     cp "$OUT/accuracy_$who/accuracy.json" "$OUT/accuracy_$who.json"

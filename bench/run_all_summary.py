@@ -396,7 +396,7 @@ def main(argv=None):
         add(
             f"accuracy wall, reduced ({fa['reduced_cases']} cases, 1 proc) (s)",
             fmt(fa["reduced_wall_s"]),
-            fmt(py["reduced_wall_s"]) + " as at the start (Python plant, generated LCM)",
+            fmt(py["reduced_wall_s"]) + " as at the start (Python plant, reference paths)",
             fmt(fa["reduced_wall_s"] / py["reduced_wall_s"], "%.2f"),
             "reported (reduced)",
             "-",
@@ -430,8 +430,8 @@ def main(argv=None):
             "accuracy: a reduced run (--quick --sections paper random --jobs 1), projected "
             "to the full run as sims x mean sim time (by RK4 substeps) + replays x mean "
             "replay-and-score time; its baseline runs as at the issue's start "
-            "(--python-plant --generated-lcm: the Python plant and the generated LCM "
-            "encoders/decoders) with today's contactd"
+            "(--python-plant --reference-paths: the Python plant, the generated LCM "
+            "encoders/decoders, a surface_probe process per point) with today's contactd"
         )
 
     try:

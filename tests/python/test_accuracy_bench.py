@@ -140,3 +140,15 @@ def test_probe_points_in_one_process_are_the_single_probes():
     with pytest.raises(subprocess.CalledProcessError) as err:
         accuracy.probe_points([("no_such_link", 1)])
     assert "no moving link 'no_such_link'" in err.value.stderr
+
+
+def test_random_cases_the_same_on_both_paths():
+    """--reference-paths (a probe process per point) draws the same cases."""
+    fast = accuracy.random_cases(["lwr_link_4", "lwr_link_2"], 4, 11)
+    accuracy.PLANT["reference_paths"] = True
+    try:
+        ref = accuracy.random_cases(["lwr_link_4", "lwr_link_2"], 4, 11)
+    finally:
+        accuracy.PLANT["reference_paths"] = False
+    assert fast == ref and len(fast) == 4
+    assert len({tuple(d["force"]["point"]) for _, d in fast}) == 4
