@@ -641,8 +641,10 @@ def read_log(path, channels=None, progress=False, allow_damaged=False, decoder="
     LogData.damage) instead of raising.
     decoder: "numpy" (default) decodes the messages of each channel in bulk
     (see `_read_log_bulk`); "generated" decodes them one at a time through the
-    generated LCM classes (the reference: the same LogData, the same errors,
-    about ten times slower).
+    generated LCM classes (the reference: the same LogData, the same errors;
+    on contactd's output for the paper's 12.6 s scenario, 63k events, 1.1 s
+    against 0.07-0.1 s). With progress, the bulk reader reports once, at the
+    end, for a log without damage (its framing loop does not stop to report).
     Raises LogError for an unreadable log (see module doc).
     """
     if decoder == "generated":
