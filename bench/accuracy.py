@@ -21,6 +21,13 @@ The plant is the scenarios' (geared, the default since issue 8); --plant
 ideal runs every case on the earlier computed-torque plant (plant.model:
 ideal), which reproduces the figures measured before it.
 
+Each case's wall time is split into simulate / replay / score in
+accuracy.json (timing). --python-plant --reference-paths runs the cases
+the way they ran at issue 13's start (the Python plant; the logs written
+and read through the generated LCM classes one message at a time; one
+surface_probe process per random point): the same cases, seeds and metrics,
+the baseline of bench/run_all.sh's accuracy rows.
+
 The cases are independent and run in --jobs processes (default: the cores
 this process may use); the tables are the same for any --jobs.  The wall
 time goes to stderr at the end.  A case's targets are its scenario's
