@@ -21,6 +21,13 @@ The plant is the scenarios' (geared, the default since issue 8); --plant
 ideal runs every case on the earlier computed-torque plant (plant.model:
 ideal), which reproduces the figures measured before it.
 
+Each case's wall time is split into simulate / replay / score in
+accuracy.json (timing). --python-plant --reference-paths runs the cases
+the way they ran at issue 13's start (the Python plant; the logs written
+and read through the generated LCM classes one message at a time; one
+surface_probe process per random point): the same cases, seeds and metrics,
+the baseline of bench/run_all.sh's accuracy rows.
+
 The cases are independent and run in --jobs processes (default: the cores
 this process may use); the tables are the same for any --jobs.  The wall
 time goes to stderr at the end.  A case's targets are its scenario's
@@ -94,8 +101,12 @@ def log(msg):
 
 
 #: The plant model of every case ("geared": the scenarios' own; "ideal": --plant
-#: ideal) and its integrator (python: the reference plant, --python-plant).
-PLANT = {"model": "geared", "python": False}
+#: ideal), its integrator (python: the reference plant, --python-plant) and
+#: the Python paths around it (reference_paths, --reference-paths: the logs
+#: written and read through the generated LCM classes one message at a time,
+#: one surface_probe process per random point, as at issue 13's start; the
+#: same logs, points and tables).
+PLANT = {"model": "geared", "python": False, "reference_paths": False}
 
 
 def on_plant(d):
@@ -123,19 +134,33 @@ def surface_points(link, count, seed):
     return [[float(x) for x in line.split()[:3]] for line in out.strip().splitlines()]
 
 
-def _probe_point(item):
-    link, seed = item
-    return surface_points(link, 1, seed)[0]
+def probe_points(probes):
+    """The first point of `surface_probe URDF LINK 1 SEED` for each (LINK,
+    SEED) of probes, from one surface_probe --batch process (the model and
+    meshes loaded once, not once per point)."""
+    if not probes:
+        return []
+    text = "".join("%s 1 %d\n" % (link, seed) for link, seed in probes)
+    out = subprocess.run(
+        [str(PROBE), str(URDF), "--batch"], input=text, capture_output=True, text=True, check=True
+    ).stdout
+    lines = out.strip().splitlines()
+    if len(lines) != len(probes):
+        raise RuntimeError("%s --batch: %d points for %d probes" % (PROBE, len(lines), len(probes)))
+    return [[float(x) for x in line.split()[:3]] for line in lines]
 
 
 def random_cases(links, count, seed, pool=None):
-    """Scenario dicts: random touchable points, forces and tilts (seeded);
-    the surface probe runs in `pool` when given (the same points)."""
+    """Scenario dicts: random touchable points, forces and tilts (seeded).
+    pool: unused (the surface probe runs once for all points, probe_points);
+    kept for callers."""
     rng = np.random.default_rng(seed)
     base = base_scenario()
     probes = [(links[k % len(links)], seed * 1000 + k) for k in range(count)]
-    points = (pool.map if pool is not None else map)(_probe_point, probes)
-    points = list(points)
+    if PLANT["reference_paths"]:
+        points = [surface_points(link, 1, s)[0] for link, s in probes]
+    else:
+        points = probe_points(probes)
     cases = []
     for k in range(count):
         link = links[k % len(links)]
@@ -202,7 +227,8 @@ def simulate(name, d, sim_dir):
         return path
     sim_dir.mkdir(parents=True, exist_ok=True)
     sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
-    return simmod.write_log(simmod.build_simulation(sc, reference=PLANT["python"]), path)
+    sim = simmod.build_simulation(sc, reference=PLANT["python"])
+    return simmod.write_log(sim, path, generated=PLANT["reference_paths"])
 
 
 def honest_share(data):
@@ -214,21 +240,21 @@ def honest_share(data):
     mask = evaluate.window_mask(truth.utime, data.t0_utime, WINDOW) & (
         np.linalg.norm(truth.force_base, axis=1) >= 5.0
     )
-    idx = evaluate.match_samples(truth.utime[mask], est.utime)
-    ok = []
-    for ti, ei in zip(np.nonzero(mask)[0], idx):
-        if ei < 0:
-            ok.append(False)
-            continue
-        good = False
-        for m in range(est.num_modes):
-            if est.mode_link[ei, m] != truth.link_index[ti] or est.mode_link[ei, m] == 0:
-                continue
-            dist = np.linalg.norm(est.mode_point_link[ei, m] - truth.point_link[ti])
-            if dist <= max(0.02, 2.0 * est.mode_spread[ei, m]):
-                good = True
-        ok.append(good)
-    return float(np.mean(ok)) if ok else float("nan")
+    rows = np.flatnonzero(mask)
+    if rows.size == 0:
+        return float("nan")
+    idx = evaluate.match_samples(truth.utime[rows], est.utime)
+    found = idx >= 0
+    ti, ei = rows[found], idx[found]
+    link = est.mode_link[ei]  # (r, M)
+    on_link = (link == truth.link_index[ti][:, None]) & (link != 0)
+    diff = est.mode_point_link[ei] - truth.point_link[ti][:, None, :]
+    dist = np.sqrt(np.sum(diff * diff, axis=2))
+    reach = 2.0 * est.mode_spread[ei]
+    reach = np.where(reach > 0.02, reach, 0.02)  # max(0.02, 2 x spread), NaN -> 0.02
+    ok = np.zeros(rows.size, dtype=bool)
+    ok[found] = np.any(on_link & (dist <= reach), axis=1)
+    return float(np.mean(ok))
 
 
 def job(task):
@@ -256,7 +282,9 @@ def job(task):
         check=True,
     )
     t2 = time.perf_counter()
-    data = logdata.read_log(str(est_log))
+    data = logdata.read_log(
+        str(est_log), decoder="generated" if PLANT["reference_paths"] else "numpy"
+    )
     # The targets are the scenario's (its targets: section; random cases
     # have none), never chosen by the case's name.
     rows = evaluate.evaluate_log(data, window=WINDOW, targets=d.get("targets"))
@@ -509,6 +537,13 @@ def main(argv=None):
         help="simulate with the Python reference plant (the plant before issue 13's C++ one)",
     )
     ap.add_argument(
+        "--reference-paths",
+        action="store_true",
+        help="the Python paths as at issue 13's start: logs written and read through the "
+        "generated LCM classes one message at a time, one surface_probe process per random "
+        "point (the same logs, points and tables; the baseline of bench/run_all.sh)",
+    )
+    ap.add_argument(
         "--count",
         action="store_true",
         help="print the number of simulations and replays of these settings as JSON, run nothing",
@@ -517,6 +552,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     PLANT["model"] = args.plant
     PLANT["python"] = args.python_plant
+    PLANT["reference_paths"] = args.reference_paths
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
     wall0 = time.monotonic()
@@ -646,6 +682,7 @@ def _run(args, out_dir, n_distal, n_prox, pool, wall0):
     (out_dir / "accuracy.md").write_text(text + "\n")
     timing = {"wall_s": time.monotonic() - wall0, "jobs": args.jobs, "cases": []}
     timing["python_plant"] = args.python_plant
+    timing["reference_paths"] = args.reference_paths
     for r in results:
         timing["cases"].append(dict(name=r["name"], option=r["option"], **r["timing"]))
     report["timing"] = timing
