@@ -105,6 +105,13 @@ struct Run {
   double steal_pct = -1.0;       ///< /proc/stat steal over the run
   contact::StageProfile stages;  ///< filter-running cycles only (when profiled)
   double active_ns = 0.0;        ///< their total wall time
+  /// The same split by kind of filter-running cycle: light (a share of the
+  /// particles moved and weighed) and heavy (the cycle that ends an
+  /// iteration: weights, modes, the window's reference, resampling; or the
+  /// one that starts the filter).
+  std::vector<double> light, heavy;
+  contact::StageProfile stages_light, stages_heavy;
+  double light_ns = 0.0, heavy_ns = 0.0;
 };
 
 Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& s,
@@ -118,6 +125,8 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
   const bench_load::CpuStat stat0 = bench_load::readCpuStat();
   contact::StageProfile running, before;
   if (profile) contact::setStageProfile(&running);
+  bool was_active = false;
+  int last_iteration = 0;
   for (int k = 0; k < s.size(); ++k) {
     const auto& m = s.encoded(k);
     before = running;
@@ -127,11 +136,17 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
     const auto& out = p.lastOutput();
     if (out.cpf.active) {
       r.filter_active.push_back(us);
+      const bool heavy = !was_active || out.cpf.iteration != last_iteration;
+      (heavy ? r.heavy : r.light).push_back(us);
+      contact::StageProfile& split = heavy ? r.stages_heavy : r.stages_light;
       for (int i = 0; i < contact::StageProfile::kStages; ++i) {
         r.stages.ns[i] += running.ns[i] - before.ns[i];
         r.stages.calls[i] += running.calls[i] - before.calls[i];
+        split.ns[i] += running.ns[i] - before.ns[i];
+        split.calls[i] += running.calls[i] - before.calls[i];
       }
       r.active_ns += 1e3 * us;
+      (heavy ? r.heavy_ns : r.light_ns) += 1e3 * us;
       if (baseline_iterations > 0) {
         const std::int64_t b0 = nowNs();
         bench_load::fixedWork(baseline_iterations, us);
@@ -141,6 +156,8 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
       r.contact_free.push_back(us);
     else
       r.other.push_back(us);
+    was_active = out.cpf.active;
+    last_iteration = out.cpf.iteration;
   }
   contact::setStageProfile(nullptr);
   r.steal_pct = bench_load::stealPercent(stat0, bench_load::readCpuStat());
@@ -181,6 +198,8 @@ int main(int argc, char** argv) {
     printStats("contact-free", stats(r.contact_free));
     const Stats f = stats(r.filter_active), b = stats(r.baseline);
     printStats("filter running", f);
+    printStats("  light (part of the particles)", stats(r.light));
+    printStats("  heavy (iteration end, start)", stats(r.heavy));
     printStats("contact, filter not yet running", stats(r.other));
     printStats("baseline: fixed work, same loop", b);
     std::printf("  %-34s p50 %7.2f  p99 %7.2f  p99.9 %7.2f  max %8.2f   (machine: baseline p99 / p50 %.2f)\n",
@@ -281,6 +300,37 @@ int main(int argc, char** argv) {
                                 ? 0.0
                                 : 1e-3 * runs[c].active_ns / static_cast<double>(runs[c].filter_active.size()));
     std::printf("\n");
+
+    // The configured count alone, light and heavy cycles apart: the heavy
+    // one (every ceil(M / per cycle)-th) sets the tail.
+    const Run* def = nullptr;
+    for (int c = 0; c < kCounts; ++c)
+      if (counts[c] == cfg.estimator.cpf.num_particles) def = &runs[c];
+    const Run own = def ? Run() : runPipeline(cfg, scen2, 0, true);
+    if (!def) def = &own;
+    const double nl = static_cast<double>(def->light.size()), nh = static_cast<double>(def->heavy.size());
+    std::printf("\n   the same at %d particles, light and heavy cycles apart, mean us per cycle (timers on):\n",
+                cfg.estimator.cpf.num_particles);
+    std::printf("  %-26s %9s %9s %9s   (heavy: the cycle that ends an iteration or starts the filter)\n", "stage",
+                "light", "heavy", "all");
+    auto row = [&](const char* name, double light_ns, double heavy_ns) {
+      std::printf("  %-26s %9.2f %9.2f %9.2f\n", name, nl > 0 ? 1e-3 * light_ns / nl : 0.0,
+                  nh > 0 ? 1e-3 * heavy_ns / nh : 0.0, nl + nh > 0 ? 1e-3 * (light_ns + heavy_ns) / (nl + nh) : 0.0);
+    };
+    double other_l = def->light_ns, other_h = def->heavy_ns;
+    for (int i = 0; i < contact::StageProfile::kStages; ++i) {
+      const double l = static_cast<double>(def->stages_light.ns[i]);
+      const double h = static_cast<double>(def->stages_heavy.ns[i]);
+      other_l -= l;
+      other_h -= h;
+      row(contact::stageName(static_cast<contact::Stage>(i)), l, h);
+    }
+    row("other (decode, encode, ...)", other_l, other_h);
+    row("total", def->light_ns, def->heavy_ns);
+    std::printf("  %-26s %9.0f %9.0f %9.0f\n", "cycles", nl, nh, nl + nh);
+    const Stats sl = stats(def->light), sh = stats(def->heavy);
+    std::printf("  %-26s %9.1f %9.1f\n", "p50, us", sl.p50, sh.p50);
+    std::printf("  %-26s %9.1f %9.1f\n", "p99, us", sl.p99, sh.p99);
   }
 
   // 3. Replay throughput.

@@ -182,7 +182,10 @@ void ContactParticleFilter::meanAnswer() {
 
 void ContactParticleFilter::finishIteration(const CpfInput& in) {
   const int M = num_particles_;
-  normaliseWeights(particles_, M);  // eq. 12
+  {
+    StageTimer timer(Stage::kWeights);
+    normaliseWeights(particles_, M);  // eq. 12
+  }
   {
     StageTimer timer(Stage::kModes);
     modes_.update(particles_, M, in.utime, iteration_ == 0, surface_);
@@ -190,7 +193,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
   if (!opts_.mean_answer) {
     // The published mode is the window's new reference (magnitudes,
     // forgetting, the force's frame).
-    StageTimer timer(Stage::kWindow);
+    StageTimer timer(Stage::kReference);
     int idx[kMaxModes];
     if (modes_.reportOrder(idx) > 0) {
       const Track& tr = modes_.track(idx[0]);

@@ -19,7 +19,9 @@ enum class Stage : int {
   kWindow,        ///< the particle filter's evidence window: a new snapshot
   kSurface,       ///< particle random walk back onto the surface (closest-point queries)
   kEvaluate,      ///< particle likelihoods (eqs. 10-11) over the window
+  kWeights,       ///< weights from the log-likelihoods and their order (eq. 12, iteration end)
   kModes,         ///< mode tracking
+  kReference,     ///< the published mode as the evidence window's reference (iteration end)
   kResample,      ///< resampling (eq. 12)
   kReport,        ///< the reported modes (force, fit error, their surface queries)
   kCount
@@ -43,8 +45,12 @@ inline const char* stageName(Stage s) {
       return "particle closest-point";
     case Stage::kEvaluate:
       return "particle likelihood";
+    case Stage::kWeights:
+      return "weights and order";
     case Stage::kModes:
       return "mode tracking";
+    case Stage::kReference:
+      return "window reference (mode)";
     case Stage::kResample:
       return "resampling";
     case Stage::kReport:
