@@ -37,6 +37,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -110,8 +111,11 @@ struct Run {
   /// iteration: weights, modes, the window's reference, resampling; or the
   /// one that starts the filter).
   std::vector<double> light, heavy;
-  contact::StageProfile stages_light, stages_heavy;
-  double light_ns = 0.0, heavy_ns = 0.0;
+  /// Per cycle (when profiled): us per stage, then "other" (the cycle's
+  /// time outside every stage).  Kept per cycle for the medians: on a loaded
+  /// machine a single preempted cycle moves a stage's mean by microseconds.
+  using StageTimes = std::array<double, contact::StageProfile::kStages + 1>;
+  std::vector<StageTimes> light_stages, heavy_stages;
 };
 
 Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& s,
@@ -138,15 +142,16 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
       r.filter_active.push_back(us);
       const bool heavy = !was_active || out.cpf.iteration != last_iteration;
       (heavy ? r.heavy : r.light).push_back(us);
-      contact::StageProfile& split = heavy ? r.stages_heavy : r.stages_light;
+      Run::StageTimes st{};
+      st.back() = us;
       for (int i = 0; i < contact::StageProfile::kStages; ++i) {
         r.stages.ns[i] += running.ns[i] - before.ns[i];
         r.stages.calls[i] += running.calls[i] - before.calls[i];
-        split.ns[i] += running.ns[i] - before.ns[i];
-        split.calls[i] += running.calls[i] - before.calls[i];
+        st[static_cast<std::size_t>(i)] = 1e-3 * static_cast<double>(running.ns[i] - before.ns[i]);
+        st.back() -= st[static_cast<std::size_t>(i)];
       }
+      if (profile) (heavy ? r.heavy_stages : r.light_stages).push_back(st);
       r.active_ns += 1e3 * us;
-      (heavy ? r.heavy_ns : r.light_ns) += 1e3 * us;
       if (baseline_iterations > 0) {
         const std::int64_t b0 = nowNs();
         bench_load::fixedWork(baseline_iterations, us);
@@ -301,36 +306,41 @@ int main(int argc, char** argv) {
                                 : 1e-3 * runs[c].active_ns / static_cast<double>(runs[c].filter_active.size()));
     std::printf("\n");
 
-    // The configured count alone, light and heavy cycles apart: the heavy
-    // one (every ceil(M / per cycle)-th) sets the tail.
-    const Run* def = nullptr;
-    for (int c = 0; c < kCounts; ++c)
-      if (counts[c] == cfg.estimator.cpf.num_particles) def = &runs[c];
-    const Run own = def ? Run() : runPipeline(cfg, scen2, 0, true);
-    if (!def) def = &own;
-    const double nl = static_cast<double>(def->light.size()), nh = static_cast<double>(def->heavy.size());
-    std::printf("\n   the same at %d particles, light and heavy cycles apart, mean us per cycle (timers on):\n",
-                cfg.estimator.cpf.num_particles);
-    std::printf("  %-26s %9s %9s %9s   (heavy: the cycle that ends an iteration or starts the filter)\n", "stage",
-                "light", "heavy", "all");
-    auto row = [&](const char* name, double light_ns, double heavy_ns) {
-      std::printf("  %-26s %9.2f %9.2f %9.2f\n", name, nl > 0 ? 1e-3 * light_ns / nl : 0.0,
-                  nh > 0 ? 1e-3 * heavy_ns / nh : 0.0, nl + nh > 0 ? 1e-3 * (light_ns + heavy_ns) / (nl + nh) : 0.0);
-    };
-    double other_l = def->light_ns, other_h = def->heavy_ns;
-    for (int i = 0; i < contact::StageProfile::kStages; ++i) {
-      const double l = static_cast<double>(def->stages_light.ns[i]);
-      const double h = static_cast<double>(def->stages_heavy.ns[i]);
-      other_l -= l;
-      other_h -= h;
-      row(contact::stageName(static_cast<contact::Stage>(i)), l, h);
+    // The configured count alone, light and heavy cycles apart (3 runs
+    // pooled): the heavy one (every ceil(M / per cycle)-th) sets the tail.
+    std::vector<Run::StageTimes> light, heavy;
+    std::vector<double> light_us, heavy_us;
+    for (int rep = 0; rep < 3; ++rep) {
+      const Run r = runPipeline(cfg, scen2, 0, true);
+      light.insert(light.end(), r.light_stages.begin(), r.light_stages.end());
+      heavy.insert(heavy.end(), r.heavy_stages.begin(), r.heavy_stages.end());
+      light_us.insert(light_us.end(), r.light.begin(), r.light.end());
+      heavy_us.insert(heavy_us.end(), r.heavy.begin(), r.heavy.end());
     }
-    row("other (decode, encode, ...)", other_l, other_h);
-    row("total", def->light_ns, def->heavy_ns);
-    std::printf("  %-26s %9.0f %9.0f %9.0f\n", "cycles", nl, nh, nl + nh);
-    const Stats sl = stats(def->light), sh = stats(def->heavy);
-    std::printf("  %-26s %9.1f %9.1f\n", "p50, us", sl.p50, sh.p50);
-    std::printf("  %-26s %9.1f %9.1f\n", "p99, us", sl.p99, sh.p99);
+    std::printf(
+        "\n   the same at %d particles (%d per cycle), light and heavy cycles apart, us per cycle, 3 runs pooled "
+        "(timers on;\n   heavy: the cycle that ends an iteration or starts the filter; medians are per stage and "
+        "do not add up):\n",
+        cfg.estimator.cpf.num_particles, cfg.estimator.cpf.particles_per_cycle);
+    std::printf("  %-28s %10s %10s %10s %10s\n", "stage", "light mean", "light p50", "heavy mean", "heavy p50");
+    auto column = [](const std::vector<Run::StageTimes>& v, std::size_t i, double* mean) {
+      std::vector<double> x(v.size());
+      for (std::size_t k = 0; k < v.size(); ++k) x[k] = v[k][i];
+      const Stats s = stats(x);
+      *mean = s.mean;
+      return s.p50;
+    };
+    for (std::size_t i = 0; i <= static_cast<std::size_t>(contact::StageProfile::kStages); ++i) {
+      const bool other = i == static_cast<std::size_t>(contact::StageProfile::kStages);
+      double lm = 0.0, hm = 0.0;
+      const double lp = column(light, i, &lm), hp = column(heavy, i, &hm);
+      std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f\n",
+                  other ? "other (decode, encode, ...)" : contact::stageName(static_cast<contact::Stage>(i)), lm, lp,
+                  hm, hp);
+    }
+    const Stats sl = stats(light_us), sh = stats(heavy_us);
+    std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f   (p99: light %.1f, heavy %.1f; %zu and %zu cycles)\n",
+                "whole cycle", sl.mean, sl.p50, sh.mean, sh.p50, sl.p99, sh.p99, sl.n, sh.n);
   }
 
   // 3. Replay throughput.

@@ -73,10 +73,11 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   return o;
 }
 
-bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, Vec3* p_L, double* extent) const {
+bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const {
   SurfacePoint sp;
   if (!surfaces_.closestTouchablePoint(link, mean_L, &sp)) return false;
   *p_L = sp.point;
+  *n_L = sp.normal;
   *extent = window_.laplaceSpread(link, sp.point, sp.normal);
   return true;
 }
@@ -196,9 +197,10 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
     StageTimer timer(Stage::kReference);
     int idx[kMaxModes];
     if (modes_.reportOrder(idx) > 0) {
+      // The track's normal is that of the triangle its point was projected
+      // on (ModeSurface::project): no second closest-point query.
       const Track& tr = modes_.track(idx[0]);
-      SurfacePoint sp;
-      const Vec3 n_L = surfaces_.closestTouchablePoint(tr.link, tr.p_L, &sp) ? sp.normal : Vec3(Vec3::UnitZ());
+      const Vec3& n_L = tr.n_L;
       Vec3 f_B;
       window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
       window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
@@ -214,17 +216,21 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
 }
 
 void ContactParticleFilter::fillMode(const DynamicsWorkspace& ws, const CpfInput& in, int link, const Vec3& p_L,
-                                     double probability, double spread, const Vec3* f_B, ContactMode& m) const {
+                                     const Vec3* n_L, double probability, double spread, const Vec3* f_B,
+                                     ContactMode& m) const {
   m.link = link;
   m.p_L = p_L;
   m.p_B = ws.T_B_L[link] * p_L;
   if (f_B) {
     m.f_B = *f_B;
   } else {
+    Vec3 n = Vec3::UnitZ();
     SurfacePoint sp;
-    Vec3 n_L = Vec3::UnitZ();
-    if (surfaces_.closestTouchablePoint(link, p_L, &sp)) n_L = sp.normal;
-    window_.evaluate(link, p_L, n_L, &m.f_B);
+    if (n_L)
+      n = *n_L;
+    else if (surfaces_.closestTouchablePoint(link, p_L, &sp))
+      n = sp.normal;
+    window_.evaluate(link, p_L, n, &m.f_B);
     m.f_B = window_.liveForce(link, p_L, m.f_B);
   }
   m.probability = probability;
@@ -243,15 +249,15 @@ void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& 
   if (iteration_ == 0) {
     // Until the first iteration completes the posterior is the prior around
     // the pseudoinversion point (eq. 7) the particles were drawn from.
-    fillMode(ws, in, start_link_, start_p_L_, 1.0, opts_.init_std, nullptr, out.modes[out.num_modes++]);
+    fillMode(ws, in, start_link_, start_p_L_, nullptr, 1.0, opts_.init_std, nullptr, out.modes[out.num_modes++]);
   } else if (opts_.mean_answer) {
-    fillMode(ws, in, answer_.link, answer_.p_L, 1.0, answer_.spread, &answer_.f_B, out.modes[out.num_modes++]);
+    fillMode(ws, in, answer_.link, answer_.p_L, nullptr, 1.0, answer_.spread, &answer_.f_B, out.modes[out.num_modes++]);
   } else {
     int idx[kMaxModes];
     const int cnt = modes_.reportOrder(idx);
     for (int k = 0; k < cnt; ++k) {
       const Track& tr = modes_.track(idx[k]);
-      fillMode(ws, in, tr.link, tr.p_L, tr.probability, tr.spread, nullptr, out.modes[out.num_modes++]);
+      fillMode(ws, in, tr.link, tr.p_L, &tr.n_L, tr.probability, tr.spread, nullptr, out.modes[out.num_modes++]);
     }
   }
 }

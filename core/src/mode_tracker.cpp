@@ -113,26 +113,30 @@ void ModeTracker::match(const Particles& P, int* cluster_track, int* track_match
     }
 }
 
+void ModeTracker::finishTrack(Track& tr, int c, const ModeSurface& surface) const {
+  Vec3 p_L, n_L;
+  double extent = 0.0;
+  if (surface.project(tr.link, mean_[c], &p_L, &n_L, &extent)) {
+    tr.p_L = p_L;
+    tr.n_L = n_L;
+    // Honest extent: the particle cloud can be narrower than the region the
+    // data allow (resampling pulls it together); the cost's curvature is not.
+    tr.spread = std::max(spread_[c], extent);
+  } else {
+    tr.p_L = mean_[c];
+    tr.n_L = Vec3::UnitZ();
+    tr.spread = spread_[c];
+  }
+}
+
 int ModeTracker::candidates(const Particles& P, double alpha, double alpha_choice, double score_total,
-                            const int* cluster_track, const int* track_match, const ModeSurface& surface, Track* cand,
-                            int* cand_cluster) {
+                            const int* cluster_track, const int* track_match, Track* cand, int* cand_cluster) {
   // Matched tracks (updated), unmatched old ones (kept for a grace period,
   // decaying), new clusters (born at their own probability; the hysteresis
-  // guards the top).
+  // guards the top).  A candidate fed by a cluster gets its point and spread
+  // (finishTrack) only once keepBest has kept it: which are kept depends on
+  // the probabilities and identities alone.
   int nc = 0;
-  auto finishTrack = [&](Track& tr, int c) {
-    Vec3 p_L;
-    double extent = 0.0;
-    if (surface.project(tr.link, mean_[c], &p_L, &extent)) {
-      tr.p_L = p_L;
-      // Honest extent: the particle cloud can be narrower than the region the
-      // data allow (resampling pulls it together); the cost's curvature is not.
-      tr.spread = std::max(spread_[c], extent);
-    } else {
-      tr.p_L = mean_[c];
-      tr.spread = spread_[c];
-    }
-  };
   for (int t = 0; t < num_tracks_; ++t) {
     Track tr = tracks_[t];
     const int c = track_match[t];
@@ -140,7 +144,6 @@ int ModeTracker::candidates(const Particles& P, double alpha, double alpha_choic
       tr.probability = alpha * (cluster_score_[c] / score_total) + (1.0 - alpha) * tr.probability;
       tr.choice = alpha_choice * (cluster_score_[c] / score_total) + (1.0 - alpha_choice) * tr.choice;
       tr.missed = 0;
-      finishTrack(tr, c);
     } else {
       tr.probability *= 1.0 - alpha;
       tr.choice *= 1.0 - alpha_choice;
@@ -164,7 +167,6 @@ int ModeTracker::candidates(const Particles& P, double alpha, double alpha_choic
     tr.id = next_id_++;
     tr.probability = prob;
     tr.choice = prob;
-    finishTrack(tr, c);
     cand_cluster[nc] = c;
     cand[nc++] = tr;
   }
@@ -237,9 +239,10 @@ void ModeTracker::update(Particles& P, int M, std::int64_t utime, bool first, co
   match(P, cluster_track, track_match);
   Track cand[kMaxModes + kMaxClusters];
   int cand_cluster[kMaxModes + kMaxClusters];
-  const int nc =
-      candidates(P, alpha, alpha_choice, score_total, cluster_track, track_match, surface, cand, cand_cluster);
+  const int nc = candidates(P, alpha, alpha_choice, score_total, cluster_track, track_match, cand, cand_cluster);
   keepBest(cand, cand_cluster, nc);
+  for (int t = 0; t < num_tracks_; ++t)
+    if (track_cluster_[t] >= 0) finishTrack(tracks_[t], track_cluster_[t], surface);
   chooseTop(1.0 + grown * (opts_.switch_ratio - 1.0));
 }
 

@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <random>
+
 #include <cmath>
 
 #include "test_support.hpp"
@@ -56,6 +59,32 @@ TEST(NormaliseWeights, Eq12) {
   EXPECT_EQ(P.weight[2], 0.0);
   EXPECT_NEAR(P.weight[0] + P.weight[1] + P.weight[2] + P.weight[3], 1.0, 1e-15);
   EXPECT_EQ(P.order, (std::vector<int>{1, 0, 3, 2}));  // heaviest first, ties by index
+}
+
+TEST(NormaliseWeights, OrderIsTheIndexSortsOnTiesAndUnderflow) {
+  // The (weight, index) pair sort against the sort of indices by their
+  // weights it replaced, on 200 particles with repeated log-likelihoods and
+  // many that underflow to weight 0 (ties broken by index).
+  std::mt19937 gen(3);
+  std::uniform_int_distribution<int> pick(0, 39);
+  for (int rep = 0; rep < 50; ++rep) {
+    const int M = 200;
+    Particles P;
+    P.resize(M);
+    for (int i = 0; i < M; ++i) {
+      const int k = pick(gen);
+      P.logl[i] = k < 20 ? -3.0 * k : -1000.0 - k;  // half of them exp(-1000) below the best: 0
+    }
+    normaliseWeights(P, M);
+    std::vector<int> ref(M);
+    for (int i = 0; i < M; ++i) ref[i] = i;
+    std::sort(ref.begin(), ref.end(),
+              [&](int a, int b) { return P.weight[a] > P.weight[b] || (P.weight[a] == P.weight[b] && a < b); });
+    ASSERT_EQ(P.order, ref) << "rep " << rep;
+    int zeros = 0;
+    for (int i = 0; i < M; ++i) zeros += P.weight[i] == 0.0;
+    EXPECT_GT(zeros, 50);
+  }
 }
 
 TEST_F(ResamplerTest, LowVarianceCopiesInProportionToTheWeights) {

@@ -155,7 +155,7 @@ class ContactParticleFilter {
   class Surface final : public ModeSurface {
    public:
     Surface(const LinkSurfaces& s, const EvidenceWindow& w) : surfaces_(s), window_(w) {}
-    bool project(int link, const Vec3& mean_L, Vec3* p_L, double* extent) const override;
+    bool project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const override;
 
    private:
     const LinkSurfaces& surfaces_;
@@ -175,9 +175,10 @@ class ContactParticleFilter {
   void finishIteration(const CpfInput& in);
   void meanAnswer();
   void report(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out);
-  /// One reported mode; f_B null: the windowed force fit at p_L.
-  void fillMode(const DynamicsWorkspace& ws, const CpfInput& in, int link, const Vec3& p_L, double probability,
-                double spread, const Vec3* f_B, ContactMode& m) const;
+  /// One reported mode; f_B null: the windowed force fit at p_L, with the
+  /// surface normal n_L there (null: looked up).
+  void fillMode(const DynamicsWorkspace& ws, const CpfInput& in, int link, const Vec3& p_L, const Vec3* n_L,
+                double probability, double spread, const Vec3* f_B, ContactMode& m) const;
   void adopt(int M);
 
   const RobotModel& model_;

@@ -33,6 +33,7 @@ struct ModeTrackerOptions {
 struct Track {
   int link = -1;
   Vec3 p_L = Vec3::Zero();
+  Vec3 n_L = Vec3::UnitZ();  ///< outward normal of the surface at p_L (UnitZ off the surface)
   double probability = 0.0;
   double choice = 0.0;  ///< the same smoothed over the contact's age (settle_time): picks the top
   double spread = 0.0;  ///< m, max(RMS distance of the cluster's particles, the surface's extent)
@@ -45,8 +46,9 @@ struct Track {
 class ModeSurface {
  public:
   virtual ~ModeSurface() = default;
-  /// False if the link has no touchable surface.
-  virtual bool project(int link, const Vec3& mean_L, Vec3* p_L, double* extent) const = 0;
+  /// The surface point p_L nearest mean_L, its outward normal n_L and the
+  /// extent there.  False if the link has no touchable surface.
+  virtual bool project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const = 0;
 };
 
 class ModeTracker {
@@ -78,7 +80,9 @@ class ModeTracker {
   void moments(const Particles& P, int M);
   void match(const Particles& P, int* cluster_track, int* track_match) const;
   int candidates(const Particles& P, double alpha, double alpha_choice, double score_total, const int* cluster_track,
-                 const int* track_match, const ModeSurface& surface, Track* cand, int* cand_cluster);
+                 const int* track_match, Track* cand, int* cand_cluster);
+  /// A kept track fed by cluster c: its point on the surface and spread.
+  void finishTrack(Track& tr, int c, const ModeSurface& surface) const;
   void keepBest(const Track* cand, const int* cand_cluster, int nc);
   void chooseTop(double switch_ratio);
 

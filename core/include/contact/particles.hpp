@@ -17,6 +17,13 @@ struct Particles {
   std::vector<Vec3> force_B;   ///< the point's best force, base frame, N
   std::vector<int> cluster;    ///< cluster index, from the mode tracker
   std::vector<int> order;      ///< indices by weight, heaviest first
+  /// Scratch of normaliseWeights: (weight, index) pairs sorted in place, so
+  /// the sort compares values next to each other instead of through order.
+  struct WeightKey {
+    double weight;
+    int index;
+  };
+  std::vector<WeightKey> sort_keys;
 
   /// Capacity for M particles; allocates, so call once.
   void resize(int M) {
@@ -28,6 +35,7 @@ struct Particles {
     force_B.assign(M, Vec3::Zero());
     cluster.assign(M, 0);
     order.assign(M, 0);
+    sort_keys.assign(M, WeightKey{0.0, 0});
   }
   int capacity() const { return static_cast<int>(link.size()); }
   /// Copy particle i's placement (link, point, normal) from src to slot k.
