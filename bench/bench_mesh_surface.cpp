@@ -85,6 +85,32 @@ void closestTouchablePoint(benchmark::State& state) {
   state.SetLabel(label(state, s));
 }
 
+/// The particle filter's query: a surface point moved by a random-walk step
+/// of range(1) mm per axis (its std), with the point's triangle as the hint.
+void closestTouchablePointHinted(benchmark::State& state) {
+  const int b = static_cast<int>(state.range(0));
+  const LinkSurfaces& s = fixture().surfaces;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1e-3 * static_cast<double>(state.range(1)));
+  std::vector<Vec3> pts;
+  std::vector<int> hint;
+  const bool use_hint = state.range(2) != 0;
+  while (static_cast<int>(pts.size()) < kQueries) {
+    const SurfacePoint p = s.samplePoint(b, U(rng), U(rng), U(rng));
+    pts.push_back(p.point + Vec3(g(rng), g(rng), g(rng)));
+    hint.push_back(use_hint ? p.triangle : -1);
+  }
+  std::size_t i = 0;
+  SurfacePoint sp;
+  for (auto _ : state) {
+    s.closestTouchablePoint(b, pts[i], hint[i], &sp);
+    benchmark::DoNotOptimize(sp);
+    i = (i + 1) % pts.size();
+  }
+  state.SetLabel(label(state, s) + (use_hint ? ", hint: the start's triangle" : ", no hint"));
+}
+
 void signedDistance(benchmark::State& state) {
   const int b = static_cast<int>(state.range(0));
   const LinkSurfaces& s = fixture().surfaces;
@@ -148,6 +174,14 @@ void construct(benchmark::State& state) {
 
 CONTACT_MESH_BENCH(closestPoint);
 CONTACT_MESH_BENCH(closestTouchablePoint);
+BENCHMARK(closestTouchablePointHinted)
+    ->Args({2, 2, 0})
+    ->Args({2, 2, 1})
+    ->Args({5, 2, 0})
+    ->Args({5, 2, 1})
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true)
+    ->Unit(benchmark::kMicrosecond);
 CONTACT_MESH_BENCH(signedDistance);
 CONTACT_MESH_BENCH(intersectLine);
 BENCHMARK(samplePoint)->Arg(2)->Arg(5)->Repetitions(5)->ReportAggregatesOnly(true)->Unit(benchmark::kMicrosecond);

@@ -167,7 +167,8 @@ struct Mesh {
   std::unique_ptr<btBvhTriangleMeshShape> shape;
 
   int size() const { return static_cast<int>(tris.size()); }
-  bool closest(const Vec3& p, bool touchable_only, Closest* out) const;
+  /// hint: a triangle near p (-1: none); its distance bounds the walk.
+  bool closest(const Vec3& p, bool touchable_only, Closest* out, int hint = -1) const;
   void nearest(int node, const Vec3& p, bool touchable_only, Closest* best) const;
   double signedDistance(const Vec3& p) const;
   bool inside(const Vec3& p) const {
@@ -240,10 +241,29 @@ void Mesh::nearest(int i, const Vec3& p, bool touchable_only, Closest* best) con
   }
 }
 
-bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out) const {
+bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out, int hint) const {
   if (nodes.empty() || (touchable_only && num_touchable == 0) || !p.allFinite()) return false;
   Closest best;
+  if (hint >= 0 && hint < size() && (!touchable_only || touchable[hint])) {
+    // Warm start: the walk begins with the hint's distance d2h (slightly
+    // enlarged) as its bound, but with no triangle.  It then visits, in the
+    // same order, a subset of the nodes and triangles the unbounded walk
+    // visits: only those that are nearer than the bound, which include every
+    // triangle at the minimum (<= d2h).  Its result is the first triangle at
+    // the minimum in that order, the same triangle as the unbounded walk
+    // (ties included).  The slack, relative 1e-9 and 1e-20 m^2, exceeds the
+    // rounding of the plane and box distances against d2, so the hint itself
+    // (or a tie) is never pruned by its own bound.
+    int feature = kFace;
+    const Tri& t = tris[hint];
+    const double d2h = (p - closestOnTriangle(p, t.a, t.b, t.c, &feature)).squaredNorm();
+    best.d2 = d2h + 1e-9 * d2h + 1e-20;
+  }
   nearest(0, p, touchable_only, &best);
+  if (best.tri < 0 && hint >= 0) {  // never seen; the unbounded walk is the definition
+    best = Closest();
+    nearest(0, p, touchable_only, &best);
+  }
   if (best.tri < 0) return false;
   *out = best;
   return true;
@@ -726,9 +746,9 @@ bool LinkSurfaces::touchable(int link, int tri) const {
 }
 
 namespace {
-bool closestImpl(const Mesh* m, const Vec3& p, bool touchable_only, SurfacePoint* out) {
+bool closestImpl(const Mesh* m, const Vec3& p, bool touchable_only, SurfacePoint* out, int hint = -1) {
   Closest c;
-  if (m == nullptr || !m->closest(p, touchable_only, &c)) return false;
+  if (m == nullptr || !m->closest(p, touchable_only, &c, hint)) return false;
   out->point = c.point;
   out->normal = m->tris[c.tri].n;
   out->triangle = c.tri;
@@ -743,6 +763,10 @@ bool LinkSurfaces::closestPoint(int link, const Vec3& p_L, SurfacePoint* out) co
 
 bool LinkSurfaces::closestTouchablePoint(int link, const Vec3& p_L, SurfacePoint* out) const {
   return closestImpl(impl_->mesh(link), p_L, true, out);
+}
+
+bool LinkSurfaces::closestTouchablePoint(int link, const Vec3& p_L, int hint, SurfacePoint* out) const {
+  return closestImpl(impl_->mesh(link), p_L, true, out, hint);
 }
 
 double LinkSurfaces::signedDistance(int link, const Vec3& p_L) const {

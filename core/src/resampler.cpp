@@ -59,18 +59,21 @@ void Resampler::placeUniform(Particles& next, int i, unsigned candidates, Sample
   next.link[i] = b;
   next.point_L[i] = sp.point;
   next.normal_L[i] = sp.normal;
+  next.triangle[i] = sp.triangle;
 }
 
-void Resampler::placeAround(Particles& next, int i, int link, const Vec3& centre, double stdev, Sampler& rng) const {
+void Resampler::placeAround(Particles& next, int i, int link, const Vec3& centre, double stdev, Sampler& rng,
+                            int hint) const {
   const double g0 = rng.normal();  // drawn in order: a constructor's arguments are not sequenced
   const double g1 = rng.normal();
   const double g2 = rng.normal();
   const Vec3 x = centre + stdev * Vec3(g0, g1, g2);
   SurfacePoint sp;
-  if (!surfaces_.closestTouchablePoint(link, x, &sp)) return;
+  if (!surfaces_.closestTouchablePoint(link, x, hint, &sp)) return;
   next.link[i] = link;
   next.point_L[i] = sp.point;
   next.normal_L[i] = sp.normal;
+  next.triangle[i] = sp.triangle;
 }
 
 void Resampler::lowVariance(const Particles& cur, int M, int c, int count, Sampler& rng, Particles& next,
@@ -136,7 +139,7 @@ void Resampler::hypotheses(int M, const ModeSet& modes, int reserve, Sampler& rn
       if (known) continue;
       const int count = std::min(reserve, std::max(1, static_cast<int>(opts_.hypothesis_share * M / 2)));
       for (int k = 0; k < count && *filled < M; ++k) {
-        placeAround(next, *filled, b, hits[h].point, opts_.motion_std, rng);
+        placeAround(next, *filled, b, hits[h].point, opts_.motion_std, rng, hits[h].triangle);
         if (next.link[*filled] >= 0) ++*filled;
       }
       reserve -= count;

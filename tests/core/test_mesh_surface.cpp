@@ -554,6 +554,53 @@ TEST_F(LwrSurfaces, ClosestTouchablePointMatchesBruteForce) {
   }
 }
 
+TEST_F(LwrSurfaces, HintedClosestTouchablePointIsTheUnhintedQuery) {
+  // The warm-started query (a triangle's distance as the walk's first
+  // bound) against the unhinted tree walk on every link: the same point,
+  // triangle and normal, bit for bit, ties included.  Points: a touchable
+  // surface point moved by a random-walk step (2 mm per axis, the filter's
+  // motion_std), by 2 cm, and exactly on the surface (every tie of a shared
+  // edge or vertex is on the table there); hints: the start's triangle, a
+  // random one (hidden ones too), -1 and out of range.
+  const LinkSurfaces& s = *surfaces_;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int queries = 0, hinted_by_start = 0, vertex_or_edge = 0;
+  for (int b = 0; b < s.numLinks(); ++b) {
+    const int nt = s.numTriangles(b);
+    std::uniform_int_distribution<int> anyTri(0, nt - 1);
+    for (double step : {0.0, 0.002, 0.02}) {
+      std::normal_distribution<double> g(0.0, step > 0.0 ? step : 1.0);
+      for (int k = 0; k < 1500; ++k) {
+        SurfacePoint start = s.samplePoint(b, U(rng), U(rng), U(rng));
+        if (step == 0.0 && k % 3 == 0) {  // a corner of the triangle: a tie of every face around it
+          Vec3 a, bb, c;
+          s.triangle(b, start.triangle, &a, &bb, &c);
+          start.point = k % 2 == 0 ? a : Vec3(0.5 * (a + bb));
+          ++vertex_or_edge;
+        }
+        const Vec3 p = step > 0.0 ? Vec3(start.point + Vec3(g(rng), g(rng), g(rng))) : start.point;
+        SurfacePoint ref;
+        ASSERT_TRUE(s.closestTouchablePoint(b, p, &ref));
+        const int hints[4] = {start.triangle, anyTri(rng), -1, nt + 5};
+        for (int h : hints) {
+          SurfacePoint got;
+          ASSERT_TRUE(s.closestTouchablePoint(b, p, h, &got));
+          ASSERT_EQ(got.triangle, ref.triangle) << "link " << b << " hint " << h << " p " << p.transpose();
+          ASSERT_EQ((got.point - ref.point).norm(), 0.0) << "link " << b << " hint " << h;
+          ASSERT_EQ(got.normal, ref.normal);
+          ASSERT_EQ(got.distance, ref.distance);
+          ++queries;
+        }
+        hinted_by_start += ref.triangle == start.triangle;
+      }
+    }
+  }
+  EXPECT_EQ(queries, 7 * 3 * 1500 * 4);
+  EXPECT_GT(vertex_or_edge, 3000);
+  EXPECT_GT(hinted_by_start, 7 * 1500);  // the start's triangle is often the answer: the hint is a good bound
+}
+
 TEST_F(LwrSurfaces, SignedDistanceSignMatchesRayParity) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(3);

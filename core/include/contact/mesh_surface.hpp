@@ -116,6 +116,11 @@ class LinkSurfaces {
   bool closestPoint(int link, const Vec3& p_L, SurfacePoint* out) const;
   /// Same, over the touchable faces only; false if there are none.
   bool closestTouchablePoint(int link, const Vec3& p_L, SurfacePoint* out) const;
+  /// The same answer (the same point, triangle and normal, ties included),
+  /// faster when `hint` is a triangle near p_L (a particle's last one before
+  /// a small step): its distance bounds the tree walk from the start.  Any
+  /// hint is accepted (-1, out of range or hidden: none).
+  bool closestTouchablePoint(int link, const Vec3& p_L, int hint, SurfacePoint* out) const;
   /// Signed distance from p_L to the link's surface, m: negative inside.  On
   /// a single closed piece the sign comes from the angle-weighted
   /// pseudo-normal of the closest feature (face, edge or vertex), so it is

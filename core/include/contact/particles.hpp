@@ -12,6 +12,7 @@ struct Particles {
   std::vector<int> link;       ///< 0-based link the particle lies on (-1: not placed)
   std::vector<Vec3> point_L;   ///< point on the touchable surface, link frame, m
   std::vector<Vec3> normal_L;  ///< outward surface normal there, link frame
+  std::vector<int> triangle;   ///< the triangle point_L lies on (-1: unknown), the next query's hint
   std::vector<double> logl;    ///< log-likelihood of the last weighing (eq. 10)
   std::vector<double> weight;  ///< normalised weight (eq. 12)
   std::vector<Vec3> force_B;   ///< the point's best force, base frame, N
@@ -30,6 +31,7 @@ struct Particles {
     link.assign(M, -1);
     point_L.assign(M, Vec3::Zero());
     normal_L.assign(M, Vec3::UnitZ());
+    triangle.assign(M, -1);
     logl.assign(M, 0.0);
     weight.assign(M, 0.0);
     force_B.assign(M, Vec3::Zero());
@@ -43,6 +45,7 @@ struct Particles {
     link[k] = src.link[i];
     point_L[k] = src.point_L[i];
     normal_L[k] = src.normal_L[i];
+    triangle[k] = src.triangle[i];
   }
 };
 

@@ -52,7 +52,9 @@ class Resampler {
   /// next[i] := an area-uniform point on a candidate link (unchanged if none).
   void placeUniform(Particles& next, int i, unsigned candidates, Sampler& rng) const;
   /// next[i] := the touchable point nearest centre + N(0, stdev^2 I) on link (unchanged if none).
-  void placeAround(Particles& next, int i, int link, const Vec3& centre, double stdev, Sampler& rng) const;
+  /// hint: a triangle near centre, for the closest-point query (the same answer, sooner).
+  void placeAround(Particles& next, int i, int link, const Vec3& centre, double stdev, Sampler& rng,
+                   int hint = -1) const;
 
   const ResamplerOptions& options() const { return opts_; }
 
