@@ -170,6 +170,10 @@ struct Mesh {
   /// hint: a triangle near p (-1: none); its distance bounds the walk.
   bool closest(const Vec3& p, bool touchable_only, Closest* out, int hint = -1) const;
   void nearest(int node, const Vec3& p, bool touchable_only, Closest* best) const;
+  /// The same walk with an explicit stack (no calls per node): the same
+  /// nodes and triangles in the same order, so the same result.
+  void nearestIterative(const Vec3& p, bool touchable_only, Closest* best) const;
+  int depth = 0;  ///< longest root-to-leaf path of nodes, in nodes
   double signedDistance(const Vec3& p) const;
   bool inside(const Vec3& p) const {
     if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) return false;
@@ -241,6 +245,66 @@ void Mesh::nearest(int i, const Vec3& p, bool touchable_only, Closest* best) con
   }
 }
 
+/// Longest path the iterative walk's stack holds (deeper trees use the recursion).
+constexpr int kMaxWalkDepth = 96;
+
+void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) const {
+  // The recursion, unrolled: at an internal node the nearer child is entered
+  // at once when nearer than the best, the farther one pushed with its box
+  // distance and tested again when popped, after the nearer subtree is done
+  // (exactly when the recursion tests it).
+  struct Pending {
+    int node;
+    double d2;
+  };
+  Pending stack[kMaxWalkDepth];
+  int top = 0;
+  int i = 0;
+  for (;;) {
+    const Node& n = nodes[i];
+    if (n.left < 0) {
+      const int tri = n.second;
+      if (!(touchable_only && !touchable[tri])) {
+        const Tri& t = tris[tri];
+        const double plane = (p - t.a).dot(t.n);
+        if (plane * plane < best->d2) {
+          int feature = kFace;
+          const Vec3 q = closestOnTriangle(p, t.a, t.b, t.c, &feature);
+          const double d2 = (p - q).squaredNorm();
+          if (d2 < best->d2) {
+            best->point = q;
+            best->d2 = d2;
+            best->tri = tri;
+            best->feature = feature;
+          }
+        }
+      }
+    } else {
+      const Node& l = nodes[n.left];
+      const Node& r = nodes[n.second];
+      const double dl = touchable_only && !l.touchable ? kInf : boxDistance2(l, p);
+      const double dr = touchable_only && !r.touchable ? kInf : boxDistance2(r, p);
+      const bool left_first = dl <= dr;
+      const int first = left_first ? n.left : n.second;
+      const double d_first = left_first ? dl : dr;
+      stack[top++] = Pending{left_first ? n.second : n.left, left_first ? dr : dl};
+      if (d_first < best->d2) {
+        i = first;
+        continue;
+      }
+    }
+    // Next: the most recent pending child still nearer than the best.
+    for (;;) {
+      if (top == 0) return;
+      const Pending& pd = stack[--top];
+      if (pd.d2 < best->d2) {
+        i = pd.node;
+        break;
+      }
+    }
+  }
+}
+
 bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out, int hint) const {
   if (nodes.empty() || (touchable_only && num_touchable == 0) || !p.allFinite()) return false;
   Closest best;
@@ -259,10 +323,16 @@ bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out, int hint) c
     const double d2h = (p - closestOnTriangle(p, t.a, t.b, t.c, &feature)).squaredNorm();
     best.d2 = d2h + 1e-9 * d2h + 1e-20;
   }
-  nearest(0, p, touchable_only, &best);
+  auto walk = [&](Closest* b) {
+    if (depth <= kMaxWalkDepth)
+      nearestIterative(p, touchable_only, b);
+    else
+      nearest(0, p, touchable_only, b);
+  };
+  walk(&best);
   if (best.tri < 0 && hint >= 0) {  // never seen; the unbounded walk is the definition
     best = Closest();
-    nearest(0, p, touchable_only, &best);
+    walk(&best);
   }
   if (best.tri < 0) return false;
   *out = best;
@@ -527,6 +597,14 @@ void finish(Mesh* m, const std::string& what) {
   flatten(bvh->getQuantizedNodeArray(), 0, m, &seen);
   if (std::count(seen.begin(), seen.end(), 1) != nt) {
     throw ModelError(what + ": Bullet's BVH does not hold every triangle exactly once");
+  }
+  {  // the tree's depth (children come after their parent), for the walk's stack
+    std::vector<int> level(m->nodes.size(), 1);
+    for (std::size_t k = 0; k < m->nodes.size(); ++k) {
+      const Node& nd = m->nodes[k];
+      if (nd.left >= 0) level[nd.left] = level[nd.second] = level[k] + 1;
+      m->depth = std::max(m->depth, level[k]);
+    }
   }
   // Winding-number moments; children come after their parent.
   m->wnodes.assign(m->nodes.size(), WindingNode());
