@@ -17,7 +17,8 @@ bool closestToLine(const LinkSurfaces& s, int link, const Vec3& o, const Vec3& d
   Vec3 x = o;
   bool ok = false;
   for (int it = 0; it < 8; ++it) {
-    if (!s.closestTouchablePoint(link, x, sp)) return ok;
+    // The last step's triangle is the hint (the same answer, sooner).
+    if (!s.closestTouchablePoint(link, x, ok ? sp->triangle : -1, sp)) return ok;
     ok = true;
     const Vec3 next = o + d * d.dot(sp->point - o);
     if ((next - x).norm() < 1e-7) break;
