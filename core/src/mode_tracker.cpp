@@ -31,16 +31,27 @@ void ModeTracker::cluster(Particles& P, int M) {
   }
   for (int k = 0; k < M; ++k) {
     const int i = P.order[k];
-    int best = -1;
-    double bestd = INFINITY;
+    // The nearest seed by distance, the first of equal distances.  Squared
+    // distances find the least one without a square root per seed; sqrt is
+    // monotone, so the first seed whose distance (rounded sqrt) equals that
+    // least distance is the one the distances themselves pick (a square
+    // more than 1e-14 above the least one has a larger rounded root).
+    double d2[kMaxClusters];
+    double min2 = INFINITY;
     for (int c = 0; c < num_clusters_; ++c) {
       const int s = cluster_seed_[c];
-      if (P.link[s] != P.link[i]) continue;
-      const double d = (P.point_L[i] - P.point_L[s]).norm();
-      if (d < bestd) {
-        bestd = d;
-        best = c;
-      }
+      d2[c] = P.link[s] != P.link[i] ? INFINITY : (P.point_L[i] - P.point_L[s]).squaredNorm();
+      min2 = std::min(min2, d2[c]);
+    }
+    int best = -1;
+    double bestd = INFINITY;
+    if (min2 < INFINITY) {
+      bestd = std::sqrt(min2);
+      for (int c = 0; c < num_clusters_; ++c)
+        if (d2[c] - min2 <= 1e-14 * min2 && std::sqrt(d2[c]) == bestd) {  // only near-ties need the sqrt
+          best = c;
+          break;
+        }
     }
     if ((best < 0 || bestd > opts_.cluster_radius) && num_clusters_ < kMaxClusters) {
       cluster_seed_[num_clusters_] = i;
@@ -56,16 +67,25 @@ double ModeTracker::score(const Particles& P, int M) {
   // A mode's score is the mean of its best few weights: a profile likelihood
   // that does not depend on how many particles the mode happens to hold, so
   // equally good modes keep equal probabilities.
+  // One pass over the particles by weight: each cluster's first three, added
+  // in that order (the sums of a pass per cluster, in one).
+  double sum[kMaxClusters];
+  int cnt[kMaxClusters];
+  for (int c = 0; c < num_clusters_; ++c) {
+    sum[c] = 0.0;
+    cnt[c] = 0;
+  }
+  int full = 0;
+  for (int k = 0; k < M && full < num_clusters_; ++k) {
+    const int i = P.order[k];
+    const int c = P.cluster[i];
+    if (cnt[c] >= 3) continue;
+    sum[c] += P.weight[i];
+    if (++cnt[c] == 3) ++full;
+  }
   double score_total = 0.0;
   for (int c = 0; c < num_clusters_; ++c) {
-    double sum = 0.0;
-    int cnt = 0;
-    for (int k = 0; k < M && cnt < 3; ++k)
-      if (P.cluster[P.order[k]] == c) {
-        sum += P.weight[P.order[k]];
-        ++cnt;
-      }
-    cluster_score_[c] = opts_.equal_scores ? 1.0 : sum / std::max(cnt, 1);
+    cluster_score_[c] = opts_.equal_scores ? 1.0 : sum[c] / std::max(cnt[c], 1);
     score_total += cluster_score_[c];
   }
   return score_total;

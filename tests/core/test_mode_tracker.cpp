@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "contact/resampler.hpp"
 
@@ -66,6 +68,78 @@ TEST(ModeTracker, ClustersAndScoresTwoModes) {
   EXPECT_LT(top.spread, 0.01);
   // The clusters feed the tracks they describe.
   EXPECT_EQ(t.trackClusters()[idx[0]], P.cluster[0]);
+}
+
+/// The clustering and scores as they were written first (a norm per seed,
+/// a pass over the particles per cluster), the reference for the faster ones.
+void referenceClusters(const Particles& P, int M, double radius, std::vector<int>* cluster,
+                       std::vector<double>* score) {
+  std::vector<int> seed;
+  cluster->assign(M, -1);
+  for (int k = 0; k < M; ++k) {
+    const int i = P.order[k];
+    int best = -1;
+    double bestd = INFINITY;
+    for (int c = 0; c < static_cast<int>(seed.size()); ++c) {
+      if (P.link[seed[c]] != P.link[i]) continue;
+      const double d = (P.point_L[i] - P.point_L[seed[c]]).norm();
+      if (d < bestd) {
+        bestd = d;
+        best = c;
+      }
+    }
+    if ((best < 0 || bestd > radius) && static_cast<int>(seed.size()) < kMaxClusters) {
+      seed.push_back(i);
+      best = static_cast<int>(seed.size()) - 1;
+    } else if (best < 0) {
+      best = static_cast<int>(seed.size()) - 1;
+    }
+    (*cluster)[i] = best;
+  }
+  score->assign(seed.size(), 0.0);
+  for (int c = 0; c < static_cast<int>(seed.size()); ++c) {
+    double sum = 0.0;
+    int cnt = 0;
+    for (int k = 0; k < M && cnt < 3; ++k)
+      if ((*cluster)[P.order[k]] == c) {
+        sum += P.weight[P.order[k]];
+        ++cnt;
+      }
+    (*score)[c] = sum / std::max(cnt, 1);
+  }
+}
+
+TEST(ModeTracker, ClustersAndScoresAreTheReferenceOnesTiesIncluded) {
+  // Random clouds on two links with many exact ties: points on a 5 mm grid
+  // (equal distances to two seeds), repeated points, equal weights, more
+  // clusters than kMaxClusters; the tracker's clusters and scores must be the
+  // reference's exactly.
+  std::mt19937 gen(17);
+  std::uniform_int_distribution<int> grid(-12, 12), lw(0, 5), coin(0, 1);
+  int capped = 0;
+  for (int rep = 0; rep < 200; ++rep) {
+    const int M = 200;
+    Particles P;
+    P.resize(M);
+    for (int i = 0; i < M; ++i) {
+      P.link[i] = 4 + coin(gen);
+      P.point_L[i] = 0.005 * Vec3(grid(gen), grid(gen), rep % 2 == 0 ? 0 : grid(gen));
+      P.logl[i] = -1.0 * lw(gen);
+    }
+    normaliseWeights(P, M);
+    ModeTrackerOptions o = options();
+    o.cluster_radius = rep % 3 == 0 ? 0.01 : 0.045;  // 0.01: exactly two grid steps, and many clusters
+    ModeTracker t(o);
+    t.update(P, M, 1000, true, FlatSurface());
+    std::vector<int> ref_cluster;
+    std::vector<double> ref_score;
+    referenceClusters(P, M, o.cluster_radius, &ref_cluster, &ref_score);
+    ASSERT_EQ(t.numClusters(), static_cast<int>(ref_score.size())) << "rep " << rep;
+    for (int i = 0; i < M; ++i) ASSERT_EQ(P.cluster[i], ref_cluster[i]) << "rep " << rep << " particle " << i;
+    for (int c = 0; c < t.numClusters(); ++c) ASSERT_EQ(t.clusterScore(c), ref_score[c]) << "rep " << rep;
+    capped += t.numClusters() == kMaxClusters;
+  }
+  EXPECT_GT(capped, 20);  // the kMaxClusters cap was reached in some clouds
 }
 
 TEST(ModeTracker, KeepsIdentitiesAndHoldsTheTopWithHysteresis) {
