@@ -32,18 +32,20 @@ void normaliseWeights(Particles& P, int M) {
 
 Resampler::Resampler(const LinkSurfaces& surfaces, const ModelStructure& structure, int num_joints,
                      const ResamplerOptions& opts)
-    : surfaces_(surfaces), structure_(structure), num_joints_(num_joints), opts_(opts) {}
+    : surfaces_(surfaces), structure_(structure), num_joints_(num_joints), opts_(opts) {
+  for (int b = 0; b < num_joints_ && b < kMaxJoints; ++b) area_[b] = surfaces_.touchableArea(b);
+}
 
 int Resampler::drawCandidate(unsigned candidates, Sampler& rng) const {
   double total = 0.0;
   for (int b = 0; b < num_joints_; ++b)
-    if ((candidates >> b) & 1u) total += surfaces_.touchableArea(b);
+    if ((candidates >> b) & 1u) total += area_[b];
   double u = rng.uniform() * total;
   int last = -1;
   for (int b = 0; b < num_joints_; ++b) {
-    if (!((candidates >> b) & 1u) || surfaces_.touchableArea(b) <= 0.0) continue;
+    if (!((candidates >> b) & 1u) || area_[b] <= 0.0) continue;
     last = b;
-    u -= surfaces_.touchableArea(b);
+    u -= area_[b];
     if (u <= 0.0) return b;
   }
   return last;

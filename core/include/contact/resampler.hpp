@@ -70,6 +70,7 @@ class Resampler {
   const LinkSurfaces& surfaces_;
   const ModelStructure& structure_;
   int num_joints_ = 0;
+  double area_[kMaxJoints] = {};  ///< touchable area per link (fixed), m^2
   ResamplerOptions opts_;
 };
 
