@@ -10,9 +10,11 @@
 /// measured 6-35 us for points 3-5 cm from a link's surface: a box of
 /// half-size d reports every triangle in it, the walk only the nodes nearer
 /// than the best point so far.
-/// Line hits: performRaycast over the chord of the mesh's bounding sphere,
-/// every reported triangle re-intersected exactly (Moller-Trumbore) with our
-/// own double data.
+/// Line hits: the chord of the mesh's bounding sphere walked down the same
+/// tree in Bullet's order (preorder, left first; Bullet's performRaycast is
+/// kept as intersectLineBullet, the tests' reference), every triangle whose
+/// box the chord meets re-intersected exactly (Moller-Trumbore) with our own
+/// double data.
 
 #include "contact/mesh_surface.hpp"
 
@@ -364,39 +366,30 @@ double Mesh::windingBelow(int i, const Vec3& p) const {
   return windingBelow(n.left, p) + windingBelow(n.second, p);
 }
 
-/// performRaycast callback: re-intersects every reported triangle exactly with
-/// the caller's line and keeps the hits sorted, without allocating.
-class LineCallback : public btTriangleRaycastCallback {
+/// Re-intersects every triangle it is given exactly with the caller's line
+/// (Moller-Trumbore on our own double data) and keeps the hits sorted,
+/// without allocating.  Which of two hits within kDedupDistance is kept, and
+/// which hits survive max_hits, depends on the order triangles come in.
+class LineCollector {
  public:
-  LineCallback(const btVector3& from, const btVector3& to, const Mesh& mesh, const Vec3& origin, const Vec3& dir,
-               LineHit* hits, int max_hits)
-      : btTriangleRaycastCallback(from, to),
-        mesh_(mesh),
-        o_(origin),
-        d_(dir),
-        dn_(dir.norm()),
-        hits_(hits),
-        max_(max_hits) {}
+  LineCollector(const Mesh& mesh, const Vec3& origin, const Vec3& dir, LineHit* hits, int max_hits)
+      : mesh_(mesh), o_(origin), d_(dir), dn_(dir.norm()), hits_(hits), max_(max_hits) {}
 
-  btScalar reportHit(const btVector3& /*normal*/, btScalar /*fraction*/, int /*part*/, int tri) override {
-    // Bullet accepts points up to 1e-4 (relative) outside a triangle; decide
-    // here with our own data.  Returning m_hitFraction unchanged (1) keeps
-    // Bullet reporting the hits beyond this one.
+  void triangle(int tri) {
     const Tri& t = mesh_.tris[tri];
     const Vec3 e1 = t.b - t.a;
     const Vec3 e2 = t.c - t.a;
     const Vec3 pv = d_.cross(e2);
     const double det = e1.dot(pv);
-    if (det == 0.0) return m_hitFraction;
+    if (det == 0.0) return;
     const double inv = 1.0 / det;
     const Vec3 tv = o_ - t.a;
     const double u = tv.dot(pv) * inv;
-    if (u < -kBaryEps || u > 1.0 + kBaryEps) return m_hitFraction;
+    if (u < -kBaryEps || u > 1.0 + kBaryEps) return;
     const Vec3 qv = tv.cross(e1);
     const double v = d_.dot(qv) * inv;
-    if (v < -kBaryEps || u + v > 1.0 + kBaryEps) return m_hitFraction;
+    if (v < -kBaryEps || u + v > 1.0 + kBaryEps) return;
     insert(e2.dot(qv) * inv, tri);
-    return m_hitFraction;
   }
   int count() const { return count_; }
 
@@ -430,6 +423,46 @@ class LineCallback : public btTriangleRaycastCallback {
   const int max_;
   int count_ = 0;
 };
+
+/// performRaycast callback (the reference path, LinkSurfaces::intersectLineBullet):
+/// every triangle Bullet reports goes to the collector.  Returning
+/// m_hitFraction unchanged (1) keeps Bullet reporting the hits beyond it.
+class LineCallback : public btTriangleRaycastCallback {
+ public:
+  LineCallback(const btVector3& from, const btVector3& to, LineCollector* collector)
+      : btTriangleRaycastCallback(from, to), collector_(collector) {}
+  btScalar reportHit(const btVector3& /*normal*/, btScalar /*fraction*/, int /*part*/, int tri) override {
+    // Bullet accepts points up to 1e-4 (relative) outside a triangle; the
+    // collector decides with our own data.
+    collector_->triangle(tri);
+    return m_hitFraction;
+  }
+
+ private:
+  LineCollector* collector_;
+};
+
+/// Boxes are grown by this for the segment walk, m: far above the rounding
+/// of the slab test and of the collector's barycentric slack (kBaryEps).
+constexpr double kSegmentBoxSlack = 1e-9;
+
+/// Does segment s + t (e - s), t in [0, 1], meet box [lo, hi] grown by kSegmentBoxSlack?
+inline bool segmentMeetsBox(const Vec3& s, const Vec3& inv_d, const Vec3& d, const Node& n) {
+  double t0 = 0.0, t1 = 1.0;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = n.lo[k] - kSegmentBoxSlack, hi = n.hi[k] + kSegmentBoxSlack;
+    if (d[k] == 0.0) {
+      if (s[k] < lo || s[k] > hi) return false;
+      continue;
+    }
+    double a = (lo - s[k]) * inv_d[k], b = (hi - s[k]) * inv_d[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
 
 /// No link geometry reaches this far from its link frame, m: a mesh in
 /// millimetres without its scale 0.001 does, and so does a garbage vertex.
@@ -852,26 +885,76 @@ double LinkSurfaces::signedDistance(int link, const Vec3& p_L) const {
   return m == nullptr ? kInf : m->signedDistance(p_L);
 }
 
+namespace {
+/// The chord of the line origin + t dir through the mesh's bounding sphere
+/// (slightly enlarged): it holds every intersection of the infinite line.
+/// False if the line misses the sphere.
+bool lineChord(const Mesh& m, const Vec3& origin_L, const Vec3& dir_L, double dn, Vec3* from, Vec3* to) {
+  const Vec3 u = dir_L / dn;
+  const Vec3 centre = 0.5 * (m.lo + m.hi);
+  const double r = 0.5 * (m.hi - m.lo).norm() + 1e-3;
+  const double s_mid = (centre - origin_L).dot(u);
+  const double miss2 = (origin_L + s_mid * u - centre).squaredNorm();
+  if (miss2 >= r * r) return false;
+  const double half = std::sqrt(r * r - miss2);
+  *from = origin_L + (s_mid - half) * u;
+  *to = origin_L + (s_mid + half) * u;
+  return true;
+}
+}  // namespace
+
 int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits, int max_hits) const {
   const Mesh* m = impl_->mesh(link);
   const double dn = dir_L.norm();
   if (m == nullptr || hits == nullptr || max_hits <= 0 || !(dn > 0.0) || !origin_L.allFinite() || !dir_L.allFinite()) {
     return 0;
   }
-  // The chord of the line through the mesh's bounding sphere (slightly
-  // enlarged) holds every intersection of the infinite line.
-  const Vec3 u = dir_L / dn;
-  const Vec3 centre = 0.5 * (m->lo + m->hi);
-  const double r = 0.5 * (m->hi - m->lo).norm() + 1e-3;
-  const double s_mid = (centre - origin_L).dot(u);
-  const double miss2 = (origin_L + s_mid * u - centre).squaredNorm();
-  if (miss2 >= r * r) return 0;
-  const double half = std::sqrt(r * r - miss2);
-  const btVector3 from = toBt(origin_L + (s_mid - half) * u);
-  const btVector3 to = toBt(origin_L + (s_mid + half) * u);
-  LineCallback cb(from, to, *m, origin_L, dir_L, hits, max_hits);
-  m->shape->performRaycast(&cb, from, to);
-  return cb.count();
+  Vec3 from, to;
+  if (!lineChord(*m, origin_L, dir_L, dn, &from, &to)) return 0;
+  LineCollector collector(*m, origin_L, dir_L, hits, max_hits);
+  if (m->depth > kMaxWalkDepth) {  // a tree deeper than the walk's stack: Bullet's walk
+    LineCallback cb(toBt(from), toBt(to), &collector);
+    m->shape->performRaycast(&cb, toBt(from), toBt(to));
+    return collector.count();
+  }
+  // Our tree is Bullet's, in the order Bullet walks it (preorder, left child
+  // first): every triangle whose box the chord meets goes to the collector in
+  // Bullet's order, so the same hits survive its deduplication and max_hits.
+  // Bullet's quantized boxes only report more triangles, which the exact test
+  // rejects.
+  const Vec3 d = to - from;
+  const Vec3 inv_d(d.x() != 0.0 ? 1.0 / d.x() : 0.0, d.y() != 0.0 ? 1.0 / d.y() : 0.0,
+                   d.z() != 0.0 ? 1.0 / d.z() : 0.0);
+  int stack[kMaxWalkDepth + 1];  // a pending right child per level, and the node in hand
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const int i = stack[--top];
+    const Node& n = m->nodes[i];
+    if (!segmentMeetsBox(from, inv_d, d, n)) continue;
+    if (n.left < 0) {
+      collector.triangle(n.second);
+    } else {
+      stack[top++] = n.second;  // after the left subtree
+      stack[top++] = n.left;
+    }
+  }
+  return collector.count();
+}
+
+int LinkSurfaces::intersectLineBullet(int link, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits,
+                                      int max_hits) const {
+  const Mesh* m = impl_->mesh(link);
+  const double dn = dir_L.norm();
+  if (m == nullptr || hits == nullptr || max_hits <= 0 || !(dn > 0.0) || !origin_L.allFinite() || !dir_L.allFinite()) {
+    return 0;
+  }
+  Vec3 from, to;
+  if (!lineChord(*m, origin_L, dir_L, dn, &from, &to)) return 0;
+  LineCollector collector(*m, origin_L, dir_L, hits, max_hits);
+  LineCallback cb(toBt(from), toBt(to), &collector);
+  m->shape->performRaycast(&cb, toBt(from), toBt(to));
+  return collector.count();
 }
 
 SurfacePoint LinkSurfaces::samplePoint(int link, double u0, double u1, double u2) const {

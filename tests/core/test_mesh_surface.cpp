@@ -644,6 +644,47 @@ TEST_F(LwrSurfaces, SignedDistanceNearEdgesAndVertices) {
   }
 }
 
+TEST_F(LwrSurfaces, LineIntersectionsAreBulletsRaycastOnes) {
+  // intersectLine walks the tree itself; Bullet's performRaycast of the same
+  // tree (intersectLineBullet) is the reference: the same hits, bit for bit,
+  // in the same order, with the same triangle kept where two triangles share
+  // the hit (lines through vertices and edge midpoints) and the same hits
+  // kept when max_hits cuts them (1, 2, 64).
+  const LinkSurfaces& s = *surfaces_;
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int lines = 0, hits_total = 0, shared = 0;
+  for (int b = 0; b < s.numLinks(); ++b) {
+    for (int i = 0; i < 1500; ++i) {
+      const SurfacePoint sp = s.samplePoint(b, U(rng), U(rng), U(rng));
+      Vec3 a, bb, c;
+      s.triangle(b, sp.triangle, &a, &bb, &c);
+      const int kind = i % 3;  // through a vertex, an edge midpoint, or near the surface
+      const Vec3 o = kind == 0 ? a : kind == 1 ? Vec3(0.5 * (a + bb)) : Vec3(sp.point + 0.02 * randomUnit(rng));
+      shared += kind < 2;
+      const Vec3 d = randomUnit(rng) * (0.1 + 10.0 * U(rng));
+      for (int max_hits : {1, 2, 64}) {
+        LineHit got[64], ref[64];
+        const int n = s.intersectLine(b, o, d, got, max_hits);
+        const int nr = s.intersectLineBullet(b, o, d, ref, max_hits);
+        ASSERT_EQ(n, nr) << "link " << b << " o " << o.transpose() << " d " << d.transpose();
+        for (int k = 0; k < n; ++k) {
+          ASSERT_EQ(got[k].t, ref[k].t) << "link " << b << " hit " << k;
+          ASSERT_EQ(got[k].triangle, ref[k].triangle) << "link " << b << " hit " << k;
+          ASSERT_EQ(got[k].point, ref[k].point);
+          ASSERT_EQ(got[k].normal, ref[k].normal);
+          ASSERT_EQ(got[k].entering, ref[k].entering);
+        }
+        hits_total += n;
+        ++lines;
+      }
+    }
+  }
+  EXPECT_EQ(lines, 7 * 1500 * 3);
+  EXPECT_GT(shared, 7 * 900);
+  EXPECT_GT(hits_total, lines);  // most lines hit, often more than once
+}
+
 TEST_F(LwrSurfaces, LineIntersectionsMatchBruteForce) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(5);

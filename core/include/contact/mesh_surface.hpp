@@ -9,8 +9,8 @@
 /// Construction reads the mesh files and allocates; every query afterwards is
 /// const and allocates nothing (tests/daemon/test_pipeline_malloc.cpp counts
 /// every malloc over 100,000 mixed queries).  Queries keep no state of ours, but Bullet's ray traversal
-/// (intersectLine) updates one global statistics counter, `maxIterations`, so
-/// concurrent intersectLine calls from several threads are a benign data race
+/// (intersectLineBullet) updates one global statistics counter, `maxIterations`, so
+/// concurrent intersectLineBullet calls from several threads are a benign data race
 /// that a thread sanitizer will report.
 
 #include <memory>
@@ -135,6 +135,9 @@ class LinkSurfaces {
   /// vertex) count once.  Writes at most max_hits (the ones with the smallest
   /// t) and returns how many it wrote.  No heap allocation.
   int intersectLine(int link, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits, int max_hits) const;
+  /// The same through Bullet's ray traversal (performRaycast) of the same
+  /// tree: the reference intersectLine is checked against in the tests.
+  int intersectLineBullet(int link, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits, int max_hits) const;
 
   /// Area-uniform random point on the link's touchable surface from three
   /// variates u0, u1, u2 uniform in [0, 1) that the caller draws (the caller
