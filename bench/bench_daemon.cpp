@@ -37,6 +37,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -105,6 +106,16 @@ struct Run {
   double steal_pct = -1.0;       ///< /proc/stat steal over the run
   contact::StageProfile stages;  ///< filter-running cycles only (when profiled)
   double active_ns = 0.0;        ///< their total wall time
+  /// The same split by kind of filter-running cycle: light (a share of the
+  /// particles moved and weighed) and heavy (the cycle that ends an
+  /// iteration: weights, modes, the window's reference, resampling; or the
+  /// one that starts the filter).
+  std::vector<double> light, heavy;
+  /// Per cycle (when profiled): us per stage, then "other" (the cycle's
+  /// time outside every stage).  Kept per cycle for the medians: on a loaded
+  /// machine a single preempted cycle moves a stage's mean by microseconds.
+  using StageTimes = std::array<double, contact::StageProfile::kStages + 1>;
+  std::vector<StageTimes> light_stages, heavy_stages;
 };
 
 Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& s,
@@ -118,6 +129,8 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
   const bench_load::CpuStat stat0 = bench_load::readCpuStat();
   contact::StageProfile running, before;
   if (profile) contact::setStageProfile(&running);
+  bool was_active = false;
+  int last_iteration = 0;
   for (int k = 0; k < s.size(); ++k) {
     const auto& m = s.encoded(k);
     before = running;
@@ -127,10 +140,17 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
     const auto& out = p.lastOutput();
     if (out.cpf.active) {
       r.filter_active.push_back(us);
+      const bool heavy = !was_active || out.cpf.iteration != last_iteration;
+      (heavy ? r.heavy : r.light).push_back(us);
+      Run::StageTimes st{};
+      st.back() = us;
       for (int i = 0; i < contact::StageProfile::kStages; ++i) {
         r.stages.ns[i] += running.ns[i] - before.ns[i];
         r.stages.calls[i] += running.calls[i] - before.calls[i];
+        st[static_cast<std::size_t>(i)] = 1e-3 * static_cast<double>(running.ns[i] - before.ns[i]);
+        st.back() -= st[static_cast<std::size_t>(i)];
       }
+      if (profile) (heavy ? r.heavy_stages : r.light_stages).push_back(st);
       r.active_ns += 1e3 * us;
       if (baseline_iterations > 0) {
         const std::int64_t b0 = nowNs();
@@ -141,6 +161,8 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
       r.contact_free.push_back(us);
     else
       r.other.push_back(us);
+    was_active = out.cpf.active;
+    last_iteration = out.cpf.iteration;
   }
   contact::setStageProfile(nullptr);
   r.steal_pct = bench_load::stealPercent(stat0, bench_load::readCpuStat());
@@ -181,6 +203,8 @@ int main(int argc, char** argv) {
     printStats("contact-free", stats(r.contact_free));
     const Stats f = stats(r.filter_active), b = stats(r.baseline);
     printStats("filter running", f);
+    printStats("  light (part of the particles)", stats(r.light));
+    printStats("  heavy (iteration end, start)", stats(r.heavy));
     printStats("contact, filter not yet running", stats(r.other));
     printStats("baseline: fixed work, same loop", b);
     std::printf("  %-34s p50 %7.2f  p99 %7.2f  p99.9 %7.2f  max %8.2f   (machine: baseline p99 / p50 %.2f)\n",
@@ -281,6 +305,42 @@ int main(int argc, char** argv) {
                                 ? 0.0
                                 : 1e-3 * runs[c].active_ns / static_cast<double>(runs[c].filter_active.size()));
     std::printf("\n");
+
+    // The configured count alone, light and heavy cycles apart (3 runs
+    // pooled): the heavy one (every ceil(M / per cycle)-th) sets the tail.
+    std::vector<Run::StageTimes> light, heavy;
+    std::vector<double> light_us, heavy_us;
+    for (int rep = 0; rep < 3; ++rep) {
+      const Run r = runPipeline(cfg, scen2, 0, true);
+      light.insert(light.end(), r.light_stages.begin(), r.light_stages.end());
+      heavy.insert(heavy.end(), r.heavy_stages.begin(), r.heavy_stages.end());
+      light_us.insert(light_us.end(), r.light.begin(), r.light.end());
+      heavy_us.insert(heavy_us.end(), r.heavy.begin(), r.heavy.end());
+    }
+    std::printf(
+        "\n   the same at %d particles (%d per cycle), light and heavy cycles apart, us per cycle, 3 runs pooled "
+        "(timers on;\n   heavy: the cycle that ends an iteration or starts the filter; medians are per stage and "
+        "do not add up):\n",
+        cfg.estimator.cpf.num_particles, cfg.estimator.cpf.particles_per_cycle);
+    std::printf("  %-28s %10s %10s %10s %10s\n", "stage", "light mean", "light p50", "heavy mean", "heavy p50");
+    auto column = [](const std::vector<Run::StageTimes>& v, std::size_t i, double* mean) {
+      std::vector<double> x(v.size());
+      for (std::size_t k = 0; k < v.size(); ++k) x[k] = v[k][i];
+      const Stats s = stats(x);
+      *mean = s.mean;
+      return s.p50;
+    };
+    for (std::size_t i = 0; i <= static_cast<std::size_t>(contact::StageProfile::kStages); ++i) {
+      const bool other = i == static_cast<std::size_t>(contact::StageProfile::kStages);
+      double lm = 0.0, hm = 0.0;
+      const double lp = column(light, i, &lm), hp = column(heavy, i, &hm);
+      std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f\n",
+                  other ? "other (decode, encode, ...)" : contact::stageName(static_cast<contact::Stage>(i)), lm, lp,
+                  hm, hp);
+    }
+    const Stats sl = stats(light_us), sh = stats(heavy_us);
+    std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f   (p99: light %.1f, heavy %.1f; %zu and %zu cycles)\n",
+                "whole cycle", sl.mean, sl.p50, sh.mean, sh.p50, sl.p99, sh.p99, sl.n, sh.n);
   }
 
   // 3. Replay throughput.

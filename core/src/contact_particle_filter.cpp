@@ -75,10 +75,11 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   return o;
 }
 
-bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, Vec3* p_L, double* extent) const {
+bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const {
   SurfacePoint sp;
   if (!surfaces_.closestTouchablePoint(link, mean_L, &sp)) return false;
   *p_L = sp.point;
+  *n_L = sp.normal;
   *extent = window_.laplaceSpread(link, sp.point, sp.normal);
   return true;
 }
@@ -117,6 +118,7 @@ void ContactParticleFilter::adopt(int M) {
   std::copy(next_.link.begin(), next_.link.begin() + M, particles_.link.begin());
   std::copy(next_.point_L.begin(), next_.point_L.begin() + M, particles_.point_L.begin());
   std::copy(next_.normal_L.begin(), next_.normal_L.begin() + M, particles_.normal_L.begin());
+  std::copy(next_.triangle.begin(), next_.triangle.begin() + M, particles_.triangle.begin());
 }
 
 void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& in) {
@@ -155,10 +157,13 @@ void ContactParticleFilter::moveAndWeigh(int i) {
   const Vec3 x = P.point_L[i] + opts_.motion_std * Vec3(g0, g1, g2);
   {
     StageTimer timer(Stage::kSurface);
+    // The particle's last triangle is the query's hint: a step of motion_std
+    // mostly stays on it or a neighbour (the same answer, about 25 % sooner).
     SurfacePoint sp;
-    if (surfaces_.closestTouchablePoint(P.link[i], x, &sp)) {
+    if (surfaces_.closestTouchablePoint(P.link[i], x, P.triangle[i], &sp)) {
       P.point_L[i] = sp.point;
       P.normal_L[i] = sp.normal;
+      P.triangle[i] = sp.triangle;
     }
   }
   // Likelihood (eqs. 10-11), as a log.
@@ -184,7 +189,10 @@ void ContactParticleFilter::meanAnswer() {
 
 void ContactParticleFilter::finishIteration(const CpfInput& in) {
   const int M = num_particles_;
-  normaliseWeights(particles_, M);  // eq. 12
+  {
+    StageTimer timer(Stage::kWeights);
+    normaliseWeights(particles_, M);  // eq. 12
+  }
   {
     StageTimer timer(Stage::kModes);
     modes_.update(particles_, M, in.utime, iteration_ == 0, surface_);
@@ -192,12 +200,13 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
   if (!opts_.mean_answer) {
     // The published mode is the window's new reference (magnitudes,
     // forgetting, the force's frame).
-    StageTimer timer(Stage::kWindow);
+    StageTimer timer(Stage::kReference);
     int idx[kMaxModes];
     if (modes_.reportOrder(idx) > 0) {
+      // The track's normal is that of the triangle its point was projected
+      // on (ModeSurface::project): no second closest-point query.
       const Track& tr = modes_.track(idx[0]);
-      SurfacePoint sp;
-      const Vec3 n_L = surfaces_.closestTouchablePoint(tr.link, tr.p_L, &sp) ? sp.normal : Vec3(Vec3::UnitZ());
+      const Vec3& n_L = tr.n_L;
       Vec3 f_B;
       window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
       window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
@@ -213,17 +222,21 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
 }
 
 void ContactParticleFilter::fillMode(const DynamicsWorkspace& ws, const CpfInput& in, int link, const Vec3& p_L,
-                                     double probability, double spread, const Vec3* f_B, ContactMode& m) const {
+                                     const Vec3* n_L, double probability, double spread, const Vec3* f_B,
+                                     ContactMode& m) const {
   m.link = link;
   m.p_L = p_L;
   m.p_B = ws.T_B_L[link] * p_L;
   if (f_B) {
     m.f_B = *f_B;
   } else {
+    Vec3 n = Vec3::UnitZ();
     SurfacePoint sp;
-    Vec3 n_L = Vec3::UnitZ();
-    if (surfaces_.closestTouchablePoint(link, p_L, &sp)) n_L = sp.normal;
-    window_.evaluate(link, p_L, n_L, &m.f_B);
+    if (n_L)
+      n = *n_L;
+    else if (surfaces_.closestTouchablePoint(link, p_L, &sp))
+      n = sp.normal;
+    window_.evaluate(link, p_L, n, &m.f_B);
     m.f_B = window_.liveForce(link, p_L, m.f_B);
   }
   m.probability = probability;
@@ -242,15 +255,15 @@ void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& 
   if (iteration_ == 0) {
     // Until the first iteration completes the posterior is the prior around
     // the pseudoinversion point (eq. 7) the particles were drawn from.
-    fillMode(ws, in, start_link_, start_p_L_, 1.0, opts_.init_std, nullptr, out.modes[out.num_modes++]);
+    fillMode(ws, in, start_link_, start_p_L_, nullptr, 1.0, opts_.init_std, nullptr, out.modes[out.num_modes++]);
   } else if (opts_.mean_answer) {
-    fillMode(ws, in, answer_.link, answer_.p_L, 1.0, answer_.spread, &answer_.f_B, out.modes[out.num_modes++]);
+    fillMode(ws, in, answer_.link, answer_.p_L, nullptr, 1.0, answer_.spread, &answer_.f_B, out.modes[out.num_modes++]);
   } else {
     int idx[kMaxModes];
     const int cnt = modes_.reportOrder(idx);
     for (int k = 0; k < cnt; ++k) {
       const Track& tr = modes_.track(idx[k]);
-      fillMode(ws, in, tr.link, tr.p_L, tr.probability, tr.spread, nullptr, out.modes[out.num_modes++]);
+      fillMode(ws, in, tr.link, tr.p_L, &tr.n_L, tr.probability, tr.spread, nullptr, out.modes[out.num_modes++]);
     }
   }
 }

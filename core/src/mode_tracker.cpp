@@ -31,16 +31,27 @@ void ModeTracker::cluster(Particles& P, int M) {
   }
   for (int k = 0; k < M; ++k) {
     const int i = P.order[k];
-    int best = -1;
-    double bestd = INFINITY;
+    // The nearest seed by distance, the first of equal distances.  Squared
+    // distances find the least one without a square root per seed; sqrt is
+    // monotone, so the first seed whose distance (rounded sqrt) equals that
+    // least distance is the one the distances themselves pick (a square
+    // more than 1e-14 above the least one has a larger rounded root).
+    double d2[kMaxClusters];
+    double min2 = INFINITY;
     for (int c = 0; c < num_clusters_; ++c) {
       const int s = cluster_seed_[c];
-      if (P.link[s] != P.link[i]) continue;
-      const double d = (P.point_L[i] - P.point_L[s]).norm();
-      if (d < bestd) {
-        bestd = d;
-        best = c;
-      }
+      d2[c] = P.link[s] != P.link[i] ? INFINITY : (P.point_L[i] - P.point_L[s]).squaredNorm();
+      min2 = std::min(min2, d2[c]);
+    }
+    int best = -1;
+    double bestd = INFINITY;
+    if (min2 < INFINITY) {
+      bestd = std::sqrt(min2);
+      for (int c = 0; c < num_clusters_; ++c)
+        if (d2[c] - min2 <= 1e-14 * min2 && std::sqrt(d2[c]) == bestd) {  // only near-ties need the sqrt
+          best = c;
+          break;
+        }
     }
     if ((best < 0 || bestd > opts_.cluster_radius) && num_clusters_ < kMaxClusters) {
       cluster_seed_[num_clusters_] = i;
@@ -56,16 +67,25 @@ double ModeTracker::score(const Particles& P, int M) {
   // A mode's score is the mean of its best few weights: a profile likelihood
   // that does not depend on how many particles the mode happens to hold, so
   // equally good modes keep equal probabilities.
+  // One pass over the particles by weight: each cluster's first three, added
+  // in that order (the sums of a pass per cluster, in one).
+  double sum[kMaxClusters];
+  int cnt[kMaxClusters];
+  for (int c = 0; c < num_clusters_; ++c) {
+    sum[c] = 0.0;
+    cnt[c] = 0;
+  }
+  int full = 0;
+  for (int k = 0; k < M && full < num_clusters_; ++k) {
+    const int i = P.order[k];
+    const int c = P.cluster[i];
+    if (cnt[c] >= 3) continue;
+    sum[c] += P.weight[i];
+    if (++cnt[c] == 3) ++full;
+  }
   double score_total = 0.0;
   for (int c = 0; c < num_clusters_; ++c) {
-    double sum = 0.0;
-    int cnt = 0;
-    for (int k = 0; k < M && cnt < 3; ++k)
-      if (P.cluster[P.order[k]] == c) {
-        sum += P.weight[P.order[k]];
-        ++cnt;
-      }
-    cluster_score_[c] = opts_.equal_scores ? 1.0 : sum / std::max(cnt, 1);
+    cluster_score_[c] = opts_.equal_scores ? 1.0 : sum[c] / std::max(cnt[c], 1);
     score_total += cluster_score_[c];
   }
   return score_total;
@@ -113,26 +133,30 @@ void ModeTracker::match(const Particles& P, int* cluster_track, int* track_match
     }
 }
 
+void ModeTracker::finishTrack(Track& tr, int c, const ModeSurface& surface) const {
+  Vec3 p_L, n_L;
+  double extent = 0.0;
+  if (surface.project(tr.link, mean_[c], &p_L, &n_L, &extent)) {
+    tr.p_L = p_L;
+    tr.n_L = n_L;
+    // Honest extent: the particle cloud can be narrower than the region the
+    // data allow (resampling pulls it together); the cost's curvature is not.
+    tr.spread = std::max(spread_[c], extent);
+  } else {
+    tr.p_L = mean_[c];
+    tr.n_L = Vec3::UnitZ();
+    tr.spread = spread_[c];
+  }
+}
+
 int ModeTracker::candidates(const Particles& P, double alpha, double alpha_choice, double score_total,
-                            const int* cluster_track, const int* track_match, const ModeSurface& surface, Track* cand,
-                            int* cand_cluster) {
+                            const int* cluster_track, const int* track_match, Track* cand, int* cand_cluster) {
   // Matched tracks (updated), unmatched old ones (kept for a grace period,
   // decaying), new clusters (born at their own probability; the hysteresis
-  // guards the top).
+  // guards the top).  A candidate fed by a cluster gets its point and spread
+  // (finishTrack) only once keepBest has kept it: which are kept depends on
+  // the probabilities and identities alone.
   int nc = 0;
-  auto finishTrack = [&](Track& tr, int c) {
-    Vec3 p_L;
-    double extent = 0.0;
-    if (surface.project(tr.link, mean_[c], &p_L, &extent)) {
-      tr.p_L = p_L;
-      // Honest extent: the particle cloud can be narrower than the region the
-      // data allow (resampling pulls it together); the cost's curvature is not.
-      tr.spread = std::max(spread_[c], extent);
-    } else {
-      tr.p_L = mean_[c];
-      tr.spread = spread_[c];
-    }
-  };
   for (int t = 0; t < num_tracks_; ++t) {
     Track tr = tracks_[t];
     const int c = track_match[t];
@@ -140,7 +164,6 @@ int ModeTracker::candidates(const Particles& P, double alpha, double alpha_choic
       tr.probability = alpha * (cluster_score_[c] / score_total) + (1.0 - alpha) * tr.probability;
       tr.choice = alpha_choice * (cluster_score_[c] / score_total) + (1.0 - alpha_choice) * tr.choice;
       tr.missed = 0;
-      finishTrack(tr, c);
     } else {
       tr.probability *= 1.0 - alpha;
       tr.choice *= 1.0 - alpha_choice;
@@ -164,7 +187,6 @@ int ModeTracker::candidates(const Particles& P, double alpha, double alpha_choic
     tr.id = next_id_++;
     tr.probability = prob;
     tr.choice = prob;
-    finishTrack(tr, c);
     cand_cluster[nc] = c;
     cand[nc++] = tr;
   }
@@ -237,9 +259,10 @@ void ModeTracker::update(Particles& P, int M, std::int64_t utime, bool first, co
   match(P, cluster_track, track_match);
   Track cand[kMaxModes + kMaxClusters];
   int cand_cluster[kMaxModes + kMaxClusters];
-  const int nc =
-      candidates(P, alpha, alpha_choice, score_total, cluster_track, track_match, surface, cand, cand_cluster);
+  const int nc = candidates(P, alpha, alpha_choice, score_total, cluster_track, track_match, cand, cand_cluster);
   keepBest(cand, cand_cluster, nc);
+  for (int t = 0; t < num_tracks_; ++t)
+    if (track_cluster_[t] >= 0) finishTrack(tracks_[t], track_cluster_[t], surface);
   chooseTop(1.0 + grown * (opts_.switch_ratio - 1.0));
 }
 

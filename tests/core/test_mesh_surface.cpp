@@ -554,6 +554,53 @@ TEST_F(LwrSurfaces, ClosestTouchablePointMatchesBruteForce) {
   }
 }
 
+TEST_F(LwrSurfaces, HintedClosestTouchablePointIsTheUnhintedQuery) {
+  // The warm-started query (a triangle's distance as the walk's first
+  // bound) against the unhinted tree walk on every link: the same point,
+  // triangle and normal, bit for bit, ties included.  Points: a touchable
+  // surface point moved by a random-walk step (2 mm per axis, the filter's
+  // motion_std), by 2 cm, and exactly on the surface (every tie of a shared
+  // edge or vertex is on the table there); hints: the start's triangle, a
+  // random one (hidden ones too), -1 and out of range.
+  const LinkSurfaces& s = *surfaces_;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int queries = 0, hinted_by_start = 0, vertex_or_edge = 0;
+  for (int b = 0; b < s.numLinks(); ++b) {
+    const int nt = s.numTriangles(b);
+    std::uniform_int_distribution<int> anyTri(0, nt - 1);
+    for (double step : {0.0, 0.002, 0.02}) {
+      std::normal_distribution<double> g(0.0, step > 0.0 ? step : 1.0);
+      for (int k = 0; k < 1500; ++k) {
+        SurfacePoint start = s.samplePoint(b, U(rng), U(rng), U(rng));
+        if (step == 0.0 && k % 3 == 0) {  // a corner of the triangle: a tie of every face around it
+          Vec3 a, bb, c;
+          s.triangle(b, start.triangle, &a, &bb, &c);
+          start.point = k % 2 == 0 ? a : Vec3(0.5 * (a + bb));
+          ++vertex_or_edge;
+        }
+        const Vec3 p = step > 0.0 ? Vec3(start.point + Vec3(g(rng), g(rng), g(rng))) : start.point;
+        SurfacePoint ref;
+        ASSERT_TRUE(s.closestTouchablePoint(b, p, &ref));
+        const int hints[4] = {start.triangle, anyTri(rng), -1, nt + 5};
+        for (int h : hints) {
+          SurfacePoint got;
+          ASSERT_TRUE(s.closestTouchablePoint(b, p, h, &got));
+          ASSERT_EQ(got.triangle, ref.triangle) << "link " << b << " hint " << h << " p " << p.transpose();
+          ASSERT_EQ((got.point - ref.point).norm(), 0.0) << "link " << b << " hint " << h;
+          ASSERT_EQ(got.normal, ref.normal);
+          ASSERT_EQ(got.distance, ref.distance);
+          ++queries;
+        }
+        hinted_by_start += ref.triangle == start.triangle;
+      }
+    }
+  }
+  EXPECT_EQ(queries, 7 * 3 * 1500 * 4);
+  EXPECT_GT(vertex_or_edge, 3000);
+  EXPECT_GT(hinted_by_start, 7 * 1500);  // the start's triangle is often the answer: the hint is a good bound
+}
+
 TEST_F(LwrSurfaces, SignedDistanceSignMatchesRayParity) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(3);
@@ -595,6 +642,47 @@ TEST_F(LwrSurfaces, SignedDistanceNearEdgesAndVertices) {
       }
     }
   }
+}
+
+TEST_F(LwrSurfaces, LineIntersectionsAreBulletsRaycastOnes) {
+  // intersectLine walks the tree itself; Bullet's performRaycast of the same
+  // tree (intersectLineBullet) is the reference: the same hits, bit for bit,
+  // in the same order, with the same triangle kept where two triangles share
+  // the hit (lines through vertices and edge midpoints) and the same hits
+  // kept when max_hits cuts them (1, 2, 64).
+  const LinkSurfaces& s = *surfaces_;
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int lines = 0, hits_total = 0, shared = 0;
+  for (int b = 0; b < s.numLinks(); ++b) {
+    for (int i = 0; i < 1500; ++i) {
+      const SurfacePoint sp = s.samplePoint(b, U(rng), U(rng), U(rng));
+      Vec3 a, bb, c;
+      s.triangle(b, sp.triangle, &a, &bb, &c);
+      const int kind = i % 3;  // through a vertex, an edge midpoint, or near the surface
+      const Vec3 o = kind == 0 ? a : kind == 1 ? Vec3(0.5 * (a + bb)) : Vec3(sp.point + 0.02 * randomUnit(rng));
+      shared += kind < 2;
+      const Vec3 d = randomUnit(rng) * (0.1 + 10.0 * U(rng));
+      for (int max_hits : {1, 2, 64}) {
+        LineHit got[64], ref[64];
+        const int n = s.intersectLine(b, o, d, got, max_hits);
+        const int nr = s.intersectLineBullet(b, o, d, ref, max_hits);
+        ASSERT_EQ(n, nr) << "link " << b << " o " << o.transpose() << " d " << d.transpose();
+        for (int k = 0; k < n; ++k) {
+          ASSERT_EQ(got[k].t, ref[k].t) << "link " << b << " hit " << k;
+          ASSERT_EQ(got[k].triangle, ref[k].triangle) << "link " << b << " hit " << k;
+          ASSERT_EQ(got[k].point, ref[k].point);
+          ASSERT_EQ(got[k].normal, ref[k].normal);
+          ASSERT_EQ(got[k].entering, ref[k].entering);
+        }
+        hits_total += n;
+        ++lines;
+      }
+    }
+  }
+  EXPECT_EQ(lines, 7 * 1500 * 3);
+  EXPECT_GT(shared, 7 * 900);
+  EXPECT_GT(hits_total, lines);  // most lines hit, often more than once
 }
 
 TEST_F(LwrSurfaces, LineIntersectionsMatchBruteForce) {
