@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 
 #include "contact/mesh_surface.hpp"
 #include "test_support.hpp"
@@ -35,6 +36,29 @@ class EvidenceWindowTest : public ::testing::Test {
     o.push_only = false;
     return o;
   }
+  /// A 6 s window with the shipped force models (magnitude per snapshot,
+  /// base or link frame).
+  static EvidenceOptions sixSecondModels() {
+    EvidenceOptions o = currentOnly();
+    o.window = 6.0;
+    o.window_samples = 60;
+    o.force_scale = true;
+    o.force_frame = ForceFrame::kAuto;
+    return o;
+  }
+  /// Seeded noise, about N(0, 1) (the sum of 12 uniforms less 6), so that
+  /// misfits are chi-square like.
+  struct Noise {
+    std::uint64_t state;
+    double operator()() {
+      double s = 0.0;
+      for (int i = 0; i < 12; ++i) {
+        state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+        s += static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
+      }
+      return s - 6.0;
+    }
+  };
 
   static constexpr int kLink = 5;
   RobotModel model_;
@@ -258,11 +282,7 @@ TEST_F(EvidenceWindowTest, ADriftingForceFollowsAFingertipHeldByFriction) {
   // force turns by 26 degrees and grows by 10 %.  A force changing at a
   // constant rate explains it exactly; one direction with a magnitude per
   // snapshot does not.
-  EvidenceOptions o = currentOnly();
-  o.window = 6.0;
-  o.window_samples = 60;
-  o.force_scale = true;
-  o.force_frame = ForceFrame::kAuto;
+  EvidenceOptions o = sixSecondModels();
   EvidenceWindow fixed(7, o);
   o.force_drift = true;
   EvidenceWindow drift(7, o);
@@ -300,22 +320,10 @@ TEST_F(EvidenceWindowTest, AStillForceKeepsTheFixedModel) {
   // A steady 20 N push with noise of the assumed sigma: a drift would only
   // fit the noise (its expected drop of 3 is charged), so it is not used
   // and the cost is the fixed model's.
-  EvidenceOptions o = currentOnly();
-  o.window = 6.0;
-  o.window_samples = 60;
-  o.force_scale = true;
-  o.force_frame = ForceFrame::kAuto;
+  EvidenceOptions o = sixSecondModels();
   o.force_drift = true;
   EvidenceWindow w(7, o);
-  std::uint64_t state = 777;
-  auto noise = [&]() {
-    double s = 0.0;  // sum of 12 uniforms - 6: about N(0, 1)
-    for (int i = 0; i < 12; ++i) {
-      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-      s += static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
-    }
-    return s - 6.0;
-  };
+  Noise noise{777};
   const VecN r0 = residual(-20.0 * n_B_);
   int drifting = 0, checks = 0;
   for (int k = 0; k < 6000; ++k) {
@@ -347,17 +355,8 @@ TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
   EvidenceWindow w(7, o);
   SurfacePoint sp2;
   surfaces_.closestTouchablePoint(kLink, sp_.point + 0.03 * sp_.normal.unitOrthogonal(), &sp2);
-  // Exact torques plus noise of the assumed sigma (seeded), so misfits are
-  // chi-square like.
-  std::uint64_t state = 12345;
-  auto noise = [&]() {
-    double s = 0.0;  // sum of 12 uniforms - 6: about N(0, 1)
-    for (int i = 0; i < 12; ++i) {
-      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-      s += static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
-    }
-    return s - 6.0;
-  };
+  // Exact torques plus noise of the assumed sigma.
+  Noise noise{12345};
   auto feed = [&](const SurfacePoint& p, int from, int to) {
     Mat3N J;
     pointJacobian(model_, ws_, kLink, ws_.T_B_L[kLink] * p.point, J);
