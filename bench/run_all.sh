@@ -121,19 +121,51 @@ t = d.joint.utime
 json.dump({"samples": int(len(t)), "data_s": float((t[-1] - t[0]) * 1e-6)}, open(sys.argv[2], "w"))
 EOF
   : >"$OUT/replay.txt"
+  # The baseline gets the shipped configuration less the keys it does not
+  # know (each named): options added since are then at the baseline's own
+  # behaviour, which is what it is compared as.
+  BASE_CFG="$ROOT/config/lwr4plus.yaml"
+  if [[ -n "$BASELINE_CONTACTD" ]]; then
+    BASE_CFG="$ROOT/config/.run_all_baseline.yaml"
+    "$BASELINE_CONTACTD" --print-parameters --format yaml >"$OUT/baseline_parameters.yaml"
+    "$PYTHON" - "$ROOT/config/lwr4plus.yaml" "$OUT/baseline_parameters.yaml" "$BASE_CFG" <<'EOF'
+import sys
+import yaml
+shipped = yaml.safe_load(open(sys.argv[1]))
+known = yaml.safe_load(open(sys.argv[2]))
+out = {}
+for section, values in shipped.items():
+    if section not in known:
+        print(f"run_all: baseline: section {section} left out (unknown to it)", file=sys.stderr)
+        continue
+    if not isinstance(values, dict):
+        out[section] = values
+        continue
+    out[section] = {}
+    for key, value in values.items():
+        if isinstance(known[section], dict) and key in known[section]:
+            out[section][key] = value
+        else:
+            print(f"run_all: baseline: {section}.{key} = {value} left out (unknown to it)", file=sys.stderr)
+yaml.safe_dump(out, open(sys.argv[3], "w"), sort_keys=False)
+EOF
+  fi
   for r in $(seq 1 "$REPLAY_RUNS"); do
     for who in new baseline; do
       bin="$CONTACTD"
+      cfg="$ROOT/config/lwr4plus.yaml"
       if [[ $who == baseline ]]; then
         [[ -n "$BASELINE_CONTACTD" ]] || continue
         bin="$BASELINE_CONTACTD"
+        cfg="$BASE_CFG"
       fi
       a=$(date +%s.%N)
-      "$bin" --config "$ROOT/config/lwr4plus.yaml" --replay "$LOG" --output "$OUT/replay_out.lcmlog" --force --quiet
+      "$bin" --config "$cfg" --replay "$LOG" --output "$OUT/replay_out.lcmlog" --force --quiet
       b=$(date +%s.%N)
       echo "$who $r $(awk -v a="$a" -v b="$b" 'BEGIN { printf "%.4f", b - a }')" | tee -a "$OUT/replay.txt"
     done
   done
+  if [[ -n "$BASELINE_CONTACTD" ]]; then rm -f "$BASE_CFG"; fi
   "$PYTHON" - "$OUT/replay_out.lcmlog" "$OUT/replay_check.json" <<'EOF'
 import json, sys
 from contact_tools import logdata
