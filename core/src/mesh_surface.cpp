@@ -172,6 +172,8 @@ struct Mesh {
   /// hint: a triangle near p (-1: none); its distance bounds the walk.
   bool closest(const Vec3& p, bool touchable_only, Closest* out, int hint = -1) const;
   void nearest(int node, const Vec3& p, bool touchable_only, Closest* best) const;
+  /// A leaf's triangle against the best so far (both walks).
+  void visitLeaf(int tri, const Vec3& p, bool touchable_only, Closest* best) const;
   /// The same walk with an explicit stack (no calls per node): the same
   /// nodes and triangles in the same order, so the same result.
   void nearestIterative(const Vec3& p, bool touchable_only, Closest* best) const;
@@ -214,23 +216,26 @@ struct Mesh {
   }
 };
 
+void Mesh::visitLeaf(int tri, const Vec3& p, bool touchable_only, Closest* best) const {
+  if (touchable_only && !touchable[tri]) return;
+  const Tri& t = tris[tri];
+  const double plane = (p - t.a).dot(t.n);
+  if (plane * plane >= best->d2) return;  // its plane is already farther than the best
+  int feature = kFace;
+  const Vec3 q = closestOnTriangle(p, t.a, t.b, t.c, &feature);
+  const double d2 = (p - q).squaredNorm();
+  if (d2 < best->d2) {
+    best->point = q;
+    best->d2 = d2;
+    best->tri = tri;
+    best->feature = feature;
+  }
+}
+
 void Mesh::nearest(int i, const Vec3& p, bool touchable_only, Closest* best) const {
   const Node& n = nodes[i];
   if (n.left < 0) {
-    const int tri = n.second;
-    if (touchable_only && !touchable[tri]) return;
-    const Tri& t = tris[tri];
-    const double plane = (p - t.a).dot(t.n);
-    if (plane * plane >= best->d2) return;  // its plane is already farther than the best
-    int feature = kFace;
-    const Vec3 q = closestOnTriangle(p, t.a, t.b, t.c, &feature);
-    const double d2 = (p - q).squaredNorm();
-    if (d2 < best->d2) {
-      best->point = q;
-      best->d2 = d2;
-      best->tri = tri;
-      best->feature = feature;
-    }
+    visitLeaf(n.second, p, touchable_only, best);
     return;
   }
   const Node& l = nodes[n.left];
@@ -265,22 +270,7 @@ void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) c
   for (;;) {
     const Node& n = nodes[i];
     if (n.left < 0) {
-      const int tri = n.second;
-      if (!(touchable_only && !touchable[tri])) {
-        const Tri& t = tris[tri];
-        const double plane = (p - t.a).dot(t.n);
-        if (plane * plane < best->d2) {
-          int feature = kFace;
-          const Vec3 q = closestOnTriangle(p, t.a, t.b, t.c, &feature);
-          const double d2 = (p - q).squaredNorm();
-          if (d2 < best->d2) {
-            best->point = q;
-            best->d2 = d2;
-            best->tri = tri;
-            best->feature = feature;
-          }
-        }
-      }
+      visitLeaf(n.second, p, touchable_only, best);
     } else {
       const Node& l = nodes[n.left];
       const Node& r = nodes[n.second];
