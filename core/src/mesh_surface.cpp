@@ -891,22 +891,33 @@ bool lineChord(const Mesh& m, const Vec3& origin_L, const Vec3& dir_L, double dn
   *to = origin_L + (s_mid + half) * u;
   return true;
 }
+
+/// The chord of a line query on mesh m (null: no surface), or false where
+/// the query has no hits to give (bad arguments, the line misses).
+bool lineQuery(const Mesh* m, const Vec3& origin_L, const Vec3& dir_L, const LineHit* hits, int max_hits, Vec3* from,
+               Vec3* to) {
+  const double dn = dir_L.norm();
+  if (m == nullptr || hits == nullptr || max_hits <= 0 || !(dn > 0.0) || !origin_L.allFinite() || !dir_L.allFinite()) {
+    return false;
+  }
+  return lineChord(*m, origin_L, dir_L, dn, from, to);
+}
+
+/// Bullet's walk of the chord from-to: every triangle its boxes meet, to the collector.
+int raycastBullet(const Mesh& m, const Vec3& from, const Vec3& to, LineCollector* collector) {
+  LineCallback cb(toBt(from), toBt(to), collector);
+  m.shape->performRaycast(&cb, toBt(from), toBt(to));
+  return collector->count();
+}
 }  // namespace
 
 int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits, int max_hits) const {
   const Mesh* m = impl_->mesh(link);
-  const double dn = dir_L.norm();
-  if (m == nullptr || hits == nullptr || max_hits <= 0 || !(dn > 0.0) || !origin_L.allFinite() || !dir_L.allFinite()) {
-    return 0;
-  }
   Vec3 from, to;
-  if (!lineChord(*m, origin_L, dir_L, dn, &from, &to)) return 0;
+  if (!lineQuery(m, origin_L, dir_L, hits, max_hits, &from, &to)) return 0;
   LineCollector collector(*m, origin_L, dir_L, hits, max_hits);
-  if (m->depth > kMaxWalkDepth) {  // a tree deeper than the walk's stack: Bullet's walk
-    LineCallback cb(toBt(from), toBt(to), &collector);
-    m->shape->performRaycast(&cb, toBt(from), toBt(to));
-    return collector.count();
-  }
+  // A tree deeper than the walk's stack: Bullet's walk.
+  if (m->depth > kMaxWalkDepth) return raycastBullet(*m, from, to, &collector);
   // Our tree is Bullet's, in the order Bullet walks it (preorder, left child
   // first): every triangle whose box the chord meets goes to the collector in
   // Bullet's order, so the same hits survive its deduplication and max_hits.
@@ -935,16 +946,10 @@ int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_
 int LinkSurfaces::intersectLineBullet(int link, const Vec3& origin_L, const Vec3& dir_L, LineHit* hits,
                                       int max_hits) const {
   const Mesh* m = impl_->mesh(link);
-  const double dn = dir_L.norm();
-  if (m == nullptr || hits == nullptr || max_hits <= 0 || !(dn > 0.0) || !origin_L.allFinite() || !dir_L.allFinite()) {
-    return 0;
-  }
   Vec3 from, to;
-  if (!lineChord(*m, origin_L, dir_L, dn, &from, &to)) return 0;
+  if (!lineQuery(m, origin_L, dir_L, hits, max_hits, &from, &to)) return 0;
   LineCollector collector(*m, origin_L, dir_L, hits, max_hits);
-  LineCallback cb(toBt(from), toBt(to), &collector);
-  m->shape->performRaycast(&cb, toBt(from), toBt(to));
-  return collector.count();
+  return raycastBullet(*m, from, to, &collector);
 }
 
 SurfacePoint LinkSurfaces::samplePoint(int link, double u0, double u1, double u2) const {
