@@ -169,42 +169,24 @@ def main(argv=None):
     if e2e:
         c, e, t = e2e["contactd"], e2e["echo"], e2e["targets"]
         st = c["steal_pct"]
-        add(
-            "e2e p50 (us)",
-            fmt(c["p50"]),
-            fmt(e["p50"]) + " echo",
-            fmt(e2e["ratio"]["p50"], "%.2f"),
-            "<= 1.2 echo + 100",
-            "PASS" if t["p50"]["pass"] else "FAIL",
-            st,
-        )
-        add(
-            "e2e p99 (us)",
-            fmt(c["p99"]),
-            fmt(e["p99"]) + " echo",
-            fmt(e2e["ratio"]["p99"], "%.2f"),
-            "<= 1.5 echo + 200",
-            "PASS" if t["p99"]["pass"] else "FAIL",
-            st,
-        )
-        add(
-            "e2e p99.9 (us)",
-            fmt(c["p99.9"]),
-            fmt(e["p99.9"]) + " echo",
-            fmt(e2e["ratio"]["p99.9"], "%.2f"),
-            "reported",
-            "-",
-            st,
-        )
-        add(
-            "e2e max (us)",
-            fmt(c["max"]),
-            fmt(e["max"]) + " echo",
-            fmt(e2e["ratio"]["max"], "%.2f"),
-            "reported",
-            "-",
-            st,
-        )
+        # The four percentiles: value, the echo's, their ratio; p50 and p99
+        # carry the targets, the tail is reported.
+        for key, target in (
+            ("p50", "<= 1.2 echo + 100"),
+            ("p99", "<= 1.5 echo + 200"),
+            ("p99.9", "reported"),
+            ("max", "reported"),
+        ):
+            verdict = ("PASS" if t[key]["pass"] else "FAIL") if key in ("p50", "p99") else "-"
+            add(
+                f"e2e {key} (us)",
+                fmt(c[key]),
+                fmt(e[key]) + " echo",
+                fmt(e2e["ratio"][key], "%.2f"),
+                target,
+                verdict,
+                st,
+            )
         add(
             "e2e lost / sent",
             f"{c['lost']} / {c['sent']}",
