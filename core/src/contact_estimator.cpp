@@ -125,6 +125,7 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   in.seed_link = out.pinv.link;
   in.seed_p_L = out.pinv.p_L;
   in.seed_f_B = out.pinv.f_B;
+  in.seed_exact = out.pinv.valid && out.pinv.on_line && out.pinv.fit_error <= cfg_.pinv.tie_tolerance;
   cpf_.step(ws_, in, out.cpf);
 }
 

@@ -128,6 +128,7 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
   candidates_ = opts_.neighbour_links ? (in.candidates | (1u << in.seed_link)) : (1u << in.seed_link);
   start_link_ = in.seed_link;
   start_p_L_ = in.seed_p_L;
+  start_utime_ = in.utime;
   // The prior (eq. 7): around the pseudoinversion point, a share over the candidates.
   const int uniform_count = static_cast<int>(std::floor(opts_.resampling.uniform_share * num_particles_));
   for (int i = 0; i < num_particles_; ++i) {
@@ -276,11 +277,31 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
     }
     start(ws, in);
   } else {
-    // Re-isolation: with particles on one link only, follow pseudoinversion
-    // when it has settled on another link.
-    reisolate_count_ =
-        (!opts_.neighbour_links && in.have_seed && in.seed_link != start_link_) ? reisolate_count_ + 1 : 0;
-    if (reisolate_count_ >= kReisolateSamples) {
+    // Re-isolation. With particles on one link only, follow pseudoinversion
+    // when it has settled on another link. With particles on the candidate
+    // links, follow it at a push's onset when it has settled on a link
+    // beyond the one the filter started on and that link is the answer:
+    // the residual names a joint beyond the start link (the distal joints'
+    // torques rise last, so the first samples isolate too proximal a link,
+    // and pseudoinversion's point on it explains them well enough that the
+    // particles would stay), or pseudoinversion's point there is a point
+    // force on the line of action that explains r (e.g. a push on the
+    // flange's face along the last axis, where the wrist behind it explains
+    // r as well). A rank-deficient link's pseudoinversion point is no such
+    // evidence and is left to the particles.
+    bool moved = false;
+    int need = kReisolateSamples;
+    if (!opts_.neighbour_links) {
+      moved = in.have_seed && in.seed_link != start_link_;
+    } else {
+      int isolated = 0;
+      while (isolated < num_joints_ && !(in.candidates & (1u << isolated))) ++isolated;
+      moved = in.have_seed && in.seed_link > start_link_ && in.utime - start_utime_ <= kOnsetUs &&
+              (isolated > start_link_ || in.seed_exact);
+      need = kOnsetSamples;
+    }
+    reisolate_count_ = moved ? reisolate_count_ + 1 : 0;
+    if (reisolate_count_ >= need) {
       reisolate_count_ = 0;
       start(ws, in);
     } else {

@@ -9,6 +9,7 @@ namespace {
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 constexpr int kMaxHits = 32;
+constexpr double kAlongTolerance = 1e-4;  ///< m: hits closer than this along the line count as one
 
 /// Surface point closest to the line o + t d (d unit), by alternating
 /// projections between the line and the mesh (converges in a few steps for
@@ -25,6 +26,63 @@ bool closestToLine(const LinkSurfaces& s, int link, const Vec3& o, const Vec3& d
     x = next;
   }
   return ok;
+}
+
+/// The first entering hit of the line o_L + t d_L (link frame) on the mesh:
+/// on a touchable triangle if one is hit, else any; -1 if none.
+int firstEntering(const LinkSurfaces& s, int link, const Vec3& o_L, const Vec3& d_L, LineHit* hits, int* count) {
+  *count = s.intersectLine(link, o_L, d_L, hits, kMaxHits);
+  for (int k = 0; k < *count; ++k)
+    if (hits[k].entering && s.touchable(link, hits[k].triangle)) return k;
+  for (int k = 0; k < *count; ++k)
+    if (hits[k].entering) return k;
+  return -1;
+}
+
+/// A link moved by five joints: the wrenches that explain r are w0 + a n,
+/// n spanning the null space of J^T (r tells nothing along it), and the
+/// least-norm w0 is in general no point force. A point force has zero pitch,
+/// f . m = 0, a quadratic in a with up to two roots; each root's line of
+/// action is a point-force explanation of r. Picks the root whose line enters
+/// a touchable triangle of the link with the force nearest the inward normal
+/// there (a push inside its friction cone rather than along the surface) and
+/// writes its wrench to *w. False (w untouched) when no root's line does.
+bool zeroPitchWrench(const LinkSurfaces& s, int link, const Pose& T, const Vec6& w0, const Vec6& n, Vec6* w) {
+  const Vec3 f0 = w0.head<3>(), m0 = w0.tail<3>(), nf = n.head<3>(), nm = n.tail<3>();
+  const double qa = nf.dot(nm), qb = f0.dot(nm) + nf.dot(m0), qc = f0.dot(m0);
+  double roots[2];
+  int nr = 0;
+  const double scale = std::max({std::abs(qa), std::abs(qb), std::abs(qc)});
+  if (!(scale > 0.0)) return false;
+  if (std::abs(qa) > 1e-12 * scale) {
+    const double disc = qb * qb - 4.0 * qa * qc;
+    if (disc < 0.0) return false;
+    // The numerically stable pair of roots.
+    const double q = -0.5 * (qb + std::copysign(std::sqrt(disc), qb));
+    roots[nr++] = q / qa;
+    if (q != 0.0) roots[nr++] = qc / q;
+  } else if (std::abs(qb) > 0.0) {
+    roots[nr++] = -qc / qb;
+  }
+  double best = -2.0;
+  for (int k = 0; k < nr; ++k) {
+    const Vec6 wk = w0 + roots[k] * n;
+    const Vec3 f = wk.head<3>();
+    const double fn = f.norm();
+    if (!(fn > 0.0)) continue;
+    const Vec3 p_line = f.cross(Vec3(wk.tail<3>())) / (fn * fn);
+    const Vec3 d_L = T.R.transpose() * (f / fn);
+    LineHit hits[kMaxHits];
+    int nh = 0;
+    const int pick = firstEntering(s, link, T.R.transpose() * p_line, d_L, hits, &nh);
+    if (pick < 0 || !s.touchable(link, hits[pick].triangle)) continue;
+    const double along = -hits[pick].normal.dot(d_L);  // cosine to the inward normal
+    if (along > best) {
+      best = along;
+      *w = wk;
+    }
+  }
+  return best > -2.0;
 }
 
 }  // namespace
@@ -51,7 +109,11 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
       ++out.rank;
     }
   }
-  const Vec6 w = es.eigenvectors() * z;
+  Vec6 w = es.eigenvectors() * z;
+  // A one-dimensional null space (a link moved by five joints, or six at a
+  // singularity): the point-force explanation instead of the least-norm one.
+  if (out.rank == 5 && surfaces.hasSurface(link))
+    zeroPitchWrench(surfaces, link, ws.T_B_L[link], Vec6(w), Vec6(es.eigenvectors().col(0)), &w);
   out.f_B = w.head<3>();
   out.m_B = w.tail<3>();
   const double fn = out.f_B.norm();
@@ -62,17 +124,8 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
   const Vec3 o_L = T.R.transpose() * out.p_line_B;  // relative to the link origin = link frame
   const Vec3 d_L = T.R.transpose() * (out.f_B / fn);
   LineHit hits[kMaxHits];
-  const int nh = surfaces.intersectLine(link, o_L, d_L, hits, kMaxHits);
-  int pick = -1;
-  for (int k = 0; k < nh; ++k) {
-    if (hits[k].entering && surfaces.touchable(link, hits[k].triangle)) {
-      pick = k;
-      break;
-    }
-  }
-  if (pick < 0)
-    for (int k = 0; k < nh && pick < 0; ++k)
-      if (hits[k].entering) pick = k;
+  int nh = 0;
+  const int pick = firstEntering(surfaces, link, o_L, d_L, hits, &nh);
   if (pick >= 0) {
     out.p_L = hits[pick].point;
     out.normal_L = hits[pick].normal;
@@ -100,12 +153,34 @@ void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces
     pseudoinverseOnLink(model, surfaces, cfg, ws, r, b, results[b]);
     if (results[b].valid) best = std::min(best, results[b].fit_error);
   }
+  // Among the fits within the tie tolerance of the best: the surface the push
+  // meets first along its line of action (a push from outside enters the
+  // robot where it touches it; a hit further along the line lies behind
+  // that surface, e.g. a push on the flange's face along the last axis also
+  // "meets" the wrist behind it), then the most proximal link.
+  int pick = -1, best_b = -1;
+  for (int b = 0; b < model.n(); ++b)
+    if ((candidates & (1u << b)) && results[b].valid && results[b].fit_error <= best && best_b < 0) best_b = b;
   for (int b = 0; b < model.n(); ++b) {
     if (!(candidates & (1u << b))) continue;
-    if (results[b].valid && results[b].fit_error <= best + cfg.tie_tolerance) {
-      out = results[b];
-      return;
+    const PinvResult& rb = results[b];
+    if (!rb.valid || rb.fit_error > best + cfg.tie_tolerance) continue;
+    if (pick < 0) {
+      pick = b;
+      continue;
     }
+    const PinvResult& rp = results[pick];
+    if (rb.on_line != rp.on_line) {
+      if (rb.on_line) pick = b;
+      continue;
+    }
+    if (!rb.on_line) continue;
+    const Vec3 u = results[best_b].f_B.normalized();
+    if (rb.p_B.dot(u) < rp.p_B.dot(u) - kAlongTolerance) pick = b;
+  }
+  if (pick >= 0) {
+    out = results[pick];
+    return;
   }
   // Nothing located: report the most proximal candidate's wrench, invalid.
   for (int b = 0; b < model.n(); ++b)

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "contact/contact_estimator.hpp"
 #include "test_support.hpp"
@@ -74,6 +75,63 @@ TEST_F(CpfTest, LocalisesTheWristContact) {
   EXPECT_LT((m.f_B - f.f_B).norm(), 0.05 * f.f_B.norm());
   EXPECT_GT(m.probability, 0.8);
   EXPECT_LT(m.spread, 0.01);
+}
+
+/// Steps a filter on an exact link-6 push with the seed pseudoinversion would
+/// give at a push's onset: the first `early` samples on link 5 (the wrist's
+/// torque still under its threshold), then on link 6 (exact or not,
+/// isolation naming joint 6 or not); the iteration counter at each sample.
+std::vector<int> onsetIterations(const RobotModel& model, const LinkSurfaces& surfaces, int early, bool exact,
+                                 bool isolated, std::int64_t late_us) {
+  DynamicsWorkspace ws(model);
+  VecN q(7);
+  q << 0.1, 0.3, -0.2, 1.6, 0.2, 0.4, 0.8;
+  forwardKinematics(model, q, ws);
+  SurfacePoint sp5, sp6;
+  surfaces.closestTouchablePoint(4, Vec3(0.06, 0.0, 0.03), &sp5);
+  surfaces.closestTouchablePoint(5, Vec3(-0.05, -0.05, -0.02), &sp6);
+  const Vec3 f_B = -20.0 * (ws.T_B_L[5].R * sp6.normal);
+  Mat3N J;
+  pointJacobian(model, ws, 5, ws.T_B_L[5] * sp6.point, J);
+  const VecN r = J.transpose() * f_B;
+  const VecN sigma = VecN::Constant(7, 0.05);
+  ContactParticleFilter cpf(model, surfaces, CpfConfig());
+  std::vector<int> it;
+  CpfOutput out;
+  for (int k = 0; k < 60; ++k) {
+    CpfInput in;
+    in.utime = 1000000 + 1000 * k + (k >= early ? late_us : 0);
+    in.r = &r;
+    in.sigma = &sigma;
+    const bool onset = k < early;
+    in.have_seed = true;
+    in.seed_link = onset ? 4 : 5;
+    in.seed_p_L = onset ? sp5.point : sp6.point;
+    in.seed_f_B = f_B;
+    in.seed_exact = onset || exact;
+    in.candidates = onset || !isolated ? 0b1110000u : 0b1100000u;
+    cpf.step(ws, in, out);
+    it.push_back(out.iteration);
+  }
+  return it;
+}
+
+TEST_F(CpfTest, FollowsPseudoinversionToAMoreDistalLinkAtAPushsOnset) {
+  const int early = 10;
+  // Isolation names joint 6, or pseudoinversion's point on link 6 is exact:
+  // the filter starts again there after 5 samples (its iteration count
+  // starts again).
+  for (bool exact : {false, true}) {
+    const std::vector<int> it = onsetIterations(model_, surfaces_, early, exact, !exact, 0);
+    EXPECT_GE(it[early - 1], 1) << "exact " << exact;
+    EXPECT_EQ(it[early + 4], 0) << "exact " << exact;
+    EXPECT_GE(it[early + 3], 1) << "exact " << exact;  // not before the 5th sample
+  }
+  // Neither (a rank-deficient link's point), or after the onset: no restart.
+  for (std::int64_t late : {std::int64_t(0), std::int64_t(300000)}) {
+    const std::vector<int> it = onsetIterations(model_, surfaces_, early, late > 0, late > 0, late);
+    for (int k = 1; k < 60; ++k) EXPECT_GE(it[k], it[k - 1]) << "late " << late << " at " << k;
+  }
 }
 
 TEST_F(CpfTest, KeepsBothShoulderRayModesOnLinkThree) {

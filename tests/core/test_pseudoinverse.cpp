@@ -61,6 +61,29 @@ TEST_F(PinvTest, ReportsTheRankDeficiencyOfProximalLinks) {
   EXPECT_LT(out.f_B.norm(), 0.9 * f.norm());
 }
 
+TEST_F(PinvTest, RecoversAPointForceOnTheFiveJointLink) {
+  // Link 5 is moved by five joints: r leaves one wrench direction free, and
+  // the least-norm wrench is no point force (its line misses the truth by
+  // centimetres). The zero-pitch wrench of that family is.
+  int located = 0;
+  for (const Vec3& p : {Vec3(0.06, 0.0, 0.03), Vec3(-0.05, 0.03, 0.08), Vec3(0.0, -0.07, 0.1)}) {
+    for (double tilt : {0.0, 0.3, -0.5}) {
+      SurfacePoint sp;
+      Vec3 f;
+      const VecN r = torques(4, p, tilt, &sp, &f);
+      PinvResult out;
+      pseudoinverseOnLink(model_, surfaces_, cfg_, ws_, r, 4, out);
+      ASSERT_TRUE(out.valid);
+      EXPECT_EQ(out.rank, 5);
+      EXPECT_LT(out.fit_error, 1e-6) << p.transpose() << " tilt " << tilt;
+      if ((out.p_L - sp.point).norm() < 1e-6 && (out.f_B - f).norm() < 1e-6 * f.norm()) ++located;
+    }
+  }
+  // The other root of the quadratic may also enter the link; the nearer-normal
+  // push is the truth in all of these (at most 0.5 rad off the normal).
+  EXPECT_EQ(located, 9);
+}
+
 TEST_F(PinvTest, PicksTheProximalLinkAmongEqualFits) {
   SurfacePoint sp;
   Vec3 f;
@@ -69,6 +92,27 @@ TEST_F(PinvTest, PicksTheProximalLinkAmongEqualFits) {
   pseudoinverseEstimate(model_, surfaces_, cfg_, ws_, r, 0b1100000u, out);  // links 6, 7
   ASSERT_TRUE(out.valid);
   EXPECT_EQ(out.link, 5);
+  EXPECT_LT((out.p_L - sp.point).norm(), 1e-9);
+}
+
+TEST_F(PinvTest, PicksTheSurfaceThePushMeetsFirst) {
+  // A push on the flange's face along the last axis: joint 7 feels nothing,
+  // and the wrist's wrench explains r as well as the flange's, its line
+  // entering the wrist behind the flange. The push meets the flange first.
+  SurfacePoint sp;
+  Vec3 f;
+  const VecN r = torques(6, Vec3(0.01, 0.005, 0.2), 0.0, &sp, &f);
+  ASSERT_GT(std::abs(sp.normal.z()), 0.99);  // the face, normal along the axis
+  EXPECT_LT(std::abs(r[6]), 1e-9);
+  PinvResult wrist;
+  pseudoinverseOnLink(model_, surfaces_, cfg_, ws_, r, 5, wrist);
+  ASSERT_TRUE(wrist.valid);
+  ASSERT_TRUE(wrist.on_line);  // an equal fit on link 6: the case the rule decides
+  EXPECT_LT(wrist.fit_error, cfg_.tie_tolerance);
+  PinvResult out;
+  pseudoinverseEstimate(model_, surfaces_, cfg_, ws_, r, 0b1100000u, out);  // links 6, 7
+  ASSERT_TRUE(out.valid);
+  EXPECT_EQ(out.link, 6);
   EXPECT_LT((out.p_L - sp.point).norm(), 1e-9);
 }
 

@@ -109,6 +109,7 @@ struct CpfInput {
   int seed_link = -1;
   Vec3 seed_p_L = Vec3::Zero();
   Vec3 seed_f_B = Vec3::Zero();  ///< pseudoinversion's force (the first reference direction)
+  bool seed_exact = false;       ///< the seed is on the line of action and explains r (a point force)
 };
 
 /// The units' settings from a CpfConfig: the one place paper_mode is read.
@@ -172,6 +173,8 @@ class ContactParticleFilter {
     double spread = 0.0;
   };
   static constexpr int kReisolateSamples = 20;  ///< samples on another link before re-isolating
+  static constexpr int kOnsetSamples = 5;       ///< ... at a push's onset, on a link beyond the start link
+  static constexpr std::int64_t kOnsetUs = 250000;  ///< us after the start that count as the onset
 
   void start(const DynamicsWorkspace& ws, const CpfInput& in);
   void moveAndWeigh(int i);
@@ -196,6 +199,7 @@ class ContactParticleFilter {
   unsigned candidates_ = 0;
   int reisolate_count_ = 0;
   int start_link_ = -1;  ///< the pseudoinversion point the filter started from
+  std::int64_t start_utime_ = 0;
   Vec3 start_p_L_ = Vec3::Zero();
 
   ModelStructure structure_;
