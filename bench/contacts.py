@@ -23,7 +23,10 @@ are summarised per family:
 
 A case whose MuJoCo contact points lie more than 0.5 mm from the STL surface
 is left out and counted. Point errors are link-frame distances where the
-published link is right; "right link" counts every evaluated sample.
+published link is right; "right link" counts every evaluated sample. In
+taps and make, a push whose fingertip touched a second link (the truth's link
+changes during it, at a point next to a joint's crease) is counted apart
+(two_link): right_link_pct is over the others, right_link_all_pct over all.
 
   python3 bench/contacts.py [--quick] [--jobs N] [--families press slide ...]
                             [--set cpf.KEY=VALUE ...] [--config YAML]
@@ -83,6 +86,9 @@ TARGETS = {
     "fast": {"median_cm": (0.5, "<=")},
     "fast_contact_free": {"false_detections": (0, "<=")},
 }
+
+
+SCORING = 2  # bumped when score() changes what a result holds (2: two-link pushes)
 
 
 def log(msg):
@@ -430,7 +436,14 @@ def score(family, data, spec, pushes):
     if family == "fast_contact_free":
         return {"false_detections": int(np.count_nonzero(det[cpf.t >= 0.5]))}
     if family in ("taps", "make"):
-        out = {"delays_ms": [], "right": [], "peak_err": [], "release_ms": [], "old_mode": 0}
+        out = {
+            "delays_ms": [],
+            "right": [],
+            "two_link": [],
+            "peak_err": [],
+            "release_ms": [],
+            "old_mode": 0,
+        }
         prev_point = None
         prev_link = None
         for p in pushes:
@@ -439,6 +452,11 @@ def score(family, data, spec, pushes):
             if over.size == 0:
                 continue
             i10 = over[0]
+            # The fingertip on a second link during the push (the truth's link
+            # changes, e.g. at a point next to a joint's crease): which link is
+            # "right" is then the truth's choice of the moment; counted apart.
+            on = np.flatnonzero(inside & (f >= 1.0))
+            out["two_link"].append(len(set(truth.link_index[on].tolist()) - {0}) > 1)
             after = np.flatnonzero((cpf.utime >= truth.utime[i10]) & det & (cpf.t <= p.end + 0.3))
             if after.size:
                 out["delays_ms"].append((cpf.utime[after[0]] - truth.utime[i10]) * 1e-3)
@@ -511,10 +529,17 @@ def summarise(results):
             row["false_detections"] = sum(r["false_detections"] for r in ok)
         elif fam in ("taps", "make"):
             delays = [x for r in ok for x in r["delays_ms"]]
-            right = [x for r in ok for x in r["right"]]
+            pairs = [
+                (x, tw) for r in ok for x, tw in zip(r["right"], r.get("two_link", [False] * 99))
+            ]
+            right = [x for x, tw in pairs if not tw]
             row["delay_ms"] = float(np.median(delays)) if delays else float("nan")
             row["delay_p90_ms"] = float(np.percentile(delays, 90)) if delays else float("nan")
             row["right_link_pct"] = 100.0 * float(np.mean(right)) if right else float("nan")
+            row["two_link"] = len(pairs) - len(right)
+            row["right_link_all_pct"] = (
+                100.0 * float(np.mean([x for x, _ in pairs])) if pairs else float("nan")
+            )
             if fam == "taps":
                 pk = [x for r in ok for x in r["peak_err"]]
                 row["peak_cm"] = 100.0 * float(np.median(pk)) if pk else float("nan")
@@ -561,6 +586,8 @@ def markdown(table):
         "within_pct",
         "force_pct",
         "right_link_pct",
+        "two_link",
+        "right_link_all_pct",
         "delay_ms",
         "peak_cm",
         "release_ms",
@@ -638,7 +665,9 @@ def main(argv=None):
         node[leaf] = yaml.safe_load(value)
     (out_dir / f"contactd{tag}.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     st = CONTACTD.stat()
-    cfg_key = [cfg, st.st_size, st.st_mtime_ns]
+    # A result is reused while the scenario, the configuration, contactd and
+    # the scoring (SCORING) are unchanged.
+    cfg_key = [cfg, st.st_size, st.st_mtime_ns, SCORING]
     all_cases = cases(args.quick)
     if args.families:
         all_cases = [c for c in all_cases if any(c[1].startswith(f) for f in args.families)]

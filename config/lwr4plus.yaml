@@ -83,7 +83,7 @@ detector:
 pinv:
   rank_tolerance: 0.001       # [1e-12, 1]: singular values < tol * sigma_max of J_i are dropped
   min_force: 0.5              # N, [0, 10000]: below it the line of action is not located
-  tie_tolerance: 0.2          # N m, [0, 10000]: among candidate links whose fit is this close to the best, the most proximal
+  tie_tolerance: 0.2          # N m, [0, 10000]: among candidate links whose fit is this close to the best, the surface the push meets first, then the most proximal
 
 cpf:
   enabled: true               # true | false: run the contact particle filter

@@ -169,7 +169,8 @@ const std::vector<Parameter>& table() {
   number("pinv.min_force", CONTACTD_FIELD(estimator.pinv.min_force), 0.0, 1e4, "N",
          "below it the line of action is not located"),
   number("pinv.tie_tolerance", CONTACTD_FIELD(estimator.pinv.tie_tolerance), 0.0, 1e4, "N m",
-         "among candidate links whose fit is this close to the best, the most proximal"),
+         "among candidate links whose fit is this close to the best, the surface the push meets first, "
+         "then the most proximal"),
   // --- cpf ---
   flag("cpf.enabled", CONTACTD_FIELD(estimator.enable_cpf), "run the contact particle filter"),
   integer("cpf.num_particles", CONTACTD_FIELD(estimator.cpf.num_particles), 1, 100000, "", "M (eq. 8)"),

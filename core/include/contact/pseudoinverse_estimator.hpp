@@ -12,7 +12,7 @@ struct PinvConfig {
   double rank_tolerance = 1e-3;  ///< singular values below tol * sigma_max of J_i are dropped
   double min_force = 0.5;        ///< N; below it the line of action is not located
   double max_condition = 1e15;   ///< reported condition numbers are capped here (rank-deficient)
-  double tie_tolerance = 0.2;    ///< N m: fits within this of the best prefer the more proximal link
+  double tie_tolerance = 0.2;    ///< N m: fits within this of the best: the first surface along the line, then the more proximal link
 };
 
 /// Result of pseudoinversion on one link.
@@ -33,7 +33,10 @@ struct PinvResult {
 };
 
 /// Eqs. 4-7 on link `link`: (f; m) = (J_i^T)^# r with a rank-revealing
-/// pseudoinverse, p_d = (-S(f))^# m = f x m / |f|^2, then the surface point
+/// pseudoinverse (where J_i has rank 5, e.g. a link moved by five joints,
+/// the wrench of the one-parameter family explaining r that is a point force,
+/// f . m = 0, whose line enters the link nearest its normal; see
+/// zeroPitchWrench), p_d = (-S(f))^# m = f x m / |f|^2, then the surface point
 /// on the line p_d + lambda f/|f|: the first point where the line enters the
 /// mesh going along f (the force pushes into the surface there), or, if the
 /// line misses, the surface point closest to the line.  Needs
@@ -42,8 +45,10 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
                          const DynamicsWorkspace& ws, const VecN& r, int link, PinvResult& out);
 
 /// Pseudoinversion over the candidate links (bit mask): the link whose
-/// surface point explains r best, preferring the most proximal one among
-/// fits within cfg.tie_tolerance of the best.
+/// surface point explains r best; among fits within cfg.tie_tolerance of the
+/// best, the point the push meets first along its line of action (a hit
+/// further along lies behind a surface the push would touch first), then the
+/// most proximal link.
 void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
                            const DynamicsWorkspace& ws, const VecN& r, unsigned candidates, PinvResult& out);
 
