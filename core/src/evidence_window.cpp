@@ -141,6 +141,54 @@ void quadraticAt(const LinkStats& st, const Vec3& p_L, Mat3* A, Vec3* c, double*
   }
 }
 
+void PointQuadratic::set(const LinkStats& st) {
+  static constexpr int kRow[6] = {0, 0, 0, 1, 1, 2};
+  static constexpr int kCol[6] = {0, 1, 2, 1, 2, 2};
+  for (int e = 0; e < 6; ++e) {
+    const int i = kRow[e], j = kCol[e];
+    a[0][e] = st.V(i, j);
+    for (int k = 0; k < 3; ++k) a[1 + k][e] = st.U[k](i, j);
+    a[4][e] = st.T[0][0](i, j);
+    a[5][e] = st.T[0][1](i, j) + st.T[1][0](i, j);
+    a[6][e] = st.T[0][2](i, j) + st.T[2][0](i, j);
+    a[7][e] = st.T[1][1](i, j);
+    a[8][e] = st.T[1][2](i, j) + st.T[2][1](i, j);
+    a[9][e] = st.T[2][2](i, j);
+  }
+  C = st.C;
+  c0 = st.c0;
+  s = st.s;
+}
+
+void PointQuadratic::at(const Vec3& p_L, Mat3* A, Vec3* c, double* s_out) const {
+  const double x = p_L[0], y = p_L[1], z = p_L[2];
+  const double m[10] = {1.0, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z};
+  double e[6];
+  for (int k = 0; k < 6; ++k) e[k] = a[0][k];
+  for (int q = 1; q < 10; ++q)
+    for (int k = 0; k < 6; ++k) e[k] += a[q][k] * m[q];
+  *A << e[0], e[1], e[2], e[1], e[3], e[4], e[2], e[4], e[5];
+  *c = C * p_L + c0;
+  *s_out = s;
+}
+
+bool solveSpd3(const Mat3& A, const Vec3& c, Vec3* f) {
+  // The lower triangle, as the eigen-decomposition reads it.
+  const double a = A(0, 0), b = A(1, 0), d = A(2, 0), e = A(1, 1), g = A(2, 1), h = A(2, 2);
+  const double tr = a + e + h;
+  const double k00 = e * h - g * g, k01 = d * g - b * h, k02 = b * g - e * d;
+  const double det = a * k00 + b * k01 + d * k02;
+  // lambda_min >= det / lambda_max^2 and lambda_max <= trace: the ratio
+  // exceeds det / trace^3, far above the decomposition's 1e-9 cut (the
+  // determinant's rounding, about 1e-16 trace^3, does not reach the test).
+  if (!(tr > 0.0) || !(det > 1e-6 * tr * tr * tr)) return false;
+  const double k11 = a * h - d * d, k12 = b * d - a * g, k22 = a * e - b * b;
+  const double inv = 1.0 / det;
+  *f = Vec3((k00 * c[0] + k01 * c[1] + k02 * c[2]) * inv, (k01 * c[0] + k11 * c[1] + k12 * c[2]) * inv,
+            (k02 * c[0] + k12 * c[1] + k22 * c[2]) * inv);
+  return true;
+}
+
 EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : opts_(opts), num_joints_(num_joints) {
   const int W = opts_.window > 0.0 ? std::max(1, opts_.window_samples) : 0;
   window_.assign(W, 0);
@@ -157,6 +205,8 @@ EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : op
     }
     for (LinkStats& b : snap_stats_[sl]) b.setZero();
     for (LinkStats& b : live_stats_[sl]) b.setZero();
+    point_q_[sl].resize(num_joints_);
+    point_q_gen_[sl].assign(num_joints_, 0);
   }
   misfit_.assign(W, 0.0);
   snap_R_.assign(static_cast<std::size_t>(W) * num_joints_, Mat3::Identity());
@@ -180,6 +230,7 @@ void EvidenceWindow::reset() {
     for (LinkStats& b : drift1_[sl]) b.setZero();
     for (LinkStats& b : drift2_[sl]) b.setZero();
   }
+  ++stats_gen_;
 }
 
 bool EvidenceWindow::steady(std::int64_t utime, const VecN& r) {
@@ -233,6 +284,7 @@ void EvidenceWindow::resum() {
       }
     }
   }
+  ++stats_gen_;
 }
 
 void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma) {
@@ -280,11 +332,32 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
   // The particles see only the model in use; the others' live statistics
   // are made when the models are compared (setReference).
   if (!live_in_window_) liveStats(active());
+  ++stats_gen_;  // live_in_window_ decides which terms the polynomials hold
 }
 
 void EvidenceWindow::liveStats(int sl) {
   if (sl == kFree) sl = kFreeStats;
   snapshotStats(live_, num_joints_, live_stats_[sl].data(), slotFrame(sl), live_scale_[sl]);
+  ++stats_gen_;
+}
+
+const PointQuadratic& EvidenceWindow::pointQuadratic(int sl, int link) const {
+  PointQuadratic& pq = point_q_[sl][link];
+  std::uint64_t& gen = point_q_gen_[sl][link];
+  if (gen != stats_gen_) {
+    // The terms evaluateSlot adds: the window's, and the live sample's
+    // unless it is the newest snapshot.
+    const bool windowed = !window_.empty();
+    if (windowed && !live_in_window_) {
+      LinkStats sum = window_stats_[sl][link];
+      sum.add(live_stats_[sl][link]);
+      pq.set(sum);
+    } else {
+      pq.set(windowed ? window_stats_[sl][link] : live_stats_[sl][link]);
+    }
+    gen = stats_gen_;
+  }
+  return pq;
 }
 
 double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
@@ -292,7 +365,15 @@ double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3
   // the point to three torques per snapshot (their particles keep the fixed
   // force of the same frame).
   if (drift_ && link + 1 >= opts_.drift_min_joints) return evaluateDrift(active(), link, p_L, n_L, f_B);
-  return evaluateSlot(active(), link, p_L, n_L, f_B);
+  const int sl = active();
+  if (sl == kFree) return evaluateFree(link, p_L, n_L, f_B);
+  // The window and live terms as one polynomial in the point (made once per
+  // change of the statistics, used by every particle on the link).
+  Mat3 A;
+  Vec3 c;
+  double s = 0.0;
+  pointQuadratic(sl, link).at(p_L, &A, &c, &s);
+  return fitSlot(sl, link, n_L, A, c, s, f_B);
 }
 
 double EvidenceWindow::evaluateIn(ForceFrame frame, bool scaled, int link, const Vec3& p_L, const Vec3& n_L,
@@ -305,7 +386,8 @@ double EvidenceWindow::fit(const Mat3& A_in, const Vec3& c, double s, const Vec3
   // do not see (along the shoulder ray of links 1-3), negligible elsewhere.
   Mat3 A = A_in;
   A.diagonal().array() += prior;
-  Vec3 f = solvePsd(A, c);
+  Vec3 f;
+  if (!solveSpd3(A, c, &f)) f = solvePsd(A, c);  // well conditioned: the adjugate
   const double mu = opts_.friction_coefficient;
   if (mu > 0.0) {
     if (-f.dot(n) < 0.0 || (f + f.dot(n) * n * -1.0).norm() > mu * -f.dot(n)) {
@@ -324,18 +406,23 @@ double EvidenceWindow::fit(const Mat3& A_in, const Vec3& c, double s, const Vec3
 
 double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
   if (sl == kFree) return evaluateFree(link, p_L, n_L, f_B);
-  const ForceFrame frame = slotFrame(sl);
   Quadratic q;
   const bool windowed = !window_.empty();
   if (windowed) q.add(window_stats_[sl][link], p_L);
   if (!windowed || !live_in_window_) q.add(live_stats_[sl][link], p_L);
+  return fitSlot(sl, link, n_L, q.A, q.c, q.s, f_B);
+}
+
+double EvidenceWindow::fitSlot(int sl, int link, const Vec3& n_L, const Mat3& A, const Vec3& c, double s,
+                               Vec3* f_B) const {
+  const ForceFrame frame = slotFrame(sl);
   // The fit is for phi, f = scale R phi at the live sample.
   const double scale = live_scale_[sl];
   const Mat3& R = live_.R[link];
   const double prior = opts_.force_prior > 0.0 ? (scale * scale) / (opts_.force_prior * opts_.force_prior) : 0.0;
   const Vec3 n = frame == ForceFrame::kLink ? n_L : Vec3(R * n_L);  // f . n in phi's frame
   Vec3 f;
-  const double H = fit(q.A, q.c, q.s, n, prior, &f);
+  const double H = fit(A, c, s, n, prior, &f);
   *f_B = scale * (frame == ForceFrame::kLink ? Vec3(R * f) : f);
   return H;  // squared Mahalanobis mismatch summed over the window (eq. 10)
 }

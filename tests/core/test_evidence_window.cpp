@@ -382,5 +382,82 @@ TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
   EXPECT_LT(w.evaluate(kLink, sp2.point, sp2.normal, &f2), w.evaluate(kLink, sp_.point, sp_.normal, &f1));
 }
 
+// The particles' fast path against the general one: PointQuadratic (one
+// polynomial of the six distinct entries) against quadraticAt's sums, on the
+// statistics of real snapshots in both frames and with a magnitude scale.
+TEST_F(EvidenceWindowTest, PointQuadraticAgreesWithQuadraticAt) {
+  Snapshot snap;
+  for (int b = 0; b < 7; ++b) {
+    snap.R[b] = ws_.T_B_L[b].R;
+    snap.o[b] = ws_.T_B_L[b].p;
+    snap.z[b] = ws_.z_B[b];
+  }
+  snap.r = residual(Vec3(3.0, -12.0, 7.0));
+  snap.inv_sigma = VecN::Constant(7, 1.0 / 0.07);
+  Noise noise{777};
+  int compared = 0;
+  for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
+    for (double scale : {1.0, 0.37}) {
+      LinkStats st[7];
+      snapshotStats(snap, 7, st, frame, scale);
+      for (int b = 0; b < 7; ++b) {
+        LinkStats sum = st[b];
+        sum.add(st[b]);  // two terms, as the window and the live sample
+        PointQuadratic pq;
+        pq.set(sum);
+        for (int k = 0; k < 50; ++k) {
+          const Vec3 p(0.05 * noise(), 0.05 * noise(), 0.05 * noise());
+          Quadratic q;
+          q.add(sum, p);
+          Mat3 A;
+          Vec3 c;
+          double s = 0.0;
+          pq.at(p, &A, &c, &s);
+          const double tol = 1e-12 * std::max(1.0, q.A.norm());
+          EXPECT_LT((A - q.A).norm(), tol);
+          EXPECT_EQ(A, A.transpose());  // exactly symmetric
+          EXPECT_LT((c - q.c).norm(), 1e-12 * std::max(1.0, q.c.norm()));
+          EXPECT_EQ(s, q.s);
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 2 * 2 * 7 * 50);
+}
+
+// The adjugate solve against Eigen's decomposition (the minimum of
+// f^T A f - 2 c^T f): the same force where it answers, no answer where A is
+// near singular (the decomposition may truncate there).
+TEST_F(EvidenceWindowTest, SolveSpd3AgreesWithTheEigenDecomposition) {
+  Noise noise{4242};
+  int solved = 0, refused = 0;
+  for (int k = 0; k < 2000; ++k) {
+    // A = Q diag(l) Q^T with eigenvalues spread over up to 12 decades.
+    const Eigen::Quaterniond qr(noise(), noise(), noise(), noise());
+    const Mat3 Q = qr.normalized().toRotationMatrix();
+    const double decades = 12.0 * (k % 13) / 12.0;
+    const Vec3 l(std::pow(10.0, 3.0), std::pow(10.0, 3.0 - 0.5 * decades), std::pow(10.0, 3.0 - decades));
+    const Mat3 A = Q * l.asDiagonal() * Q.transpose();
+    const Vec3 c(noise(), noise(), noise());
+    Vec3 f;
+    if (!solveSpd3(A, c, &f)) {
+      ++refused;
+      // Refused only where det A / trace(A)^3 (a lower bound of the
+      // eigenvalues' ratio) is under 1e-6.
+      EXPECT_LT(l.prod() / std::pow(l.sum(), 3), 1.0001e-6);
+      continue;
+    }
+    ++solved;
+    Eigen::SelfAdjointEigenSolver<Mat3> es(A);
+    const Vec3 ref =
+        es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() * es.eigenvectors().transpose() * c;
+    const double cond = l.maxCoeff() / l.minCoeff();
+    EXPECT_LT((f - ref).norm(), 1e-14 * cond * std::max(1.0, ref.norm())) << "cond " << cond;
+  }
+  EXPECT_GT(solved, 500);
+  EXPECT_GT(refused, 500);
+}
+
 }  // namespace
 }  // namespace contact

@@ -94,6 +94,27 @@ void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, Force
 /// H(f) = f^T A f - 2 c^T f + s.
 void quadraticAt(const LinkStats& st, const Vec3& p_L, Mat3* A, Vec3* c, double* s);
 
+/// quadraticAt's form as a polynomial in the point, for the particles' O(1)
+/// evaluation: A(p)'s six distinct entries (00, 01, 02, 11, 12, 22), each a
+/// combination of the monomials 1, p0, p1, p2, p0^2, p0 p1, p0 p2, p1^2,
+/// p1 p2, p2^2 (the cross terms' T[a][b] + T[b][a] summed once), so A(p) is
+/// exactly symmetric and costs 60 multiply-adds instead of 117.  Agrees with
+/// quadraticAt to rounding (tests/core/test_evidence_window.cpp).
+struct PointQuadratic {
+  double a[10][6];  ///< [monomial][entry]
+  Mat3 C;
+  Vec3 c0;
+  double s = 0.0;
+  void set(const LinkStats& st);
+  void at(const Vec3& p_L, Mat3* A, Vec3* c, double* s) const;
+};
+
+/// Minimum of f^T A f - 2 c^T f for a symmetric positive definite 3 x 3 A by
+/// its adjugate, where A is well conditioned: det A > 1e-6 trace(A)^3, so
+/// lambda_min / lambda_max > 1e-6 and no eigenvalue would be truncated.
+/// False (f untouched) otherwise: the caller takes the eigen-decomposition.
+bool solveSpd3(const Mat3& A, const Vec3& c, Vec3* f);
+
 /// That quadratic form, summed over terms (LinkStats) at one point.
 struct Quadratic {
   Mat3 A = Mat3::Zero();
@@ -220,6 +241,12 @@ class EvidenceWindow {
   void liveStats(int sl);
   /// Windowed cost and force (N, base frame, live sample) in slot sl.
   double evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
+  /// evaluateSlot's constrained fit of the form (A, c, s) at the point.
+  double fitSlot(int sl, int link, const Vec3& n_L, const Mat3& A, const Vec3& c, double s, Vec3* f_B) const;
+  /// Slot sl's window and live terms of one link as one polynomial in the
+  /// point (evaluate's fast path), made on first use after the statistics
+  /// change (stats_gen_).
+  const PointQuadratic& pointQuadratic(int sl, int link) const;
 
   EvidenceOptions opts_;
   int num_joints_ = 0;
@@ -229,22 +256,25 @@ class EvidenceWindow {
   Snapshot live_;
   std::int64_t snapshot_period_us_ = 0;
   static constexpr int kSlots = 4;
-  static constexpr int kFree = kSlots;                ///< the per-snapshot force's evaluation "slot"
-  static constexpr int kFreeStats = 0;                ///< ... which reads the unscaled statistics
-  static constexpr int kDrift = kSlots + 1;           ///< the drifting force's "slots", one per frame
-  std::vector<LinkStats> snap_stats_[kSlots];         ///< per model slot, snapshot and link, W x n
-  std::vector<LinkStats> window_stats_[kSlots];       ///< per model slot, sum over the window, per link
-  std::vector<LinkStats> live_stats_[kSlots];         ///< per model slot, the live sample, per link
-  std::vector<LinkStats> drift1_[kSlots];             ///< unscaled slots: sum of (t_i - epoch) x stats, per link
-  std::vector<LinkStats> drift2_[kSlots];             ///< ... of (t_i - epoch)^2 x stats (A terms used)
-  std::int64_t drift_epoch_ = 0;                      ///< us: the newest snapshot's time at the last resum
-  double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};  ///< the live sample's magnitude per slot
-  std::vector<double> misfit_;                        ///< scratch, W
-  ForceFrame frame_ = ForceFrame::kBase;              ///< the frame evaluate() uses
-  bool scaled_ = false;                               ///< evaluate() uses per-snapshot magnitudes
-  bool free_ = false;                                 ///< evaluate() uses a force per snapshot
-  bool drift_ = false;                                ///< evaluate() uses a force changing at a constant rate
-  std::vector<Mat3> snap_R_;                          ///< per snapshot and link, W x n: link orientations
+  static constexpr int kFree = kSlots;                      ///< the per-snapshot force's evaluation "slot"
+  static constexpr int kFreeStats = 0;                      ///< ... which reads the unscaled statistics
+  static constexpr int kDrift = kSlots + 1;                 ///< the drifting force's "slots", one per frame
+  std::vector<LinkStats> snap_stats_[kSlots];               ///< per model slot, snapshot and link, W x n
+  std::vector<LinkStats> window_stats_[kSlots];             ///< per model slot, sum over the window, per link
+  std::vector<LinkStats> live_stats_[kSlots];               ///< per model slot, the live sample, per link
+  std::vector<LinkStats> drift1_[kSlots];                   ///< unscaled slots: sum of (t_i - epoch) x stats, per link
+  std::vector<LinkStats> drift2_[kSlots];                   ///< ... of (t_i - epoch)^2 x stats (A terms used)
+  std::int64_t drift_epoch_ = 0;                            ///< us: the newest snapshot's time at the last resum
+  double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};        ///< the live sample's magnitude per slot
+  std::vector<double> misfit_;                              ///< scratch, W
+  std::uint64_t stats_gen_ = 1;                             ///< bumped whenever window or live statistics change
+  mutable std::vector<PointQuadratic> point_q_[kSlots];     ///< per model slot and link: pointQuadratic's cache
+  mutable std::vector<std::uint64_t> point_q_gen_[kSlots];  ///< ... the stats_gen_ it was made at (0: never)
+  ForceFrame frame_ = ForceFrame::kBase;                    ///< the frame evaluate() uses
+  bool scaled_ = false;                                     ///< evaluate() uses per-snapshot magnitudes
+  bool free_ = false;                                       ///< evaluate() uses a force per snapshot
+  bool drift_ = false;                                      ///< evaluate() uses a force changing at a constant rate
+  std::vector<Mat3> snap_R_;                                ///< per snapshot and link, W x n: link orientations
   bool have_ref_ = false;
   int ref_link_ = 0;
   Vec3 ref_p_L_ = Vec3::Zero();
