@@ -256,25 +256,22 @@ class EvidenceWindow {
   Snapshot live_;
   std::int64_t snapshot_period_us_ = 0;
   static constexpr int kSlots = 4;
-  static constexpr int kFree = kSlots;                      ///< the per-snapshot force's evaluation "slot"
-  static constexpr int kFreeStats = 0;                      ///< ... which reads the unscaled statistics
-  static constexpr int kDrift = kSlots + 1;                 ///< the drifting force's "slots", one per frame
-  std::vector<LinkStats> snap_stats_[kSlots];               ///< per model slot, snapshot and link, W x n
-  std::vector<LinkStats> window_stats_[kSlots];             ///< per model slot, sum over the window, per link
-  std::vector<LinkStats> live_stats_[kSlots];               ///< per model slot, the live sample, per link
-  std::vector<LinkStats> drift1_[kSlots];                   ///< unscaled slots: sum of (t_i - epoch) x stats, per link
-  std::vector<LinkStats> drift2_[kSlots];                   ///< ... of (t_i - epoch)^2 x stats (A terms used)
-  std::int64_t drift_epoch_ = 0;                            ///< us: the newest snapshot's time at the last resum
-  double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};        ///< the live sample's magnitude per slot
-  std::vector<double> misfit_;                              ///< scratch, W
-  std::uint64_t stats_gen_ = 1;                             ///< bumped whenever window or live statistics change
-  mutable std::vector<PointQuadratic> point_q_[kSlots];     ///< per model slot and link: pointQuadratic's cache
-  mutable std::vector<std::uint64_t> point_q_gen_[kSlots];  ///< ... the stats_gen_ it was made at (0: never)
-  ForceFrame frame_ = ForceFrame::kBase;                    ///< the frame evaluate() uses
-  bool scaled_ = false;                                     ///< evaluate() uses per-snapshot magnitudes
-  bool free_ = false;                                       ///< evaluate() uses a force per snapshot
-  bool drift_ = false;                                      ///< evaluate() uses a force changing at a constant rate
-  std::vector<Mat3> snap_R_;                                ///< per snapshot and link, W x n: link orientations
+  static constexpr int kFree = kSlots;                ///< the per-snapshot force's evaluation "slot"
+  static constexpr int kFreeStats = 0;                ///< ... which reads the unscaled statistics
+  static constexpr int kDrift = kSlots + 1;           ///< the drifting force's "slots", one per frame
+  std::vector<LinkStats> snap_stats_[kSlots];         ///< per model slot, snapshot and link, W x n
+  std::vector<LinkStats> window_stats_[kSlots];       ///< per model slot, sum over the window, per link
+  std::vector<LinkStats> live_stats_[kSlots];         ///< per model slot, the live sample, per link
+  std::vector<LinkStats> drift1_[kSlots];             ///< unscaled slots: sum of (t_i - epoch) x stats, per link
+  std::vector<LinkStats> drift2_[kSlots];             ///< ... of (t_i - epoch)^2 x stats (A terms used)
+  std::int64_t drift_epoch_ = 0;                      ///< us: the newest snapshot's time at the last resum
+  double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};  ///< the live sample's magnitude per slot
+  std::vector<double> misfit_;                        ///< scratch, W
+  ForceFrame frame_ = ForceFrame::kBase;              ///< the frame evaluate() uses
+  bool scaled_ = false;                               ///< evaluate() uses per-snapshot magnitudes
+  bool free_ = false;                                 ///< evaluate() uses a force per snapshot
+  bool drift_ = false;                                ///< evaluate() uses a force changing at a constant rate
+  std::vector<Mat3> snap_R_;                          ///< per snapshot and link, W x n: link orientations
   bool have_ref_ = false;
   int ref_link_ = 0;
   Vec3 ref_p_L_ = Vec3::Zero();
@@ -287,6 +284,13 @@ class EvidenceWindow {
   std::int64_t history_t_[kHistory] = {};
   int history_head_ = 0;
   int history_count_ = 0;
+
+  // evaluate()'s cache: one polynomial per model slot and link, and the
+  // stats_gen_ it was made at (0: never); stats_gen_ is bumped whenever the
+  // window's or the live sample's statistics change.
+  std::uint64_t stats_gen_ = 1;
+  mutable std::vector<PointQuadratic> point_q_[kSlots];
+  mutable std::vector<std::uint64_t> point_q_gen_[kSlots];
 };
 
 }  // namespace contact
