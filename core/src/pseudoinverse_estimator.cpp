@@ -1,5 +1,6 @@
 #include "contact/pseudoinverse_estimator.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -37,21 +38,33 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
   linkJacobian(model, ws, link, J);
   // (J^T)^# = (J J^T)^# J; the eigenvalues of J J^T are the squared singular values.
   const Mat6 A = J * J.transpose();
-  Eigen::SelfAdjointEigenSolver<Mat6> es(A);
+  // The eigenvalues alone first (the same tridiagonalisation and QR steps
+  // as with the vectors, so the same values): the rank and the condition.
+  Eigen::SelfAdjointEigenSolver<Mat6> es(A, Eigen::EigenvaluesOnly);
   const Vec6 lam = es.eigenvalues().cwiseMax(0.0);  // ascending
   const double smax = std::sqrt(lam[5]);
   const double smin = std::sqrt(lam[0]);
   out.condition_number = smin > smax / cfg.max_condition ? smax / smin : cfg.max_condition;
+  for (int k = 0; k < 6; ++k)
+    if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) ++out.rank;
   const Vec6 Jr = J * r;
-  const Vec6 y = es.eigenvectors().transpose() * Jr;
-  Vec6 z = Vec6::Zero();
-  for (int k = 0; k < 6; ++k) {
-    if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) {
-      z[k] = y[k] / lam[k];
-      ++out.rank;
-    }
+  Vec6 w;
+  // Full rank (sigma_min > rank_tolerance sigma_max, so A's condition is
+  // below 1 / rank_tolerance^2): no direction is dropped and the truncated
+  // pseudoinverse is A^-1 J r, by Cholesky (to ~cond(A) eps of the
+  // decomposition's answer); otherwise the decomposition drops the small ones.
+  Eigen::LLT<Mat6> llt;
+  if (out.rank == 6) llt.compute(A);
+  if (out.rank == 6 && llt.info() == Eigen::Success) {
+    w = llt.solve(Jr);
+  } else {
+    es.compute(A);
+    const Vec6 y = es.eigenvectors().transpose() * Jr;
+    Vec6 z = Vec6::Zero();
+    for (int k = 0; k < 6; ++k)
+      if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) z[k] = y[k] / lam[k];
+    w = es.eigenvectors() * z;
   }
-  const Vec6 w = es.eigenvectors() * z;
   out.f_B = w.head<3>();
   out.m_B = w.tail<3>();
   const double fn = out.f_B.norm();

@@ -1,6 +1,11 @@
 // Pseudoinversion (eqs. 4-7) against exact wrenches.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <cmath>
+#include <cstdint>
+
 #include "contact/pseudoinverse_estimator.hpp"
 #include "test_support.hpp"
 
@@ -47,6 +52,59 @@ TEST_F(PinvTest, RecoversPointAndForceOnTheFullRankWrist) {
     EXPECT_EQ(out.rank, 6);
     EXPECT_LT(out.condition_number, 1e3);
   }
+}
+
+// The wrench against a truncated SVD pseudoinverse of J^T (Eigen's
+// JacobiSVD, the definition): the Cholesky path on full-rank links and the
+// eigen-decomposition on the rank-deficient ones give it to 1e-9, with the
+// same rank and condition number, over poses and random residuals.
+TEST_F(PinvTest, TheWrenchIsTheTruncatedSvdPseudoinverse) {
+  std::uint64_t state = 99;
+  auto uniform = [&state]() {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0) * 2.0 - 1.0;
+  };
+  int full = 0, deficient = 0;
+  for (int pose = 0; pose < 20; ++pose) {
+    VecN q(7);
+    for (int j = 0; j < 7; ++j) q[j] = 2.0 * uniform();
+    forwardKinematics(model_, q, ws_);
+    for (int b = 0; b < 7; ++b) {
+      VecN r(7);
+      for (int j = 0; j < 7; ++j) r[j] = 10.0 * uniform();
+      PinvResult out;
+      pseudoinverseOnLink(model_, surfaces_, cfg_, ws_, r, b, out);
+      Mat6N J;
+      linkJacobian(model_, ws_, b, J);
+      const Eigen::MatrixXd Jt = J.transpose();
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(Jt, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      const Eigen::VectorXd sv = svd.singularValues();  // descending
+      Eigen::VectorXd inv = Eigen::VectorXd::Zero(sv.size());
+      int rank = 0;
+      for (int k = 0; k < sv.size(); ++k)
+        if (sv[k] > cfg_.rank_tolerance * sv[0]) {
+          inv[k] = 1.0 / sv[k];
+          ++rank;
+        }
+      const Eigen::VectorXd w = svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose() * r;
+      Vec6 got;
+      got << out.f_B, out.m_B;
+      EXPECT_LT((got - w).norm(), 1e-9 * std::max(1.0, w.norm())) << "pose " << pose << " link " << b + 1;
+      EXPECT_EQ(out.rank, rank) << "pose " << pose << " link " << b + 1;
+      // The condition from J J^T's eigenvalues: sigma_min to about eps
+      // cond^2 of the SVD's, and bit for bit the full decomposition's.
+      const double cond = sv[0] / sv[sv.size() - 1];
+      if (sv[sv.size() - 1] > 1e-6 * sv[0])
+        EXPECT_NEAR(out.condition_number, cond, (1e-9 + 1e-14 * cond * cond) * cond);
+      const Eigen::Matrix<double, 6, 6> A = J * J.transpose();
+      const Vec6 lam = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(A).eigenvalues().cwiseMax(0.0);
+      const double smax = std::sqrt(lam[5]), smin = std::sqrt(lam[0]);
+      EXPECT_EQ(out.condition_number, smin > smax / cfg_.max_condition ? smax / smin : cfg_.max_condition);
+      (rank == 6 ? full : deficient) += 1;
+    }
+  }
+  EXPECT_GT(full, 20);
+  EXPECT_GT(deficient, 20);
 }
 
 TEST_F(PinvTest, ReportsTheRankDeficiencyOfProximalLinks) {
