@@ -109,14 +109,19 @@ void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, Force
     LinkStats& st = stats[b];
     st.setZero();
     st.s = s;
+    const Mat3& Rb = snap.R[b];
     for (int j = 0; j <= b; ++j) {
-      const double sj = snap.inv_sigma[j];
-      const double y = snap.r[j] * sj;
-      Mat3 B = (scale * sj) * skew(snap.z[j]) * snap.R[b];
-      Vec3 d = (scale * sj) * snap.z[j].cross(snap.o[b] - snap.o[j]);
+      const double sj = scale * snap.inv_sigma[j];
+      const double y = snap.r[j] * snap.inv_sigma[j];
+      const Vec3 z = sj * snap.z[j];
+      Mat3 B;  // S(z) R_b, column by column
+      B.col(0) = z.cross(Rb.col(0));
+      B.col(1) = z.cross(Rb.col(1));
+      B.col(2) = z.cross(Rb.col(2));
+      Vec3 d = z.cross(snap.o[b] - snap.o[j]);
       if (frame == ForceFrame::kLink) {
-        B = snap.R[b].transpose() * B;
-        d = snap.R[b].transpose() * d;
+        B = Rb.transpose() * B;
+        d = Rb.transpose() * d;
       }
       for (int a = 0; a < 3; ++a) {
         for (int c = a; c < 3; ++c) st.T[a][c].noalias() += B.col(a) * B.col(c).transpose();

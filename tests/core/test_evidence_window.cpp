@@ -74,7 +74,8 @@ TEST_F(EvidenceWindowTest, FitsTheForceAtTheTruePoint) {
   const Vec3 f = -20.0 * n_B_ + Vec3(2.0, -1.0, 0.5);
   w.push(ws_, 1000, residual(f), sigma_);
   Vec3 fit;
-  EXPECT_LT(w.evaluate(kLink, sp_.point, sp_.normal, &fit), 1e-12);
+  // Zero to the rounding of H = s - 2 c.f + f.A f, s = |r / sigma|^2 ~ 1e4 here.
+  EXPECT_LT(w.evaluate(kLink, sp_.point, sp_.normal, &fit), 1e-10);
   EXPECT_LT((fit - f).norm(), 1e-6 * f.norm());
   // 3 cm along the surface the torques are not explained.
   const Vec3 off = sp_.point + 0.03 * sp_.normal.unitOrthogonal();
@@ -92,7 +93,7 @@ TEST_F(EvidenceWindowTest, PushOnlyKeepsTheForceOutOfThePull) {
   EvidenceWindow cone(7, o);
   Vec3 f;
   for (EvidenceWindow* w : {&free, &push, &cone}) w->push(ws_, 1000, r, sigma_);
-  EXPECT_LT(free.evaluate(kLink, sp_.point, sp_.normal, &f), 1e-12);
+  EXPECT_LT(free.evaluate(kLink, sp_.point, sp_.normal, &f), 1e-10);  // zero to H's rounding
   EXPECT_NEAR(f.dot(n_B_), 15.0, 1e-6);
   EXPECT_GT(push.evaluate(kLink, sp_.point, sp_.normal, &f), 1.0);
   EXPECT_LE(f.dot(n_B_), 1e-9);
