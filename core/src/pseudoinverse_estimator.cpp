@@ -28,42 +28,82 @@ bool closestToLine(const LinkSurfaces& s, int link, const Vec3& o, const Vec3& d
   return ok;
 }
 
-}  // namespace
+/// Rank and condition number of J from the eigenvalues of A = J J^T (the
+/// squared singular values); *lam the eigenvalues, ascending, >= 0.
+void rankAndCondition(const Mat6& A, const PinvConfig& cfg, PinvResult& out, Vec6* lam) {
+  // The eigenvalues alone (the same tridiagonalisation and QR steps as with
+  // the vectors, so the same values).
+  const Eigen::SelfAdjointEigenSolver<Mat6> es(A, Eigen::EigenvaluesOnly);
+  *lam = es.eigenvalues().cwiseMax(0.0);
+  const double smax = std::sqrt((*lam)[5]);
+  const double smin = std::sqrt((*lam)[0]);
+  out.condition_number = smin > smax / cfg.max_condition ? smax / smin : cfg.max_condition;
+  out.rank = 0;
+  for (int k = 0; k < 6; ++k)
+    if (std::sqrt((*lam)[k]) > cfg.rank_tolerance * smax) ++out.rank;
+}
 
-void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
-                         const DynamicsWorkspace& ws, const VecN& r, int link, PinvResult& out) {
+/// True where A's Cholesky factor A = L L^T proves every singular value of J
+/// above rank_tolerance sigma_max: lambda_min = 1 / |A^-1|_2 >= 1 / |L^-1|_F^2
+/// and lambda_max <= trace A, with a factor 2 to spare (far above the
+/// eigenvalues' rounding).  L^-1 by forward substitution (21 entries).
+bool certainlyFullRank(const Mat6& A, const Eigen::LLT<Mat6>& llt, const PinvConfig& cfg) {
+  const Mat6& L = llt.matrixLLT();  // lower triangle: L
+  double X[6][6] = {};              // L^-1, lower triangular
+  double norm2 = 0.0;
+  for (int c = 0; c < 6; ++c) {
+    X[c][c] = 1.0 / L(c, c);
+    norm2 += X[c][c] * X[c][c];
+    for (int i = c + 1; i < 6; ++i) {
+      double sum = 0.0;
+      for (int k = c; k < i; ++k) sum += L(i, k) * X[k][c];
+      X[i][c] = -sum / L(i, i);
+      norm2 += X[i][c] * X[i][c];
+    }
+  }
+  const double tol2 = cfg.rank_tolerance * cfg.rank_tolerance;
+  return std::isfinite(norm2) && 1.0 > 2.0 * tol2 * A.trace() * norm2;
+}
+
+/// pseudoinverseOnLink; with defer_condition, where a full rank is certain
+/// (certainlyFullRank), the eigenvalues and so the condition number are left
+/// out (*deferred true): pseudoinverseEstimate needs them only for the link
+/// it reports.
+void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg, const DynamicsWorkspace& ws,
+            const VecN& r, int link, bool defer_condition, PinvResult& out, bool* deferred) {
   out = PinvResult();
   out.link = link;
+  *deferred = false;
   Mat6N J;
   linkJacobian(model, ws, link, J);
   // (J^T)^# = (J J^T)^# J; the eigenvalues of J J^T are the squared singular values.
   const Mat6 A = J * J.transpose();
-  // The eigenvalues alone first (the same tridiagonalisation and QR steps
-  // as with the vectors, so the same values): the rank and the condition.
-  Eigen::SelfAdjointEigenSolver<Mat6> es(A, Eigen::EigenvaluesOnly);
-  const Vec6 lam = es.eigenvalues().cwiseMax(0.0);  // ascending
-  const double smax = std::sqrt(lam[5]);
-  const double smin = std::sqrt(lam[0]);
-  out.condition_number = smin > smax / cfg.max_condition ? smax / smin : cfg.max_condition;
-  for (int k = 0; k < 6; ++k)
-    if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) ++out.rank;
   const Vec6 Jr = J * r;
-  Vec6 w;
   // Full rank (sigma_min > rank_tolerance sigma_max, so A's condition is
   // below 1 / rank_tolerance^2): no direction is dropped and the truncated
   // pseudoinverse is A^-1 J r, by Cholesky (to ~cond(A) eps of the
   // decomposition's answer); otherwise the decomposition drops the small ones.
-  Eigen::LLT<Mat6> llt;
-  if (out.rank == 6) llt.compute(A);
-  if (out.rank == 6 && llt.info() == Eigen::Success) {
+  const Eigen::LLT<Mat6> llt(A);
+  const bool factored = llt.info() == Eigen::Success;
+  Vec6 w;
+  if (defer_condition && factored && certainlyFullRank(A, llt, cfg)) {
+    out.rank = 6;
     w = llt.solve(Jr);
+    *deferred = true;
   } else {
-    es.compute(A);
-    const Vec6 y = es.eigenvectors().transpose() * Jr;
-    Vec6 z = Vec6::Zero();
-    for (int k = 0; k < 6; ++k)
-      if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) z[k] = y[k] / lam[k];
-    w = es.eigenvectors() * z;
+    Vec6 lam;
+    rankAndCondition(A, cfg, out, &lam);
+    if (out.rank == 6 && factored) {
+      w = llt.solve(Jr);
+    } else {
+      const Eigen::SelfAdjointEigenSolver<Mat6> es(A);
+      const double smax = std::sqrt(lam[5]);
+      const Vec6 y = es.eigenvectors().transpose() * Jr;
+      Vec6 z = Vec6::Zero();
+      for (int k = 0; k < 6; ++k)
+        if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) z[k] = y[k] / lam[k];
+      w = es.eigenvectors() * z;
+    }
   }
   out.f_B = w.head<3>();
   out.m_B = w.tail<3>();
@@ -103,29 +143,40 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
   out.valid = true;
 }
 
+}  // namespace
+
+void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
+                         const DynamicsWorkspace& ws, const VecN& r, int link, PinvResult& out) {
+  bool deferred = false;
+  onLink(model, surfaces, cfg, ws, r, link, false, out, &deferred);
+}
+
 void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
                            const DynamicsWorkspace& ws, const VecN& r, unsigned candidates, PinvResult& out) {
   out = PinvResult();
   PinvResult results[kMaxJoints];
+  bool deferred[kMaxJoints] = {};
   double best = INFINITY;
   for (int b = 0; b < model.n(); ++b) {
     if (!(candidates & (1u << b))) continue;
-    pseudoinverseOnLink(model, surfaces, cfg, ws, r, b, results[b]);
+    onLink(model, surfaces, cfg, ws, r, b, true, results[b], &deferred[b]);
     if (results[b].valid) best = std::min(best, results[b].fit_error);
   }
-  for (int b = 0; b < model.n(); ++b) {
-    if (!(candidates & (1u << b))) continue;
-    if (results[b].valid && results[b].fit_error <= best + cfg.tie_tolerance) {
-      out = results[b];
-      return;
-    }
+  // The reported link: the most proximal fit within tie_tolerance of the
+  // best, else (nothing located) the most proximal candidate's wrench, invalid.
+  int pick = -1;
+  for (int b = 0; b < model.n() && pick < 0; ++b)
+    if ((candidates & (1u << b)) && results[b].valid && results[b].fit_error <= best + cfg.tie_tolerance) pick = b;
+  for (int b = 0; b < model.n() && pick < 0; ++b)
+    if (candidates & (1u << b)) pick = b;
+  if (pick < 0) return;
+  out = results[pick];
+  if (deferred[pick]) {  // its condition number, as pseudoinverseOnLink gives it
+    Mat6N J;
+    linkJacobian(model, ws, pick, J);
+    Vec6 lam;
+    rankAndCondition(J * J.transpose(), cfg, out, &lam);  // rank 6 again (certainlyFullRank)
   }
-  // Nothing located: report the most proximal candidate's wrench, invalid.
-  for (int b = 0; b < model.n(); ++b)
-    if (candidates & (1u << b)) {
-      out = results[b];
-      return;
-    }
 }
 
 }  // namespace contact

@@ -102,6 +102,22 @@ TEST_F(PinvTest, TheWrenchIsTheTruncatedSvdPseudoinverse) {
       EXPECT_EQ(out.condition_number, smin > smax / cfg_.max_condition ? smax / smin : cfg_.max_condition);
       (rank == 6 ? full : deficient) += 1;
     }
+    // Over candidate sets, the estimate is its link's pseudoinverseOnLink
+    // (the condition number of a full-rank link is computed only there).
+    VecN r(7);
+    for (int j = 0; j < 7; ++j) r[j] = 10.0 * uniform();
+    for (unsigned candidates : {0x60u, 0x70u, 0x7fu, 0x40u}) {
+      PinvResult est, one;
+      pseudoinverseEstimate(model_, surfaces_, cfg_, ws_, r, candidates, est);
+      ASSERT_GE(est.link, 0);
+      pseudoinverseOnLink(model_, surfaces_, cfg_, ws_, r, est.link, one);
+      EXPECT_EQ(est.condition_number, one.condition_number);
+      EXPECT_EQ(est.rank, one.rank);
+      EXPECT_EQ(est.f_B, one.f_B);
+      EXPECT_EQ(est.p_L, one.p_L);
+      EXPECT_EQ(est.valid, one.valid);
+      EXPECT_EQ(est.fit_error, one.fit_error);
+    }
   }
   EXPECT_GT(full, 20);
   EXPECT_GT(deficient, 20);
