@@ -99,40 +99,77 @@ void LinkStats::addScaled(const LinkStats& o, double w) {
   s += w * o.s;
 }
 
+namespace {
+/// S(u) M: column k is u x M.col(k).
+inline Mat3 crossCols(const Vec3& u, const Mat3& M) {
+  Mat3 out;
+  for (int k = 0; k < 3; ++k) out.col(k) = u.cross(M.col(k));
+  return out;
+}
+}  // namespace
+
 void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame, double scale) {
   // Joint j's scaled Jacobian row for a point p on link b:
   //   a = s_j z_j x (R_b p + o_b - o_j) = B p + d,  B = s_j S(z_j) R_b,  d = s_j z_j x (o_b - o_j).
-  // For a force f = scale R phi the row on phi is scale R^T a.
+  // For a force f = scale R phi the row on phi is scale R^T a.  With w_j =
+  // scale s_j z_j, q_j = o_j x w_j and u_a = R_b e_a, B's column a is
+  // -S(u_a) w_j and d = -S(o_b) w_j + q_j, so the sums over j <= b are those
+  // of prefix sums over the joints: W = sum w w^T, N = sum w q^T, P = sum q q^T,
+  // Y = sum y w, Q = sum y q (y_j = r_j s_j):
+  //   T[a][c] = S(u_a) W S(u_c)^T,  U[a] = X_a + X_a^T, X_a = S(u_a) K, K = W S(o_b)^T - N,
+  //   V = S(o_b) K - (S(o_b) N)^T + P,  C e_a = Y x u_a,  c0 = Y x o_b + Q.
+  // In the link frame every vector is R_b^T of its base one (u_a = e_a).
+  // tests/core/test_evidence_window.cpp checks it against the sums over j.
   double s = 0.0;
   for (int j = 0; j < num_joints; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
+  Mat3 W = Mat3::Zero(), N = Mat3::Zero(), P = Mat3::Zero();
+  Vec3 Y = Vec3::Zero(), Q = Vec3::Zero();
   for (int b = 0; b < num_joints; ++b) {
-    LinkStats& st = stats[b];
-    st.setZero();
-    st.s = s;
-    const Mat3& Rb = snap.R[b];
-    for (int j = 0; j <= b; ++j) {
-      const double sj = scale * snap.inv_sigma[j];
-      const double y = snap.r[j] * snap.inv_sigma[j];
-      const Vec3 z = sj * snap.z[j];
-      Mat3 B;  // S(z) R_b, column by column
-      B.col(0) = z.cross(Rb.col(0));
-      B.col(1) = z.cross(Rb.col(1));
-      B.col(2) = z.cross(Rb.col(2));
-      Vec3 d = z.cross(snap.o[b] - snap.o[j]);
-      if (frame == ForceFrame::kLink) {
-        B = Rb.transpose() * B;
-        d = Rb.transpose() * d;
-      }
-      for (int a = 0; a < 3; ++a) {
-        for (int c = a; c < 3; ++c) st.T[a][c].noalias() += B.col(a) * B.col(c).transpose();
-        st.U[a].noalias() += B.col(a) * d.transpose() + d * B.col(a).transpose();
-      }
-      st.V.noalias() += d * d.transpose();
-      st.C += y * B;
-      st.c0 += y * d;
+    {  // joint b joins the sums
+      const Vec3 w = (scale * snap.inv_sigma[b]) * snap.z[b];
+      const Vec3 q = snap.o[b].cross(w);
+      const double y = snap.r[b] * snap.inv_sigma[b];
+      W.noalias() += w * w.transpose();
+      N.noalias() += w * q.transpose();
+      P.noalias() += q * q.transpose();
+      Y += y * w;
+      Q += y * q;
     }
+    const Mat3& R = snap.R[b];
+    const bool link = frame == ForceFrame::kLink;
+    Mat3 Wf = W, Nf = N, Pf = P;
+    if (link) {  // rotated, and the symmetric ones kept exactly symmetric
+      Wf = R.transpose() * W * R;
+      Wf = 0.5 * (Wf + Wf.transpose()).eval();
+      Nf = R.transpose() * N * R;
+      Pf = R.transpose() * P * R;
+      Pf = 0.5 * (Pf + Pf.transpose()).eval();
+    }
+    const Vec3 Yf = link ? Vec3(R.transpose() * Y) : Y;
+    const Vec3 Qf = link ? Vec3(R.transpose() * Q) : Q;
+    const Vec3 ob = link ? Vec3(R.transpose() * snap.o[b]) : snap.o[b];
+    const Mat3 u = link ? Mat3(Mat3::Identity()) : R;  // u_a as columns
+    LinkStats& st = stats[b];
+    st.s = s;
+    Mat3 SW[3];  // S(u_a) W
+    for (int a = 0; a < 3; ++a) SW[a] = crossCols(u.col(a), Wf);
     for (int a = 0; a < 3; ++a)
-      for (int c = 0; c < a; ++c) st.T[a][c] = st.T[c][a].transpose();
+      for (int c = a; c < 3; ++c) {
+        st.T[a][c] = crossCols(u.col(c), SW[a].transpose()).transpose();  // S(u_a) W S(u_c)^T
+        if (c != a)
+          st.T[c][a] = st.T[a][c].transpose();
+        else
+          st.T[a][a] = 0.5 * (st.T[a][a] + st.T[a][a].transpose()).eval();
+      }
+    const Mat3 K = crossCols(ob, Wf).transpose() - Nf;  // W S(o_b)^T - N (W symmetric)
+    for (int a = 0; a < 3; ++a) {
+      const Mat3 X = crossCols(u.col(a), K);
+      st.U[a] = X + X.transpose();
+      st.C.col(a) = Yf.cross(u.col(a));
+    }
+    st.V = crossCols(ob, K) - crossCols(ob, Nf).transpose() + Pf;
+    st.V = 0.5 * (st.V + st.V.transpose()).eval();
+    st.c0 = Yf.cross(ob) + Qf;
   }
 }
 

@@ -13,6 +13,35 @@
 namespace contact {
 namespace {
 
+/// The definition snapshotStats computes by prefix sums: the sums over the
+/// joints j <= b of each row's B and d, term by term.
+void snapshotStatsBySums(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame, double scale) {
+  double s = 0.0;
+  for (int j = 0; j < num_joints; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
+  for (int b = 0; b < num_joints; ++b) {
+    LinkStats& st = stats[b];
+    st.setZero();
+    st.s = s;
+    for (int j = 0; j <= b; ++j) {
+      const double sj = snap.inv_sigma[j];
+      const double y = snap.r[j] * sj;
+      Mat3 B = (scale * sj) * skew(snap.z[j]) * snap.R[b];
+      Vec3 d = (scale * sj) * snap.z[j].cross(snap.o[b] - snap.o[j]);
+      if (frame == ForceFrame::kLink) {
+        B = snap.R[b].transpose() * B;
+        d = snap.R[b].transpose() * d;
+      }
+      for (int a = 0; a < 3; ++a) {
+        for (int c = 0; c < 3; ++c) st.T[a][c] += B.col(a) * B.col(c).transpose();
+        st.U[a] += B.col(a) * d.transpose() + d * B.col(a).transpose();
+      }
+      st.V += d * d.transpose();
+      st.C += y * B;
+      st.c0 += y * d;
+    }
+  }
+}
+
 class EvidenceWindowTest : public ::testing::Test {
  protected:
   EvidenceWindowTest() : model_(loadUrdf(testing::kLwrUrdf)), surfaces_(model_), ws_(model_) {
@@ -381,6 +410,53 @@ TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
   EXPECT_LE(w.snapshots(), 4);
   Vec3 f1, f2;
   EXPECT_LT(w.evaluate(kLink, sp2.point, sp2.normal, &f2), w.evaluate(kLink, sp_.point, sp_.normal, &f1));
+}
+
+// snapshotStats' prefix sums against the term-by-term sums, in both frames,
+// over poses, residuals and noise levels (with a 12-joint-like spread of
+// magnitudes: every sum to 1e-12 of its size).
+TEST_F(EvidenceWindowTest, SnapshotStatsAreTheSumsOverTheJoints) {
+  Noise noise{31337};
+  int compared = 0;
+  for (int pose = 0; pose < 10; ++pose) {
+    VecN q(7);
+    for (int j = 0; j < 7; ++j) q[j] = 0.7 * noise();
+    DynamicsWorkspace ws(model_);
+    forwardKinematics(model_, q, ws);
+    Snapshot snap;
+    for (int b = 0; b < 7; ++b) {
+      snap.R[b] = ws.T_B_L[b].R;
+      snap.o[b] = ws.T_B_L[b].p;
+      snap.z[b] = ws.z_B[b];
+    }
+    snap.r = VecN(7);
+    snap.inv_sigma = VecN(7);
+    for (int j = 0; j < 7; ++j) {
+      snap.r[j] = 5.0 * noise();
+      snap.inv_sigma[j] = 1.0 / (0.05 + 0.1 * std::abs(noise()));
+    }
+    for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
+      const double scale = pose % 2 == 0 ? 1.0 : 0.3 + std::abs(noise());
+      LinkStats got[7], want[7];
+      snapshotStats(snap, 7, got, frame, scale);
+      snapshotStatsBySums(snap, 7, want, frame, scale);
+      for (int b = 0; b < 7; ++b) {
+        auto close = [&](const auto& x, const auto& y) {
+          EXPECT_LE((x - y).norm(), 1e-12 * std::max(1.0, y.norm())) << "pose " << pose << " link " << b + 1;
+        };
+        for (int a = 0; a < 3; ++a) {
+          for (int c = 0; c < 3; ++c) close(got[b].T[a][c], want[b].T[a][c]);
+          close(got[b].U[a], want[b].U[a]);
+        }
+        close(got[b].V, want[b].V);
+        close(got[b].C, want[b].C);
+        close(got[b].c0, want[b].c0);
+        EXPECT_EQ(got[b].s, want[b].s);
+        ++compared;
+      }
+    }
+  }
+  EXPECT_EQ(compared, 10 * 2 * 7);
 }
 
 // The particles' fast path against the general one: PointQuadratic (one
