@@ -178,10 +178,12 @@ struct Mesh {
   /// nodes and triangles in the same order, so the same result.
   void nearestIterative(const Vec3& p, bool touchable_only, Closest* best) const;
   int depth = 0;  ///< longest root-to-leaf path of nodes, in nodes
-  double signedDistance(const Vec3& p) const;
-  bool inside(const Vec3& p) const {
+  /// *hint (if given): a triangle near p, -1 for none; set to the closest
+  /// triangle found (the same answer with or without it, sooner).
+  double signedDistance(const Vec3& p, int* hint = nullptr) const;
+  bool inside(const Vec3& p, int* hint = nullptr) const {
     if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) return false;
-    return watertight ? signedDistance(p) < 0.0 : winding(p) > 0.5;
+    return watertight ? signedDistance(p, hint) < 0.0 : winding(p) > 0.5;
   }
   /// Generalised winding number of the whole surface at p (Jacobson et al.
   /// 2013): 1 inside a closed surface, 0 outside, the sum over overlapping
@@ -331,9 +333,10 @@ bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out, int hint) c
   return true;
 }
 
-double Mesh::signedDistance(const Vec3& p) const {
+double Mesh::signedDistance(const Vec3& p, int* hint) const {
   Closest c;
-  if (!closest(p, false, &c)) return kInf;
+  if (!closest(p, false, &c, hint != nullptr ? *hint : -1)) return kInf;
+  if (hint != nullptr) *hint = c.tri;
   const double d = std::sqrt(c.d2);
   if (!watertight) return winding(p) > 0.5 ? -d : d;
   const Vec3 r = p - c.point;
@@ -734,10 +737,13 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
         to_child.push_back(jointPose(model.links[i + 1], q).inverse());
       }
     }
-    auto insideAll = [](const Mesh* other, const std::vector<Pose>& poses, const Vec3& x) {
+    // Per pose, the last closest triangle is the next query's hint: the
+    // triangles come in mesh order, mostly neighbours (the same answers).
+    std::vector<int> hint_parent(to_parent.size(), -1), hint_child(to_child.size(), -1);
+    auto insideAll = [](const Mesh* other, const std::vector<Pose>& poses, std::vector<int>& hints, const Vec3& x) {
       if (other == nullptr || poses.empty()) return false;
-      for (const Pose& T : poses) {
-        if (!other->inside(T * x)) return false;
+      for (std::size_t k = 0; k < poses.size(); ++k) {
+        if (!other->inside(poses[k] * x, &hints[k])) return false;
       }
       return true;
     };
@@ -746,7 +752,7 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
       for (int t = m->piece_start[k]; t < m->piece_start[k + 1]; ++t) {
         const Tri& tr = m->tris[t];
         const Vec3 x = (tr.a + tr.b + tr.c) / 3.0 + options.hidden_offset * tr.n;
-        bool hidden = insideAll(parent, to_parent, x) || insideAll(child, to_child, x);
+        bool hidden = insideAll(parent, to_parent, hint_parent, x) || insideAll(child, to_child, hint_child, x);
         // Inside another part of the same body (a finger in the hand): the
         // winding number of the other parts, the whole less this one's own.
         if (!hidden && pieces > 1)
