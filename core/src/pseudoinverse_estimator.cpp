@@ -1,5 +1,6 @@
 #include "contact/pseudoinverse_estimator.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -9,6 +10,7 @@ namespace {
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 constexpr int kMaxHits = 32;
+constexpr double kMaxForceGain = 20.0;     ///< a zero-pitch force at most this x the least-norm one
 constexpr double kAlongTolerance = 1e-4;  ///< m: hits closer than this along the line count as one
 
 /// Surface point closest to the line o + t d (d unit), by alternating
@@ -69,7 +71,9 @@ bool zeroPitchWrench(const LinkSurfaces& s, int link, const Pose& T, const Vec6&
     const Vec6 wk = w0 + roots[k] * n;
     const Vec3 f = wk.head<3>();
     const double fn = f.norm();
-    if (!(fn > 0.0)) continue;
+    // A root far out along n (a family that is nearly a pure moment) is no
+    // push: the point forces of the tests need at most 5 x the least-norm force.
+    if (!(fn > 0.0) || fn > kMaxForceGain * f0.norm()) continue;
     const Vec3 p_line = f.cross(Vec3(wk.tail<3>())) / (fn * fn);
     const Vec3 d_L = T.R.transpose() * (f / fn);
     LineHit hits[kMaxHits];
@@ -85,35 +89,87 @@ bool zeroPitchWrench(const LinkSurfaces& s, int link, const Pose& T, const Vec6&
   return best > -2.0;
 }
 
-}  // namespace
+/// Rank and condition number of J from the eigenvalues of A = J J^T (the
+/// squared singular values); *lam the eigenvalues, ascending, >= 0.
+void rankAndCondition(const Mat6& A, const PinvConfig& cfg, PinvResult& out, Vec6* lam) {
+  // The eigenvalues alone (the same tridiagonalisation and QR steps as with
+  // the vectors, so the same values).
+  const Eigen::SelfAdjointEigenSolver<Mat6> es(A, Eigen::EigenvaluesOnly);
+  *lam = es.eigenvalues().cwiseMax(0.0);
+  const double smax = std::sqrt((*lam)[5]);
+  const double smin = std::sqrt((*lam)[0]);
+  out.condition_number = smin > smax / cfg.max_condition ? smax / smin : cfg.max_condition;
+  out.rank = 0;
+  for (int k = 0; k < 6; ++k)
+    if (std::sqrt((*lam)[k]) > cfg.rank_tolerance * smax) ++out.rank;
+}
 
-void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
-                         const DynamicsWorkspace& ws, const VecN& r, int link, PinvResult& out) {
+/// True where A's Cholesky factor A = L L^T proves every singular value of J
+/// above rank_tolerance sigma_max: lambda_min = 1 / |A^-1|_2 >= 1 / |L^-1|_F^2
+/// and lambda_max <= trace A, with a factor 2 to spare (far above the
+/// eigenvalues' rounding).  L^-1 by forward substitution (21 entries).
+bool certainlyFullRank(const Mat6& A, const Eigen::LLT<Mat6>& llt, const PinvConfig& cfg) {
+  const Mat6& L = llt.matrixLLT();  // lower triangle: L
+  double X[6][6] = {};              // L^-1, lower triangular
+  double norm2 = 0.0;
+  for (int c = 0; c < 6; ++c) {
+    X[c][c] = 1.0 / L(c, c);
+    norm2 += X[c][c] * X[c][c];
+    for (int i = c + 1; i < 6; ++i) {
+      double sum = 0.0;
+      for (int k = c; k < i; ++k) sum += L(i, k) * X[k][c];
+      X[i][c] = -sum / L(i, i);
+      norm2 += X[i][c] * X[i][c];
+    }
+  }
+  const double tol2 = cfg.rank_tolerance * cfg.rank_tolerance;
+  return std::isfinite(norm2) && 1.0 > 2.0 * tol2 * A.trace() * norm2;
+}
+
+/// pseudoinverseOnLink; with defer_condition, where a full rank is certain
+/// (certainlyFullRank), the eigenvalues and so the condition number are left
+/// out (*deferred true): pseudoinverseEstimate needs them only for the link
+/// it reports.
+void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg, const DynamicsWorkspace& ws,
+            const VecN& r, int link, bool defer_condition, PinvResult& out, bool* deferred) {
   out = PinvResult();
   out.link = link;
+  *deferred = false;
   Mat6N J;
   linkJacobian(model, ws, link, J);
   // (J^T)^# = (J J^T)^# J; the eigenvalues of J J^T are the squared singular values.
   const Mat6 A = J * J.transpose();
-  Eigen::SelfAdjointEigenSolver<Mat6> es(A);
-  const Vec6 lam = es.eigenvalues().cwiseMax(0.0);  // ascending
-  const double smax = std::sqrt(lam[5]);
-  const double smin = std::sqrt(lam[0]);
-  out.condition_number = smin > smax / cfg.max_condition ? smax / smin : cfg.max_condition;
   const Vec6 Jr = J * r;
-  const Vec6 y = es.eigenvectors().transpose() * Jr;
-  Vec6 z = Vec6::Zero();
-  for (int k = 0; k < 6; ++k) {
-    if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) {
-      z[k] = y[k] / lam[k];
-      ++out.rank;
+  // Full rank (sigma_min > rank_tolerance sigma_max, so A's condition is
+  // below 1 / rank_tolerance^2): no direction is dropped and the truncated
+  // pseudoinverse is A^-1 J r, by Cholesky (to ~cond(A) eps of the
+  // decomposition's answer); otherwise the decomposition drops the small ones.
+  const Eigen::LLT<Mat6> llt(A);
+  const bool factored = llt.info() == Eigen::Success;
+  Vec6 w;
+  if (defer_condition && factored && certainlyFullRank(A, llt, cfg)) {
+    out.rank = 6;
+    w = llt.solve(Jr);
+    *deferred = true;
+  } else {
+    Vec6 lam;
+    rankAndCondition(A, cfg, out, &lam);
+    if (out.rank == 6 && factored) {
+      w = llt.solve(Jr);
+    } else {
+      const Eigen::SelfAdjointEigenSolver<Mat6> es(A);
+      const double smax = std::sqrt(lam[5]);
+      const Vec6 y = es.eigenvectors().transpose() * Jr;
+      Vec6 z = Vec6::Zero();
+      for (int k = 0; k < 6; ++k)
+        if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) z[k] = y[k] / lam[k];
+      w = es.eigenvectors() * z;
+      // A one-dimensional null space (a link moved by five joints, or six at
+      // a singularity): the point-force explanation, not the least-norm one.
+      if (out.rank == 5 && surfaces.hasSurface(link))
+        zeroPitchWrench(surfaces, link, ws.T_B_L[link], Vec6(w), Vec6(es.eigenvectors().col(0)), &w);
     }
   }
-  Vec6 w = es.eigenvectors() * z;
-  // A one-dimensional null space (a link moved by five joints, or six at a
-  // singularity): the point-force explanation instead of the least-norm one.
-  if (out.rank == 5 && surfaces.hasSurface(link))
-    zeroPitchWrench(surfaces, link, ws.T_B_L[link], Vec6(w), Vec6(es.eigenvectors().col(0)), &w);
   out.f_B = w.head<3>();
   out.m_B = w.tail<3>();
   const double fn = out.f_B.norm();
@@ -143,14 +199,23 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
   out.valid = true;
 }
 
+}  // namespace
+
+void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
+                         const DynamicsWorkspace& ws, const VecN& r, int link, PinvResult& out) {
+  bool deferred = false;
+  onLink(model, surfaces, cfg, ws, r, link, false, out, &deferred);
+}
+
 void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
                            const DynamicsWorkspace& ws, const VecN& r, unsigned candidates, PinvResult& out) {
   out = PinvResult();
   PinvResult results[kMaxJoints];
+  bool deferred[kMaxJoints] = {};
   double best = INFINITY;
   for (int b = 0; b < model.n(); ++b) {
     if (!(candidates & (1u << b))) continue;
-    pseudoinverseOnLink(model, surfaces, cfg, ws, r, b, results[b]);
+    onLink(model, surfaces, cfg, ws, r, b, true, results[b], &deferred[b]);
     if (results[b].valid) best = std::min(best, results[b].fit_error);
   }
   // Among the fits within the tie tolerance of the best: the surface the push
@@ -178,16 +243,17 @@ void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces
     const Vec3 u = results[best_b].f_B.normalized();
     if (rb.p_B.dot(u) < rp.p_B.dot(u) - kAlongTolerance) pick = b;
   }
-  if (pick >= 0) {
-    out = results[pick];
-    return;
+  // Nothing located: the most proximal candidate's wrench, invalid.
+  for (int b = 0; b < model.n() && pick < 0; ++b)
+    if (candidates & (1u << b)) pick = b;
+  if (pick < 0) return;
+  out = results[pick];
+  if (deferred[pick]) {  // its condition number, as pseudoinverseOnLink gives it
+    Mat6N J;
+    linkJacobian(model, ws, pick, J);
+    Vec6 lam;
+    rankAndCondition(J * J.transpose(), cfg, out, &lam);  // rank 6 again (certainlyFullRank)
   }
-  // Nothing located: report the most proximal candidate's wrench, invalid.
-  for (int b = 0; b < model.n(); ++b)
-    if (candidates & (1u << b)) {
-      out = results[b];
-      return;
-    }
 }
 
 }  // namespace contact

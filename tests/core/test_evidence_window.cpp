@@ -13,6 +13,35 @@
 namespace contact {
 namespace {
 
+/// The definition snapshotStats computes by prefix sums: the sums over the
+/// joints j <= b of each row's B and d, term by term.
+void snapshotStatsBySums(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame, double scale) {
+  double s = 0.0;
+  for (int j = 0; j < num_joints; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
+  for (int b = 0; b < num_joints; ++b) {
+    LinkStats& st = stats[b];
+    st.setZero();
+    st.s = s;
+    for (int j = 0; j <= b; ++j) {
+      const double sj = snap.inv_sigma[j];
+      const double y = snap.r[j] * sj;
+      Mat3 B = (scale * sj) * skew(snap.z[j]) * snap.R[b];
+      Vec3 d = (scale * sj) * snap.z[j].cross(snap.o[b] - snap.o[j]);
+      if (frame == ForceFrame::kLink) {
+        B = snap.R[b].transpose() * B;
+        d = snap.R[b].transpose() * d;
+      }
+      for (int a = 0; a < 3; ++a) {
+        for (int c = 0; c < 3; ++c) st.T[a][c] += B.col(a) * B.col(c).transpose();
+        st.U[a] += B.col(a) * d.transpose() + d * B.col(a).transpose();
+      }
+      st.V += d * d.transpose();
+      st.C += y * B;
+      st.c0 += y * d;
+    }
+  }
+}
+
 class EvidenceWindowTest : public ::testing::Test {
  protected:
   EvidenceWindowTest() : model_(loadUrdf(testing::kLwrUrdf)), surfaces_(model_), ws_(model_) {
@@ -74,7 +103,8 @@ TEST_F(EvidenceWindowTest, FitsTheForceAtTheTruePoint) {
   const Vec3 f = -20.0 * n_B_ + Vec3(2.0, -1.0, 0.5);
   w.push(ws_, 1000, residual(f), sigma_);
   Vec3 fit;
-  EXPECT_LT(w.evaluate(kLink, sp_.point, sp_.normal, &fit), 1e-12);
+  // Zero to the rounding of H = s - 2 c.f + f.A f, s = |r / sigma|^2 ~ 1e4 here.
+  EXPECT_LT(w.evaluate(kLink, sp_.point, sp_.normal, &fit), 1e-10);
   EXPECT_LT((fit - f).norm(), 1e-6 * f.norm());
   // 3 cm along the surface the torques are not explained.
   const Vec3 off = sp_.point + 0.03 * sp_.normal.unitOrthogonal();
@@ -92,7 +122,7 @@ TEST_F(EvidenceWindowTest, PushOnlyKeepsTheForceOutOfThePull) {
   EvidenceWindow cone(7, o);
   Vec3 f;
   for (EvidenceWindow* w : {&free, &push, &cone}) w->push(ws_, 1000, r, sigma_);
-  EXPECT_LT(free.evaluate(kLink, sp_.point, sp_.normal, &f), 1e-12);
+  EXPECT_LT(free.evaluate(kLink, sp_.point, sp_.normal, &f), 1e-10);  // zero to H's rounding
   EXPECT_NEAR(f.dot(n_B_), 15.0, 1e-6);
   EXPECT_GT(push.evaluate(kLink, sp_.point, sp_.normal, &f), 1.0);
   EXPECT_LE(f.dot(n_B_), 1e-9);
@@ -380,6 +410,130 @@ TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
   EXPECT_LE(w.snapshots(), 4);
   Vec3 f1, f2;
   EXPECT_LT(w.evaluate(kLink, sp2.point, sp2.normal, &f2), w.evaluate(kLink, sp_.point, sp_.normal, &f1));
+}
+
+// snapshotStats' prefix sums against the term-by-term sums, in both frames,
+// over poses, residuals and noise levels (with a 12-joint-like spread of
+// magnitudes: every sum to 1e-12 of its size).
+TEST_F(EvidenceWindowTest, SnapshotStatsAreTheSumsOverTheJoints) {
+  Noise noise{31337};
+  int compared = 0;
+  for (int pose = 0; pose < 10; ++pose) {
+    VecN q(7);
+    for (int j = 0; j < 7; ++j) q[j] = 0.7 * noise();
+    DynamicsWorkspace ws(model_);
+    forwardKinematics(model_, q, ws);
+    Snapshot snap;
+    for (int b = 0; b < 7; ++b) {
+      snap.R[b] = ws.T_B_L[b].R;
+      snap.o[b] = ws.T_B_L[b].p;
+      snap.z[b] = ws.z_B[b];
+    }
+    snap.r = VecN(7);
+    snap.inv_sigma = VecN(7);
+    for (int j = 0; j < 7; ++j) {
+      snap.r[j] = 5.0 * noise();
+      snap.inv_sigma[j] = 1.0 / (0.05 + 0.1 * std::abs(noise()));
+    }
+    for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
+      const double scale = pose % 2 == 0 ? 1.0 : 0.3 + std::abs(noise());
+      LinkStats got[7], want[7];
+      snapshotStats(snap, 7, got, frame, scale);
+      snapshotStatsBySums(snap, 7, want, frame, scale);
+      for (int b = 0; b < 7; ++b) {
+        auto close = [&](const auto& x, const auto& y) {
+          EXPECT_LE((x - y).norm(), 1e-12 * std::max(1.0, y.norm())) << "pose " << pose << " link " << b + 1;
+        };
+        for (int a = 0; a < 3; ++a) {
+          for (int c = 0; c < 3; ++c) close(got[b].T[a][c], want[b].T[a][c]);
+          close(got[b].U[a], want[b].U[a]);
+        }
+        close(got[b].V, want[b].V);
+        close(got[b].C, want[b].C);
+        close(got[b].c0, want[b].c0);
+        EXPECT_EQ(got[b].s, want[b].s);
+        ++compared;
+      }
+    }
+  }
+  EXPECT_EQ(compared, 10 * 2 * 7);
+}
+
+// The particles' fast path against the general one: PointQuadratic (one
+// polynomial of the six distinct entries) against quadraticAt's sums, on the
+// statistics of real snapshots in both frames and with a magnitude scale.
+TEST_F(EvidenceWindowTest, PointQuadraticAgreesWithQuadraticAt) {
+  Snapshot snap;
+  for (int b = 0; b < 7; ++b) {
+    snap.R[b] = ws_.T_B_L[b].R;
+    snap.o[b] = ws_.T_B_L[b].p;
+    snap.z[b] = ws_.z_B[b];
+  }
+  snap.r = residual(Vec3(3.0, -12.0, 7.0));
+  snap.inv_sigma = VecN::Constant(7, 1.0 / 0.07);
+  Noise noise{777};
+  int compared = 0;
+  for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
+    for (double scale : {1.0, 0.37}) {
+      LinkStats st[7];
+      snapshotStats(snap, 7, st, frame, scale);
+      for (int b = 0; b < 7; ++b) {
+        LinkStats sum = st[b];
+        sum.add(st[b]);  // two terms, as the window and the live sample
+        PointQuadratic pq;
+        pq.set(sum);
+        for (int k = 0; k < 50; ++k) {
+          const Vec3 p(0.05 * noise(), 0.05 * noise(), 0.05 * noise());
+          Quadratic q;
+          q.add(sum, p);
+          Mat3 A;
+          Vec3 c;
+          double s = 0.0;
+          pq.at(p, &A, &c, &s);
+          const double tol = 1e-12 * std::max(1.0, q.A.norm());
+          EXPECT_LT((A - q.A).norm(), tol);
+          EXPECT_EQ(A, A.transpose());  // exactly symmetric
+          EXPECT_LT((c - q.c).norm(), 1e-12 * std::max(1.0, q.c.norm()));
+          EXPECT_EQ(s, q.s);
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 2 * 2 * 7 * 50);
+}
+
+// The adjugate solve against Eigen's decomposition (the minimum of
+// f^T A f - 2 c^T f): the same force where it answers, no answer where A is
+// near singular (the decomposition may truncate there).
+TEST_F(EvidenceWindowTest, SolveSpd3AgreesWithTheEigenDecomposition) {
+  Noise noise{4242};
+  int solved = 0, refused = 0;
+  for (int k = 0; k < 2000; ++k) {
+    // A = Q diag(l) Q^T with eigenvalues spread over up to 12 decades.
+    const Eigen::Quaterniond qr(noise(), noise(), noise(), noise());
+    const Mat3 Q = qr.normalized().toRotationMatrix();
+    const double decades = 12.0 * (k % 13) / 12.0;
+    const Vec3 l(std::pow(10.0, 3.0), std::pow(10.0, 3.0 - 0.5 * decades), std::pow(10.0, 3.0 - decades));
+    const Mat3 A = Q * l.asDiagonal() * Q.transpose();
+    const Vec3 c(noise(), noise(), noise());
+    Vec3 f;
+    if (!solveSpd3(A, c, &f)) {
+      ++refused;
+      // Refused only where det A / trace(A)^3 (a lower bound of the
+      // eigenvalues' ratio) is under 1e-6.
+      EXPECT_LT(l.prod() / std::pow(l.sum(), 3), 1.0001e-6);
+      continue;
+    }
+    ++solved;
+    Eigen::SelfAdjointEigenSolver<Mat3> es(A);
+    const Vec3 ref =
+        es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() * es.eigenvectors().transpose() * c;
+    const double cond = l.maxCoeff() / l.minCoeff();
+    EXPECT_LT((f - ref).norm(), 1e-14 * cond * std::max(1.0, ref.norm())) << "cond " << cond;
+  }
+  EXPECT_GT(solved, 500);
+  EXPECT_GT(refused, 500);
 }
 
 }  // namespace

@@ -94,6 +94,27 @@ void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, Force
 /// H(f) = f^T A f - 2 c^T f + s.
 void quadraticAt(const LinkStats& st, const Vec3& p_L, Mat3* A, Vec3* c, double* s);
 
+/// quadraticAt's form as a polynomial in the point, for the particles' O(1)
+/// evaluation: A(p)'s six distinct entries (00, 01, 02, 11, 12, 22), each a
+/// combination of the monomials 1, p0, p1, p2, p0^2, p0 p1, p0 p2, p1^2,
+/// p1 p2, p2^2 (the cross terms' T[a][b] + T[b][a] summed once), so A(p) is
+/// exactly symmetric and costs 60 multiply-adds instead of 117.  Agrees with
+/// quadraticAt to rounding (tests/core/test_evidence_window.cpp).
+struct PointQuadratic {
+  double a[10][6];  ///< [monomial][entry]
+  Mat3 C;
+  Vec3 c0;
+  double s = 0.0;
+  void set(const LinkStats& st);
+  void at(const Vec3& p_L, Mat3* A, Vec3* c, double* s) const;
+};
+
+/// Minimum of f^T A f - 2 c^T f for a symmetric positive definite 3 x 3 A by
+/// its adjugate, where A is well conditioned: det A > 1e-6 trace(A)^3, so
+/// lambda_min / lambda_max > 1e-6 and no eigenvalue would be truncated.
+/// False (f untouched) otherwise: the caller takes the eigen-decomposition.
+bool solveSpd3(const Mat3& A, const Vec3& c, Vec3* f);
+
 /// That quadratic form, summed over terms (LinkStats) at one point.
 struct Quadratic {
   Mat3 A = Mat3::Zero();
@@ -220,6 +241,12 @@ class EvidenceWindow {
   void liveStats(int sl);
   /// Windowed cost and force (N, base frame, live sample) in slot sl.
   double evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
+  /// evaluateSlot's constrained fit of the form (A, c, s) at the point.
+  double fitSlot(int sl, int link, const Vec3& n_L, const Mat3& A, const Vec3& c, double s, Vec3* f_B) const;
+  /// Slot sl's window and live terms of one link as one polynomial in the
+  /// point (evaluate's fast path), made on first use after the statistics
+  /// change (stats_gen_).
+  const PointQuadratic& pointQuadratic(int sl, int link) const;
 
   EvidenceOptions opts_;
   int num_joints_ = 0;
@@ -257,6 +284,13 @@ class EvidenceWindow {
   std::int64_t history_t_[kHistory] = {};
   int history_head_ = 0;
   int history_count_ = 0;
+
+  // evaluate()'s cache: one polynomial per model slot and link, and the
+  // stats_gen_ it was made at (0: never); stats_gen_ is bumped whenever the
+  // window's or the live sample's statistics change.
+  std::uint64_t stats_gen_ = 1;
+  mutable std::vector<PointQuadratic> point_q_[kSlots];
+  mutable std::vector<std::uint64_t> point_q_gen_[kSlots];
 };
 
 }  // namespace contact
