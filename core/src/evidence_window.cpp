@@ -99,36 +99,48 @@ void LinkStats::addScaled(const LinkStats& o, double w) {
   s += w * o.s;
 }
 
-void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame, double scale) {
+namespace {
+
+/// The residual's weighted sum of squares, every link's s.
+double residualSquares(const Snapshot& snap, int num_joints) {
+  double s = 0.0;
+  for (int j = 0; j < num_joints; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
+  return s;
+}
+
+/// Link b's statistics of a snapshot (s: residualSquares).
+void linkStats(const Snapshot& snap, int b, double s, ForceFrame frame, double scale, LinkStats& st) {
   // Joint j's scaled Jacobian row for a point p on link b:
   //   a = s_j z_j x (R_b p + o_b - o_j) = B p + d,  B = s_j S(z_j) R_b,  d = s_j z_j x (o_b - o_j).
   // For a force f = scale R phi the row on phi is scale R^T a.
-  double s = 0.0;
-  for (int j = 0; j < num_joints; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
-  for (int b = 0; b < num_joints; ++b) {
-    LinkStats& st = stats[b];
-    st.setZero();
-    st.s = s;
-    for (int j = 0; j <= b; ++j) {
-      const double sj = snap.inv_sigma[j];
-      const double y = snap.r[j] * sj;
-      Mat3 B = (scale * sj) * skew(snap.z[j]) * snap.R[b];
-      Vec3 d = (scale * sj) * snap.z[j].cross(snap.o[b] - snap.o[j]);
-      if (frame == ForceFrame::kLink) {
-        B = snap.R[b].transpose() * B;
-        d = snap.R[b].transpose() * d;
-      }
-      for (int a = 0; a < 3; ++a) {
-        for (int c = a; c < 3; ++c) st.T[a][c].noalias() += B.col(a) * B.col(c).transpose();
-        st.U[a].noalias() += B.col(a) * d.transpose() + d * B.col(a).transpose();
-      }
-      st.V.noalias() += d * d.transpose();
-      st.C += y * B;
-      st.c0 += y * d;
+  st.setZero();
+  st.s = s;
+  for (int j = 0; j <= b; ++j) {
+    const double sj = snap.inv_sigma[j];
+    const double y = snap.r[j] * sj;
+    Mat3 B = (scale * sj) * skew(snap.z[j]) * snap.R[b];
+    Vec3 d = (scale * sj) * snap.z[j].cross(snap.o[b] - snap.o[j]);
+    if (frame == ForceFrame::kLink) {
+      B = snap.R[b].transpose() * B;
+      d = snap.R[b].transpose() * d;
     }
-    for (int a = 0; a < 3; ++a)
-      for (int c = 0; c < a; ++c) st.T[a][c] = st.T[c][a].transpose();
+    for (int a = 0; a < 3; ++a) {
+      for (int c = a; c < 3; ++c) st.T[a][c].noalias() += B.col(a) * B.col(c).transpose();
+      st.U[a].noalias() += B.col(a) * d.transpose() + d * B.col(a).transpose();
+    }
+    st.V.noalias() += d * d.transpose();
+    st.C += y * B;
+    st.c0 += y * d;
   }
+  for (int a = 0; a < 3; ++a)
+    for (int c = 0; c < a; ++c) st.T[a][c] = st.T[c][a].transpose();
+}
+
+}  // namespace
+
+void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame, double scale) {
+  const double s = residualSquares(snap, num_joints);
+  for (int b = 0; b < num_joints; ++b) linkStats(snap, b, s, frame, scale, stats[b]);
 }
 
 void quadraticAt(const LinkStats& st, const Vec3& p_L, Mat3* A, Vec3* c, double* s) {
@@ -174,6 +186,7 @@ void EvidenceWindow::reset() {
   free_ = false;
   drift_ = false;
   for (double& s : live_scale_) s = 1.0;
+  live_full_ = 0;
   forgotten_ = 0;
   for (int sl = 0; sl < numSlots(); ++sl) {
     for (LinkStats& b : window_stats_[sl]) b.setZero();
@@ -237,6 +250,7 @@ void EvidenceWindow::resum() {
 
 void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma) {
   live_.utime = utime;
+  live_full_ = 0;
   for (int b = 0; b < num_joints_; ++b) {
     live_.R[b] = ws.T_B_L[b].R;
     live_.o[b] = ws.T_B_L[b].p;
@@ -285,6 +299,13 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
 void EvidenceWindow::liveStats(int sl) {
   if (sl == kFree) sl = kFreeStats;
   snapshotStats(live_, num_joints_, live_stats_[sl].data(), slotFrame(sl), live_scale_[sl]);
+  live_full_ |= 1u << sl;
+}
+
+void EvidenceWindow::liveLinkStats(int sl, int link) {
+  if (sl == kFree) sl = kFreeStats;
+  if (live_full_ & (1u << sl)) return;  // every link made already, at this scale
+  linkStats(live_, link, residualSquares(live_, num_joints_), slotFrame(sl), live_scale_[sl], live_stats_[sl][link]);
 }
 
 double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
@@ -410,9 +431,11 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // unit of H per term when the force is steady, plus 3 of its standard
     // deviations); a change needs a likelihood ratio of e^2 beyond that, so
     // the choice does not flicker.
+    // The models are compared at this link only: the other models' live
+    // statistics for it alone (the one in use has every link's, from push).
     if (!live_in_window_)
       for (int sl = 0; sl < numSlots(); ++sl)
-        if (sl != active() && !(free_ && sl == kFreeStats)) liveStats(sl);
+        if (sl != active() && !(free_ && sl == kFreeStats)) liveLinkStats(sl, link);
     const int terms = win_count_ + (live_in_window_ ? 0 : 1);
     // Expected drop of H under a steady force: one per term for a magnitude,
     // three per term (less the shared model's three) for a whole force.
@@ -429,7 +452,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     const bool free_allowed = opts_.force_free && link + 1 >= 5;
     if (!free_allowed && free_) free_ = false;
     if (free_allowed) {
-      if (!live_in_window_ && !free_) liveStats(kFree);
+      if (!live_in_window_ && !free_) liveLinkStats(kFree, link);
       cost[kFree] = evaluateFree(link, p_L, n_L, &fits[kFree]) + charge_free;
     }
     // A force changing at a constant rate: three more unknowns in all.
@@ -520,11 +543,17 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
   ref_p_L_ = p_L;
   ref_u_B_ = u;
   ref_u_L_ = live_.R[link].transpose() * u;
-  if (!opts_.force_scale) return;
-  // The live sample against the new reference.
-  for (int sl = 0; sl < numSlots(); ++sl)
-    if (slotScaled(sl)) live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), 1e-3);
-  if (!live_in_window_) liveStats(active());
+  if (opts_.force_scale) {
+    // The live sample against the new reference.
+    for (int sl = 0; sl < numSlots(); ++sl)
+      if (slotScaled(sl)) {
+        live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), 1e-3);
+        live_full_ &= ~(1u << sl);
+      }
+  }
+  // The model in use needs every link's live statistics (the particles'),
+  // at its scale: made again unless push (or this call) made them so.
+  if (!live_in_window_ && !(live_full_ & (1u << (active() == kFree ? kFreeStats : active())))) liveStats(active());
 }
 
 void EvidenceWindow::forgetOld(int link, const Vec3& p_L, int sl, const Quadratic& r) {

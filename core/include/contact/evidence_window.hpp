@@ -117,6 +117,9 @@ class EvidenceWindow {
   double evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// The same for a given shared-force model: frame (kBase or kLink),
   /// magnitudes per snapshot or shared (as far as the options keep that model).
+  /// A model not in use has the live sample's statistics of the last
+  /// reference's link only (setReference compares the models there): other
+  /// links are exact only while the live sample is a snapshot.
   double evaluateIn(ForceFrame frame, bool scaled, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// The filter's current estimate (link, point, normal, force at the live
   /// sample, base frame): the reference for the snapshots' magnitudes.
@@ -218,6 +221,9 @@ class EvidenceWindow {
   double fit(const Mat3& A, const Vec3& c, double s, const Vec3& n, double prior, Vec3* f) const;
   /// The live sample's statistics in slot sl (its magnitude from the reference).
   void liveStats(int sl);
+  /// The same for one link only (the models compared at the reference's
+  /// link); the slot's other links are left as they were.
+  void liveLinkStats(int sl, int link);
   /// Windowed cost and force (N, base frame, live sample) in slot sl.
   double evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
 
@@ -239,6 +245,7 @@ class EvidenceWindow {
   std::vector<LinkStats> drift2_[kSlots];             ///< ... of (t_i - epoch)^2 x stats (A terms used)
   std::int64_t drift_epoch_ = 0;                      ///< us: the newest snapshot's time at the last resum
   double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};  ///< the live sample's magnitude per slot
+  unsigned live_full_ = 0;                            ///< bit sl: live_stats_[sl] has every link at live_scale_[sl]
   std::vector<double> misfit_;                        ///< scratch, W
   ForceFrame frame_ = ForceFrame::kBase;              ///< the frame evaluate() uses
   bool scaled_ = false;                               ///< evaluate() uses per-snapshot magnitudes
