@@ -18,12 +18,14 @@ void normaliseWeights(Particles& P, int M) {
     P.weight[i] = std::exp(P.logl[i] - maxl);
     wsum += P.weight[i];
   }
-  for (int i = 0; i < M; ++i) P.weight[i] /= wsum;
   // Heaviest first, ties by index: a strict total order, so the result is
   // the one order whatever the sort; sorting the (weight, index) pairs
   // themselves is 5x faster than sorting indices that look their weights up.
   Particles::WeightKey* keys = P.sort_keys.data();
-  for (int i = 0; i < M; ++i) keys[i] = Particles::WeightKey{P.weight[i], i};
+  for (int i = 0; i < M; ++i) {
+    P.weight[i] /= wsum;
+    keys[i] = Particles::WeightKey{P.weight[i], i};
+  }
   std::sort(keys, keys + M, [](const Particles::WeightKey& a, const Particles::WeightKey& b) {
     return a.weight > b.weight || (a.weight == b.weight && a.index < b.index);
   });
