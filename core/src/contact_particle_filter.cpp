@@ -104,6 +104,9 @@ ContactParticleFilter::ContactParticleFilter(const RobotModel& model, const Link
 }
 
 void ContactParticleFilter::reset() {
+  // The last iteration's resampling still draws (the generator's stream is
+  // the same whether the filter goes on or starts again).
+  if (resample_due_) resampleDue();
   active_ = false;
   window_.reset();
   num_particles_ = 0;
@@ -212,13 +215,20 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
       window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
     }
   }
-  StageTimer timer(Stage::kResample);
   if (opts_.neighbour_links) candidates_ |= in.candidates;
-  const ModeSet modes{modes_.tracks(), modes_.trackClusters(), modes_.numTracks()};
-  resampler_.resample(particles_, M, modes, candidates_, rng_, next_);  // eq. 12
-  if (opts_.mean_answer) meanAnswer();  // from the weighed generation, before it is replaced
-  adopt(M);
+  if (opts_.mean_answer) meanAnswer();  // from the weighed generation
+  // Resampling waits for the next cycle (resampleDue, before anything else
+  // draws): this cycle's outputs come from the weighed generation alone.
+  resample_due_ = true;
   ++iteration_;
+}
+
+void ContactParticleFilter::resampleDue() {
+  StageTimer timer(Stage::kResample);
+  resample_due_ = false;
+  const ModeSet modes{modes_.tracks(), modes_.trackClusters(), modes_.numTracks()};
+  resampler_.resample(particles_, num_particles_, modes, candidates_, rng_, next_);  // eq. 12
+  adopt(num_particles_);
 }
 
 void ContactParticleFilter::fillMode(const DynamicsWorkspace& ws, const CpfInput& in, int link, const Vec3& p_L,
@@ -269,6 +279,9 @@ void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& 
 }
 
 void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out) {
+  // The iteration that ended last cycle: its next generation, drawn with the
+  // candidates and modes it ended with (the same draws, one cycle later).
+  if (resample_due_) resampleDue();
   if (!active_) {
     if (!in.have_seed || in.seed_link < 0) {
       out = CpfOutput();

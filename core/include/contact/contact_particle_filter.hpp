@@ -148,6 +148,9 @@ class ContactParticleFilter {
   int numParticles() const { return num_particles_; }
   int particleLink(int i) const { return particles_.link[i]; }
   const Vec3& particlePoint(int i) const { return particles_.point_L[i]; }
+  /// Particle i's weight: of the generation last weighed (after the cycle
+  /// that ends an iteration, the particles are that generation until the
+  /// next cycle resamples them).
   double particleWeight(int i) const { return particles_.weight[i]; }
   /// Concurrency point of joints 1..b+1 in link b's frame, if those axes meet in one point.
   bool concurrencyPoint(int link, Vec3* O_L) const { return structure_.concurrencyPoint(link, O_L); }
@@ -176,6 +179,8 @@ class ContactParticleFilter {
   void start(const DynamicsWorkspace& ws, const CpfInput& in);
   void moveAndWeigh(int i);
   void finishIteration(const CpfInput& in);
+  /// The resampling of the iteration that ended the cycle before.
+  void resampleDue();
   void meanAnswer();
   void report(const DynamicsWorkspace& ws, const CpfInput& in, CpfOutput& out);
   /// One reported mode; f_B null: the windowed force fit at p_L, with the
@@ -195,7 +200,8 @@ class ContactParticleFilter {
   int iteration_ = 0;
   unsigned candidates_ = 0;
   int reisolate_count_ = 0;
-  int start_link_ = -1;  ///< the pseudoinversion point the filter started from
+  bool resample_due_ = false;  ///< an iteration ended; its resampling comes with the next cycle
+  int start_link_ = -1;        ///< the pseudoinversion point the filter started from
   Vec3 start_p_L_ = Vec3::Zero();
 
   ModelStructure structure_;
