@@ -106,70 +106,97 @@ inline Mat3 crossCols(const Vec3& u, const Mat3& M) {
   for (int k = 0; k < 3; ++k) out.col(k) = u.cross(M.col(k));
   return out;
 }
+
+// Joint j's scaled Jacobian row for a point p on link b:
+//   a = s_j z_j x (R_b p + o_b - o_j) = B p + d,  B = s_j S(z_j) R_b,  d = s_j z_j x (o_b - o_j).
+// For a force f = scale R phi the row on phi is scale R^T a.  With w_j =
+// scale s_j z_j, q_j = o_j x w_j and u_a = R_b e_a, B's column a is
+// -S(u_a) w_j and d = -S(o_b) w_j + q_j, so the sums over j <= b are those
+// of prefix sums over the joints: W = sum w w^T, N = sum w q^T, P = sum q q^T,
+// Y = sum y w, Q = sum y q (y_j = r_j s_j):
+//   T[a][c] = S(u_a) W S(u_c)^T,  U[a] = X_a + X_a^T, X_a = S(u_a) K, K = W S(o_b)^T - N,
+//   V = S(o_b) K - (S(o_b) N)^T + P,  C e_a = Y x u_a,  c0 = Y x o_b + Q.
+// In the link frame every vector is R_b^T of its base one (u_a = e_a).
+// tests/core/test_evidence_window.cpp checks it against the sums over j.
+
+/// The prefix sums over joints 0..b of one snapshot.
+struct JointSums {
+  Mat3 W = Mat3::Zero(), N = Mat3::Zero(), P = Mat3::Zero();
+  Vec3 Y = Vec3::Zero(), Q = Vec3::Zero();
+  /// Joint j joins the sums.
+  void add(const Snapshot& snap, int j, double scale) {
+    const Vec3 w = (scale * snap.inv_sigma[j]) * snap.z[j];
+    const Vec3 q = snap.o[j].cross(w);
+    const double y = snap.r[j] * snap.inv_sigma[j];
+    W.noalias() += w * w.transpose();
+    N.noalias() += w * q.transpose();
+    P.noalias() += q * q.transpose();
+    Y += y * w;
+    Q += y * q;
+  }
+};
+
+/// The residual's weighted sum of squares, every link's s.
+double residualSquares(const Snapshot& snap, int num_joints) {
+  double s = 0.0;
+  for (int j = 0; j < num_joints; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
+  return s;
+}
+
+/// Link b's statistics from the sums over joints 0..b (s: residualSquares).
+void linkFromSums(const Snapshot& snap, int b, const JointSums& js, double s, ForceFrame frame, LinkStats& st) {
+  const Mat3& R = snap.R[b];
+  const bool link = frame == ForceFrame::kLink;
+  Mat3 Wf = js.W, Nf = js.N, Pf = js.P;
+  if (link) {  // rotated, and the symmetric ones kept exactly symmetric
+    Wf = R.transpose() * js.W * R;
+    Wf = 0.5 * (Wf + Wf.transpose()).eval();
+    Nf = R.transpose() * js.N * R;
+    Pf = R.transpose() * js.P * R;
+    Pf = 0.5 * (Pf + Pf.transpose()).eval();
+  }
+  const Vec3 Yf = link ? Vec3(R.transpose() * js.Y) : js.Y;
+  const Vec3 Qf = link ? Vec3(R.transpose() * js.Q) : js.Q;
+  const Vec3 ob = link ? Vec3(R.transpose() * snap.o[b]) : snap.o[b];
+  const Mat3 u = link ? Mat3(Mat3::Identity()) : R;  // u_a as columns
+  st.s = s;
+  Mat3 SW[3];  // S(u_a) W
+  for (int a = 0; a < 3; ++a) SW[a] = crossCols(u.col(a), Wf);
+  for (int a = 0; a < 3; ++a)
+    for (int c = a; c < 3; ++c) {
+      st.T[a][c] = crossCols(u.col(c), SW[a].transpose()).transpose();  // S(u_a) W S(u_c)^T
+      if (c != a)
+        st.T[c][a] = st.T[a][c].transpose();
+      else
+        st.T[a][a] = 0.5 * (st.T[a][a] + st.T[a][a].transpose()).eval();
+    }
+  const Mat3 K = crossCols(ob, Wf).transpose() - Nf;  // W S(o_b)^T - N (W symmetric)
+  for (int a = 0; a < 3; ++a) {
+    const Mat3 X = crossCols(u.col(a), K);
+    st.U[a] = X + X.transpose();
+    st.C.col(a) = Yf.cross(u.col(a));
+  }
+  st.V = crossCols(ob, K) - crossCols(ob, Nf).transpose() + Pf;
+  st.V = 0.5 * (st.V + st.V.transpose()).eval();
+  st.c0 = Yf.cross(ob) + Qf;
+}
+
+/// Link b's statistics of a snapshot alone (s: residualSquares): the same
+/// sums, in the same order, as snapshotStats makes them.
+void linkStats(const Snapshot& snap, int b, double s, ForceFrame frame, double scale, LinkStats& st) {
+  JointSums js;
+  for (int j = 0; j <= b; ++j) js.add(snap, j, scale);
+  linkFromSums(snap, b, js, s, frame, st);
+}
+
 }  // namespace
 
 void snapshotStats(const Snapshot& snap, int num_joints, LinkStats* stats, ForceFrame frame, double scale) {
-  // Joint j's scaled Jacobian row for a point p on link b:
-  //   a = s_j z_j x (R_b p + o_b - o_j) = B p + d,  B = s_j S(z_j) R_b,  d = s_j z_j x (o_b - o_j).
-  // For a force f = scale R phi the row on phi is scale R^T a.  With w_j =
-  // scale s_j z_j, q_j = o_j x w_j and u_a = R_b e_a, B's column a is
-  // -S(u_a) w_j and d = -S(o_b) w_j + q_j, so the sums over j <= b are those
-  // of prefix sums over the joints: W = sum w w^T, N = sum w q^T, P = sum q q^T,
-  // Y = sum y w, Q = sum y q (y_j = r_j s_j):
-  //   T[a][c] = S(u_a) W S(u_c)^T,  U[a] = X_a + X_a^T, X_a = S(u_a) K, K = W S(o_b)^T - N,
-  //   V = S(o_b) K - (S(o_b) N)^T + P,  C e_a = Y x u_a,  c0 = Y x o_b + Q.
-  // In the link frame every vector is R_b^T of its base one (u_a = e_a).
-  // tests/core/test_evidence_window.cpp checks it against the sums over j.
-  double s = 0.0;
-  for (int j = 0; j < num_joints; ++j) s += (snap.r[j] * snap.inv_sigma[j]) * (snap.r[j] * snap.inv_sigma[j]);
-  Mat3 W = Mat3::Zero(), N = Mat3::Zero(), P = Mat3::Zero();
-  Vec3 Y = Vec3::Zero(), Q = Vec3::Zero();
+  const double s = residualSquares(snap, num_joints);
+  JointSums js;
   for (int b = 0; b < num_joints; ++b) {
-    {  // joint b joins the sums
-      const Vec3 w = (scale * snap.inv_sigma[b]) * snap.z[b];
-      const Vec3 q = snap.o[b].cross(w);
-      const double y = snap.r[b] * snap.inv_sigma[b];
-      W.noalias() += w * w.transpose();
-      N.noalias() += w * q.transpose();
-      P.noalias() += q * q.transpose();
-      Y += y * w;
-      Q += y * q;
-    }
-    const Mat3& R = snap.R[b];
-    const bool link = frame == ForceFrame::kLink;
-    Mat3 Wf = W, Nf = N, Pf = P;
-    if (link) {  // rotated, and the symmetric ones kept exactly symmetric
-      Wf = R.transpose() * W * R;
-      Wf = 0.5 * (Wf + Wf.transpose()).eval();
-      Nf = R.transpose() * N * R;
-      Pf = R.transpose() * P * R;
-      Pf = 0.5 * (Pf + Pf.transpose()).eval();
-    }
-    const Vec3 Yf = link ? Vec3(R.transpose() * Y) : Y;
-    const Vec3 Qf = link ? Vec3(R.transpose() * Q) : Q;
-    const Vec3 ob = link ? Vec3(R.transpose() * snap.o[b]) : snap.o[b];
-    const Mat3 u = link ? Mat3(Mat3::Identity()) : R;  // u_a as columns
-    LinkStats& st = stats[b];
-    st.s = s;
-    Mat3 SW[3];  // S(u_a) W
-    for (int a = 0; a < 3; ++a) SW[a] = crossCols(u.col(a), Wf);
-    for (int a = 0; a < 3; ++a)
-      for (int c = a; c < 3; ++c) {
-        st.T[a][c] = crossCols(u.col(c), SW[a].transpose()).transpose();  // S(u_a) W S(u_c)^T
-        if (c != a)
-          st.T[c][a] = st.T[a][c].transpose();
-        else
-          st.T[a][a] = 0.5 * (st.T[a][a] + st.T[a][a].transpose()).eval();
-      }
-    const Mat3 K = crossCols(ob, Wf).transpose() - Nf;  // W S(o_b)^T - N (W symmetric)
-    for (int a = 0; a < 3; ++a) {
-      const Mat3 X = crossCols(u.col(a), K);
-      st.U[a] = X + X.transpose();
-      st.C.col(a) = Yf.cross(u.col(a));
-    }
-    st.V = crossCols(ob, K) - crossCols(ob, Nf).transpose() + Pf;
-    st.V = 0.5 * (st.V + st.V.transpose()).eval();
-    st.c0 = Yf.cross(ob) + Qf;
+    js.add(snap, b, scale);
+    linkFromSums(snap, b, js, s, frame, stats[b]);
   }
 }
 
@@ -266,6 +293,7 @@ void EvidenceWindow::reset() {
   free_ = false;
   drift_ = false;
   for (double& s : live_scale_) s = 1.0;
+  live_full_ = 0;
   forgotten_ = 0;
   for (int sl = 0; sl < numSlots(); ++sl) {
     for (LinkStats& b : window_stats_[sl]) b.setZero();
@@ -331,6 +359,7 @@ void EvidenceWindow::resum() {
 
 void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma) {
   live_.utime = utime;
+  live_full_ = 0;
   for (int b = 0; b < num_joints_; ++b) {
     live_.R[b] = ws.T_B_L[b].R;
     live_.o[b] = ws.T_B_L[b].p;
@@ -380,6 +409,14 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
 void EvidenceWindow::liveStats(int sl) {
   if (sl == kFree) sl = kFreeStats;
   snapshotStats(live_, num_joints_, live_stats_[sl].data(), slotFrame(sl), live_scale_[sl]);
+  live_full_ |= 1u << sl;
+  ++stats_gen_;
+}
+
+void EvidenceWindow::liveLinkStats(int sl, int link) {
+  if (sl == kFree) sl = kFreeStats;
+  if (live_full_ & (1u << sl)) return;  // every link made already, at this scale
+  linkStats(live_, link, residualSquares(live_, num_joints_), slotFrame(sl), live_scale_[sl], live_stats_[sl][link]);
   ++stats_gen_;
 }
 
@@ -539,9 +576,11 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // unit of H per term when the force is steady, plus 3 of its standard
     // deviations); a change needs a likelihood ratio of e^2 beyond that, so
     // the choice does not flicker.
+    // The models are compared at this link only: the other models' live
+    // statistics for it alone (the one in use has every link's, from push).
     if (!live_in_window_)
       for (int sl = 0; sl < numSlots(); ++sl)
-        if (sl != active() && !(free_ && sl == kFreeStats)) liveStats(sl);
+        if (sl != active() && !(free_ && sl == kFreeStats)) liveLinkStats(sl, link);
     const int terms = win_count_ + (live_in_window_ ? 0 : 1);
     // Expected drop of H under a steady force: one per term for a magnitude,
     // three per term (less the shared model's three) for a whole force.
@@ -558,7 +597,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     const bool free_allowed = opts_.force_free && link + 1 >= 5;
     if (!free_allowed && free_) free_ = false;
     if (free_allowed) {
-      if (!live_in_window_ && !free_) liveStats(kFree);
+      if (!live_in_window_ && !free_) liveLinkStats(kFree, link);
       cost[kFree] = evaluateFree(link, p_L, n_L, &fits[kFree]) + charge_free;
     }
     // A force changing at a constant rate: three more unknowns in all.
@@ -649,11 +688,17 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
   ref_p_L_ = p_L;
   ref_u_B_ = u;
   ref_u_L_ = live_.R[link].transpose() * u;
-  if (!opts_.force_scale) return;
-  // The live sample against the new reference.
-  for (int sl = 0; sl < numSlots(); ++sl)
-    if (slotScaled(sl)) live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), 1e-3);
-  if (!live_in_window_) liveStats(active());
+  if (opts_.force_scale) {
+    // The live sample against the new reference.
+    for (int sl = 0; sl < numSlots(); ++sl)
+      if (slotScaled(sl)) {
+        live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), 1e-3);
+        live_full_ &= ~(1u << sl);
+      }
+  }
+  // The model in use needs every link's live statistics (the particles'),
+  // at its scale: made again unless push (or this call) made them so.
+  if (!live_in_window_ && !(live_full_ & (1u << (active() == kFree ? kFreeStats : active())))) liveStats(active());
 }
 
 void EvidenceWindow::forgetOld(int link, const Vec3& p_L, int sl, const Quadratic& r) {
