@@ -10,7 +10,7 @@ namespace {
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 constexpr int kMaxHits = 32;
-constexpr double kMaxForceGain = 20.0;     ///< a zero-pitch force at most this x the least-norm one
+constexpr double kMaxForceGain = 20.0;    ///< a zero-pitch force at most this x the least-norm one
 constexpr double kAlongTolerance = 1e-4;  ///< m: hits closer than this along the line count as one
 
 /// Surface point closest to the line o + t d (d unit), by alternating

@@ -175,8 +175,8 @@ class ContactParticleFilter {
     Vec3 f_B = Vec3::Zero();
     double spread = 0.0;
   };
-  static constexpr int kReisolateSamples = 20;  ///< samples on another link before re-isolating
-  static constexpr int kOnsetSamples = 5;       ///< ... at a push's onset, on a link beyond the start link
+  static constexpr int kReisolateSamples = 20;      ///< samples on another link before re-isolating
+  static constexpr int kOnsetSamples = 5;           ///< ... at a push's onset, on a link beyond the start link
   static constexpr std::int64_t kOnsetUs = 250000;  ///< us after the start that count as the onset
 
   void start(const DynamicsWorkspace& ws, const CpfInput& in);

@@ -12,7 +12,7 @@ struct PinvConfig {
   double rank_tolerance = 1e-3;  ///< singular values below tol * sigma_max of J_i are dropped
   double min_force = 0.5;        ///< N; below it the line of action is not located
   double max_condition = 1e15;   ///< reported condition numbers are capped here (rank-deficient)
-  double tie_tolerance = 0.2;    ///< N m: fits within this of the best: the first surface along the line, then the more proximal link
+  double tie_tolerance = 0.2;    ///< N m: fits this close to the best: first surface along the line, then proximal
 };
 
 /// Result of pseudoinversion on one link.
