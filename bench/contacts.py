@@ -529,9 +529,7 @@ def summarise(results):
             row["false_detections"] = sum(r["false_detections"] for r in ok)
         elif fam in ("taps", "make"):
             delays = [x for r in ok for x in r["delays_ms"]]
-            pairs = [
-                (x, tw) for r in ok for x, tw in zip(r["right"], r.get("two_link", [False] * 99))
-            ]
+            pairs = [(x, tw) for r in ok for x, tw in zip(r["right"], r["two_link"])]
             right = [x for x, tw in pairs if not tw]
             row["delay_ms"] = float(np.median(delays)) if delays else float("nan")
             row["delay_p90_ms"] = float(np.percentile(delays, 90)) if delays else float("nan")

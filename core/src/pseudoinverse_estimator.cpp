@@ -213,19 +213,22 @@ void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces
   PinvResult results[kMaxJoints];
   bool deferred[kMaxJoints] = {};
   double best = INFINITY;
+  int best_b = -1;  // the most proximal of the best fits
   for (int b = 0; b < model.n(); ++b) {
     if (!(candidates & (1u << b))) continue;
     onLink(model, surfaces, cfg, ws, r, b, true, results[b], &deferred[b]);
-    if (results[b].valid) best = std::min(best, results[b].fit_error);
+    if (results[b].valid && results[b].fit_error < best) {
+      best = results[b].fit_error;
+      best_b = b;
+    }
   }
   // Among the fits within the tie tolerance of the best: the surface the push
   // meets first along its line of action (a push from outside enters the
   // robot where it touches it; a hit further along the line lies behind
   // that surface, e.g. a push on the flange's face along the last axis also
   // "meets" the wrist behind it), then the most proximal link.
-  int pick = -1, best_b = -1;
-  for (int b = 0; b < model.n(); ++b)
-    if ((candidates & (1u << b)) && results[b].valid && results[b].fit_error <= best && best_b < 0) best_b = b;
+  const Vec3 u = best_b >= 0 ? results[best_b].f_B.normalized() : Vec3(Vec3::Zero());
+  int pick = -1;
   for (int b = 0; b < model.n(); ++b) {
     if (!(candidates & (1u << b))) continue;
     const PinvResult& rb = results[b];
@@ -240,7 +243,6 @@ void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces
       continue;
     }
     if (!rb.on_line) continue;
-    const Vec3 u = results[best_b].f_B.normalized();
     if (rb.p_B.dot(u) < rp.p_B.dot(u) - kAlongTolerance) pick = b;
   }
   // Nothing located: the most proximal candidate's wrench, invalid.
