@@ -164,6 +164,15 @@ struct Mesh {
   std::vector<int> piece_start;     // first triangle of each piece (file or primitive), then size()
   bool watertight = true;           // one piece, closed: the pseudo-normal sign is exact
   std::vector<WindingNode> wnodes;  // per node, for the winding number
+  // Local candidates of the hinted touchable query (closestNear): per
+  // touchable triangle t, every touchable triangle that may lie within 2 r_t
+  // of t (by a lower bound of their distance: the larger of their boxes'
+  // gap and their gap along the line through the centroids), t first and
+  // the rest by that bound.
+  std::vector<int> near_begin;     // size() + 1 offsets into near_list
+  std::vector<int> near_list;      // leaf node indices
+  std::vector<double> near_gap;    // per entry: that bound, m
+  std::vector<double> near_reach;  // per triangle: r_t, m (0: no list)
   // Declared in this order so the shape goes before the array it reads.
   std::unique_ptr<btTriangleIndexVertexArray> iva;
   std::unique_ptr<btBvhTriangleMeshShape> shape;
@@ -177,6 +186,14 @@ struct Mesh {
   /// The same walk with an explicit stack (no calls per node): the same
   /// nodes and triangles in the same order, so the same result.
   void nearestIterative(const Vec3& p, bool touchable_only, Closest* best) const;
+  /// The touchable answer from the hint's candidates alone, when they
+  /// certify it: d2h (p's squared distance to the hint, computed) within the
+  /// hint's reach and one candidate nearer than every other by a relative
+  /// 1e-8.  Then it is the walk's answer (same triangle, point and feature).
+  /// False (out untouched) otherwise.
+  bool closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int feature_h, Closest* out) const;
+  /// Builds near_begin, near_list, near_gap and near_reach (touchable known).
+  void buildNearLists();
   int depth = 0;  ///< longest root-to-leaf path of nodes, in nodes
   /// *hint (if given): a triangle near p, -1 for none; set to the closest
   /// triangle found (the same answer with or without it, sooner).
@@ -314,7 +331,9 @@ bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out, int hint) c
     // (or a tie) is never pruned by its own bound.
     int feature = kFace;
     const Tri& t = tris[hint];
-    const double d2h = (p - closestOnTriangle(p, t.a, t.b, t.c, &feature)).squaredNorm();
+    const Vec3 qh = closestOnTriangle(p, t.a, t.b, t.c, &feature);
+    const double d2h = (p - qh).squaredNorm();
+    if (touchable_only && closestNear(p, hint, qh, d2h, feature, out)) return true;
     best.d2 = d2h + 1e-9 * d2h + 1e-20;
   }
   auto walk = [&](Closest* b) {
@@ -331,6 +350,152 @@ bool Mesh::closest(const Vec3& p, bool touchable_only, Closest* out, int hint) c
   if (best.tri < 0) return false;
   *out = best;
   return true;
+}
+
+bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int feature_h, Closest* out) const {
+  // Why this is the walk's answer.  Every touchable triangle s outside t's
+  // list lies farther than 2 r from t (a lower bound of dist(s, t) says so),
+  // so dist(p, s) > 2 r - dist(p, t), which the last test below puts beyond
+  // the best distance found by more than the margin.  A candidate skipped
+  // (past the stop, its box or its plane beyond margin(best)) is farther
+  // than the margin too, and so is every other one the test at the end
+  // sees.  The best is then unique by the margin: the walk (with or without
+  // the hint's bound, which it passes) visits it, keeps it, and computes the
+  // same point and feature with the same closestOnTriangle.
+  const double r = near_reach[hint];
+  if (!(d2h < 4.0 * r * r)) return false;
+  auto margin = [](double d2) { return d2 + 1e-8 * d2 + 1e-20; };
+  Closest best;  // the hint, first in its list
+  best.point = qh;
+  best.d2 = d2h;
+  best.tri = hint;
+  best.feature = feature_h;
+  double second = kInf;
+  // The list is sorted by g, a lower bound of dist(s, t): a candidate past
+  // dist(p, t) + sqrt(margin(best)) is farther than margin(best), as is every
+  // later one (dist(p, s) >= g - dist(p, t)).
+  const double dt = std::sqrt(d2h) + 1e-12;
+  double stop = dt + std::sqrt(margin(best.d2));
+  for (int k = near_begin[hint] + 1, e = near_begin[hint + 1]; k < e; ++k) {
+    if (near_gap[k] > stop) break;
+    const Node& n = nodes[near_list[k]];
+    if (boxDistance2(n, p) > margin(best.d2)) continue;
+    const int s = n.second;
+    const Tri& t = tris[s];
+    const double plane = (p - t.a).dot(t.n);
+    if (plane * plane > margin(best.d2)) continue;
+    int feature = kFace;
+    const Vec3 q = closestOnTriangle(p, t.a, t.b, t.c, &feature);
+    const double d2 = (p - q).squaredNorm();
+    if (d2 < best.d2) {
+      second = best.d2;
+      best.point = q;
+      best.d2 = d2;
+      best.tri = s;
+      best.feature = feature;
+      stop = dt + std::sqrt(margin(best.d2));
+    } else if (d2 < second) {
+      second = d2;
+    }
+  }
+  if (best.tri < 0 || !(second > margin(best.d2))) return false;
+  if (!(std::sqrt(d2h) + std::sqrt(best.d2) * (1.0 + 1e-6) + 1e-12 < 2.0 * r)) return false;
+  *out = best;
+  return true;
+}
+
+/// A lower bound of the distance between triangles x and y, squared: their
+/// gap along the unit axis u (a projection shortens every distance), less a
+/// rounding allowance.
+double axisGap2(const Tri& x, const Tri& y, const Vec3& u) {
+  const double xa = u.dot(x.a), xb = u.dot(x.b), xc = u.dot(x.c);
+  const double ya = u.dot(y.a), yb = u.dot(y.b), yc = u.dot(y.c);
+  const double gap =
+      std::max(std::min({ya, yb, yc}) - std::max({xa, xb, xc}), std::min({xa, xb, xc}) - std::max({ya, yb, yc})) -
+      1e-12;
+  return gap > 0.0 ? gap * gap : 0.0;
+}
+
+void Mesh::buildNearLists() {
+  constexpr int kCap = 48;              // candidates per triangle at most
+  constexpr double kReachMax = 4e-3;    // m: r_t at most (the random walk's steps are 2 mm per axis)
+  constexpr double kReachMin = 0.5e-3;  // m: below this a list is not kept
+  const int nt = size();
+  near_begin.assign(nt + 1, 0);
+  near_reach.assign(nt, 0.0);
+  near_list.clear();
+  near_gap.clear();
+  struct Cand {
+    double d2;
+    int tri, node;
+  };
+  auto before = [](const Cand& x, const Cand& y) { return x.d2 != y.d2 ? x.d2 < y.d2 : x.tri < y.tri; };
+  std::vector<Cand> heap;  // the kCap + 1 nearest so far, sorted
+  struct Pending {
+    int node;
+    double g2;
+  };
+  std::vector<Pending> stack;
+  std::vector<Vec3> centroid(nt);
+  for (int t = 0; t < nt; ++t) centroid[t] = (tris[t].a + tris[t].b + tris[t].c) / 3.0;
+  const double limit2 = 4.0 * kReachMax * kReachMax;
+  for (int t = 0; t < nt; ++t) {
+    near_begin[t] = static_cast<int>(near_list.size());
+    if (!touchable[t] || nodes.empty()) continue;
+    const Tri& tr = tris[t];
+    const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
+    auto boxGap2 = [&](const Node& n) { return (n.lo - thi).cwiseMax(tlo - n.hi).cwiseMax(0.0).squaredNorm(); };
+    auto bound = [&] { return static_cast<int>(heap.size()) > kCap ? std::min(limit2, heap.back().d2) : limit2; };
+    heap.clear();
+    stack.assign(1, Pending{0, 0.0});
+    // Depth first, nearer child first, so the heap holds near candidates
+    // early and its last entry prunes the rest.
+    while (!stack.empty()) {
+      const Pending pd = stack.back();
+      stack.pop_back();
+      if (pd.g2 > bound()) continue;
+      const Node& n = nodes[pd.node];
+      if (n.left >= 0) {
+        const Node& l = nodes[n.left];
+        const Node& r = nodes[n.second];
+        const double gl = l.touchable ? boxGap2(l) : kInf, gr = r.touchable ? boxGap2(r) : kInf;
+        if (gl <= gr) {
+          stack.push_back(Pending{n.second, gr});
+          stack.push_back(Pending{n.left, gl});
+        } else {
+          stack.push_back(Pending{n.left, gl});
+          stack.push_back(Pending{n.second, gr});
+        }
+        continue;
+      }
+      const int s = n.second;
+      double d2 = -1.0;  // the list's own triangle goes first
+      if (s != t) {
+        const Vec3 axis = centroid[s] - centroid[t];
+        const double len = axis.norm();
+        d2 = len > 0.0 ? std::max(pd.g2, axisGap2(tr, tris[s], axis / len)) : pd.g2;
+        if (d2 > bound()) continue;
+      }
+      const Cand c{d2, s, pd.node};
+      heap.insert(std::upper_bound(heap.begin(), heap.end(), c, before), c);
+      if (static_cast<int>(heap.size()) > kCap + 1) heap.pop_back();
+    }
+    // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
+    double reach = kReachMax;
+    int count = static_cast<int>(heap.size());
+    if (count > kCap) {
+      reach = std::min(reach, 0.5 * std::sqrt(heap[kCap].d2) * (1.0 - 1e-9));
+      count = 0;
+      while (count < kCap && heap[count].d2 <= 4.0 * reach * reach) ++count;
+    }
+    if (reach < kReachMin || heap.empty() || heap[0].tri != t) continue;
+    for (int k = 0; k < count; ++k) {
+      near_list.push_back(heap[k].node);
+      near_gap.push_back(std::sqrt(std::max(heap[k].d2, 0.0)));
+    }
+    near_reach[t] = reach;
+  }
+  near_begin[nt] = static_cast<int>(near_list.size());
 }
 
 double Mesh::signedDistance(const Vec3& p, int* hint) const {
@@ -781,6 +946,7 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
       nd.touchable =
           nd.left < 0 ? m.touchable[nd.second] != 0 : m.nodes[nd.left].touchable || m.nodes[nd.second].touchable;
     }
+    m.buildNearLists();
   }
 }
 
@@ -874,6 +1040,17 @@ bool LinkSurfaces::closestTouchablePoint(int link, const Vec3& p_L, SurfacePoint
 
 bool LinkSurfaces::closestTouchablePoint(int link, const Vec3& p_L, int hint, SurfacePoint* out) const {
   return closestImpl(impl_->mesh(link), p_L, true, out, hint);
+}
+
+int LinkSurfaces::localCandidates(int link, int tri, double* reach, std::vector<int>* candidates) const {
+  const Mesh* m = impl_->mesh(link);
+  *reach = 0.0;
+  if (candidates != nullptr) candidates->clear();
+  if (m == nullptr || tri < 0 || tri >= m->size()) return 0;
+  *reach = m->near_reach[tri];
+  for (int k = m->near_begin[tri]; candidates != nullptr && k < m->near_begin[tri + 1]; ++k)
+    candidates->push_back(m->nodes[m->near_list[k]].second);
+  return m->near_begin[tri + 1] - m->near_begin[tri];
 }
 
 double LinkSurfaces::signedDistance(int link, const Vec3& p_L) const {

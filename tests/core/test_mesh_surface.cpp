@@ -601,6 +601,53 @@ TEST_F(LwrSurfaces, HintedClosestTouchablePointIsTheUnhintedQuery) {
   EXPECT_GT(hinted_by_start, 7 * 1500);  // the start's triangle is often the answer: the hint is a good bound
 }
 
+TEST_F(LwrSurfaces, LocalCandidatesHoldEveryTriangleThatCanBeNearest) {
+  // What the hinted query's shortcut rests on: for a query point p at
+  // distance d < 2 r from a touchable triangle t (r its list's reach), every
+  // touchable triangle nearer to p than 2 r - d is in t's list.  Checked by
+  // brute force over the whole link for random-walk steps (2 mm per axis,
+  // the filter's motion_std) from random touchable points; the steps the
+  // shortcut can take are most of them.
+  const LinkSurfaces& s = *surfaces_;
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 0.002);
+  std::vector<int> list;
+  for (int b = 0; b < s.numLinks(); ++b) {
+    int with_list = 0, within = 0, checked = 0;
+    const int n = 300;
+    for (int k = 0; k < n; ++k) {
+      const SurfacePoint start = s.samplePoint(b, U(rng), U(rng), U(rng));
+      double reach = 0.0;
+      const int count = s.localCandidates(b, start.triangle, &reach, &list);
+      ASSERT_EQ(count, static_cast<int>(list.size()));
+      if (count == 0) continue;
+      ++with_list;
+      ASSERT_EQ(list.front(), start.triangle);
+      EXPECT_LE(count, 48);
+      EXPECT_GE(reach, 0.5e-3);
+      const Vec3 p = start.point + Vec3(g(rng), g(rng), g(rng));
+      Vec3 a, bb, c;
+      s.triangle(b, start.triangle, &a, &bb, &c);
+      const double d = pointTriangleDistance(p, a, bb, c);
+      if (!(d < 2.0 * reach)) continue;
+      ++within;
+      for (int t = 0; t < s.numTriangles(b); ++t) {
+        if (!s.touchable(b, t)) continue;
+        s.triangle(b, t, &a, &bb, &c);
+        if (pointTriangleDistance(p, a, bb, c) < 2.0 * reach - d) {
+          ++checked;
+          ASSERT_NE(std::find(list.begin(), list.end(), t), list.end())
+              << "link " << b << " list of " << start.triangle << " misses " << t;
+        }
+      }
+    }
+    EXPECT_EQ(with_list, n) << "link " << b;     // every touchable triangle has a list on these meshes
+    EXPECT_GT(within, 0.9 * n) << "link " << b;  // and most steps stay within its reach
+    EXPECT_GT(checked, within) << "link " << b;
+  }
+}
+
 TEST_F(LwrSurfaces, SignedDistanceSignMatchesRayParity) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(3);

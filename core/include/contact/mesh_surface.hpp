@@ -14,6 +14,7 @@
 /// that a thread sanitizer will report.
 
 #include <memory>
+#include <vector>
 
 #include "contact/mesh_reader.hpp"
 #include "contact/robot_model.hpp"
@@ -121,6 +122,15 @@ class LinkSurfaces {
   /// a small step): its distance bounds the tree walk from the start.  Any
   /// hint is accepted (-1, out of range or hidden: none).
   bool closestTouchablePoint(int link, const Vec3& p_L, int hint, SurfacePoint* out) const;
+  /// The hinted query's local candidates of a touchable triangle t: every
+  /// touchable triangle that may lie within 2 *reach of t (m; *reach 0: no
+  /// list).  A query hinted with t, at distance d from t, whose nearest
+  /// candidate is at d' with d + d' < 2 *reach and nearer than every other
+  /// candidate by a relative 1e-8, is answered from the list alone: the same
+  /// answer as the tree walk.  Returns the number of candidates (0 for a
+  /// hidden or out-of-range triangle) and, if `candidates` is given, writes
+  /// them (t first).  For tests and benchmarks; allocates.
+  int localCandidates(int link, int tri, double* reach, std::vector<int>* candidates = nullptr) const;
   /// Signed distance from p_L to the link's surface, m: negative inside.  On
   /// a single closed piece the sign comes from the angle-weighted
   /// pseudo-normal of the closest feature (face, edge or vertex), so it is
