@@ -160,9 +160,13 @@ EOF
         cfg="$BASE_CFG"
       fi
       a=$(date +%s.%N)
-      "$bin" --config "$cfg" --replay "$LOG" --output "$OUT/replay_out.lcmlog" --force --quiet
+      "$bin" --config "$cfg" --replay "$LOG" --output "$OUT/replay_out.lcmlog" --force 2>"$OUT/replay_err.txt"
       b=$(date +%s.%N)
-      echo "$who $r $(awk -v a="$a" -v b="$b" 'BEGIN { printf "%.4f", b - a }')" | tee -a "$OUT/replay.txt"
+      # contactd's own summary: the replay loop's time, start-up (model and
+      # surfaces) excluded.
+      loop=$(sed -n 's/.*events written[^;]*; \([0-9.]*\) s, .*/\1/p' "$OUT/replay_err.txt" | tail -1)
+      [[ -n $loop ]] || { cat "$OUT/replay_err.txt" >&2; echo "run_all: no replay summary from $bin" >&2; exit 1; }
+      echo "$who $r $(awk -v a="$a" -v b="$b" 'BEGIN { printf "%.4f", b - a }') $loop" | tee -a "$OUT/replay.txt"
     done
   done
   if [[ -n "$BASELINE_CONTACTD" ]]; then rm -f "$BASE_CFG"; fi
@@ -173,7 +177,7 @@ d = logdata.read_log(sys.argv[1])
 n = int(len(d.cpf.utime)) if d.cpf is not None else 0
 json.dump({"filter_estimates": n}, open(sys.argv[2], "w"))
 EOF
-  rm -f "$LOG" "$OUT/replay_out.lcmlog"
+  rm -f "$LOG" "$OUT/replay_out.lcmlog" "$OUT/replay_err.txt"
   step_end replay
 fi
 

@@ -140,6 +140,40 @@ def accuracy(directory):
     return out
 
 
+def replay(directory):
+    """The replay runs of replay.txt (who, run, process wall s[, replay loop s]):
+    medians per build, samples/s over the whole process and over the loop
+    alone (contactd's own summary, start-up excluded), and the start-up."""
+    d = pathlib.Path(directory)
+    inp = json.loads((d / "replay_input.json").read_text())
+    runs = {"new": [], "baseline": []}
+    loops = {"new": [], "baseline": []}
+    for line in (d / "replay.txt").read_text().splitlines():
+        who, _, secs, *loop = line.split()
+        runs[who].append(float(secs))
+        if loop:
+            loops[who].append(float(loop[0]))
+    out = {"input": inp, "check": json.loads((d / "replay_check.json").read_text())}
+    for who, v in runs.items():
+        if v:
+            wall = statistics.median(v)
+            out[who] = {
+                "runs_s": v,
+                "median_s": wall,
+                "samples_per_s": inp["samples"] / wall,
+                "x_real_time": inp["data_s"] / wall,
+            }
+            if len(loops[who]) == len(v):
+                loop = statistics.median(loops[who])
+                out[who]["loop_runs_s"] = loops[who]
+                out[who]["loop_median_s"] = loop
+                out[who]["loop_samples_per_s"] = inp["samples"] / loop
+                out[who]["startup_median_s"] = statistics.median(
+                    w - lp for w, lp in zip(v, loops[who])
+                )
+    return out
+
+
 def fmt(x, spec="%.1f"):
     return "-" if x is None else spec % x
 
@@ -276,25 +310,7 @@ def main(argv=None):
                 f"bench_daemon ran {a.daemon_seconds:g} s of contact (the issue's 60 s shortened)"
             )
 
-    def replay():
-        inp = json.loads((d / "replay_input.json").read_text())
-        runs = {"new": [], "baseline": []}
-        for line in (d / "replay.txt").read_text().splitlines():
-            who, _, secs = line.split()
-            runs[who].append(float(secs))
-        out = {"input": inp, "check": json.loads((d / "replay_check.json").read_text())}
-        for who, v in runs.items():
-            if v:
-                wall = statistics.median(v)
-                out[who] = {
-                    "runs_s": v,
-                    "median_s": wall,
-                    "samples_per_s": inp["samples"] / wall,
-                    "x_real_time": inp["data_s"] / wall,
-                }
-        return out
-
-    rp = section("replay", replay)
+    rp = section("replay", lambda: replay(d))
     if rp and rp.get("baseline"):
         notes.append(
             "replay baseline: BASELINE_CONTACTD (the same log and config, runs interleaved)"
@@ -327,6 +343,18 @@ def main(argv=None):
             )
             notes.append(
                 "replay baseline: set BASELINE_CONTACTD to main's contactd at the issue's start"
+            )
+        if base and "loop_samples_per_s" in new and "loop_samples_per_s" in base:
+            ratio = new["loop_samples_per_s"] / base["loop_samples_per_s"]
+            add(
+                "  the replay loop alone (start-up excluded; start-up "
+                f"{new['startup_median_s']:.2f} s vs {base['startup_median_s']:.2f} s)",
+                f"{new['loop_samples_per_s']:.0f}/s",
+                f"{base['loop_samples_per_s']:.0f}/s",
+                f"{ratio:.2f}",
+                "reported (the cycle's share)",
+                "",
+                st,
             )
         if rp["check"]["filter_estimates"] <= 0:
             notes.append("replay: the filter published no estimate (the filter was not active)")

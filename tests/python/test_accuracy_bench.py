@@ -152,3 +152,23 @@ def test_random_cases_the_same_on_both_paths():
         accuracy.PLANT["reference_paths"] = False
     assert fast == ref and len(fast) == 4
     assert len({tuple(d["force"]["point"]) for _, d in fast}) == 4
+
+
+def test_summary_replay_loop_and_start_up(tmp_path):
+    (tmp_path / "replay_input.json").write_text(json.dumps({"samples": 8000, "data_s": 8.0}))
+    (tmp_path / "replay_check.json").write_text(json.dumps({"filter_estimates": 100}))
+    (tmp_path / "replay.txt").write_text(
+        "new 1 0.40 0.30\nbaseline 1 0.60 0.48\nnew 2 0.44 0.32\nbaseline 2 0.58 0.46\n"
+        "new 3 0.42 0.34\nbaseline 3 0.62 0.50\n"
+    )
+    rp = summary.replay(tmp_path)
+    new, base = rp["new"], rp["baseline"]
+    assert new["samples_per_s"] == pytest.approx(8000 / 0.42)
+    assert new["loop_samples_per_s"] == pytest.approx(8000 / 0.32)
+    assert base["loop_samples_per_s"] == pytest.approx(8000 / 0.48)
+    assert new["startup_median_s"] == pytest.approx(0.10)
+    assert base["startup_median_s"] == pytest.approx(0.12)
+    # A run of a build that printed no loop time (the older lines): no loop figures.
+    (tmp_path / "replay.txt").write_text("new 1 0.40\nbaseline 1 0.60\n")
+    rp = summary.replay(tmp_path)
+    assert "loop_samples_per_s" not in rp["new"] and rp["new"]["median_s"] == pytest.approx(0.40)
