@@ -420,11 +420,19 @@ void Mesh::buildNearLists() {
   constexpr int kCap = 48;              // candidates per triangle at most
   constexpr double kReachMax = 4e-3;    // m: r_t at most (the random walk's steps are 2 mm per axis)
   constexpr double kReachMin = 0.5e-3;  // m: below this a list is not kept
+  // A mesh so fine that kCap triangles cover a disc of radius 2 x 2 mm on
+  // average (2 mm: the reach below which the filter's steps mostly leave
+  // it) gets no lists: the walk answers every query, and start-up does not
+  // pay for lists it would seldom use (about 16 us per triangle).
+  constexpr double kReachWorth = 2e-3;  // m
   const int nt = size();
   near_begin.assign(nt + 1, 0);
   near_reach.assign(nt, 0.0);
   near_list.clear();
   near_gap.clear();
+  if (num_touchable == 0 || nodes.empty() ||
+      kCap * touchable_area < kPi * num_touchable * (2.0 * kReachWorth) * (2.0 * kReachWorth))
+    return;
   struct Cand {
     double d2;
     int tri, node;
@@ -435,24 +443,24 @@ void Mesh::buildNearLists() {
     int node;
     double g2;
   };
-  std::vector<Pending> stack;
+  std::vector<Pending> stack(depth + 2);  // a depth-first walk holds at most depth + 1 pending nodes
   std::vector<Vec3> centroid(nt);
   for (int t = 0; t < nt; ++t) centroid[t] = (tris[t].a + tris[t].b + tris[t].c) / 3.0;
   const double limit2 = 4.0 * kReachMax * kReachMax;
   for (int t = 0; t < nt; ++t) {
     near_begin[t] = static_cast<int>(near_list.size());
-    if (!touchable[t] || nodes.empty()) continue;
+    if (!touchable[t]) continue;
     const Tri& tr = tris[t];
     const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
     auto boxGap2 = [&](const Node& n) { return (n.lo - thi).cwiseMax(tlo - n.hi).cwiseMax(0.0).squaredNorm(); };
     auto bound = [&] { return static_cast<int>(heap.size()) > kCap ? std::min(limit2, heap.back().d2) : limit2; };
     heap.clear();
-    stack.assign(1, Pending{0, 0.0});
+    int top = 0;
+    stack[top++] = Pending{0, 0.0};
     // Depth first, nearer child first, so the heap holds near candidates
     // early and its last entry prunes the rest.
-    while (!stack.empty()) {
-      const Pending pd = stack.back();
-      stack.pop_back();
+    while (top > 0) {
+      const Pending pd = stack[--top];
       if (pd.g2 > bound()) continue;
       const Node& n = nodes[pd.node];
       if (n.left >= 0) {
@@ -460,11 +468,11 @@ void Mesh::buildNearLists() {
         const Node& r = nodes[n.second];
         const double gl = l.touchable ? boxGap2(l) : kInf, gr = r.touchable ? boxGap2(r) : kInf;
         if (gl <= gr) {
-          stack.push_back(Pending{n.second, gr});
-          stack.push_back(Pending{n.left, gl});
+          stack[top++] = Pending{n.second, gr};
+          stack[top++] = Pending{n.left, gl};
         } else {
-          stack.push_back(Pending{n.left, gl});
-          stack.push_back(Pending{n.second, gr});
+          stack[top++] = Pending{n.left, gl};
+          stack[top++] = Pending{n.second, gr};
         }
         continue;
       }

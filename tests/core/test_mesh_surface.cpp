@@ -648,6 +648,50 @@ TEST_F(LwrSurfaces, LocalCandidatesHoldEveryTriangleThatCanBeNearest) {
   }
 }
 
+TEST(LinkSurfaces, AFineMeshGetsNoLocalListsAndTheSameAnswers) {
+  // A sphere of 2 cm radius in about 20,000 triangles (0.5 mm apart): 48
+  // candidates would reach about 1 mm, where the filter's 2 mm steps mostly
+  // leave a list, so start-up builds none and the walk answers: every hinted
+  // query the unhinted one, bit for bit.
+  TempDir dir;
+  const std::string path = dir.file("fine_sphere.stl");
+  const int nu = 100, nv = 100;
+  const double r = 0.02;
+  auto P = [&](int i, int j) {
+    const double pi = 3.14159265358979323846, th = pi * i / nu, ph = 2.0 * pi * j / nv;
+    return Vec3(r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph), r * std::cos(th));
+  };
+  std::vector<Triangle> tris;
+  for (int i = 0; i < nu; ++i) {
+    for (int j = 0; j < nv; ++j) {  // counter-clockwise seen from outside
+      if (i > 0) tris.push_back(Triangle{P(i, j), P(i + 1, j), P(i + 1, j + 1)});
+      if (i < nu - 1) tris.push_back(Triangle{P(i, j), P(i + 1, j + 1), P(i, j + 1)});
+    }
+  }
+  writeBinaryStl(path, tris, "binary");
+  LinkSurfaces s(singleLink(path));
+  ASSERT_GT(s.numTriangles(0), 19000);
+  ASSERT_EQ(s.numTouchable(0), s.numTriangles(0));
+  for (int t = 0; t < s.numTriangles(0); ++t) {
+    double reach = -1.0;
+    ASSERT_EQ(s.localCandidates(0, t, &reach), 0) << "triangle " << t;
+    ASSERT_EQ(reach, 0.0);
+  }
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 0.002);
+  for (int k = 0; k < 2000; ++k) {
+    const SurfacePoint start = s.samplePoint(0, U(rng), U(rng), U(rng));
+    const Vec3 p = start.point + Vec3(g(rng), g(rng), g(rng));
+    SurfacePoint ref, got;
+    ASSERT_TRUE(s.closestTouchablePoint(0, p, &ref));
+    ASSERT_TRUE(s.closestTouchablePoint(0, p, start.triangle, &got));
+    ASSERT_EQ(got.triangle, ref.triangle);
+    ASSERT_EQ((got.point - ref.point).norm(), 0.0);
+    EXPECT_NEAR(ref.distance, std::abs(p.norm() - r), 2e-5);  // the facets lie within 2e-5 m of the sphere
+  }
+}
+
 TEST_F(LwrSurfaces, SignedDistanceSignMatchesRayParity) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(3);
