@@ -293,7 +293,7 @@ void EvidenceWindow::reset() {
   free_ = false;
   drift_ = false;
   for (double& s : live_scale_) s = 1.0;
-  live_full_ = 0;
+  for (unsigned& m : live_links_) m = 0;
   forgotten_ = 0;
   for (int sl = 0; sl < numSlots(); ++sl) {
     for (LinkStats& b : window_stats_[sl]) b.setZero();
@@ -359,7 +359,7 @@ void EvidenceWindow::resum() {
 
 void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma) {
   live_.utime = utime;
-  live_full_ = 0;
+  for (unsigned& m : live_links_) m = 0;  // every live term is made again, on first use (liveTerm)
   for (int b = 0; b < num_joints_; ++b) {
     live_.R[b] = ws.T_B_L[b].R;
     live_.o[b] = ws.T_B_L[b].p;
@@ -400,24 +400,21 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     }
     if (changed) resum();
   }
-  // The particles see only the model in use; the others' live statistics
-  // are made when the models are compared (setReference).
-  if (!live_in_window_) liveStats(active());
+  // The live sample's statistics are made per model and link where they are
+  // first read (liveTerm): the particles' links of the model in use, the
+  // reference's link of the models compared.
   ++stats_gen_;  // live_in_window_ decides which terms the polynomials hold
 }
 
-void EvidenceWindow::liveStats(int sl) {
+const LinkStats& EvidenceWindow::liveTerm(int sl, int link) const {
   if (sl == kFree) sl = kFreeStats;
-  snapshotStats(live_, num_joints_, live_stats_[sl].data(), slotFrame(sl), live_scale_[sl]);
-  live_full_ |= 1u << sl;
-  ++stats_gen_;
-}
-
-void EvidenceWindow::liveLinkStats(int sl, int link) {
-  if (sl == kFree) sl = kFreeStats;
-  if (live_full_ & (1u << sl)) return;  // every link made already, at this scale
-  linkStats(live_, link, residualSquares(live_, num_joints_), slotFrame(sl), live_scale_[sl], live_stats_[sl][link]);
-  ++stats_gen_;
+  LinkStats& st = live_stats_[sl][static_cast<std::size_t>(link)];
+  if (!((live_links_[sl] >> link) & 1u)) {
+    // The sums snapshotStats makes for this link, in the same order.
+    linkStats(live_, link, residualSquares(live_, num_joints_), slotFrame(sl), live_scale_[sl], st);
+    live_links_[sl] |= 1u << link;
+  }
+  return st;
 }
 
 const PointQuadratic& EvidenceWindow::pointQuadratic(int sl, int link) const {
@@ -429,10 +426,10 @@ const PointQuadratic& EvidenceWindow::pointQuadratic(int sl, int link) const {
     const bool windowed = !window_.empty();
     if (windowed && !live_in_window_) {
       LinkStats sum = window_stats_[sl][link];
-      sum.add(live_stats_[sl][link]);
+      sum.add(liveTerm(sl, link));
       pq.set(sum);
     } else {
-      pq.set(windowed ? window_stats_[sl][link] : live_stats_[sl][link]);
+      pq.set(windowed ? window_stats_[sl][link] : liveTerm(sl, link));
     }
     gen = stats_gen_;
   }
@@ -488,7 +485,7 @@ double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec
   Quadratic q;
   const bool windowed = !window_.empty();
   if (windowed) q.add(window_stats_[sl][link], p_L);
-  if (!windowed || !live_in_window_) q.add(live_stats_[sl][link], p_L);
+  if (!windowed || !live_in_window_) q.add(liveTerm(sl, link), p_L);
   return fitSlot(sl, link, n_L, q.A, q.c, q.s, f_B);
 }
 
@@ -521,7 +518,7 @@ double EvidenceWindow::evaluateDrift(int sl, int link, const Vec3& p_L, const Ve
   q1.add(drift1_[sl][link], p_L);
   q2.add(drift2_[sl][link], p_L);
   Quadratic q = w;
-  if (!live_in_window_) q.add(live_stats_[sl][link], p_L);
+  if (!live_in_window_) q.add(liveTerm(sl, link), p_L);
   const double dt = 1e-6 * static_cast<double>(live_.utime - drift_epoch_);
   const Mat3 A1 = q1.A - dt * w.A;
   const Vec3 c1 = q1.c - dt * w.c;
@@ -564,7 +561,7 @@ double EvidenceWindow::evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, 
     const std::size_t k = static_cast<std::size_t>(ring(i)) * num_joints_ + link;
     term(snap_stats_[kFreeStats][k], snap_R_[k], i == 0 && live_in_window_);
   }
-  if (!live_in_window_) term(live_stats_[kFreeStats][link], live_.R[link], true);
+  if (!live_in_window_) term(liveTerm(kFreeStats, link), live_.R[link], true);
   return H;
 }
 
@@ -577,10 +574,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // deviations); a change needs a likelihood ratio of e^2 beyond that, so
     // the choice does not flicker.
     // The models are compared at this link only: the other models' live
-    // statistics for it alone (the one in use has every link's, from push).
-    if (!live_in_window_)
-      for (int sl = 0; sl < numSlots(); ++sl)
-        if (sl != active() && !(free_ && sl == kFreeStats)) liveLinkStats(sl, link);
+    // statistics are made for it alone (liveTerm).
     const int terms = win_count_ + (live_in_window_ ? 0 : 1);
     // Expected drop of H under a steady force: one per term for a magnitude,
     // three per term (less the shared model's three) for a whole force.
@@ -597,7 +591,6 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     const bool free_allowed = opts_.force_free && link + 1 >= 5;
     if (!free_allowed && free_) free_ = false;
     if (free_allowed) {
-      if (!live_in_window_ && !free_) liveLinkStats(kFree, link);
       cost[kFree] = evaluateFree(link, p_L, n_L, &fits[kFree]) + charge_free;
     }
     // A force changing at a constant rate: three more unknowns in all.
@@ -665,7 +658,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // The recent terms' quadratic form at a point.
     auto recent = [&](const Vec3& q) {
       Quadratic r;
-      if (!live_in_window_) r.add(live_stats_[sl][link], q);
+      if (!live_in_window_) r.add(liveTerm(sl, link), q);
       for (int i = 0; i < win_count_; ++i)
         if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) r.add(snapStats(sl, i, link), q);
       return r;
@@ -693,12 +686,10 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     for (int sl = 0; sl < numSlots(); ++sl)
       if (slotScaled(sl)) {
         live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), 1e-3);
-        live_full_ &= ~(1u << sl);
+        live_links_[sl] = 0;  // made again at this scale where read next
       }
+    ++stats_gen_;
   }
-  // The model in use needs every link's live statistics (the particles'),
-  // at its scale: made again unless push (or this call) made them so.
-  if (!live_in_window_ && !(live_full_ & (1u << (active() == kFree ? kFreeStats : active())))) liveStats(active());
 }
 
 void EvidenceWindow::forgetOld(int link, const Vec3& p_L, int sl, const Quadratic& r) {
@@ -718,7 +709,7 @@ void EvidenceWindow::forgetOld(int link, const Vec3& p_L, int sl, const Quadrati
   double newer = 0.0;
   int n_newer = 0;
   if (!live_in_window_) {
-    newer = misfit(live_stats_[sl][link]);
+    newer = misfit(liveTerm(sl, link));
     n_newer = 1;
   }
   const double thr = opts_.forget_threshold * num_joints_;

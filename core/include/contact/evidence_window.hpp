@@ -138,9 +138,6 @@ class EvidenceWindow {
   double evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// The same for a given shared-force model: frame (kBase or kLink),
   /// magnitudes per snapshot or shared (as far as the options keep that model).
-  /// A model not in use has the live sample's statistics of the last
-  /// reference's link only (setReference compares the models there): other
-  /// links are exact only while the live sample is a snapshot.
   double evaluateIn(ForceFrame frame, bool scaled, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// The filter's current estimate (link, point, normal, force at the live
   /// sample, base frame): the reference for the snapshots' magnitudes.
@@ -240,11 +237,11 @@ class EvidenceWindow {
   double evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// The constrained force fit of H(f) = f^T (A + prior I) f - 2 c^T f + s.
   double fit(const Mat3& A, const Vec3& c, double s, const Vec3& n, double prior, Vec3* f) const;
-  /// The live sample's statistics in slot sl (its magnitude from the reference).
-  void liveStats(int sl);
-  /// The same for one link only (the models compared at the reference's
-  /// link); the slot's other links are left as they were.
-  void liveLinkStats(int sl, int link);
+  /// The live sample's statistics of one link in slot sl (its magnitude
+  /// from the reference), made on first read after push or a change of the
+  /// slot's magnitude: a cycle makes only the links it reads (its particles'
+  /// in the model in use, the reference's in the models compared).
+  const LinkStats& liveTerm(int sl, int link) const;
   /// Windowed cost and force (N, base frame, live sample) in slot sl.
   double evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// evaluateSlot's constrained fit of the form (A, c, s) at the point.
@@ -262,23 +259,23 @@ class EvidenceWindow {
   Snapshot live_;
   std::int64_t snapshot_period_us_ = 0;
   static constexpr int kSlots = 4;
-  static constexpr int kFree = kSlots;                ///< the per-snapshot force's evaluation "slot"
-  static constexpr int kFreeStats = 0;                ///< ... which reads the unscaled statistics
-  static constexpr int kDrift = kSlots + 1;           ///< the drifting force's "slots", one per frame
-  std::vector<LinkStats> snap_stats_[kSlots];         ///< per model slot, snapshot and link, W x n
-  std::vector<LinkStats> window_stats_[kSlots];       ///< per model slot, sum over the window, per link
-  std::vector<LinkStats> live_stats_[kSlots];         ///< per model slot, the live sample, per link
-  std::vector<LinkStats> drift1_[kSlots];             ///< unscaled slots: sum of (t_i - epoch) x stats, per link
-  std::vector<LinkStats> drift2_[kSlots];             ///< ... of (t_i - epoch)^2 x stats (A terms used)
-  std::int64_t drift_epoch_ = 0;                      ///< us: the newest snapshot's time at the last resum
-  double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};  ///< the live sample's magnitude per slot
-  unsigned live_full_ = 0;                            ///< bit sl: live_stats_[sl] has every link at live_scale_[sl]
-  std::vector<double> misfit_;                        ///< scratch, W
-  ForceFrame frame_ = ForceFrame::kBase;              ///< the frame evaluate() uses
-  bool scaled_ = false;                               ///< evaluate() uses per-snapshot magnitudes
-  bool free_ = false;                                 ///< evaluate() uses a force per snapshot
-  bool drift_ = false;                                ///< evaluate() uses a force changing at a constant rate
-  std::vector<Mat3> snap_R_;                          ///< per snapshot and link, W x n: link orientations
+  static constexpr int kFree = kSlots;                 ///< the per-snapshot force's evaluation "slot"
+  static constexpr int kFreeStats = 0;                 ///< ... which reads the unscaled statistics
+  static constexpr int kDrift = kSlots + 1;            ///< the drifting force's "slots", one per frame
+  std::vector<LinkStats> snap_stats_[kSlots];          ///< per model slot, snapshot and link, W x n
+  std::vector<LinkStats> window_stats_[kSlots];        ///< per model slot, sum over the window, per link
+  mutable std::vector<LinkStats> live_stats_[kSlots];  ///< per model slot, the live sample, per link (liveTerm)
+  std::vector<LinkStats> drift1_[kSlots];              ///< unscaled slots: sum of (t_i - epoch) x stats, per link
+  std::vector<LinkStats> drift2_[kSlots];              ///< ... of (t_i - epoch)^2 x stats (A terms used)
+  std::int64_t drift_epoch_ = 0;                       ///< us: the newest snapshot's time at the last resum
+  double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};   ///< the live sample's magnitude per slot
+  mutable unsigned live_links_[kSlots] = {};           ///< bit b: live_stats_[sl][b] made from live_ at live_scale_[sl]
+  std::vector<double> misfit_;                         ///< scratch, W
+  ForceFrame frame_ = ForceFrame::kBase;               ///< the frame evaluate() uses
+  bool scaled_ = false;                                ///< evaluate() uses per-snapshot magnitudes
+  bool free_ = false;                                  ///< evaluate() uses a force per snapshot
+  bool drift_ = false;                                 ///< evaluate() uses a force changing at a constant rate
+  std::vector<Mat3> snap_R_;                           ///< per snapshot and link, W x n: link orientations
   bool have_ref_ = false;
   int ref_link_ = 0;
   Vec3 ref_p_L_ = Vec3::Zero();
