@@ -19,7 +19,7 @@ APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev liblcm-dev liblcm-bin libglib2.0-dev
   liburdfdom-dev libbullet-dev libyaml-cpp-dev libassimp-dev
-  libgtest-dev libbenchmark-dev
+  libgtest-dev libbenchmark-dev valgrind
   python3 python3-venv python3-dev
   iproute2 util-linux ccache nftables libssl-dev clang-format
 )
