@@ -419,7 +419,7 @@ double axisGap2(const Tri& x, const Tri& y, const Vec3& u) {
 void Mesh::buildNearLists() {
   constexpr int kCap = 48;              // candidates per triangle at most
   constexpr double kReachMax = 4e-3;    // m: r_t at most (the random walk's steps are 2 mm per axis)
-  constexpr double kReachMin = 0.5e-3;  // m: below this a list is not kept
+  constexpr double kReachMin = 1.5e-3;  // m: below this a list is not kept (the 2 mm steps mostly leave it)
   // A mesh so fine that kCap triangles cover a disc of radius 2 x 2 mm on
   // average (2 mm: the reach below which the filter's steps mostly leave
   // it) gets no lists: the walk answers every query, and start-up does not
@@ -438,7 +438,7 @@ void Mesh::buildNearLists() {
     int tri, node;
   };
   auto before = [](const Cand& x, const Cand& y) { return x.d2 != y.d2 ? x.d2 < y.d2 : x.tri < y.tri; };
-  std::vector<Cand> heap;  // the kCap + 1 nearest so far, sorted
+  Cand heap[kCap + 1];  // the kCap + 1 nearest so far, by (d2, tri)
   struct Pending {
     int node;
     double g2;
@@ -452,27 +452,34 @@ void Mesh::buildNearLists() {
     if (!touchable[t]) continue;
     const Tri& tr = tris[t];
     const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
-    auto boxGap2 = [&](const Node& n) { return (n.lo - thi).cwiseMax(tlo - n.hi).cwiseMax(0.0).squaredNorm(); };
-    auto bound = [&] { return static_cast<int>(heap.size()) > kCap ? std::min(limit2, heap.back().d2) : limit2; };
-    heap.clear();
+    auto boxGap2 = [&tlo, &thi](const Node& n) {
+      double g2 = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        const double g = std::max(n.lo[k] - thi[k], tlo[k] - n.hi[k]);
+        if (g > 0.0) g2 += g * g;
+      }
+      return g2;
+    };
+    int size = 0;
+    double bound = limit2;  // prunes: the cap + 1-th candidate's once there are that many
     int top = 0;
     stack[top++] = Pending{0, 0.0};
     // Depth first, nearer child first, so the heap holds near candidates
     // early and its last entry prunes the rest.
     while (top > 0) {
       const Pending pd = stack[--top];
-      if (pd.g2 > bound()) continue;
+      if (pd.g2 > bound) continue;
       const Node& n = nodes[pd.node];
       if (n.left >= 0) {
         const Node& l = nodes[n.left];
         const Node& r = nodes[n.second];
         const double gl = l.touchable ? boxGap2(l) : kInf, gr = r.touchable ? boxGap2(r) : kInf;
         if (gl <= gr) {
-          stack[top++] = Pending{n.second, gr};
-          stack[top++] = Pending{n.left, gl};
+          if (gr <= bound) stack[top++] = Pending{n.second, gr};
+          if (gl <= bound) stack[top++] = Pending{n.left, gl};
         } else {
-          stack[top++] = Pending{n.left, gl};
-          stack[top++] = Pending{n.second, gr};
+          if (gl <= bound) stack[top++] = Pending{n.left, gl};
+          if (gr <= bound) stack[top++] = Pending{n.second, gr};
         }
         continue;
       }
@@ -482,21 +489,33 @@ void Mesh::buildNearLists() {
         const Vec3 axis = centroid[s] - centroid[t];
         const double len = axis.norm();
         d2 = len > 0.0 ? std::max(pd.g2, axisGap2(tr, tris[s], axis / len)) : pd.g2;
-        if (d2 > bound()) continue;
+        if (d2 > bound) continue;
       }
+      // A max-heap by (d2, tri) of the kCap + 1 nearest: a nearer one
+      // replaces its top once it is full.
       const Cand c{d2, s, pd.node};
-      heap.insert(std::upper_bound(heap.begin(), heap.end(), c, before), c);
-      if (static_cast<int>(heap.size()) > kCap + 1) heap.pop_back();
+      if (size == kCap + 1) {
+        if (!before(c, heap[0])) continue;
+        std::pop_heap(heap, heap + size, before);
+        heap[kCap] = c;
+        std::push_heap(heap, heap + size, before);
+      } else {
+        heap[size++] = c;
+        std::push_heap(heap, heap + size, before);
+      }
+      if (size == kCap + 1) bound = std::min(limit2, heap[0].d2);
+      if (bound < 4.0 * kReachMin * kReachMin) break;  // the list would reach less than kReachMin: none
     }
+    std::sort_heap(heap, heap + size, before);
     // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
     double reach = kReachMax;
-    int count = static_cast<int>(heap.size());
+    int count = size;
     if (count > kCap) {
       reach = std::min(reach, 0.5 * std::sqrt(heap[kCap].d2) * (1.0 - 1e-9));
       count = 0;
       while (count < kCap && heap[count].d2 <= 4.0 * reach * reach) ++count;
     }
-    if (reach < kReachMin || heap.empty() || heap[0].tri != t) continue;
+    if (reach < kReachMin || size == 0 || heap[0].tri != t) continue;
     for (int k = 0; k < count; ++k) {
       near_list.push_back(heap[k].node);
       near_gap.push_back(std::sqrt(std::max(heap[k].d2, 0.0)));

@@ -625,7 +625,7 @@ TEST_F(LwrSurfaces, LocalCandidatesHoldEveryTriangleThatCanBeNearest) {
       ++with_list;
       ASSERT_EQ(list.front(), start.triangle);
       EXPECT_LE(count, 48);
-      EXPECT_GE(reach, 0.5e-3);
+      EXPECT_GE(reach, 1.5e-3);
       const Vec3 p = start.point + Vec3(g(rng), g(rng), g(rng));
       Vec3 a, bb, c;
       s.triangle(b, start.triangle, &a, &bb, &c);
@@ -642,8 +642,8 @@ TEST_F(LwrSurfaces, LocalCandidatesHoldEveryTriangleThatCanBeNearest) {
         }
       }
     }
-    EXPECT_EQ(with_list, n) << "link " << b;     // every touchable triangle has a list on these meshes
-    EXPECT_GT(within, 0.9 * n) << "link " << b;  // and most steps stay within its reach
+    EXPECT_GE(with_list, 0.98 * n) << "link " << b;  // nearly all the touchable area has lists on these meshes
+    EXPECT_GT(within, 0.9 * n) << "link " << b;      // and most steps stay within their reach
     EXPECT_GT(checked, within) << "link " << b;
   }
 }
