@@ -34,14 +34,22 @@ int main(int argc, char** argv) {
   std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
   double seconds = 2.0;
   bool want_heavy = true;
-  for (int i = 1; i + 1 < argc; i += 2) {
+  for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--config")
-      config = argv[i + 1];
-    else if (a == "--seconds")
-      seconds = std::atof(argv[i + 1]);
-    else if (a == "--collect")
-      want_heavy = std::string(argv[i + 1]) == "heavy";
+    const std::string v = i + 1 < argc ? argv[i + 1] : "";
+    if (a == "--config" && !v.empty()) {
+      config = v;
+    } else if (a == "--seconds" && std::atof(v.c_str()) > 0.0) {
+      seconds = std::atof(v.c_str());
+    } else if (a == "--collect" && (v == "heavy" || v == "light")) {
+      want_heavy = v == "heavy";
+    } else {
+      std::fprintf(stderr,
+                   "bench_cycle_instructions: bad argument '%s %s'\n"
+                   "usage: bench_cycle_instructions [--collect heavy|light] [--seconds S > 0] [--config FILE]\n",
+                   a.c_str(), v.c_str());
+      return 2;
+    }
   }
   const contactd::DaemonConfig cfg = contactd::loadConfig(config);
   contactd_testing::SyntheticConfig sc;
