@@ -423,7 +423,7 @@ void Mesh::buildNearLists() {
   // A mesh so fine that kCap triangles cover a disc of radius 2 x 2 mm on
   // average (2 mm: the reach below which the filter's steps mostly leave
   // it) gets no lists: the walk answers every query, and start-up does not
-  // pay for lists it would seldom use (about 16 us per triangle).
+  // pay for lists it would seldom use (10-20 us per triangle here).
   constexpr double kReachWorth = 2e-3;  // m
   const int nt = size();
   near_begin.assign(nt + 1, 0);
