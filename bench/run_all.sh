@@ -160,7 +160,8 @@ EOF
         cfg="$BASE_CFG"
       fi
       a=$(date +%s.%N)
-      "$bin" --config "$cfg" --replay "$LOG" --output "$OUT/replay_out.lcmlog" --force 2>"$OUT/replay_err.txt"
+      "$bin" --config "$cfg" --replay "$LOG" --output "$OUT/replay_out.lcmlog" --force 2>"$OUT/replay_err.txt" ||
+        { cat "$OUT/replay_err.txt" >&2; echo "run_all: replay failed: $bin" >&2; exit 1; }
       b=$(date +%s.%N)
       # contactd's own summary: the replay loop's time, start-up (model and
       # surfaces) excluded.
