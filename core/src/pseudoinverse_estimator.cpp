@@ -89,19 +89,24 @@ bool zeroPitchWrench(const LinkSurfaces& s, int link, const Pose& T, const Vec6&
   return best > -2.0;
 }
 
-/// Rank and condition number of J from the eigenvalues of A = J J^T (the
-/// squared singular values); *lam the eigenvalues, ascending, >= 0.
+/// Rank and condition number of J from lam, the eigenvalues of A = J J^T
+/// (the squared singular values), ascending, >= 0.
+void rankAndConditionOf(const Vec6& lam, const PinvConfig& cfg, PinvResult& out) {
+  const double smax = std::sqrt(lam[5]);
+  const double smin = std::sqrt(lam[0]);
+  out.condition_number = smin > smax / cfg.max_condition ? smax / smin : cfg.max_condition;
+  out.rank = 0;
+  for (int k = 0; k < 6; ++k)
+    if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) ++out.rank;
+}
+
+/// The same from A; *lam its eigenvalues, ascending, >= 0.
 void rankAndCondition(const Mat6& A, const PinvConfig& cfg, PinvResult& out, Vec6* lam) {
   // The eigenvalues alone (the same tridiagonalisation and QR steps as with
   // the vectors, so the same values).
   const Eigen::SelfAdjointEigenSolver<Mat6> es(A, Eigen::EigenvaluesOnly);
   *lam = es.eigenvalues().cwiseMax(0.0);
-  const double smax = std::sqrt((*lam)[5]);
-  const double smin = std::sqrt((*lam)[0]);
-  out.condition_number = smin > smax / cfg.max_condition ? smax / smin : cfg.max_condition;
-  out.rank = 0;
-  for (int k = 0; k < 6; ++k)
-    if (std::sqrt((*lam)[k]) > cfg.rank_tolerance * smax) ++out.rank;
+  rankAndConditionOf(*lam, cfg, out);
 }
 
 /// True where A's Cholesky factor A = L L^T proves every singular value of J
@@ -153,11 +158,21 @@ void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvCon
     *deferred = true;
   } else {
     Vec6 lam;
-    rankAndCondition(A, cfg, out, &lam);
+    Eigen::SelfAdjointEigenSolver<Mat6> es;
+    if (factored) {
+      rankAndCondition(A, cfg, out, &lam);
+    } else {
+      // Not positive definite: the decomposition below answers whatever the
+      // rank, so its eigenvalues (rankAndCondition's, the same steps) are
+      // taken from it rather than computed twice.
+      es.compute(A);
+      lam = es.eigenvalues().cwiseMax(0.0);
+      rankAndConditionOf(lam, cfg, out);
+    }
     if (out.rank == 6 && factored) {
       w = llt.solve(Jr);
     } else {
-      const Eigen::SelfAdjointEigenSolver<Mat6> es(A);
+      if (factored) es.compute(A);
       const double smax = std::sqrt(lam[5]);
       const Vec6 y = es.eigenvectors().transpose() * Jr;
       Vec6 z = Vec6::Zero();
