@@ -444,14 +444,13 @@ void Mesh::buildNearLists() {
     double g2;
   };
   std::vector<Pending> stack(depth + 2);  // a depth-first walk holds at most depth + 1 pending nodes
-  std::vector<Vec3> centroid(nt);
-  for (int t = 0; t < nt; ++t) centroid[t] = (tris[t].a + tris[t].b + tris[t].c) / 3.0;
   const double limit2 = 4.0 * kReachMax * kReachMax;
   for (int t = 0; t < nt; ++t) {
     near_begin[t] = static_cast<int>(near_list.size());
     if (!touchable[t]) continue;
     const Tri& tr = tris[t];
     const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
+    const Vec3 centre = (tr.a + tr.b + tr.c) / 3.0;  // as a leaf's WindingNode::centre
     auto boxGap2 = [&tlo, &thi](const Node& n) {
       double g2 = 0.0;
       for (int k = 0; k < 3; ++k) {
@@ -486,7 +485,7 @@ void Mesh::buildNearLists() {
       const int s = n.second;
       double d2 = -1.0;  // the list's own triangle goes first
       if (s != t) {
-        const Vec3 axis = centroid[s] - centroid[t];
+        const Vec3 axis = wnodes[pd.node].centre - centre;  // the leaf's triangle centroid
         const double len = axis.norm();
         d2 = len > 0.0 ? std::max(pd.g2, axisGap2(tr, tris[s], axis / len)) : pd.g2;
         if (d2 > bound) continue;
