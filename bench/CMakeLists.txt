@@ -14,7 +14,6 @@ endforeach()
 # The daemon's benchmarks run the whole pipeline on synthetic joint states.
 target_link_libraries(bench_daemon PRIVATE contactd_testing)
 target_link_libraries(bench_daemon_latency PRIVATE contactd_testing)
-target_link_libraries(bench_cycle_instructions PRIVATE contactd_testing)
 # The bare LCM echo that bench_latency.sh measures beside contactd.
 add_executable(lcm_echo lcm_echo.cpp)
 target_link_libraries(lcm_echo PRIVATE contactd_lib)

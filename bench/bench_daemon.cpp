@@ -1,6 +1,15 @@
 // contactd's per-cycle compute and replay throughput (no timing asserts).
 //
 //   bench_daemon [--config FILE] [--seconds S] [--joints-config FILE]
+//   valgrind --tool=callgrind --collect-atstart=no bench_daemon --collect heavy|light [--seconds S] [--config FILE]
+//
+// --collect: instructions per filter-running cycle, heavy (ends an iteration
+// or starts the filter) and light apart, deterministic where time is not.  A
+// first pass over the synthetic link-6 scenario (0.5 s contact-free, S s of
+// contact) records which cycles are heavy; a second pipeline on the same
+// samples (the same cycles: everything is deterministic) collects only the
+// asked-for kind (CALLGRIND_TOGGLE_COLLECT around each; a no-op outside
+// valgrind).  Instructions per cycle = callgrind's total / the count printed.
 //
 // 1. Pipeline::onJointState per sample with the default config on the
 //    synthetic link-6 scenario (paper trajectory, 20 N push): contact-free
@@ -46,6 +55,7 @@
 
 #include <random>
 
+#include <valgrind/callgrind.h>
 #include <lcm/lcm-cpp.hpp>
 
 #include "contact/stage_profile.hpp"
@@ -99,6 +109,32 @@ void printStats(const char* what, const Stats& s) {
               s.p50, s.p90, s.p99, s.p999, s.max, s.mean);
 }
 
+/// The kind of each cycle from the pipeline's output: 0 the filter not
+/// running, 1 light (a share of the particles moved and weighed), 2 heavy
+/// (the cycle that ends an iteration or starts the filter).
+class CycleKind {
+ public:
+  int next(const contact::EstimatorOutput& out) {
+    const int kind = !out.cpf.active ? 0 : (!was_active_ || out.cpf.iteration != last_iteration_) ? 2 : 1;
+    was_active_ = out.cpf.active;
+    last_iteration_ = out.cpf.iteration;
+    return kind;
+  }
+
+ private:
+  bool was_active_ = false;
+  int last_iteration_ = 0;
+};
+
+/// The synthetic link-6 scenario: `onset` s contact-free, then `seconds` of contact.
+contactd_testing::SyntheticConfig link6Scenario(double onset, double seconds) {
+  contactd_testing::SyntheticConfig sc;
+  sc.onset = onset;
+  sc.duration = sc.onset + seconds + 0.5;
+  sc.tilt_axis_L = contact::Vec3::UnitY();
+  return sc;
+}
+
 /// Per-sample times (us) of a run, split by the filter's state.
 struct Run {
   std::vector<double> contact_free, filter_active, other;
@@ -129,8 +165,7 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
   const bench_load::CpuStat stat0 = bench_load::readCpuStat();
   contact::StageProfile running, before;
   if (profile) contact::setStageProfile(&running);
-  bool was_active = false;
-  int last_iteration = 0;
+  CycleKind kinds;
   for (int k = 0; k < s.size(); ++k) {
     const auto& m = s.encoded(k);
     before = running;
@@ -138,9 +173,10 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
     p.onJointState(m.data(), static_cast<int>(m.size()));
     const double us = 1e-3 * static_cast<double>(nowNs() - t0);
     const auto& out = p.lastOutput();
+    const int kind = kinds.next(out);
     if (out.cpf.active) {
       r.filter_active.push_back(us);
-      const bool heavy = !was_active || out.cpf.iteration != last_iteration;
+      const bool heavy = kind == 2;
       (heavy ? r.heavy : r.light).push_back(us);
       Run::StageTimes st{};
       st.back() = us;
@@ -161,12 +197,42 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
       r.contact_free.push_back(us);
     else
       r.other.push_back(us);
-    was_active = out.cpf.active;
-    last_iteration = out.cpf.iteration;
   }
   contact::setStageProfile(nullptr);
   r.steal_pct = bench_load::stealPercent(stat0, bench_load::readCpuStat());
   return r;
+}
+
+/// --collect: callgrind collects only the heavy (or light) filter cycles.
+int collectCycles(const contactd::DaemonConfig& cfg, double seconds, bool want_heavy) {
+  const contactd_testing::SyntheticScenario scen(*cfg.model, *cfg.surfaces, link6Scenario(0.5, seconds));
+  std::vector<int> kind(static_cast<std::size_t>(scen.size()), 0);
+  {
+    NullSink sink;
+    contactd::Pipeline p(cfg, sink);
+    CycleKind kinds;
+    for (int k = 0; k < scen.size(); ++k) {
+      const auto& m = scen.encoded(k);
+      p.onJointState(m.data(), static_cast<int>(m.size()));
+      kind[static_cast<std::size_t>(k)] = kinds.next(p.lastOutput());
+    }
+  }
+  NullSink sink;
+  contactd::Pipeline p(cfg, sink);
+  const int want = want_heavy ? 2 : 1;
+  long count = 0, heavy = 0, light = 0;
+  for (int k = 0; k < scen.size(); ++k) {
+    const auto& m = scen.encoded(k);
+    const int kd = kind[static_cast<std::size_t>(k)];
+    if (kd == want) CALLGRIND_TOGGLE_COLLECT;
+    p.onJointState(m.data(), static_cast<int>(m.size()));
+    if (kd == want) CALLGRIND_TOGGLE_COLLECT;
+    count += kd == want ? 1 : 0;
+    heavy += kd == 2 ? 1 : 0;
+    light += kd == 1 ? 1 : 0;
+  }
+  std::printf("collected %s cycles: %ld (heavy %ld, light %ld)\n", want_heavy ? "heavy" : "light", count, heavy, light);
+  return 0;
 }
 
 }  // namespace
@@ -175,6 +241,7 @@ int main(int argc, char** argv) {
   std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
   double seconds = 60.0;
   std::string joints_config = std::string(CONTACT_SOURCE_DIR) + "/config/serial12/contactd.yaml";
+  std::string collect;  // heavy | light: callgrind instructions per cycle of that kind (collectCycles)
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--config")
@@ -183,16 +250,20 @@ int main(int argc, char** argv) {
       seconds = std::atof(argv[i + 1]);
     else if (a == "--joints-config")
       joints_config = argv[i + 1];
+    else if (a == "--collect")
+      collect = argv[i + 1];
+  }
+  if (!collect.empty() && collect != "heavy" && collect != "light") {
+    std::fprintf(stderr, "bench_daemon: --collect must be heavy or light, got '%s'\n", collect.c_str());
+    return 2;
   }
   const contactd::DaemonConfig cfg = contactd::loadConfig(config);
+  if (!collect.empty()) return collectCycles(cfg, seconds, collect == "heavy");
   std::printf("bench_daemon: %s, %d particles (%d per cycle), 1 kHz synthetic link-6 scenario\n", config.c_str(),
               cfg.estimator.cpf.num_particles, cfg.estimator.cpf.particles_per_cycle);
 
   // 1. Default config: 5 s contact-free, then `seconds` of contact.
-  contactd_testing::SyntheticConfig sc;
-  sc.onset = 5.0;
-  sc.duration = sc.onset + seconds + 0.5;
-  sc.tilt_axis_L = contact::Vec3::UnitY();
+  const contactd_testing::SyntheticConfig sc = link6Scenario(5.0, seconds);
   const contactd_testing::SyntheticScenario scen(*cfg.model, *cfg.surfaces, sc);
   {
     const Run warm = runPipeline(cfg, scen);  // page in code and data once
