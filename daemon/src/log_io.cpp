@@ -172,7 +172,7 @@ bool LogReader::next(LogEvent* ev) {
 
 // ---------------------------------------------------------------- writer
 
-LogWriter::LogWriter(const std::string& path, bool exclusive) : name_(path) {
+LogWriter::LogWriter(const std::string& path, bool exclusive) : name_(path), buf_(kWriterBuffer) {
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC | (exclusive ? O_EXCL : O_TRUNC), 0644);
   if (fd_ < 0) {
     const int err = errno;
@@ -180,20 +180,64 @@ LogWriter::LogWriter(const std::string& path, bool exclusive) : name_(path) {
   }
 }
 
-LogWriter::LogWriter(int fd, std::string name) : name_(std::move(name)), fd_(fd) {}
+LogWriter::LogWriter(int fd, std::string name) : name_(std::move(name)), fd_(fd), buf_(kWriterBuffer) {}
 
 LogWriter::~LogWriter() {
-  if (fd_ >= 0) ::close(fd_);
+  if (fd_ < 0) return;
+  try {
+    flush();
+  } catch (const LogIoError&) {  // truncated to whole events; close() is the checked way
+  }
+  ::close(fd_);
 }
 
 void LogWriter::fail(const char* op, int err) {
   failed_ = true;
+  used_ = 0;
+  events_ = file_events_;
+  offset_ = file_offset_;
   std::string truncated;
-  if (::ftruncate(fd_, static_cast<off_t>(offset_)) == 0) {
-    ::lseek(fd_, static_cast<off_t>(offset_), SEEK_SET);
-    truncated = "; truncated to " + std::to_string(events_) + " whole events (" + std::to_string(offset_) + " bytes)";
+  if (::ftruncate(fd_, static_cast<off_t>(file_offset_)) == 0) {
+    ::lseek(fd_, static_cast<off_t>(file_offset_), SEEK_SET);
+    truncated =
+        "; truncated to " + std::to_string(file_events_) + " whole events (" + std::to_string(file_offset_) + " bytes)";
   }
   throw LogIoError(name_ + ": " + op + " failed: " + std::strerror(err) + truncated);
+}
+
+bool LogWriter::writeAll(const std::uint8_t* p, std::size_t n, std::size_t* done) {
+  *done = 0;
+  while (*done < n) {
+    const ssize_t w = ::write(fd_, p + *done, n - *done);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    if (w == 0) {
+      errno = EIO;
+      return false;
+    }
+    *done += static_cast<std::size_t>(w);
+  }
+  return true;
+}
+
+void LogWriter::flush() {
+  if (fd_ < 0 || failed_ || used_ == 0) return;
+  std::size_t done = 0;
+  const bool ok = writeAll(buf_.data(), used_, &done);
+  const int err = errno;
+  // The whole events among the bytes that reached the file.
+  std::size_t at = 0;
+  while (at + kLogHeaderSize <= done) {
+    const std::size_t size = kLogHeaderSize + be32(buf_.data() + at + 20) + be32(buf_.data() + at + 24);
+    if (at + size > done) break;
+    at += size;
+    ++file_events_;
+  }
+  file_offset_ += static_cast<std::int64_t>(at);
+  used_ = 0;
+  if (!ok) fail("write", err);
 }
 
 void LogWriter::write(std::int64_t timestamp, std::string_view channel, const void* data, std::int64_t size) {
@@ -204,25 +248,28 @@ void LogWriter::write(std::int64_t timestamp, std::string_view channel, const vo
                      std::to_string(kMaxChannelLength) + ")");
   if (size < 0 || size > std::numeric_limits<std::int32_t>::max())
     throw LogIoError(name_ + ": event of " + std::to_string(size) + " bytes");
-  const std::size_t total = static_cast<std::size_t>(kLogHeaderSize) + channel.size() + static_cast<std::size_t>(size);
-  if (buf_.size() < total) buf_.resize(total);
-  std::uint8_t* p = buf_.data();
+  const std::size_t head = static_cast<std::size_t>(kLogHeaderSize) + channel.size();
+  const std::size_t total = head + static_cast<std::size_t>(size);
+  if (total > buf_.size() - used_) flush();
+  // The header and channel in the buffer; the data after them, or (an
+  // event larger than the buffer) straight from the caller's memory.
+  const bool alone = total > buf_.size();
+  std::uint8_t* p = buf_.data() + used_;
   put32(p, kLogSync);
   put64(p + 4, static_cast<std::uint64_t>(events_));
   put64(p + 12, static_cast<std::uint64_t>(timestamp));
   put32(p + 20, static_cast<std::uint32_t>(channel.size()));
   put32(p + 24, static_cast<std::uint32_t>(size));
   std::memcpy(p + kLogHeaderSize, channel.data(), channel.size());
-  if (size > 0) std::memcpy(p + kLogHeaderSize + channel.size(), data, static_cast<std::size_t>(size));
-  std::size_t done = 0;
-  while (done < total) {
-    const ssize_t w = ::write(fd_, p + done, total - done);
-    if (w < 0) {
-      if (errno == EINTR) continue;
+  if (alone) {
+    std::size_t done = 0;
+    if (!writeAll(p, head, &done) || !writeAll(static_cast<const std::uint8_t*>(data), total - head, &done))
       fail("write", errno);
-    }
-    if (w == 0) fail("write", EIO);
-    done += static_cast<std::size_t>(w);
+    ++file_events_;
+    file_offset_ += static_cast<std::int64_t>(total);
+  } else {
+    if (size > 0) std::memcpy(p + head, data, static_cast<std::size_t>(size));
+    used_ += total;
   }
   offset_ += static_cast<std::int64_t>(total);
   ++events_;
@@ -230,6 +277,7 @@ void LogWriter::write(std::int64_t timestamp, std::string_view channel, const vo
 
 void LogWriter::close() {
   if (fd_ < 0) return;
+  flush();
   if (::fsync(fd_) != 0 && errno != EINVAL && errno != EROFS) {
     const int err = errno;
     ::close(fd_);

@@ -276,8 +276,11 @@ TEST(LogIo, ResyncSkipsSyncWordsWhoseHeaderDoesNotValidate) {
 
 TEST(LogIo, WriterReportsTheFileAndErrnoText) {
   LogWriter w("/dev/full");
+  // Buffered: the failure comes from the write that flushes, here close().
+  w.write(0, "JOINT_STATE", kData.data(), static_cast<std::int64_t>(kData.size()));
+  EXPECT_EQ(w.events(), 1);
   try {
-    w.write(0, "JOINT_STATE", kData.data(), static_cast<std::int64_t>(kData.size()));
+    w.close();
     FAIL() << "no error writing to /dev/full";
   } catch (const contactd::LogIoError& e) {
     const std::string what = e.what();
@@ -288,6 +291,48 @@ TEST(LogIo, WriterReportsTheFileAndErrnoText) {
   EXPECT_THROW(w.write(0, "A", nullptr, 0), contactd::LogIoError);
   EXPECT_THROW(LogWriter("/nonexistent/dir/x.lcmlog"), contactd::LogIoError);
   EXPECT_THROW(w.write(0, "", nullptr, 0), contactd::LogIoError);
+}
+
+TEST(LogIo, WriterBuffersManyEventsAndLargeOnesAsLcmWritesThem) {
+  // 3,000 small events (about 15 buffer flushes), one event larger than the
+  // buffer between them and one that just fills it: the same bytes as
+  // lcm::LogFile, and the file complete after flush() alone.
+  const std::string ours = tempPath("many.lcmlog"), theirs = tempPath("many_lcm.lcmlog");
+  const std::size_t cap = LogWriter::kWriterBuffer;
+  std::vector<Bytes> data;
+  for (int i = 0; i < 3000; ++i)
+    data.push_back(Bytes(static_cast<std::size_t>(200 + i % 150), static_cast<std::uint8_t>(i)));
+  data[1234] = Bytes(3 * cap + 17, 0xab);
+  data[2345] = Bytes(cap - 28 - 11, 0xcd);  // header + "JOINT_STATE" + data = the buffer exactly
+  LogWriter w(ours);
+  std::int64_t bytes = 0;
+  for (std::size_t i = 0; i < data.size(); ++i) {
+    w.write(static_cast<std::int64_t>(i) * 1000, "JOINT_STATE", data[i].data(),
+            static_cast<std::int64_t>(data[i].size()));
+    bytes += 28 + 11 + static_cast<std::int64_t>(data[i].size());
+  }
+  EXPECT_EQ(w.events(), 3000);
+  EXPECT_EQ(w.offset(), bytes);
+  w.flush();
+  {
+    lcm::LogFile l(theirs, "w");
+    for (std::size_t i = 0; i < data.size(); ++i) {
+      lcm::LogEvent ev;
+      ev.eventnum = 0;
+      ev.timestamp = static_cast<std::int64_t>(i) * 1000;
+      ev.channel = "JOINT_STATE";
+      ev.datalen = static_cast<std::int32_t>(data[i].size());
+      ev.data = data[i].data();
+      ASSERT_EQ(l.writeEvent(&ev), 0);
+    }
+  }
+  const Bytes b = fileBytes(ours);
+  EXPECT_EQ(static_cast<std::int64_t>(b.size()), bytes);
+  EXPECT_TRUE(b == fileBytes(theirs)) << "LogWriter's bytes differ from lcm::LogFile's";
+  w.close();
+  EXPECT_TRUE(fileBytes(ours) == b);
+  fs::remove(ours);
+  fs::remove(theirs);
 }
 
 TEST(LogIo, WriterTruncatesToTheLastWholeEventWhenAWriteFails) {

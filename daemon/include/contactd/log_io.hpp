@@ -105,11 +105,19 @@ class LogReader {
   std::int64_t damaged_bytes_ = 0;
 };
 
-/// Writes whole events: each one's header, channel and data go out in one
-/// write().  On a failed write the file is truncated back to the end of the
-/// last whole event and LogIoError names the file and the errno text.
+/// Writes whole events, gathered in a buffer of kWriterBuffer bytes that goes
+/// out in one write() when the next event does not fit, on flush() and on
+/// close() (a replay's 40,000 events are then 300 writes, not 40,000).  An
+/// event larger than the buffer goes out on its own.  On a failed write the
+/// file is truncated back to the end of the last whole event that reached it
+/// (events() and offset() then count those), and LogIoError names the file
+/// and the errno text; the failure surfaces from the write() or close() that
+/// flushed.  The destructor flushes what close() was not called for (errors
+/// there are lost: call close()).
 class LogWriter {
  public:
+  static constexpr std::size_t kWriterBuffer = 64 * 1024;
+
   /// Create `path` (truncated if it exists; exclusive: fail if it exists).
   explicit LogWriter(const std::string& path, bool exclusive = false);
   /// Write to an open descriptor (owned: closed by close()).
@@ -120,23 +128,32 @@ class LogWriter {
 
   /// Append one event, numbered events() (0, 1, 2, ...).
   void write(std::int64_t timestamp, std::string_view channel, const void* data, std::int64_t size);
-  /// fsync and close, checked; a second call does nothing.
+  /// Write out the buffered events.
+  void flush();
+  /// flush, fsync and close, checked; a second call does nothing.
   void close();
 
+  /// Events appended (in the file or buffered; after a failure: in the file).
   std::int64_t events() const { return events_; }
-  /// End of the last whole event written, bytes.
+  /// End of the last whole event appended, bytes.
   std::int64_t offset() const { return offset_; }
   const std::string& name() const { return name_; }
 
  private:
   [[noreturn]] void fail(const char* op, int err);
+  /// All of [p, p + n) to the file; false (errno set) on a failure, *done
+  /// the bytes that reached it.
+  bool writeAll(const std::uint8_t* p, std::size_t n, std::size_t* done);
 
   std::string name_;
   int fd_ = -1;
   bool failed_ = false;
   std::int64_t events_ = 0;
   std::int64_t offset_ = 0;
+  std::int64_t file_events_ = 0;  ///< whole events in the file
+  std::int64_t file_offset_ = 0;  ///< their end, bytes
   std::vector<std::uint8_t> buf_;
+  std::size_t used_ = 0;  ///< buffered bytes (whole events)
 };
 
 }  // namespace contactd
