@@ -931,10 +931,36 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
     // Per pose, the last closest triangle is the next query's hint: the
     // triangles come in mesh order, mostly neighbours (the same answers).
     std::vector<int> hint_parent(to_parent.size(), -1), hint_child(to_child.size(), -1);
-    auto insideAll = [](const Mesh* other, const std::vector<Pose>& poses, std::vector<int>& hints, const Vec3& x) {
+    // Per pose, the last query of a closed mesh as a ball that lies wholly
+    // on one side of its surface: the signed distance is 1-Lipschitz, so a
+    // point within |d| of a point at signed distance d is on the same side.
+    // The ball is shrunk by a relative 1e-6 and 1 nm, so that a point it
+    // answers for lies at least that far from the surface, where the query's
+    // sign (the pseudo-normal test) is exact: the same answer as the query.
+    struct Ball {
+      Vec3 centre = Vec3::Zero();
+      double radius = -1.0;
+      bool inside = false;
+    };
+    std::vector<Ball> ball_parent(to_parent.size()), ball_child(to_child.size());
+    auto insideAll = [](const Mesh* other, const std::vector<Pose>& poses, std::vector<int>& hints,
+                        std::vector<Ball>& balls, const Vec3& x) {
       if (other == nullptr || poses.empty()) return false;
       for (std::size_t k = 0; k < poses.size(); ++k) {
-        if (!other->inside(poses[k] * x, &hints[k])) return false;
+        const Vec3 y = poses[k] * x;
+        Ball& b = balls[k];
+        bool in;
+        if (b.radius > 0.0 && (y - b.centre).squaredNorm() < b.radius * b.radius) {
+          in = b.inside;
+        } else if (other->watertight && !(y.array() < other->lo.array()).any() &&
+                   !(y.array() > other->hi.array()).any()) {
+          const double d = other->signedDistance(y, &hints[k]);
+          in = d < 0.0;
+          b = Ball{y, std::isfinite(d) ? std::abs(d) * (1.0 - 1e-6) - 1e-9 : -1.0, in};
+        } else {
+          in = other->inside(y, &hints[k]);
+        }
+        if (!in) return false;
       }
       return true;
     };
@@ -943,7 +969,8 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
       for (int t = m->piece_start[k]; t < m->piece_start[k + 1]; ++t) {
         const Tri& tr = m->tris[t];
         const Vec3 x = (tr.a + tr.b + tr.c) / 3.0 + options.hidden_offset * tr.n;
-        bool hidden = insideAll(parent, to_parent, hint_parent, x) || insideAll(child, to_child, hint_child, x);
+        bool hidden = insideAll(parent, to_parent, hint_parent, ball_parent, x) ||
+                      insideAll(child, to_child, hint_child, ball_child, x);
         // Inside another part of the same body (a finger in the hand): the
         // winding number of the other parts, the whole less this one's own.
         if (!hidden && pieces > 1)

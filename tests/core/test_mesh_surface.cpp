@@ -818,6 +818,45 @@ TEST_F(LwrSurfaces, LineIntersectionsMatchBruteForce) {
   }
 }
 
+TEST_F(LwrSurfaces, HiddenFlagsAreTheSignedDistanceQueriesAtEveryTestAngle) {
+  // Links 2-6 (a link for parent and child): a triangle is hidden where its
+  // centroid, 1 mm out along its normal, is inside the parent at all 9
+  // angles of its joint or inside the child at all 9 angles of the next
+  // joint, asked of signedDistance directly (no query saved).  The
+  // construction answers part of these from the last query's ball on one
+  // side of the surface (1-Lipschitz signed distance); it must agree.
+  const LinkSurfaces& s = *surfaces_;
+  auto angles = [](const Link& j) {
+    std::vector<double> q(9);
+    for (int k = 0; k < 9; ++k) q[k] = j.lower + (j.upper - j.lower) * k / 8.0;
+    return q;
+  };
+  auto jointPose = [](const Link& j, double q) {
+    return j.T_parent_joint * Pose{Eigen::AngleAxisd(q, j.axis.normalized()).toRotationMatrix(), Vec3::Zero()};
+  };
+  int checked = 0, hidden = 0;
+  for (int b = 1; b + 1 < s.numLinks(); ++b) {
+    const Link& jb = model_->links[b];
+    const Link& jc = model_->links[b + 1];
+    ASSERT_TRUE(std::isfinite(jb.lower) && std::isfinite(jb.upper) && jb.upper > jb.lower);
+    ASSERT_TRUE(std::isfinite(jc.lower) && std::isfinite(jc.upper) && jc.upper > jc.lower);
+    for (int t = 0; t < s.numTriangles(b); ++t) {
+      Vec3 a, bb, c;
+      s.triangle(b, t, &a, &bb, &c);
+      const Vec3 x = (a + bb + c) / 3.0 + 1e-3 * s.triangleNormal(b, t);
+      bool in_parent = true, in_child = true;
+      for (double q : angles(jb)) in_parent = in_parent && s.signedDistance(b - 1, jointPose(jb, q) * x) < 0.0;
+      for (double q : angles(jc)) in_child = in_child && s.signedDistance(b + 1, jointPose(jc, q).inverse() * x) < 0.0;
+      const bool want = in_parent || in_child;
+      EXPECT_EQ(s.touchable(b, t), !want) << "link " << b << " triangle " << t;
+      ++checked;
+      hidden += want;
+    }
+  }
+  EXPECT_GT(checked, 5000);
+  EXPECT_GT(hidden, 1000);
+}
+
 TEST_F(LwrSurfaces, HiddenFacesAtTheJointInterfaces) {
   const LinkSurfaces& s = *surfaces_;
   std::printf("hidden faces per link (1 mm offset, 9 joint angles):\n");
