@@ -863,6 +863,106 @@ std::unique_ptr<Mesh> buildMesh(const std::vector<LinkMesh>& files, const std::s
   return m;
 }
 
+/// The winding number of one piece's triangles [begin, end) at a point, with
+/// a bound of its distance from the exact sum (Mesh::windingOf): a tree over
+/// the piece (median splits, leaves of up to 8 triangles) whose nodes beyond
+/// kFar of their radius count as one dipole.  A node's dipole misses its
+/// triangles' solid angle by at most 2 A R / (d - R)^3 (A their area, R the
+/// radius about the centre c, d = |c - p|: the flux kernel (y - p) / |y - p|^3
+/// moves by at most 2 / (d - R)^3 per metre within the ball).  Start-up only.
+class PieceWinding {
+ public:
+  static constexpr int kMinTriangles = 256;  // a smaller piece is summed exactly
+
+  PieceWinding(const Mesh& m, int begin, int end) : m_(m) {
+    order_.resize(end - begin);
+    for (int t = begin; t < end; ++t) order_[t - begin] = t;
+    nodes_.reserve(2 * order_.size() / kLeaf + 2);
+    build(0, static_cast<int>(order_.size()));
+  }
+
+  /// Sum of the solid angles / 4 pi; *bound: at most its distance from the exact sum.
+  double at(const Vec3& p, double* bound) const {
+    double w = 0.0, err = 0.0;
+    int stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& n = nodes_[stack[--top]];
+      const Vec3 r = n.centre - p;
+      const double d = r.norm();
+      if (d > kFar * n.radius) {
+        w += n.normal_area.dot(r) / (d * d * d);
+        const double g = d - n.radius;
+        err += 2.0 * n.area * n.radius / (g * g * g);
+      } else if (n.left < 0 || top + 2 > 128) {
+        for (int k = n.begin; k < n.end; ++k) {
+          const Tri& t = m_.tris[order_[k]];
+          w += solidAngle(p, t.a, t.b, t.c);
+        }
+      } else {
+        stack[top++] = n.left;
+        stack[top++] = n.right;
+      }
+    }
+    *bound = err / (4.0 * kPi);
+    return w / (4.0 * kPi);
+  }
+
+ private:
+  static constexpr int kLeaf = 8;
+  static constexpr double kFar = 6.0;
+  struct Node {
+    Vec3 centre = Vec3::Zero();
+    Vec3 normal_area = Vec3::Zero();
+    double area = 0.0, radius = 0.0;
+    int left = -1, right = -1, begin = 0, end = 0;
+  };
+
+  int build(int lo, int hi) {
+    const int me = static_cast<int>(nodes_.size());
+    nodes_.emplace_back();
+    Node n;
+    n.begin = lo;
+    n.end = hi;
+    Vec3 bmin = Vec3::Constant(kInf), bmax = Vec3::Constant(-kInf);
+    for (int k = lo; k < hi; ++k) {
+      const int t = order_[k];
+      const Tri& tr = m_.tris[t];
+      const Vec3 c = (tr.a + tr.b + tr.c) / 3.0;
+      n.area += m_.area[t];
+      n.centre += m_.area[t] * c;
+      n.normal_area += m_.area[t] * tr.n;
+      bmin = bmin.cwiseMin(c);
+      bmax = bmax.cwiseMax(c);
+    }
+    n.centre = n.area > 0.0 ? Vec3(n.centre / n.area) : Vec3(0.5 * (bmin + bmax));
+    for (int k = lo; k < hi; ++k) {
+      const Tri& tr = m_.tris[order_[k]];
+      n.radius = std::max({n.radius, (tr.a - n.centre).norm(), (tr.b - n.centre).norm(), (tr.c - n.centre).norm()});
+    }
+    if (hi - lo > kLeaf) {
+      int axis = 0;
+      (bmax - bmin).maxCoeff(&axis);
+      const int mid = lo + (hi - lo) / 2;
+      auto key = [&](int t) {
+        const Tri& tr = m_.tris[t];
+        return tr.a[axis] + tr.b[axis] + tr.c[axis];
+      };
+      std::nth_element(order_.begin() + lo, order_.begin() + mid, order_.begin() + hi,
+                       [&](int x, int y) { return key(x) < key(y); });
+      n.left = build(lo, mid);
+      n.right = build(mid, hi);
+    }
+    nodes_[me] = n;
+    return me;
+  }
+
+  const Mesh& m_;
+  std::vector<int> order_;
+  std::vector<Node> nodes_;
+};
+
 /// The joint angles at which the hidden-face test looks.
 std::vector<double> testAngles(const Link& joint, int n) {
   std::vector<double> q(n);
@@ -966,15 +1066,34 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
     };
     const int pieces = static_cast<int>(m->piece_start.size()) - 1;
     for (int k = 0; k < pieces; ++k) {
-      for (int t = m->piece_start[k]; t < m->piece_start[k + 1]; ++t) {
+      const int begin = m->piece_start[k], end = m->piece_start[k + 1];
+      // A large piece's own winding from its tree where the bound decides
+      // the test, else summed exactly (the same decision either way).
+      std::unique_ptr<PieceWinding> own;
+      if (pieces > 1 && end - begin >= PieceWinding::kMinTriangles)
+        own = std::make_unique<PieceWinding>(*m, begin, end);
+      for (int t = begin; t < end; ++t) {
         const Tri& tr = m->tris[t];
         const Vec3 x = (tr.a + tr.b + tr.c) / 3.0 + options.hidden_offset * tr.n;
         bool hidden = insideAll(parent, to_parent, hint_parent, ball_parent, x) ||
                       insideAll(child, to_child, hint_child, ball_child, x);
         // Inside another part of the same body (a finger in the hand): the
         // winding number of the other parts, the whole less this one's own.
-        if (!hidden && pieces > 1)
-          hidden = m->winding(x) - m->windingOf(m->piece_start[k], m->piece_start[k + 1], x) > 0.5;
+        if (!hidden && pieces > 1) {
+          const double whole = m->winding(x);
+          bool decided = false;
+          if (own) {
+            // Both sums' rounding on top of the tree's bound.
+            double bound = 0.0;
+            const double v = whole - own->at(x, &bound) - 0.5;
+            const double margin = bound + 1e-9 + 1e-13 * (end - begin);
+            if (std::abs(v) > margin) {
+              hidden = v > 0.0;
+              decided = true;
+            }
+          }
+          if (!decided) hidden = whole - m->windingOf(begin, end, x) > 0.5;
+        }
         m->touchable[t] = hidden ? 0 : 1;
       }
     }

@@ -648,6 +648,82 @@ TEST_F(LwrSurfaces, LocalCandidatesHoldEveryTriangleThatCanBeNearest) {
   }
 }
 
+TEST(LinkSurfaces, HiddenFacesOfOverlappingFinePartsAreTheOtherPartsWinding) {
+  // Two spheres of 2 cm radius in about 2,200 triangles each, 2.5 cm apart,
+  // as two parts of one link: a face is hidden where its centroid, 1 mm out,
+  // has the other part's winding number above 1/2.  The construction takes
+  // a large part's own winding from a tree with a bound (and the exact sum
+  // only where the bound does not decide); here the other part's winding is
+  // summed triangle by triangle (solid angle as the sum of the fan's
+  // spherical triangles' excess, l'Huilier's theorem, written apart from
+  // the library's Van Oosterom-Strackee form).
+  TempDir dir;
+  const int nu = 24, nv = 48;
+  const double r = 0.02;
+  std::vector<Triangle> parts[2];
+  const Vec3 centres[2] = {Vec3::Zero(), Vec3(0.025, 0.003, -0.002)};
+  std::vector<LinkMesh> meshes;
+  for (int k = 0; k < 2; ++k) {
+    auto P = [&](int i, int j) -> Vec3 {
+      const double pi = 3.14159265358979323846, th = pi * i / nu, ph = 2.0 * pi * j / nv;
+      return centres[k] + Vec3(r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph), r * std::cos(th));
+    };
+    for (int i = 0; i < nu; ++i) {
+      for (int j = 0; j < nv; ++j) {
+        if (i > 0) parts[k].push_back(Triangle{P(i, j), P(i + 1, j), P(i + 1, j + 1)});
+        if (i < nu - 1) parts[k].push_back(Triangle{P(i, j), P(i + 1, j + 1), P(i, j + 1)});
+      }
+    }
+    const std::string path = dir.file("part" + std::to_string(k) + ".stl");
+    writeBinaryStl(path, parts[k], "binary");
+    LinkMesh lm;
+    lm.path = path;
+    lm.link = "link";
+    lm.element = "collision " + std::to_string(k + 1);
+    meshes.push_back(lm);
+  }
+  RobotModel model = singleLink(meshes[0].path);
+  model.links[0].meshes = meshes;
+  const LinkSurfaces s(model);
+  const int n0 = s.numTriangles(0) / 2;
+  ASSERT_EQ(s.numTriangles(0), 2 * n0);
+  ASSERT_GT(n0, 2000);
+  // Solid angle of triangle abc at p by l'Huilier: tan(E/4) from the sides'
+  // arc lengths; signed positive where p sees the back (as an inner point of
+  // a counter-clockwise outward face does).
+  auto solid = [](const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+    const Vec3 u = (a - p).normalized(), v = (b - p).normalized(), w = (c - p).normalized();
+    const double ab = std::acos(std::clamp(u.dot(v), -1.0, 1.0)), bc = std::acos(std::clamp(v.dot(w), -1.0, 1.0)),
+                 ca = std::acos(std::clamp(w.dot(u), -1.0, 1.0));
+    const double sp = 0.5 * (ab + bc + ca);
+    const double t =
+        std::tan(0.5 * sp) * std::tan(0.5 * (sp - ab)) * std::tan(0.5 * (sp - bc)) * std::tan(0.5 * (sp - ca));
+    const double e = 4.0 * std::atan(std::sqrt(std::max(0.0, t)));
+    return u.dot(v.cross(w)) > 0.0 ? e : -e;
+  };
+  int hidden = 0, checked = 0;
+  for (int t = 0; t < s.numTriangles(0); t += 3) {  // every third face (the sums are slow)
+    Vec3 a, b, c;
+    s.triangle(0, t, &a, &b, &c);
+    const Vec3 x = (a + b + c) / 3.0 + 1e-3 * s.triangleNormal(0, t);
+    const int other = t < n0 ? 1 : 0;
+    double w = 0.0;
+    for (int u = other * n0; u < (other + 1) * n0; ++u) {
+      Vec3 ua, ub, uc;
+      s.triangle(0, u, &ua, &ub, &uc);
+      w += solid(x, ua, ub, uc);
+    }
+    w /= 4.0 * 3.14159265358979323846;
+    if (std::abs(w - 0.5) < 1e-6) continue;
+    EXPECT_EQ(s.touchable(0, t), !(w > 0.5)) << "triangle " << t << " winding " << w;
+    hidden += w > 0.5;
+    ++checked;
+  }
+  EXPECT_GT(checked, 2 * n0 / 3 - 10);
+  EXPECT_GT(hidden, 100);
+  EXPECT_LT(hidden, n0 / 3);
+}
+
 TEST(LinkSurfaces, AFineMeshGetsNoLocalListsAndTheSameAnswers) {
   // A sphere of 2 cm radius in about 20,000 triangles (0.5 mm apart): 48
   // candidates would reach about 1 mm, where the filter's 2 mm steps mostly
