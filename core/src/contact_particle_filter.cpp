@@ -75,9 +75,10 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   return o;
 }
 
-bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const {
+bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, int hint, Vec3* p_L, Vec3* n_L,
+                                            double* extent) const {
   SurfacePoint sp;
-  if (!surfaces_.closestTouchablePoint(link, mean_L, &sp)) return false;
+  if (!surfaces_.closestTouchablePoint(link, mean_L, hint, &sp)) return false;
   *p_L = sp.point;
   *n_L = sp.normal;
   *extent = window_.laplaceSpread(link, sp.point, sp.normal);
@@ -195,7 +196,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
   const int M = num_particles_;
   {
     StageTimer timer(Stage::kWeights);
-    normaliseWeights(particles_, M);  // eq. 12
+    normaliseWeightsPresorted(particles_, M);  // eq. 12, from the batches' logl order
   }
   {
     StageTimer timer(Stage::kModes);
@@ -325,6 +326,12 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
   if (opts_.neighbour_links) candidates_ |= in.candidates;
   const int end = std::min(num_particles_, cursor_ + opts_.particles_per_cycle);
   for (int i = cursor_; i < end; ++i) moveAndWeigh(i);
+  {
+    // The iteration's logl order so far (the iteration end's weights are
+    // then put in order in one pass).
+    StageTimer timer(Stage::kWeights);
+    sortLoglBatch(particles_, cursor_, end);
+  }
   cursor_ = end;
   if (cursor_ >= num_particles_) {
     finishIteration(in);

@@ -29,25 +29,35 @@ void ModeTracker::cluster(Particles& P, int M) {
     num_clusters_ = 1;
     return;
   }
+  // The seeds' links and points beside each other (not through P's arrays).
+  int seed_link[kMaxClusters];
+  Vec3 seed_point[kMaxClusters];
   for (int k = 0; k < M; ++k) {
     const int i = P.order[k];
+    const int link = P.link[i];
+    const Vec3 p = P.point_L[i];
     // The nearest seed by distance, the first of equal distances.  Squared
     // distances find the least one without a square root per seed; sqrt is
     // monotone, so the first seed whose distance (rounded sqrt) equals that
     // least distance is the one the distances themselves pick (a square
-    // more than 1e-14 above the least one has a larger rounded root).
+    // more than 1e-14 above the least one has a larger rounded root).  The
+    // first least square is that seed unless an earlier one is that near.
     double d2[kMaxClusters];
     double min2 = INFINITY;
+    int first = -1;
     for (int c = 0; c < num_clusters_; ++c) {
-      const int s = cluster_seed_[c];
-      d2[c] = P.link[s] != P.link[i] ? INFINITY : (P.point_L[i] - P.point_L[s]).squaredNorm();
-      min2 = std::min(min2, d2[c]);
+      d2[c] = seed_link[c] != link ? INFINITY : (p - seed_point[c]).squaredNorm();
+      if (d2[c] < min2) {
+        min2 = d2[c];
+        first = c;
+      }
     }
     int best = -1;
     double bestd = INFINITY;
-    if (min2 < INFINITY) {
+    if (first >= 0) {
       bestd = std::sqrt(min2);
-      for (int c = 0; c < num_clusters_; ++c)
+      best = first;
+      for (int c = 0; c < first; ++c)
         if (d2[c] - min2 <= 1e-14 * min2 && std::sqrt(d2[c]) == bestd) {  // only near-ties need the sqrt
           best = c;
           break;
@@ -55,6 +65,8 @@ void ModeTracker::cluster(Particles& P, int M) {
     }
     if ((best < 0 || bestd > opts_.cluster_radius) && num_clusters_ < kMaxClusters) {
       cluster_seed_[num_clusters_] = i;
+      seed_link[num_clusters_] = link;
+      seed_point[num_clusters_] = p;
       best = num_clusters_++;
     } else if (best < 0) {
       best = num_clusters_ - 1;
@@ -133,10 +145,12 @@ void ModeTracker::match(const Particles& P, int* cluster_track, int* track_match
     }
 }
 
-void ModeTracker::finishTrack(Track& tr, int c, const ModeSurface& surface) const {
+void ModeTracker::finishTrack(Track& tr, int c, const Particles& P, const ModeSurface& surface) const {
   Vec3 p_L, n_L;
   double extent = 0.0;
-  if (surface.project(tr.link, mean_[c], &p_L, &n_L, &extent)) {
+  // The cluster's seed (its heaviest particle, on the track's link) lies
+  // near the mean: its triangle is the query's hint.
+  if (surface.project(tr.link, mean_[c], P.triangle[cluster_seed_[c]], &p_L, &n_L, &extent)) {
     tr.p_L = p_L;
     tr.n_L = n_L;
     // Honest extent: the particle cloud can be narrower than the region the
@@ -262,7 +276,7 @@ void ModeTracker::update(Particles& P, int M, std::int64_t utime, bool first, co
   const int nc = candidates(P, alpha, alpha_choice, score_total, cluster_track, track_match, cand, cand_cluster);
   keepBest(cand, cand_cluster, nc);
   for (int t = 0; t < num_tracks_; ++t)
-    if (track_cluster_[t] >= 0) finishTrack(tracks_[t], track_cluster_[t], surface);
+    if (track_cluster_[t] >= 0) finishTrack(tracks_[t], track_cluster_[t], P, surface);
   chooseTop(1.0 + grown * (opts_.switch_ratio - 1.0));
 }
 

@@ -10,7 +10,15 @@ constexpr int kMaxHits = 16;
 
 }  // namespace
 
-void normaliseWeights(Particles& P, int M) {
+namespace {
+
+/// Heaviest first, ties by index: a strict total order on (weight, index).
+inline bool heavierFirst(const Particles::WeightKey& a, const Particles::WeightKey& b) {
+  return a.weight > b.weight || (a.weight == b.weight && a.index < b.index);
+}
+
+/// w_i = exp(logl_i - max logl) / sum; returns the sum (NaN if a weight is).
+double weighAll(Particles& P, int M) {
   double maxl = -INFINITY;
   for (int i = 0; i < M; ++i) maxl = std::max(maxl, P.logl[i]);
   double wsum = 0.0;
@@ -18,18 +26,83 @@ void normaliseWeights(Particles& P, int M) {
     P.weight[i] = std::exp(P.logl[i] - maxl);
     wsum += P.weight[i];
   }
+  for (int i = 0; i < M; ++i) P.weight[i] /= wsum;
+  return wsum;
+}
+
+/// P.order by sorting the (weight, index) pairs made in index order.
+void sortOrder(Particles& P, int M) {
   // Heaviest first, ties by index: a strict total order, so the result is
   // the one order whatever the sort; sorting the (weight, index) pairs
   // themselves is 5x faster than sorting indices that look their weights up.
   Particles::WeightKey* keys = P.sort_keys.data();
-  for (int i = 0; i < M; ++i) {
-    P.weight[i] /= wsum;
-    keys[i] = Particles::WeightKey{P.weight[i], i};
-  }
-  std::sort(keys, keys + M, [](const Particles::WeightKey& a, const Particles::WeightKey& b) {
-    return a.weight > b.weight || (a.weight == b.weight && a.index < b.index);
-  });
+  for (int i = 0; i < M; ++i) keys[i] = Particles::WeightKey{P.weight[i], i};
+  std::sort(keys, keys + M, heavierFirst);
   for (int i = 0; i < M; ++i) P.order[i] = keys[i].index;
+}
+
+}  // namespace
+
+void normaliseWeights(Particles& P, int M) {
+  weighAll(P, M);
+  sortOrder(P, M);
+}
+
+void normaliseWeightsPresorted(Particles& P, int M) {
+  const double wsum = weighAll(P, M);
+  if (std::isnan(wsum)) {  // no strict order: exactly what normaliseWeights does
+    sortOrder(P, M);
+    return;
+  }
+  // Along the logl order the weights do not increase (exp and the division
+  // are monotone); where a run of them is equal (underflow to 0, rounding)
+  // the run goes by index.  Checked pair by pair: any other outcome takes
+  // the sort.
+  Particles::WeightKey* keys = P.sort_keys.data();
+  const Particles::WeightKey* by_logl = P.logl_keys.data();
+  for (int k = 0; k < M; ++k) keys[k] = Particles::WeightKey{P.weight[by_logl[k].index], by_logl[k].index};
+  for (int k = 0; k < M;) {
+    int e = k + 1;
+    while (e < M && keys[e].weight == keys[k].weight) ++e;
+    if (e - k > 1)
+      std::sort(keys + k, keys + e,
+                [](const Particles::WeightKey& a, const Particles::WeightKey& b) { return a.index < b.index; });
+    k = e;
+  }
+  for (int k = 0; k + 1 < M; ++k)
+    if (!heavierFirst(keys[k], keys[k + 1])) {
+      sortOrder(P, M);
+      return;
+    }
+  for (int k = 0; k < M; ++k) P.order[k] = keys[k].index;
+}
+
+void sortLoglBatch(Particles& P, int begin, int end) {
+  // Highest logl first, ties by index.  Insertion sort and merge: both
+  // well-defined whatever the values (a NaN logl only makes the order one
+  // that normaliseWeightsPresorted's check rejects).
+  auto before = [](const Particles::WeightKey& a, const Particles::WeightKey& b) {
+    return a.weight > b.weight || (a.weight == b.weight && a.index < b.index);
+  };
+  Particles::WeightKey* batch = P.merge_keys.data() + begin;
+  for (int i = begin; i < end; ++i) {
+    const Particles::WeightKey key{P.logl[i], i};
+    int k = i - begin;
+    while (k > 0 && before(key, batch[k - 1])) {
+      batch[k] = batch[k - 1];
+      --k;
+    }
+    batch[k] = key;
+  }
+  // Merge from the back into logl_keys: [0, begin) there, the batch in merge_keys.
+  Particles::WeightKey* out = P.logl_keys.data();
+  int a = begin - 1, b = end - begin - 1;
+  for (int k = end - 1; b >= 0; --k) {
+    if (a >= 0 && before(batch[b], out[a]))
+      out[k] = out[a--];
+    else
+      out[k] = batch[b--];
+  }
 }
 
 Resampler::Resampler(const LinkSurfaces& surfaces, const ModelStructure& structure, int num_joints,

@@ -16,7 +16,7 @@ namespace {
 /// The surface: every mean lies on it, the data allow no extent beyond the cloud.
 class FlatSurface final : public ModeSurface {
  public:
-  bool project(int, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const override {
+  bool project(int, const Vec3& mean_L, int, Vec3* p_L, Vec3* n_L, double* extent) const override {
     *p_L = mean_L;
     *n_L = Vec3::UnitZ();
     *extent = 0.0;

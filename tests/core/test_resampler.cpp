@@ -87,6 +87,110 @@ TEST(NormaliseWeights, OrderIsTheIndexSortsOnTiesAndUnderflow) {
   }
 }
 
+/// The iteration's way: batches into the logl order (sortLoglBatch), then
+/// the weights' order from it (normaliseWeightsPresorted).
+void weighInBatches(Particles& P, int M, int per_batch) {
+  for (int b = 0; b < M; b += per_batch) sortLoglBatch(P, b, std::min(M, b + per_batch));
+  normaliseWeightsPresorted(P, M);
+}
+
+TEST(NormaliseWeights, PresortedEqualsTheSortOnTiesUnderflowAndRounding) {
+  // Against normaliseWeights (std::sort of the (weight, index) pairs): the
+  // same weights and the same order, on log-likelihoods with exact repeats,
+  // near-repeats that round to equal weights, and many that underflow to 0
+  // (long runs of equal weight whose logl order is not their index order);
+  // batches of 25 as the filter moves them, and uneven ones.
+  std::mt19937 gen(11);
+  std::uniform_int_distribution<int> pick(0, 59);
+  std::uniform_real_distribution<double> tiny(0.0, 1e-15);
+  const int batches[] = {25, 7, 200, 1};
+  for (int rep = 0; rep < 200; ++rep) {
+    const int M = rep % 3 == 0 ? 200 : 1 + rep % 97;
+    Particles P, Q;
+    P.resize(M);
+    Q.resize(M);
+    int kinds[3] = {0, 0, 0};
+    for (int i = 0; i < M; ++i) {
+      const int k = pick(gen);
+      double l;
+      if (k < 20) {
+        l = -3.0 * k;  // exact repeats
+        ++kinds[0];
+      } else if (k < 40) {
+        l = -1.0 - tiny(gen);  // distinct logl, equal weights once rounded
+        ++kinds[1];
+      } else {
+        l = -1000.0 - 10.0 * k + tiny(gen);  // weight 0
+        ++kinds[2];
+      }
+      P.logl[i] = Q.logl[i] = l;
+    }
+    weighInBatches(P, M, batches[rep % 4]);
+    normaliseWeights(Q, M);
+    for (int i = 0; i < M; ++i) ASSERT_EQ(P.weight[i], Q.weight[i]) << "rep " << rep << " i " << i;
+    ASSERT_EQ(std::vector<int>(P.order.begin(), P.order.begin() + M), std::vector<int>(Q.order.begin(), Q.order.begin() + M))
+        << "rep " << rep;
+    if (M == 200) {
+      EXPECT_GT(kinds[2], 50);  // long runs of zeros
+      int equal_w_distinct_l = 0;
+      for (int k = 0; k + 1 < M; ++k) {
+        const int a = Q.order[k], b = Q.order[k + 1];
+        equal_w_distinct_l += Q.weight[a] == Q.weight[b] && Q.logl[a] != Q.logl[b];
+      }
+      EXPECT_GT(equal_w_distinct_l, 30);  // the runs the presorted path re-sorts by index
+    }
+  }
+}
+
+TEST(NormaliseWeights, PresortedWithoutAnOrderIsTheSortsResult) {
+  // No strict order (a NaN log-likelihood, or none finite): the same result
+  // as normaliseWeights, which sorts what it is given.
+  for (int c = 0; c < 3; ++c) {
+    const int M = 30;
+    Particles P, Q;
+    P.resize(M);
+    Q.resize(M);
+    for (int i = 0; i < M; ++i) P.logl[i] = Q.logl[i] = c == 2 ? -INFINITY : -0.1 * ((i * 7) % 11);
+    if (c == 0) P.logl[13] = Q.logl[13] = NAN;
+    if (c == 1) P.logl[4] = Q.logl[4] = INFINITY;
+    weighInBatches(P, M, 25);
+    normaliseWeights(Q, M);
+    for (int i = 0; i < M; ++i) EXPECT_TRUE(std::isnan(P.weight[i]) && std::isnan(Q.weight[i])) << c;
+    EXPECT_EQ(P.order, Q.order) << c;
+  }
+  // The check itself: a logl order that is not the weights' (a stale
+  // batch order) is caught and sorted.
+  const int M = 40;
+  Particles P, Q;
+  P.resize(M);
+  Q.resize(M);
+  for (int i = 0; i < M; ++i) P.logl[i] = Q.logl[i] = -0.01 * i;
+  sortLoglBatch(P, 0, M);
+  std::reverse(P.logl_keys.begin(), P.logl_keys.begin() + M);
+  normaliseWeightsPresorted(P, M);
+  normaliseWeights(Q, M);
+  EXPECT_EQ(P.order, Q.order);
+  EXPECT_EQ(P.order[0], 0);
+}
+
+TEST(NormaliseWeights, LoglBatchesMergeIntoOneOrder) {
+  std::mt19937 gen(5);
+  std::uniform_int_distribution<int> pick(0, 9);
+  const int M = 200;
+  Particles P;
+  P.resize(M);
+  for (int i = 0; i < M; ++i) P.logl[i] = -1.0 * pick(gen);
+  for (int b = 0; b < M; b += 25) sortLoglBatch(P, b, b + 25);
+  std::vector<int> ref(M);
+  for (int i = 0; i < M; ++i) ref[i] = i;
+  std::sort(ref.begin(), ref.end(),
+            [&](int a, int b) { return P.logl[a] > P.logl[b] || (P.logl[a] == P.logl[b] && a < b); });
+  for (int k = 0; k < M; ++k) {
+    ASSERT_EQ(P.logl_keys[k].index, ref[k]) << k;
+    ASSERT_EQ(P.logl_keys[k].weight, P.logl[ref[k]]) << k;
+  }
+}
+
 TEST_F(ResamplerTest, LowVarianceCopiesInProportionToTheWeights) {
   constexpr int M = 10;
   Particles P = row(M);

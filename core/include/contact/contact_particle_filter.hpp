@@ -162,7 +162,7 @@ class ContactParticleFilter {
   class Surface final : public ModeSurface {
    public:
     Surface(const LinkSurfaces& s, const EvidenceWindow& w) : surfaces_(s), window_(w) {}
-    bool project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const override;
+    bool project(int link, const Vec3& mean_L, int hint, Vec3* p_L, Vec3* n_L, double* extent) const override;
 
    private:
     const LinkSurfaces& surfaces_;

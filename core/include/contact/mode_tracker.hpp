@@ -47,8 +47,10 @@ class ModeSurface {
  public:
   virtual ~ModeSurface() = default;
   /// The surface point p_L nearest mean_L, its outward normal n_L and the
-  /// extent there.  False if the link has no touchable surface.
-  virtual bool project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const = 0;
+  /// extent there.  False if the link has no touchable surface.  hint: a
+  /// triangle near mean_L (-1: none), for a query whose answer does not
+  /// depend on it (LinkSurfaces::closestTouchablePoint).
+  virtual bool project(int link, const Vec3& mean_L, int hint, Vec3* p_L, Vec3* n_L, double* extent) const = 0;
 };
 
 class ModeTracker {
@@ -82,7 +84,7 @@ class ModeTracker {
   int candidates(const Particles& P, double alpha, double alpha_choice, double score_total, const int* cluster_track,
                  const int* track_match, Track* cand, int* cand_cluster);
   /// A kept track fed by cluster c: its point on the surface and spread.
-  void finishTrack(Track& tr, int c, const ModeSurface& surface) const;
+  void finishTrack(Track& tr, int c, const Particles& P, const ModeSurface& surface) const;
   void keepBest(const Track* cand, const int* cand_cluster, int nc);
   void chooseTop(double switch_ratio);
 

@@ -25,6 +25,10 @@ struct Particles {
     int index;
   };
   std::vector<WeightKey> sort_keys;
+  /// The particles weighed so far this iteration, (logl, index) by logl,
+  /// highest first, ties by index (sortLoglBatch); merge_keys: its scratch.
+  std::vector<WeightKey> logl_keys;
+  std::vector<WeightKey> merge_keys;
 
   /// Capacity for M particles; allocates, so call once.
   void resize(int M) {
@@ -38,6 +42,8 @@ struct Particles {
     cluster.assign(M, 0);
     order.assign(M, 0);
     sort_keys.assign(M, WeightKey{0.0, 0});
+    logl_keys.assign(M, WeightKey{0.0, 0});
+    merge_keys.assign(M, WeightKey{0.0, 0});
   }
   int capacity() const { return static_cast<int>(link.size()); }
   /// Copy particle i's placement (link, point, normal) from src to slot k.

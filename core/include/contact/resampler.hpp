@@ -29,6 +29,14 @@ struct ResamplerOptions {
 /// Eq. 12: w_i = exp(logl_i - max logl) / sum, and P.order = indices by
 /// weight, heaviest first (ties by index).
 void normaliseWeights(Particles& P, int M);
+/// The same result, from P.logl_keys holding all M particles by logl
+/// (sortLoglBatch over the iteration's batches): the weights are a
+/// non-increasing function of logl, so that order needs only its runs of
+/// equal weights put by index (checked; else the sort of normaliseWeights).
+void normaliseWeightsPresorted(Particles& P, int M);
+/// Particles [begin, end) just weighed into P.logl_keys, which holds
+/// [0, begin) by logl (highest first, ties by index): afterwards [0, end).
+void sortLoglBatch(Particles& P, int begin, int end);
 
 /// The modes the resampler keeps: tracks and the cluster feeding each (-1: none).
 struct ModeSet {
