@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace contact {
 namespace {
@@ -581,9 +582,12 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     const double charge = terms + 3.0 * std::sqrt(2.0 * terms);
     const double charge_free = 3.0 * (terms - 1) + 3.0 * std::sqrt(6.0 * terms);
     double cost[kSlots + 3];
+    double raw[kSlots + 3];  // the costs before their charges
     Vec3 fits[kSlots + 3];
-    for (int sl = 0; sl < numSlots(); ++sl)
-      cost[sl] = evaluateSlot(sl, link, p_L, n_L, &fits[sl]) + (slotScaled(sl) ? charge : 0.0);
+    for (int sl = 0; sl < numSlots(); ++sl) {
+      raw[sl] = evaluateSlot(sl, link, p_L, n_L, &fits[sl]);
+      cost[sl] = raw[sl] + (slotScaled(sl) ? charge : 0.0);
+    }
     // A force per snapshot leaves the point to the torques beyond the
     // force's three in every snapshot: only where at least five joints see
     // the link (two constraints per snapshot); elsewhere the shared force is
@@ -591,7 +595,8 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     const bool free_allowed = opts_.force_free && link + 1 >= 5;
     if (!free_allowed && free_) free_ = false;
     if (free_allowed) {
-      cost[kFree] = evaluateFree(link, p_L, n_L, &fits[kFree]) + charge_free;
+      raw[kFree] = evaluateFree(link, p_L, n_L, &fits[kFree]);
+      cost[kFree] = raw[kFree] + charge_free;
     }
     // A force changing at a constant rate: three more unknowns in all.
     // Charged its expected drop (3) plus 3 standard deviations.  Only where
@@ -605,7 +610,8 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     if (!drift_allowed) drift_ = false;
     if (drift_allowed)
       for (int fi = 0; fi < numFrames(); ++fi) {
-        cost[kDrift + fi] = evaluateDrift(driftSlot(fi), link, p_L, n_L, &fits[kDrift + fi]) + charge_drift;
+        raw[kDrift + fi] = evaluateDrift(driftSlot(fi), link, p_L, n_L, &fits[kDrift + fi]);
+        cost[kDrift + fi] = raw[kDrift + fi] + charge_drift;
       }
     const int in_use = drift_ ? kDrift + (frame_ == ForceFrame::kLink && numFrames() == 2 ? 1 : 0) : active();
     auto pick = [&](bool with_drift) {
@@ -629,10 +635,15 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
       // what a wrong point leaves, and the particles spread.
       const int fixed = pick(false);
       Vec3 ff;
+      // At the centre (exactly p_L) both costs are known from above.
+      auto atP = [&](const Vec3& q) { return std::memcmp(q.data(), p_L.data(), sizeof(double) * 3) == 0; };
       const double sp_drift = curvatureSpread(
-          [&](const Vec3& q) { return evaluateDrift(driftSlot(best - kDrift), link, q, n_L, &ff); }, p_L, n_L);
-      const double sp_fixed =
-          curvatureSpread([&](const Vec3& q) { return evaluateSlot(fixed, link, q, n_L, &ff); }, p_L, n_L);
+          [&](const Vec3& q) {
+            return atP(q) ? raw[best] : evaluateDrift(driftSlot(best - kDrift), link, q, n_L, &ff);
+          },
+          p_L, n_L);
+      const double sp_fixed = curvatureSpread(
+          [&](const Vec3& q) { return atP(q) ? raw[fixed] : evaluateSlot(fixed, link, q, n_L, &ff); }, p_L, n_L);
       if (sp_drift > opts_.drift_spread_ratio * sp_fixed) best = fixed;
     }
     free_ = best == kFree;
@@ -672,7 +683,14 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
       const Quadratic r = recent(q);
       return std::max(0.0, r.s - r.c.dot(solvePsd(r.A, r.c)));
     };
-    if (curvatureSpread(recentCost, p_L, n_L) <= opts_.forget_spread) forgetOld(link, p_L, sl, recent(p_L));
+    // Which snapshots would go first: the spread (nine fits of the recent
+    // terms) only decides when some would.
+    const int cut = forgetFrom(link, p_L, sl, recent(p_L));
+    if (cut >= 0 && curvatureSpread(recentCost, p_L, n_L) <= opts_.forget_spread) {
+      forgotten_ += win_count_ - cut;
+      win_count_ = cut;
+      resum();
+    }
   }
   const double norm = f.norm();
   const Vec3 u = norm > 1e-9 ? Vec3(f / norm) : Vec3(-(live_.R[link] * n_L));
@@ -692,7 +710,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
   }
 }
 
-void EvidenceWindow::forgetOld(int link, const Vec3& p_L, int sl, const Quadratic& r) {
+int EvidenceWindow::forgetFrom(int link, const Vec3& p_L, int sl, const Quadratic& r) {
   // The recent terms' force direction at the point; each snapshot's misfit
   // is its cost along it with its own best magnitude (with a force per
   // snapshot: its cost with its own force).
@@ -718,15 +736,11 @@ void EvidenceWindow::forgetOld(int link, const Vec3& p_L, int sl, const Quadrati
     // the newer ones are explained twice as well: the contact has moved
     // or changed since; i and everything older go.
     const bool bad = misfit_[i] > thr && (i + 1 >= win_count_ || misfit_[i + 1] > thr);
-    if (bad && n_newer > 0 && newer / n_newer < 0.5 * misfit_[i]) {
-      forgotten_ += win_count_ - i;
-      win_count_ = i;
-      resum();
-      break;
-    }
+    if (bad && n_newer > 0 && newer / n_newer < 0.5 * misfit_[i]) return i;
     newer += misfit_[i];
     ++n_newer;
   }
+  return -1;
 }
 
 Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const {

@@ -17,8 +17,9 @@ inline bool heavierFirst(const Particles::WeightKey& a, const Particles::WeightK
   return a.weight > b.weight || (a.weight == b.weight && a.index < b.index);
 }
 
-/// w_i = exp(logl_i - max logl) / sum; returns the sum (NaN if a weight is).
-double weighAll(Particles& P, int M) {
+/// w_i = exp(logl_i - max logl), not yet divided by their sum; returns the
+/// sum (NaN if a weight is).
+double expWeights(Particles& P, int M) {
   double maxl = -INFINITY;
   for (int i = 0; i < M; ++i) maxl = std::max(maxl, P.logl[i]);
   double wsum = 0.0;
@@ -26,7 +27,6 @@ double weighAll(Particles& P, int M) {
     P.weight[i] = std::exp(P.logl[i] - maxl);
     wsum += P.weight[i];
   }
-  for (int i = 0; i < M; ++i) P.weight[i] /= wsum;
   return wsum;
 }
 
@@ -44,35 +44,46 @@ void sortOrder(Particles& P, int M) {
 }  // namespace
 
 void normaliseWeights(Particles& P, int M) {
-  weighAll(P, M);
+  const double wsum = expWeights(P, M);
+  for (int i = 0; i < M; ++i) P.weight[i] /= wsum;
   sortOrder(P, M);
 }
 
 void normaliseWeightsPresorted(Particles& P, int M) {
-  const double wsum = weighAll(P, M);
+  const double wsum = expWeights(P, M);
   if (std::isnan(wsum)) {  // no strict order: exactly what normaliseWeights does
+    for (int i = 0; i < M; ++i) P.weight[i] /= wsum;
     sortOrder(P, M);
     return;
   }
   // Along the logl order the weights do not increase (exp and the division
-  // are monotone); where a run of them is equal (underflow to 0, rounding)
-  // the run goes by index.  Checked pair by pair: any other outcome takes
-  // the sort.
+  // are monotone); a run of equal ones (underflow to 0, rounding) goes by
+  // index.  Checked on the way: any other outcome takes the sort.
   Particles::WeightKey* keys = P.sort_keys.data();
   const Particles::WeightKey* by_logl = P.logl_keys.data();
-  for (int k = 0; k < M; ++k) keys[k] = Particles::WeightKey{P.weight[by_logl[k].index], by_logl[k].index};
-  for (int k = 0; k < M;) {
-    int e = k + 1;
-    while (e < M && keys[e].weight == keys[k].weight) ++e;
-    if (e - k > 1)
-      std::sort(keys + k, keys + e,
-                [](const Particles::WeightKey& a, const Particles::WeightKey& b) { return a.index < b.index; });
-    k = e;
+  bool increase = false, equal = false;
+  for (int k = 0; k < M; ++k) {
+    const int i = by_logl[k].index;
+    const double w = P.weight[i] / wsum;
+    P.weight[i] = w;
+    keys[k] = Particles::WeightKey{w, i};
+    if (k > 0) {
+      increase |= w > keys[k - 1].weight;
+      equal |= w == keys[k - 1].weight;
+    }
   }
-  for (int k = 0; k + 1 < M; ++k)
-    if (!heavierFirst(keys[k], keys[k + 1])) {
-      sortOrder(P, M);
-      return;
+  if (increase) {
+    sortOrder(P, M);
+    return;
+  }
+  if (equal)
+    for (int k = 0; k < M;) {
+      int e = k + 1;
+      while (e < M && keys[e].weight == keys[k].weight) ++e;
+      if (e - k > 1)
+        std::sort(keys + k, keys + e,
+                  [](const Particles::WeightKey& a, const Particles::WeightKey& b) { return a.index < b.index; });
+      k = e;
     }
   for (int k = 0; k < M; ++k) P.order[k] = keys[k].index;
 }

@@ -127,6 +127,12 @@ TEST(NormaliseWeights, PresortedEqualsTheSortOnTiesUnderflowAndRounding) {
     }
     weighInBatches(P, M, batches[rep % 4]);
     normaliseWeights(Q, M);
+    // Both against eq. 12 written out.
+    double maxl = -INFINITY, wsum = 0.0;
+    for (int i = 0; i < M; ++i) maxl = std::max(maxl, P.logl[i]);
+    std::vector<double> w(M);
+    for (int i = 0; i < M; ++i) wsum += (w[i] = std::exp(P.logl[i] - maxl));
+    for (int i = 0; i < M; ++i) ASSERT_EQ(Q.weight[i], w[i] / wsum) << "rep " << rep << " i " << i;
     for (int i = 0; i < M; ++i) ASSERT_EQ(P.weight[i], Q.weight[i]) << "rep " << rep << " i " << i;
     ASSERT_EQ(std::vector<int>(P.order.begin(), P.order.begin() + M), std::vector<int>(Q.order.begin(), Q.order.begin() + M))
         << "rep " << rep;

@@ -201,10 +201,10 @@ class EvidenceWindow {
   /// Magnitude of snapshot snap along the reference direction in a frame.
   double scaleOf(const Snapshot& snap, ForceFrame frame) const;
   void resum();
-  /// Forgetting's last step, once the recent terms (r: their quadratic form
-  /// at p_L, in slot sl) pin the point down: drop the old snapshots that
-  /// disagree with them, with everything older.
-  void forgetOld(int link, const Vec3& p_L, int sl, const Quadratic& r);
+  /// Forgetting's test at p_L (r: the recent terms' quadratic form there,
+  /// in slot sl): the newest snapshot that disagrees with them, which goes
+  /// with everything older once they pin the point down (-1: none).
+  int forgetFrom(int link, const Vec3& p_L, int sl, const Quadratic& r);
   /// Ring index of the i-th newest snapshot (0: the newest).
   int ring(int i) const {
     const int W = static_cast<int>(window_.size());
