@@ -134,22 +134,26 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
   start_p_L_ = in.seed_p_L;
   start_utime_ = in.utime;
   // The prior (eq. 7): around the pseudoinversion point, a share over the candidates.
+  // The seed's own surface point: its normal for the first reference, its
+  // triangle the hint of the queries around it (the same answers, sooner).
+  SurfacePoint sp;
+  const bool on_surface = surfaces_.closestTouchablePoint(in.seed_link, in.seed_p_L, &sp);
+  const int hint = on_surface ? sp.triangle : -1;
   const int uniform_count = static_cast<int>(std::floor(opts_.resampling.uniform_share * num_particles_));
   for (int i = 0; i < num_particles_; ++i) {
     next_.link[i] = -1;
     if (i < num_particles_ - uniform_count)
-      resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_);
+      resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_, hint);
     else
       resampler_.placeUniform(next_, i, candidates_, rng_);
-    if (next_.link[i] < 0) resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_);
+    if (next_.link[i] < 0) resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_, hint);
   }
   adopt(num_particles_);
   for (int i = 0; i < num_particles_; ++i) particles_.weight[i] = 1.0 / num_particles_;
   window_.push(ws, in.utime, *in.r, *in.sigma);
   // The first reference for the snapshots' magnitudes: pseudoinversion's
   // point and force.
-  SurfacePoint sp;
-  const Vec3 n_L = surfaces_.closestTouchablePoint(in.seed_link, in.seed_p_L, &sp) ? sp.normal : Vec3(Vec3::UnitZ());
+  const Vec3 n_L = on_surface ? sp.normal : Vec3(Vec3::UnitZ());
   window_.setReference(in.seed_link, in.seed_p_L, n_L, in.seed_f_B, false);
 }
 
