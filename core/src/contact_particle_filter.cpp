@@ -76,7 +76,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
 }
 
 bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, int hint, Vec3* p_L, Vec3* n_L,
-                                            double* extent) const {
+                                             double* extent) const {
   SurfacePoint sp;
   if (!surfaces_.closestTouchablePoint(link, mean_L, hint, &sp)) return false;
   *p_L = sp.point;

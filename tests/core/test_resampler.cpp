@@ -134,7 +134,8 @@ TEST(NormaliseWeights, PresortedEqualsTheSortOnTiesUnderflowAndRounding) {
     for (int i = 0; i < M; ++i) wsum += (w[i] = std::exp(P.logl[i] - maxl));
     for (int i = 0; i < M; ++i) ASSERT_EQ(Q.weight[i], w[i] / wsum) << "rep " << rep << " i " << i;
     for (int i = 0; i < M; ++i) ASSERT_EQ(P.weight[i], Q.weight[i]) << "rep " << rep << " i " << i;
-    ASSERT_EQ(std::vector<int>(P.order.begin(), P.order.begin() + M), std::vector<int>(Q.order.begin(), Q.order.begin() + M))
+    ASSERT_EQ(std::vector<int>(P.order.begin(), P.order.begin() + M),
+              std::vector<int>(Q.order.begin(), Q.order.begin() + M))
         << "rep " << rep;
     if (M == 200) {
       EXPECT_GT(kinds[2], 50);  // long runs of zeros
