@@ -5,7 +5,15 @@
 
 namespace contact {
 
-ModeTracker::ModeTracker(const ModeTrackerOptions& opts) : opts_(opts) {
+double sqrtAtMost(double r) {
+  if (!(r >= 0.0) || !std::isfinite(r)) return NAN;
+  double x = r * r;
+  while (x > 0.0 && std::sqrt(x) > r) x = std::nextafter(x, 0.0);
+  while (std::sqrt(std::nextafter(x, INFINITY)) <= r) x = std::nextafter(x, INFINITY);
+  return x;
+}
+
+ModeTracker::ModeTracker(const ModeTrackerOptions& opts) : opts_(opts), radius2_(sqrtAtMost(opts.cluster_radius)) {
   std::fill(track_cluster_, track_cluster_ + kMaxModes, -1);
   std::fill(cluster_seed_, cluster_seed_ + kMaxClusters, 0);
   std::fill(cluster_score_, cluster_score_ + kMaxClusters, 0.0);
@@ -52,18 +60,20 @@ void ModeTracker::cluster(Particles& P, int M) {
         first = c;
       }
     }
+    // Beyond cluster_radius: the least distance's root against the radius,
+    // or (the same test) the least square against radius2_.
     int best = -1;
-    double bestd = INFINITY;
+    bool beyond = true;
     if (first >= 0) {
-      bestd = std::sqrt(min2);
       best = first;
+      beyond = std::isnan(radius2_) ? std::sqrt(min2) > opts_.cluster_radius : min2 > radius2_;
       for (int c = 0; c < first; ++c)
-        if (d2[c] - min2 <= 1e-14 * min2 && std::sqrt(d2[c]) == bestd) {  // only near-ties need the sqrt
+        if (d2[c] - min2 <= 1e-14 * min2 && std::sqrt(d2[c]) == std::sqrt(min2)) {  // only near-ties need roots
           best = c;
           break;
         }
     }
-    if ((best < 0 || bestd > opts_.cluster_radius) && num_clusters_ < kMaxClusters) {
+    if ((best < 0 || beyond) && num_clusters_ < kMaxClusters) {
       cluster_seed_[num_clusters_] = i;
       seed_link[num_clusters_] = link;
       seed_point[num_clusters_] = p;

@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <vector>
 
 #include "contact/resampler.hpp"
 
@@ -243,6 +245,33 @@ TEST(ModeTracker, ResetForgetsTheTracksButNotTheIdentities) {
   EXPECT_EQ(t.topId(), -1);
   t.update(P, kM, 2000, true, FlatSurface());
   for (int k = 0; k < t.numTracks(); ++k) EXPECT_GT(t.track(k).id, last);
+}
+
+}  // namespace
+}  // namespace contact
+
+namespace contact {
+namespace {
+
+TEST(SqrtAtMost, IsTheLastSquareWhoseRootStaysWithinTheRadius) {
+  // cluster() compares squares with it instead of taking each root: the
+  // same test exactly when sqrt(x) <= r for x <= T and sqrt(x) > r just above.
+  std::mt19937 gen(17);
+  std::uniform_real_distribution<double> mant(1.0, 2.0);
+  std::uniform_int_distribution<int> expo(-40, 40);
+  std::vector<double> rs = {0.0, 0.045, 0.1, 1.0, 2.0, 1e-300, 1e200, std::numeric_limits<double>::max()};
+  for (int k = 0; k < 20000; ++k) rs.push_back(std::ldexp(mant(gen), expo(gen)));
+  for (double r : rs) {
+    const double T = sqrtAtMost(r);
+    ASSERT_LE(std::sqrt(T), r) << r;
+    ASSERT_GT(std::sqrt(std::nextafter(T, INFINITY)), r) << r;
+    // A few squares about r^2 on either side, by the roots themselves.
+    double x = std::nextafter(T, 0.0);
+    for (int s = 0; s < 4; ++s, x = std::nextafter(x, INFINITY)) ASSERT_EQ(std::sqrt(x) > r, x > T) << r;
+  }
+  EXPECT_TRUE(std::isnan(sqrtAtMost(-1.0)));
+  EXPECT_TRUE(std::isnan(sqrtAtMost(NAN)));
+  EXPECT_TRUE(std::isnan(sqrtAtMost(INFINITY)));
 }
 
 }  // namespace

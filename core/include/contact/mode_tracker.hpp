@@ -17,6 +17,11 @@ constexpr int kMaxModes = 4;
 /// Most clusters formed per iteration.
 constexpr int kMaxClusters = kMaxModes * 4;
 
+/// The largest x >= 0 whose std::sqrt is <= r (r finite, >= 0; else NaN):
+/// sqrt is correctly rounded, so monotone, and sqrt(d2) > r exactly when
+/// d2 > sqrtAtMost(r).
+double sqrtAtMost(double r);
+
 /// Settings of the tracker (see CpfConfig for their meaning).
 struct ModeTrackerOptions {
   double cluster_radius = 0.045;       ///< m
@@ -89,6 +94,9 @@ class ModeTracker {
   void chooseTop(double switch_ratio);
 
   ModeTrackerOptions opts_;
+  /// sqrt(d2) > cluster_radius exactly when d2 > this (sqrtAtMost; NaN:
+  /// a radius it cannot stand for, the roots are compared)
+  double radius2_ = 0.0;
   int num_clusters_ = 0;
   int cluster_seed_[kMaxClusters];
   double cluster_score_[kMaxClusters];
