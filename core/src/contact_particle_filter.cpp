@@ -75,9 +75,10 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   return o;
 }
 
-bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const {
+bool ContactParticleFilter::Surface::project(int link, const Vec3& mean_L, int hint, Vec3* p_L, Vec3* n_L,
+                                             double* extent) const {
   SurfacePoint sp;
-  if (!surfaces_.closestTouchablePoint(link, mean_L, &sp)) return false;
+  if (!surfaces_.closestTouchablePoint(link, mean_L, hint, &sp)) return false;
   *p_L = sp.point;
   *n_L = sp.normal;
   *extent = window_.laplaceSpread(link, sp.point, sp.normal);
@@ -133,22 +134,26 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
   start_p_L_ = in.seed_p_L;
   start_utime_ = in.utime;
   // The prior (eq. 7): around the pseudoinversion point, a share over the candidates.
+  // The seed's own surface point: its normal for the first reference, its
+  // triangle the hint of the queries around it (the same answers, sooner).
+  SurfacePoint sp;
+  const bool on_surface = surfaces_.closestTouchablePoint(in.seed_link, in.seed_p_L, &sp);
+  const int hint = on_surface ? sp.triangle : -1;
   const int uniform_count = static_cast<int>(std::floor(opts_.resampling.uniform_share * num_particles_));
   for (int i = 0; i < num_particles_; ++i) {
     next_.link[i] = -1;
     if (i < num_particles_ - uniform_count)
-      resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_);
+      resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_, hint);
     else
       resampler_.placeUniform(next_, i, candidates_, rng_);
-    if (next_.link[i] < 0) resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_);
+    if (next_.link[i] < 0) resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_, hint);
   }
   adopt(num_particles_);
   for (int i = 0; i < num_particles_; ++i) particles_.weight[i] = 1.0 / num_particles_;
   window_.push(ws, in.utime, *in.r, *in.sigma);
   // The first reference for the snapshots' magnitudes: pseudoinversion's
   // point and force.
-  SurfacePoint sp;
-  const Vec3 n_L = surfaces_.closestTouchablePoint(in.seed_link, in.seed_p_L, &sp) ? sp.normal : Vec3(Vec3::UnitZ());
+  const Vec3 n_L = on_surface ? sp.normal : Vec3(Vec3::UnitZ());
   window_.setReference(in.seed_link, in.seed_p_L, n_L, in.seed_f_B, false);
 }
 
@@ -195,7 +200,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
   const int M = num_particles_;
   {
     StageTimer timer(Stage::kWeights);
-    normaliseWeights(particles_, M);  // eq. 12
+    normaliseWeightsPresorted(particles_, M);  // eq. 12, from the batches' logl order
   }
   {
     StageTimer timer(Stage::kModes);
@@ -325,6 +330,12 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
   if (opts_.neighbour_links) candidates_ |= in.candidates;
   const int end = std::min(num_particles_, cursor_ + opts_.particles_per_cycle);
   for (int i = cursor_; i < end; ++i) moveAndWeigh(i);
+  {
+    // The iteration's logl order so far (the iteration end's weights are
+    // then put in order in one pass).
+    StageTimer timer(Stage::kWeights);
+    sortLoglBatch(particles_, cursor_, end);
+  }
   cursor_ = end;
   if (cursor_ >= num_particles_) {
     finishIteration(in);

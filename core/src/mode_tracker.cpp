@@ -5,7 +5,15 @@
 
 namespace contact {
 
-ModeTracker::ModeTracker(const ModeTrackerOptions& opts) : opts_(opts) {
+double sqrtAtMost(double r) {
+  if (!(r >= 0.0) || !std::isfinite(r)) return NAN;
+  double x = r * r;
+  while (x > 0.0 && std::sqrt(x) > r) x = std::nextafter(x, 0.0);
+  while (std::sqrt(std::nextafter(x, INFINITY)) <= r) x = std::nextafter(x, INFINITY);
+  return x;
+}
+
+ModeTracker::ModeTracker(const ModeTrackerOptions& opts) : opts_(opts), radius2_(sqrtAtMost(opts.cluster_radius)) {
   std::fill(track_cluster_, track_cluster_ + kMaxModes, -1);
   std::fill(cluster_seed_, cluster_seed_ + kMaxClusters, 0);
   std::fill(cluster_score_, cluster_score_ + kMaxClusters, 0.0);
@@ -29,32 +37,46 @@ void ModeTracker::cluster(Particles& P, int M) {
     num_clusters_ = 1;
     return;
   }
+  // The seeds' links and points beside each other (not through P's arrays).
+  int seed_link[kMaxClusters];
+  Vec3 seed_point[kMaxClusters];
   for (int k = 0; k < M; ++k) {
     const int i = P.order[k];
+    const int link = P.link[i];
+    const Vec3 p = P.point_L[i];
     // The nearest seed by distance, the first of equal distances.  Squared
     // distances find the least one without a square root per seed; sqrt is
     // monotone, so the first seed whose distance (rounded sqrt) equals that
     // least distance is the one the distances themselves pick (a square
-    // more than 1e-14 above the least one has a larger rounded root).
+    // more than 1e-14 above the least one has a larger rounded root).  The
+    // first least square is that seed unless an earlier one is that near.
     double d2[kMaxClusters];
     double min2 = INFINITY;
+    int first = -1;
     for (int c = 0; c < num_clusters_; ++c) {
-      const int s = cluster_seed_[c];
-      d2[c] = P.link[s] != P.link[i] ? INFINITY : (P.point_L[i] - P.point_L[s]).squaredNorm();
-      min2 = std::min(min2, d2[c]);
+      d2[c] = seed_link[c] != link ? INFINITY : (p - seed_point[c]).squaredNorm();
+      if (d2[c] < min2) {
+        min2 = d2[c];
+        first = c;
+      }
     }
+    // Beyond cluster_radius: the least distance's root against the radius,
+    // or (the same test) the least square against radius2_.
     int best = -1;
-    double bestd = INFINITY;
-    if (min2 < INFINITY) {
-      bestd = std::sqrt(min2);
-      for (int c = 0; c < num_clusters_; ++c)
-        if (d2[c] - min2 <= 1e-14 * min2 && std::sqrt(d2[c]) == bestd) {  // only near-ties need the sqrt
+    bool beyond = true;
+    if (first >= 0) {
+      best = first;
+      beyond = std::isnan(radius2_) ? std::sqrt(min2) > opts_.cluster_radius : min2 > radius2_;
+      for (int c = 0; c < first; ++c)
+        if (d2[c] - min2 <= 1e-14 * min2 && std::sqrt(d2[c]) == std::sqrt(min2)) {  // only near-ties need roots
           best = c;
           break;
         }
     }
-    if ((best < 0 || bestd > opts_.cluster_radius) && num_clusters_ < kMaxClusters) {
+    if ((best < 0 || beyond) && num_clusters_ < kMaxClusters) {
       cluster_seed_[num_clusters_] = i;
+      seed_link[num_clusters_] = link;
+      seed_point[num_clusters_] = p;
       best = num_clusters_++;
     } else if (best < 0) {
       best = num_clusters_ - 1;
@@ -133,10 +155,12 @@ void ModeTracker::match(const Particles& P, int* cluster_track, int* track_match
     }
 }
 
-void ModeTracker::finishTrack(Track& tr, int c, const ModeSurface& surface) const {
+void ModeTracker::finishTrack(Track& tr, int c, const Particles& P, const ModeSurface& surface) const {
   Vec3 p_L, n_L;
   double extent = 0.0;
-  if (surface.project(tr.link, mean_[c], &p_L, &n_L, &extent)) {
+  // The cluster's seed (its heaviest particle, on the track's link) lies
+  // near the mean: its triangle is the query's hint.
+  if (surface.project(tr.link, mean_[c], P.triangle[cluster_seed_[c]], &p_L, &n_L, &extent)) {
     tr.p_L = p_L;
     tr.n_L = n_L;
     // Honest extent: the particle cloud can be narrower than the region the
@@ -262,7 +286,7 @@ void ModeTracker::update(Particles& P, int M, std::int64_t utime, bool first, co
   const int nc = candidates(P, alpha, alpha_choice, score_total, cluster_track, track_match, cand, cand_cluster);
   keepBest(cand, cand_cluster, nc);
   for (int t = 0; t < num_tracks_; ++t)
-    if (track_cluster_[t] >= 0) finishTrack(tracks_[t], track_cluster_[t], surface);
+    if (track_cluster_[t] >= 0) finishTrack(tracks_[t], track_cluster_[t], P, surface);
   chooseTop(1.0 + grown * (opts_.switch_ratio - 1.0));
 }
 

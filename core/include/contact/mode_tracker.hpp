@@ -17,6 +17,11 @@ constexpr int kMaxModes = 4;
 /// Most clusters formed per iteration.
 constexpr int kMaxClusters = kMaxModes * 4;
 
+/// The largest x >= 0 whose std::sqrt is <= r (r finite, >= 0; else NaN):
+/// sqrt is correctly rounded, so monotone, and sqrt(d2) > r exactly when
+/// d2 > sqrtAtMost(r).
+double sqrtAtMost(double r);
+
 /// Settings of the tracker (see CpfConfig for their meaning).
 struct ModeTrackerOptions {
   double cluster_radius = 0.045;       ///< m
@@ -47,8 +52,10 @@ class ModeSurface {
  public:
   virtual ~ModeSurface() = default;
   /// The surface point p_L nearest mean_L, its outward normal n_L and the
-  /// extent there.  False if the link has no touchable surface.
-  virtual bool project(int link, const Vec3& mean_L, Vec3* p_L, Vec3* n_L, double* extent) const = 0;
+  /// extent there.  False if the link has no touchable surface.  hint: a
+  /// triangle near mean_L (-1: none), for a query whose answer does not
+  /// depend on it (LinkSurfaces::closestTouchablePoint).
+  virtual bool project(int link, const Vec3& mean_L, int hint, Vec3* p_L, Vec3* n_L, double* extent) const = 0;
 };
 
 class ModeTracker {
@@ -82,11 +89,14 @@ class ModeTracker {
   int candidates(const Particles& P, double alpha, double alpha_choice, double score_total, const int* cluster_track,
                  const int* track_match, Track* cand, int* cand_cluster);
   /// A kept track fed by cluster c: its point on the surface and spread.
-  void finishTrack(Track& tr, int c, const ModeSurface& surface) const;
+  void finishTrack(Track& tr, int c, const Particles& P, const ModeSurface& surface) const;
   void keepBest(const Track* cand, const int* cand_cluster, int nc);
   void chooseTop(double switch_ratio);
 
   ModeTrackerOptions opts_;
+  /// sqrt(d2) > cluster_radius exactly when d2 > this (sqrtAtMost; NaN:
+  /// a radius it cannot stand for, the roots are compared)
+  double radius2_ = 0.0;
   int num_clusters_ = 0;
   int cluster_seed_[kMaxClusters];
   double cluster_score_[kMaxClusters];
