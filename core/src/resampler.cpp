@@ -88,6 +88,9 @@ void normaliseWeightsPresorted(Particles& P, int M) {
   for (int k = 0; k < M; ++k) P.order[k] = keys[k].index;
 }
 
+/// Batches up to this size are sorted by insertion.
+constexpr int kInsertionBatch = 32;
+
 void sortLoglBatch(Particles& P, int begin, int end) {
   // Highest logl first, ties by index.  Insertion sort and merge: both
   // well-defined whatever the values (a NaN logl only makes the order one
@@ -96,14 +99,23 @@ void sortLoglBatch(Particles& P, int begin, int end) {
     return a.weight > b.weight || (a.weight == b.weight && a.index < b.index);
   };
   Particles::WeightKey* batch = P.merge_keys.data() + begin;
-  for (int i = begin; i < end; ++i) {
-    const Particles::WeightKey key{P.logl[i], i};
-    int k = i - begin;
-    while (k > 0 && before(key, batch[k - 1])) {
-      batch[k] = batch[k - 1];
-      --k;
+  // A large batch (all particles per cycle) by std::sort, the same order
+  // (a strict total order without NaN) in n log n instead of n^2.
+  bool nan = false;
+  for (int i = begin; i < end && !nan; ++i) nan = std::isnan(P.logl[i]);
+  if (end - begin > kInsertionBatch && !nan) {
+    for (int i = begin; i < end; ++i) batch[i - begin] = Particles::WeightKey{P.logl[i], i};
+    std::sort(batch, batch + (end - begin), before);
+  } else {
+    for (int i = begin; i < end; ++i) {
+      const Particles::WeightKey key{P.logl[i], i};
+      int k = i - begin;
+      while (k > 0 && before(key, batch[k - 1])) {
+        batch[k] = batch[k - 1];
+        --k;
+      }
+      batch[k] = key;
     }
-    batch[k] = key;
   }
   // Merge from the back into logl_keys: [0, begin) there, the batch in merge_keys.
   Particles::WeightKey* out = P.logl_keys.data();

@@ -181,20 +181,24 @@ TEST(NormaliseWeights, PresortedWithoutAnOrderIsTheSortsResult) {
 }
 
 TEST(NormaliseWeights, LoglBatchesMergeIntoOneOrder) {
-  std::mt19937 gen(5);
-  std::uniform_int_distribution<int> pick(0, 9);
-  const int M = 200;
-  Particles P;
-  P.resize(M);
-  for (int i = 0; i < M; ++i) P.logl[i] = -1.0 * pick(gen);
-  for (int b = 0; b < M; b += 25) sortLoglBatch(P, b, b + 25);
-  std::vector<int> ref(M);
-  for (int i = 0; i < M; ++i) ref[i] = i;
-  std::sort(ref.begin(), ref.end(),
-            [&](int a, int b) { return P.logl[a] > P.logl[b] || (P.logl[a] == P.logl[b] && a < b); });
-  for (int k = 0; k < M; ++k) {
-    ASSERT_EQ(P.logl_keys[k].index, ref[k]) << k;
-    ASSERT_EQ(P.logl_keys[k].weight, P.logl[ref[k]]) << k;
+  // Batches sorted by insertion (25) and by std::sort (60, and all 200 at
+  // once, as with every particle moved per cycle), with many ties.
+  for (int per : {25, 60, 200}) {
+    std::mt19937 gen(5);
+    std::uniform_int_distribution<int> pick(0, 9);
+    const int M = 200;
+    Particles P;
+    P.resize(M);
+    for (int i = 0; i < M; ++i) P.logl[i] = -1.0 * pick(gen);
+    for (int b = 0; b < M; b += per) sortLoglBatch(P, b, std::min(M, b + per));
+    std::vector<int> ref(M);
+    for (int i = 0; i < M; ++i) ref[i] = i;
+    std::sort(ref.begin(), ref.end(),
+              [&](int a, int b) { return P.logl[a] > P.logl[b] || (P.logl[a] == P.logl[b] && a < b); });
+    for (int k = 0; k < M; ++k) {
+      ASSERT_EQ(P.logl_keys[k].index, ref[k]) << "batches of " << per << ", " << k;
+      ASSERT_EQ(P.logl_keys[k].weight, P.logl[ref[k]]) << "batches of " << per << ", " << k;
+    }
   }
 }
 
