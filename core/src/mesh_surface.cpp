@@ -22,6 +22,7 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -198,8 +199,9 @@ struct Mesh {
   /// *hint (if given): a triangle near p, -1 for none; set to the closest
   /// triangle found (the same answer with or without it, sooner).
   double signedDistance(const Vec3& p, int* hint = nullptr) const;
+  bool inBox(const Vec3& p) const { return !(p.array() < lo.array()).any() && !(p.array() > hi.array()).any(); }
   bool inside(const Vec3& p, int* hint = nullptr) const {
-    if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) return false;
+    if (!inBox(p)) return false;
     return watertight ? signedDistance(p, hint) < 0.0 : winding(p) > 0.5;
   }
   /// Generalised winding number of the whole surface at p (Jacobson et al.
@@ -876,7 +878,7 @@ class PieceWinding {
 
   PieceWinding(const Mesh& m, int begin, int end) : m_(m) {
     order_.resize(end - begin);
-    for (int t = begin; t < end; ++t) order_[t - begin] = t;
+    std::iota(order_.begin(), order_.end(), begin);
     nodes_.reserve(2 * order_.size() / kLeaf + 2);
     build(0, static_cast<int>(order_.size()));
   }
@@ -1052,8 +1054,7 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
         bool in;
         if (b.radius > 0.0 && (y - b.centre).squaredNorm() < b.radius * b.radius) {
           in = b.inside;
-        } else if (other->watertight && !(y.array() < other->lo.array()).any() &&
-                   !(y.array() > other->hi.array()).any()) {
+        } else if (other->watertight && other->inBox(y)) {
           const double d = other->signedDistance(y, &hints[k]);
           in = d < 0.0;
           b = Ball{y, std::isfinite(d) ? std::abs(d) * (1.0 - 1e-6) - 1e-9 : -1.0, in};

@@ -94,10 +94,9 @@ constexpr int kInsertionBatch = 32;
 void sortLoglBatch(Particles& P, int begin, int end) {
   // Highest logl first, ties by index.  Insertion sort and merge: both
   // well-defined whatever the values (a NaN logl only makes the order one
-  // that normaliseWeightsPresorted's check rejects).
-  auto before = [](const Particles::WeightKey& a, const Particles::WeightKey& b) {
-    return a.weight > b.weight || (a.weight == b.weight && a.index < b.index);
-  };
+  // that normaliseWeightsPresorted's check rejects).  The keys hold logl
+  // where the weights' keys hold weights: the same order, heavierFirst.
+  const auto before = heavierFirst;
   Particles::WeightKey* batch = P.merge_keys.data() + begin;
   // A large batch (all particles per cycle) by std::sort, the same order
   // (a strict total order without NaN) in n log n instead of n^2.
