@@ -106,6 +106,7 @@ cpf:
   forget_threshold: 3.0       # [0.5, 1000]: misfit per joint (chi-square / n) that marks a snapshot for forgetting
   forget_recent: 0.3          # s, [0, 10]: the recent snapshots (and the live sample) the older ones must agree with ...
   forget_spread: 0.01         # m, [0.0001, 1]: ... where those alone pin the point down this well (Laplace extent; else nothing is forgotten)
+  rolling: true               # true | false: the point may roll on the link (a fingertip that keeps its orientation while the link turns under it: the contact moves by its radius times the turn), used where that explains it better, charged for the freedom
   push_only: true             # true | false: the force must push into the surface
   friction_coefficient: 0.0   # [0, 10]: > 0: the force within this friction cone instead
   neighbour_links: true       # true | false: particles on every candidate link, not only the isolated one

@@ -38,6 +38,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   e.forget_threshold = cfg.forget_threshold;
   e.forget_recent = cfg.forget_recent;
   e.forget_spread = cfg.forget_spread;
+  e.rolling = cfg.rolling;
 
   ModeTrackerOptions& m = o.modes;
   m.cluster_radius = cfg.cluster_radius;
@@ -63,6 +64,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
     e.force_drift = false;
     e.force_frame = ForceFrame::kBase;
     e.forgetting = false;
+    e.rolling = false;
     e.friction_coefficient = 0.0;
     o.neighbour_links = false;
     r.uniform_share = 0.0;

@@ -1,6 +1,7 @@
 #include "contact/evidence_window.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -211,6 +212,27 @@ void quadraticAt(const LinkStats& st, const Vec3& p_L, Mat3* A, Vec3* c, double*
   }
 }
 
+void translateStats(const LinkStats& st, const Vec3& d, LinkStats* out) {
+  // A(q + d) = V + sum_a (q + d)_a U_a + sum_ab (q + d)_a (q + d)_b T_ab:
+  // V' = A(d), U'_a = U_a + sum_b d_b (T_ab + T_ba), T' = T; c(q + d) = C q + (c0 + C d).
+  LinkStats& o = *out;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) o.T[a][b] = st.T[a][b];
+  o.V = st.V;
+  for (int a = 0; a < 3; ++a) {
+    o.V += d[a] * st.U[a];
+    o.U[a] = st.U[a];
+    for (int b = 0; b < 3; ++b) {
+      o.V += (d[a] * d[b]) * st.T[a][b];
+      o.U[a] += d[b] * (st.T[a][b] + st.T[b][a]);
+    }
+  }
+  o.V = 0.5 * (o.V + o.V.transpose()).eval();
+  o.C = st.C;
+  o.c0 = st.c0 + st.C * d;
+  o.s = st.s;
+}
+
 void PointQuadratic::set(const LinkStats& st) {
   static constexpr int kRow[6] = {0, 0, 0, 1, 1, 2};
   static constexpr int kCol[6] = {0, 1, 2, 1, 2, 2};
@@ -280,6 +302,8 @@ EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : op
   }
   misfit_.assign(W, 0.0);
   snap_R_.assign(static_cast<std::size_t>(W) * num_joints_, Mat3::Identity());
+  snap_theta_.assign(static_cast<std::size_t>(W) * num_joints_, Vec3::Zero());
+  for (int sl = 0; sl < numSlots(); ++sl) roll_stats_[sl].resize(W);
   reset();
 }
 
@@ -296,6 +320,13 @@ void EvidenceWindow::reset() {
   for (double& s : live_scale_) s = 1.0;
   for (unsigned& m : live_links_) m = 0;
   forgotten_ = 0;
+  for (Vec3& t : theta_) t.setZero();
+  have_prev_R_ = false;
+  roll_link_ = -1;
+  roll_rho_ = 0.0;
+  roll_shift_.setZero();
+  roll_live_made_ = 0;
+  roll_choice_link_ = -1;
   for (int sl = 0; sl < numSlots(); ++sl) {
     for (LinkStats& b : window_stats_[sl]) b.setZero();
     for (LinkStats& b : drift1_[sl]) b.setZero();
@@ -339,8 +370,7 @@ void EvidenceWindow::resum() {
   for (int sl = 0; sl < numSlots(); ++sl) {
     for (int b = 0; b < num_joints_; ++b) {
       window_stats_[sl][b].setZero();
-      for (int i = 0; i < win_count_; ++i)
-        window_stats_[sl][b].add(snap_stats_[sl][static_cast<std::size_t>(ring(i)) * num_joints_ + b]);
+      for (int i = 0; i < win_count_; ++i) window_stats_[sl][b].add(snapStats(sl, i, b));
     }
     if (drift1_[sl].empty()) continue;
     // Time-weighted sums for the drifting force, about the newest snapshot.
@@ -366,6 +396,17 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     live_.o[b] = ws.T_B_L[b].p;
     live_.z[b] = ws.z_B[b];
   }
+  // Theta: each link's turn since the last sample, in its own frame.
+  for (int b = 0; b < num_joints_; ++b) {
+    if (have_prev_R_) {
+      const Eigen::AngleAxisd aa(Mat3(prev_R_[b].transpose() * live_.R[b]));
+      theta_[b] += aa.angle() * aa.axis();
+    }
+    prev_R_[b] = live_.R[b];
+  }
+  have_prev_R_ = true;
+  if (roll_link_ >= 0) roll_shift_ = roll_rho_ * theta_[roll_link_].cross(roll_n_);
+  roll_live_made_ = 0;
   live_.r = r;
   for (int j = 0; j < num_joints_; ++j) {
     const double s = std::hypot(sigma[j], opts_.model_error);
@@ -390,10 +431,16 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     const bool due = win_count_ == 0 || utime - window_[newest] >= snapshot_period_us_;
     if (due && is_steady) {
       window_[win_head_] = live_.utime;
-      for (int b = 0; b < num_joints_; ++b) snap_R_[static_cast<std::size_t>(win_head_) * num_joints_ + b] = live_.R[b];
-      for (int sl = 0; sl < numSlots(); ++sl)
-        snapshotStats(live_, num_joints_, &snap_stats_[sl][static_cast<std::size_t>(win_head_) * num_joints_],
-                      slotFrame(sl), live_scale_[sl]);
+      for (int b = 0; b < num_joints_; ++b) {
+        snap_R_[static_cast<std::size_t>(win_head_) * num_joints_ + b] = live_.R[b];
+        snap_theta_[static_cast<std::size_t>(win_head_) * num_joints_ + b] = theta_[b];
+      }
+      for (int sl = 0; sl < numSlots(); ++sl) {
+        LinkStats* st = &snap_stats_[sl][static_cast<std::size_t>(win_head_) * num_joints_];
+        snapshotStats(live_, num_joints_, st, slotFrame(sl), live_scale_[sl]);
+        if (roll_link_ >= 0)
+          translateStats(st[roll_link_], -roll_rho_ * theta_[roll_link_].cross(roll_n_), &roll_stats_[sl][win_head_]);
+      }
       win_head_ = (win_head_ + 1) % W;
       win_count_ = std::min(win_count_ + 1, W);
       live_in_window_ = true;
@@ -408,6 +455,16 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
 }
 
 const LinkStats& EvidenceWindow::liveTerm(int sl, int link) const {
+  if (link != roll_link_) return rawLiveTerm(sl, link);
+  if (sl == kFree) sl = kFreeStats;
+  if (!((roll_live_made_ >> sl) & 1u)) {
+    translateStats(rawLiveTerm(sl, link), -roll_shift_, &roll_live_[sl]);
+    roll_live_made_ |= 1u << sl;
+  }
+  return roll_live_[sl];
+}
+
+const LinkStats& EvidenceWindow::rawLiveTerm(int sl, int link) const {
   if (sl == kFree) sl = kFreeStats;
   LinkStats& st = live_stats_[sl][static_cast<std::size_t>(link)];
   if (!((live_links_[sl] >> link) & 1u)) {
@@ -449,7 +506,7 @@ double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3
   Mat3 A;
   Vec3 c;
   double s = 0.0;
-  pointQuadratic(sl, link).at(p_L, &A, &c, &s);
+  pointQuadratic(sl, link).at(evalPoint(link, p_L), &A, &c, &s);
   return fitSlot(sl, link, n_L, A, c, s, f_B);
 }
 
@@ -485,8 +542,9 @@ double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec
   if (sl == kFree) return evaluateFree(link, p_L, n_L, f_B);
   Quadratic q;
   const bool windowed = !window_.empty();
-  if (windowed) q.add(window_stats_[sl][link], p_L);
-  if (!windowed || !live_in_window_) q.add(liveTerm(sl, link), p_L);
+  const Vec3 P = evalPoint(link, p_L);
+  if (windowed) q.add(window_stats_[sl][link], P);
+  if (!windowed || !live_in_window_) q.add(liveTerm(sl, link), P);
   return fitSlot(sl, link, n_L, q.A, q.c, q.s, f_B);
 }
 
@@ -515,11 +573,12 @@ double EvidenceWindow::evaluateDrift(int sl, int link, const Vec3& p_L, const Ve
   // the constrained fit is the shared force's, on f.
   if (window_.empty() || win_count_ == 0) return evaluateSlot(sl, link, p_L, n_L, f_B);
   Quadratic w, q1, q2;
-  w.add(window_stats_[sl][link], p_L);
-  q1.add(drift1_[sl][link], p_L);
-  q2.add(drift2_[sl][link], p_L);
+  const Vec3 P = evalPoint(link, p_L);
+  w.add(window_stats_[sl][link], P);
+  q1.add(drift1_[sl][link], P);
+  q2.add(drift2_[sl][link], P);
   Quadratic q = w;
-  if (!live_in_window_) q.add(liveTerm(sl, link), p_L);
+  if (!live_in_window_) q.add(liveTerm(sl, link), P);
   const double dt = 1e-6 * static_cast<double>(live_.utime - drift_epoch_);
   const Mat3 A1 = q1.A - dt * w.A;
   const Vec3 c1 = q1.c - dt * w.c;
@@ -551,16 +610,17 @@ double EvidenceWindow::evaluateFree(int link, const Vec3& p_L, const Vec3& n_L, 
   double H = 0.0;
   // One term: its constrained fit, the normal in its own pose (R_b);
   // *f_B takes the live sample's force.
+  const Vec3 P = evalPoint(link, p_L);
   auto term = [&](const LinkStats& st, const Mat3& R_b, bool live) {
     Quadratic q;
-    q.add(st, p_L);
+    q.add(st, P);
     Vec3 f;
     H += fit(q.A, q.c, q.s, in_link ? n_L : Vec3(R_b * n_L), prior, &f);
     if (live) *f_B = in_link ? Vec3(live_.R[link] * f) : f;
   };
   for (int i = 0; i < win_count_; ++i) {
     const std::size_t k = static_cast<std::size_t>(ring(i)) * num_joints_ + link;
-    term(snap_stats_[kFreeStats][k], snap_R_[k], i == 0 && live_in_window_);
+    term(snapStats(kFreeStats, i, link), snap_R_[k], i == 0 && live_in_window_);
   }
   if (!live_in_window_) term(liveTerm(kFreeStats, link), live_.R[link], true);
   return H;
@@ -669,9 +729,10 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // The recent terms' quadratic form at a point.
     auto recent = [&](const Vec3& q) {
       Quadratic r;
-      if (!live_in_window_) r.add(liveTerm(sl, link), q);
+      const Vec3 Q = evalPoint(link, q);
+      if (!live_in_window_) r.add(liveTerm(sl, link), Q);
       for (int i = 0; i < win_count_; ++i)
-        if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) r.add(snapStats(sl, i, link), q);
+        if (i == 0 || live_.utime - window_[ring(i)] <= recent_us) r.add(snapStats(sl, i, link), Q);
       return r;
     };
     // Old snapshots that disagree with the recent ones at the published
@@ -692,6 +753,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
       resum();
     }
   }
+  if (adapt && opts_.rolling) chooseRolling(link, p_L, n_L);
   const double norm = f.norm();
   const Vec3 u = norm > 1e-9 ? Vec3(f / norm) : Vec3(-(live_.R[link] * n_L));
   have_ref_ = true;
@@ -710,15 +772,115 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
   }
 }
 
+void EvidenceWindow::chooseRolling(int link, const Vec3& p_L, const Vec3& n_L) {
+  // A fingertip that keeps its orientation (a hand, a probe) while the link
+  // turns under it: without slip its contact moves on the link by
+  // -rho dTheta x n (rho: the fingertip's radius, about its own and the
+  // link's curvature; dTheta: the link's turn in its own frame), so snapshot
+  // i saw the point p + rho (Theta(now) - Theta_i) x n.  One unknown, rho,
+  // fitted at the reference point among a few candidates under the shared
+  // force of the frame in use, charged for its freedom (its expected drop,
+  // 1, plus 3 standard deviations) and needing e^2 beyond that to switch
+  // on or off (a step of the radius: e^0.5), so the choice does not flicker.
+  constexpr double kMaxRadius = 0.05;  // m
+  constexpr int kMinTerms = 5;
+  const int terms = win_count_ + (live_in_window_ ? 0 : 1);
+  const double cur = link == roll_link_ ? roll_rho_ : 0.0;
+  // Only where at least drift_min_joints see the link, as the drift: links
+  // 1-3 are located by the window's point holding still while the arm moves
+  // (MuJoCo's links 2-3: 8.2 -> 12.0 cm with a radius there).
+  if (window_.empty() || terms < kMinTerms || link + 1 < opts_.drift_min_joints) {
+    if (roll_link_ >= 0) {
+      roll_link_ = -1;
+      rebuildRolling();
+    }
+    return;
+  }
+  // The window changes with its snapshots (one per window / window_samples
+  // s); the live sample alone moves the choice little: chosen again when a
+  // snapshot came or went, or the reference changed link.
+  const std::int64_t newest = window_[ring(0)];
+  if (link == roll_choice_link_ && newest == roll_choice_newest_ && win_count_ == roll_choice_count_) return;
+  roll_choice_link_ = link;
+  roll_choice_newest_ = newest;
+  roll_choice_count_ = win_count_;
+  const int sl = free_ ? kFreeStats : slot(frame_, scaled_ && !drift_);
+  // The normal the roll is about: kept while the reference's stays within
+  // about 10 degrees of it (a rebuild per iteration otherwise).
+  const Vec3 n = link == roll_link_ && roll_n_.dot(n_L) > 0.985 ? roll_n_ : n_L;
+  const Vec3& th = theta_[link];
+  auto cost = [&](double rho) {
+    Quadratic q;
+    for (int i = 0; i < win_count_; ++i) {
+      const Vec3& ti = snap_theta_[static_cast<std::size_t>(ring(i)) * num_joints_ + link];
+      q.add(rawSnapStats(sl, i, link), Vec3(p_L + rho * (th - ti).cross(n)));
+    }
+    if (!live_in_window_) q.add(rawLiveTerm(sl, link), p_L);
+    Vec3 f;
+    return fitSlot(sl, link, n_L, q.A, q.c, q.s, &f);
+  };
+  const double charge = 1.0 + 3.0 * std::sqrt(2.0);
+  double cand[6];
+  int nc = 0;
+  if (cur > 0.0) {
+    const double step = std::max(2.5e-3, 0.25 * cur);
+    cand[nc++] = 0.0;
+    cand[nc++] = std::max(0.0, cur - step);
+    cand[nc++] = std::min(kMaxRadius, cur + step);
+  } else {
+    for (const double r : {2.5e-3, 5e-3, 1e-2, 2e-2, 4e-2}) cand[nc++] = r;
+  }
+  const double cost_cur = cost(cur) + (cur > 0.0 ? charge : 0.0);
+  double best = cur, best_cost = cost_cur;
+  for (int k = 0; k < nc; ++k) {
+    if (cand[k] == cur) continue;
+    const double c = cost(cand[k]) + (cand[k] > 0.0 ? charge : 0.0);
+    const double margin = (cand[k] > 0.0) != (cur > 0.0) ? 4.0 : 1.0;
+    // A radius refines a point that the window already nearly explains: it
+    // must take a tenth off the cost.  Where the point itself is wrong (the
+    // filter still converging), the cost is large and a radius takes
+    // little off; let in, it would hold the point where it is (LWR4+ ideal
+    // plant, link 4: 241 -> 233 at 15 terms, the point then 5.6 cm off).
+    if (cur == 0.0 && !(c <= 0.9 * cost_cur)) continue;
+    if (c + margin < cost_cur && c < best_cost) {
+      best = cand[k];
+      best_cost = c;
+    }
+  }
+  const int new_link = best > 0.0 ? link : -1;
+  if (new_link == roll_link_ && (new_link < 0 || (best == roll_rho_ && n == roll_n_))) return;
+  roll_link_ = new_link;
+  roll_rho_ = best > 0.0 ? best : 0.0;
+  roll_n_ = n;
+  rebuildRolling();
+}
+
+void EvidenceWindow::rebuildRolling() {
+  if (roll_link_ >= 0) {
+    for (int sl = 0; sl < numSlots(); ++sl)
+      for (int i = 0; i < win_count_; ++i) {
+        const std::size_t k = static_cast<std::size_t>(ring(i)) * num_joints_ + roll_link_;
+        translateStats(snap_stats_[sl][k], -roll_rho_ * snap_theta_[k].cross(roll_n_),
+                       &roll_stats_[sl][static_cast<std::size_t>(ring(i))]);
+      }
+    roll_shift_ = roll_rho_ * theta_[roll_link_].cross(roll_n_);
+  } else {
+    roll_shift_.setZero();
+  }
+  roll_live_made_ = 0;
+  resum();
+}
+
 int EvidenceWindow::forgetFrom(int link, const Vec3& p_L, int sl, const Quadratic& r) {
   // The recent terms' force direction at the point; each snapshot's misfit
   // is its cost along it with its own best magnitude (with a force per
   // snapshot: its cost with its own force).
   Vec3 dir = solvePsd(r.A, r.c);
   dir = dir.norm() > 1e-12 ? Vec3(dir.normalized()) : Vec3::Zero();
+  const Vec3 P = evalPoint(link, p_L);
   auto misfit = [&](const LinkStats& st) {
     Quadratic q;
-    q.add(st, p_L);
+    q.add(st, P);
     if (free_) return std::max(0.0, q.s - q.c.dot(solvePsd(q.A, q.c)));  // the point with its own force
     const double a = dir.dot(q.A * dir), b = std::max(0.0, q.c.dot(dir));
     return std::max(0.0, a > 1e-300 ? q.s - b * b / a : q.s);

@@ -215,6 +215,10 @@ const std::vector<Parameter>& table() {
          "the recent snapshots (and the live sample) the older ones must agree with ..."),
   number("cpf.forget_spread", CONTACTD_FIELD(estimator.cpf.forget_spread), 1e-4, 1.0, "m",
          "... where those alone pin the point down this well (Laplace extent; else nothing is forgotten)"),
+  flag("cpf.rolling", CONTACTD_FIELD(estimator.cpf.rolling),
+       "the point may roll on the link (a fingertip that keeps its orientation while the link turns under it: "
+       "the contact moves by its radius times the turn), used where that explains it better, charged for the "
+       "freedom"),
   flag("cpf.push_only", CONTACTD_FIELD(estimator.cpf.push_only), "the force must push into the surface"),
   number("cpf.friction_coefficient", CONTACTD_FIELD(estimator.cpf.friction_coefficient), 0.0, 10.0, "",
          "> 0: the force within this friction cone instead"),

@@ -412,6 +412,135 @@ TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
   EXPECT_LT(w.evaluate(kLink, sp2.point, sp2.normal, &f2), w.evaluate(kLink, sp_.point, sp_.normal, &f1));
 }
 
+// translateStats: the translated form at p is the original's at p + d, in
+// both frames and scales, every link, to rounding.
+TEST_F(EvidenceWindowTest, TranslatedStatsAreTheFormAtTheShiftedPoint) {
+  Snapshot snap;
+  for (int b = 0; b < 7; ++b) {
+    snap.R[b] = ws_.T_B_L[b].R;
+    snap.o[b] = ws_.T_B_L[b].p;
+    snap.z[b] = ws_.z_B[b];
+  }
+  snap.r = residual(Vec3(3.0, -12.0, 7.0));
+  snap.inv_sigma = VecN::Constant(7, 1.0 / 0.07);
+  Noise noise{4242};
+  int compared = 0;
+  for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
+    for (double scale : {1.0, 0.37}) {
+      LinkStats st[7];
+      snapshotStats(snap, 7, st, frame, scale);
+      for (int b = 0; b < 7; ++b) {
+        for (int k = 0; k < 20; ++k) {
+          const Vec3 d(0.03 * noise(), 0.03 * noise(), 0.03 * noise());
+          const Vec3 p(0.05 * noise(), 0.05 * noise(), 0.05 * noise());
+          LinkStats moved;
+          translateStats(st[b], d, &moved);
+          Quadratic want, got;
+          want.add(st[b], Vec3(p + d));
+          got.add(moved, p);
+          EXPECT_LT((got.A - want.A).norm(), 1e-12 * std::max(1.0, want.A.norm()));
+          EXPECT_LT((got.c - want.c).norm(), 1e-12 * std::max(1.0, want.c.norm()));
+          EXPECT_EQ(got.s, want.s);
+          // Not the form at p itself (d is far above the tolerance).
+          Quadratic at_p;
+          at_p.add(st[b], p);
+          if (b >= 1) EXPECT_GT((at_p.A - want.A).norm(), 1e-6 * want.A.norm());
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 2 * 2 * 7 * 20);
+}
+
+/// A fingertip of radius rho on link kLink that keeps its orientation while
+/// the arm turns the link under it: no slip, so the contact moves on the
+/// link by -rho dTheta x n (Theta: the link's turn in its own frame,
+/// integrated here from the joint rates, apart from the window's own
+/// integration of successive orientations).  The force stays 20 N into the
+/// surface, fixed in the base frame.  Feeds 5 s at 1 kHz, the reference set
+/// every 8 samples at the true point; rho = 0: a still contact.
+struct RollingRun {
+  double radius = 0.0;
+  int rolling_iterations = 0;  // iterations (after 2 s) with a radius in use
+  int checks = 0;
+  double cost_true = 0.0;   // at the end, at the true point
+  double cost_start = 0.0;  // ... at where the contact was 4 s before
+  double radius_end = 0.0;
+  double moved = 0.0;  // m, the contact's path over the run
+};
+
+TEST_F(EvidenceWindowTest, ARollingFingertipIsFollowedAndAStillOneIsNot) {
+  auto run = [&](double rho, bool rolling, double noise_std) {
+    EvidenceOptions o = sixSecondModels();
+    o.force_drift = true;
+    o.rolling = rolling;
+    EvidenceWindow w(7, o);
+    DynamicsWorkspace ws(model_);
+    Noise noise{99};
+    VecN q0(7), q(7), qd(7);
+    q0 << 0.1, 0.2, 0.0, 1.6, 0.1, 0.1, 0.8;
+    Vec3 theta = Vec3::Zero();
+    const Vec3 n_L = sp_.normal;
+    const Vec3 p0 = sp_.point;
+    RollingRun out;
+    Vec3 p_start = p0, p = p0;
+    const Vec3 f = -20.0 * n_B_;
+    for (int k = 0; k < 5000; ++k) {
+      const double t = 1e-3 * k;
+      for (int j = 0; j < 7; ++j) {
+        const double a = 0.25 * std::sin(0.3 * j + 1.0), om = 2.0 * 3.14159265358979 * 0.15 * (1.0 + 0.1 * j);
+        q[j] = q0[j] + a * std::sin(om * t);
+        qd[j] = a * om * std::cos(om * t);
+      }
+      forwardKinematics(model_, q, ws);
+      // The contact now: p0 - rho Theta x n (Theta from the joint rates).
+      p = p0 - rho * theta.cross(n_L);
+      if (k == 1000) p_start = p;
+      Mat3N J;
+      pointJacobian(model_, ws, kLink, ws.T_B_L[kLink] * p, J);
+      VecN r = J.transpose() * f;
+      for (int j = 0; j < 7; ++j) r[j] += noise_std * noise();
+      w.push(ws, 1000 + 1000 * k, r, VecN::Constant(7, std::max(noise_std, 0.01)));
+      if (k % 8 == 0) {
+        Vec3 fit;
+        w.evaluate(kLink, p, n_L, &fit);
+        w.setReference(kLink, p, n_L, fit, true);
+        if (k >= 2000) {
+          ++out.checks;
+          out.rolling_iterations += w.rollingRadius() > 0.0 ? 1 : 0;
+        }
+      }
+      Vec3 omega_B = Vec3::Zero();
+      for (int j = 0; j <= kLink; ++j) omega_B += ws.z_B[j] * qd[j];
+      theta += 1e-3 * (ws.T_B_L[kLink].R.transpose() * omega_B);
+    }
+    Vec3 fit;
+    out.cost_true = w.evaluate(kLink, p, n_L, &fit);
+    out.cost_start = w.evaluate(kLink, p_start, n_L, &fit);
+    out.radius_end = w.rollingRadius();
+    out.moved = (p - p0).norm();
+    return out;
+  };
+  // 1.5 cm rolling, exact torques but for 0.01 N m of noise.
+  const RollingRun on = run(0.015, true, 0.01);
+  const RollingRun off = run(0.015, false, 0.01);
+  EXPECT_GT(on.moved, 0.003);  // the test moves the contact millimetres
+  EXPECT_NEAR(on.radius_end, 0.015, 0.004);
+  EXPECT_GE(on.rolling_iterations, on.checks * 9 / 10);
+  // The window explains the rolling contact at its point now, and tells it
+  // from where it was: without the radius the window cannot.
+  const int terms = 31;
+  EXPECT_LT(on.cost_true, 3.0 * 7 * terms);
+  EXPECT_GT(off.cost_true, 10.0 * on.cost_true);
+  EXPECT_GT(on.cost_start, 10.0 * on.cost_true);
+  // A still contact under noise of the assumed sigma: a radius would fit the
+  // noise only (charged), so it is seldom used.
+  const RollingRun still = run(0.0, true, 0.05);
+  EXPECT_LE(still.rolling_iterations, still.checks / 10);
+  EXPECT_EQ(off.rolling_iterations, 0);
+}
+
 // snapshotStats' prefix sums against the term-by-term sums, in both frames,
 // over poses, residuals and noise levels (with a 12-joint-like spread of
 // magnitudes: every sum to 1e-12 of its size).

@@ -56,6 +56,8 @@ struct CpfConfig {
   double forget_threshold = 3.0;       ///< misfit per joint (chi-square / n) that marks a snapshot
   double forget_recent = 0.3;          ///< s: the recent snapshots the old ones must agree with ...
   double forget_spread = 0.01;         ///< m: ... where those alone pin the point down this well
+  bool rolling = true;                 ///< the point may roll on the link (a fingertip that keeps its
+                                       ///< orientation while the link turns), where that explains it better
   bool push_only = true;               ///< the force must push into the surface (f . n <= 0)
   double friction_coefficient = 0.0;   ///< > 0: force inside the friction cone |f_t| <= mu |f_n|
   bool neighbour_links = true;         ///< particles on every candidate link, not only the isolated one

@@ -56,6 +56,8 @@ struct EvidenceOptions {
   double forget_threshold = 3.0;               ///< misfit per joint (chi-square / n) that marks a snapshot
   double forget_recent = 0.3;                  ///< s: the snapshots the old ones are compared with
   double forget_spread = 0.01;                 ///< m: ... if those alone pin the point down this well
+  bool rolling = false;                        ///< the point may roll: a fingertip that keeps its
+                                               ///< orientation while the link turns under it
 };
 
 /// The windowed cost of a point p (link frame) on one link is a polynomial
@@ -115,6 +117,10 @@ struct PointQuadratic {
 /// False (f untouched) otherwise: the caller takes the eigen-decomposition.
 bool solveSpd3(const Mat3& A, const Vec3& c, Vec3* f);
 
+/// The statistics of the same terms with the point shifted by d: out's
+/// form at p equals st's at p + d (quadraticAt), for every p.
+void translateStats(const LinkStats& st, const Vec3& d, LinkStats* out);
+
 /// That quadratic form, summed over terms (LinkStats) at one point.
 struct Quadratic {
   Mat3 A = Mat3::Zero();
@@ -157,7 +163,10 @@ class EvidenceWindow {
   bool scaled() const { return scaled_; }          ///< per-snapshot magnitudes in use
   bool perSnapshotForce() const { return free_; }  ///< a force per snapshot in use
   bool drifting() const { return drift_; }         ///< a force changing at a constant rate in use
-  int forgotten() const { return forgotten_; }     ///< snapshots dropped by forgetting since reset
+  /// The rolling radius in use (m; 0: the point is fixed on the link) and its link (-1: none).
+  double rollingRadius() const { return roll_link_ >= 0 ? roll_rho_ : 0.0; }
+  int rollingLink() const { return roll_link_; }
+  int forgotten() const { return forgotten_; }  ///< snapshots dropped by forgetting since reset
   /// Posterior RMS extent of a mode along the surface, from the curvature of
   /// the cost at p_L in the tangent plane (Laplace approximation), scaled by
   /// the reduced chi-square of the fit where it exceeds 1, capped at max_spread.
@@ -211,9 +220,26 @@ class EvidenceWindow {
     return (win_head_ - 1 - i + 2 * W) % W;
   }
   /// Slot sl's statistics of the i-th newest snapshot for link b.
+  /// On the rolling link: translated by the snapshot's roll (roll_stats_).
   const LinkStats& snapStats(int sl, int i, int b) const {
+    if (b == roll_link_) return roll_stats_[sl][static_cast<std::size_t>(ring(i))];
     return snap_stats_[sl][static_cast<std::size_t>(ring(i)) * num_joints_ + b];
   }
+  /// The same, never translated.
+  const LinkStats& rawSnapStats(int sl, int i, int b) const {
+    return snap_stats_[sl][static_cast<std::size_t>(ring(i)) * num_joints_ + b];
+  }
+  /// Where a link's window and live statistics are evaluated for the point
+  /// p_L now: p_L itself, or on the rolling link p_L + rho Theta(now) x n (the
+  /// snapshots' statistics hold -rho Theta_i x n, so snapshot i is evaluated
+  /// at p_L + rho (Theta(now) - Theta_i) x n, where the point was then).
+  Vec3 evalPoint(int link, const Vec3& p_L) const { return link == roll_link_ ? Vec3(p_L + roll_shift_) : p_L; }
+  /// The rolling radius for the reference (link, p_L, n_L): the candidates'
+  /// windowed costs at the point, a radius charged for its freedom; rebuilds
+  /// the rolling statistics when it changes.
+  void chooseRolling(int link, const Vec3& p_L, const Vec3& n_L);
+  /// Makes roll_stats_ (and the sums) for roll_link_, roll_rho_ and roll_n_.
+  void rebuildRolling();
   /// The force models the window keeps statistics for: frames (base, link)
   /// x magnitudes (shared, per snapshot), as far as the options allow.
   int numFrames() const { return opts_.force_frame == ForceFrame::kAuto ? 2 : 1; }
@@ -242,6 +268,8 @@ class EvidenceWindow {
   /// slot's magnitude: a cycle makes only the links it reads (its particles'
   /// in the model in use, the reference's in the models compared).
   const LinkStats& liveTerm(int sl, int link) const;
+  /// The same, never translated (liveTerm on the rolling link translates it).
+  const LinkStats& rawLiveTerm(int sl, int link) const;
   /// Windowed cost and force (N, base frame, live sample) in slot sl.
   double evaluateSlot(int sl, int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
   /// evaluateSlot's constrained fit of the form (A, c, s) at the point.
@@ -276,6 +304,23 @@ class EvidenceWindow {
   bool free_ = false;                                  ///< evaluate() uses a force per snapshot
   bool drift_ = false;                                 ///< evaluate() uses a force changing at a constant rate
   std::vector<Mat3> snap_R_;                           ///< per snapshot and link, W x n: link orientations
+  // Rolling: Theta_b, the integral of link b's angular velocity (its own
+  // frame) since the window started; the contact of a fingertip that keeps
+  // its orientation moves on the link by -rho dTheta x n (no slip).
+  Vec3 theta_[kMaxJoints];
+  Mat3 prev_R_[kMaxJoints];
+  bool have_prev_R_ = false;
+  std::vector<Vec3> snap_theta_;               ///< per snapshot and link, W x n: Theta then
+  int roll_link_ = -1;                         ///< the link whose point rolls (-1: none)
+  double roll_rho_ = 0.0;                      ///< m
+  Vec3 roll_n_ = Vec3::UnitZ();                ///< the normal (link frame) the roll is about
+  Vec3 roll_shift_ = Vec3::Zero();             ///< rho Theta(now) x n
+  std::vector<LinkStats> roll_stats_[kSlots];  ///< per slot, W: roll_link_'s snapshots, translated
+  mutable LinkStats roll_live_[kSlots];        ///< the live term, translated by -roll_shift_
+  mutable unsigned roll_live_made_ = 0;        ///< bit sl: roll_live_[sl] is current
+  int roll_choice_link_ = -1;                  ///< the window chooseRolling last saw: link, ...
+  std::int64_t roll_choice_newest_ = 0;        ///< ... newest snapshot's time ...
+  int roll_choice_count_ = 0;                  ///< ... and snapshot count
   bool have_ref_ = false;
   int ref_link_ = 0;
   Vec3 ref_p_L_ = Vec3::Zero();
