@@ -49,7 +49,7 @@ struct EvidenceOptions {
   bool force_free = false;                     ///< per-snapshot force, shared point
   bool force_drift = false;                    ///< a force that changes at a constant rate, shared point
   int drift_min_joints = 4;                    ///< ... only on links at least this many joints see
-  int drift_min_terms = 5;                     ///< ... and with this many terms in the window
+  int drift_min_terms = 3;                     ///< ... and with this many terms in the window
   double drift_spread_ratio = 2.0;             ///< ... and a point at most this much less determined
   ForceFrame force_frame = ForceFrame::kBase;  ///< frame of the shared force
   bool forgetting = false;                     ///< drop snapshots the reference no longer explains
