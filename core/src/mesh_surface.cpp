@@ -27,6 +27,10 @@
 #include <string>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
 #include <BulletCollision/CollisionShapes/btTriangleIndexVertexArray.h>
 #include <BulletCollision/NarrowPhaseCollision/btRaycastCallback.h>
@@ -146,6 +150,54 @@ struct Closest {
   int feature = kFace;
 };
 
+/// Four of a near list's candidates' boxes in single precision (rounded to
+/// nearest), axis-major (lo[axis][lane]); an unused lane has an empty box
+/// (lo +inf, hi -inf), which every point is infinitely far from.
+struct NearBlock {
+  float lo[3][4];
+  float hi[3][4];
+};
+
+/// The prefilter's allowance for single-precision rounding, m: above the
+/// rounding of a point within kPrefilterReach of the link origin (half an
+/// ulp of 8, 4.8e-7), of a box bound of a link (within kMaxCoordinate = 10:
+/// 4.8e-7) and of their difference (within 18: 9.5e-7), together 1.9e-6.
+constexpr float kPrefilterSlack = 4e-6f;
+/// Points farther than this from the link origin, in any coordinate, m, skip
+/// the prefilter (single precision would not bound their rounding).
+constexpr double kPrefilterReach = 8.0;
+
+/// Bit j set: lane j's box may lie within sqrt(thr) of (px, py, pz); clear
+/// only where the box is certainly farther (by the slack, which exceeds the
+/// single-precision rounding, and a relative 1e-5 in thr, which the caller
+/// allows): then the exact double test (boxDistance2 against the same
+/// bound) rejects it too.
+inline int nearBlockMask(const NearBlock& b, const float pc[3], float thr) {
+#if defined(__SSE2__)
+  __m128 sum = _mm_setzero_ps();
+  for (int k = 0; k < 3; ++k) {
+    const __m128 pk = _mm_set1_ps(pc[k]);
+    const __m128 below = _mm_sub_ps(_mm_loadu_ps(b.lo[k]), pk);
+    const __m128 above = _mm_sub_ps(pk, _mm_loadu_ps(b.hi[k]));
+    const __m128 g =
+        _mm_max_ps(_mm_sub_ps(_mm_max_ps(below, above), _mm_set1_ps(kPrefilterSlack)), _mm_setzero_ps());
+    sum = _mm_add_ps(sum, _mm_mul_ps(g, g));
+  }
+  return _mm_movemask_ps(_mm_cmple_ps(sum, _mm_set1_ps(thr)));
+#else
+  int mask = 0;
+  for (int j = 0; j < 4; ++j) {
+    float sum = 0.0f;
+    for (int k = 0; k < 3; ++k) {
+      const float g = std::max(std::max(b.lo[k][j] - pc[k], pc[k] - b.hi[k][j]) - kPrefilterSlack, 0.0f);
+      sum += g * g;
+    }
+    if (sum <= thr) mask |= 1 << j;
+  }
+  return mask;
+#endif
+}
+
 /// One closed (or not) triangle mesh in a link frame, with its BVH.
 struct Mesh {
   std::vector<Vec3> vertices;  // Bullet reads these in place (3 doubles each)
@@ -174,6 +226,10 @@ struct Mesh {
   std::vector<int> near_list;      // leaf node indices
   std::vector<double> near_gap;    // per entry: that bound, m
   std::vector<double> near_reach;  // per triangle: r_t, m (0: no list)
+  // The list of t after t itself (entries near_begin[t] + 1 on), four to a
+  // block from near_block_begin[t]: closestNear's single-precision prefilter.
+  std::vector<NearBlock> near_blocks;
+  std::vector<int> near_block_begin;  // size() + 1 offsets into near_blocks
   // Declared in this order so the shape goes before the array it reads.
   std::unique_ptr<btTriangleIndexVertexArray> iva;
   std::unique_ptr<btBvhTriangleMeshShape> shape;
@@ -195,6 +251,8 @@ struct Mesh {
   bool closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int feature_h, Closest* out) const;
   /// Builds near_begin, near_list, near_gap and near_reach (touchable known).
   void buildNearLists();
+  /// Builds near_blocks and near_block_begin from the lists.
+  void buildNearBlocks();
   int depth = 0;  ///< longest root-to-leaf path of nodes, in nodes
   /// *hint (if given): a triangle near p, -1 for none; set to the closest
   /// triangle found (the same answer with or without it, sooner).
@@ -378,14 +436,16 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
   // later one (dist(p, s) >= g - dist(p, t)).
   const double dt = std::sqrt(d2h) + 1e-12;
   double stop = dt + std::sqrt(margin(best.d2));
-  for (int k = near_begin[hint] + 1, e = near_begin[hint + 1]; k < e; ++k) {
-    if (near_gap[k] > stop) break;
+  // Candidate k: past the stop, the end (every later one is past it too,
+  // and the stop only shrinks); else tested against the best.
+  auto visit = [&](int k) {
+    if (near_gap[k] > stop) return false;
     const Node& n = nodes[near_list[k]];
-    if (boxDistance2(n, p) > margin(best.d2)) continue;
+    if (boxDistance2(n, p) > margin(best.d2)) return true;
     const int s = n.second;
     const Tri& t = tris[s];
     const double plane = (p - t.a).dot(t.n);
-    if (plane * plane > margin(best.d2)) continue;
+    if (plane * plane > margin(best.d2)) return true;
     int feature = kFace;
     const Vec3 q = closestOnTriangle(p, t.a, t.b, t.c, &feature);
     const double d2 = (p - q).squaredNorm();
@@ -399,7 +459,25 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
     } else if (d2 < second) {
       second = d2;
     }
+    return true;
+  };
+  const int first = near_begin[hint] + 1, end = near_begin[hint + 1];
+  if (p.cwiseAbs().maxCoeff() < kPrefilterReach) {
+    // Four candidates at a time through the prefilter: those it clears the
+    // box test would skip (they change neither the best nor the stop), so
+    // the others meet the same tests in the same order as one by one.
+    const float pc[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+    for (int b = near_block_begin[hint], k0 = first; k0 < end; ++b, k0 += 4) {
+      if (near_gap[k0] > stop) break;
+      int mask = nearBlockMask(near_blocks[b], pc, static_cast<float>(margin(best.d2) * (1.0 + 2e-5)));
+      for (int j = 0; mask != 0; ++j, mask >>= 1)
+        if ((mask & 1) != 0 && !visit(k0 + j)) goto done;
+    }
+  } else {
+    for (int k = first; k < end; ++k)
+      if (!visit(k)) break;
   }
+done:
   if (best.tri < 0 || !(second > margin(best.d2))) return false;
   if (!(std::sqrt(d2h) + std::sqrt(best.d2) * (1.0 + 1e-6) + 1e-12 < 2.0 * r)) return false;
   *out = best;
@@ -433,8 +511,10 @@ void Mesh::buildNearLists() {
   near_list.clear();
   near_gap.clear();
   if (num_touchable == 0 || nodes.empty() ||
-      kCap * touchable_area < kPi * num_touchable * (2.0 * kReachWorth) * (2.0 * kReachWorth))
+      kCap * touchable_area < kPi * num_touchable * (2.0 * kReachWorth) * (2.0 * kReachWorth)) {
+    buildNearBlocks();  // none
     return;
+  }
   struct Cand {
     double d2;
     int tri, node;
@@ -524,6 +604,32 @@ void Mesh::buildNearLists() {
     near_reach[t] = reach;
   }
   near_begin[nt] = static_cast<int>(near_list.size());
+  buildNearBlocks();
+}
+
+void Mesh::buildNearBlocks() {
+  const int nt = size();
+  near_blocks.clear();
+  near_block_begin.assign(nt + 1, 0);
+  near_blocks.reserve(near_list.size() / 4 + nt);
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
+  for (int t = 0; t < nt; ++t) {
+    near_block_begin[t] = static_cast<int>(near_blocks.size());
+    const int first = near_begin[t] + 1, end = near_begin[t + 1];
+    for (int k0 = first; k0 < end; k0 += 4) {
+      NearBlock b;
+      for (int j = 0; j < 4; ++j) {
+        const bool used = k0 + j < end;
+        const Node& n = nodes[used ? near_list[k0 + j] : 0];
+        for (int a = 0; a < 3; ++a) {
+          b.lo[a][j] = used ? static_cast<float>(n.lo[a]) : kInfF;
+          b.hi[a][j] = used ? static_cast<float>(n.hi[a]) : -kInfF;
+        }
+      }
+      near_blocks.push_back(b);
+    }
+  }
+  near_block_begin[nt] = static_cast<int>(near_blocks.size());
 }
 
 double Mesh::signedDistance(const Vec3& p, int* hint) const {
