@@ -572,8 +572,9 @@ void Mesh::buildNearLists() {
         d2 = len > 0.0 ? std::max(pd.g2, axisGap2(tr, tris[s], axis / len)) : pd.g2;
         if (d2 > bound) continue;
       }
-      // A max-heap by (d2, tri) of the kCap + 1 nearest: a nearer one
-      // replaces its top once it is full.
+      // The kCap + 1 nearest by (d2, tri): gathered as they come, then,
+      // once there are that many, a max-heap whose top a nearer one
+      // replaces (most lists never fill it: no heap work for them).
       const Cand c{d2, s, pd.node};
       if (size == kCap + 1) {
         if (!before(c, heap[0])) continue;
@@ -582,12 +583,12 @@ void Mesh::buildNearLists() {
         std::push_heap(heap, heap + size, before);
       } else {
         heap[size++] = c;
-        std::push_heap(heap, heap + size, before);
+        if (size == kCap + 1) std::make_heap(heap, heap + size, before);
       }
       if (size == kCap + 1) bound = std::min(limit2, heap[0].d2);
       if (bound < 4.0 * kReachMin * kReachMin) break;  // the list would reach less than kReachMin: none
     }
-    std::sort_heap(heap, heap + size, before);
+    std::sort(heap, heap + size, before);  // a strict total order (the triangles differ): one result
     // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
     double reach = kReachMax;
     int count = size;
