@@ -217,6 +217,12 @@ struct Mesh {
   std::vector<int> piece_start;     // first triangle of each piece (file or primitive), then size()
   bool watertight = true;           // one piece, closed: the pseudo-normal sign is exact
   std::vector<WindingNode> wnodes;  // per node, for the winding number
+  // Per node, for the line walk: its box grown by kSegmentBoxSlack,
+  // slab[0] = lo - slack, slab[1] = hi + slack (the values segmentMeetsBox computes).
+  struct SlabBox {
+    double slab[2][3];
+  };
+  std::vector<SlabBox> slab_boxes;
   // Local candidates of the hinted touchable query (closestNear): per
   // touchable triangle t, every touchable triangle that may lie within 2 r_t
   // of t (by a lower bound of their distance: the larger of their boxes'
@@ -757,6 +763,29 @@ inline bool segmentMeetsBox(const Vec3& s, const Vec3& inv_d, const Vec3& d, con
   return true;
 }
 
+/// segmentMeetsBox for a segment with no zero (and no subnormal) direction
+/// component, each slab's entry and exit bound picked once by the sign of
+/// the direction: (lo - s) inv_d <= (hi - s) inv_d where inv_d > 0 (rounding
+/// is monotone), so this is the pair segmentMeetsBox orders by a compare,
+/// the same values in the same order: the same answer.
+struct SegmentSlabs {
+  Vec3 s, inv;
+  int neg[3];
+  SegmentSlabs(const Vec3& start, const Vec3& inv_d) : s(start), inv(inv_d) {
+    for (int k = 0; k < 3; ++k) neg[k] = inv_d[k] < 0.0 ? 1 : 0;
+  }
+  bool meets(const Mesh::SlabBox& n) const {
+    double t0 = 0.0, t1 = 1.0;
+    for (int k = 0; k < 3; ++k) {
+      const double a = (n.slab[neg[k]][k] - s[k]) * inv[k], b = (n.slab[1 - neg[k]][k] - s[k]) * inv[k];
+      t0 = std::max(t0, a);
+      t1 = std::min(t1, b);
+      if (t0 > t1) return false;
+    }
+    return true;
+  }
+};
+
 /// No link geometry reaches this far from its link frame, m: a mesh in
 /// millimetres without its scale 0.001 does, and so does a garbage vertex.
 constexpr double kMaxCoordinate = 10.0;
@@ -930,6 +959,13 @@ void finish(Mesh* m, const std::string& what) {
       const Node& nd = m->nodes[k];
       if (nd.left >= 0) level[nd.left] = level[nd.second] = level[k] + 1;
       m->depth = std::max(m->depth, level[k]);
+    }
+  }
+  m->slab_boxes.resize(m->nodes.size());
+  for (std::size_t k = 0; k < m->nodes.size(); ++k) {
+    for (int a = 0; a < 3; ++a) {
+      m->slab_boxes[k].slab[0][a] = m->nodes[k].lo[a] - kSegmentBoxSlack;
+      m->slab_boxes[k].slab[1][a] = m->nodes[k].hi[a] + kSegmentBoxSlack;
     }
   }
   // Winding-number moments; children come after their parent.
@@ -1389,13 +1425,15 @@ int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_
   const Vec3 d = to - from;
   const Vec3 inv_d(d.x() != 0.0 ? 1.0 / d.x() : 0.0, d.y() != 0.0 ? 1.0 / d.y() : 0.0,
                    d.z() != 0.0 ? 1.0 / d.z() : 0.0);
+  const bool slabs = inv_d.allFinite() && (d.array() != 0.0).all();
+  const SegmentSlabs seg(from, inv_d);
   int stack[kMaxWalkDepth + 1];  // a pending right child per level, and the node in hand
   int top = 0;
   stack[top++] = 0;
   while (top > 0) {
     const int i = stack[--top];
     const Node& n = m->nodes[i];
-    if (!segmentMeetsBox(from, inv_d, d, n)) continue;
+    if (!(slabs ? seg.meets(m->slab_boxes[i]) : segmentMeetsBox(from, inv_d, d, n))) continue;
     if (n.left < 0) {
       collector.triangle(n.second);
     } else {
