@@ -223,6 +223,14 @@ struct Mesh {
     double slab[2][3];
   };
   std::vector<SlabBox> slab_boxes;
+  // Per internal node, its children's boxes side by side (lane 0 the left
+  // child, lane 1 the right), axis-major, for the closest-point walk: both
+  // box distances at once.  Leaves' entries are unused.
+  struct ChildBoxes {
+    double lo[3][2];
+    double hi[3][2];
+  };
+  std::vector<ChildBoxes> child_boxes;
   // Local candidates of the hinted touchable query (closestNear): per
   // touchable triangle t, every touchable triangle that may lie within 2 r_t
   // of t (by a lower bound of their distance: the larger of their boxes'
@@ -340,6 +348,31 @@ void Mesh::nearest(int i, const Vec3& p, bool touchable_only, Closest* best) con
 /// Longest path the iterative walk's stack holds (deeper trees use the recursion).
 constexpr int kMaxWalkDepth = 96;
 
+/// boxDistance2 of both children of internal node n (ChildBoxes c) at p:
+/// the same operations per lane ((lo - p) max (p - hi) max 0, squared,
+/// (x + y) + z), so the same values.
+inline void childDistances2(const Mesh::ChildBoxes& c, const Node& n, const Node* nodes, const Vec3& p,
+                            double* dl, double* dr) {
+#if defined(__SSE2__)
+  (void)n;
+  (void)nodes;
+  __m128d sum = _mm_setzero_pd();
+  for (int k = 0; k < 3; ++k) {
+    const __m128d pk = _mm_set1_pd(p[k]);
+    const __m128d g = _mm_max_pd(_mm_max_pd(_mm_sub_pd(_mm_loadu_pd(c.lo[k]), pk), _mm_sub_pd(pk, _mm_loadu_pd(c.hi[k]))),
+                                 _mm_setzero_pd());
+    const __m128d g2 = _mm_mul_pd(g, g);
+    sum = k == 0 ? g2 : _mm_add_pd(sum, g2);
+  }
+  *dl = _mm_cvtsd_f64(sum);
+  *dr = _mm_cvtsd_f64(_mm_unpackhi_pd(sum, sum));
+#else
+  (void)c;
+  *dl = boxDistance2(nodes[n.left], p);
+  *dr = boxDistance2(nodes[n.second], p);
+#endif
+}
+
 void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) const {
   // The recursion, unrolled: at an internal node the nearer child is entered
   // at once when nearer than the best, the farther one pushed with its box
@@ -357,10 +390,12 @@ void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) c
     if (n.left < 0) {
       visitLeaf(n.second, p, touchable_only, best);
     } else {
-      const Node& l = nodes[n.left];
-      const Node& r = nodes[n.second];
-      const double dl = touchable_only && !l.touchable ? kInf : boxDistance2(l, p);
-      const double dr = touchable_only && !r.touchable ? kInf : boxDistance2(r, p);
+      double dl, dr;
+      childDistances2(child_boxes[i], n, nodes.data(), p, &dl, &dr);
+      if (touchable_only) {
+        if (!nodes[n.left].touchable) dl = kInf;
+        if (!nodes[n.second].touchable) dr = kInf;
+      }
       const bool left_first = dl <= dr;
       const int first = left_first ? n.left : n.second;
       const double d_first = left_first ? dl : dr;
@@ -959,6 +994,17 @@ void finish(Mesh* m, const std::string& what) {
       const Node& nd = m->nodes[k];
       if (nd.left >= 0) level[nd.left] = level[nd.second] = level[k] + 1;
       m->depth = std::max(m->depth, level[k]);
+    }
+  }
+  m->child_boxes.resize(m->nodes.size());
+  for (std::size_t k = 0; k < m->nodes.size(); ++k) {
+    const Node& nd = m->nodes[k];
+    if (nd.left < 0) continue;
+    for (int a = 0; a < 3; ++a) {
+      m->child_boxes[k].lo[a][0] = m->nodes[nd.left].lo[a];
+      m->child_boxes[k].lo[a][1] = m->nodes[nd.second].lo[a];
+      m->child_boxes[k].hi[a][0] = m->nodes[nd.left].hi[a];
+      m->child_boxes[k].hi[a][1] = m->nodes[nd.second].hi[a];
     }
   }
   m->slab_boxes.resize(m->nodes.size());
