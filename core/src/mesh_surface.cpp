@@ -976,6 +976,11 @@ void finish(Mesh* m, const std::string& what) {
   static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles for Bullet");
   m->iva = std::make_unique<btTriangleIndexVertexArray>();
   m->iva->addIndexedMesh(im, PHY_INTEGER);
+  // The shape's local box, which its BVH is quantized over: the exact
+  // coordinate range of the triangles' vertices, as Bullet's own pass finds
+  // it (the vertex farthest along each axis, collision margin 0), so the
+  // same BVH, without that pass (six walks over every triangle).
+  m->iva->setPremadeAabb(toBt(m->lo), toBt(m->hi));
   m->shape = std::make_unique<btBvhTriangleMeshShape>(m->iva.get(), /*useQuantizedAabbCompression=*/true);
 
   // Take Bullet's hierarchy for the closest-point walk; recompute the boxes
