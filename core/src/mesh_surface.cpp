@@ -574,6 +574,7 @@ void Mesh::buildNearLists() {
     const Tri& tr = tris[t];
     const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
     const Vec3 centre = (tr.a + tr.b + tr.c) / 3.0;  // as a leaf's WindingNode::centre
+#if !defined(__SSE2__)
     auto boxGap2 = [&tlo, &thi](const Node& n) {
       double g2 = 0.0;
       for (int k = 0; k < 3; ++k) {
@@ -582,6 +583,7 @@ void Mesh::buildNearLists() {
       }
       return g2;
     };
+#endif
     int size = 0;
     double bound = limit2;  // prunes: the cap + 1-th candidate's once there are that many
     int top = 0;
@@ -595,7 +597,26 @@ void Mesh::buildNearLists() {
       if (n.left >= 0) {
         const Node& l = nodes[n.left];
         const Node& r = nodes[n.second];
+#if defined(__SSE2__)
+        // boxGap2 of both children at once: per lane the same operations
+        // (a gap not above 0 adds +0, as boxGap2's skipped term), so the
+        // same values.
+        double gl, gr;
+        {
+          const ChildBoxes& c = child_boxes[pd.node];
+          __m128d sum = _mm_setzero_pd();
+          for (int k = 0; k < 3; ++k) {
+            const __m128d g = _mm_max_pd(_mm_max_pd(_mm_sub_pd(_mm_loadu_pd(c.lo[k]), _mm_set1_pd(thi[k])),
+                                                    _mm_sub_pd(_mm_set1_pd(tlo[k]), _mm_loadu_pd(c.hi[k]))),
+                                         _mm_setzero_pd());
+            sum = _mm_add_pd(sum, _mm_mul_pd(g, g));
+          }
+          gl = l.touchable ? _mm_cvtsd_f64(sum) : kInf;
+          gr = r.touchable ? _mm_cvtsd_f64(_mm_unpackhi_pd(sum, sum)) : kInf;
+        }
+#else
         const double gl = l.touchable ? boxGap2(l) : kInf, gr = r.touchable ? boxGap2(r) : kInf;
+#endif
         if (gl <= gr) {
           if (gr <= bound) stack[top++] = Pending{n.second, gr};
           if (gl <= bound) stack[top++] = Pending{n.left, gl};
