@@ -477,6 +477,9 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
   // later one (dist(p, s) >= g - dist(p, t)).
   const double dt = std::sqrt(d2h) + 1e-12;
   double stop = dt + std::sqrt(margin(best.d2));
+  // The prefilter's bound for the best so far (kept with it).
+  auto prefilterBound = [&margin](double d2) { return static_cast<float>(margin(d2) * (1.0 + 2e-5)); };
+  float thr = prefilterBound(best.d2);
   // Candidate k: past the stop, the end (every later one is past it too,
   // and the stop only shrinks); else tested against the best.
   auto visit = [&](int k) {
@@ -497,6 +500,7 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
       best.tri = s;
       best.feature = feature;
       stop = dt + std::sqrt(margin(best.d2));
+      thr = prefilterBound(best.d2);
     } else if (d2 < second) {
       second = d2;
     }
@@ -510,7 +514,7 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
     const float pc[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
     for (int b = near_block_begin[hint], k0 = first; k0 < end; ++b, k0 += 4) {
       if (near_gap[k0] > stop) break;
-      int mask = nearBlockMask(near_blocks[b], pc, static_cast<float>(margin(best.d2) * (1.0 + 2e-5)));
+      int mask = nearBlockMask(near_blocks[b], pc, thr);
       for (int j = 0; mask != 0; ++j, mask >>= 1)
         if ((mask & 1) != 0 && !visit(k0 + j)) goto done;
     }
