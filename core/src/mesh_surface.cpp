@@ -59,6 +59,9 @@ inline btVector3 toBt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
 
 /// Closest point to p on triangle abc and the feature it lies on (Ericson,
 /// Real-Time Collision Detection, 5.1.5).
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
 inline Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, int* feature) {
   const Vec3 ab = b - a;
   const Vec3 ac = c - a;
