@@ -402,7 +402,10 @@ void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) c
       const bool left_first = dl <= dr;
       const int first = left_first ? n.left : n.second;
       const double d_first = left_first ? dl : dr;
-      stack[top++] = Pending{left_first ? n.second : n.left, left_first ? dr : dl};
+      // A farther child not nearer than the best now never will be (the
+      // best only shrinks): the pop would skip it, so it is not pushed.
+      const double d_second = left_first ? dr : dl;
+      if (d_second < best->d2) stack[top++] = Pending{left_first ? n.second : n.left, d_second};
       if (d_first < best->d2) {
         i = first;
         continue;
