@@ -232,6 +232,7 @@ struct Mesh {
   struct ChildBoxes {
     double lo[3][2];
     double hi[3][2];
+    bool touchable[2];  // the children's Node::touchable
   };
   std::vector<ChildBoxes> child_boxes;
   // Local candidates of the hinted touchable query (closestNear): per
@@ -396,8 +397,8 @@ void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) c
       double dl, dr;
       childDistances2(child_boxes[i], n, nodes.data(), p, &dl, &dr);
       if (touchable_only) {
-        if (!nodes[n.left].touchable) dl = kInf;
-        if (!nodes[n.second].touchable) dr = kInf;
+        if (!child_boxes[i].touchable[0]) dl = kInf;
+        if (!child_boxes[i].touchable[1]) dr = kInf;
       }
       const bool left_first = dl <= dr;
       const int first = left_first ? n.left : n.second;
@@ -1042,6 +1043,8 @@ void finish(Mesh* m, const std::string& what) {
       m->child_boxes[k].hi[a][0] = m->nodes[nd.left].hi[a];
       m->child_boxes[k].hi[a][1] = m->nodes[nd.second].hi[a];
     }
+    m->child_boxes[k].touchable[0] = m->nodes[nd.left].touchable;  // updated with the hidden faces
+    m->child_boxes[k].touchable[1] = m->nodes[nd.second].touchable;
   }
   m->slab_boxes.resize(m->nodes.size());
   for (std::size_t k = 0; k < m->nodes.size(); ++k) {
@@ -1343,6 +1346,10 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
       Node& nd = m.nodes[k];
       nd.touchable =
           nd.left < 0 ? m.touchable[nd.second] != 0 : m.nodes[nd.left].touchable || m.nodes[nd.second].touchable;
+      if (nd.left >= 0) {
+        m.child_boxes[k].touchable[0] = m.nodes[nd.left].touchable;
+        m.child_boxes[k].touchable[1] = m.nodes[nd.second].touchable;
+      }
     }
     m.buildNearLists();
   }
