@@ -1516,18 +1516,19 @@ int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_
                    d.z() != 0.0 ? 1.0 / d.z() : 0.0);
   const bool slabs = inv_d.allFinite() && (d.array() != 0.0).all();
   const SegmentSlabs seg(from, inv_d);
+  // A node is tested before it is pushed (the same nodes reach the
+  // collector in the same order; a missed one costs no push and pop).
+  auto meets = [&](int i) { return slabs ? seg.meets(m->slab_boxes[i]) : segmentMeetsBox(from, inv_d, d, m->nodes[i]); };
   int stack[kMaxWalkDepth + 1];  // a pending right child per level, and the node in hand
   int top = 0;
-  stack[top++] = 0;
+  if (meets(0)) stack[top++] = 0;
   while (top > 0) {
-    const int i = stack[--top];
-    const Node& n = m->nodes[i];
-    if (!(slabs ? seg.meets(m->slab_boxes[i]) : segmentMeetsBox(from, inv_d, d, n))) continue;
+    const Node& n = m->nodes[stack[--top]];
     if (n.left < 0) {
       collector.triangle(n.second);
     } else {
-      stack[top++] = n.second;  // after the left subtree
-      stack[top++] = n.left;
+      if (meets(n.second)) stack[top++] = n.second;  // after the left subtree
+      if (meets(n.left)) stack[top++] = n.left;
     }
   }
   return collector.count();
