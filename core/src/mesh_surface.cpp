@@ -567,115 +567,132 @@ void Mesh::buildNearLists() {
     buildNearBlocks();  // none
     return;
   }
+  // The list of t is the kCap + 1 least (d2, tri) over the touchable
+  // triangles s with d2 = max(gap2, axis gap2) <= limit2 (gap2: of their
+  // boxes; t itself first, d2 -1), less those beyond 2 r_t: a function of t
+  // alone.  It is computed per cluster (a subtree of at most kCluster
+  // triangles): one walk gathers every touchable leaf whose box gap to the
+  // cluster's box is within limit (a superset of each member's: a member's
+  // box lies in the cluster's, so its gaps are no smaller, rounding being
+  // monotone, and an ancestor's gap is no larger than its leaves'); each
+  // member then computes d2 for the gathered leaves, exactly as the
+  // member's own walk of the tree would, and keeps the least.
   struct Cand {
     double d2;
     int tri, node;
   };
   auto before = [](const Cand& x, const Cand& y) { return x.d2 != y.d2 ? x.d2 < y.d2 : x.tri < y.tri; };
-  Cand heap[kCap + 1];  // the kCap + 1 nearest so far, by (d2, tri)
-  struct Pending {
-    int node;
-    double g2;
-  };
-  std::vector<Pending> stack(depth + 2);  // a depth-first walk holds at most depth + 1 pending nodes
+  constexpr int kCluster = 16;
   const double limit2 = 4.0 * kReachMax * kReachMax;
+  const int nn = static_cast<int>(nodes.size());
+  std::vector<int> leaves_below(nn, 1);  // children come after their parent
+  for (int k = nn - 1; k >= 0; --k)
+    if (nodes[k].left >= 0) leaves_below[k] = leaves_below[nodes[k].left] + leaves_below[nodes[k].second];
+  // Box gap squared of box [lo, hi] to node n: per axis the larger of the
+  // two differences, the positive ones squared and summed x, y, z.
+  auto gap2 = [](const Vec3& blo, const Vec3& bhi, const Node& n) {
+    double g2 = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double g = std::max(n.lo[k] - bhi[k], blo[k] - n.hi[k]);
+      if (g > 0.0) g2 += g * g;
+    }
+    return g2;
+  };
+  // Per triangle: its list, as (node, gap) runs of kCap.
+  std::vector<int> list_node(static_cast<std::size_t>(nt) * kCap);
+  std::vector<double> list_gap(static_cast<std::size_t>(nt) * kCap);
+  std::vector<int> list_size(nt, 0);
+  std::vector<int> members, gathered, todo;
+  std::vector<Cand> cands;
+  todo.push_back(0);
+  while (!todo.empty()) {
+    const int c = todo.back();
+    todo.pop_back();
+    if (!nodes[c].touchable) continue;
+    if (leaves_below[c] > kCluster) {
+      todo.push_back(nodes[c].second);
+      todo.push_back(nodes[c].left);
+      continue;
+    }
+    // The cluster's members and the leaves near its box.
+    members.clear();
+    gathered.clear();
+    const Vec3 clo = nodes[c].lo, chi = nodes[c].hi;
+    std::vector<int>& walk = todo;  // reused below the pending clusters
+    const std::size_t base = walk.size();
+    walk.push_back(c);
+    while (walk.size() > base) {
+      const int i = walk.back();
+      walk.pop_back();
+      if (nodes[i].left < 0) {
+        if (touchable[nodes[i].second]) members.push_back(i);
+      } else {
+        walk.push_back(nodes[i].second);
+        walk.push_back(nodes[i].left);
+      }
+    }
+    walk.push_back(0);
+    while (walk.size() > base) {
+      const int i = walk.back();
+      walk.pop_back();
+      const Node& n = nodes[i];
+      if (!n.touchable || gap2(clo, chi, n) > limit2) continue;
+      if (n.left < 0) {
+        gathered.push_back(i);
+      } else {
+        walk.push_back(n.second);
+        walk.push_back(n.left);
+      }
+    }
+    for (const int mi : members) {
+      const int t = nodes[mi].second;
+      const Tri& tr = tris[t];
+      const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
+      const Vec3 centre = (tr.a + tr.b + tr.c) / 3.0;  // as a leaf's WindingNode::centre
+      cands.clear();
+      for (const int li : gathered) {
+        const Node& n = nodes[li];
+        const double g2 = gap2(tlo, thi, n);
+        if (g2 > limit2) continue;
+        const int s = n.second;
+        double d2 = -1.0;  // the list's own triangle goes first
+        if (s != t) {
+          const Vec3 axis = wnodes[li].centre - centre;  // the leaf's triangle centroid
+          const double len = axis.norm();
+          d2 = len > 0.0 ? std::max(g2, axisGap2(tr, tris[s], axis / len)) : g2;
+          if (d2 > limit2) continue;
+        }
+        cands.push_back(Cand{d2, s, li});
+      }
+      int size = static_cast<int>(cands.size());
+      if (size > kCap + 1) {
+        std::nth_element(cands.begin(), cands.begin() + kCap, cands.end(), before);
+        size = kCap + 1;
+      }
+      std::sort(cands.begin(), cands.begin() + size, before);  // a strict total order: one result
+      // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
+      double reach = kReachMax;
+      int count = size;
+      if (count > kCap) {
+        reach = std::min(reach, 0.5 * std::sqrt(cands[kCap].d2) * (1.0 - 1e-9));
+        count = 0;
+        while (count < kCap && cands[count].d2 <= 4.0 * reach * reach) ++count;
+      }
+      if (reach < kReachMin || size == 0 || cands[0].tri != t) continue;
+      for (int k = 0; k < count; ++k) {
+        list_node[static_cast<std::size_t>(t) * kCap + k] = cands[k].node;
+        list_gap[static_cast<std::size_t>(t) * kCap + k] = std::sqrt(std::max(cands[k].d2, 0.0));
+      }
+      list_size[t] = count;
+      near_reach[t] = reach;
+    }
+  }
   for (int t = 0; t < nt; ++t) {
     near_begin[t] = static_cast<int>(near_list.size());
-    if (!touchable[t]) continue;
-    const Tri& tr = tris[t];
-    const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
-    const Vec3 centre = (tr.a + tr.b + tr.c) / 3.0;  // as a leaf's WindingNode::centre
-#if !defined(__SSE2__)
-    auto boxGap2 = [&tlo, &thi](const Node& n) {
-      double g2 = 0.0;
-      for (int k = 0; k < 3; ++k) {
-        const double g = std::max(n.lo[k] - thi[k], tlo[k] - n.hi[k]);
-        if (g > 0.0) g2 += g * g;
-      }
-      return g2;
-    };
-#endif
-    int size = 0;
-    double bound = limit2;  // prunes: the cap + 1-th candidate's once there are that many
-    int top = 0;
-    stack[top++] = Pending{0, 0.0};
-    // Depth first, nearer child first, so the heap holds near candidates
-    // early and its last entry prunes the rest.
-    while (top > 0) {
-      const Pending pd = stack[--top];
-      if (pd.g2 > bound) continue;
-      const Node& n = nodes[pd.node];
-      if (n.left >= 0) {
-        const Node& l = nodes[n.left];
-        const Node& r = nodes[n.second];
-#if defined(__SSE2__)
-        // boxGap2 of both children at once: per lane the same operations
-        // (a gap not above 0 adds +0, as boxGap2's skipped term), so the
-        // same values.
-        double gl, gr;
-        {
-          const ChildBoxes& c = child_boxes[pd.node];
-          __m128d sum = _mm_setzero_pd();
-          for (int k = 0; k < 3; ++k) {
-            const __m128d g = _mm_max_pd(_mm_max_pd(_mm_sub_pd(_mm_loadu_pd(c.lo[k]), _mm_set1_pd(thi[k])),
-                                                    _mm_sub_pd(_mm_set1_pd(tlo[k]), _mm_loadu_pd(c.hi[k]))),
-                                         _mm_setzero_pd());
-            sum = _mm_add_pd(sum, _mm_mul_pd(g, g));
-          }
-          gl = l.touchable ? _mm_cvtsd_f64(sum) : kInf;
-          gr = r.touchable ? _mm_cvtsd_f64(_mm_unpackhi_pd(sum, sum)) : kInf;
-        }
-#else
-        const double gl = l.touchable ? boxGap2(l) : kInf, gr = r.touchable ? boxGap2(r) : kInf;
-#endif
-        if (gl <= gr) {
-          if (gr <= bound) stack[top++] = Pending{n.second, gr};
-          if (gl <= bound) stack[top++] = Pending{n.left, gl};
-        } else {
-          if (gl <= bound) stack[top++] = Pending{n.left, gl};
-          if (gr <= bound) stack[top++] = Pending{n.second, gr};
-        }
-        continue;
-      }
-      const int s = n.second;
-      double d2 = -1.0;  // the list's own triangle goes first
-      if (s != t) {
-        const Vec3 axis = wnodes[pd.node].centre - centre;  // the leaf's triangle centroid
-        const double len = axis.norm();
-        d2 = len > 0.0 ? std::max(pd.g2, axisGap2(tr, tris[s], axis / len)) : pd.g2;
-        if (d2 > bound) continue;
-      }
-      // The kCap + 1 nearest by (d2, tri): gathered as they come, then,
-      // once there are that many, a max-heap whose top a nearer one
-      // replaces (most lists never fill it: no heap work for them).
-      const Cand c{d2, s, pd.node};
-      if (size == kCap + 1) {
-        if (!before(c, heap[0])) continue;
-        std::pop_heap(heap, heap + size, before);
-        heap[kCap] = c;
-        std::push_heap(heap, heap + size, before);
-      } else {
-        heap[size++] = c;
-        if (size == kCap + 1) std::make_heap(heap, heap + size, before);
-      }
-      if (size == kCap + 1) bound = std::min(limit2, heap[0].d2);
-      if (bound < 4.0 * kReachMin * kReachMin) break;  // the list would reach less than kReachMin: none
+    for (int k = 0; k < list_size[t]; ++k) {
+      near_list.push_back(list_node[static_cast<std::size_t>(t) * kCap + k]);
+      near_gap.push_back(list_gap[static_cast<std::size_t>(t) * kCap + k]);
     }
-    std::sort(heap, heap + size, before);  // a strict total order (the triangles differ): one result
-    // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
-    double reach = kReachMax;
-    int count = size;
-    if (count > kCap) {
-      reach = std::min(reach, 0.5 * std::sqrt(heap[kCap].d2) * (1.0 - 1e-9));
-      count = 0;
-      while (count < kCap && heap[count].d2 <= 4.0 * reach * reach) ++count;
-    }
-    if (reach < kReachMin || size == 0 || heap[0].tri != t) continue;
-    for (int k = 0; k < count; ++k) {
-      near_list.push_back(heap[k].node);
-      near_gap.push_back(std::sqrt(std::max(heap[k].d2, 0.0)));
-    }
-    near_reach[t] = reach;
   }
   near_begin[nt] = static_cast<int>(near_list.size());
   buildNearBlocks();
