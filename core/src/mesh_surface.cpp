@@ -598,10 +598,10 @@ void Mesh::buildNearLists() {
     }
     return g2;
   };
-  // Per triangle: its list, as (node, gap) runs of kCap.
-  std::vector<int> list_node(static_cast<std::size_t>(nt) * kCap);
-  std::vector<double> list_gap(static_cast<std::size_t>(nt) * kCap);
-  std::vector<int> list_size(nt, 0);
+  // The lists in the order they are made (clusters), each at list_start[t].
+  std::vector<int> list_node;
+  std::vector<double> list_gap;
+  std::vector<int> list_start(nt, 0), list_size(nt, 0);
   std::vector<int> members, gathered, todo;
   std::vector<Cand> cands;
   todo.push_back(0);
@@ -679,20 +679,22 @@ void Mesh::buildNearLists() {
         while (count < kCap && cands[count].d2 <= 4.0 * reach * reach) ++count;
       }
       if (reach < kReachMin || size == 0 || cands[0].tri != t) continue;
+      list_start[t] = static_cast<int>(list_node.size());
       for (int k = 0; k < count; ++k) {
-        list_node[static_cast<std::size_t>(t) * kCap + k] = cands[k].node;
-        list_gap[static_cast<std::size_t>(t) * kCap + k] = std::sqrt(std::max(cands[k].d2, 0.0));
+        list_node.push_back(cands[k].node);
+        list_gap.push_back(std::sqrt(std::max(cands[k].d2, 0.0)));
       }
       list_size[t] = count;
       near_reach[t] = reach;
     }
   }
+  near_list.reserve(list_node.size());
+  near_gap.reserve(list_gap.size());
   for (int t = 0; t < nt; ++t) {
     near_begin[t] = static_cast<int>(near_list.size());
-    for (int k = 0; k < list_size[t]; ++k) {
-      near_list.push_back(list_node[static_cast<std::size_t>(t) * kCap + k]);
-      near_gap.push_back(list_gap[static_cast<std::size_t>(t) * kCap + k]);
-    }
+    near_list.insert(near_list.end(), list_node.begin() + list_start[t],
+                     list_node.begin() + list_start[t] + list_size[t]);
+    near_gap.insert(near_gap.end(), list_gap.begin() + list_start[t], list_gap.begin() + list_start[t] + list_size[t]);
   }
   near_begin[nt] = static_cast<int>(near_list.size());
   buildNearBlocks();
