@@ -59,10 +59,8 @@ inline btVector3 toBt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
 
 /// Closest point to p on triangle abc and the feature it lies on (Ericson,
 /// Real-Time Collision Detection, 5.1.5).
-#if defined(__GNUC__)
-__attribute__((always_inline))
-#endif
-inline Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, int* feature) {
+[[gnu::always_inline]] inline Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c,
+                                                     int* feature) {
   const Vec3 ab = b - a;
   const Vec3 ac = c - a;
   const Vec3 ap = p - a;
@@ -182,8 +180,7 @@ inline int nearBlockMask(const NearBlock& b, const float pc[3], float thr) {
     const __m128 pk = _mm_set1_ps(pc[k]);
     const __m128 below = _mm_sub_ps(_mm_loadu_ps(b.lo[k]), pk);
     const __m128 above = _mm_sub_ps(pk, _mm_loadu_ps(b.hi[k]));
-    const __m128 g =
-        _mm_max_ps(_mm_sub_ps(_mm_max_ps(below, above), _mm_set1_ps(kPrefilterSlack)), _mm_setzero_ps());
+    const __m128 g = _mm_max_ps(_mm_sub_ps(_mm_max_ps(below, above), _mm_set1_ps(kPrefilterSlack)), _mm_setzero_ps());
     sum = _mm_add_ps(sum, _mm_mul_ps(g, g));
   }
   return _mm_movemask_ps(_mm_cmple_ps(sum, _mm_set1_ps(thr)));
@@ -355,16 +352,16 @@ constexpr int kMaxWalkDepth = 96;
 /// boxDistance2 of both children of internal node n (ChildBoxes c) at p:
 /// the same operations per lane ((lo - p) max (p - hi) max 0, squared,
 /// (x + y) + z), so the same values.
-inline void childDistances2(const Mesh::ChildBoxes& c, const Node& n, const Node* nodes, const Vec3& p,
-                            double* dl, double* dr) {
+inline void childDistances2(const Mesh::ChildBoxes& c, const Node& n, const Node* nodes, const Vec3& p, double* dl,
+                            double* dr) {
 #if defined(__SSE2__)
   (void)n;
   (void)nodes;
   __m128d sum = _mm_setzero_pd();
   for (int k = 0; k < 3; ++k) {
     const __m128d pk = _mm_set1_pd(p[k]);
-    const __m128d g = _mm_max_pd(_mm_max_pd(_mm_sub_pd(_mm_loadu_pd(c.lo[k]), pk), _mm_sub_pd(pk, _mm_loadu_pd(c.hi[k]))),
-                                 _mm_setzero_pd());
+    const __m128d g = _mm_max_pd(
+        _mm_max_pd(_mm_sub_pd(_mm_loadu_pd(c.lo[k]), pk), _mm_sub_pd(pk, _mm_loadu_pd(c.hi[k]))), _mm_setzero_pd());
     const __m128d g2 = _mm_mul_pd(g, g);
     sum = k == 0 ? g2 : _mm_add_pd(sum, g2);
   }
@@ -1537,7 +1534,9 @@ int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_
   const SegmentSlabs seg(from, inv_d);
   // A node is tested before it is pushed (the same nodes reach the
   // collector in the same order; a missed one costs no push and pop).
-  auto meets = [&](int i) { return slabs ? seg.meets(m->slab_boxes[i]) : segmentMeetsBox(from, inv_d, d, m->nodes[i]); };
+  auto meets = [&](int i) {
+    return slabs ? seg.meets(m->slab_boxes[i]) : segmentMeetsBox(from, inv_d, d, m->nodes[i]);
+  };
   int stack[kMaxWalkDepth + 1];  // a pending right child per level, and the node in hand
   int top = 0;
   if (meets(0)) stack[top++] = 0;
