@@ -4,7 +4,7 @@ find_package(GTest REQUIRED)
 # One gtest executable for the core library; tests/core mirrors core/.
 file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
 add_executable(core_tests ${CORE_TEST_SOURCES})
-target_link_libraries(core_tests PRIVATE contact_test_support GTest::gtest_main)
+target_link_libraries(core_tests PRIVATE contact_test_support GTest::gtest_main PkgConfig::BULLET)  # test_bullet_bvh
 target_compile_options(core_tests PRIVATE ${CONTACT_WARNINGS})
 target_compile_definitions(core_tests PRIVATE CONTACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" EIGEN_RUNTIME_NO_MALLOC)
 include(GoogleTest)
