@@ -151,9 +151,10 @@ struct Closest {
   int feature = kFace;
 };
 
-/// Four of a near list's candidates' boxes in single precision (rounded to
-/// nearest), axis-major (lo[axis][lane]); an unused lane has an empty box
-/// (lo +inf, hi -inf), which every point is infinitely far from.
+/// Four of a near list's candidates' boxes grown by kPrefilterSlack, in
+/// single precision (rounded to nearest), axis-major (lo[axis][lane]); an
+/// unused lane has an empty box (lo +inf, hi -inf), which every point is
+/// infinitely far from.
 struct NearBlock {
   float lo[3][4];
   float hi[3][4];
@@ -161,18 +162,19 @@ struct NearBlock {
 
 /// The prefilter's allowance for single-precision rounding, m: above the
 /// rounding of a point within kPrefilterReach of the link origin (half an
-/// ulp of 8, 4.8e-7), of a box bound of a link (within kMaxCoordinate = 10:
-/// 4.8e-7) and of their difference (within 18: 9.5e-7), together 1.9e-6.
-constexpr float kPrefilterSlack = 4e-6f;
+/// ulp of 8, 4.8e-7), of a grown box bound of a link (within kMaxCoordinate
+/// = 10: 4.8e-7) and of their difference (within 18: 9.5e-7), together
+/// 1.9e-6.
+constexpr double kPrefilterSlack = 4e-6;
 /// Points farther than this from the link origin, in any coordinate, m, skip
 /// the prefilter (single precision would not bound their rounding).
 constexpr double kPrefilterReach = 8.0;
 
 /// Bit j set: lane j's box may lie within sqrt(thr) of (px, py, pz); clear
-/// only where the box is certainly farther (by the slack, which exceeds the
-/// single-precision rounding, and a relative 1e-5 in thr, which the caller
-/// allows): then the exact double test (boxDistance2 against the same
-/// bound) rejects it too.
+/// only where the box is certainly farther (by the slack the boxes are
+/// grown by, which exceeds the single-precision rounding, and a relative
+/// 1e-5 in thr, which the caller allows): then the exact double test
+/// (boxDistance2 against the same bound) rejects it too.
 inline int nearBlockMask(const NearBlock& b, const float pc[3], float thr) {
 #if defined(__SSE2__)
   __m128 sum = _mm_setzero_ps();
@@ -180,7 +182,7 @@ inline int nearBlockMask(const NearBlock& b, const float pc[3], float thr) {
     const __m128 pk = _mm_set1_ps(pc[k]);
     const __m128 below = _mm_sub_ps(_mm_loadu_ps(b.lo[k]), pk);
     const __m128 above = _mm_sub_ps(pk, _mm_loadu_ps(b.hi[k]));
-    const __m128 g = _mm_max_ps(_mm_sub_ps(_mm_max_ps(below, above), _mm_set1_ps(kPrefilterSlack)), _mm_setzero_ps());
+    const __m128 g = _mm_max_ps(_mm_max_ps(below, above), _mm_setzero_ps());
     sum = _mm_add_ps(sum, _mm_mul_ps(g, g));
   }
   return _mm_movemask_ps(_mm_cmple_ps(sum, _mm_set1_ps(thr)));
@@ -189,7 +191,7 @@ inline int nearBlockMask(const NearBlock& b, const float pc[3], float thr) {
   for (int j = 0; j < 4; ++j) {
     float sum = 0.0f;
     for (int k = 0; k < 3; ++k) {
-      const float g = std::max(std::max(b.lo[k][j] - pc[k], pc[k] - b.hi[k][j]) - kPrefilterSlack, 0.0f);
+      const float g = std::max(std::max(b.lo[k][j] - pc[k], pc[k] - b.hi[k][j]), 0.0f);
       sum += g * g;
     }
     if (sum <= thr) mask |= 1 << j;
@@ -712,8 +714,8 @@ void Mesh::buildNearBlocks() {
         const bool used = k0 + j < end;
         const Node& n = nodes[used ? near_list[k0 + j] : 0];
         for (int a = 0; a < 3; ++a) {
-          b.lo[a][j] = used ? static_cast<float>(n.lo[a]) : kInfF;
-          b.hi[a][j] = used ? static_cast<float>(n.hi[a]) : -kInfF;
+          b.lo[a][j] = used ? static_cast<float>(n.lo[a] - kPrefilterSlack) : kInfF;
+          b.hi[a][j] = used ? static_cast<float>(n.hi[a] + kPrefilterSlack) : -kInfF;
         }
       }
       near_blocks.push_back(b);
