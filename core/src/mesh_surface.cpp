@@ -27,6 +27,10 @@
 #include <string>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
 #include <BulletCollision/CollisionShapes/btTriangleIndexVertexArray.h>
 #include <BulletCollision/NarrowPhaseCollision/btRaycastCallback.h>
@@ -55,7 +59,8 @@ inline btVector3 toBt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
 
 /// Closest point to p on triangle abc and the feature it lies on (Ericson,
 /// Real-Time Collision Detection, 5.1.5).
-inline Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, int* feature) {
+[[gnu::always_inline]] inline Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c,
+                                                     int* feature) {
   const Vec3 ab = b - a;
   const Vec3 ac = c - a;
   const Vec3 ap = p - a;
@@ -146,6 +151,55 @@ struct Closest {
   int feature = kFace;
 };
 
+/// Four of a near list's candidates' boxes grown by kPrefilterSlack, in
+/// single precision (rounded to nearest), axis-major (lo[axis][lane]); an
+/// unused lane has an empty box (lo +inf, hi -inf), which every point is
+/// infinitely far from.
+struct NearBlock {
+  float lo[3][4];
+  float hi[3][4];
+};
+
+/// The prefilter's allowance for single-precision rounding, m: above the
+/// rounding of a point within kPrefilterReach of the link origin (half an
+/// ulp of 8, 4.8e-7), of a grown box bound of a link (within kMaxCoordinate
+/// = 10: 4.8e-7) and of their difference (within 18: 9.5e-7), together
+/// 1.9e-6.
+constexpr double kPrefilterSlack = 4e-6;
+/// Points farther than this from the link origin, in any coordinate, m, skip
+/// the prefilter (single precision would not bound their rounding).
+constexpr double kPrefilterReach = 8.0;
+
+/// Bit j set: lane j's box may lie within sqrt(thr) of (px, py, pz); clear
+/// only where the box is certainly farther (by the slack the boxes are
+/// grown by, which exceeds the single-precision rounding, and a relative
+/// 1e-5 in thr, which the caller allows): then the exact double test
+/// (boxDistance2 against the same bound) rejects it too.
+inline int nearBlockMask(const NearBlock& b, const float pc[3], float thr) {
+#if defined(__SSE2__)
+  __m128 sum = _mm_setzero_ps();
+  for (int k = 0; k < 3; ++k) {
+    const __m128 pk = _mm_set1_ps(pc[k]);
+    const __m128 below = _mm_sub_ps(_mm_loadu_ps(b.lo[k]), pk);
+    const __m128 above = _mm_sub_ps(pk, _mm_loadu_ps(b.hi[k]));
+    const __m128 g = _mm_max_ps(_mm_max_ps(below, above), _mm_setzero_ps());
+    sum = _mm_add_ps(sum, _mm_mul_ps(g, g));
+  }
+  return _mm_movemask_ps(_mm_cmple_ps(sum, _mm_set1_ps(thr)));
+#else
+  int mask = 0;
+  for (int j = 0; j < 4; ++j) {
+    float sum = 0.0f;
+    for (int k = 0; k < 3; ++k) {
+      const float g = std::max(std::max(b.lo[k][j] - pc[k], pc[k] - b.hi[k][j]), 0.0f);
+      sum += g * g;
+    }
+    if (sum <= thr) mask |= 1 << j;
+  }
+  return mask;
+#endif
+}
+
 /// One closed (or not) triangle mesh in a link frame, with its BVH.
 struct Mesh {
   std::vector<Vec3> vertices;  // Bullet reads these in place (3 doubles each)
@@ -165,6 +219,21 @@ struct Mesh {
   std::vector<int> piece_start;     // first triangle of each piece (file or primitive), then size()
   bool watertight = true;           // one piece, closed: the pseudo-normal sign is exact
   std::vector<WindingNode> wnodes;  // per node, for the winding number
+  // Per node, for the line walk: its box grown by kSegmentBoxSlack,
+  // slab[0] = lo - slack, slab[1] = hi + slack (the values segmentMeetsBox computes).
+  struct SlabBox {
+    double slab[2][3];
+  };
+  std::vector<SlabBox> slab_boxes;
+  // Per internal node, its children's boxes side by side (lane 0 the left
+  // child, lane 1 the right), axis-major, for the closest-point walk: both
+  // box distances at once.  Leaves' entries are unused.
+  struct ChildBoxes {
+    double lo[3][2];
+    double hi[3][2];
+    bool touchable[2];  // the children's Node::touchable
+  };
+  std::vector<ChildBoxes> child_boxes;
   // Local candidates of the hinted touchable query (closestNear): per
   // touchable triangle t, every touchable triangle that may lie within 2 r_t
   // of t (by a lower bound of their distance: the larger of their boxes'
@@ -174,6 +243,10 @@ struct Mesh {
   std::vector<int> near_list;      // leaf node indices
   std::vector<double> near_gap;    // per entry: that bound, m
   std::vector<double> near_reach;  // per triangle: r_t, m (0: no list)
+  // The list of t after t itself (entries near_begin[t] + 1 on), four to a
+  // block from near_block_begin[t]: closestNear's single-precision prefilter.
+  std::vector<NearBlock> near_blocks;
+  std::vector<int> near_block_begin;  // size() + 1 offsets into near_blocks
   // Declared in this order so the shape goes before the array it reads.
   std::unique_ptr<btTriangleIndexVertexArray> iva;
   std::unique_ptr<btBvhTriangleMeshShape> shape;
@@ -195,6 +268,8 @@ struct Mesh {
   bool closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int feature_h, Closest* out) const;
   /// Builds near_begin, near_list, near_gap and near_reach (touchable known).
   void buildNearLists();
+  /// Builds near_blocks and near_block_begin from the lists.
+  void buildNearBlocks();
   int depth = 0;  ///< longest root-to-leaf path of nodes, in nodes
   /// *hint (if given): a triangle near p, -1 for none; set to the closest
   /// triangle found (the same answer with or without it, sooner).
@@ -276,6 +351,31 @@ void Mesh::nearest(int i, const Vec3& p, bool touchable_only, Closest* best) con
 /// Longest path the iterative walk's stack holds (deeper trees use the recursion).
 constexpr int kMaxWalkDepth = 96;
 
+/// boxDistance2 of both children of internal node n (ChildBoxes c) at p:
+/// the same operations per lane ((lo - p) max (p - hi) max 0, squared,
+/// (x + y) + z), so the same values.
+inline void childDistances2(const Mesh::ChildBoxes& c, const Node& n, const Node* nodes, const Vec3& p, double* dl,
+                            double* dr) {
+#if defined(__SSE2__)
+  (void)n;
+  (void)nodes;
+  __m128d sum = _mm_setzero_pd();
+  for (int k = 0; k < 3; ++k) {
+    const __m128d pk = _mm_set1_pd(p[k]);
+    const __m128d g = _mm_max_pd(
+        _mm_max_pd(_mm_sub_pd(_mm_loadu_pd(c.lo[k]), pk), _mm_sub_pd(pk, _mm_loadu_pd(c.hi[k]))), _mm_setzero_pd());
+    const __m128d g2 = _mm_mul_pd(g, g);
+    sum = k == 0 ? g2 : _mm_add_pd(sum, g2);
+  }
+  *dl = _mm_cvtsd_f64(sum);
+  *dr = _mm_cvtsd_f64(_mm_unpackhi_pd(sum, sum));
+#else
+  (void)c;
+  *dl = boxDistance2(nodes[n.left], p);
+  *dr = boxDistance2(nodes[n.second], p);
+#endif
+}
+
 void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) const {
   // The recursion, unrolled: at an internal node the nearer child is entered
   // at once when nearer than the best, the farther one pushed with its box
@@ -293,14 +393,19 @@ void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) c
     if (n.left < 0) {
       visitLeaf(n.second, p, touchable_only, best);
     } else {
-      const Node& l = nodes[n.left];
-      const Node& r = nodes[n.second];
-      const double dl = touchable_only && !l.touchable ? kInf : boxDistance2(l, p);
-      const double dr = touchable_only && !r.touchable ? kInf : boxDistance2(r, p);
+      double dl, dr;
+      childDistances2(child_boxes[i], n, nodes.data(), p, &dl, &dr);
+      if (touchable_only) {
+        if (!child_boxes[i].touchable[0]) dl = kInf;
+        if (!child_boxes[i].touchable[1]) dr = kInf;
+      }
       const bool left_first = dl <= dr;
       const int first = left_first ? n.left : n.second;
       const double d_first = left_first ? dl : dr;
-      stack[top++] = Pending{left_first ? n.second : n.left, left_first ? dr : dl};
+      // A farther child not nearer than the best now never will be (the
+      // best only shrinks): the pop would skip it, so it is not pushed.
+      const double d_second = left_first ? dr : dl;
+      if (d_second < best->d2) stack[top++] = Pending{left_first ? n.second : n.left, d_second};
       if (d_first < best->d2) {
         i = first;
         continue;
@@ -378,14 +483,19 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
   // later one (dist(p, s) >= g - dist(p, t)).
   const double dt = std::sqrt(d2h) + 1e-12;
   double stop = dt + std::sqrt(margin(best.d2));
-  for (int k = near_begin[hint] + 1, e = near_begin[hint + 1]; k < e; ++k) {
-    if (near_gap[k] > stop) break;
+  // The prefilter's bound for the best so far (kept with it).
+  auto prefilterBound = [&margin](double d2) { return static_cast<float>(margin(d2) * (1.0 + 2e-5)); };
+  float thr = prefilterBound(best.d2);
+  // Candidate k: past the stop, the end (every later one is past it too,
+  // and the stop only shrinks); else tested against the best.
+  auto visit = [&](int k) {
+    if (near_gap[k] > stop) return false;
     const Node& n = nodes[near_list[k]];
-    if (boxDistance2(n, p) > margin(best.d2)) continue;
+    if (boxDistance2(n, p) > margin(best.d2)) return true;
     const int s = n.second;
     const Tri& t = tris[s];
     const double plane = (p - t.a).dot(t.n);
-    if (plane * plane > margin(best.d2)) continue;
+    if (plane * plane > margin(best.d2)) return true;
     int feature = kFace;
     const Vec3 q = closestOnTriangle(p, t.a, t.b, t.c, &feature);
     const double d2 = (p - q).squaredNorm();
@@ -396,10 +506,29 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
       best.tri = s;
       best.feature = feature;
       stop = dt + std::sqrt(margin(best.d2));
+      thr = prefilterBound(best.d2);
     } else if (d2 < second) {
       second = d2;
     }
+    return true;
+  };
+  const int first = near_begin[hint] + 1, end = near_begin[hint + 1];
+  if (p.cwiseAbs().maxCoeff() < kPrefilterReach) {
+    // Four candidates at a time through the prefilter: those it clears the
+    // box test would skip (they change neither the best nor the stop), so
+    // the others meet the same tests in the same order as one by one.
+    const float pc[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+    for (int b = near_block_begin[hint], k0 = first; k0 < end; ++b, k0 += 4) {
+      if (near_gap[k0] > stop) break;
+      int mask = nearBlockMask(near_blocks[b], pc, thr);
+      for (int j = 0; mask != 0; ++j, mask >>= 1)
+        if ((mask & 1) != 0 && !visit(k0 + j)) goto done;
+    }
+  } else {
+    for (int k = first; k < end; ++k)
+      if (!visit(k)) break;
   }
+done:
   if (best.tri < 0 || !(second > margin(best.d2))) return false;
   if (!(std::sqrt(d2h) + std::sqrt(best.d2) * (1.0 + 1e-6) + 1e-12 < 2.0 * r)) return false;
   *out = best;
@@ -433,97 +562,166 @@ void Mesh::buildNearLists() {
   near_list.clear();
   near_gap.clear();
   if (num_touchable == 0 || nodes.empty() ||
-      kCap * touchable_area < kPi * num_touchable * (2.0 * kReachWorth) * (2.0 * kReachWorth))
+      kCap * touchable_area < kPi * num_touchable * (2.0 * kReachWorth) * (2.0 * kReachWorth)) {
+    buildNearBlocks();  // none
     return;
+  }
+  // The list of t is the kCap + 1 least (d2, tri) over the touchable
+  // triangles s with d2 = max(gap2, axis gap2) <= limit2 (gap2: of their
+  // boxes; t itself first, d2 -1), less those beyond 2 r_t: a function of t
+  // alone.  It is computed per cluster (a subtree of at most kCluster
+  // triangles): one walk gathers every touchable leaf whose box gap to the
+  // cluster's box is within limit (a superset of each member's: a member's
+  // box lies in the cluster's, so its gaps are no smaller, rounding being
+  // monotone, and an ancestor's gap is no larger than its leaves'); each
+  // member then computes d2 for the gathered leaves, exactly as the
+  // member's own walk of the tree would, and keeps the least.
   struct Cand {
     double d2;
     int tri, node;
   };
   auto before = [](const Cand& x, const Cand& y) { return x.d2 != y.d2 ? x.d2 < y.d2 : x.tri < y.tri; };
-  Cand heap[kCap + 1];  // the kCap + 1 nearest so far, by (d2, tri)
-  struct Pending {
-    int node;
-    double g2;
-  };
-  std::vector<Pending> stack(depth + 2);  // a depth-first walk holds at most depth + 1 pending nodes
+  constexpr int kCluster = 16;
   const double limit2 = 4.0 * kReachMax * kReachMax;
+  const int nn = static_cast<int>(nodes.size());
+  std::vector<int> leaves_below(nn, 1);  // children come after their parent
+  for (int k = nn - 1; k >= 0; --k)
+    if (nodes[k].left >= 0) leaves_below[k] = leaves_below[nodes[k].left] + leaves_below[nodes[k].second];
+  // Box gap squared of box [lo, hi] to node n: per axis the larger of the
+  // two differences, the positive ones squared and summed x, y, z.
+  auto gap2 = [](const Vec3& blo, const Vec3& bhi, const Node& n) {
+    double g2 = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double g = std::max(n.lo[k] - bhi[k], blo[k] - n.hi[k]);
+      if (g > 0.0) g2 += g * g;
+    }
+    return g2;
+  };
+  // The lists in the order they are made (clusters), each at list_start[t].
+  std::vector<int> list_node;
+  std::vector<double> list_gap;
+  std::vector<int> list_start(nt, 0), list_size(nt, 0);
+  std::vector<int> members, gathered, todo;
+  std::vector<Cand> cands;
+  todo.push_back(0);
+  while (!todo.empty()) {
+    const int c = todo.back();
+    todo.pop_back();
+    if (!nodes[c].touchable) continue;
+    if (leaves_below[c] > kCluster) {
+      todo.push_back(nodes[c].second);
+      todo.push_back(nodes[c].left);
+      continue;
+    }
+    // The cluster's members and the leaves near its box.
+    members.clear();
+    gathered.clear();
+    const Vec3 clo = nodes[c].lo, chi = nodes[c].hi;
+    std::vector<int>& walk = todo;  // reused below the pending clusters
+    const std::size_t base = walk.size();
+    walk.push_back(c);
+    while (walk.size() > base) {
+      const int i = walk.back();
+      walk.pop_back();
+      if (nodes[i].left < 0) {
+        if (touchable[nodes[i].second]) members.push_back(i);
+      } else {
+        walk.push_back(nodes[i].second);
+        walk.push_back(nodes[i].left);
+      }
+    }
+    walk.push_back(0);
+    while (walk.size() > base) {
+      const int i = walk.back();
+      walk.pop_back();
+      const Node& n = nodes[i];
+      if (!n.touchable || gap2(clo, chi, n) > limit2) continue;
+      if (n.left < 0) {
+        gathered.push_back(i);
+      } else {
+        walk.push_back(n.second);
+        walk.push_back(n.left);
+      }
+    }
+    for (const int mi : members) {
+      const int t = nodes[mi].second;
+      const Tri& tr = tris[t];
+      const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
+      const Vec3 centre = (tr.a + tr.b + tr.c) / 3.0;  // as a leaf's WindingNode::centre
+      cands.clear();
+      for (const int li : gathered) {
+        const Node& n = nodes[li];
+        const double g2 = gap2(tlo, thi, n);
+        if (g2 > limit2) continue;
+        const int s = n.second;
+        double d2 = -1.0;  // the list's own triangle goes first
+        if (s != t) {
+          const Vec3 axis = wnodes[li].centre - centre;  // the leaf's triangle centroid
+          const double len = axis.norm();
+          d2 = len > 0.0 ? std::max(g2, axisGap2(tr, tris[s], axis / len)) : g2;
+          if (d2 > limit2) continue;
+        }
+        cands.push_back(Cand{d2, s, li});
+      }
+      int size = static_cast<int>(cands.size());
+      if (size > kCap + 1) {
+        std::nth_element(cands.begin(), cands.begin() + kCap, cands.end(), before);
+        size = kCap + 1;
+      }
+      std::sort(cands.begin(), cands.begin() + size, before);  // a strict total order: one result
+      // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
+      double reach = kReachMax;
+      int count = size;
+      if (count > kCap) {
+        reach = std::min(reach, 0.5 * std::sqrt(cands[kCap].d2) * (1.0 - 1e-9));
+        count = 0;
+        while (count < kCap && cands[count].d2 <= 4.0 * reach * reach) ++count;
+      }
+      if (reach < kReachMin || size == 0 || cands[0].tri != t) continue;
+      list_start[t] = static_cast<int>(list_node.size());
+      for (int k = 0; k < count; ++k) {
+        list_node.push_back(cands[k].node);
+        list_gap.push_back(std::sqrt(std::max(cands[k].d2, 0.0)));
+      }
+      list_size[t] = count;
+      near_reach[t] = reach;
+    }
+  }
+  near_list.reserve(list_node.size());
+  near_gap.reserve(list_gap.size());
   for (int t = 0; t < nt; ++t) {
     near_begin[t] = static_cast<int>(near_list.size());
-    if (!touchable[t]) continue;
-    const Tri& tr = tris[t];
-    const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
-    const Vec3 centre = (tr.a + tr.b + tr.c) / 3.0;  // as a leaf's WindingNode::centre
-    auto boxGap2 = [&tlo, &thi](const Node& n) {
-      double g2 = 0.0;
-      for (int k = 0; k < 3; ++k) {
-        const double g = std::max(n.lo[k] - thi[k], tlo[k] - n.hi[k]);
-        if (g > 0.0) g2 += g * g;
-      }
-      return g2;
-    };
-    int size = 0;
-    double bound = limit2;  // prunes: the cap + 1-th candidate's once there are that many
-    int top = 0;
-    stack[top++] = Pending{0, 0.0};
-    // Depth first, nearer child first, so the heap holds near candidates
-    // early and its last entry prunes the rest.
-    while (top > 0) {
-      const Pending pd = stack[--top];
-      if (pd.g2 > bound) continue;
-      const Node& n = nodes[pd.node];
-      if (n.left >= 0) {
-        const Node& l = nodes[n.left];
-        const Node& r = nodes[n.second];
-        const double gl = l.touchable ? boxGap2(l) : kInf, gr = r.touchable ? boxGap2(r) : kInf;
-        if (gl <= gr) {
-          if (gr <= bound) stack[top++] = Pending{n.second, gr};
-          if (gl <= bound) stack[top++] = Pending{n.left, gl};
-        } else {
-          if (gl <= bound) stack[top++] = Pending{n.left, gl};
-          if (gr <= bound) stack[top++] = Pending{n.second, gr};
-        }
-        continue;
-      }
-      const int s = n.second;
-      double d2 = -1.0;  // the list's own triangle goes first
-      if (s != t) {
-        const Vec3 axis = wnodes[pd.node].centre - centre;  // the leaf's triangle centroid
-        const double len = axis.norm();
-        d2 = len > 0.0 ? std::max(pd.g2, axisGap2(tr, tris[s], axis / len)) : pd.g2;
-        if (d2 > bound) continue;
-      }
-      // A max-heap by (d2, tri) of the kCap + 1 nearest: a nearer one
-      // replaces its top once it is full.
-      const Cand c{d2, s, pd.node};
-      if (size == kCap + 1) {
-        if (!before(c, heap[0])) continue;
-        std::pop_heap(heap, heap + size, before);
-        heap[kCap] = c;
-        std::push_heap(heap, heap + size, before);
-      } else {
-        heap[size++] = c;
-        std::push_heap(heap, heap + size, before);
-      }
-      if (size == kCap + 1) bound = std::min(limit2, heap[0].d2);
-      if (bound < 4.0 * kReachMin * kReachMin) break;  // the list would reach less than kReachMin: none
-    }
-    std::sort_heap(heap, heap + size, before);
-    // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
-    double reach = kReachMax;
-    int count = size;
-    if (count > kCap) {
-      reach = std::min(reach, 0.5 * std::sqrt(heap[kCap].d2) * (1.0 - 1e-9));
-      count = 0;
-      while (count < kCap && heap[count].d2 <= 4.0 * reach * reach) ++count;
-    }
-    if (reach < kReachMin || size == 0 || heap[0].tri != t) continue;
-    for (int k = 0; k < count; ++k) {
-      near_list.push_back(heap[k].node);
-      near_gap.push_back(std::sqrt(std::max(heap[k].d2, 0.0)));
-    }
-    near_reach[t] = reach;
+    near_list.insert(near_list.end(), list_node.begin() + list_start[t],
+                     list_node.begin() + list_start[t] + list_size[t]);
+    near_gap.insert(near_gap.end(), list_gap.begin() + list_start[t], list_gap.begin() + list_start[t] + list_size[t]);
   }
   near_begin[nt] = static_cast<int>(near_list.size());
+  buildNearBlocks();
+}
+
+void Mesh::buildNearBlocks() {
+  const int nt = size();
+  near_blocks.clear();
+  near_block_begin.assign(nt + 1, 0);
+  near_blocks.reserve(near_list.size() / 4 + nt);
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
+  for (int t = 0; t < nt; ++t) {
+    near_block_begin[t] = static_cast<int>(near_blocks.size());
+    const int first = near_begin[t] + 1, end = near_begin[t + 1];
+    for (int k0 = first; k0 < end; k0 += 4) {
+      NearBlock b;
+      for (int j = 0; j < 4; ++j) {
+        const bool used = k0 + j < end;
+        const Node& n = nodes[used ? near_list[k0 + j] : 0];
+        for (int a = 0; a < 3; ++a) {
+          b.lo[a][j] = used ? static_cast<float>(n.lo[a] - kPrefilterSlack) : kInfF;
+          b.hi[a][j] = used ? static_cast<float>(n.hi[a] + kPrefilterSlack) : -kInfF;
+        }
+      }
+      near_blocks.push_back(b);
+    }
+  }
+  near_block_begin[nt] = static_cast<int>(near_blocks.size());
 }
 
 double Mesh::signedDistance(const Vec3& p, int* hint) const {
@@ -649,6 +847,29 @@ inline bool segmentMeetsBox(const Vec3& s, const Vec3& inv_d, const Vec3& d, con
   }
   return true;
 }
+
+/// segmentMeetsBox for a segment with no zero (and no subnormal) direction
+/// component, each slab's entry and exit bound picked once by the sign of
+/// the direction: (lo - s) inv_d <= (hi - s) inv_d where inv_d > 0 (rounding
+/// is monotone), so this is the pair segmentMeetsBox orders by a compare,
+/// the same values in the same order: the same answer.
+struct SegmentSlabs {
+  Vec3 s, inv;
+  int neg[3];
+  SegmentSlabs(const Vec3& start, const Vec3& inv_d) : s(start), inv(inv_d) {
+    for (int k = 0; k < 3; ++k) neg[k] = inv_d[k] < 0.0 ? 1 : 0;
+  }
+  bool meets(const Mesh::SlabBox& n) const {
+    double t0 = 0.0, t1 = 1.0;
+    for (int k = 0; k < 3; ++k) {
+      const double a = (n.slab[neg[k]][k] - s[k]) * inv[k], b = (n.slab[1 - neg[k]][k] - s[k]) * inv[k];
+      t0 = std::max(t0, a);
+      t1 = std::min(t1, b);
+      if (t0 > t1) return false;
+    }
+    return true;
+  }
+};
 
 /// No link geometry reaches this far from its link frame, m: a mesh in
 /// millimetres without its scale 0.001 does, and so does a garbage vertex.
@@ -805,6 +1026,11 @@ void finish(Mesh* m, const std::string& what) {
   static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles for Bullet");
   m->iva = std::make_unique<btTriangleIndexVertexArray>();
   m->iva->addIndexedMesh(im, PHY_INTEGER);
+  // The shape's local box, which its BVH is quantized over: the exact
+  // coordinate range of the triangles' vertices, as Bullet's own pass finds
+  // it (the vertex farthest along each axis, collision margin 0), so the
+  // same BVH, without that pass (six walks over every triangle).
+  m->iva->setPremadeAabb(toBt(m->lo), toBt(m->hi));
   m->shape = std::make_unique<btBvhTriangleMeshShape>(m->iva.get(), /*useQuantizedAabbCompression=*/true);
 
   // Take Bullet's hierarchy for the closest-point walk; recompute the boxes
@@ -823,6 +1049,26 @@ void finish(Mesh* m, const std::string& what) {
       const Node& nd = m->nodes[k];
       if (nd.left >= 0) level[nd.left] = level[nd.second] = level[k] + 1;
       m->depth = std::max(m->depth, level[k]);
+    }
+  }
+  m->child_boxes.resize(m->nodes.size());
+  for (std::size_t k = 0; k < m->nodes.size(); ++k) {
+    const Node& nd = m->nodes[k];
+    if (nd.left < 0) continue;
+    for (int a = 0; a < 3; ++a) {
+      m->child_boxes[k].lo[a][0] = m->nodes[nd.left].lo[a];
+      m->child_boxes[k].lo[a][1] = m->nodes[nd.second].lo[a];
+      m->child_boxes[k].hi[a][0] = m->nodes[nd.left].hi[a];
+      m->child_boxes[k].hi[a][1] = m->nodes[nd.second].hi[a];
+    }
+    m->child_boxes[k].touchable[0] = m->nodes[nd.left].touchable;  // updated with the hidden faces
+    m->child_boxes[k].touchable[1] = m->nodes[nd.second].touchable;
+  }
+  m->slab_boxes.resize(m->nodes.size());
+  for (std::size_t k = 0; k < m->nodes.size(); ++k) {
+    for (int a = 0; a < 3; ++a) {
+      m->slab_boxes[k].slab[0][a] = m->nodes[k].lo[a] - kSegmentBoxSlack;
+      m->slab_boxes[k].slab[1][a] = m->nodes[k].hi[a] + kSegmentBoxSlack;
     }
   }
   // Winding-number moments; children come after their parent.
@@ -1118,6 +1364,10 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
       Node& nd = m.nodes[k];
       nd.touchable =
           nd.left < 0 ? m.touchable[nd.second] != 0 : m.nodes[nd.left].touchable || m.nodes[nd.second].touchable;
+      if (nd.left >= 0) {
+        m.child_boxes[k].touchable[0] = m.nodes[nd.left].touchable;
+        m.child_boxes[k].touchable[1] = m.nodes[nd.second].touchable;
+      }
     }
     m.buildNearLists();
   }
@@ -1282,18 +1532,23 @@ int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_
   const Vec3 d = to - from;
   const Vec3 inv_d(d.x() != 0.0 ? 1.0 / d.x() : 0.0, d.y() != 0.0 ? 1.0 / d.y() : 0.0,
                    d.z() != 0.0 ? 1.0 / d.z() : 0.0);
+  const bool slabs = inv_d.allFinite() && (d.array() != 0.0).all();
+  const SegmentSlabs seg(from, inv_d);
+  // A node is tested before it is pushed (the same nodes reach the
+  // collector in the same order; a missed one costs no push and pop).
+  auto meets = [&](int i) {
+    return slabs ? seg.meets(m->slab_boxes[i]) : segmentMeetsBox(from, inv_d, d, m->nodes[i]);
+  };
   int stack[kMaxWalkDepth + 1];  // a pending right child per level, and the node in hand
   int top = 0;
-  stack[top++] = 0;
+  if (meets(0)) stack[top++] = 0;
   while (top > 0) {
-    const int i = stack[--top];
-    const Node& n = m->nodes[i];
-    if (!segmentMeetsBox(from, inv_d, d, n)) continue;
+    const Node& n = m->nodes[stack[--top]];
     if (n.left < 0) {
       collector.triangle(n.second);
     } else {
-      stack[top++] = n.second;  // after the left subtree
-      stack[top++] = n.left;
+      if (meets(n.second)) stack[top++] = n.second;  // after the left subtree
+      if (meets(n.left)) stack[top++] = n.left;
     }
   }
   return collector.count();
