@@ -9,4 +9,11 @@ target_link_libraries(contact_core
 # Bullet's double-precision define must reach every unit that sees its headers;
 # none of core's public headers include Bullet, so PRIVATE is enough.
 target_compile_options(contact_core PRIVATE ${CONTACT_WARNINGS})
+# No fused multiply-add contraction: the hinted closest-point query
+# (closestNear) and the tree walk compute the same triangle's point in
+# different inlined copies and must get the same bits, which a -march build
+# with FMA could break (GCC contracts by default in its GNU dialects).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(contact_core PRIVATE -ffp-contract=off)
+endif()
 set_target_properties(contact_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -444,7 +444,9 @@ TEST_F(EvidenceWindowTest, TranslatedStatsAreTheFormAtTheShiftedPoint) {
           // Not the form at p itself (d is far above the tolerance).
           Quadratic at_p;
           at_p.add(st[b], p);
-          if (b >= 1) EXPECT_GT((at_p.A - want.A).norm(), 1e-6 * want.A.norm());
+          if (b >= 1) {
+            EXPECT_GT((at_p.A - want.A).norm(), 1e-6 * want.A.norm());
+          }
           ++compared;
         }
       }
