@@ -396,8 +396,9 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     live_.o[b] = ws.T_B_L[b].p;
     live_.z[b] = ws.z_B[b];
   }
-  // Theta: each link's turn since the last sample, in its own frame.
-  for (int b = 0; b < num_joints_; ++b) {
+  // Theta: each link's turn since the last sample, in its own frame (only
+  // on the links a radius may be chosen for: chooseRolling).
+  for (int b = opts_.rolling ? std::max(0, opts_.drift_min_joints - 1) : num_joints_; b < num_joints_; ++b) {
     if (have_prev_R_) {
       const Eigen::AngleAxisd aa(Mat3(prev_R_[b].transpose() * live_.R[b]));
       theta_[b] += aa.angle() * aa.axis();
