@@ -52,6 +52,32 @@ class EvidenceWindowTest : public ::testing::Test {
     n_B_ = ws_.T_B_L[kLink].R * sp_.normal;
     sigma_ = VecN::Constant(7, 0.1);
   }
+  /// A snapshot at the fixture's pose with the exact residual of the force
+  /// (3, -12, 7) N at the surface point and sigma 0.07 N m.
+  Snapshot poseSnapshot() const {
+    Snapshot snap;
+    for (int b = 0; b < 7; ++b) {
+      snap.R[b] = ws_.T_B_L[b].R;
+      snap.o[b] = ws_.T_B_L[b].p;
+      snap.z[b] = ws_.z_B[b];
+    }
+    snap.r = residual(Vec3(3.0, -12.0, 7.0));
+    snap.inv_sigma = VecN::Constant(7, 1.0 / 0.07);
+    return snap;
+  }
+  /// f(stats, b) for poseSnapshot's statistics of every link b, in both
+  /// frames, unscaled and scaled by 0.37.
+  template <typename F>
+  void forEachLinkStats(const F& f) const {
+    const Snapshot snap = poseSnapshot();
+    for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
+      for (double scale : {1.0, 0.37}) {
+        LinkStats st[7];
+        snapshotStats(snap, 7, st, frame, scale);
+        for (int b = 0; b < 7; ++b) f(st[b], b);
+      }
+    }
+  }
   /// Exact residual of force f at the surface point.
   VecN residual(const Vec3& f) const {
     Mat3N J;
@@ -415,43 +441,29 @@ TEST_F(EvidenceWindowTest, ForgettingDropsTheOldPointNotAStillOne) {
 // translateStats: the translated form at p is the original's at p + d, in
 // both frames and scales, every link, to rounding.
 TEST_F(EvidenceWindowTest, TranslatedStatsAreTheFormAtTheShiftedPoint) {
-  Snapshot snap;
-  for (int b = 0; b < 7; ++b) {
-    snap.R[b] = ws_.T_B_L[b].R;
-    snap.o[b] = ws_.T_B_L[b].p;
-    snap.z[b] = ws_.z_B[b];
-  }
-  snap.r = residual(Vec3(3.0, -12.0, 7.0));
-  snap.inv_sigma = VecN::Constant(7, 1.0 / 0.07);
   Noise noise{4242};
   int compared = 0;
-  for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
-    for (double scale : {1.0, 0.37}) {
-      LinkStats st[7];
-      snapshotStats(snap, 7, st, frame, scale);
-      for (int b = 0; b < 7; ++b) {
-        for (int k = 0; k < 20; ++k) {
-          const Vec3 d(0.03 * noise(), 0.03 * noise(), 0.03 * noise());
-          const Vec3 p(0.05 * noise(), 0.05 * noise(), 0.05 * noise());
-          LinkStats moved;
-          translateStats(st[b], d, &moved);
-          Quadratic want, got;
-          want.add(st[b], Vec3(p + d));
-          got.add(moved, p);
-          EXPECT_LT((got.A - want.A).norm(), 1e-12 * std::max(1.0, want.A.norm()));
-          EXPECT_LT((got.c - want.c).norm(), 1e-12 * std::max(1.0, want.c.norm()));
-          EXPECT_EQ(got.s, want.s);
-          // Not the form at p itself (d is far above the tolerance).
-          Quadratic at_p;
-          at_p.add(st[b], p);
-          if (b >= 1) {
-            EXPECT_GT((at_p.A - want.A).norm(), 1e-6 * want.A.norm());
-          }
-          ++compared;
-        }
+  forEachLinkStats([&](const LinkStats& st, int b) {
+    for (int k = 0; k < 20; ++k) {
+      const Vec3 d(0.03 * noise(), 0.03 * noise(), 0.03 * noise());
+      const Vec3 p(0.05 * noise(), 0.05 * noise(), 0.05 * noise());
+      LinkStats moved;
+      translateStats(st, d, &moved);
+      Quadratic want, got;
+      want.add(st, Vec3(p + d));
+      got.add(moved, p);
+      EXPECT_LT((got.A - want.A).norm(), 1e-12 * std::max(1.0, want.A.norm()));
+      EXPECT_LT((got.c - want.c).norm(), 1e-12 * std::max(1.0, want.c.norm()));
+      EXPECT_EQ(got.s, want.s);
+      // Not the form at p itself (d is far above the tolerance).
+      Quadratic at_p;
+      at_p.add(st, p);
+      if (b >= 1) {
+        EXPECT_GT((at_p.A - want.A).norm(), 1e-6 * want.A.norm());
       }
+      ++compared;
     }
-  }
+  });
   EXPECT_EQ(compared, 2 * 2 * 7 * 20);
 }
 
@@ -594,43 +606,29 @@ TEST_F(EvidenceWindowTest, SnapshotStatsAreTheSumsOverTheJoints) {
 // polynomial of the six distinct entries) against quadraticAt's sums, on the
 // statistics of real snapshots in both frames and with a magnitude scale.
 TEST_F(EvidenceWindowTest, PointQuadraticAgreesWithQuadraticAt) {
-  Snapshot snap;
-  for (int b = 0; b < 7; ++b) {
-    snap.R[b] = ws_.T_B_L[b].R;
-    snap.o[b] = ws_.T_B_L[b].p;
-    snap.z[b] = ws_.z_B[b];
-  }
-  snap.r = residual(Vec3(3.0, -12.0, 7.0));
-  snap.inv_sigma = VecN::Constant(7, 1.0 / 0.07);
   Noise noise{777};
   int compared = 0;
-  for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
-    for (double scale : {1.0, 0.37}) {
-      LinkStats st[7];
-      snapshotStats(snap, 7, st, frame, scale);
-      for (int b = 0; b < 7; ++b) {
-        LinkStats sum = st[b];
-        sum.add(st[b]);  // two terms, as the window and the live sample
-        PointQuadratic pq;
-        pq.set(sum);
-        for (int k = 0; k < 50; ++k) {
-          const Vec3 p(0.05 * noise(), 0.05 * noise(), 0.05 * noise());
-          Quadratic q;
-          q.add(sum, p);
-          Mat3 A;
-          Vec3 c;
-          double s = 0.0;
-          pq.at(p, &A, &c, &s);
-          const double tol = 1e-12 * std::max(1.0, q.A.norm());
-          EXPECT_LT((A - q.A).norm(), tol);
-          EXPECT_EQ(A, A.transpose());  // exactly symmetric
-          EXPECT_LT((c - q.c).norm(), 1e-12 * std::max(1.0, q.c.norm()));
-          EXPECT_EQ(s, q.s);
-          ++compared;
-        }
-      }
+  forEachLinkStats([&](const LinkStats& st, int) {
+    LinkStats sum = st;
+    sum.add(st);  // two terms, as the window and the live sample
+    PointQuadratic pq;
+    pq.set(sum);
+    for (int k = 0; k < 50; ++k) {
+      const Vec3 p(0.05 * noise(), 0.05 * noise(), 0.05 * noise());
+      Quadratic q;
+      q.add(sum, p);
+      Mat3 A;
+      Vec3 c;
+      double s = 0.0;
+      pq.at(p, &A, &c, &s);
+      const double tol = 1e-12 * std::max(1.0, q.A.norm());
+      EXPECT_LT((A - q.A).norm(), tol);
+      EXPECT_EQ(A, A.transpose());  // exactly symmetric
+      EXPECT_LT((c - q.c).norm(), 1e-12 * std::max(1.0, q.c.norm()));
+      EXPECT_EQ(s, q.s);
+      ++compared;
     }
-  }
+  });
   EXPECT_EQ(compared, 2 * 2 * 7 * 50);
 }
 
