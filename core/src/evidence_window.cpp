@@ -398,7 +398,8 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
   }
   // Theta: each link's turn since the last sample, in its own frame (only
   // on the links a radius may be chosen for: chooseRolling).
-  for (int b = opts_.rolling ? std::max(0, opts_.drift_min_joints - 1) : num_joints_; b < num_joints_; ++b) {
+  for (int b = 0; b < num_joints_; ++b) {
+    if (!opts_.rolling || !manyJointsSee(b)) continue;
     if (have_prev_R_) {
       const Eigen::AngleAxisd aa(Mat3(prev_R_[b].transpose() * live_.R[b]));
       theta_[b] += aa.angle() * aa.axis();
@@ -406,7 +407,7 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     prev_R_[b] = live_.R[b];
   }
   have_prev_R_ = true;
-  if (roll_link_ >= 0) roll_shift_ = roll_rho_ * theta_[roll_link_].cross(roll_n_);
+  if (roll_link_ >= 0) roll_shift_ = rollShift(theta_[roll_link_]);
   roll_live_made_ = 0;
   live_.r = r;
   for (int j = 0; j < num_joints_; ++j) {
@@ -440,7 +441,7 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
         LinkStats* st = &snap_stats_[sl][static_cast<std::size_t>(win_head_) * num_joints_];
         snapshotStats(live_, num_joints_, st, slotFrame(sl), live_scale_[sl]);
         if (roll_link_ >= 0)
-          translateStats(st[roll_link_], -roll_rho_ * theta_[roll_link_].cross(roll_n_), &roll_stats_[sl][win_head_]);
+          translateStats(st[roll_link_], -rollShift(theta_[roll_link_]), &roll_stats_[sl][win_head_]);
       }
       win_head_ = (win_head_ + 1) % W;
       win_count_ = std::min(win_count_ + 1, W);
@@ -499,7 +500,7 @@ double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3
   // The drift only where it may be chosen: on links 1-3 a drift would leave
   // the point to three torques per snapshot (their particles keep the fixed
   // force of the same frame).
-  if (drift_ && link + 1 >= opts_.drift_min_joints) return evaluateDrift(active(), link, p_L, n_L, f_B);
+  if (drift_ && manyJointsSee(link)) return evaluateDrift(active(), link, p_L, n_L, f_B);
   const int sl = active();
   if (sl == kFree) return evaluateFree(link, p_L, n_L, f_B);
   // The window and live terms as one polynomial in the point (made once per
@@ -666,8 +667,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // leave the point to the motion alone) and the window holds
     // drift_min_terms terms (a rate from fewer is their noise).
     const double charge_drift = 3.0 + 3.0 * std::sqrt(6.0);
-    const bool drift_allowed =
-        opts_.force_drift && link + 1 >= opts_.drift_min_joints && terms >= opts_.drift_min_terms;
+    const bool drift_allowed = opts_.force_drift && manyJointsSee(link) && terms >= opts_.drift_min_terms;
     if (!drift_allowed) drift_ = false;
     if (drift_allowed)
       for (int fi = 0; fi < numFrames(); ++fi) {
@@ -790,7 +790,7 @@ void EvidenceWindow::chooseRolling(int link, const Vec3& p_L, const Vec3& n_L) {
   // Only where at least drift_min_joints see the link, as the drift: links
   // 1-3 are located by the window's point holding still while the arm moves
   // (MuJoCo's links 2-3: 8.2 -> 12.0 cm with a radius there).
-  if (window_.empty() || terms < kMinTerms || link + 1 < opts_.drift_min_joints) {
+  if (window_.empty() || terms < kMinTerms || !manyJointsSee(link)) {
     if (roll_link_ >= 0) {
       roll_link_ = -1;
       rebuildRolling();
@@ -861,10 +861,10 @@ void EvidenceWindow::rebuildRolling() {
     for (int sl = 0; sl < numSlots(); ++sl)
       for (int i = 0; i < win_count_; ++i) {
         const std::size_t k = static_cast<std::size_t>(ring(i)) * num_joints_ + roll_link_;
-        translateStats(snap_stats_[sl][k], -roll_rho_ * snap_theta_[k].cross(roll_n_),
+        translateStats(snap_stats_[sl][k], -rollShift(snap_theta_[k]),
                        &roll_stats_[sl][static_cast<std::size_t>(ring(i))]);
       }
-    roll_shift_ = roll_rho_ * theta_[roll_link_].cross(roll_n_);
+    roll_shift_ = rollShift(theta_[roll_link_]);
   } else {
     roll_shift_.setZero();
   }
@@ -922,9 +922,9 @@ double EvidenceWindow::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L)
   // force's three and the point's two (a force per snapshot: three per term).
   const int terms = window_.empty() ? 1 : win_count_ + (live_in_window_ ? 0 : 1);
   const double dof = std::max(1.0, terms * num_joints_ -
-                                       (free_                                          ? 3.0 * terms
-                                        : drift_ && link + 1 >= opts_.drift_min_joints ? 6.0
-                                                                                       : 3.0) -
+                                       (free_                           ? 3.0 * terms
+                                        : drift_ && manyJointsSee(link) ? 6.0
+                                                                        : 3.0) -
                                        2.0);
   return curvatureSpread([&](const Vec3& q) { return evaluate(link, q, n_L, &f); }, p_L, n_L, dof);
 }

@@ -234,6 +234,11 @@ class EvidenceWindow {
   /// snapshots' statistics hold -rho Theta_i x n, so snapshot i is evaluated
   /// at p_L + rho (Theta(now) - Theta_i) x n, where the point was then).
   Vec3 evalPoint(int link, const Vec3& p_L) const { return link == roll_link_ ? Vec3(p_L + roll_shift_) : p_L; }
+  /// rho Theta x n for a turn Theta of the rolling link.
+  Vec3 rollShift(const Vec3& theta) const { return roll_rho_ * theta.cross(roll_n_); }
+  /// At least drift_min_joints joints see the link: where a drift or a
+  /// rolling radius may be chosen.
+  bool manyJointsSee(int link) const { return link + 1 >= opts_.drift_min_joints; }
   /// The rolling radius for the reference (link, p_L, n_L): the candidates'
   /// windowed costs at the point, a radius charged for its freedom; rebuilds
   /// the rolling statistics when it changes.
