@@ -109,18 +109,21 @@ void rankAndCondition(const Mat6& A, const PinvConfig& cfg, PinvResult& out, Vec
   rankAndConditionOf(*lam, cfg, out);
 }
 
-/// True where A's Cholesky factor A = L L^T proves every singular value of J
-/// above rank_tolerance sigma_max: lambda_min = 1 / |A^-1|_2 >= 1 / |L^-1|_F^2
-/// and lambda_max <= trace A, with a factor 2 to spare (far above the
-/// eigenvalues' rounding).  L^-1 by forward substitution (21 entries).
-bool certainlyFullRank(const Mat6& A, const Eigen::LLT<Mat6>& llt, const PinvConfig& cfg) {
-  const Mat6& L = llt.matrixLLT();  // lower triangle: L
-  double X[6][6] = {};              // L^-1, lower triangular
+/// True where the Cholesky factor G = L L^T of a K x K Gram matrix (A = J J^T,
+/// or J_k^T J_k for a link moved by k < 6 joints) proves every singular value
+/// of J above rank_tolerance sigma_max: lambda_min = 1 / |G^-1|_2 >=
+/// 1 / |L^-1|_F^2 and lambda_max <= trace G, with a factor 2 to spare (far
+/// above the eigenvalues' rounding).  L^-1 by forward substitution.
+template <int K>
+bool certainlyFullRank(const Eigen::Matrix<double, K, K>& G, const Eigen::LLT<Eigen::Matrix<double, K, K>>& llt,
+                       const PinvConfig& cfg) {
+  const Eigen::Matrix<double, K, K>& L = llt.matrixLLT();  // lower triangle: L
+  double X[K][K] = {};                                     // L^-1, lower triangular
   double norm2 = 0.0;
-  for (int c = 0; c < 6; ++c) {
+  for (int c = 0; c < K; ++c) {
     X[c][c] = 1.0 / L(c, c);
     norm2 += X[c][c] * X[c][c];
-    for (int i = c + 1; i < 6; ++i) {
+    for (int i = c + 1; i < K; ++i) {
       double sum = 0.0;
       for (int k = c; k < i; ++k) sum += L(i, k) * X[k][c];
       X[i][c] = -sum / L(i, i);
@@ -128,7 +131,103 @@ bool certainlyFullRank(const Mat6& A, const Eigen::LLT<Mat6>& llt, const PinvCon
     }
   }
   const double tol2 = cfg.rank_tolerance * cfg.rank_tolerance;
-  return std::isfinite(norm2) && 1.0 > 2.0 * tol2 * A.trace() * norm2;
+  return std::isfinite(norm2) && 1.0 > 2.0 * tol2 * G.trace() * norm2;
+}
+
+/// A link moved by K < 6 joints: J's other columns are zero, so J J^T has
+/// rank K at most and its six eigenvalues hold 6 - K zeros in rounding.  The
+/// least-norm wrench of J^T w = r is then J_K (J_K^T J_K)^-1 r_K, by a K x K
+/// Cholesky instead of the 6 x 6 eigen-decomposition (the same wrench to
+/// ~cond eps), where certainlyFullRank proves J_K of full column rank, i.e.
+/// rank K (the structural zeros are exact; the decomposition's rounding
+/// of them, ~eps^(1/2) sigma_max, is far below any rank_tolerance of use).
+/// With K = 5, *null gets the unit direction spanning the null space of J^T
+/// (the largest column of I - J_K G^-1 J_K^T).  False (nothing written) when
+/// the rank is not certain.
+template <int K>
+bool gramWrench(const Mat6N& J, const VecN& r, const PinvConfig& cfg, Vec6* w, Vec6* null) {
+  using MatK = Eigen::Matrix<double, K, K>;
+  const Eigen::Matrix<double, 6, K> Jk = J.template leftCols<K>();
+  const MatK G = Jk.transpose() * Jk;
+  const Eigen::LLT<MatK> llt(G);
+  if (llt.info() != Eigen::Success || !certainlyFullRank<K>(G, llt, cfg)) return false;
+  *w = Jk * llt.solve(r.template head<K>());
+  if (K == 5) {
+    const Mat6 P = Mat6::Identity() - Jk * llt.solve(Jk.transpose());
+    int c = 0;
+    for (int k = 1; k < 6; ++k)
+      if (P.col(k).squaredNorm() > P.col(c).squaredNorm()) c = k;
+    *null = P.col(c).normalized();
+  }
+  return true;
+}
+
+/// gramWrench for the k joints that move the link (k < 6).
+bool gramWrenchOf(int k, const Mat6N& J, const VecN& r, const PinvConfig& cfg, Vec6* w, Vec6* null) {
+  switch (k) {
+    case 1:
+      return gramWrench<1>(J, r, cfg, w, null);
+    case 2:
+      return gramWrench<2>(J, r, cfg, w, null);
+    case 3:
+      return gramWrench<3>(J, r, cfg, w, null);
+    case 4:
+      return gramWrench<4>(J, r, cfg, w, null);
+    case 5:
+      return gramWrench<5>(J, r, cfg, w, null);
+    default:
+      return false;
+  }
+}
+
+/// The wrench (f; m) = (J^T)^# r by J J^T: by Cholesky where the full rank
+/// is certain, else by its eigen-decomposition (rank and condition number
+/// from its eigenvalues); with defer_condition the certain full rank leaves
+/// the condition number out (*deferred true).
+void solveByDecomposition(const LinkSurfaces& surfaces, const PinvConfig& cfg, const DynamicsWorkspace& ws,
+                          const Mat6N& J, const VecN& r, int link, bool defer_condition, PinvResult& out,
+                          bool* deferred, Vec6* w) {
+  const Mat6 A = J * J.transpose();
+  const Vec6 Jr = J * r;
+  // Full rank (sigma_min > rank_tolerance sigma_max, so A's condition is
+  // below 1 / rank_tolerance^2): no direction is dropped and the truncated
+  // pseudoinverse is A^-1 J r, by Cholesky (to ~cond(A) eps of the
+  // decomposition's answer); otherwise the decomposition drops the small ones.
+  const Eigen::LLT<Mat6> llt(A);
+  const bool factored = llt.info() == Eigen::Success;
+  if (defer_condition && factored && certainlyFullRank<6>(A, llt, cfg)) {
+    out.rank = 6;
+    *w = llt.solve(Jr);
+    *deferred = true;
+    return;
+  }
+  Vec6 lam;
+  Eigen::SelfAdjointEigenSolver<Mat6> es;
+  if (factored) {
+    rankAndCondition(A, cfg, out, &lam);
+  } else {
+    // Not positive definite: the decomposition below answers whatever the
+    // rank, so its eigenvalues (rankAndCondition's, the same steps) are
+    // taken from it rather than computed twice.
+    es.compute(A);
+    lam = es.eigenvalues().cwiseMax(0.0);
+    rankAndConditionOf(lam, cfg, out);
+  }
+  if (out.rank == 6 && factored) {
+    *w = llt.solve(Jr);
+    return;
+  }
+  if (factored) es.compute(A);
+  const double smax = std::sqrt(lam[5]);
+  const Vec6 y = es.eigenvectors().transpose() * Jr;
+  Vec6 z = Vec6::Zero();
+  for (int k = 0; k < 6; ++k)
+    if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) z[k] = y[k] / lam[k];
+  *w = es.eigenvectors() * z;
+  // A one-dimensional null space (a link moved by five joints, or six at
+  // a singularity): the point-force explanation, not the least-norm one.
+  if (out.rank == 5 && surfaces.hasSurface(link))
+    zeroPitchWrench(surfaces, link, ws.T_B_L[link], Vec6(*w), Vec6(es.eigenvectors().col(0)), w);
 }
 
 /// pseudoinverseOnLink; with defer_condition, where a full rank is certain
@@ -143,47 +242,22 @@ void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvCon
   Mat6N J;
   linkJacobian(model, ws, link, J);
   // (J^T)^# = (J J^T)^# J; the eigenvalues of J J^T are the squared singular values.
-  const Mat6 A = J * J.transpose();
-  const Vec6 Jr = J * r;
-  // Full rank (sigma_min > rank_tolerance sigma_max, so A's condition is
-  // below 1 / rank_tolerance^2): no direction is dropped and the truncated
-  // pseudoinverse is A^-1 J r, by Cholesky (to ~cond(A) eps of the
-  // decomposition's answer); otherwise the decomposition drops the small ones.
-  const Eigen::LLT<Mat6> llt(A);
-  const bool factored = llt.info() == Eigen::Success;
-  Vec6 w;
-  if (defer_condition && factored && certainlyFullRank(A, llt, cfg)) {
-    out.rank = 6;
-    w = llt.solve(Jr);
-    *deferred = true;
+  const int k = std::min(link + 1, static_cast<int>(r.size()));  // the joints that move the link
+  Vec6 w, null;
+  if (k < 6 && gramWrenchOf(k, J, r, cfg, &w, &null)) {
+    // Rank k beyond doubt: the least-norm wrench from the k x k system; the
+    // condition number (sigma_max / sigma_6 = the cap, or the rounding of a
+    // structural zero) from J J^T's eigenvalues, as below, where asked.
+    if (defer_condition) {
+      *deferred = true;
+    } else {
+      Vec6 lam;
+      rankAndCondition(J * J.transpose(), cfg, out, &lam);
+    }
+    out.rank = k;
+    if (k == 5 && surfaces.hasSurface(link)) zeroPitchWrench(surfaces, link, ws.T_B_L[link], Vec6(w), null, &w);
   } else {
-    Vec6 lam;
-    Eigen::SelfAdjointEigenSolver<Mat6> es;
-    if (factored) {
-      rankAndCondition(A, cfg, out, &lam);
-    } else {
-      // Not positive definite: the decomposition below answers whatever the
-      // rank, so its eigenvalues (rankAndCondition's, the same steps) are
-      // taken from it rather than computed twice.
-      es.compute(A);
-      lam = es.eigenvalues().cwiseMax(0.0);
-      rankAndConditionOf(lam, cfg, out);
-    }
-    if (out.rank == 6 && factored) {
-      w = llt.solve(Jr);
-    } else {
-      if (factored) es.compute(A);
-      const double smax = std::sqrt(lam[5]);
-      const Vec6 y = es.eigenvectors().transpose() * Jr;
-      Vec6 z = Vec6::Zero();
-      for (int k = 0; k < 6; ++k)
-        if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) z[k] = y[k] / lam[k];
-      w = es.eigenvectors() * z;
-      // A one-dimensional null space (a link moved by five joints, or six at
-      // a singularity): the point-force explanation, not the least-norm one.
-      if (out.rank == 5 && surfaces.hasSurface(link))
-        zeroPitchWrench(surfaces, link, ws.T_B_L[link], Vec6(w), Vec6(es.eigenvectors().col(0)), &w);
-    }
+    solveByDecomposition(surfaces, cfg, ws, J, r, link, defer_condition, out, deferred, &w);
   }
   out.f_B = w.head<3>();
   out.m_B = w.tail<3>();
@@ -269,7 +343,9 @@ void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces
     Mat6N J;
     linkJacobian(model, ws, pick, J);
     Vec6 lam;
-    rankAndCondition(J * J.transpose(), cfg, out, &lam);  // rank 6 again (certainlyFullRank)
+    const int rank = out.rank;  // certain (certainlyFullRank): 6, or the k joints of gramWrench
+    rankAndCondition(J * J.transpose(), cfg, out, &lam);
+    out.rank = rank;
   }
 }
 
