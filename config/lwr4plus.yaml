@@ -89,6 +89,7 @@ cpf:
   enabled: true               # true | false: run the contact particle filter
   num_particles: 200          # [1, 100000]: M (eq. 8)
   particles_per_cycle: 25     # [1, 100000]: particles moved and weighed per sample: one iteration = num_particles / particles_per_cycle samples
+  balanced_batches: true      # true | false: the same work in every sample of an iteration: the samples that resample and that end the iteration move fewer particles, the others more, and each share mixes the kinds of particles (mode, hypothesis, injected)
   init_std: 0.02              # m, [0, 1]: initial spread around the pseudoinversion point (eq. 7)
   motion_std: 0.002           # m, [0, 1]: random walk per iteration (eq. 9)
   meas_scale: 1.0             # [0.001, 1000]: Sigma_meas = meas_scale^2 (sigma_j^2 + model_error^2) (eq. 10), sigma_j the residual's noise

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 
 #include "contact/stage_profile.hpp"
 
@@ -11,6 +12,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   CpfUnitOptions o;
   o.num_particles = std::max(1, cfg.num_particles);
   o.particles_per_cycle = std::clamp(cfg.particles_per_cycle, 1, o.num_particles);
+  o.balanced_batches = cfg.balanced_batches;
   o.init_std = cfg.init_std;
   o.motion_std = cfg.motion_std;
   o.neighbour_links = cfg.neighbour_links;
@@ -70,6 +72,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
     r.uniform_share = 0.0;
     r.structure_hypotheses = false;
     r.mode_preserving = false;
+    o.balanced_batches = false;
     m.single_cluster = true;
     m.equal_scores = true;
     o.mean_answer = true;
@@ -104,6 +107,50 @@ ContactParticleFilter::ContactParticleFilter(const RobotModel& model, const Link
   cfg_.particles_per_cycle = opts_.particles_per_cycle;
   particles_.resize(opts_.num_particles);
   next_.resize(opts_.num_particles);
+  planBatches();
+}
+
+void ContactParticleFilter::planBatches() {
+  const int M = opts_.num_particles;
+  const int ppc = opts_.particles_per_cycle;
+  const int nb = (M + ppc - 1) / ppc;  // samples per iteration
+  batch_end_.assign(nb, M);
+  slot_.resize(M);
+  std::iota(slot_.begin(), slot_.end(), 0);
+  for (int c = 0; c < nb; ++c) batch_end_[c] = std::min(M, (c + 1) * ppc);
+  if (!opts_.balanced_batches || nb < 2) return;
+  // Besides its particles, the sample that resamples does about 0.08 M
+  // particles' worth of work (the draws, the hypotheses' rays), the one that
+  // ends the iteration 0.08 M + 7 (the weights' order, clustering, the
+  // reference's fit): bench_daemon's stages at 50-1000 particles.  Every
+  // sample gets the same share of the whole.
+  const double resample = 0.08 * M, finish = 0.08 * M + 7.0;
+  const double share = (M + resample + finish) / nb;
+  std::vector<int> size(nb, 0);
+  size[0] = std::clamp(static_cast<int>(std::lround(share - resample)), 1, M - (nb - 1));
+  if (nb == 2) {
+    size[1] = M - size[0];
+  } else {
+    size[nb - 1] = std::clamp(static_cast<int>(std::lround(share - finish)), 1, M - size[0] - (nb - 2));
+    const int rest = M - size[0] - size[nb - 1], middle = nb - 2;
+    for (int c = 1; c <= middle; ++c) size[c] = rest / middle + (c <= rest % middle ? 1 : 0);
+  }
+  int end = 0;
+  for (int c = 0; c < nb; ++c) batch_end_[c] = end += size[c];
+  // The generation comes in draw order: modes, then hypotheses, then the
+  // injected (their queries land on less visited triangles and links).  Dealt
+  // over the samples in proportion to their shares, so that each sample gets
+  // its part of every kind: slots ordered by their place within their sample.
+  struct Key {
+    double at;
+    int slot;
+  };
+  std::vector<Key> keys;
+  keys.reserve(M);
+  for (int c = 0, begin = 0; c < nb; begin = batch_end_[c++])
+    for (int j = 0; j < size[c]; ++j) keys.push_back(Key{(j + 0.5) / size[c], begin + j});
+  std::stable_sort(keys.begin(), keys.end(), [](const Key& a, const Key& b) { return a.at < b.at; });
+  for (int k = 0; k < M; ++k) slot_[k] = keys[k].slot;
 }
 
 void ContactParticleFilter::reset() {
@@ -114,17 +161,21 @@ void ContactParticleFilter::reset() {
   window_.reset();
   num_particles_ = 0;
   cursor_ = 0;
+  batch_ = 0;
   iteration_ = 0;
   modes_.reset();
 }
 
 void ContactParticleFilter::adopt(int M) {
-  // The next generation becomes the current one (placement only: the weights
-  // stay those of the generation just weighed, for particleWeight()).
-  std::copy(next_.link.begin(), next_.link.begin() + M, particles_.link.begin());
-  std::copy(next_.point_L.begin(), next_.point_L.begin() + M, particles_.point_L.begin());
-  std::copy(next_.normal_L.begin(), next_.normal_L.begin() + M, particles_.normal_L.begin());
-  std::copy(next_.triangle.begin(), next_.triangle.begin() + M, particles_.triangle.begin());
+  // Placement only: the weights stay those of the generation just weighed,
+  // for particleWeight().
+  for (int k = 0; k < M; ++k) {
+    const int i = slot_[k];
+    particles_.link[i] = next_.link[k];
+    particles_.point_L[i] = next_.point_L[k];
+    particles_.normal_L[i] = next_.normal_L[k];
+    particles_.triangle[i] = next_.triangle[k];
+  }
 }
 
 void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& in) {
@@ -330,7 +381,7 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
     }
   }
   if (opts_.neighbour_links) candidates_ |= in.candidates;
-  const int end = std::min(num_particles_, cursor_ + opts_.particles_per_cycle);
+  const int end = batch_end_[batch_++];
   for (int i = cursor_; i < end; ++i) moveAndWeigh(i);
   {
     // The iteration's logl order so far (the iteration end's weights are
@@ -342,6 +393,7 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
   if (cursor_ >= num_particles_) {
     finishIteration(in);
     cursor_ = 0;
+    batch_ = 0;
   }
   report(ws, in, out);
 }

@@ -176,6 +176,10 @@ const std::vector<Parameter>& table() {
   integer("cpf.num_particles", CONTACTD_FIELD(estimator.cpf.num_particles), 1, 100000, "", "M (eq. 8)"),
   integer("cpf.particles_per_cycle", CONTACTD_FIELD(estimator.cpf.particles_per_cycle), 1, 100000, "",
           "particles moved and weighed per sample: one iteration = num_particles / particles_per_cycle samples"),
+  flag("cpf.balanced_batches", CONTACTD_FIELD(estimator.cpf.balanced_batches),
+       "the same work in every sample of an iteration: the samples that resample and that end the iteration "
+       "move fewer particles, the others more, and each share mixes the kinds of particles (mode, hypothesis, "
+       "injected)"),
   number("cpf.init_std", CONTACTD_FIELD(estimator.cpf.init_std), 0.0, 1.0, "m",
          "initial spread around the pseudoinversion point (eq. 7)"),
   number("cpf.motion_std", CONTACTD_FIELD(estimator.cpf.motion_std), 0.0, 1.0, "m",

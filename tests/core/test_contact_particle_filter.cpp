@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "contact/contact_estimator.hpp"
@@ -164,6 +165,72 @@ TEST_F(CpfTest, FindsTheConcurrencyPointsFromTheModel) {
   EXPECT_LT((O - Vec3(0, 0, -0.2)).norm(), 1e-9);
   EXPECT_FALSE(cpf.concurrencyPoint(3, &O));  // joint 4 misses it
   EXPECT_FALSE(cpf.concurrencyPoint(6, &O));
+}
+
+// The balanced schedule: as many samples per iteration as before, each
+// sample's share of the particles sized so that the one that resamples and
+// the one that ends the iteration (weights, modes) do no more than the
+// others, and each share mixes the generation's kinds of particles (drawn
+// last: hypotheses and injected ones).
+TEST_F(CpfTest, BalancedBatchesKeepTheIterationAndMixTheGeneration) {
+  struct Case {
+    int M, ppc;
+  };
+  for (const Case c : {Case{200, 25}, Case{50, 25}, Case{100, 7}, Case{1000, 25}, Case{200, 200}, Case{10, 3},
+                       Case{7, 1}, Case{30, 29}}) {
+    for (bool balanced : {false, true}) {
+      CpfConfig cfg;
+      cfg.num_particles = c.M;
+      cfg.particles_per_cycle = c.ppc;
+      cfg.balanced_batches = balanced;
+      const ContactParticleFilter cpf(model_, surfaces_, cfg);
+      const int nb = cpf.samplesPerIteration();
+      const std::string what = "M " + std::to_string(c.M) + " per cycle " + std::to_string(c.ppc) +
+                               (balanced ? " balanced" : " in order");
+      ASSERT_EQ(nb, (c.M + c.ppc - 1) / c.ppc) << what;
+      ASSERT_EQ(cpf.batchEnd(nb - 1), c.M) << what;
+      std::vector<int> size(nb);
+      for (int b = 0; b < nb; ++b) {
+        size[b] = cpf.batchEnd(b) - (b > 0 ? cpf.batchEnd(b - 1) : 0);
+        EXPECT_GE(size[b], 1) << what << " sample " << b;
+        if (!balanced) {
+          EXPECT_EQ(size[b], std::min(c.ppc, c.M - b * c.ppc)) << what;
+        }
+      }
+      std::vector<int> seen(c.M, 0), tail(nb, 0);
+      for (int k = 0; k < c.M; ++k) {
+        const int slot = cpf.slotOf(k);
+        ASSERT_GE(slot, 0);
+        ASSERT_LT(slot, c.M);
+        ++seen[slot];
+        if (!balanced) {
+          EXPECT_EQ(slot, k) << what;
+        }
+        int b = 0;
+        while (cpf.batchEnd(b) <= slot) ++b;
+        if (k >= c.M - c.M / 5) ++tail[b];  // the last fifth drawn
+      }
+      for (int k = 0; k < c.M; ++k) EXPECT_EQ(seen[k], 1) << what << ": a permutation";
+      if (!balanced || nb < 3 || c.M < 50) continue;  // too few particles to move any
+      // The resampling and the iteration's end take the place of particles.
+      for (int b = 1; b + 1 < nb; ++b) {
+        EXPECT_LT(size[0], size[b]) << what;
+        EXPECT_LT(size[nb - 1], size[b]) << what;
+      }
+      // The last fifth drawn: in every share in proportion to its size.
+      for (int b = 0; b < nb; ++b) EXPECT_NEAR(tail[b], 0.2 * size[b], 1.0) << what << " sample " << b;
+    }
+  }
+  // The default: 14 + 6 x 30 (one of 29) + 7 over the 8 samples of an iteration.
+  const ContactParticleFilter cpf(model_, surfaces_, CpfConfig());
+  ASSERT_EQ(cpf.samplesPerIteration(), 8);
+  EXPECT_EQ(cpf.batchEnd(0), 14);
+  EXPECT_EQ(cpf.batchEnd(6), 193);
+  EXPECT_EQ(cpf.batchEnd(7), 200);
+  // The iteration still ends every 8 samples (the filter starts again at
+  // sample 10 + 4, FollowsPseudoinversionToAMoreDistalLinkAtAPushsOnset).
+  const std::vector<int> it = onsetIterations(model_, surfaces_, 10, true, false, 0);
+  for (int k = 14; k < 60; ++k) EXPECT_EQ(it[k], (k - 14 + 1) / 8) << "sample " << k;
 }
 
 TEST_F(CpfTest, IsDeterministicForAGivenSeed) {

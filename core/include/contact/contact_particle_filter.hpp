@@ -27,6 +27,11 @@ struct CpfConfig {
   int num_particles = 200;             ///< M (eq. 8)
   int particles_per_cycle = 25;        ///< particles moved and weighed per sample; one
                                        ///< iteration spans ceil(M / this) samples
+  bool balanced_batches = true;        ///< the same work in every sample of an iteration: the sample that
+                                       ///< resamples and the one that ends the iteration (weights, modes)
+                                       ///< move fewer particles, the others more (the same number of samples
+                                       ///< per iteration), and each sample's share mixes the generation's
+                                       ///< kinds of particles (mode, hypothesis, injected)
   double init_std = 0.02;              ///< spread of the initial particles around eq. 7, m
   double motion_std = 0.002;           ///< Sigma_motion = motion_std^2 I per iteration (eq. 9), m
   double meas_scale = 1.0;             ///< Sigma_meas = meas_scale^2 (sigma_j^2 + model_error^2) (eq. 10);
@@ -125,6 +130,7 @@ struct CpfUnitOptions {
   ResamplerOptions resampling;
   int num_particles = 200;
   int particles_per_cycle = 25;
+  bool balanced_batches = true;
   double init_std = 0.02;
   double motion_std = 0.002;
   bool neighbour_links = true;
@@ -155,6 +161,13 @@ class ContactParticleFilter {
   /// that ends an iteration, the particles are that generation until the
   /// next cycle resamples them).
   double particleWeight(int i) const { return particles_.weight[i]; }
+  /// Samples per iteration, ceil(M / particles_per_cycle), and where the
+  /// share of sample c of an iteration ends (0 <= c < that; the shares are
+  /// [batchEnd(c - 1), batchEnd(c)), the last ends at M).
+  int samplesPerIteration() const { return static_cast<int>(batch_end_.size()); }
+  int batchEnd(int c) const { return batch_end_[c]; }
+  /// The slot a drawn generation's k-th particle takes (a permutation of 0..M-1).
+  int slotOf(int k) const { return slot_[k]; }
   /// Concurrency point of joints 1..b+1 in link b's frame, if those axes meet in one point.
   bool concurrencyPoint(int link, Vec3* O_L) const { return structure_.concurrencyPoint(link, O_L); }
   const CpfConfig& config() const { return cfg_; }
@@ -192,7 +205,11 @@ class ContactParticleFilter {
   /// surface normal n_L there (null: looked up).
   void fillMode(const DynamicsWorkspace& ws, const CpfInput& in, int link, const Vec3& p_L, const Vec3* n_L,
                 double probability, double spread, const Vec3* f_B, ContactMode& m) const;
+  /// The next generation (next_, in the order it was drawn) becomes the
+  /// current one, particle k in slot slot_[k].
   void adopt(int M);
+  /// batch_end_ and slot_ from the options (constructor).
+  void planBatches();
 
   const RobotModel& model_;
   const LinkSurfaces& surfaces_;
@@ -202,6 +219,7 @@ class ContactParticleFilter {
   int num_particles_ = 0;
   bool active_ = false;
   int cursor_ = 0;
+  int batch_ = 0;  ///< the sample's place in the iteration: batch_end_[batch_] ends its share
   int iteration_ = 0;
   unsigned candidates_ = 0;
   int reisolate_count_ = 0;
@@ -217,6 +235,8 @@ class ContactParticleFilter {
   Resampler resampler_;
   Particles particles_;  ///< capacity num_particles, fixed at construction
   Particles next_;       ///< the next generation's placement, while resampling
+  std::vector<int> batch_end_;  ///< per sample of an iteration, the end of its share of the particles
+  std::vector<int> slot_;       ///< per particle of a drawn generation (in draw order), its slot
   MeanAnswer answer_;
   Sampler rng_;
 };
