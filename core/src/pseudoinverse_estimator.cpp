@@ -1,5 +1,7 @@
 #include "contact/pseudoinverse_estimator.hpp"
 
+#include "contact/symmetric_eigenvalues.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -100,12 +102,14 @@ void rankAndConditionOf(const Vec6& lam, const PinvConfig& cfg, PinvResult& out)
     if (std::sqrt(lam[k]) > cfg.rank_tolerance * smax) ++out.rank;
 }
 
-/// The same from A; *lam its eigenvalues, ascending, >= 0.
+/// The same from A; *lam its eigenvalues, ascending, >= 0 (the fixed-size
+/// routine, Eigen's decomposition where it declines).
 void rankAndCondition(const Mat6& A, const PinvConfig& cfg, PinvResult& out, Vec6* lam) {
-  // The eigenvalues alone (the same tridiagonalisation and QR steps as with
-  // the vectors, so the same values).
-  const Eigen::SelfAdjointEigenSolver<Mat6> es(A, Eigen::EigenvaluesOnly);
-  *lam = es.eigenvalues().cwiseMax(0.0);
+  if (!symmetricEigenvalues6(A, lam)) {
+    const Eigen::SelfAdjointEigenSolver<Mat6> es(A, Eigen::EigenvaluesOnly);
+    *lam = es.eigenvalues();
+  }
+  *lam = lam->cwiseMax(0.0);
   rankAndConditionOf(*lam, cfg, out);
 }
 
@@ -202,22 +206,19 @@ void solveByDecomposition(const LinkSurfaces& surfaces, const PinvConfig& cfg, c
     return;
   }
   Vec6 lam;
-  Eigen::SelfAdjointEigenSolver<Mat6> es;
   if (factored) {
     rankAndCondition(A, cfg, out, &lam);
-  } else {
-    // Not positive definite: the decomposition below answers whatever the
-    // rank, so its eigenvalues (rankAndCondition's, the same steps) are
-    // taken from it rather than computed twice.
-    es.compute(A);
-    lam = es.eigenvalues().cwiseMax(0.0);
-    rankAndConditionOf(lam, cfg, out);
+    if (out.rank == 6) {
+      *w = llt.solve(Jr);
+      return;
+    }
   }
-  if (out.rank == 6 && factored) {
-    *w = llt.solve(Jr);
-    return;
-  }
-  if (factored) es.compute(A);
+  // Rank-deficient, or not positive definite: the decomposition answers
+  // whatever the rank; rank and condition from its own eigenvalues, so that
+  // the directions kept are those its vectors span.
+  const Eigen::SelfAdjointEigenSolver<Mat6> es(A);
+  lam = es.eigenvalues().cwiseMax(0.0);
+  rankAndConditionOf(lam, cfg, out);
   const double smax = std::sqrt(lam[5]);
   const Vec6 y = es.eigenvectors().transpose() * Jr;
   Vec6 z = Vec6::Zero();
@@ -245,19 +246,13 @@ void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvCon
   const int k = std::min(link + 1, static_cast<int>(r.size()));  // the joints that move the link
   Vec6 w, null;
   if (k < 6 && gramWrenchOf(k, J, r, cfg, &w, &null)) {
-    // Rank k beyond doubt: the least-norm wrench from the k x k system; the
-    // condition number (sigma_max / sigma_6 = the cap, or the rounding of a
-    // structural zero) from J J^T's eigenvalues, as below, where asked.
-    if (defer_condition) {
-      *deferred = true;
-    } else {
-      Vec6 lam;
-      rankAndCondition(J * J.transpose(), cfg, out, &lam);
-    }
+    // Rank k beyond doubt: the least-norm wrench from the k x k system.
     out.rank = k;
+    out.condition_number = cfg.max_condition;  // sigma_6 of J is exactly zero
     if (k == 5 && surfaces.hasSurface(link)) zeroPitchWrench(surfaces, link, ws.T_B_L[link], Vec6(w), null, &w);
   } else {
     solveByDecomposition(surfaces, cfg, ws, J, r, link, defer_condition, out, deferred, &w);
+    if (k < 6) out.condition_number = cfg.max_condition;  // sigma_6 of J is exactly zero
   }
   out.f_B = w.head<3>();
   out.m_B = w.tail<3>();
@@ -343,9 +338,8 @@ void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces
     Mat6N J;
     linkJacobian(model, ws, pick, J);
     Vec6 lam;
-    const int rank = out.rank;  // certain (certainlyFullRank): 6, or the k joints of gramWrench
     rankAndCondition(J * J.transpose(), cfg, out, &lam);
-    out.rank = rank;
+    out.rank = 6;  // certain (certainlyFullRank)
   }
 }
 

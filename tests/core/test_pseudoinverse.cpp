@@ -106,10 +106,17 @@ TEST_F(PinvTest, TheWrenchIsTheTruncatedSvdPseudoinverse) {
       if (sv[sv.size() - 1] > 1e-6 * sv[0]) {
         EXPECT_NEAR(out.condition_number, cond, (1e-9 + 1e-14 * cond * cond) * cond);
       }
-      const Eigen::Matrix<double, 6, 6> A = J * J.transpose();
-      const Vec6 lam = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(A).eigenvalues().cwiseMax(0.0);
-      const double smax = std::sqrt(lam[5]), smin = std::sqrt(lam[0]);
-      EXPECT_EQ(out.condition_number, smin > smax / cfg_.max_condition ? smax / smin : cfg_.max_condition);
+      if (b + 1 < 6) {
+        // Fewer than six joints: sigma_6 is exactly zero, the cap.
+        EXPECT_EQ(out.condition_number, cfg_.max_condition) << "pose " << pose << " link " << b + 1;
+      } else {
+        // J J^T's eigenvalues (the fixed-size routine) to about eps |A| of Eigen's.
+        const Eigen::Matrix<double, 6, 6> A = J * J.transpose();
+        const Vec6 lam = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(A).eigenvalues().cwiseMax(0.0);
+        const double smax = std::sqrt(lam[5]), smin = std::sqrt(lam[0]);
+        const double ref = smin > smax / cfg_.max_condition ? smax / smin : cfg_.max_condition;
+        EXPECT_NEAR(out.condition_number, ref, 1e-12 * ref * ref * ref) << "pose " << pose << " link " << b + 1;
+      }
       (rank == 6 ? full : deficient) += 1;
     }
     // Over candidate sets, the estimate is its link's pseudoinverseOnLink
