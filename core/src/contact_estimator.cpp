@@ -35,6 +35,7 @@ void ContactEstimator::reset() {
   resetDetector(detector_);
   model_error_.reset();
   cpf_.reset();
+  pinv_memory_.reset();
   have_last_ = false;
   bias_.setZero();
 }
@@ -110,7 +111,7 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   }
   {
     StageTimer timer(Stage::kPinv);
-    pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, r, detector_.candidates, out.pinv);
+    pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, r, detector_.candidates, out.pinv, &pinv_memory_);
   }
   if (!cfg_.enable_cpf) {
     out.cpf = CpfOutput();

@@ -17,17 +17,28 @@ constexpr double kAlongTolerance = 1e-4;  ///< m: hits closer than this along th
 
 /// Surface point closest to the line o + t d (d unit), by alternating
 /// projections between the line and the mesh (converges in a few steps for
-/// a line passing near a convex-ish link).
-bool closestToLine(const LinkSurfaces& s, int link, const Vec3& o, const Vec3& d, SurfacePoint* sp) {
-  Vec3 x = o;
+/// a line passing near a convex-ish link), from the line's point nearest
+/// the last sample's answer where memory has one (else nearest the link
+/// origin, o), which it then keeps.
+bool closestToLine(const LinkSurfaces& s, int link, const Vec3& o, const Vec3& d, SurfacePoint* sp,
+                   PinvMemory* memory) {
+  const bool warm = memory != nullptr && memory->have[link];
+  Vec3 x = warm ? Vec3(o + d * d.dot(memory->p_L[link] - o)) : o;
+  int hint = warm ? memory->triangle[link] : -1;
   bool ok = false;
   for (int it = 0; it < 8; ++it) {
     // The last step's triangle is the hint (the same answer, sooner).
-    if (!s.closestTouchablePoint(link, x, ok ? sp->triangle : -1, sp)) return ok;
+    if (!s.closestTouchablePoint(link, x, hint, sp)) break;
     ok = true;
+    hint = sp->triangle;
     const Vec3 next = o + d * d.dot(sp->point - o);
     if ((next - x).norm() < 1e-7) break;
     x = next;
+  }
+  if (ok && memory != nullptr) {
+    memory->have[link] = true;
+    memory->p_L[link] = sp->point;
+    memory->triangle[link] = sp->triangle;
   }
   return ok;
 }
@@ -236,7 +247,7 @@ void solveByDecomposition(const LinkSurfaces& surfaces, const PinvConfig& cfg, c
 /// out (*deferred true): pseudoinverseEstimate needs them only for the link
 /// it reports.
 void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg, const DynamicsWorkspace& ws,
-            const VecN& r, int link, bool defer_condition, PinvResult& out, bool* deferred) {
+            const VecN& r, int link, bool defer_condition, PinvMemory* memory, PinvResult& out, bool* deferred) {
   out = PinvResult();
   out.link = link;
   *deferred = false;
@@ -272,7 +283,7 @@ void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvCon
     out.on_line = true;
   } else {
     SurfacePoint sp;
-    if (!closestToLine(surfaces, link, o_L, d_L, &sp)) return;
+    if (!closestToLine(surfaces, link, o_L, d_L, &sp, memory)) return;
     out.p_L = sp.point;
     out.normal_L = sp.normal;
   }
@@ -288,11 +299,12 @@ void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvCon
 void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
                          const DynamicsWorkspace& ws, const VecN& r, int link, PinvResult& out) {
   bool deferred = false;
-  onLink(model, surfaces, cfg, ws, r, link, false, out, &deferred);
+  onLink(model, surfaces, cfg, ws, r, link, false, nullptr, out, &deferred);
 }
 
 void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
-                           const DynamicsWorkspace& ws, const VecN& r, unsigned candidates, PinvResult& out) {
+                           const DynamicsWorkspace& ws, const VecN& r, unsigned candidates, PinvResult& out,
+                           PinvMemory* memory) {
   out = PinvResult();
   PinvResult results[kMaxJoints];
   bool deferred[kMaxJoints] = {};
@@ -300,7 +312,7 @@ void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces
   int best_b = -1;  // the most proximal of the best fits
   for (int b = 0; b < model.n(); ++b) {
     if (!(candidates & (1u << b))) continue;
-    onLink(model, surfaces, cfg, ws, r, b, true, results[b], &deferred[b]);
+    onLink(model, surfaces, cfg, ws, r, b, true, memory, results[b], &deferred[b]);
     if (results[b].valid && results[b].fit_error < best) {
       best = results[b].fit_error;
       best_b = b;

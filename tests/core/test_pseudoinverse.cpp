@@ -175,6 +175,30 @@ TEST_F(PinvTest, RecoversAPointForceOnTheFiveJointLink) {
   EXPECT_EQ(located, 9);
 }
 
+// A line of action that misses the link: the surface point nearest it by
+// alternating projections, from the last sample's answer where a memory is
+// kept (the same point for the same sample, to the iteration's tolerance).
+TEST_F(PinvTest, TheLineMissingTheLinkStartsFromTheLastAnswer) {
+  SurfacePoint sp;
+  Vec3 f;
+  const VecN r = torques(5, Vec3(-0.05, -0.05, -0.02), 0.4, &sp, &f);  // a push on link 6 ...
+  PinvResult cold;
+  pseudoinverseEstimate(model_, surfaces_, cfg_, ws_, r, 0b1000000u, cold);  // ... explained on link 7
+  ASSERT_TRUE(cold.valid);
+  ASSERT_FALSE(cold.on_line);  // the case: no entering hit on link 7
+  PinvMemory memory;
+  PinvResult first, again;
+  pseudoinverseEstimate(model_, surfaces_, cfg_, ws_, r, 0b1000000u, first, &memory);
+  EXPECT_EQ(first.p_L, cold.p_L);  // nothing kept yet: the cold start
+  ASSERT_TRUE(memory.have[6]);
+  EXPECT_EQ(memory.p_L[6], first.p_L);
+  pseudoinverseEstimate(model_, surfaces_, cfg_, ws_, r, 0b1000000u, again, &memory);
+  EXPECT_LT((again.p_L - first.p_L).norm(), 1e-6);
+  EXPECT_NEAR(again.fit_error, first.fit_error, 1e-6);
+  memory.reset();
+  EXPECT_FALSE(memory.have[6]);
+}
+
 TEST_F(PinvTest, PicksTheProximalLinkAmongEqualFits) {
   SurfacePoint sp;
   Vec3 f;

@@ -70,6 +70,7 @@ class ContactEstimator {
   ModelErrorTerm model_error_;
   VecN sigma_model_;
   ContactParticleFilter cpf_;
+  PinvMemory pinv_memory_;  ///< pseudoinversion's answers of the last sample, per link
   std::int64_t last_utime_ = 0;
   std::int64_t start_utime_ = 0;
   bool have_last_ = false;

@@ -32,6 +32,20 @@ struct PinvResult {
   double fit_error = 0.0;         ///< |r - J_c^L(p)^T f|, N m, at the surface point
 };
 
+/// What pseudoinversion keeps from one sample to the next: per link, the
+/// surface point its line of action last came closest to (where the line
+/// misses the link, the alternating projections onto line and mesh start
+/// from it and its triangle: a few steps instead of up to eight from the
+/// line's point nearest the link origin).
+struct PinvMemory {
+  bool have[kMaxJoints] = {};
+  Vec3 p_L[kMaxJoints];
+  int triangle[kMaxJoints] = {};
+  void reset() {
+    for (bool& h : have) h = false;
+  }
+};
+
 /// Eqs. 4-7 on link `link`: (f; m) = (J_i^T)^# r with a rank-revealing
 /// pseudoinverse (where J_i has rank 5, e.g. a link moved by five joints,
 /// the wrench of the one-parameter family explaining r that is a point force,
@@ -49,7 +63,10 @@ void pseudoinverseOnLink(const RobotModel& model, const LinkSurfaces& surfaces, 
 /// best, the point the push meets first along its line of action (a hit
 /// further along lies behind a surface the push would touch first), then the
 /// most proximal link.
+/// memory (optional): kept by the caller from sample to sample, reset with
+/// the estimator.
 void pseudoinverseEstimate(const RobotModel& model, const LinkSurfaces& surfaces, const PinvConfig& cfg,
-                           const DynamicsWorkspace& ws, const VecN& r, unsigned candidates, PinvResult& out);
+                           const DynamicsWorkspace& ws, const VecN& r, unsigned candidates, PinvResult& out,
+                           PinvMemory* memory = nullptr);
 
 }  // namespace contact
