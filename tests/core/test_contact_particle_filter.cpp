@@ -185,8 +185,8 @@ TEST_F(CpfTest, BalancedBatchesKeepTheIterationAndMixTheGeneration) {
       cfg.balanced_batches = balanced;
       const ContactParticleFilter cpf(model_, surfaces_, cfg);
       const int nb = cpf.samplesPerIteration();
-      const std::string what = "M " + std::to_string(c.M) + " per cycle " + std::to_string(c.ppc) +
-                               (balanced ? " balanced" : " in order");
+      const std::string what =
+          "M " + std::to_string(c.M) + " per cycle " + std::to_string(c.ppc) + (balanced ? " balanced" : " in order");
       ASSERT_EQ(nb, (c.M + c.ppc - 1) / c.ppc) << what;
       ASSERT_EQ(cpf.batchEnd(nb - 1), c.M) << what;
       std::vector<int> size(nb);

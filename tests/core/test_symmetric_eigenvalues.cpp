@@ -69,9 +69,9 @@ TEST(SymmetricEigenvalues6, RecoversPrescribedSpectra) {
   Lcg u;
   const Vec6 spectra[] = {
       (Vec6() << 1, 2, 3, 4, 5, 6).finished(),
-      (Vec6() << 1, 1, 1, 1, 1, 1).finished(),        // all equal
-      (Vec6() << 0, 0, 0, 2, 2, 7).finished(),        // repeated, zeros
-      (Vec6() << -3, -3, 1e-9, 1, 1, 1).finished(),   // clustered, indefinite
+      (Vec6() << 1, 1, 1, 1, 1, 1).finished(),               // all equal
+      (Vec6() << 0, 0, 0, 2, 2, 7).finished(),               // repeated, zeros
+      (Vec6() << -3, -3, 1e-9, 1, 1, 1).finished(),          // clustered, indefinite
       (Vec6() << 1e-12, 1e-6, 1, 1e3, 1e6, 1e9).finished(),  // graded
   };
   for (int s = 0; s < 5; ++s)
@@ -82,7 +82,8 @@ TEST(SymmetricEigenvalues6, RecoversPrescribedSpectra) {
         Vec6 got;
         ASSERT_TRUE(symmetricEigenvalues6(A, &got));
         const double tol = 1e-14 * A.norm();
-        for (int i = 0; i < 6; ++i) EXPECT_NEAR(got[i], lam[i], tol + 1e-15 * lam.cwiseAbs().maxCoeff()) << s << " " << i;
+        for (int i = 0; i < 6; ++i)
+          EXPECT_NEAR(got[i], lam[i], tol + 1e-15 * lam.cwiseAbs().maxCoeff()) << s << " " << i;
         expectAgrees(A, 1e-14, "prescribed", s);
       }
 }

@@ -233,8 +233,8 @@ class ContactParticleFilter {
   Surface surface_;
   ModeTracker modes_;
   Resampler resampler_;
-  Particles particles_;  ///< capacity num_particles, fixed at construction
-  Particles next_;       ///< the next generation's placement, while resampling
+  Particles particles_;         ///< capacity num_particles, fixed at construction
+  Particles next_;              ///< the next generation's placement, while resampling
   std::vector<int> batch_end_;  ///< per sample of an iteration, the end of its share of the particles
   std::vector<int> slot_;       ///< per particle of a drawn generation (in draw order), its slot
   MeanAnswer answer_;
