@@ -114,7 +114,7 @@ void ContactParticleFilter::planBatches() {
   const int M = opts_.num_particles;
   const int ppc = opts_.particles_per_cycle;
   const int nb = (M + ppc - 1) / ppc;  // samples per iteration
-  batch_end_.assign(nb, M);
+  batch_end_.resize(nb);
   slot_.resize(M);
   std::iota(slot_.begin(), slot_.end(), 0);
   for (int c = 0; c < nb; ++c) batch_end_[c] = std::min(M, (c + 1) * ppc);
@@ -160,7 +160,6 @@ void ContactParticleFilter::reset() {
   active_ = false;
   window_.reset();
   num_particles_ = 0;
-  cursor_ = 0;
   batch_ = 0;
   iteration_ = 0;
   modes_.reset();
@@ -381,18 +380,16 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
     }
   }
   if (opts_.neighbour_links) candidates_ |= in.candidates;
-  const int end = batch_end_[batch_++];
-  for (int i = cursor_; i < end; ++i) moveAndWeigh(i);
+  const int begin = batch_ > 0 ? batch_end_[batch_ - 1] : 0, end = batch_end_[batch_++];
+  for (int i = begin; i < end; ++i) moveAndWeigh(i);
   {
     // The iteration's logl order so far (the iteration end's weights are
     // then put in order in one pass).
     StageTimer timer(Stage::kWeights);
-    sortLoglBatch(particles_, cursor_, end);
+    sortLoglBatch(particles_, begin, end);
   }
-  cursor_ = end;
-  if (cursor_ >= num_particles_) {
+  if (end >= num_particles_) {
     finishIteration(in);
-    cursor_ = 0;
     batch_ = 0;
   }
   report(ws, in, out);

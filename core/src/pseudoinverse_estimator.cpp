@@ -259,12 +259,11 @@ void onLink(const RobotModel& model, const LinkSurfaces& surfaces, const PinvCon
   if (k < 6 && gramWrenchOf(k, J, r, cfg, &w, &null)) {
     // Rank k beyond doubt: the least-norm wrench from the k x k system.
     out.rank = k;
-    out.condition_number = cfg.max_condition;  // sigma_6 of J is exactly zero
     if (k == 5 && surfaces.hasSurface(link)) zeroPitchWrench(surfaces, link, ws.T_B_L[link], Vec6(w), null, &w);
   } else {
     solveByDecomposition(surfaces, cfg, ws, J, r, link, defer_condition, out, deferred, &w);
-    if (k < 6) out.condition_number = cfg.max_condition;  // sigma_6 of J is exactly zero
   }
+  if (k < 6) out.condition_number = cfg.max_condition;  // sigma_6 of J is exactly zero
   out.f_B = w.head<3>();
   out.m_B = w.tail<3>();
   const double fn = out.f_B.norm();

@@ -218,8 +218,7 @@ class ContactParticleFilter {
   int num_joints_ = 0;
   int num_particles_ = 0;
   bool active_ = false;
-  int cursor_ = 0;
-  int batch_ = 0;  ///< the sample's place in the iteration: batch_end_[batch_] ends its share
+  int batch_ = 0;  ///< the sample's place in the iteration: its share is [batch_end_[batch_ - 1], batch_end_[batch_])
   int iteration_ = 0;
   unsigned candidates_ = 0;
   int reisolate_count_ = 0;
