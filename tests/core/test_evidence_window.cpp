@@ -104,13 +104,11 @@ class EvidenceWindowTest : public ::testing::Test {
   /// Seeded noise, about N(0, 1) (the sum of 12 uniforms less 6), so that
   /// misfits are chi-square like.
   struct Noise {
-    std::uint64_t state;
+    explicit Noise(std::uint64_t seed) : lcg(seed) {}
+    testing::Lcg lcg;
     double operator()() {
       double s = 0.0;
-      for (int i = 0; i < 12; ++i) {
-        state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-        s += static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
-      }
+      for (int i = 0; i < 12; ++i) s += lcg.unit();
       return s - 6.0;
     }
   };

@@ -59,11 +59,8 @@ TEST_F(PinvTest, RecoversPointAndForceOnTheFullRankWrist) {
 // eigen-decomposition on the rank-deficient ones give it to 1e-9, with the
 // same rank and condition number, over poses and random residuals.
 TEST_F(PinvTest, TheWrenchIsTheTruncatedSvdPseudoinverse) {
-  std::uint64_t state = 99;
-  auto uniform = [&state]() {
-    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-    return static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0) * 2.0 - 1.0;
-  };
+  testing::Lcg lcg(99);
+  auto uniform = [&lcg]() { return lcg.symmetric(); };
   int full = 0, deficient = 0;
   for (int pose = 0; pose < 20; ++pose) {
     VecN q(7);

@@ -9,28 +9,20 @@
 #include <limits>
 
 #include "contact/symmetric_eigenvalues.hpp"
+#include "test_support.hpp"
 
 namespace contact {
 namespace {
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
-class Lcg {
- public:
-  double operator()() {  // uniform on [-1, 1)
-    state_ = state_ * 6364136223846793005ULL + 1442695040888963407ULL;
-    return static_cast<double>(state_ >> 11) * (1.0 / 9007199254740992.0) * 2.0 - 1.0;
-  }
-
- private:
-  std::uint64_t state_ = 12345;
-};
+using testing::Lcg;
 
 /// Q diag(lam) Q^T with a random orthogonal Q (QR of a random matrix).
 Mat6 withEigenvalues(const Vec6& lam, Lcg& u) {
   Mat6 X;
   for (int i = 0; i < 6; ++i)
-    for (int j = 0; j < 6; ++j) X(i, j) = u();
+    for (int j = 0; j < 6; ++j) X(i, j) = u.symmetric();
   const Mat6 Q = Eigen::HouseholderQR<Mat6>(X).householderQ();
   const Mat6 A = Q * lam.asDiagonal() * Q.transpose();
   return 0.5 * (A + A.transpose());
@@ -51,11 +43,11 @@ void expectAgrees(const Mat6& A, double tol, const char* what, int k) {
 }
 
 TEST(SymmetricEigenvalues6, AgreesWithEigenOnRandomMatrices) {
-  Lcg u;
+  Lcg u(12345);
   for (int k = 0; k < 300; ++k) {
     Mat6 X;
     for (int i = 0; i < 6; ++i)
-      for (int j = 0; j < 6; ++j) X(i, j) = u();
+      for (int j = 0; j < 6; ++j) X(i, j) = u.symmetric();
     expectAgrees(0.5 * (X + X.transpose()), 1e-14, "indefinite", k);
     expectAgrees(X * X.transpose(), 1e-14, "definite", k);
     // Gram matrices of 6 x r, as J J^T of a link moved by r joints.
@@ -66,7 +58,7 @@ TEST(SymmetricEigenvalues6, AgreesWithEigenOnRandomMatrices) {
 }
 
 TEST(SymmetricEigenvalues6, RecoversPrescribedSpectra) {
-  Lcg u;
+  Lcg u(12345);
   const Vec6 spectra[] = {
       (Vec6() << 1, 2, 3, 4, 5, 6).finished(),
       (Vec6() << 1, 1, 1, 1, 1, 1).finished(),               // all equal
