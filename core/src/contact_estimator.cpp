@@ -27,6 +27,7 @@ ContactEstimator::ContactEstimator(const RobotModel& model, const LinkSurfaces& 
   sigma_model_.setZero(n);
   bias_.setZero(n);
   r_.setZero(n);
+  lag_.setZero(n);
   reset();
 }
 
@@ -121,6 +122,11 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   in.utime = sample.utime;
   in.r = &r_;
   in.sigma = &out.sigma;
+  if (dt > 0.0 && dt != lag_dt_) {  // the residual's ramp lag at this sample interval
+    residualRampLag(cfg_.observer, dt, lag_);
+    lag_dt_ = dt;
+  }
+  in.lag = lag_dt_ > 0.0 ? &lag_ : nullptr;
   in.candidates = detector_.candidates;
   in.have_seed = out.pinv.valid;
   in.seed_link = out.pinv.link;

@@ -41,6 +41,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   e.forget_recent = cfg.forget_recent;
   e.forget_spread = cfg.forget_spread;
   e.rolling = cfg.rolling;
+  e.lead_window = cfg.force_lead;
 
   ModeTrackerOptions& m = o.modes;
   m.cluster_radius = cfg.cluster_radius;
@@ -67,6 +68,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
     e.force_frame = ForceFrame::kBase;
     e.forgetting = false;
     e.rolling = false;
+    e.lead_window = 0.0;
     e.friction_coefficient = 0.0;
     o.neighbour_links = false;
     r.uniform_share = 0.0;
@@ -202,7 +204,7 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
   }
   adopt(num_particles_);
   for (int i = 0; i < num_particles_; ++i) particles_.weight[i] = 1.0 / num_particles_;
-  window_.push(ws, in.utime, *in.r, *in.sigma);
+  window_.push(ws, in.utime, *in.r, *in.sigma, in.lag);
   // The first reference for the snapshots' magnitudes: pseudoinversion's
   // point and force.
   const Vec3 n_L = on_surface ? sp.normal : Vec3(Vec3::UnitZ());
@@ -376,7 +378,7 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
       start(ws, in);
     } else {
       StageTimer timer(Stage::kWindow);
-      window_.push(ws, in.utime, *in.r, *in.sigma);
+      window_.push(ws, in.utime, *in.r, *in.sigma, in.lag);
     }
   }
   if (opts_.neighbour_links) candidates_ |= in.candidates;

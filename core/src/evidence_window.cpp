@@ -56,17 +56,23 @@ Vec3 projectCone(const Vec3& f, const Vec3& n, double mu) {
 /// Weighted least-squares magnitude m of a snapshot's residual for a force
 /// m u (u unit, base frame) at p_L on link b: false where the joints do not
 /// see that force.
-bool magnitudeAlong(const Snapshot& snap, int b, const Vec3& p_L, const Vec3& u, double* m) {
+/// The weighted least-squares magnitude along u at p_L of residual r at the
+/// snapshot's pose (r = snap.r: the snapshot's own).
+bool magnitudeAlong(const Snapshot& snap, const VecN& r, int b, const Vec3& p_L, const Vec3& u, double* m) {
   const Vec3 p_B = snap.R[b] * p_L + snap.o[b];
   double num = 0.0, den = 0.0;
   for (int j = 0; j <= b; ++j) {
     const double a = snap.inv_sigma[j] * snap.z[j].cross(p_B - snap.o[j]).dot(u);
-    num += a * snap.r[j] * snap.inv_sigma[j];
+    num += a * r[j] * snap.inv_sigma[j];
     den += a * a;
   }
   if (den <= 1e-12) return false;
   *m = num / den;
   return true;
+}
+
+bool magnitudeAlong(const Snapshot& snap, int b, const Vec3& p_L, const Vec3& u, double* m) {
+  return magnitudeAlong(snap, snap.r, b, p_L, u, m);
 }
 
 }  // namespace
@@ -286,6 +292,7 @@ EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : op
   window_.assign(W, 0);
   live_.r.setZero(num_joints_);
   live_.inv_sigma.setZero(num_joints_);
+  lead_r_.setZero(num_joints_);
   snapshot_period_us_ = W > 0 ? static_cast<std::int64_t>(1e6 * opts_.window / W) : 0;
   for (int sl = 0; sl < numSlots(); ++sl) {
     snap_stats_[sl].resize(static_cast<std::size_t>(W) * num_joints_);
@@ -355,6 +362,33 @@ bool EvidenceWindow::steady(std::int64_t utime, const VecN& r) {
   return false;
 }
 
+void EvidenceWindow::lead(std::int64_t utime, const VecN* lag) {
+  lead_r_ = live_.r;
+  if (lag == nullptr || !(opts_.lead_window > 0.0)) return;
+  // The residuals of the last lead_window, newest (the live one) first.
+  const std::int64_t span_us = static_cast<std::int64_t>(1e6 * opts_.lead_window);
+  int count = 0;
+  double mean_t = 0.0;
+  for (; count < history_count_; ++count) {
+    const int idx = (history_head_ - 1 - count + kHistory) % kHistory;
+    if (utime - history_t_[idx] > span_us) break;
+    mean_t += 1e-6 * static_cast<double>(history_t_[idx] - utime);
+  }
+  if (count < kLeadMin) return;
+  mean_t /= count;
+  // slope = sum (t - mean t) r / sum (t - mean t)^2, per joint.
+  double stt = 0.0;
+  VecN str = VecN::Zero(num_joints_);
+  for (int k = 0; k < count; ++k) {
+    const int idx = (history_head_ - 1 - k + kHistory) % kHistory;
+    const double x = 1e-6 * static_cast<double>(history_t_[idx] - utime) - mean_t;
+    stt += x * x;
+    str += x * history_r_[idx];
+  }
+  if (!(stt > 0.0)) return;
+  for (int j = 0; j < num_joints_; ++j) lead_r_[j] += (*lag)[j] * str[j] / stt;
+}
+
 double EvidenceWindow::scaleOf(const Snapshot& snap, ForceFrame frame) const {
   if (!opts_.force_scale || !have_ref_) return 1.0;
   // Weighted least-squares magnitude of the snapshot's residual along the
@@ -388,7 +422,8 @@ void EvidenceWindow::resum() {
   ++stats_gen_;
 }
 
-void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma) {
+void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma,
+                          const VecN* lag) {
   live_.utime = utime;
   for (unsigned& m : live_links_) m = 0;  // every live term is made again, on first use (liveTerm)
   for (int b = 0; b < num_joints_; ++b) {
@@ -420,6 +455,7 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     live_scale_[sl] = slotScaled(sl) ? std::max(scaleOf(live_, slotFrame(sl)), 1e-3) : 1.0;
   live_in_window_ = false;
   const bool is_steady = steady(utime, r);
+  lead(utime, lag);
   if (!window_.empty()) {
     const int W = static_cast<int>(window_.size());
     // Snapshots older than the window leave it, even while none is added.
@@ -912,7 +948,7 @@ Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const
   if (norm <= 1e-12) return f_B;
   const Vec3 u = f_B / norm;
   double m = 0.0;
-  if (!magnitudeAlong(live_, link, p_L, u, &m)) return f_B;
+  if (!magnitudeAlong(live_, lead_r_, link, p_L, u, &m)) return f_B;
   return std::max(0.0, m) * u;
 }
 

@@ -39,4 +39,16 @@ void observerStep(const RobotModel& model, const ObserverConfig& cfg, const Join
   state.utime = sample.utime;
 }
 
+void residualRampLag(const ObserverConfig& cfg, double dt, VecN& lag) {
+  const int n = static_cast<int>(cfg.gain.size());
+  lag.setZero(n);
+  if (!(dt > 0.0)) return;
+  const double b = cfg.output_filter > 0.0 ? std::exp(-dt / cfg.output_filter) : 0.0;
+  const double filter_lag = dt * b / (1.0 - b);
+  for (int j = 0; j < n; ++j) {
+    const double a = std::exp(-cfg.gain[j] * dt);
+    lag[j] = dt * (0.5 + a / (1.0 - a)) + filter_lag;
+  }
+}
+
 }  // namespace contact

@@ -207,6 +207,10 @@ const std::vector<Parameter>& table() {
   flag("cpf.force_drift", CONTACTD_FIELD(estimator.cpf.force_drift),
        "the window may let the force change at a constant rate with the point shared (a fingertip held by friction "
        "while the hand moves on: its push turns), used where that explains it better, charged for the freedom"),
+  number("cpf.force_lead", CONTACTD_FIELD(estimator.cpf.force_lead), 0.0, 0.1, "s",
+         "the published force makes up the residual's lag behind a changing force (about 1/K_O + output_filter): "
+         "the live residual goes ahead by that lag along its slope over this much of the last residuals (at most "
+         "128; 0: no lead, the paper); with force_scale or force_drift"),
   other("cpf.force_frame", K::kForceFrame, CONTACTD_FIELD(estimator.cpf.force_frame),
         "frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better "
         "fit at the published mode)"),

@@ -257,6 +257,56 @@ TEST_F(EvidenceWindowTest, ForceScaleSharesTheDirectionNotTheMagnitude) {
   EXPECT_GT(scaled.evaluate(kLink, off, sp_.normal, &fs), 1.0);
 }
 
+TEST_F(EvidenceWindowTest, TheLeadMakesUpTheResidualsLagBehindAChangingForce) {
+  // The residual trails the force by its ramp lag L (residualRampLag): fed
+  // r(t) = J^T f(t - L), the lead publishes f(t) exactly for a ramp, and
+  // nearly so for the varying-force family's 1 Hz sine; without it, f(t - L).
+  EvidenceOptions o = currentOnly();
+  o.window = 2.0;
+  o.window_samples = 40;
+  o.force_scale = true;
+  EvidenceWindow none(7, o);
+  o.lead_window = 0.03;
+  EvidenceWindow lead(7, o);
+  const double L = 0.0145;
+  const VecN lag = VecN::Constant(7, L);
+  const Vec3 dir = (-n_B_ + 0.2 * n_B_.unitOrthogonal()).normalized();
+  auto run = [&](const auto& mag, int samples, double* lead_err, double* none_err) {
+    for (EvidenceWindow* w : {&none, &lead}) w->reset();
+    for (int k = 0; k < samples; ++k) {
+      const VecN r = residual(mag(k * 1e-3 - L) * dir);
+      for (EvidenceWindow* w : {&none, &lead}) {
+        w->push(ws_, 1000 * k, r, sigma_, &lag);
+        if (k % 8 == 0) w->setReference(kLink, sp_.point, sp_.normal, 20.0 * dir, true);
+      }
+      // Fewer than kLeadMin residuals since reset: no slope, no lead.
+      if (k < EvidenceWindow::kLeadMin - 1) EXPECT_EQ(lead.leadResidual(), r) << k;
+    }
+    ASSERT_TRUE(lead.scaled());
+    const Vec3 truth = mag((samples - 1) * 1e-3) * dir;
+    *lead_err = (lead.liveForce(kLink, sp_.point, 20.0 * dir) - truth).norm();
+    *none_err = (none.liveForce(kLink, sp_.point, 20.0 * dir) - truth).norm();
+  };
+  double lead_err = 0.0, none_err = 0.0;
+  run([](double t) { return 10.0 + 20.0 * t; }, 2000, &lead_err, &none_err);  // 10-50 N over 2 s
+  EXPECT_NEAR(none_err, 20.0 * L, 1e-6);                                      // f(t - L)
+  EXPECT_LT(lead_err, 1e-9);
+  run([](double t) { return 25.0 + 15.0 * std::sin(2.0 * M_PI * t); }, 2001, &lead_err, &none_err);
+  EXPECT_GT(none_err, 1.3);  // 15 N x 2 pi x L at the steepest point (t = 2 s)
+  // The slope is the 30 ms line's, about the sine's 15 ms + L earlier
+  // (cos(2 pi 0.03) = 0.983 of the steepest): under 3 % of the lag is left.
+  EXPECT_LT(lead_err, 0.03 * none_err);
+  // A still force: nothing to make up.
+  lead.reset();
+  const VecN r = residual(25.0 * dir);
+  for (int k = 0; k < 100; ++k) lead.push(ws_, 1000 * k, r, sigma_, &lag);
+  EXPECT_LT((lead.leadResidual() - r).norm(), 1e-12 * r.norm());
+  // No lag given: no lead.
+  lead.reset();
+  for (int k = 0; k < 50; ++k) lead.push(ws_, 1000 * k, (1.0 + 0.01 * k) * r, sigma_);
+  EXPECT_EQ(lead.leadResidual(), (1.0 + 0.01 * 49) * r);  // the last residual as it is
+}
+
 TEST_F(EvidenceWindowTest, AutoFrameFollowsAForceFixedOnTheMovingLink) {
   EvidenceOptions o = currentOnly();
   o.window = 2.0;

@@ -58,6 +58,43 @@ TEST_F(ObserverTest, ConvergesToTheExternalTorqueWithFirstOrderDynamics) {
   }
 }
 
+TEST_F(ObserverTest, TrailsARampByItsRampLag) {
+  // A still arm under an external torque that ramps at a different rate on
+  // every joint: once the start has died out, r_filtered(t) = tau_ext(t - lag)
+  // with lag from residualRampLag (the published force's lead relies on it).
+  cfg_.gain << 100.0, 100.0, 50.0, 200.0, 100.0, 30.0, 100.0;
+  cfg_.output_filter = 0.005;
+  const double dt = 1e-3;
+  VecN lag;
+  residualRampLag(cfg_, dt, lag);
+  ASSERT_EQ(lag.size(), 7);
+  for (int j = 0; j < 7; ++j) EXPECT_NEAR(lag[j], 1.0 / cfg_.gain[j] + 0.005 - dt / 2, 5e-5) << j;
+  JointSample s;
+  s.q = VecN::Constant(7, 0.3);
+  s.qd = VecN::Zero(7);
+  s.tau = VecN::Zero(7);
+  ObserverState st;
+  observerStep(model_, cfg_, s, ws_, st);
+  const VecN g = st.beta;  // the still arm's gravity
+  VecN slope(7);
+  slope << 2.0, -3.0, 4.0, 1.0, -5.0, 6.0, 0.5;  // N m / s
+  resetObserver(st);
+  double worst = 0.0;
+  for (int k = 0; k <= 1500; ++k) {
+    const double t = k * dt;
+    s.utime = 1000 * k;
+    s.tau = g - t * slope;  // tau_ext = g - tau on the still arm
+    observerStep(model_, cfg_, s, ws_, st);
+    if (t >= 1.0)
+      worst = std::max(worst, (st.r_filtered - (t * slope - slope.cwiseProduct(lag))).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst, 1e-9);
+  // Without the output filter, only the trapezoid's and the residual's part.
+  cfg_.output_filter = 0.0;
+  residualRampLag(cfg_, dt, lag);
+  EXPECT_NEAR(lag[0], 0.01, 1e-5);  // 1 / K + K dt^2 / 12
+}
+
 TEST_F(ObserverTest, HandlesAVariableSampleRate) {
   SyntheticSpec spec;
   spec.link = 3;

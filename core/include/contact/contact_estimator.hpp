@@ -76,6 +76,8 @@ class ContactEstimator {
   bool have_last_ = false;
   VecN bias_;
   VecN r_;
+  VecN lag_;             ///< residualRampLag at lag_dt_
+  double lag_dt_ = 0.0;  ///< s (0: not yet computed)
   std::int64_t restarts_ = 0;
 };
 

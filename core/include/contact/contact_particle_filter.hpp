@@ -48,6 +48,10 @@ struct CpfConfig {
                                        ///< force that grows and fades), used where that explains it better
                                        ///< (charged for the freedom); then the published force is the live
                                        ///< sample's magnitude along the window's direction
+  double force_lead = 0.03;            ///< s (0: none): the published force makes up the residual's lag
+                                       ///< behind a changing force (about 1 / K_O + output_filter): the live
+                                       ///< residual goes ahead by that lag along its slope, fitted over the
+                                       ///< last force_lead of residuals; with force_scale or force_drift
   bool force_free = false;             ///< the window may solve the force per snapshot, the point shared (a
                                        ///< force that turns: a soft hand dragged by the arm), used where that
                                        ///< explains it better, charged for the freedom; O(snapshots) per particle
@@ -111,6 +115,7 @@ struct CpfInput {
   std::int64_t utime = 0;
   const VecN* r = nullptr;      ///< residual, N m
   const VecN* sigma = nullptr;  ///< residual noise std per joint, N m
+  const VecN* lag = nullptr;    ///< the residual's lag behind a ramp per joint, s (residualRampLag; null: none)
   unsigned candidates = 0;      ///< candidate links (bit mask)
   bool have_seed = false;       ///< a pseudoinversion point to start from
   int seed_link = -1;

@@ -56,6 +56,9 @@ struct EvidenceOptions {
   double forget_threshold = 3.0;               ///< misfit per joint (chi-square / n) that marks a snapshot
   double forget_recent = 0.3;                  ///< s: the snapshots the old ones are compared with
   double forget_spread = 0.01;                 ///< m: ... if those alone pin the point down this well
+  double lead_window = 0.0;                    ///< s: the live residual goes ahead by the residual's lag
+                                               ///< along its slope over this much of the recent residuals
+                                               ///< (liveForce; 0: none)
   bool rolling = false;                        ///< the point may roll: a fingertip that keeps its
                                                ///< orientation while the link turns under it
 };
@@ -137,7 +140,10 @@ class EvidenceWindow {
   void reset();
   /// The current sample: becomes the live sample, and a snapshot of the
   /// window when one is due and the residual is steady.
-  void push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma);
+  /// lag: the residual's lag behind a ramp per joint (s; null: none), for
+  /// the lead of liveForce.
+  void push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma,
+            const VecN* lag = nullptr);
   /// Windowed least-squares force (under the options' constraints) and its
   /// cost H (squared Mahalanobis mismatch summed over the window) for a point
   /// on a link.  loglik = -H / 2.
@@ -157,8 +163,14 @@ class EvidenceWindow {
   /// The live sample's force magnitude along f_B's direction at p_L (weighted
   /// least squares over the joints): the window's direction with the live
   /// sample's magnitude.  Returns f_B unchanged unless per-snapshot
-  /// magnitudes are in use.
+  /// magnitudes are in use.  With lead_window the magnitude is the lead
+  /// residual's (leadResidual).
   Vec3 liveForce(int link, const Vec3& p_L, const Vec3& f_B) const;
+  /// The live residual gone ahead by its lag: r + lag * slope, the slope a
+  /// least-squares line through the residuals of the last lead_window (at
+  /// least kLeadMin of them since reset; otherwise, or without lead, r).
+  const VecN& leadResidual() const { return lead_r_; }
+  static constexpr int kLeadMin = 5;
   ForceFrame frame() const { return frame_; }      ///< the frame in use (kBase or kLink)
   bool scaled() const { return scaled_; }          ///< per-snapshot magnitudes in use
   bool perSnapshotForce() const { return free_; }  ///< a force per snapshot in use
@@ -179,6 +191,8 @@ class EvidenceWindow {
 
  private:
   bool steady(std::int64_t utime, const VecN& r);
+  /// Sets lead_r_ from the live residual and the history (steady() first).
+  void lead(std::int64_t utime, const VecN* lag);
   /// RMS extent along the surface (tangent plane of n_L at p_L) of the
   /// posterior exp(-cost / 2), from cost's finite-difference curvature
   /// (Laplace approximation), capped at max_spread.
@@ -338,6 +352,7 @@ class EvidenceWindow {
   std::int64_t history_t_[kHistory] = {};
   int history_head_ = 0;
   int history_count_ = 0;
+  VecN lead_r_;  ///< leadResidual()
 
   // evaluate()'s cache: one polynomial per model slot and link, and the
   // stats_gen_ it was made at (0: never); stats_gen_ is bumped whenever the

@@ -54,4 +54,12 @@ void resetObserver(ObserverState& state);
 void observerStep(const RobotModel& model, const ObserverConfig& cfg, const JointSample& sample, DynamicsWorkspace& ws,
                   ObserverState& state);
 
+/// How far the residual (r_filtered) trails an external torque that ramps,
+/// per joint, s, at a steady sample interval dt: once the ramp's transient
+/// has died out, r_filtered(t_k) = tau_ext(t_k - lag) exactly.  The trapezoid
+/// puts tau_ext at the step's midpoint (dt / 2), the first-order residual
+/// adds dt a / (1 - a) and the output low-pass dt b / (1 - b): about
+/// 1 / K_O + output_filter - dt / 2.  lag has size n on return.
+void residualRampLag(const ObserverConfig& cfg, double dt, VecN& lag);
+
 }  // namespace contact
