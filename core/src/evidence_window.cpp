@@ -293,6 +293,7 @@ EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : op
   live_.r.setZero(num_joints_);
   live_.inv_sigma.setZero(num_joints_);
   lead_r_.setZero(num_joints_);
+  lag_.setZero(num_joints_);
   snapshot_period_us_ = W > 0 ? static_cast<std::int64_t>(1e6 * opts_.window / W) : 0;
   for (int sl = 0; sl < numSlots(); ++sl) {
     snap_stats_[sl].resize(static_cast<std::size_t>(W) * num_joints_);
@@ -317,6 +318,8 @@ EvidenceWindow::EvidenceWindow(int num_joints, const EvidenceOptions& opts) : op
 void EvidenceWindow::reset() {
   history_count_ = 0;
   history_head_ = 0;
+  lead_made_ = false;
+  have_lag_ = false;
   win_count_ = 0;
   win_head_ = 0;
   have_ref_ = false;
@@ -362,31 +365,38 @@ bool EvidenceWindow::steady(std::int64_t utime, const VecN& r) {
   return false;
 }
 
-void EvidenceWindow::lead(std::int64_t utime, const VecN* lag) {
+const VecN& EvidenceWindow::leadResidual() const {
+  if (lead_made_) return lead_r_;
+  lead_made_ = true;
   lead_r_ = live_.r;
-  if (lag == nullptr || !(opts_.lead_window > 0.0)) return;
-  // The residuals of the last lead_window, newest (the live one) first.
+  if (!have_lag_) return lead_r_;
+  // A least-squares line through the residuals of the last lead_window,
+  // newest (the live one) first, in one pass: with x = t - now (s),
+  // slope = (k sum x r - sum x sum r) / (k sum x^2 - (sum x)^2).  x spans
+  // under 0.13 s and r is steady at this scale, so the difference loses
+  // no digits that matter (about 1e-13 N m / s).
+  const std::int64_t now = live_.utime;
   const std::int64_t span_us = static_cast<std::int64_t>(1e6 * opts_.lead_window);
+  const int n = num_joints_;
+  double sx = 0.0, sxx = 0.0, sr[kMaxJoints] = {}, sxr[kMaxJoints] = {};
   int count = 0;
-  double mean_t = 0.0;
-  for (; count < history_count_; ++count) {
-    const int idx = (history_head_ - 1 - count + kHistory) % kHistory;
-    if (utime - history_t_[idx] > span_us) break;
-    mean_t += 1e-6 * static_cast<double>(history_t_[idx] - utime);
+  for (int idx = history_head_ - 1; count < history_count_; ++count, --idx) {
+    if (idx < 0) idx += kHistory;
+    const std::int64_t dt_us = history_t_[idx] - now;
+    if (-dt_us > span_us) break;
+    const double x = 1e-6 * static_cast<double>(dt_us);
+    const double* r = history_r_[idx].data();
+    sx += x;
+    sxx += x * x;
+    for (int j = 0; j < n; ++j) {
+      sr[j] += r[j];
+      sxr[j] += x * r[j];
+    }
   }
-  if (count < kLeadMin) return;
-  mean_t /= count;
-  // slope = sum (t - mean t) r / sum (t - mean t)^2, per joint.
-  double stt = 0.0;
-  VecN str = VecN::Zero(num_joints_);
-  for (int k = 0; k < count; ++k) {
-    const int idx = (history_head_ - 1 - k + kHistory) % kHistory;
-    const double x = 1e-6 * static_cast<double>(history_t_[idx] - utime) - mean_t;
-    stt += x * x;
-    str += x * history_r_[idx];
-  }
-  if (!(stt > 0.0)) return;
-  for (int j = 0; j < num_joints_; ++j) lead_r_[j] += (*lag)[j] * str[j] / stt;
+  const double den = count * sxx - sx * sx;
+  if (count < kLeadMin || !(den > 0.0)) return lead_r_;
+  for (int j = 0; j < n; ++j) lead_r_[j] += lag_[j] * (count * sxr[j] - sx * sr[j]) / den;
+  return lead_r_;
 }
 
 double EvidenceWindow::scaleOf(const Snapshot& snap, ForceFrame frame) const {
@@ -455,7 +465,10 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     live_scale_[sl] = slotScaled(sl) ? std::max(scaleOf(live_, slotFrame(sl)), 1e-3) : 1.0;
   live_in_window_ = false;
   const bool is_steady = steady(utime, r);
-  lead(utime, lag);
+  // The lead is made on first use (leadResidual).
+  lead_made_ = false;
+  have_lag_ = lag != nullptr && opts_.lead_window > 0.0;
+  if (have_lag_) lag_ = *lag;
   if (!window_.empty()) {
     const int W = static_cast<int>(window_.size());
     // Snapshots older than the window leave it, even while none is added.
@@ -948,7 +961,7 @@ Vec3 EvidenceWindow::liveForce(int link, const Vec3& p_L, const Vec3& f_B) const
   if (norm <= 1e-12) return f_B;
   const Vec3 u = f_B / norm;
   double m = 0.0;
-  if (!magnitudeAlong(live_, lead_r_, link, p_L, u, &m)) return f_B;
+  if (!magnitudeAlong(live_, leadResidual(), link, p_L, u, &m)) return f_B;
   return std::max(0.0, m) * u;
 }
 

@@ -169,7 +169,8 @@ class EvidenceWindow {
   /// The live residual gone ahead by its lag: r + lag * slope, the slope a
   /// least-squares line through the residuals of the last lead_window (at
   /// least kLeadMin of them since reset; otherwise, or without lead, r).
-  const VecN& leadResidual() const { return lead_r_; }
+  /// Made on first use after each push.
+  const VecN& leadResidual() const;
   static constexpr int kLeadMin = 5;
   ForceFrame frame() const { return frame_; }      ///< the frame in use (kBase or kLink)
   bool scaled() const { return scaled_; }          ///< per-snapshot magnitudes in use
@@ -191,8 +192,6 @@ class EvidenceWindow {
 
  private:
   bool steady(std::int64_t utime, const VecN& r);
-  /// Sets lead_r_ from the live residual and the history (steady() first).
-  void lead(std::int64_t utime, const VecN* lag);
   /// RMS extent along the surface (tangent plane of n_L at p_L) of the
   /// posterior exp(-cost / 2), from cost's finite-difference curvature
   /// (Laplace approximation), capped at max_spread.
@@ -352,7 +351,10 @@ class EvidenceWindow {
   std::int64_t history_t_[kHistory] = {};
   int history_head_ = 0;
   int history_count_ = 0;
-  VecN lead_r_;  ///< leadResidual()
+  mutable VecN lead_r_;             ///< leadResidual(), ...
+  mutable bool lead_made_ = false;  ///< ... made since the last push
+  bool have_lag_ = false;           ///< the last push gave a lag (and lead_window > 0)
+  VecN lag_;                        ///< ... that lag, s
 
   // evaluate()'s cache: one polynomial per model slot and link, and the
   // stats_gen_ it was made at (0: never); stats_gen_ is bumped whenever the
