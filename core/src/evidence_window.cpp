@@ -53,11 +53,9 @@ Vec3 projectCone(const Vec3& f, const Vec3& n, double mu) {
   return -s2 * n + (tau > 0.0 ? Vec3(t * (mu * s2 / tau)) : Vec3::Zero());
 }
 
-/// Weighted least-squares magnitude m of a snapshot's residual for a force
-/// m u (u unit, base frame) at p_L on link b: false where the joints do not
-/// see that force.
-/// The weighted least-squares magnitude along u at p_L of residual r at the
-/// snapshot's pose (r = snap.r: the snapshot's own).
+/// Weighted least-squares magnitude m of residual r, at a snapshot's pose
+/// and weights, for a force m u (u unit, base frame) at p_L on link b: false
+/// where the joints do not see that force.
 bool magnitudeAlong(const Snapshot& snap, const VecN& r, int b, const Vec3& p_L, const Vec3& u, double* m) {
   const Vec3 p_B = snap.R[b] * p_L + snap.o[b];
   double num = 0.0, den = 0.0;
@@ -71,6 +69,7 @@ bool magnitudeAlong(const Snapshot& snap, const VecN& r, int b, const Vec3& p_L,
   return true;
 }
 
+/// The same for the snapshot's own residual.
 bool magnitudeAlong(const Snapshot& snap, int b, const Vec3& p_L, const Vec3& u, double* m) {
   return magnitudeAlong(snap, snap.r, b, p_L, u, m);
 }
@@ -372,9 +371,9 @@ const VecN& EvidenceWindow::leadResidual() const {
   if (!have_lag_) return lead_r_;
   // A least-squares line through the residuals of the last lead_window,
   // newest (the live one) first, in one pass: with x = t - now (s),
-  // slope = (k sum x r - sum x sum r) / (k sum x^2 - (sum x)^2).  x spans
-  // under 0.13 s and r is steady at this scale, so the difference loses
-  // no digits that matter (about 1e-13 N m / s).
+  // slope = (k sum x r - sum x sum r) / (k sum x^2 - (sum x)^2).  The two
+  // products cancel to within the rounding of k^2 |x| |r| (|x| < 0.13 s):
+  // about 1e-13 N m / s of slope for 10 N m of residual.
   const std::int64_t now = live_.utime;
   const std::int64_t span_us = static_cast<std::int64_t>(1e6 * opts_.lead_window);
   const int n = num_joints_;

@@ -98,7 +98,8 @@ struct ContactMode {
   double spread = 0.0;       ///< m: max(RMS distance of the mode's particles, Laplace extent of the
                              ///< cost at p_L); init_std at iteration 0; the plain filter (paper_mode):
                              ///< RMS distance of all particles
-  double fit_error = 0.0;    ///< |r - J_c^T f| at the current sample, N m
+  double fit_error = 0.0;    ///< |r - J_c^T f| at the current sample, N m (r as measured: with
+                             ///< force_lead, f is ahead of r by the residual's lag while it changes)
 };
 
 /// Filter output for one sample.
