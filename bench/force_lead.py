@@ -55,7 +55,9 @@ def lead(r, dt, lag, window, minimum=5):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--gain", type=float, default=100.0, help="observer.gain, 1/s")
     ap.add_argument("--output-filter", type=float, default=0.005, help="observer.output_filter, s")
     ap.add_argument("--window", type=float, default=0.03, help="cpf.force_lead, s")
@@ -71,7 +73,8 @@ def main():
         "0.2 s ramp": np.clip((t - onset) / 0.2, 0, 1),
     }
     print(f"ramp lag {1e3 * lag:.2f} ms; lead window {1e3 * args.window:.0f} ms")
-    print(f"{'force':12s} {'overshoot, lead':>16s} {'95 % reached (raw / lead), ms after the rise':>46s}")
+    head = "95 % reached (raw / lead), ms after the rise"
+    print(f"{'force':12s} {'overshoot, lead':>16s} {head:>46s}")
     for name, force in cases.items():
         r = residual(force, dt, args.gain, args.output_filter)
         led = lead(r, dt, lag, args.window)
