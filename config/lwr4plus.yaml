@@ -103,6 +103,7 @@ cpf:
   force_free: false           # true | false: the window may solve the force per snapshot with the point shared (a force that turns), used where that explains it better, charged for the freedom (its particles cost O(snapshots))
   force_drift: true           # true | false: the window may let the force change at a constant rate with the point shared (a fingertip held by friction while the hand moves on: its push turns), used where that explains it better, charged for the freedom
   force_lead: 0.03            # s, [0, 0.1]: the published force makes up the residual's lag behind a changing force (about 1/K_O + output_filter): the live residual goes ahead by that lag along its slope over this much of the last residuals (at most 128; 0: no lead, the paper); with force_scale or force_drift
+  remeasure_ruled_out: true   # true | false: when the published mode leaves a link the residual has ruled out (a joint beyond it sees the force), the window's per-snapshot magnitudes, measured against that mode, are measured again against the new one; with force_scale
   force_frame: auto           # base | link | auto: frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better fit at the published mode)
   forgetting: true            # true | false: drop the snapshots that disagree with the recent ones at the published point (a point that moved, a force that turned), with all older ones
   forget_threshold: 3.0       # [0.5, 1000]: misfit per joint (chi-square / n) that marks a snapshot for forgetting

@@ -8,6 +8,17 @@
 
 namespace contact {
 
+namespace {
+
+/// The most proximal candidate link (the isolated one; n if none).
+int lowestLink(unsigned candidates, int n) {
+  int link = 0;
+  while (link < n && !(candidates & (1u << link))) ++link;
+  return link;
+}
+
+}  // namespace
+
 CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   CpfUnitOptions o;
   o.num_particles = std::max(1, cfg.num_particles);
@@ -16,6 +27,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   o.init_std = cfg.init_std;
   o.motion_std = cfg.motion_std;
   o.neighbour_links = cfg.neighbour_links;
+  o.remeasure_ruled_out = cfg.remeasure_ruled_out;
   o.seed = cfg.seed;
 
   EvidenceOptions& e = o.evidence;
@@ -71,6 +83,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
     e.lead_window = 0.0;
     e.friction_coefficient = 0.0;
     o.neighbour_links = false;
+    o.remeasure_ruled_out = false;
     r.uniform_share = 0.0;
     r.structure_hypotheses = false;
     r.mode_preserving = false;
@@ -271,8 +284,18 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
       const Track& tr = modes_.track(idx[0]);
       const Vec3& n_L = tr.n_L;
       Vec3 f_B;
+      const int prev = window_.referenceLink();
       window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
       window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
+      // The snapshots' magnitudes were measured against the reference of
+      // their moment. When the reference leaves a link the residual has
+      // since ruled out (a joint beyond it sees the force: the distal
+      // joints' torques rise last), they are in that impossible reference's
+      // unit and the live sample in the new one's, and the per-snapshot
+      // magnitudes explain nothing anywhere: measured again, all in one unit.
+      if (opts_.remeasure_ruled_out && prev >= 0 && tr.link != prev && in.candidates != 0 &&
+          prev < lowestLink(in.candidates, num_joints_))
+        window_.remeasure();
     }
   }
   if (opts_.neighbour_links) candidates_ |= in.candidates;
@@ -366,8 +389,7 @@ void ContactParticleFilter::step(const DynamicsWorkspace& ws, const CpfInput& in
     if (!opts_.neighbour_links) {
       moved = in.have_seed && in.seed_link != start_link_;
     } else {
-      int isolated = 0;
-      while (isolated < num_joints_ && !(in.candidates & (1u << isolated))) ++isolated;
+      const int isolated = lowestLink(in.candidates, num_joints_);
       moved = in.have_seed && in.seed_link > start_link_ && in.utime - start_utime_ <= kOnsetUs &&
               (isolated > start_link_ || in.seed_exact);
       need = kOnsetSamples;

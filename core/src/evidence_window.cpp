@@ -821,6 +821,44 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
   }
 }
 
+void EvidenceWindow::remeasure() {
+  if (!opts_.force_scale || !have_ref_ || window_.empty() || win_count_ == 0) return;
+  // A snapshot's statistics at magnitude m are its unscaled ones with the
+  // force's terms times m^2 (A) and m (c), and its magnitude along the
+  // reference is u.c / u.A u of the unscaled form at the reference point
+  // (magnitudeAlong's weighted least squares), in either frame: the link
+  // frame's form is in phi with f = R_b phi, u = ref_u_L_.
+  const int b = ref_link_;
+  for (int sl = 0; sl < numSlots(); ++sl) {
+    if (!slotScaled(sl)) continue;
+    const ForceFrame fr = slotFrame(sl);
+    const int us = slot(fr, false);
+    const Vec3& u = fr == ForceFrame::kLink ? ref_u_L_ : ref_u_B_;
+    for (int i = 0; i < win_count_; ++i) {
+      const std::size_t base = static_cast<std::size_t>(ring(i)) * num_joints_;
+      Mat3 A = Mat3::Zero();
+      Vec3 c = Vec3::Zero();
+      double s = 0.0;
+      quadraticAt(snap_stats_[us][base + b], ref_p_L_, &A, &c, &s);
+      const double den = u.dot(A * u);
+      const double m = std::max(den > 1e-12 ? u.dot(c) / den : 0.0, 1e-3);
+      for (int k = 0; k < num_joints_; ++k) {
+        const LinkStats& src = snap_stats_[us][base + k];
+        LinkStats& dst = snap_stats_[sl][base + k];
+        for (int x = 0; x < 3; ++x) {
+          for (int y = 0; y < 3; ++y) dst.T[x][y] = (m * m) * src.T[x][y];
+          dst.U[x] = (m * m) * src.U[x];
+        }
+        dst.V = (m * m) * src.V;
+        dst.C = m * src.C;
+        dst.c0 = m * src.c0;
+        dst.s = src.s;
+      }
+    }
+  }
+  rebuildRolling();  // translates the rolling link's snapshots again and re-sums
+}
+
 void EvidenceWindow::chooseRolling(int link, const Vec3& p_L, const Vec3& n_L) {
   // A fingertip that keeps its orientation (a hand, a probe) while the link
   // turns under it: without slip its contact moves on the link by

@@ -211,6 +211,10 @@ const std::vector<Parameter>& table() {
          "the published force makes up the residual's lag behind a changing force (about 1/K_O + output_filter): "
          "the live residual goes ahead by that lag along its slope over this much of the last residuals (at most "
          "128; 0: no lead, the paper); with force_scale or force_drift"),
+  flag("cpf.remeasure_ruled_out", CONTACTD_FIELD(estimator.cpf.remeasure_ruled_out),
+       "when the published mode leaves a link the residual has ruled out (a joint beyond it sees the force), the "
+       "window's per-snapshot magnitudes, measured against that mode, are measured again against the new one; "
+       "with force_scale"),
   other("cpf.force_frame", K::kForceFrame, CONTACTD_FIELD(estimator.cpf.force_frame),
         "frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better "
         "fit at the published mode)"),

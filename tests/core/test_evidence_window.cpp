@@ -307,6 +307,66 @@ TEST_F(EvidenceWindowTest, TheLeadMakesUpTheResidualsLagBehindAChangingForce) {
   EXPECT_EQ(lead.leadResidual(), (1.0 + 0.01 * 49) * r);  // the last residual as it is
 }
 
+TEST_F(EvidenceWindowTest, RemeasuringPutsTheMagnitudesOfARuledOutReferenceInOneUnit) {
+  // A 10-40 N push at the fixture's point on link 5, its snapshots measured
+  // against references the filter later rules out (a point on link 3, then a
+  // wrong direction on link 5): measured again against the true reference,
+  // the window is the one that had the true reference throughout.
+  EvidenceOptions o = currentOnly();
+  o.window = 2.0;
+  o.window_samples = 40;
+  o.force_scale = true;
+  o.force_frame = ForceFrame::kAuto;
+  EvidenceWindow wrong(7, o), right(7, o);
+  SurfacePoint p3;
+  ASSERT_TRUE(surfaces_.closestTouchablePoint(3, Vec3(0.05, 0.0, 0.1), &p3));
+  const Vec3 dir = (-n_B_ + 0.2 * n_B_.unitOrthogonal()).normalized();
+  const Vec3 other = (-n_B_ + 0.8 * n_B_.unitOrthogonal()).normalized();
+  const Vec3 n3_B = ws_.T_B_L[3].R * p3.normal;
+  for (int k = 0; k < 1500; ++k) {
+    const double mag = 25.0 + 15.0 * std::sin(2.0 * M_PI * k * 1e-3);
+    const VecN r = residual(mag * dir);
+    wrong.push(ws_, 1000 + 1000 * k, r, sigma_);
+    right.push(ws_, 1000 + 1000 * k, r, sigma_);
+    if (k % 8 == 0) {
+      if (k < 700)
+        wrong.setReference(3, p3.point, p3.normal, -20.0 * n3_B, false);
+      else
+        wrong.setReference(kLink, sp_.point, sp_.normal, 20.0 * other, false);
+      right.setReference(kLink, sp_.point, sp_.normal, 20.0 * dir, false);
+    }
+  }
+  ASSERT_GE(wrong.snapshots(), 20);
+  ASSERT_EQ(wrong.snapshots(), right.snapshots());
+  wrong.setReference(kLink, sp_.point, sp_.normal, 20.0 * dir, false);
+  Vec3 f_wrong, f_right;
+  const double h_right = right.evaluateIn(ForceFrame::kBase, true, kLink, sp_.point, sp_.normal, &f_right);
+  const double h_before = wrong.evaluateIn(ForceFrame::kBase, true, kLink, sp_.point, sp_.normal, &f_wrong);
+  EXPECT_LT(h_right, 1e-6);   // exact torques: explained at the true point
+  EXPECT_GT(h_before, 10.0);  // magnitudes in three units: not
+  wrong.remeasure();
+  for (ForceFrame frame : {ForceFrame::kBase, ForceFrame::kLink}) {
+    const double h_after = wrong.evaluateIn(frame, true, kLink, sp_.point, sp_.normal, &f_wrong);
+    const double h_ref = right.evaluateIn(frame, true, kLink, sp_.point, sp_.normal, &f_right);
+    EXPECT_NEAR(h_after, h_ref, 1e-6 * (1.0 + h_ref)) << static_cast<int>(frame);
+    EXPECT_LT((f_wrong - f_right).norm(), 1e-6 * f_right.norm()) << static_cast<int>(frame);
+    // 2 cm off the point the two agree as well: the same statistics, not only the same minimum.
+    const Vec3 off = sp_.point + 0.02 * sp_.normal.unitOrthogonal();
+    EXPECT_NEAR(wrong.evaluateIn(frame, true, kLink, off, sp_.normal, &f_wrong),
+                right.evaluateIn(frame, true, kLink, off, sp_.normal, &f_right), 1e-6 * (1.0 + h_ref));
+  }
+  // Without per-snapshot magnitudes there is nothing to measure again.
+  o.force_scale = false;
+  EvidenceWindow plain(7, o);
+  for (int k = 0; k < 300; ++k) plain.push(ws_, 1000 + 1000 * k, residual(25.0 * dir), sigma_);
+  plain.setReference(kLink, sp_.point, sp_.normal, 20.0 * dir, false);
+  Vec3 f0, f1;
+  const double h0 = plain.evaluate(kLink, sp_.point, sp_.normal, &f0);
+  plain.remeasure();
+  EXPECT_EQ(plain.evaluate(kLink, sp_.point, sp_.normal, &f1), h0);
+  EXPECT_EQ(f0, f1);
+}
+
 TEST_F(EvidenceWindowTest, AutoFrameFollowsAForceFixedOnTheMovingLink) {
   EvidenceOptions o = currentOnly();
   o.window = 2.0;

@@ -70,6 +70,9 @@ struct CpfConfig {
   bool push_only = true;               ///< the force must push into the surface (f . n <= 0)
   double friction_coefficient = 0.0;   ///< > 0: force inside the friction cone |f_t| <= mu |f_n|
   bool neighbour_links = true;         ///< particles on every candidate link, not only the isolated one
+  bool remeasure_ruled_out = true;     ///< when the published mode leaves a link the residual has ruled out
+                                       ///< (a joint beyond it sees the force), the window's per-snapshot
+                                       ///< magnitudes, measured against it, are measured again against the new one
   double uniform_share = 0.05;         ///< share of particles re-drawn over the candidate surfaces each iteration
   bool structure_hypotheses = true;    ///< seed the points the concurrent-axes ray meets on the surface
   double hypothesis_share = 0.15;      ///< share of particles put on such a hypothesis
@@ -140,6 +143,7 @@ struct CpfUnitOptions {
   double init_std = 0.02;
   double motion_std = 0.002;
   bool neighbour_links = true;
+  bool remeasure_ruled_out = true;
   bool mean_answer = false;  ///< report the weighted mean of all particles, not the tracked modes
   std::uint64_t seed = 1;
 };

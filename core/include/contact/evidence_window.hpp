@@ -160,6 +160,16 @@ class EvidenceWindow {
   /// force_scale) that explains the window best, a per-snapshot magnitude
   /// charged for its extra freedom.
   void setReference(int link, const Vec3& p_L, const Vec3& n_L, const Vec3& f_B, bool adapt);
+  /// Every snapshot's magnitude measured again against the current
+  /// reference (its weighted least-squares magnitude along the reference's
+  /// direction at the reference's point, as when it was taken): for a
+  /// window whose magnitudes were measured against a reference the residual
+  /// has since ruled out (a link beyond which a joint now sees the force), so
+  /// that they are in one unit with the live sample's.  Nothing without
+  /// per-snapshot magnitudes or a reference.
+  void remeasure();
+  /// The reference's link (-1: none yet).
+  int referenceLink() const { return have_ref_ ? ref_link_ : -1; }
   /// The live sample's force magnitude along f_B's direction at p_L (weighted
   /// least squares over the joints): the window's direction with the live
   /// sample's magnitude.  Returns f_B unchanged unless per-snapshot
