@@ -286,16 +286,21 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
       Vec3 f_B;
       const int prev = window_.referenceLink();
       window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
-      window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
       // The snapshots' magnitudes were measured against the reference of
       // their moment. When the reference leaves a link the residual has
       // since ruled out (a joint beyond it sees the force: the distal
       // joints' torques rise last), they are in that impossible reference's
       // unit and the live sample in the new one's, and the per-snapshot
-      // magnitudes explain nothing anywhere: measured again, all in one unit.
+      // magnitudes explain nothing anywhere: measured again against the new
+      // reference, all in one unit, before the window picks its model and
+      // forgets by them.
       if (opts_.remeasure_ruled_out && prev >= 0 && tr.link != prev && in.candidates != 0 &&
-          prev < lowestLink(in.candidates, num_joints_))
+          prev < lowestLink(in.candidates, num_joints_)) {
+        window_.setReference(tr.link, tr.p_L, n_L, f_B, false);
         window_.remeasure();
+        window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
+      }
+      window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
     }
   }
   if (opts_.neighbour_links) candidates_ |= in.candidates;
