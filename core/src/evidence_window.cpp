@@ -53,6 +53,13 @@ Vec3 projectCone(const Vec3& f, const Vec3& n, double mu) {
   return -s2 * n + (tau > 0.0 ? Vec3(t * (mu * s2 / tau)) : Vec3::Zero());
 }
 
+/// Below this weighted sum of squares the joints do not see a force
+/// direction (magnitudeAlong; remeasure's form at the reference).
+constexpr double kMinSeen = 1e-12;
+/// A snapshot's magnitude floor: a sample that points against the
+/// reference barely constrains the direction, and its misfit shows.
+constexpr double kMinScale = 1e-3;
+
 /// Weighted least-squares magnitude m of residual r, at a snapshot's pose
 /// and weights, for a force m u (u unit, base frame) at p_L on link b: false
 /// where the joints do not see that force.
@@ -64,7 +71,7 @@ bool magnitudeAlong(const Snapshot& snap, const VecN& r, int b, const Vec3& p_L,
     num += a * r[j] * snap.inv_sigma[j];
     den += a * a;
   }
-  if (den <= 1e-12) return false;
+  if (den <= kMinSeen) return false;
   *m = num / den;
   return true;
 }
@@ -458,10 +465,9 @@ void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const
     const double s = std::hypot(sigma[j], opts_.model_error);
     live_.inv_sigma[j] = 1.0 / (opts_.meas_scale * std::max(s, 1e-6));
   }
-  // A snapshot's magnitude floor: a sample that points against the
-  // reference barely constrains the direction, and its misfit shows.
+  // Each model's magnitude of the live sample, floored (kMinScale).
   for (int sl = 0; sl < numSlots(); ++sl)
-    live_scale_[sl] = slotScaled(sl) ? std::max(scaleOf(live_, slotFrame(sl)), 1e-3) : 1.0;
+    live_scale_[sl] = slotScaled(sl) ? std::max(scaleOf(live_, slotFrame(sl)), kMinScale) : 1.0;
   live_in_window_ = false;
   const bool is_steady = steady(utime, r);
   // The lead is made on first use (leadResidual).
@@ -814,7 +820,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // The live sample against the new reference.
     for (int sl = 0; sl < numSlots(); ++sl)
       if (slotScaled(sl)) {
-        live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), 1e-3);
+        live_scale_[sl] = std::max(scaleOf(live_, slotFrame(sl)), kMinScale);
         live_links_[sl] = 0;  // made again at this scale where read next
       }
     ++stats_gen_;
@@ -841,7 +847,7 @@ void EvidenceWindow::remeasure() {
       double s = 0.0;
       quadraticAt(snap_stats_[us][base + b], ref_p_L_, &A, &c, &s);
       const double den = u.dot(A * u);
-      const double m = std::max(den > 1e-12 ? u.dot(c) / den : 0.0, 1e-3);
+      const double m = std::max(den > kMinSeen ? u.dot(c) / den : 0.0, kMinScale);
       for (int k = 0; k < num_joints_; ++k) {
         const LinkStats& src = snap_stats_[us][base + k];
         LinkStats& dst = snap_stats_[sl][base + k];
