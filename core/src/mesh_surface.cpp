@@ -151,13 +151,18 @@ struct Closest {
   int feature = kFace;
 };
 
-/// Four of a near list's candidates' boxes grown by kPrefilterSlack, in
-/// single precision (rounded to nearest), axis-major (lo[axis][lane]); an
-/// unused lane has an empty box (lo +inf, hi -inf), which every point is
-/// infinitely far from.
-struct NearBlock {
+/// Four of a near list's candidates: their boxes grown by kPrefilterSlack,
+/// in single precision (rounded to nearest), axis-major (lo[axis][lane]);
+/// their distance bounds, rounded down to single precision; their leaf
+/// nodes.  An unused lane has an empty box (lo +inf, hi -inf), which every
+/// point is infinitely far from, gap +inf and node -1.  One block is two
+/// cache lines, all that closestNear reads of four candidates before their
+/// triangles.
+struct alignas(64) NearBlock {
   float lo[3][4];
   float hi[3][4];
+  float gap[4];
+  int node[4];
 };
 
 /// The prefilter's allowance for single-precision rounding, m: above the
@@ -238,15 +243,13 @@ struct Mesh {
   // touchable triangle t, every touchable triangle that may lie within 2 r_t
   // of t (by a lower bound of their distance: the larger of their boxes'
   // gap and their gap along the line through the centroids), t first and
-  // the rest by that bound.
-  std::vector<int> near_begin;     // size() + 1 offsets into near_list
-  std::vector<int> near_list;      // leaf node indices
-  std::vector<double> near_gap;    // per entry: that bound, m
-  std::vector<double> near_reach;  // per triangle: r_t, m (0: no list)
-  // The list of t after t itself (entries near_begin[t] + 1 on), four to a
-  // block from near_block_begin[t]: closestNear's single-precision prefilter.
+  // the rest by that bound.  The rest are stored four to a block, from
+  // near_block_begin[t] (blocks of one list are adjacent; the lists are in
+  // the order they are built).
+  std::vector<double> near_reach;     // per triangle: r_t, m (0: no list)
+  std::vector<int> near_count;        // per triangle: its list's length, t included (0: no list)
+  std::vector<int> near_block_begin;  // per triangle: its first block
   std::vector<NearBlock> near_blocks;
-  std::vector<int> near_block_begin;  // size() + 1 offsets into near_blocks
   // Declared in this order so the shape goes before the array it reads.
   std::unique_ptr<btTriangleIndexVertexArray> iva;
   std::unique_ptr<btBvhTriangleMeshShape> shape;
@@ -266,10 +269,8 @@ struct Mesh {
   /// 1e-8.  Then it is the walk's answer (same triangle, point and feature).
   /// False (out untouched) otherwise.
   bool closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int feature_h, Closest* out) const;
-  /// Builds near_begin, near_list, near_gap and near_reach (touchable known).
+  /// Builds near_reach, near_count, near_block_begin and near_blocks (touchable known).
   void buildNearLists();
-  /// Builds near_blocks and near_block_begin from the lists.
-  void buildNearBlocks();
   int depth = 0;  ///< longest root-to-leaf path of nodes, in nodes
   /// *hint (if given): a triangle near p, -1 for none; set to the closest
   /// triangle found (the same answer with or without it, sooner).
@@ -488,9 +489,9 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
   float thr = prefilterBound(best.d2);
   // Candidate k: past the stop, the end (every later one is past it too,
   // and the stop only shrinks); else tested against the best.
-  auto visit = [&](int k) {
-    if (near_gap[k] > stop) return false;
-    const Node& n = nodes[near_list[k]];
+  auto visit = [&](const NearBlock& blk, int j) {
+    if (blk.gap[j] > stop) return false;
+    const Node& n = nodes[blk.node[j]];
     if (boxDistance2(n, p) > margin(best.d2)) return true;
     const int s = n.second;
     const Tri& t = tris[s];
@@ -512,21 +513,27 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
     }
     return true;
   };
-  const int first = near_begin[hint] + 1, end = near_begin[hint + 1];
+  // A stored bound is rounded down: a candidate it no longer stops at is
+  // farther than margin(best) (by the exact bound), so it changes neither
+  // the best nor the stop, nor whether second passes the test at the end.
+  const NearBlock* blocks = near_blocks.data() + near_block_begin[hint];
+  const int num_blocks = (near_count[hint] + 2) / 4;  // the entries after t, four to a block
   if (p.cwiseAbs().maxCoeff() < kPrefilterReach) {
     // Four candidates at a time through the prefilter: those it clears the
     // box test would skip (they change neither the best nor the stop), so
     // the others meet the same tests in the same order as one by one.
     const float pc[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
-    for (int b = near_block_begin[hint], k0 = first; k0 < end; ++b, k0 += 4) {
-      if (near_gap[k0] > stop) break;
-      int mask = nearBlockMask(near_blocks[b], pc, thr);
+    for (int b = 0; b < num_blocks; ++b) {
+      const NearBlock& blk = blocks[b];
+      if (blk.gap[0] > stop) break;
+      int mask = nearBlockMask(blk, pc, thr);
       for (int j = 0; mask != 0; ++j, mask >>= 1)
-        if ((mask & 1) != 0 && !visit(k0 + j)) goto done;
+        if ((mask & 1) != 0 && !visit(blk, j)) goto done;
     }
   } else {
-    for (int k = first; k < end; ++k)
-      if (!visit(k)) break;
+    for (int b = 0; b < num_blocks; ++b)
+      for (int j = 0; j < 4 && blocks[b].node[j] >= 0; ++j)
+        if (!visit(blocks[b], j)) goto done;
   }
 done:
   if (best.tri < 0 || !(second > margin(best.d2))) return false;
@@ -557,14 +564,13 @@ void Mesh::buildNearLists() {
   // pay for lists it would seldom use (10-20 us per triangle here).
   constexpr double kReachWorth = 2e-3;  // m
   const int nt = size();
-  near_begin.assign(nt + 1, 0);
   near_reach.assign(nt, 0.0);
-  near_list.clear();
-  near_gap.clear();
+  near_count.assign(nt, 0);
+  near_block_begin.assign(nt, 0);
+  near_blocks.clear();
   if (num_touchable == 0 || nodes.empty() ||
       kCap * touchable_area < kPi * num_touchable * (2.0 * kReachWorth) * (2.0 * kReachWorth)) {
-    buildNearBlocks();  // none
-    return;
+    return;  // none
   }
   // The list of t is the kCap + 1 least (d2, tri) over the touchable
   // triangles s with d2 = max(gap2, axis gap2) <= limit2 (gap2: of their
@@ -597,10 +603,10 @@ void Mesh::buildNearLists() {
     }
     return g2;
   };
-  // The lists in the order they are made (clusters), each at list_start[t].
-  std::vector<int> list_node;
-  std::vector<double> list_gap;
-  std::vector<int> list_start(nt, 0), list_size(nt, 0);
+  // Every list fits (at most kCap entries, t's own outside the blocks), so
+  // the blocks are written where they stay, in the order the lists are made.
+  near_blocks.reserve(static_cast<std::size_t>(num_touchable) * ((kCap + 2) / 4));
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
   std::vector<int> members, gathered, todo;
   std::vector<Cand> cands;
   todo.push_back(0);
@@ -668,7 +674,14 @@ void Mesh::buildNearLists() {
         std::nth_element(cands.begin(), cands.begin() + kCap, cands.end(), before);
         size = kCap + 1;
       }
-      std::sort(cands.begin(), cands.begin() + size, before);  // a strict total order: one result
+      // A strict total order: one result.  Insertion sort: a list is short
+      // (at most kCap + 1), and std::sort's branches cost more here.
+      for (int i = 1; i < size; ++i) {
+        const Cand x = cands[i];
+        int j = i;
+        for (; j > 0 && before(x, cands[j - 1]); --j) cands[j] = cands[j - 1];
+        cands[j] = x;
+      }
       // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
       double reach = kReachMax;
       int count = size;
@@ -678,50 +691,37 @@ void Mesh::buildNearLists() {
         while (count < kCap && cands[count].d2 <= 4.0 * reach * reach) ++count;
       }
       if (reach < kReachMin || size == 0 || cands[0].tri != t) continue;
-      list_start[t] = static_cast<int>(list_node.size());
-      for (int k = 0; k < count; ++k) {
-        list_node.push_back(cands[k].node);
-        list_gap.push_back(std::sqrt(std::max(cands[k].d2, 0.0)));
+      near_block_begin[t] = static_cast<int>(near_blocks.size());
+      for (int k0 = 1; k0 < count; k0 += 4) {
+        NearBlock blk;
+        for (int j = 0; j < 4; ++j) {
+          const int k = k0 + j;
+          if (k >= count) {
+            for (int ax = 0; ax < 3; ++ax) {
+              blk.lo[ax][j] = kInfF;
+              blk.hi[ax][j] = -kInfF;
+            }
+            blk.gap[j] = kInfF;
+            blk.node[j] = -1;
+            continue;
+          }
+          const Node& n = nodes[cands[k].node];
+          for (int ax = 0; ax < 3; ++ax) {
+            blk.lo[ax][j] = static_cast<float>(n.lo[ax] - kPrefilterSlack);
+            blk.hi[ax][j] = static_cast<float>(n.hi[ax] + kPrefilterSlack);
+          }
+          const double gap = std::sqrt(std::max(cands[k].d2, 0.0));
+          float g = static_cast<float>(gap);
+          if (static_cast<double>(g) > gap) g = std::nextafter(g, 0.0f);  // a lower bound still
+          blk.gap[j] = g;
+          blk.node[j] = cands[k].node;
+        }
+        near_blocks.push_back(blk);
       }
-      list_size[t] = count;
+      near_count[t] = count;
       near_reach[t] = reach;
     }
   }
-  near_list.reserve(list_node.size());
-  near_gap.reserve(list_gap.size());
-  for (int t = 0; t < nt; ++t) {
-    near_begin[t] = static_cast<int>(near_list.size());
-    near_list.insert(near_list.end(), list_node.begin() + list_start[t],
-                     list_node.begin() + list_start[t] + list_size[t]);
-    near_gap.insert(near_gap.end(), list_gap.begin() + list_start[t], list_gap.begin() + list_start[t] + list_size[t]);
-  }
-  near_begin[nt] = static_cast<int>(near_list.size());
-  buildNearBlocks();
-}
-
-void Mesh::buildNearBlocks() {
-  const int nt = size();
-  near_blocks.clear();
-  near_block_begin.assign(nt + 1, 0);
-  near_blocks.reserve(near_list.size() / 4 + nt);
-  constexpr float kInfF = std::numeric_limits<float>::infinity();
-  for (int t = 0; t < nt; ++t) {
-    near_block_begin[t] = static_cast<int>(near_blocks.size());
-    const int first = near_begin[t] + 1, end = near_begin[t + 1];
-    for (int k0 = first; k0 < end; k0 += 4) {
-      NearBlock b;
-      for (int j = 0; j < 4; ++j) {
-        const bool used = k0 + j < end;
-        const Node& n = nodes[used ? near_list[k0 + j] : 0];
-        for (int a = 0; a < 3; ++a) {
-          b.lo[a][j] = used ? static_cast<float>(n.lo[a] - kPrefilterSlack) : kInfF;
-          b.hi[a][j] = used ? static_cast<float>(n.hi[a] + kPrefilterSlack) : -kInfF;
-        }
-      }
-      near_blocks.push_back(b);
-    }
-  }
-  near_block_begin[nt] = static_cast<int>(near_blocks.size());
 }
 
 double Mesh::signedDistance(const Vec3& p, int* hint) const {
@@ -1471,9 +1471,13 @@ int LinkSurfaces::localCandidates(int link, int tri, double* reach, std::vector<
   if (candidates != nullptr) candidates->clear();
   if (m == nullptr || tri < 0 || tri >= m->size()) return 0;
   *reach = m->near_reach[tri];
-  for (int k = m->near_begin[tri]; candidates != nullptr && k < m->near_begin[tri + 1]; ++k)
-    candidates->push_back(m->nodes[m->near_list[k]].second);
-  return m->near_begin[tri + 1] - m->near_begin[tri];
+  const int count = m->near_count[tri];
+  if (candidates != nullptr && count > 0) {
+    candidates->push_back(tri);  // first in its own list
+    for (int k = 1; k < count; ++k)
+      candidates->push_back(m->nodes[m->near_blocks[m->near_block_begin[tri] + (k - 1) / 4].node[(k - 1) % 4]].second);
+  }
+  return count;
 }
 
 double LinkSurfaces::signedDistance(int link, const Vec3& p_L) const {
