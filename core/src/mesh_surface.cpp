@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numeric>
 #include <sstream>
@@ -151,52 +152,77 @@ struct Closest {
   int feature = kFace;
 };
 
-/// Four of a near list's candidates: their boxes grown by kPrefilterSlack,
-/// in single precision (rounded to nearest), axis-major (lo[axis][lane]);
-/// their distance bounds, rounded down to single precision; their leaf
-/// nodes.  An unused lane has an empty box (lo +inf, hi -inf), which every
-/// point is infinitely far from, gap +inf and node -1.  One block is two
-/// cache lines, all that closestNear reads of four candidates before their
-/// triangles.
+/// A near list's lane coordinates: offsets from the list's origin (its
+/// triangle's centroid) in units of 1 / kLaneScale m (7.6 um), in int16:
+/// within +-kLaneRange units (0.25 m).
+constexpr double kLaneScale = 131072.0;  // 2^17: exact in either direction
+constexpr int kLaneRange = 32767;
+/// A query farther from the origin than this, in units, in any coordinate,
+/// skips the prefilter (a box clamped to the range is only conservative for
+/// points within it).
+constexpr double kLaneReach = 30000.0;
+/// Distance bounds in units of 1 / kGapScale m (0.24 um), in uint16: up to
+/// 15.6 mm, above the lists' 2 kReachMax.
+constexpr double kGapScale = 4194304.0;  // 2^22
+constexpr std::uint16_t kNoLane = 0xffff;
+
+/// Four of a near list's candidates, one cache line: their boxes in lane
+/// units, lo moved down and hi up by one to two units and clamped to the
+/// range (which leaves the gap to a point within the range as it is),
+/// axis-major (lo[axis][lane]); their distance bounds, rounded down to the
+/// gap unit; their triangles.  An unused lane has the empty box (lo
+/// +kLaneRange, hi -kLaneRange), which every point within kLaneReach is
+/// more than 2767 units (21 mm) from, and gap and triangle kNoLane.
 struct alignas(64) NearBlock {
-  float lo[3][4];
-  float hi[3][4];
-  float gap[4];
-  int node[4];
+  std::int16_t lo[3][4];
+  std::int16_t hi[3][4];
+  std::uint16_t gap[4];
+  std::uint16_t tri[4];
+};
+static_assert(sizeof(NearBlock) == 64, "a near block is one cache line");
+
+/// Per triangle: its near list's origin, reach, length and first block.
+struct NearHead {
+  Vec3 origin = Vec3::Zero();  // the triangle's centroid, m
+  double reach = 0.0;          // r_t, m (0: no list)
+  int count = 0;               // the list's length, t included (0: no list)
+  int block_begin = 0;         // its first block in near_blocks
 };
 
-/// The prefilter's allowance for single-precision rounding, m: above the
-/// rounding of a point within kPrefilterReach of the link origin (half an
-/// ulp of 8, 4.8e-7), of a grown box bound of a link (within kMaxCoordinate
-/// = 10: 4.8e-7) and of their difference (within 18: 9.5e-7), together
-/// 1.9e-6.
-constexpr double kPrefilterSlack = 4e-6;
-/// Points farther than this from the link origin, in any coordinate, m, skip
-/// the prefilter (single precision would not bound their rounding).
-constexpr double kPrefilterReach = 8.0;
+/// Per-axis gaps above this many lane units are taken as this (kept
+/// beyond any bound: 2^14 units squared exceeds (2 kReachMax)^2), so that
+/// three squares sum within 32 bits.
+constexpr int kLaneGapCap = 16383;
 
-/// Bit j set: lane j's box may lie within sqrt(thr) of (px, py, pz); clear
-/// only where the box is certainly farther (by the slack the boxes are
-/// grown by, which exceeds the single-precision rounding, and a relative
-/// 1e-5 in thr, which the caller allows): then the exact double test
-/// (boxDistance2 against the same bound) rejects it too.
-inline int nearBlockMask(const NearBlock& b, const float pc[3], float thr) {
+/// Bit j set: lane j's box may lie within sqrt(thr) of pq (the query in
+/// lane units, truncated, within kLaneReach of the origin; thr in units
+/// squared, rounded up); clear only where the box is certainly farther.
+/// Exact integer arithmetic: the boxes are grown by at least a unit, more
+/// than pq is off, so the gap it computes per axis is below the query's, and
+/// a box it clears has its triangle farther than sqrt(thr).
+inline int nearBlockMask(const NearBlock& b, const std::int16_t pq[3], std::int32_t thr) {
 #if defined(__SSE2__)
-  __m128 sum = _mm_setzero_ps();
+  __m128i sum = _mm_setzero_si128();
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i cap = _mm_set1_epi16(kLaneGapCap);
   for (int k = 0; k < 3; ++k) {
-    const __m128 pk = _mm_set1_ps(pc[k]);
-    const __m128 below = _mm_sub_ps(_mm_loadu_ps(b.lo[k]), pk);
-    const __m128 above = _mm_sub_ps(pk, _mm_loadu_ps(b.hi[k]));
-    const __m128 g = _mm_max_ps(_mm_max_ps(below, above), _mm_setzero_ps());
-    sum = _mm_add_ps(sum, _mm_mul_ps(g, g));
+    const __m128i pk = _mm_set1_epi16(pq[k]);
+    const __m128i lo = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(b.lo[k]));
+    const __m128i hi = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(b.hi[k]));
+    // Saturating: a difference beyond 16 bits is at the cap anyway.
+    __m128i g = _mm_max_epi16(_mm_max_epi16(_mm_subs_epi16(lo, pk), _mm_subs_epi16(pk, hi)), zero);
+    g = _mm_min_epi16(g, cap);
+    const __m128i g32 = _mm_unpacklo_epi16(g, zero);  // four lanes, 32 bits each
+    sum = _mm_add_epi32(sum, _mm_madd_epi16(g32, g32));
   }
-  return _mm_movemask_ps(_mm_cmple_ps(sum, _mm_set1_ps(thr)));
+  return _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(sum, _mm_set1_epi32(thr)))) ^ 0xf;
 #else
   int mask = 0;
   for (int j = 0; j < 4; ++j) {
-    float sum = 0.0f;
+    std::int32_t sum = 0;
     for (int k = 0; k < 3; ++k) {
-      const float g = std::max(std::max(b.lo[k][j] - pc[k], pc[k] - b.hi[k][j]), 0.0f);
+      int g = std::max(std::max(b.lo[k][j] - pq[k], pq[k] - b.hi[k][j]), 0);
+      g = std::min(g, kLaneGapCap);
       sum += g * g;
     }
     if (sum <= thr) mask |= 1 << j;
@@ -244,11 +270,10 @@ struct Mesh {
   // of t (by a lower bound of their distance: the larger of their boxes'
   // gap and their gap along the line through the centroids), t first and
   // the rest by that bound.  The rest are stored four to a block, from
-  // near_block_begin[t] (blocks of one list are adjacent; the lists are in
-  // the order they are built).
-  std::vector<double> near_reach;     // per triangle: r_t, m (0: no list)
-  std::vector<int> near_count;        // per triangle: its list's length, t included (0: no list)
-  std::vector<int> near_block_begin;  // per triangle: its first block
+  // near_heads[t].block_begin (blocks of one list are adjacent; the lists
+  // are in the order they are built).  A mesh of kNoLane triangles or more
+  // has no lists.
+  std::vector<NearHead> near_heads;  // per triangle
   std::vector<NearBlock> near_blocks;
   // Declared in this order so the shape goes before the array it reads.
   std::unique_ptr<btTriangleIndexVertexArray> iva;
@@ -269,7 +294,7 @@ struct Mesh {
   /// 1e-8.  Then it is the walk's answer (same triangle, point and feature).
   /// False (out untouched) otherwise.
   bool closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int feature_h, Closest* out) const;
-  /// Builds near_reach, near_count, near_block_begin and near_blocks (touchable known).
+  /// Builds near_heads and near_blocks (touchable known).
   void buildNearLists();
   int depth = 0;  ///< longest root-to-leaf path of nodes, in nodes
   /// *hint (if given): a triangle near p, -1 for none; set to the closest
@@ -470,7 +495,8 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
   // sees.  The best is then unique by the margin: the walk (with or without
   // the hint's bound, which it passes) visits it, keeps it, and computes the
   // same point and feature with the same closestOnTriangle.
-  const double r = near_reach[hint];
+  const NearHead& head = near_heads[hint];
+  const double r = head.reach;
   if (!(d2h < 4.0 * r * r)) return false;
   auto margin = [](double d2) { return d2 + 1e-8 * d2 + 1e-20; };
   Closest best;  // the hint, first in its list
@@ -481,19 +507,20 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
   double second = kInf;
   // The list is sorted by g, a lower bound of dist(s, t): a candidate past
   // dist(p, t) + sqrt(margin(best)) is farther than margin(best), as is every
-  // later one (dist(p, s) >= g - dist(p, t)).
+  // later one (dist(p, s) >= g - dist(p, t)).  The stop is kept in gap units.
   const double dt = std::sqrt(d2h) + 1e-12;
-  double stop = dt + std::sqrt(margin(best.d2));
-  // The prefilter's bound for the best so far (kept with it).
-  auto prefilterBound = [&margin](double d2) { return static_cast<float>(margin(d2) * (1.0 + 2e-5)); };
-  float thr = prefilterBound(best.d2);
-  // Candidate k: past the stop, the end (every later one is past it too,
+  double stop = kGapScale * (dt + std::sqrt(margin(best.d2)));
+  // The prefilter's bound for the best so far, in lane units squared,
+  // rounded up (kept with it); best.d2 < 4 r^2 bounds it within 32 bits.
+  auto prefilterBound = [&margin](double d2) {
+    return static_cast<std::int32_t>(std::min(margin(d2) * kLaneScale * kLaneScale + 1.0, 1073741824.0));
+  };
+  std::int32_t thr = prefilterBound(best.d2);
+  // Lane j of blk: past the stop, the end (every later one is past it too,
   // and the stop only shrinks); else tested against the best.
   auto visit = [&](const NearBlock& blk, int j) {
     if (blk.gap[j] > stop) return false;
-    const Node& n = nodes[blk.node[j]];
-    if (boxDistance2(n, p) > margin(best.d2)) return true;
-    const int s = n.second;
+    const int s = blk.tri[j];
     const Tri& t = tris[s];
     const double plane = (p - t.a).dot(t.n);
     if (plane * plane > margin(best.d2)) return true;
@@ -506,7 +533,7 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
       best.d2 = d2;
       best.tri = s;
       best.feature = feature;
-      stop = dt + std::sqrt(margin(best.d2));
+      stop = kGapScale * (dt + std::sqrt(margin(best.d2)));
       thr = prefilterBound(best.d2);
     } else if (d2 < second) {
       second = d2;
@@ -514,25 +541,30 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
     return true;
   };
   // A stored bound is rounded down: a candidate it no longer stops at is
-  // farther than margin(best) (by the exact bound), so it changes neither
-  // the best nor the stop, nor whether second passes the test at the end.
-  const NearBlock* blocks = near_blocks.data() + near_block_begin[hint];
-  const int num_blocks = (near_count[hint] + 2) / 4;  // the entries after t, four to a block
-  if (p.cwiseAbs().maxCoeff() < kPrefilterReach) {
-    // Four candidates at a time through the prefilter: those it clears the
-    // box test would skip (they change neither the best nor the stop), so
-    // the others meet the same tests in the same order as one by one.
-    const float pc[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+  // farther than margin(best) (by the exact bound).  A candidate whose box
+  // is farther than margin(best), which the prefilter may pass, has its
+  // triangle farther too.  Either changes neither the best nor the stop, nor
+  // whether second passes the test at the end.
+  const NearBlock* blocks = near_blocks.data() + head.block_begin;
+  const int num_blocks = (head.count + 2) / 4;  // the entries after t, four to a block
+  const Vec3 pl = kLaneScale * (p - head.origin);
+  if (pl.cwiseAbs().maxCoeff() < kLaneReach) {
+    // Four candidates at a time through the prefilter: those it clears
+    // change neither the best nor the stop, so the others meet the same
+    // tests in the same order as one by one.
+    // Truncated: less than a unit off, which the boxes' growth covers.
+    const std::int16_t pq[3] = {static_cast<std::int16_t>(pl.x()), static_cast<std::int16_t>(pl.y()),
+                                static_cast<std::int16_t>(pl.z())};
     for (int b = 0; b < num_blocks; ++b) {
       const NearBlock& blk = blocks[b];
       if (blk.gap[0] > stop) break;
-      int mask = nearBlockMask(blk, pc, thr);
+      int mask = nearBlockMask(blk, pq, thr);
       for (int j = 0; mask != 0; ++j, mask >>= 1)
         if ((mask & 1) != 0 && !visit(blk, j)) goto done;
     }
   } else {
     for (int b = 0; b < num_blocks; ++b)
-      for (int j = 0; j < 4 && blocks[b].node[j] >= 0; ++j)
+      for (int j = 0; j < 4 && blocks[b].tri[j] != kNoLane; ++j)
         if (!visit(blocks[b], j)) goto done;
   }
 done:
@@ -564,11 +596,10 @@ void Mesh::buildNearLists() {
   // pay for lists it would seldom use (10-20 us per triangle here).
   constexpr double kReachWorth = 2e-3;  // m
   const int nt = size();
-  near_reach.assign(nt, 0.0);
-  near_count.assign(nt, 0);
-  near_block_begin.assign(nt, 0);
+  near_heads.assign(nt, NearHead());
   near_blocks.clear();
-  if (num_touchable == 0 || nodes.empty() ||
+  // Lanes name their triangle in 16 bits (kNoLane for none).
+  if (num_touchable == 0 || nodes.empty() || nt >= kNoLane ||
       kCap * touchable_area < kPi * num_touchable * (2.0 * kReachWorth) * (2.0 * kReachWorth)) {
     return;  // none
   }
@@ -606,7 +637,6 @@ void Mesh::buildNearLists() {
   // Every list fits (at most kCap entries, t's own outside the blocks), so
   // the blocks are written where they stay, in the order the lists are made.
   near_blocks.reserve(static_cast<std::size_t>(num_touchable) * ((kCap + 2) / 4));
-  constexpr float kInfF = std::numeric_limits<float>::infinity();
   std::vector<int> members, gathered, todo;
   std::vector<Cand> cands;
   todo.push_back(0);
@@ -691,35 +721,42 @@ void Mesh::buildNearLists() {
         while (count < kCap && cands[count].d2 <= 4.0 * reach * reach) ++count;
       }
       if (reach < kReachMin || size == 0 || cands[0].tri != t) continue;
-      near_block_begin[t] = static_cast<int>(near_blocks.size());
+      NearHead& head = near_heads[t];
+      head.origin = centre;
+      head.reach = reach;
+      head.count = count;
+      head.block_begin = static_cast<int>(near_blocks.size());
+      // A coordinate in lane units, moved outward by one to two units
+      // (truncated, then two) and clamped to the range.
+      auto lane = [&centre](double x, int axis, int outward) {
+        const double u = std::min(std::max(kLaneScale * (x - centre[axis]), -4e4), 4e4);
+        return static_cast<std::int16_t>(std::min(std::max(static_cast<int>(u) + outward, -kLaneRange), kLaneRange));
+      };
       for (int k0 = 1; k0 < count; k0 += 4) {
         NearBlock blk;
         for (int j = 0; j < 4; ++j) {
           const int k = k0 + j;
           if (k >= count) {
             for (int ax = 0; ax < 3; ++ax) {
-              blk.lo[ax][j] = kInfF;
-              blk.hi[ax][j] = -kInfF;
+              blk.lo[ax][j] = kLaneRange;
+              blk.hi[ax][j] = -kLaneRange;
             }
-            blk.gap[j] = kInfF;
-            blk.node[j] = -1;
+            blk.gap[j] = kNoLane;
+            blk.tri[j] = kNoLane;
             continue;
           }
           const Node& n = nodes[cands[k].node];
           for (int ax = 0; ax < 3; ++ax) {
-            blk.lo[ax][j] = static_cast<float>(n.lo[ax] - kPrefilterSlack);
-            blk.hi[ax][j] = static_cast<float>(n.hi[ax] + kPrefilterSlack);
+            blk.lo[ax][j] = lane(n.lo[ax], ax, -2);
+            blk.hi[ax][j] = lane(n.hi[ax], ax, 2);
           }
-          const double gap = std::sqrt(std::max(cands[k].d2, 0.0));
-          float g = static_cast<float>(gap);
-          if (static_cast<double>(g) > gap) g = std::nextafter(g, 0.0f);  // a lower bound still
-          blk.gap[j] = g;
-          blk.node[j] = cands[k].node;
+          // Rounded down (a lower bound still); at most 2 kReachMax, within 16 bits.
+          const double gap = std::min(kGapScale * std::sqrt(std::max(cands[k].d2, 0.0)), kNoLane - 1.0);
+          blk.gap[j] = static_cast<std::uint16_t>(gap);  // truncated: rounded down
+          blk.tri[j] = static_cast<std::uint16_t>(cands[k].tri);
         }
         near_blocks.push_back(blk);
       }
-      near_count[t] = count;
-      near_reach[t] = reach;
     }
   }
 }
@@ -1470,12 +1507,13 @@ int LinkSurfaces::localCandidates(int link, int tri, double* reach, std::vector<
   *reach = 0.0;
   if (candidates != nullptr) candidates->clear();
   if (m == nullptr || tri < 0 || tri >= m->size()) return 0;
-  *reach = m->near_reach[tri];
-  const int count = m->near_count[tri];
+  const NearHead& head = m->near_heads[tri];
+  *reach = head.reach;
+  const int count = head.count;
   if (candidates != nullptr && count > 0) {
     candidates->push_back(tri);  // first in its own list
     for (int k = 1; k < count; ++k)
-      candidates->push_back(m->nodes[m->near_blocks[m->near_block_begin[tri] + (k - 1) / 4].node[(k - 1) % 4]].second);
+      candidates->push_back(m->near_blocks[head.block_begin + (k - 1) / 4].tri[(k - 1) % 4]);
   }
   return count;
 }

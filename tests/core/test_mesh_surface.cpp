@@ -768,6 +768,47 @@ TEST(LinkSurfaces, AFineMeshGetsNoLocalListsAndTheSameAnswers) {
   }
 }
 
+TEST(LinkSurfaces, HugeTrianglesKeepTheirListsAndTheSameAnswers) {
+  // A plate of 1 m x 0.6 m x 2 cm in 12 triangles, each up to 1.2 m across:
+  // its lists' lanes hold boxes far beyond their 16-bit range (0.25 m from
+  // the triangle's centroid), clamped, and most query points lie beyond the
+  // prefilter's reach (0.23 m), where a list is read without it.  Either
+  // way the hinted answer is the walk's, bit for bit.
+  TempDir dir;
+  const std::string path = dir.file("plate.stl");
+  writeBinaryStl(path, cube(1.0), "binary");
+  LinkSurfaces s(singleLink(path, Pose(), Vec3(1.0, 0.6, 0.02)));
+  ASSERT_EQ(s.numTriangles(0), 12);
+  for (int t = 0; t < 12; ++t) {
+    double reach = 0.0;
+    ASSERT_GT(s.localCandidates(0, t, &reach), 1) << "triangle " << t;
+    ASSERT_EQ(reach, 4e-3);
+  }
+  std::mt19937_64 rng(14);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int near_centroid = 0, beyond = 0;
+  for (double step : {0.0, 0.002, 0.004}) {
+    std::normal_distribution<double> g(0.0, step > 0.0 ? step : 1.0);
+    for (int k = 0; k < 3000; ++k) {
+      const SurfacePoint start = s.samplePoint(0, U(rng), U(rng), U(rng));
+      const Vec3 p = step > 0.0 ? Vec3(start.point + Vec3(g(rng), g(rng), g(rng))) : start.point;
+      Vec3 a, b, c;
+      s.triangle(0, start.triangle, &a, &b, &c);
+      const double from_centroid = (p - (a + b + c) / 3.0).cwiseAbs().maxCoeff();
+      near_centroid += from_centroid < 0.2;
+      beyond += from_centroid > 0.24;
+      SurfacePoint ref, got;
+      ASSERT_TRUE(s.closestTouchablePoint(0, p, &ref));
+      ASSERT_TRUE(s.closestTouchablePoint(0, p, start.triangle, &got));
+      ASSERT_EQ(got.triangle, ref.triangle) << "p " << p.transpose();
+      ASSERT_EQ((got.point - ref.point).norm(), 0.0);
+      ASSERT_EQ(got.distance, ref.distance);
+    }
+  }
+  EXPECT_GT(near_centroid, 1000);
+  EXPECT_GT(beyond, 1000);
+}
+
 TEST_F(LwrSurfaces, SignedDistanceSignMatchesRayParity) {
   const LinkSurfaces& s = *surfaces_;
   std::mt19937_64 rng(3);
