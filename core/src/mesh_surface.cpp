@@ -638,7 +638,14 @@ void Mesh::buildNearLists() {
   // the blocks are written where they stay, in the order the lists are made.
   near_blocks.reserve(static_cast<std::size_t>(num_touchable) * ((kCap + 2) / 4));
   std::vector<int> members, gathered, todo;
-  std::vector<Cand> cands;
+  std::vector<Cand> cands, ordered(kCap);
+  constexpr int kBuckets = 32;
+  auto bucketOf = [](double d2) {
+    const double u = std::sqrt(std::max(d2, 0.0)) * (kBuckets / (2.0 * kReachMax));
+    return std::min(static_cast<int>(u), kBuckets - 1);
+  };
+  std::vector<int> bucket_start(kBuckets + 1);
+  std::vector<std::uint16_t> stored_gap(kCap);
   todo.push_back(0);
   while (!todo.empty()) {
     const int c = todo.back();
@@ -700,27 +707,46 @@ void Mesh::buildNearLists() {
         cands.push_back(Cand{d2, s, li});
       }
       int size = static_cast<int>(cands.size());
-      if (size > kCap + 1) {
-        std::nth_element(cands.begin(), cands.begin() + kCap, cands.end(), before);
-        size = kCap + 1;
-      }
-      // A strict total order: one result.  Insertion sort: a list is short
-      // (at most kCap + 1), and std::sort's branches cost more here.
-      for (int i = 1; i < size; ++i) {
-        const Cand x = cands[i];
-        int j = i;
-        for (; j > 0 && before(x, cands[j - 1]); --j) cands[j] = cands[j - 1];
-        cands[j] = x;
-      }
-      // r_t: the cap's worth of candidates, and every triangle beyond them farther than 2 r_t.
+      // r_t: the cap's worth of candidates, and every triangle beyond them
+      // farther than 2 r_t.  The (kCap + 1)-th least bound is one value
+      // whatever the order of ties.
       double reach = kReachMax;
-      int count = size;
-      if (count > kCap) {
+      if (size > kCap) {
+        std::nth_element(cands.begin(), cands.begin() + kCap, cands.end(), before);
         reach = std::min(reach, 0.5 * std::sqrt(cands[kCap].d2) * (1.0 - 1e-9));
-        count = 0;
-        while (count < kCap && cands[count].d2 <= 4.0 * reach * reach) ++count;
+        size = kCap;  // the rest lie beyond 2 r_t
       }
-      if (reach < kReachMin || size == 0 || cands[0].tri != t) continue;
+      if (reach < kReachMin) continue;
+      // The list: t first, then the candidates within 2 r_t by their bound,
+      // in kBuckets steps of 2 kReachMax / kBuckets (a counting sort, stable:
+      // one result).  Their stored bounds are made non-decreasing (each the
+      // least of its own and the later ones), so that a stop at one is a
+      // stop at every later one.
+      int own = -1;
+      std::fill(bucket_start.begin(), bucket_start.end(), 0);
+      for (int k = 0; k < size; ++k) {
+        const Cand& cd = cands[k];
+        if (cd.tri == t) {
+          own = k;
+        } else if (cd.d2 <= 4.0 * reach * reach) {
+          ++bucket_start[bucketOf(cd.d2) + 1];
+        }
+      }
+      if (own < 0) continue;
+      for (int b = 0; b < kBuckets; ++b) bucket_start[b + 1] += bucket_start[b];
+      const int count = 1 + bucket_start[kBuckets];
+      ordered[0] = cands[own];
+      for (int k = 0; k < size; ++k) {
+        const Cand& cd = cands[k];
+        if (k != own && cd.d2 <= 4.0 * reach * reach) ordered[1 + bucket_start[bucketOf(cd.d2)]++] = cd;
+      }
+      // Rounded down (a lower bound still); at most 2 kReachMax, within 16 bits.
+      std::uint16_t later = kNoLane - 1;
+      for (int k = count - 1; k >= 1; --k) {
+        const double gap = std::min(kGapScale * std::sqrt(std::max(ordered[k].d2, 0.0)), kNoLane - 1.0);
+        later = std::min(later, static_cast<std::uint16_t>(gap));  // truncated: rounded down
+        stored_gap[k] = later;
+      }
       NearHead& head = near_heads[t];
       head.origin = centre;
       head.reach = reach;
@@ -745,15 +771,13 @@ void Mesh::buildNearLists() {
             blk.tri[j] = kNoLane;
             continue;
           }
-          const Node& n = nodes[cands[k].node];
+          const Node& n = nodes[ordered[k].node];
           for (int ax = 0; ax < 3; ++ax) {
             blk.lo[ax][j] = lane(n.lo[ax], ax, -2);
             blk.hi[ax][j] = lane(n.hi[ax], ax, 2);
           }
-          // Rounded down (a lower bound still); at most 2 kReachMax, within 16 bits.
-          const double gap = std::min(kGapScale * std::sqrt(std::max(cands[k].d2, 0.0)), kNoLane - 1.0);
-          blk.gap[j] = static_cast<std::uint16_t>(gap);  // truncated: rounded down
-          blk.tri[j] = static_cast<std::uint16_t>(cands[k].tri);
+          blk.gap[j] = stored_gap[k];
+          blk.tri[j] = static_cast<std::uint16_t>(ordered[k].tri);
         }
         near_blocks.push_back(blk);
       }
