@@ -575,15 +575,16 @@ done:
 }
 
 /// A lower bound of the distance between triangles x and y, squared: their
-/// gap along the unit axis u (a projection shortens every distance), less a
-/// rounding allowance.
-double axisGap2(const Tri& x, const Tri& y, const Vec3& u) {
-  const double xa = u.dot(x.a), xb = u.dot(x.b), xc = u.dot(x.c);
-  const double ya = u.dot(y.a), yb = u.dot(y.b), yc = u.dot(y.c);
+/// gap along the axis a (of any length; len2 = |a|^2: a projection shortens
+/// every distance), less a rounding allowance (1e-12 m, times |a|_1 >= |a|).
+/// No square root: the gap in a's units, squared, over len2.
+double axisGap2(const Tri& x, const Tri& y, const Vec3& a, double len2) {
+  const double xa = a.dot(x.a), xb = a.dot(x.b), xc = a.dot(x.c);
+  const double ya = a.dot(y.a), yb = a.dot(y.b), yc = a.dot(y.c);
   const double gap =
       std::max(std::min({ya, yb, yc}) - std::max({xa, xb, xc}), std::min({xa, xb, xc}) - std::max({ya, yb, yc})) -
-      1e-12;
-  return gap > 0.0 ? gap * gap : 0.0;
+      1e-12 * a.cwiseAbs().sum();
+  return gap > 0.0 ? gap * gap / len2 : 0.0;
 }
 
 void Mesh::buildNearLists() {
@@ -700,8 +701,8 @@ void Mesh::buildNearLists() {
         double d2 = -1.0;  // the list's own triangle goes first
         if (s != t) {
           const Vec3 axis = wnodes[li].centre - centre;  // the leaf's triangle centroid
-          const double len = axis.norm();
-          d2 = len > 0.0 ? std::max(g2, axisGap2(tr, tris[s], axis / len)) : g2;
+          const double len2 = axis.squaredNorm();
+          d2 = len2 > 0.0 ? std::max(g2, axisGap2(tr, tris[s], axis, len2)) : g2;
           if (d2 > limit2) continue;
         }
         cands.push_back(Cand{d2, s, li});
