@@ -267,14 +267,44 @@ def _digest(*parts):
     return h.hexdigest()[:16]
 
 
-def simulate(name, d, out_dir):
+def not_held(path, pushes, span):
+    """Why the fingertip of each push covering the scored span does not hold
+    its link there (empty: it does): at 5 N or more in under 90 % of the
+    span's truth samples (it slid off or lost the arm), or on the push's own
+    link in under 90 % of those (it met a neighbour first)."""
+    data = logdata.read_log(str(path))
+    truth = data.truth
+    f = np.linalg.norm(np.nan_to_num(truth.force_base), axis=1)
+    sel = (truth.t >= span[0]) & (truth.t <= span[1])
+    why = []
+    for p in pushes:
+        if not (p["onset"] <= span[0] and span[1] <= p["end"]) or not sel.any():
+            continue
+        on = sel & (f >= 5.0)
+        touching = on.sum() / sel.sum()
+        names = [data.link_names.get(int(i), "") for i in truth.link_index[on]]
+        own = float(np.mean([n == p["link"] for n in names])) if names else 0.0
+        if touching < 0.9 or own < 0.9:
+            others = sorted(set(names) - {p["link"]})
+            why.append(
+                f"fingertip not held ({p['link']} at {p['onset']:g} s): touching in "
+                f"{100 * touching:.0f} % of {span[0]:g}-{span[1]:g} s, "
+                f"on its link in {100 * own:.0f} %"
+                + (f" (also {', '.join(others)})" if others else "")
+            )
+    return why
+
+
+def simulate(name, d, out_dir, hold_span=None):
     """The case's log in OUT/sim, simulated unless one of the same scenario
-    is there. Returns (log, surface report, pushes, redrawn)."""
+    is there. With hold_span (press and hold), a fingertip that does not hold
+    its link over it (not_held) gets another point like an unreachable one.
+    Returns (log, surface report, pushes, redrawn)."""
     sim_dir = out_dir / "sim"
     sim_dir.mkdir(parents=True, exist_ok=True)
     path = sim_dir / (name + ".lcmlog")
     meta_path = sim_dir / (name + ".json")
-    key = _digest(d)
+    key = _digest(d, {"hold_span": hold_span}) if hold_span else _digest(d)
     if path.exists() and meta_path.exists():
         meta = json.loads(meta_path.read_text())
         if meta.get("key") == key:
@@ -286,11 +316,15 @@ def simulate(name, d, out_dir):
             sc = scn.scenario_from_dict(d, str(SCENARIOS), name=name)
             s = simmod.build_simulation(sc)
             simmod.write_log(s, path)
+            why = not_held(path, d["pushes"], hold_span) if hold_span else []
+            if why:
+                raise scn.ScenarioError("; ".join(why))
             break
         except scn.ScenarioError as exc:
             # A point the fingertip cannot reach (its start position touches
-            # a neighbour, e.g. in the crease at a joint): another point on
-            # the same link (seeded), at most 5 times, then counted.
+            # a neighbour, e.g. in the crease at a joint) or, pressing and
+            # holding, does not hold: another point on the same link
+            # (seeded), at most 5 times, then counted.
             hit = [p for p in d["pushes"] if f"({p['link']} at {p['onset']:g} s)" in str(exc)]
             if not hit or redrawn >= 5:
                 raise
@@ -311,7 +345,8 @@ def job(task):
     out_dir = pathlib.Path(out_dir)
     # One result file per case, reused while the scenario, the estimator's
     # configuration and contactd are unchanged.
-    key = _digest(d, cfg_key)
+    hold = spec["span"] if family.startswith("press") else None
+    key = _digest(d, cfg_key, {"hold_span": hold}) if hold else _digest(d, cfg_key)
     cached = out_dir / ("results" + tag) / (name + ".json")
     if cached.exists():
         res = json.loads(cached.read_text())
@@ -319,7 +354,7 @@ def job(task):
             return res
     t0 = time.time()
     try:
-        sim_log, surface, pushes, redrawn = simulate(name, d, out_dir)
+        sim_log, surface, pushes, redrawn = simulate(name, d, out_dir, hold)
     except scn.ScenarioError as exc:
         log(f"{name}: left out: {exc}")
         return {"name": name, "family": family, "unreachable": str(exc), "key": key}
