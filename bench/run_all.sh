@@ -33,7 +33,7 @@
 #
 # Environment: BUILD_DIR [<repo>/build], PYTHON [<repo>/.venv/bin/python,
 # else /work/main/.venv/bin/python], OUT [<repo>/out/bench], E2E_SECONDS [60],
-# DAEMON_SECONDS [60], REPLAY_RUNS [3], BASELINE_CONTACTD [empty],
+# DAEMON_SECONDS [60], REPLAY_RUNS [5], BASELINE_CONTACTD [empty],
 # SKIP (space-separated step names to leave out: e2e daemon replay sim
 # dynamics accuracy; their rows say "not run").
 set -euo pipefail
@@ -48,7 +48,7 @@ BUILD_DIR="${BUILD_DIR:-$ROOT/build}"
 OUT="${OUT:-$ROOT/out/bench}"
 E2E_SECONDS="${E2E_SECONDS:-60}"
 DAEMON_SECONDS="${DAEMON_SECONDS:-60}"
-REPLAY_RUNS="${REPLAY_RUNS:-3}"
+REPLAY_RUNS="${REPLAY_RUNS:-5}"
 BASELINE_CONTACTD="${BASELINE_CONTACTD:-}"
 SKIP=" ${SKIP:-} "
 PYTHON="${PYTHON:-$ROOT/.venv/bin/python}"

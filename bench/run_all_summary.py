@@ -171,6 +171,16 @@ def replay(directory):
                 out[who]["startup_median_s"] = statistics.median(
                     w - lp for w, lp in zip(v, loops[who])
                 )
+    # Each run of ours is followed by one of the baseline: the pair shares the
+    # host's state, which changes between pairs (a ratio of the medians can
+    # mix states); the median of the pairs' speed-ups is reported beside it.
+    if runs["new"] and len(runs["new"]) == len(runs["baseline"]):
+        pairs = [b / n for n, b in zip(runs["new"], runs["baseline"])]
+        out["pairs"] = {"ratios": pairs, "median": statistics.median(pairs)}
+        if len(loops["new"]) == len(runs["new"]) == len(loops["baseline"]):
+            lp = [b / n for n, b in zip(loops["new"], loops["baseline"])]
+            out["pairs"]["loop_ratios"] = lp
+            out["pairs"]["loop_median"] = statistics.median(lp)
     return out
 
 
@@ -353,6 +363,23 @@ def main(argv=None):
                 f"{base['loop_samples_per_s']:.0f}/s",
                 f"{ratio:.2f}",
                 "reported (the cycle's share)",
+                "",
+                st,
+            )
+        if base and "pairs" in rp:
+            pr = rp["pairs"]
+            loop = (
+                f"; loop {pr['loop_median']:.2f} ({min(pr['loop_ratios']):.2f}-"
+                f"{max(pr['loop_ratios']):.2f})"
+                if "loop_median" in pr
+                else ""
+            )
+            add(
+                f"  per pair of adjacent runs, median of {len(pr['ratios'])} speed-ups",
+                f"{pr['median']:.2f} ({min(pr['ratios']):.2f}-{max(pr['ratios']):.2f}){loop}",
+                "",
+                "",
+                "reported",
                 "",
                 st,
             )

@@ -168,6 +168,10 @@ def test_summary_replay_loop_and_start_up(tmp_path):
     assert base["loop_samples_per_s"] == pytest.approx(8000 / 0.48)
     assert new["startup_median_s"] == pytest.approx(0.10)
     assert base["startup_median_s"] == pytest.approx(0.12)
+    # Per pair of adjacent runs: 0.60 / 0.40, 0.58 / 0.44, 0.62 / 0.42.
+    assert rp["pairs"]["ratios"] == pytest.approx([1.5, 0.58 / 0.44, 0.62 / 0.42])
+    assert rp["pairs"]["median"] == pytest.approx(0.62 / 0.42)
+    assert rp["pairs"]["loop_median"] == pytest.approx(0.50 / 0.34)  # of 1.6, 1.44, 1.47
     # A run of a build that printed no loop time (the older lines): no loop figures.
     (tmp_path / "replay.txt").write_text("new 1 0.40\nbaseline 1 0.60\n")
     rp = summary.replay(tmp_path)
