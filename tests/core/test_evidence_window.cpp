@@ -280,7 +280,9 @@ TEST_F(EvidenceWindowTest, TheLeadMakesUpTheResidualsLagBehindAChangingForce) {
         if (k % 8 == 0) w->setReference(kLink, sp_.point, sp_.normal, 20.0 * dir, true);
       }
       // Fewer than kLeadMin residuals since reset: no slope, no lead.
-      if (k < EvidenceWindow::kLeadMin - 1) EXPECT_EQ(lead.leadResidual(), r) << k;
+      if (k < EvidenceWindow::kLeadMin - 1) {
+        EXPECT_EQ(lead.leadResidual(), r) << k;
+      }
     }
     ASSERT_TRUE(lead.scaled());
     const Vec3 truth = mag((samples - 1) * 1e-3) * dir;
