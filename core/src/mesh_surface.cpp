@@ -641,11 +641,8 @@ void Mesh::buildNearLists() {
   std::vector<int> members, gathered, todo;
   std::vector<Cand> cands, ordered(kCap);
   constexpr int kBuckets = 32;
-  auto bucketOf = [](double d2) {
-    const double u = std::sqrt(std::max(d2, 0.0)) * (kBuckets / (2.0 * kReachMax));
-    return std::min(static_cast<int>(u), kBuckets - 1);
-  };
-  std::vector<int> bucket_start(kBuckets + 1);
+  std::vector<int> bucket_start(kBuckets + 1), bucket_of(kCap);
+  std::vector<double> root(kCap), ordered_root(kCap);  // the bounds, m (sqrt of d2)
   std::vector<std::uint16_t> stored_gap(kCap);
   todo.push_back(0);
   while (!todo.empty()) {
@@ -723,14 +720,18 @@ void Mesh::buildNearLists() {
       // one result).  Their stored bounds are made non-decreasing (each the
       // least of its own and the later ones), so that a stop at one is a
       // stop at every later one.
+      // Each candidate's bound and bucket once (bucket -1: own, or beyond 2 r_t).
       int own = -1;
       std::fill(bucket_start.begin(), bucket_start.end(), 0);
       for (int k = 0; k < size; ++k) {
         const Cand& cd = cands[k];
+        bucket_of[k] = -1;
         if (cd.tri == t) {
           own = k;
         } else if (cd.d2 <= 4.0 * reach * reach) {
-          ++bucket_start[bucketOf(cd.d2) + 1];
+          root[k] = std::sqrt(std::max(cd.d2, 0.0));
+          bucket_of[k] = std::min(static_cast<int>(root[k] * (kBuckets / (2.0 * kReachMax))), kBuckets - 1);
+          ++bucket_start[bucket_of[k] + 1];
         }
       }
       if (own < 0) continue;
@@ -738,13 +739,15 @@ void Mesh::buildNearLists() {
       const int count = 1 + bucket_start[kBuckets];
       ordered[0] = cands[own];
       for (int k = 0; k < size; ++k) {
-        const Cand& cd = cands[k];
-        if (k != own && cd.d2 <= 4.0 * reach * reach) ordered[1 + bucket_start[bucketOf(cd.d2)]++] = cd;
+        if (bucket_of[k] < 0) continue;
+        const int at = 1 + bucket_start[bucket_of[k]]++;
+        ordered[at] = cands[k];
+        ordered_root[at] = root[k];
       }
       // Rounded down (a lower bound still); at most 2 kReachMax, within 16 bits.
       std::uint16_t later = kNoLane - 1;
       for (int k = count - 1; k >= 1; --k) {
-        const double gap = std::min(kGapScale * std::sqrt(std::max(ordered[k].d2, 0.0)), kNoLane - 1.0);
+        const double gap = std::min(kGapScale * ordered_root[k], kNoLane - 1.0);
         later = std::min(later, static_cast<std::uint16_t>(gap));  // truncated: rounded down
         stored_gap[k] = later;
       }
