@@ -112,6 +112,10 @@ struct Tri {
   Vec3 n;
 };
 
+/// A triangle's centroid: one expression wherever it is taken (a leaf's
+/// winding centre, a near list's lane origin), so every copy has its bits.
+inline Vec3 centroidOf(const Tri& t) { return (t.a + t.b + t.c) / 3.0; }
+
 /// A node of the BVH: an internal node has two children, a leaf one triangle.
 struct Node {
   Vec3 lo, hi;            // exact box of the triangles below, m
@@ -182,6 +186,8 @@ struct alignas(64) NearBlock {
 static_assert(sizeof(NearBlock) == 64, "a near block is one cache line");
 
 /// Per triangle: its near list's origin, reach, length and first block.
+/// The origin is the triangle's centroid (centroidOf), kept so that the
+/// query does not pay its division.
 struct NearHead {
   Vec3 origin = Vec3::Zero();  // the triangle's centroid, m
   double reach = 0.0;          // r_t, m (0: no list)
@@ -688,7 +694,7 @@ void Mesh::buildNearLists() {
       const int t = nodes[mi].second;
       const Tri& tr = tris[t];
       const Vec3 tlo = tr.a.cwiseMin(tr.b).cwiseMin(tr.c), thi = tr.a.cwiseMax(tr.b).cwiseMax(tr.c);
-      const Vec3 centre = (tr.a + tr.b + tr.c) / 3.0;  // as a leaf's WindingNode::centre
+      const Vec3 centre = centroidOf(tr);  // as a leaf's WindingNode::centre
       cands.clear();
       for (const int li : gathered) {
         const Node& n = nodes[li];
@@ -1145,7 +1151,7 @@ void finish(Mesh* m, const std::string& what) {
       const Tri& t = m->tris[nd.second];
       w.area = m->area[nd.second];
       w.normal_area = w.area * t.n;
-      w.centre = (t.a + t.b + t.c) / 3.0;
+      w.centre = centroidOf(t);
       w.radius = std::max({(t.a - w.centre).norm(), (t.b - w.centre).norm(), (t.c - w.centre).norm()});
       continue;
     }
@@ -1242,7 +1248,7 @@ class PieceWinding {
     for (int k = lo; k < hi; ++k) {
       const int t = order_[k];
       const Tri& tr = m_.tris[t];
-      const Vec3 c = (tr.a + tr.b + tr.c) / 3.0;
+      const Vec3 c = centroidOf(tr);
       n.area += m_.area[t];
       n.centre += m_.area[t] * c;
       n.normal_area += m_.area[t] * tr.n;
@@ -1386,7 +1392,7 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
         own = std::make_unique<PieceWinding>(*m, begin, end);
       for (int t = begin; t < end; ++t) {
         const Tri& tr = m->tris[t];
-        const Vec3 x = (tr.a + tr.b + tr.c) / 3.0 + options.hidden_offset * tr.n;
+        const Vec3 x = centroidOf(tr) + options.hidden_offset * tr.n;
         bool hidden = insideAll(parent, to_parent, hint_parent, ball_parent, x) ||
                       insideAll(child, to_child, hint_child, ball_child, x);
         // Inside another part of the same body (a finger in the hand): the
