@@ -19,6 +19,23 @@ int lowestLink(unsigned candidates, int n) {
 
 }  // namespace
 
+void widenByMixture(ContactMode* modes, int count, double max_spread) {
+  double mixed[kMaxModes];
+  count = std::min(count, kMaxModes);
+  for (int m = 0; m < count; ++m) {
+    const ContactMode& a = modes[m];
+    double w = 0.0, acc = 0.0;
+    for (int k = 0; k < count; ++k) {
+      const ContactMode& b = modes[k];
+      if (b.link != a.link || !(b.probability > 0.0)) continue;
+      w += b.probability;
+      acc += b.probability * (b.spread * b.spread + (b.p_L - a.p_L).squaredNorm());
+    }
+    mixed[m] = w > 0.0 ? std::min(std::sqrt(acc / w), max_spread) : 0.0;
+  }
+  for (int m = 0; m < count; ++m) modes[m].spread = std::max(modes[m].spread, mixed[m]);
+}
+
 CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   CpfUnitOptions o;
   o.num_particles = std::max(1, cfg.num_particles);
@@ -28,6 +45,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   o.motion_std = cfg.motion_std;
   o.neighbour_links = cfg.neighbour_links;
   o.remeasure_ruled_out = cfg.remeasure_ruled_out;
+  o.mixture_spread = cfg.mixture_spread;
   o.seed = cfg.seed;
 
   EvidenceOptions& e = o.evidence;
@@ -84,6 +102,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
     e.friction_coefficient = 0.0;
     o.neighbour_links = false;
     o.remeasure_ruled_out = false;
+    o.mixture_spread = false;
     r.uniform_share = 0.0;
     r.structure_hypotheses = false;
     r.mode_preserving = false;
@@ -363,6 +382,7 @@ void ContactParticleFilter::report(const DynamicsWorkspace& ws, const CpfInput& 
       const Track& tr = modes_.track(idx[k]);
       fillMode(ws, in, tr.link, tr.p_L, &tr.n_L, tr.probability, tr.spread, nullptr, out.modes[out.num_modes++]);
     }
+    if (opts_.mixture_spread) widenByMixture(out.modes, out.num_modes, opts_.evidence.max_spread);
   }
 }
 

@@ -215,6 +215,10 @@ const std::vector<Parameter>& table() {
        "when the published mode leaves a link the residual has ruled out (a joint beyond it sees the force), the "
        "window's per-snapshot magnitudes, measured against that mode, are measured again against the new one; "
        "with force_scale"),
+  flag("cpf.mixture_spread", CONTACTD_FIELD(estimator.cpf.mixture_spread),
+       "a mode's spread is at least the RMS distance from its point to the contact under the mixture of the "
+       "modes on its link (several modes on one link: its point is that uncertain); false: its own (its "
+       "particles, its cost's curvature)"),
   other("cpf.force_frame", K::kForceFrame, CONTACTD_FIELD(estimator.cpf.force_frame),
         "frame in which the window's force is shared: base, link (a hand that follows the link), auto (the better "
         "fit at the published mode)"),

@@ -257,5 +257,37 @@ TEST_F(CpfTest, ThePapersPlainFilterStillConvergesOnTheWrist) {
   EXPECT_EQ(f.cpf.modes[0].probability, 1.0);
 }
 
+TEST(WidenByMixture, ASpreadCoversTheModesOnItsLinkAndNoOther) {
+  // Two modes on link 2, 0.1 m apart (p 0.6 and 0.4, spreads 1 and 2 cm), one
+  // on link 4 and one on link 2 without probability.
+  ContactMode m[4];
+  m[0].link = 2, m[0].p_L = Vec3(0.0, 0.0, 0.0), m[0].probability = 0.6, m[0].spread = 0.01;
+  m[1].link = 2, m[1].p_L = Vec3(0.1, 0.0, 0.0), m[1].probability = 0.4, m[1].spread = 0.02;
+  m[2].link = 4, m[2].p_L = Vec3(0.0, 0.3, 0.0), m[2].probability = 0.2, m[2].spread = 0.005;
+  m[3].link = 2, m[3].p_L = Vec3(0.0, 0.0, 0.5), m[3].probability = 0.0, m[3].spread = 0.003;
+  widenByMixture(m, 4, 0.15);
+  // sqrt(0.6 (0.01^2) + 0.4 (0.02^2 + 0.1^2)) and sqrt(0.6 (0.01^2 + 0.1^2) + 0.4 (0.02^2))
+  EXPECT_NEAR(m[0].spread, std::sqrt(0.6 * 1e-4 + 0.4 * (4e-4 + 1e-2)), 1e-12);
+  EXPECT_NEAR(m[1].spread, std::sqrt(0.6 * (1e-4 + 1e-2) + 0.4 * 4e-4), 1e-12);
+  EXPECT_NEAR(m[0].spread, 0.06496, 1e-5);
+  EXPECT_EQ(m[2].spread, 0.005);  // alone on its link
+  // A mode without probability weighs nothing, but its own spread widens
+  // to the mixture about its point (0.5 m from the others: the cap).
+  EXPECT_EQ(m[3].spread, 0.15);
+}
+
+TEST(WidenByMixture, NeverNarrowsAndKeepsALoneModesSpread) {
+  ContactMode m[2];
+  m[0].link = 1, m[0].p_L = Vec3(0.0, 0.0, 0.0), m[0].probability = 0.5, m[0].spread = 0.04;
+  m[1].link = 1, m[1].p_L = Vec3(0.001, 0.0, 0.0), m[1].probability = 0.5, m[1].spread = 0.001;
+  widenByMixture(m, 2, 0.15);
+  EXPECT_EQ(m[0].spread, 0.04);  // the mixture about it (2.8 cm) is narrower than its own
+  EXPECT_NEAR(m[1].spread, std::sqrt(0.5 * (0.04 * 0.04 + 1e-6) + 0.5 * 1e-6), 1e-12);
+  ContactMode one[1];
+  one[0].link = 3, one[0].probability = 1.0, one[0].spread = 0.002;
+  widenByMixture(one, 1, 0.15);
+  EXPECT_EQ(one[0].spread, 0.002);
+}
+
 }  // namespace
 }  // namespace contact

@@ -73,6 +73,8 @@ struct CpfConfig {
   bool remeasure_ruled_out = true;     ///< when the published mode leaves a link the residual has ruled out
                                        ///< (a joint beyond it sees the force), the window's per-snapshot
                                        ///< magnitudes, measured against it, are measured again against the new one
+  bool mixture_spread = true;          ///< a mode's reported spread covers the mixture of the modes on its link
+                                       ///< (widenByMixture)
   double uniform_share = 0.05;         ///< share of particles re-drawn over the candidate surfaces each iteration
   bool structure_hypotheses = true;    ///< seed the points the concurrent-axes ray meets on the surface
   double hypothesis_share = 0.15;      ///< share of particles put on such a hypothesis
@@ -99,8 +101,9 @@ struct ContactMode {
   Vec3 f_B = Vec3::Zero();   ///< force on the robot, base frame, N
   double probability = 0.0;  ///< share of the posterior
   double spread = 0.0;       ///< m: max(RMS distance of the mode's particles, Laplace extent of the
-                             ///< cost at p_L); init_std at iteration 0; the plain filter (paper_mode):
-                             ///< RMS distance of all particles
+                             ///< cost at p_L, with mixture_spread the RMS distance from p_L to the
+                             ///< contact under the modes on its link: widenByMixture); init_std at
+                             ///< iteration 0; the plain filter (paper_mode): RMS distance of all particles
   double fit_error = 0.0;    ///< |r - J_c^T f| at the current sample, N m (r as measured: with
                              ///< force_lead, f is ahead of r by the residual's lag while it changes)
 };
@@ -144,9 +147,19 @@ struct CpfUnitOptions {
   double motion_std = 0.002;
   bool neighbour_links = true;
   bool remeasure_ruled_out = true;
+  bool mixture_spread = true;
   bool mean_answer = false;  ///< report the weighted mean of all particles, not the tracked modes
   std::uint64_t seed = 1;
 };
+/// Widens each of modes[0, count)'s spread to the RMS distance from its
+/// point to the contact under the mixture of the modes on its link:
+/// sqrt(sum_k p_k (s_k^2 + |x_k - x_m|^2) / sum_k p_k) over the modes k of
+/// that link with p_k > 0 (x_k their points in the link frame, s_k their
+/// spreads), capped at max_spread; a spread is never narrowed.  One mode on
+/// a link keeps its own.  Several modes on one link say its point is that
+/// uncertain, which each mode's own spread (its particles, its cost's
+/// curvature) does not.
+void widenByMixture(ContactMode* modes, int count, double max_spread);
 CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg);
 
 /// The filter: an immutable view of model and surfaces, and its own
