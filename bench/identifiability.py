@@ -25,6 +25,8 @@ drawn over the link's surface mesh by area (touchable or not), and 400 more with
   margin       best far - best near: below about 6 (a likelihood ratio of
                e^3) the data hardly prefer the truth's neighbourhood, below 0
                they prefer a point 2 cm or more away
+  next         the least cost over 4000 points of the next link out (a point
+               there on the joint's axis moves as a point of this link does)
   |r|/thr      the largest |r_j| / threshold_j over the span: below 1 the
                detector cannot see the push
 
@@ -108,7 +110,6 @@ def analyse(name, sim_dir, cfg, model, rob):
     link = int(np.bincount(truth.link_index[truth.link_index > 0]).argmax())
     link_name = src.link_names[link]
     data = model.createData()
-    fid = model.getFrameId(link_name)
     window, count = float(cfg["cpf"]["window"]), int(cfg["cpf"]["window_samples"])
     model_error, prior = float(cfg["cpf"]["model_error"]), float(cfg["cpf"]["force_prior"])
     force = np.linalg.norm(np.nan_to_num(truth.force_base), axis=1)
@@ -118,18 +119,24 @@ def analyse(name, sim_dir, cfg, model, rob):
     inv_s = 1.0 / sigma
     jidx = {int(u): i for i, u in enumerate(joint.utime)}
     tidx = {int(u): i for i, u in enumerate(truth.utime)}
-    snaps, truth_pts = [], []
-    for t_snap in np.linspace(SPAN_END - window, SPAN_END, count):
-        k = int(np.searchsorted(res.t, t_snap))
-        u = int(res.utime[k])
-        q = joint.position[jidx[u]]
-        pin.forwardKinematics(model, data, q)
-        pin.updateFramePlacements(model, data)
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-        snaps.append(
-            (data.oMf[fid].rotation.copy(), J[:3].copy(), J[3:].copy(), res.residual[k].copy())
-        )
-        i = tidx.get(u)
+    rows = [int(np.searchsorted(res.t, t)) for t in np.linspace(SPAN_END - window, SPAN_END, count)]
+
+    def snaps_of(frame):
+        """(R, J linear, J angular, r) of the link frame per snapshot."""
+        fid = model.getFrameId(frame)
+        out = []
+        for k in rows:
+            q = joint.position[jidx[int(res.utime[k])]]
+            pin.forwardKinematics(model, data, q)
+            pin.updateFramePlacements(model, data)
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            out.append((data.oMf[fid].rotation.copy(), J[:3].copy(), J[3:].copy(), res.residual[k]))
+        return out
+
+    snaps = snaps_of(link_name)
+    truth_pts = []
+    for k in rows:
+        i = tidx.get(int(res.utime[k]))
         truth_pts.append(
             truth.point_link[i]
             if i is not None and truth.link_index[i] == link
@@ -151,6 +158,14 @@ def analyse(name, sim_dir, cfg, model, rob):
     near = dist < 0.01
     far = dist >= 0.02
     i_far = np.flatnonzero(far)[np.argmin(cost[far])]
+    # The next link out (a point there near the joint's axis makes that
+    # joint no torque: the kinematics of a point of this link).
+    next_cost = float("nan")
+    chain = list(rob.link_names)
+    if link_name in chain and chain.index(link_name) + 1 < len(chain):
+        nxt = chain[chain.index(link_name) + 1]
+        pts = surface_points(rob.triangles(rob.link_index(nxt)), 4000, rng)
+        next_cost = float(window_cost(pts, snaps_of(nxt), inv_s, prior).min())
     span = (res.t >= SPAN_END - 0.5) & (res.t <= SPAN_END)
     thr = res.threshold[span]
     detect = float(np.max(np.abs(res.residual[span]) / np.where(thr > 0, thr, np.inf)))
@@ -164,6 +179,7 @@ def analyse(name, sim_dir, cfg, model, rob):
         "far": float(cost[i_far]),
         "far_cm": float(100 * dist[i_far]),
         "margin": float(cost[i_far] - cost[near].min()),
+        "next": next_cost,
         "detect": detect,
     }
 
@@ -200,7 +216,7 @@ def main(argv=None):
     rob = robotmod.load_robot(str(URDF))
     print(
         f"{'case':16} {'link':11} {'truth':>8} {'rolled':>8} {'near':>8} {'far':>8} {'far cm':>7} "
-        f"{'margin':>7} {'|r|/thr':>7}"
+        f"{'margin':>7} {'next':>8} {'|r|/thr':>7}"
     )
     for name in names:
         if not (sim_dir / f"{name}.lcmlog").exists():
@@ -210,7 +226,7 @@ def main(argv=None):
         print(
             f"{r['case']:16} {r['link']:11} {r['truth']:8.1f} {r['truth_rolled']:8.1f} "
             f"{r['near']:8.1f} {r['far']:8.1f} {r['far_cm']:7.1f} {r['margin']:7.1f} "
-            f"{r['detect']:7.2f}"
+            f"{r['next']:8.1f} {r['detect']:7.2f}"
         )
     return 0
 
