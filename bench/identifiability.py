@@ -4,9 +4,11 @@ estimator, for the press cases of bench/contacts.py (issue 9).
 
 For each case, contactd replays the MuJoCo log once (for its residual r);
 then, over the evidence window that ends with the scored span (the shipped
-cpf.window and cpf.window_samples: 6 s, 30 snapshots), every candidate point
-p of the true link gets the window's cost under the filter's own model, a
-point fixed on the link and one constant force in the base frame, fitted:
+cpf.window and cpf.window_samples: 6 s, 30 snapshots, evenly spaced here,
+where the filter takes one only while the residual holds still), every
+candidate point p of the true link gets the window's cost under the
+filter's own model, a point fixed on the link and one constant force in
+the base frame, fitted:
 
     cost(p) = min_f  sum_snapshots sum_joints ((r_j - a_j(p) . f) / s_j)^2
               + |f|^2 / force_prior^2,
@@ -14,12 +16,13 @@ point fixed on the link and one constant force in the base frame, fitted:
 a_j(p) the force-to-torque row of joint j for the point, s_j the residual's
 noise (its standard deviation before the push) and the shipped model_error
 in quadrature, as the filter's likelihood has it.  Candidates: 4000 points
-drawn over the link's surface mesh by area (touchable or not), and 400 more within
-1.5 cm of the truth.  Printed per case:
+drawn over the link's surface mesh by area (touchable or not), and 400 more
+within 1.5 cm of the truth.  Printed per case:
 
-  truth        the cost at the truth's mean point over the window, and with
-               the truth's own point per snapshot (the fingertip rolls: the
-               fixed-point model's misfit is the difference)
+  truth        the cost at the truth's mean point over the window
+  rolled       the same with the truth's own point per snapshot (the
+               fingertip rolls: the fixed-point model's misfit is the
+               difference)
   best near    the least cost within 1 cm of the truth
   best far     the least cost 2 cm or more from the truth, and how far
   margin       best far - best near: below about 6 (a likelihood ratio of
