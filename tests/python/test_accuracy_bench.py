@@ -1,7 +1,6 @@
 """bench/accuracy.py's honest share (vectorised) against the per-sample loop
 it replaced, and run_all_summary's accuracy rows on known timings."""
 
-import importlib.util
 import json
 import math
 import pathlib
@@ -9,21 +8,12 @@ import subprocess
 
 import numpy as np
 import pytest
+from bench_modules import load
 
 from contact_tools import logdata
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-
-
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-accuracy = _load("accuracy")
-summary = _load("run_all_summary")
+accuracy = load("accuracy")
+summary = load("run_all_summary")
 
 
 def honest_share_loop(data):

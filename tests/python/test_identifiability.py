@@ -3,22 +3,10 @@ of the same model, and its two readings of a known point on a synthetic arm:
 the point explains noise-free torques exactly, and the fit's cost grows as
 the point moves away."""
 
-import importlib.util
-import pathlib
-
 import numpy as np
+from bench_modules import load
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-
-
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-ident = _load("identifiability")
+ident = load("identifiability")
 
 
 def _rotation(rng):

@@ -3,18 +3,17 @@ published, through contact-config, the geared plant with the exact model,
 contactd and contact-eval; the issue's targets on the last three links and
 no detection in the contact-free run."""
 
-import importlib.util
 import os
 import pathlib
+
+from bench_modules import load
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def test_panda_short_run(tmp_path):
     os.environ.setdefault("CONTACT_BUILD_DIR", str(ROOT / "build"))
-    spec = importlib.util.spec_from_file_location("bench_robots", ROOT / "bench" / "robots.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load("robots", "bench_robots")
     (t,) = bench.main(["--quick", "--out", str(tmp_path)])
     assert t["robot"] == "panda" and t["joints"] == 7
     assert t["folded"] == 2 and t["dropped"] == 0 and t["triangles"] > 1000
