@@ -71,13 +71,16 @@ def surface_points(tris, n, rng):
 
 
 def window_cost(points, snaps, inv_s, prior):
-    """cost(p) for points (N, 3), link frame; snaps: (R, Jlin, Jang, r)."""
+    """cost(p) for points (N, 3), link frame, or (N, S, 3): candidate n's
+    point at each of the S snapshots; snaps: (R, Jlin, Jang, r)."""
+    points = np.asarray(points)
     n = len(points)
     G = np.zeros((n, 3, 3)) + np.eye(3) / prior**2
     g = np.zeros((n, 3))
     s = 0.0
-    for R, Jl, Ja, r in snaps:
-        pb = points @ R.T  # R p: the point relative to the link origin, base axes
+    for i, (R, Jl, Ja, r) in enumerate(snaps):
+        p = points if points.ndim == 2 else points[:, i]
+        pb = p @ R.T  # R p: the point relative to the link origin, base axes
         # a_j = Jlin_j + omega_j x (R p), per joint j: (N, k, 3)
         a = Jl.T[None, :, :] + np.cross(Ja.T[None, :, :], pb[:, None, :])
         a = a * inv_s[None, :, None]
@@ -188,19 +191,10 @@ def analyse(name, sim_dir, cfg, model, rob):
 
 
 def window_cost_path(points, held, snaps, inv_s, prior):
-    """The cost with snapshot i's row at points[i] (the truth's own path)."""
-    G = np.eye(3) / prior**2
-    g = np.zeros(3)
-    s = 0.0
-    for (R, Jl, Ja, r), p, ok in zip(snaps, points, held):
-        if not ok:
-            continue
-        a = (Jl.T + np.cross(Ja.T, R @ p)) * inv_s[:, None]
-        y = r * inv_s
-        G += a.T @ a
-        g += a.T @ y
-        s += y @ y
-    return float(s - g @ np.linalg.solve(G, g))
+    """The cost with snapshot i's row at points[i] (the truth's own path),
+    over the snapshots held (the truth on the link)."""
+    kept = [snap for snap, ok in zip(snaps, held) if ok]
+    return float(window_cost(points[held][None], kept, inv_s, prior)[0])
 
 
 def main(argv=None):
