@@ -14,6 +14,21 @@ JOBS="${JOBS:-$(nproc)}"
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 
+# A full disk stops set-up here, with the folder and the figures, rather than
+# halfway through an install with pip's or the compiler's own error.
+#   need_space FOLDER MEGABYTES WHAT
+need_space() {
+  local dir="$1" want="$2" what="$3" at free
+  at="$dir"
+  while [ ! -e "$at" ]; do at="$(dirname "$at")"; done
+  free="$(df -Pm "$at" | awk 'NR == 2 { print $4 }')"
+  if [ -n "$free" ] && [ "$free" -lt "$want" ]; then
+    log "only $free MB free on the disk of $dir (df $at); $what needs about $want MB." \
+      "Free some space, or point ${4:-it} at another disk."
+    exit 1
+  fi
+}
+
 # --- Debian packages ---------------------------------------------------------
 APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config git
@@ -41,6 +56,11 @@ fi
 PY=/usr/bin/python3
 [ -x "$PY" ] || PY="$(command -v python3)"
 if [ ! -x "$VENV/bin/python" ]; then
+  # Installed, it takes 1.3 GB (pin and its libraries, mujoco,
+  # example-robot-data's 131 MB of robots), and pip unpacks each wheel in the
+  # temporary folder first.
+  need_space "$VENV" 1500 "a new Python environment" VENV=
+  need_space "${TMPDIR:-/tmp}" 300 "pip's unpacking of the largest wheel" TMPDIR=
   log "creating virtual environment $VENV"
   "$PY" -m venv "$VENV"
 fi
@@ -63,6 +83,9 @@ log "contact-sim's C++ plant"
 
 # --- C++ build (also generates the LCM bindings) ------------------------------
 if [ ! -f "$BUILD_DIR/CMakeCache.txt" ]; then
+  # A Release build takes about 25 MB, a sanitizer build about 150 MB (ccache
+  # keeps its own copy of the objects, within its size limit).
+  need_space "$BUILD_DIR" 400 "a new build folder" BUILD_DIR=
   log "configuring $BUILD_DIR ($BUILD_TYPE)"
   launcher=()
   # ccache (when installed) keeps object files across build folders and clones.
