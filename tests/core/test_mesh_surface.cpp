@@ -405,6 +405,38 @@ TEST(LinkSurfaces, LineThroughCubeKnownAnswer) {
   EXPECT_EQ(s.intersectLine(0, Vec3(-1.0, 1.5, 0.5), d, hits, 8), 0);
 }
 
+TEST(LinkSurfaces, OneTriangleTreeKnownAnswers) {
+  // A tree whose root is its only leaf: both walks (closest point, line)
+  // start from it.  The triangle (0,0,0) (1,0,0) (0,1,0), normal +z.
+  TempDir dir;
+  const std::string path = dir.file("one.stl");
+  writeBinaryStl(path, {Triangle{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)}}, "binary");
+  LinkSurfaces s(singleLink(path));
+  ASSERT_EQ(s.numTriangles(0), 1);
+  ASSERT_TRUE(s.touchable(0, 0));
+  SurfacePoint sp;
+  ASSERT_TRUE(s.closestPoint(0, Vec3(0.25, 0.25, 0.5), &sp));
+  EXPECT_TRUE(sp.point.isApprox(Vec3(0.25, 0.25, 0.0), 1e-15));
+  EXPECT_NEAR(sp.distance, 0.5, 1e-15);
+  EXPECT_EQ(sp.triangle, 0);
+  for (const int hint : {-1, 0, 7}) {  // none, the triangle, out of range
+    ASSERT_TRUE(s.closestTouchablePoint(0, Vec3(2.0, 2.0, -1.0), hint, &sp)) << hint;
+    EXPECT_TRUE(sp.point.isApprox(Vec3(0.5, 0.5, 0.0), 1e-15)) << hint << ": " << sp.point.transpose();
+    EXPECT_NEAR(sp.distance, std::sqrt(2 * 1.5 * 1.5 + 1.0), 1e-15) << hint;
+    EXPECT_TRUE(sp.normal.isApprox(Vec3::UnitZ(), 1e-15)) << hint;
+  }
+  LineHit hits[4];
+  ASSERT_EQ(s.intersectLine(0, Vec3(0.2, 0.3, 1.0), Vec3(0.0, 0.0, -2.0), hits, 4), 1);
+  EXPECT_NEAR(hits[0].t, 0.5, 1e-15);
+  EXPECT_TRUE(hits[0].point.isApprox(Vec3(0.2, 0.3, 0.0), 1e-15));
+  EXPECT_TRUE(hits[0].entering);
+  // Slanted (every direction component non-zero, the slab walk), and a miss.
+  ASSERT_EQ(s.intersectLine(0, Vec3(0.0, 0.0, 1.0), Vec3(0.1, 0.2, -1.0), hits, 4), 1);
+  EXPECT_TRUE(hits[0].point.isApprox(Vec3(0.1, 0.2, 0.0), 1e-15));
+  EXPECT_EQ(s.intersectLine(0, Vec3(0.9, 0.9, 1.0), Vec3(0.01, 0.01, -1.0), hits, 4), 0);
+  EXPECT_EQ(s.intersectLineBullet(0, Vec3(0.0, 0.0, 1.0), Vec3(0.1, 0.2, -1.0), hits, 4), 1);
+}
+
 TEST(LinkSurfaces, SignedDistanceAtSharpEdgesAndVertices) {
   // A regular tetrahedron: its edges turn by more than 90 degrees (adjacent
   // normals have a negative dot product), so outside points near an edge or
