@@ -260,12 +260,13 @@ struct Mesh {
   std::vector<int> piece_start;     // first triangle of each piece (file or primitive), then size()
   bool watertight = true;           // one piece, closed: the pseudo-normal sign is exact
   std::vector<WindingNode> wnodes;  // per node, for the winding number
-  // Per node, for the line walk: its box grown by kSegmentBoxSlack,
-  // slab[0] = lo - slack, slab[1] = hi + slack (the values segmentMeetsBox computes).
+  // For the line walk, a node's box grown by kSegmentBoxSlack, slab[0] =
+  // lo - slack, slab[1] = hi + slack (the values segmentMeetsBox computes):
+  // the root's, and per internal node its children's (ChildSlabs).
   struct SlabBox {
     double slab[2][3];
   };
-  std::vector<SlabBox> slab_boxes;
+  SlabBox root_slab;
   // Per internal node, its children's boxes side by side (lane 0 the left
   // child, lane 1 the right), axis-major, for the closest-point walk: both
   // box distances at once.  Leaves' entries are unused.
@@ -276,7 +277,8 @@ struct Mesh {
     bool touchable[2];  // the children's Node::touchable
   };
   // Per internal node, its children's SlabBoxes side by side (lane 0 the
-  // left child), for the line walk, and the children encoded.
+  // left child), for the line walk, and the children encoded.  Leaves'
+  // entries are unused.
   struct ChildSlabs {
     double slab[2][3][2];  // [lo - slack, hi + slack][axis][lane]
     int child[2];
@@ -1195,12 +1197,9 @@ void finish(Mesh* m, const std::string& what) {
     m->child_boxes[k].touchable[0] = m->nodes[nd.left].touchable;  // updated with the hidden faces
     m->child_boxes[k].touchable[1] = m->nodes[nd.second].touchable;
   }
-  m->slab_boxes.resize(m->nodes.size());
-  for (std::size_t k = 0; k < m->nodes.size(); ++k) {
-    for (int a = 0; a < 3; ++a) {
-      m->slab_boxes[k].slab[0][a] = m->nodes[k].lo[a] - kSegmentBoxSlack;
-      m->slab_boxes[k].slab[1][a] = m->nodes[k].hi[a] + kSegmentBoxSlack;
-    }
+  for (int a = 0; a < 3; ++a) {
+    m->root_slab.slab[0][a] = m->nodes[0].lo[a] - kSegmentBoxSlack;
+    m->root_slab.slab[1][a] = m->nodes[0].hi[a] + kSegmentBoxSlack;
   }
   m->child_slabs.resize(m->nodes.size());
   for (std::size_t k = 0; k < m->nodes.size(); ++k) {
@@ -1208,8 +1207,10 @@ void finish(Mesh* m, const std::string& what) {
     if (nd.left < 0) continue;
     const int kids[2] = {nd.left, nd.second};
     for (int lane = 0; lane < 2; ++lane) {
-      for (int e = 0; e < 2; ++e)
-        for (int a = 0; a < 3; ++a) m->child_slabs[k].slab[e][a][lane] = m->slab_boxes[kids[lane]].slab[e][a];
+      for (int a = 0; a < 3; ++a) {
+        m->child_slabs[k].slab[0][a][lane] = m->nodes[kids[lane]].lo[a] - kSegmentBoxSlack;
+        m->child_slabs[k].slab[1][a][lane] = m->nodes[kids[lane]].hi[a] + kSegmentBoxSlack;
+      }
       m->child_slabs[k].child[lane] = childCode(m->nodes, kids[lane]);
     }
   }
@@ -1687,7 +1688,7 @@ int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_
     // Both children tested at once from their parent's ChildSlabs, kept
     // encoded (childCode): the same tests, pushes and triangles in the same
     // order as the walk below, without reading a Node.
-    if (!seg.meets(m->slab_boxes[0])) return 0;
+    if (!seg.meets(m->root_slab)) return 0;
     if (m->nodes[0].left < 0) {
       collector.triangle(m->nodes[0].second);
       return collector.count();
