@@ -124,10 +124,6 @@ struct Node {
   bool touchable = true;  // some triangle below is touchable
 };
 
-/// A child as the walks keep it: an internal node's index (>= 0), or a
-/// leaf's triangle t as ~t (< 0), so that neither walk reads the Node.
-inline int childCode(const std::vector<Node>& nodes, int k) { return nodes[k].left < 0 ? ~nodes[k].second : k; }
-
 inline double boxDistance2(const Node& n, const Vec3& p) {
   return (n.lo - p).cwiseMax(p - n.hi).cwiseMax(0.0).squaredNorm();
 }
@@ -260,30 +256,20 @@ struct Mesh {
   std::vector<int> piece_start;     // first triangle of each piece (file or primitive), then size()
   bool watertight = true;           // one piece, closed: the pseudo-normal sign is exact
   std::vector<WindingNode> wnodes;  // per node, for the winding number
-  // For the line walk, a node's box grown by kSegmentBoxSlack, slab[0] =
-  // lo - slack, slab[1] = hi + slack (the values segmentMeetsBox computes):
-  // the root's, and per internal node its children's (ChildSlabs).
+  // Per node, for the line walk: its box grown by kSegmentBoxSlack,
+  // slab[0] = lo - slack, slab[1] = hi + slack (the values segmentMeetsBox computes).
   struct SlabBox {
     double slab[2][3];
   };
-  SlabBox root_slab;
+  std::vector<SlabBox> slab_boxes;
   // Per internal node, its children's boxes side by side (lane 0 the left
   // child, lane 1 the right), axis-major, for the closest-point walk: both
   // box distances at once.  Leaves' entries are unused.
   struct ChildBoxes {
     double lo[3][2];
     double hi[3][2];
-    int child[2];       // the children, encoded (childCode): the walk reads no Node
     bool touchable[2];  // the children's Node::touchable
   };
-  // Per internal node, its children's SlabBoxes side by side (lane 0 the
-  // left child), for the line walk, and the children encoded.  Leaves'
-  // entries are unused.
-  struct ChildSlabs {
-    double slab[2][3][2];  // [lo - slack, hi + slack][axis][lane]
-    int child[2];
-  };
-  std::vector<ChildSlabs> child_slabs;
   std::vector<ChildBoxes> child_boxes;
   // Local candidates of the hinted touchable query (closestNear): per
   // touchable triangle t, every touchable triangle that may lie within 2 r_t
@@ -305,9 +291,6 @@ struct Mesh {
   void nearest(int node, const Vec3& p, bool touchable_only, Closest* best) const;
   /// A leaf's triangle against the best so far (both walks).
   void visitLeaf(int tri, const Vec3& p, bool touchable_only, Closest* best) const;
-  /// visitLeaf of a triangle known to qualify (the iterative walk enters no
-  /// child whose box is not touchable when touchable_only).
-  void visitTriangle(int tri, const Vec3& p, Closest* best) const;
   /// The same walk with an explicit stack (no calls per node): the same
   /// nodes and triangles in the same order, so the same result.
   void nearestIterative(const Vec3& p, bool touchable_only, Closest* best) const;
@@ -363,10 +346,6 @@ struct Mesh {
 
 void Mesh::visitLeaf(int tri, const Vec3& p, bool touchable_only, Closest* best) const {
   if (touchable_only && !touchable[tri]) return;
-  visitTriangle(tri, p, best);
-}
-
-void Mesh::visitTriangle(int tri, const Vec3& p, Closest* best) const {
   const Tri& t = tris[tri];
   const double plane = (p - t.a).dot(t.n);
   if (plane * plane >= best->d2) return;  // its plane is already farther than the best
@@ -438,51 +417,39 @@ void Mesh::nearestIterative(const Vec3& p, bool touchable_only, Closest* best) c
     int node;
     double d2;
   };
-  // Children are kept encoded (childCode): a leaf is visited where it is
-  // entered or popped, as the recursion visits it on entry, and only the
-  // internal nodes' ChildBoxes are read.  With touchable_only a child
-  // without touchable triangles is at +infinity, which is never below the
-  // best (at most +infinity): a leaf entered or popped is touchable.
   Pending stack[kMaxWalkDepth];
   int top = 0;
-  if (nodes[0].left < 0) {  // a one-triangle tree
-    visitLeaf(nodes[0].second, p, touchable_only, best);
-    return;
-  }
-  int i = 0;  // an internal node
+  int i = 0;
   for (;;) {
-    const ChildBoxes& cb = child_boxes[i];
-    double dl, dr;
-    childDistances2(cb, nodes[i], nodes.data(), p, &dl, &dr);
-    if (touchable_only) {
-      if (!cb.touchable[0]) dl = kInf;
-      if (!cb.touchable[1]) dr = kInf;
-    }
-    const bool left_first = dl <= dr;
-    const int first = cb.child[left_first ? 0 : 1];
-    const double d_first = left_first ? dl : dr;
-    // A farther child not nearer than the best now never will be (the
-    // best only shrinks): the pop would skip it, so it is not pushed.
-    const double d_second = left_first ? dr : dl;
-    if (d_second < best->d2) stack[top++] = Pending{cb.child[left_first ? 1 : 0], d_second};
-    if (d_first < best->d2) {
-      if (first >= 0) {
+    const Node& n = nodes[i];
+    if (n.left < 0) {
+      visitLeaf(n.second, p, touchable_only, best);
+    } else {
+      double dl, dr;
+      childDistances2(child_boxes[i], n, nodes.data(), p, &dl, &dr);
+      if (touchable_only) {
+        if (!child_boxes[i].touchable[0]) dl = kInf;
+        if (!child_boxes[i].touchable[1]) dr = kInf;
+      }
+      const bool left_first = dl <= dr;
+      const int first = left_first ? n.left : n.second;
+      const double d_first = left_first ? dl : dr;
+      // A farther child not nearer than the best now never will be (the
+      // best only shrinks): the pop would skip it, so it is not pushed.
+      const double d_second = left_first ? dr : dl;
+      if (d_second < best->d2) stack[top++] = Pending{left_first ? n.second : n.left, d_second};
+      if (d_first < best->d2) {
         i = first;
         continue;
       }
-      visitTriangle(~first, p, best);
     }
-    // Next: the most recent pending internal child still nearer than the
-    // best, visiting the pending leaves on the way.
+    // Next: the most recent pending child still nearer than the best.
     for (;;) {
       if (top == 0) return;
       const Pending& pd = stack[--top];
       if (pd.d2 < best->d2) {
-        if (pd.node >= 0) {
-          i = pd.node;
-          break;
-        }
-        visitTriangle(~pd.node, p, best);
+        i = pd.node;
+        break;
       }
     }
   }
@@ -973,33 +940,6 @@ struct SegmentSlabs {
     }
     return true;
   }
-  /// meets() of both children at once: bit 0 the left, bit 1 the right.  The
-  /// same values per lane; t0 only grows and t1 only shrinks, so t0 > t1 at
-  /// the end is t0 > t1 at some axis (no NaN: finite boxes, start, inv).
-  int meetsBoth(const Mesh::ChildSlabs& c) const {
-#if defined(__SSE2__)
-    __m128d t0 = _mm_setzero_pd(), t1 = _mm_set1_pd(1.0);
-    for (int k = 0; k < 3; ++k) {
-      const __m128d sk = _mm_set1_pd(s[k]), ik = _mm_set1_pd(inv[k]);
-      const __m128d a = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(c.slab[neg[k]][k]), sk), ik);
-      const __m128d b = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(c.slab[1 - neg[k]][k]), sk), ik);
-      t0 = _mm_max_pd(t0, a);
-      t1 = _mm_min_pd(t1, b);
-    }
-    return _mm_movemask_pd(_mm_cmple_pd(t0, t1));
-#else
-    int mask = 0;
-    for (int lane = 0; lane < 2; ++lane) {
-      double t0 = 0.0, t1 = 1.0;
-      for (int k = 0; k < 3; ++k) {
-        t0 = std::max(t0, (c.slab[neg[k]][k][lane] - s[k]) * inv[k]);
-        t1 = std::min(t1, (c.slab[1 - neg[k]][k][lane] - s[k]) * inv[k]);
-      }
-      if (t0 <= t1) mask |= 1 << lane;
-    }
-    return mask;
-#endif
-  }
 };
 
 /// No link geometry reaches this far from its link frame, m: a mesh in
@@ -1192,26 +1132,14 @@ void finish(Mesh* m, const std::string& what) {
       m->child_boxes[k].hi[a][0] = m->nodes[nd.left].hi[a];
       m->child_boxes[k].hi[a][1] = m->nodes[nd.second].hi[a];
     }
-    m->child_boxes[k].child[0] = childCode(m->nodes, nd.left);
-    m->child_boxes[k].child[1] = childCode(m->nodes, nd.second);
     m->child_boxes[k].touchable[0] = m->nodes[nd.left].touchable;  // updated with the hidden faces
     m->child_boxes[k].touchable[1] = m->nodes[nd.second].touchable;
   }
-  for (int a = 0; a < 3; ++a) {
-    m->root_slab.slab[0][a] = m->nodes[0].lo[a] - kSegmentBoxSlack;
-    m->root_slab.slab[1][a] = m->nodes[0].hi[a] + kSegmentBoxSlack;
-  }
-  m->child_slabs.resize(m->nodes.size());
+  m->slab_boxes.resize(m->nodes.size());
   for (std::size_t k = 0; k < m->nodes.size(); ++k) {
-    const Node& nd = m->nodes[k];
-    if (nd.left < 0) continue;
-    const int kids[2] = {nd.left, nd.second};
-    for (int lane = 0; lane < 2; ++lane) {
-      for (int a = 0; a < 3; ++a) {
-        m->child_slabs[k].slab[0][a][lane] = m->nodes[kids[lane]].lo[a] - kSegmentBoxSlack;
-        m->child_slabs[k].slab[1][a][lane] = m->nodes[kids[lane]].hi[a] + kSegmentBoxSlack;
-      }
-      m->child_slabs[k].child[lane] = childCode(m->nodes, kids[lane]);
+    for (int a = 0; a < 3; ++a) {
+      m->slab_boxes[k].slab[0][a] = m->nodes[k].lo[a] - kSegmentBoxSlack;
+      m->slab_boxes[k].slab[1][a] = m->nodes[k].hi[a] + kSegmentBoxSlack;
     }
   }
   // Winding-number moments; children come after their parent.
@@ -1682,34 +1610,13 @@ int LinkSurfaces::intersectLine(int link, const Vec3& origin_L, const Vec3& dir_
                    d.z() != 0.0 ? 1.0 / d.z() : 0.0);
   const bool slabs = inv_d.allFinite() && (d.array() != 0.0).all();
   const SegmentSlabs seg(from, inv_d);
-  int stack[kMaxWalkDepth + 1];  // a pending right child per level, and the node in hand
-  int top = 0;
-  if (slabs) {
-    // Both children tested at once from their parent's ChildSlabs, kept
-    // encoded (childCode): the same tests, pushes and triangles in the same
-    // order as the walk below, without reading a Node.
-    if (!seg.meets(m->root_slab)) return 0;
-    if (m->nodes[0].left < 0) {
-      collector.triangle(m->nodes[0].second);
-      return collector.count();
-    }
-    stack[top++] = 0;
-    while (top > 0) {
-      const int c = stack[--top];
-      if (c < 0) {
-        collector.triangle(~c);
-        continue;
-      }
-      const Mesh::ChildSlabs& cs = m->child_slabs[c];
-      const int mask = seg.meetsBoth(cs);
-      if (mask & 2) stack[top++] = cs.child[1];  // after the left subtree
-      if (mask & 1) stack[top++] = cs.child[0];
-    }
-    return collector.count();
-  }
   // A node is tested before it is pushed (the same nodes reach the
   // collector in the same order; a missed one costs no push and pop).
-  auto meets = [&](int i) { return segmentMeetsBox(from, inv_d, d, m->nodes[i]); };
+  auto meets = [&](int i) {
+    return slabs ? seg.meets(m->slab_boxes[i]) : segmentMeetsBox(from, inv_d, d, m->nodes[i]);
+  };
+  int stack[kMaxWalkDepth + 1];  // a pending right child per level, and the node in hand
+  int top = 0;
   if (meets(0)) stack[top++] = 0;
   while (top > 0) {
     const Node& n = m->nodes[stack[--top]];
