@@ -83,9 +83,12 @@ log "contact-sim's C++ plant"
 
 # --- C++ build (also generates the LCM bindings) ------------------------------
 if [ ! -f "$BUILD_DIR/CMakeCache.txt" ]; then
-  # A Release build takes about 25 MB, a sanitizer build about 150 MB (ccache
-  # keeps its own copy of the objects, within its size limit).
-  need_space "$BUILD_DIR" 400 "a new build folder" BUILD_DIR=
+  # A Release build takes about 40 MB; one with debug information far more
+  # (scripts/test_sanitizers.sh's RelWithDebInfo build: 2.0 GB); ccache keeps
+  # a compressed copy of the objects besides, within its size limit.
+  build_mb=200
+  case "$BUILD_TYPE" in *Deb*) build_mb=2500 ;; esac
+  need_space "$BUILD_DIR" "$build_mb" "a new $BUILD_TYPE build folder" BUILD_DIR=
   log "configuring $BUILD_DIR ($BUILD_TYPE)"
   launcher=()
   # ccache (when installed) keeps object files across build folders and clones.
