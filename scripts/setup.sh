@@ -14,20 +14,9 @@ JOBS="${JOBS:-$(nproc)}"
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 
-# A full disk stops set-up here, with the folder and the figures, rather than
-# halfway through an install with pip's or the compiler's own error.
-#   need_space FOLDER MEGABYTES WHAT
-need_space() {
-  local dir="$1" want="$2" what="$3" at free
-  at="$dir"
-  while [ ! -e "$at" ]; do at="$(dirname "$at")"; done
-  free="$(df -Pm "$at" | awk 'NR == 2 { print $4 }')"
-  if [ -n "$free" ] && [ "$free" -lt "$want" ]; then
-    log "only $free MB free on the disk of $dir (df $at); $what needs about $want MB." \
-      "Free some space, or point ${4:-it} at another disk."
-    exit 1
-  fi
-}
+# A full disk stops set-up before an install, naming the folder (need_space).
+# shellcheck source=scripts/need_space.sh
+. "$ROOT/scripts/need_space.sh"
 
 # --- Debian packages ---------------------------------------------------------
 APT_PACKAGES=(
