@@ -347,6 +347,7 @@ void EvidenceWindow::reset() {
     for (LinkStats& b : window_stats_[sl]) b.setZero();
     for (LinkStats& b : drift1_[sl]) b.setZero();
     for (LinkStats& b : drift2_[sl]) b.setZero();
+    window_made_[sl] = drift_made_[sl] = ~0u;  // an empty window's sums
   }
   ++stats_gen_;
 }
@@ -416,26 +417,41 @@ double EvidenceWindow::scaleOf(const Snapshot& snap, ForceFrame frame) const {
 }
 
 void EvidenceWindow::resum() {
-  // Re-sum rather than add and subtract, so no rounding drifts in.
+  // Re-sum rather than add and subtract, so no rounding drifts in.  The sums
+  // are made where they are read (windowStats, makeDriftStats), from the
+  // snapshots as they stand now: every change to them (a snapshot in or
+  // out, forgetting, re-measuring, a new rolling link) ends in a resum.
   for (int sl = 0; sl < numSlots(); ++sl) {
-    for (int b = 0; b < num_joints_; ++b) {
-      window_stats_[sl][b].setZero();
-      for (int i = 0; i < win_count_; ++i) window_stats_[sl][b].add(snapStats(sl, i, b));
-    }
-    if (drift1_[sl].empty()) continue;
+    window_made_[sl] = 0;
+    drift_made_[sl] = 0;
     // Time-weighted sums for the drifting force, about the newest snapshot.
-    drift_epoch_ = win_count_ > 0 ? window_[ring(0)] : 0;
-    for (int b = 0; b < num_joints_; ++b) {
-      drift1_[sl][b].setZero();
-      drift2_[sl][b].setZero();
-      for (int i = 0; i < win_count_; ++i) {
-        const double tau = 1e-6 * static_cast<double>(window_[ring(i)] - drift_epoch_);
-        drift1_[sl][b].addScaled(snapStats(sl, i, b), tau);
-        drift2_[sl][b].addScaled(snapStats(sl, i, b), tau * tau);
-      }
-    }
+    if (!drift1_[sl].empty()) drift_epoch_ = win_count_ > 0 ? window_[ring(0)] : 0;
   }
   ++stats_gen_;
+}
+
+const LinkStats& EvidenceWindow::windowStats(int sl, int b) const {
+  LinkStats& sum = window_stats_[sl][static_cast<std::size_t>(b)];
+  if (!((window_made_[sl] >> b) & 1u)) {
+    sum.setZero();
+    for (int i = 0; i < win_count_; ++i) sum.add(snapStats(sl, i, b));
+    window_made_[sl] |= 1u << b;
+  }
+  return sum;
+}
+
+void EvidenceWindow::makeDriftStats(int sl, int b) const {
+  if ((drift_made_[sl] >> b) & 1u) return;
+  LinkStats& d1 = drift1_[sl][static_cast<std::size_t>(b)];
+  LinkStats& d2 = drift2_[sl][static_cast<std::size_t>(b)];
+  d1.setZero();
+  d2.setZero();
+  for (int i = 0; i < win_count_; ++i) {
+    const double tau = 1e-6 * static_cast<double>(window_[ring(i)] - drift_epoch_);
+    d1.addScaled(snapStats(sl, i, b), tau);
+    d2.addScaled(snapStats(sl, i, b), tau * tau);
+  }
+  drift_made_[sl] |= 1u << b;
 }
 
 void EvidenceWindow::push(const DynamicsWorkspace& ws, std::int64_t utime, const VecN& r, const VecN& sigma,
@@ -539,11 +555,11 @@ const PointQuadratic& EvidenceWindow::pointQuadratic(int sl, int link) const {
     // unless it is the newest snapshot.
     const bool windowed = !window_.empty();
     if (windowed && !live_in_window_) {
-      LinkStats sum = window_stats_[sl][link];
+      LinkStats sum = windowStats(sl, link);
       sum.add(liveTerm(sl, link));
       pq.set(sum);
     } else {
-      pq.set(windowed ? window_stats_[sl][link] : liveTerm(sl, link));
+      pq.set(windowed ? windowStats(sl, link) : liveTerm(sl, link));
     }
     gen = stats_gen_;
   }
@@ -599,7 +615,7 @@ double EvidenceWindow::evaluateSlot(int sl, int link, const Vec3& p_L, const Vec
   Quadratic q;
   const bool windowed = !window_.empty();
   const Vec3 P = evalPoint(link, p_L);
-  if (windowed) q.add(window_stats_[sl][link], P);
+  if (windowed) q.add(windowStats(sl, link), P);
   if (!windowed || !live_in_window_) q.add(liveTerm(sl, link), P);
   return fitSlot(sl, link, n_L, q.A, q.c, q.s, f_B);
 }
@@ -630,7 +646,8 @@ double EvidenceWindow::evaluateDrift(int sl, int link, const Vec3& p_L, const Ve
   if (window_.empty() || win_count_ == 0) return evaluateSlot(sl, link, p_L, n_L, f_B);
   Quadratic w, q1, q2;
   const Vec3 P = evalPoint(link, p_L);
-  w.add(window_stats_[sl][link], P);
+  w.add(windowStats(sl, link), P);
+  makeDriftStats(sl, link);
   q1.add(drift1_[sl][link], P);
   q2.add(drift2_[sl][link], P);
   Quadratic q = w;

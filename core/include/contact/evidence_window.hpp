@@ -306,6 +306,11 @@ class EvidenceWindow {
   /// point (evaluate's fast path), made on first use after the statistics
   /// change (stats_gen_).
   const PointQuadratic& pointQuadratic(int sl, int link) const;
+  /// Slot sl's sum over the window for link b, made on first use after a
+  /// resum: the sum resum defined, in the same order (newest first).
+  const LinkStats& windowStats(int sl, int b) const;
+  /// The same for the drifting force's time-weighted sums (drift1_, drift2_).
+  void makeDriftStats(int sl, int b) const;
 
   EvidenceOptions opts_;
   int num_joints_ = 0;
@@ -315,14 +320,19 @@ class EvidenceWindow {
   Snapshot live_;
   std::int64_t snapshot_period_us_ = 0;
   static constexpr int kSlots = 4;
-  static constexpr int kFree = kSlots;                 ///< the per-snapshot force's evaluation "slot"
-  static constexpr int kFreeStats = 0;                 ///< ... which reads the unscaled statistics
-  static constexpr int kDrift = kSlots + 1;            ///< the drifting force's "slots", one per frame
-  std::vector<LinkStats> snap_stats_[kSlots];          ///< per model slot, snapshot and link, W x n
-  std::vector<LinkStats> window_stats_[kSlots];        ///< per model slot, sum over the window, per link
+  static constexpr int kFree = kSlots;         ///< the per-snapshot force's evaluation "slot"
+  static constexpr int kFreeStats = 0;         ///< ... which reads the unscaled statistics
+  static constexpr int kDrift = kSlots + 1;    ///< the drifting force's "slots", one per frame
+  std::vector<LinkStats> snap_stats_[kSlots];  ///< per model slot, snapshot and link, W x n
+  /// Per model slot, the sum over the window, per link: made where first
+  /// read after a resum (windowStats), as liveTerm makes the live terms, so
+  /// a new snapshot costs the sums that are used, not all of them.
+  mutable std::vector<LinkStats> window_stats_[kSlots];
   mutable std::vector<LinkStats> live_stats_[kSlots];  ///< per model slot, the live sample, per link (liveTerm)
-  std::vector<LinkStats> drift1_[kSlots];              ///< unscaled slots: sum of (t_i - epoch) x stats, per link
-  std::vector<LinkStats> drift2_[kSlots];              ///< ... of (t_i - epoch)^2 x stats (A terms used)
+  mutable std::vector<LinkStats> drift1_[kSlots];      ///< unscaled slots: sum of (t_i - epoch) x stats, per link
+  mutable std::vector<LinkStats> drift2_[kSlots];      ///< ... of (t_i - epoch)^2 x stats (A terms used)
+  mutable unsigned window_made_[kSlots] = {};          ///< bit b: window_stats_[sl][b] is the current window's
+  mutable unsigned drift_made_[kSlots] = {};           ///< bit b: drift1_ and drift2_[sl][b] are
   std::int64_t drift_epoch_ = 0;                       ///< us: the newest snapshot's time at the last resum
   double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};   ///< the live sample's magnitude per slot
   mutable unsigned live_links_[kSlots] = {};           ///< bit b: live_stats_[sl][b] made from live_ at live_scale_[sl]
