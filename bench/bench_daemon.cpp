@@ -391,9 +391,23 @@ int main(int argc, char** argv) {
     std::printf(
         "\n   the same at %d particles (%d per cycle), light and heavy cycles apart, us per cycle, 3 runs pooled "
         "(timers on;\n   heavy: the cycle that ends an iteration or starts the filter; medians are per stage and "
-        "do not add up):\n",
+        "do not add up;\n   tail: the mean over the cycles at or above their kind's p99, which stage makes the "
+        "slowest 1 %%):\n",
         cfg.estimator.cpf.num_particles, cfg.estimator.cpf.particles_per_cycle);
-    std::printf("  %-28s %10s %10s %10s %10s\n", "stage", "light mean", "light p50", "heavy mean", "heavy p50");
+    std::printf("  %-28s %10s %10s %10s %10s %10s %10s\n", "stage", "light mean", "light p50", "light tail",
+                "heavy mean", "heavy p50", "heavy tail");
+    // The mean of stage i over the cycles whose whole time is at or above p99.
+    auto tail = [](const std::vector<Run::StageTimes>& v, const std::vector<double>& whole, double p99, std::size_t i) {
+      double sum = 0.0;
+      int n = 0;
+      for (std::size_t k = 0; k < v.size() && k < whole.size(); ++k)
+        if (whole[k] >= p99) {
+          sum += v[k][i];
+          ++n;
+        }
+      return n > 0 ? sum / n : 0.0;
+    };
+    const Stats sl = stats(light_us), sh = stats(heavy_us);
     auto column = [](const std::vector<Run::StageTimes>& v, std::size_t i, double* mean) {
       std::vector<double> x(v.size());
       for (std::size_t k = 0; k < v.size(); ++k) x[k] = v[k][i];
@@ -405,13 +419,12 @@ int main(int argc, char** argv) {
       const bool other = i == static_cast<std::size_t>(contact::StageProfile::kStages);
       double lm = 0.0, hm = 0.0;
       const double lp = column(light, i, &lm), hp = column(heavy, i, &hm);
-      std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f\n",
+      std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f %10.2f %10.2f\n",
                   other ? "other (decode, encode, ...)" : contact::stageName(static_cast<contact::Stage>(i)), lm, lp,
-                  hm, hp);
+                  tail(light, light_us, sl.p99, i), hm, hp, tail(heavy, heavy_us, sh.p99, i));
     }
-    const Stats sl = stats(light_us), sh = stats(heavy_us);
-    std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f   (p99: light %.1f, heavy %.1f; %zu and %zu cycles)\n",
-                "whole cycle", sl.mean, sl.p50, sh.mean, sh.p50, sl.p99, sh.p99, sl.n, sh.n);
+    std::printf("  %-28s %10.2f %10.2f %10s %10.2f %10.2f %10s   (p99: light %.1f, heavy %.1f; %zu and %zu cycles)\n",
+                "whole cycle", sl.mean, sl.p50, "", sh.mean, sh.p50, "", sl.p99, sh.p99, sl.n, sh.n);
   }
 
   // 3. Replay throughput.
