@@ -332,7 +332,7 @@ class EvidenceWindow {
   mutable std::vector<LinkStats> drift1_[kSlots];      ///< unscaled slots: sum of (t_i - epoch) x stats, per link
   mutable std::vector<LinkStats> drift2_[kSlots];      ///< ... of (t_i - epoch)^2 x stats (A terms used)
   mutable unsigned window_made_[kSlots] = {};          ///< bit b: window_stats_[sl][b] is the current window's
-  mutable unsigned drift_made_[kSlots] = {};           ///< bit b: drift1_ and drift2_[sl][b] are
+  mutable unsigned drift_made_[kSlots] = {};           ///< bit b: drift1_ and drift2_[sl][b] are too
   std::int64_t drift_epoch_ = 0;                       ///< us: the newest snapshot's time at the last resum
   double live_scale_[kSlots] = {1.0, 1.0, 1.0, 1.0};   ///< the live sample's magnitude per slot
   mutable unsigned live_links_[kSlots] = {};           ///< bit b: live_stats_[sl][b] made from live_ at live_scale_[sl]
