@@ -343,12 +343,8 @@ void EvidenceWindow::reset() {
   roll_shift_.setZero();
   roll_live_made_ = 0;
   roll_choice_link_ = -1;
-  for (int sl = 0; sl < numSlots(); ++sl) {
-    for (LinkStats& b : window_stats_[sl]) b.setZero();
-    for (LinkStats& b : drift1_[sl]) b.setZero();
-    for (LinkStats& b : drift2_[sl]) b.setZero();
-    window_made_[sl] = drift_made_[sl] = ~0u;  // an empty window's sums
-  }
+  // The sums are made where read, of the now empty window: zero.
+  for (int sl = 0; sl < numSlots(); ++sl) window_made_[sl] = drift_made_[sl] = 0;
   ++stats_gen_;
 }
 
