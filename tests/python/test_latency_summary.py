@@ -1,15 +1,9 @@
 """bench/latency_summary.py: percentiles, steal and targets from the block files."""
 
-import importlib.util
-import pathlib
-
 import pytest
+from bench_modules import load
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-SCRIPT = ROOT / "bench" / "latency_summary.py"
-spec = importlib.util.spec_from_file_location("latency_summary", SCRIPT)
-latency_summary = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(latency_summary)
+latency_summary = load("latency_summary")
 
 
 def _stat(steal, total):
