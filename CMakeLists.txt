@@ -20,6 +20,7 @@ set(CONTACT_PYTHON "" CACHE FILEPATH "Python of the tools' virtual environment (
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
 # Bullet in double precision only: pkg-config's bullet-float64 adds
 # -DBT_USE_DOUBLE_PRECISION (Debian's BulletConfig.cmake is unreliable).
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)

@@ -1,5 +1,7 @@
-# contact_core: the pure estimation library.  No LCM, clocks or threads; file
-# reading only in the start-up loaders (URDF, meshes).
+# contact_core: the pure estimation library.  No LCM, clocks or threads of
+# its own (a caller may run the surfaces' start-up tasks on its threads:
+# SurfaceOptions::for_each); file reading only in the start-up loaders (URDF,
+# meshes).
 file(GLOB CONTACT_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(contact_core STATIC ${CONTACT_CORE_SOURCES})
 target_include_directories(contact_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -2,7 +2,8 @@
 file(GLOB DAEMON_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(contactd_lib STATIC ${DAEMON_LIB_SOURCES})
 target_include_directories(contactd_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(contactd_lib PUBLIC contact_core contact_lcm_types PkgConfig::YAMLCPP PkgConfig::LIBCRYPTO)
+target_link_libraries(contactd_lib PUBLIC contact_core contact_lcm_types PkgConfig::YAMLCPP PkgConfig::LIBCRYPTO
+  PRIVATE Threads::Threads)
 target_compile_options(contactd_lib PRIVATE ${CONTACT_WARNINGS})
 
 add_executable(contactd main.cpp)

@@ -1315,6 +1315,16 @@ struct LinkSurfaces::Impl {
   }
 };
 
+namespace {
+
+/// The default ForEachTask: every task in order on this thread (the first
+/// exception ends it, as any runner's least k would).
+void inOrder(int count, const std::function<void(int)>& task) {
+  for (int k = 0; k < count; ++k) task(k);
+}
+
+}  // namespace
+
 LinkSurfaces::LinkSurfaces(const RobotModel& model) : LinkSurfaces(model, SurfaceOptions{}) {}
 
 LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -1323,16 +1333,30 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
   }
   if (options.hidden_angles < 1) throw ModelError("SurfaceOptions.hidden_angles must be >= 1");
   const int n = model.n();
-  impl_->root = buildMesh(model.root_meshes, "root link '" + model.root_link + "'");
+  const ForEachTask forEach = options.for_each ? options.for_each : ForEachTask(inOrder);
   impl_->links.resize(n);
-  for (int i = 0; i < n; ++i) {
-    impl_->links[i] = buildMesh(model.links[i].meshes, "link '" + model.links[i].link_name + "'");
-  }
+  // Task 0 is the root link, task i + 1 link i: each writes its own mesh.
+  forEach(n + 1, [&](int k) {
+    if (k == 0)
+      impl_->root = buildMesh(model.root_meshes, "root link '" + model.root_link + "'");
+    else
+      impl_->links[k - 1] = buildMesh(model.links[k - 1].meshes, "link '" + model.links[k - 1].link_name + "'");
+  });
+  // The links with a mesh, largest first (the longest tasks start first, so
+  // that runners on several threads end together).
+  std::vector<int> order;
+  for (int i = 0; i < n; ++i)
+    if (impl_->links[i]) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return impl_->links[a]->size() > impl_->links[b]->size(); });
+  const int num_meshes = static_cast<int>(order.size());
 
-  // Hidden faces.  Poses are precomputed per neighbour and angle.
-  for (int i = 0; i < n; ++i) {
+  // Hidden faces.  Poses are precomputed per neighbour and angle.  Link i's
+  // task reads its neighbours' meshes (built, not written here) and writes
+  // its own touchable flags.
+  forEach(num_meshes, [&](int task) {
+    const int i = order[task];
     Mesh* m = impl_->links[i].get();
-    if (m == nullptr) continue;
     const Mesh* parent = i == 0 ? impl_->root.get() : impl_->links[i - 1].get();
     const Mesh* child = i + 1 < n ? impl_->links[i + 1].get() : nullptr;
     std::vector<Pose> to_parent;  // this link -> parent link, per angle of joint i
@@ -1415,10 +1439,9 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
         m->touchable[t] = hidden ? 0 : 1;
       }
     }
-  }
-  for (auto& mp : impl_->links) {
-    if (!mp) continue;
-    Mesh& m = *mp;
+  });
+  forEach(num_meshes, [&](int task) {
+    Mesh& m = *impl_->links[order[task]];
     m.cum_area.resize(m.size());
     double sum = 0.0;
     for (int t = 0; t < m.size(); ++t) {
@@ -1441,7 +1464,7 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
       }
     }
     m.buildNearLists();
-  }
+  });
 }
 
 LinkSurfaces::~LinkSurfaces() = default;

@@ -1,6 +1,7 @@
 #include "contactd/config.hpp"
 
 #include "contactd/parameters.hpp"
+#include "contactd/startup_threads.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -532,7 +533,9 @@ DaemonConfig loadConfig(const std::string& path) {
   model->gravity_B = cfg.gravity_B;
   cfg.model = model;
   try {
-    cfg.surfaces = std::make_shared<contact::LinkSurfaces>(*model);
+    contact::SurfaceOptions surface_options;
+    surface_options.for_each = threadedForEach(std::min(availableCpus(), kMaxStartupThreads));
+    cfg.surfaces = std::make_shared<contact::LinkSurfaces>(*model, surface_options);
   } catch (const contact::ModelError& e) {
     throw ConfigError(path + ": robot.urdf: " + e.what());
   }

@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <random>
 #include <string>
@@ -584,6 +585,61 @@ TEST_F(LwrSurfaces, ClosestTouchablePointMatchesBruteForce) {
       EXPECT_NEAR((p - sp.point).norm(), sp.distance, 1e-12);
     }
   }
+}
+
+TEST_F(LwrSurfaces, AnyOrderOfTheStartUpTasksGivesTheSameSurfaces) {
+  // SurfaceOptions::for_each may run the per-link tasks in any order (contactd
+  // runs them on threads).  A runner that runs them last first, and records
+  // how many it was given, builds surfaces that answer as the default's do,
+  // bit for bit: the touchable flags, the areas, the hinted closest-point
+  // queries (which read the near lists) and the line queries.
+  std::vector<int> counts;
+  SurfaceOptions options;
+  options.for_each = [&counts](int count, const std::function<void(int)>& task) {
+    counts.push_back(count);
+    for (int k = count - 1; k >= 0; --k) task(k);
+  };
+  const LinkSurfaces reversed(*model_, options);
+  const LinkSurfaces& s = *surfaces_;
+  // Reading and building the meshes (root and 7 links), then the hidden
+  // faces and the near lists of the 7 links with a mesh.
+  EXPECT_EQ(counts, (std::vector<int>{8, 7, 7}));
+  std::mt19937_64 rng(21);
+  int hinted = 0, lines = 0;
+  for (int b = 0; b < s.numLinks(); ++b) {
+    ASSERT_EQ(reversed.numTriangles(b), s.numTriangles(b));
+    int hidden = 0;
+    for (int t = 0; t < s.numTriangles(b); ++t) {
+      ASSERT_EQ(reversed.touchable(b, t), s.touchable(b, t)) << "link " << b << " triangle " << t;
+      hidden += s.touchable(b, t) ? 0 : 1;
+    }
+    EXPECT_EQ(reversed.touchableArea(b), s.touchableArea(b));
+    if (b < 6) EXPECT_GT(hidden, 0) << "link " << b;  // each has a joint interface
+    SurfacePoint prev;
+    for (const Vec3& p : queryPoints(s, b, 400, rng, false)) {
+      SurfacePoint x, y;
+      const bool ok_x = s.closestTouchablePoint(b, p, prev.triangle, &x);
+      const bool ok_y = reversed.closestTouchablePoint(b, p, prev.triangle, &y);
+      ASSERT_EQ(ok_x, ok_y);
+      if (!ok_x) continue;
+      ASSERT_EQ(x.triangle, y.triangle);
+      ASSERT_EQ(x.point, y.point);
+      ASSERT_EQ(x.distance, y.distance);
+      hinted += prev.triangle >= 0 ? 1 : 0;
+      prev = x;
+      const Vec3 dir = randomUnit(rng);
+      LineHit hx[16], hy[16];
+      const int nx = s.intersectLine(b, p, dir, hx, 16);
+      ASSERT_EQ(reversed.intersectLine(b, p, dir, hy, 16), nx);
+      for (int k = 0; k < nx; ++k) {
+        ASSERT_EQ(hx[k].triangle, hy[k].triangle);
+        ASSERT_EQ(hx[k].t, hy[k].t);
+      }
+      lines += nx;
+    }
+  }
+  EXPECT_GT(hinted, 2500);
+  EXPECT_GT(lines, 2000);
 }
 
 TEST_F(LwrSurfaces, HintedClosestTouchablePointIsTheUnhintedQuery) {

@@ -17,7 +17,8 @@ target_link_libraries(daemon_tests PRIVATE contactd_testing GTest::gtest_main)
 target_compile_options(daemon_tests PRIVATE ${CONTACT_WARNINGS})
 target_compile_definitions(daemon_tests PRIVATE CONTACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(daemon_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon TIMEOUT 300)
-target_sources(daemon_tests PRIVATE test_replay.cpp test_input.cpp test_log_io.cpp test_parameters.cpp)
+target_sources(daemon_tests PRIVATE test_replay.cpp test_input.cpp test_log_io.cpp test_parameters.cpp
+  test_startup_threads.cpp)
 
 # Log checks for the scripts below.
 add_executable(lcmlog_tool lcmlog_tool.cpp)

@@ -13,6 +13,7 @@
 /// concurrent intersectLineBullet calls from several threads are a benign data race
 /// that a thread sanitizer will report.
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -39,6 +40,12 @@ struct LineHit {
   bool entering = false;        ///< dir . normal < 0: the line enters the solid here
 };
 
+/// Runs task(k) once for every k in [0, count) and returns when all have
+/// ended; the tasks may run in any order and on other threads (they touch
+/// disjoint data).  If tasks throw, the exception of the least such k reaches
+/// the caller, after every task has ended: the error a loop in order gives.
+using ForEachTask = std::function<void(int count, const std::function<void(int)>& task)>;
+
 /// Options for building the surfaces.
 struct SurfaceOptions {
   /// Hidden-face test: a face's centroid is moved this far outward along its
@@ -47,6 +54,12 @@ struct SurfaceOptions {
   /// Hidden-face test: number of joint angles, spread evenly over the limits
   /// (both ends included; over a full turn for a joint without limits).
   int hidden_angles = 9;
+  /// How construction runs its per-link work (reading and building each
+  /// mesh, its hidden faces, its near lists): empty, in order on the calling
+  /// thread.  The library starts no thread itself; contactd passes one that
+  /// spreads the links over the CPUs at start-up.  The surfaces, and so every
+  /// query's answer, are the same whichever runs them.
+  ForEachTask for_each;
 };
 
 /// Owns one BVH triangle mesh per link (and one for the root link) and
