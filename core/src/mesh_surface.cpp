@@ -594,8 +594,13 @@ double axisGap2(const Tri& x, const Tri& y, const Vec3& a, double len2) {
 }
 
 void Mesh::buildNearLists() {
-  constexpr int kCap = 48;              // candidates per triangle at most
-  constexpr double kReachMax = 4e-3;    // m: r_t at most (the random walk's steps are 2 mm per axis)
+  // Candidates per triangle at most, and r_t at most (m; the random walk's
+  // steps are 2 mm per axis).  48 and 4 mm until stop 27: 64 and 5 mm answer
+  // more of the steps from the list (the filter's loop 2.4 % fewer
+  // instructions) for 1 MB more and a longer start-up, which runs on the
+  // CPUs' threads since (SurfaceOptions::for_each).
+  constexpr int kCap = LinkSurfaces::kNearCandidates;
+  constexpr double kReachMax = LinkSurfaces::kNearReachMax;
   constexpr double kReachMin = 1.5e-3;  // m: below this a list is not kept (the 2 mm steps mostly leave it)
   // A mesh so fine that kCap triangles cover a disc of radius 2 x 2 mm on
   // average (2 mm: the reach below which the filter's steps mostly leave

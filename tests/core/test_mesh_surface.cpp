@@ -712,7 +712,7 @@ TEST_F(LwrSurfaces, LocalCandidatesHoldEveryTriangleThatCanBeNearest) {
       if (count == 0) continue;
       ++with_list;
       ASSERT_EQ(list.front(), start.triangle);
-      EXPECT_LE(count, 48);
+      EXPECT_LE(count, LinkSurfaces::kNearCandidates);
       EXPECT_GE(reach, 1.5e-3);
       const Vec3 p = start.point + Vec3(g(rng), g(rng), g(rng));
       Vec3 a, bb, c;
@@ -813,8 +813,8 @@ TEST(LinkSurfaces, HiddenFacesOfOverlappingFinePartsAreTheOtherPartsWinding) {
 }
 
 TEST(LinkSurfaces, AFineMeshGetsNoLocalListsAndTheSameAnswers) {
-  // A sphere of 2 cm radius in about 20,000 triangles (0.5 mm apart): 48
-  // candidates would reach about 1 mm, where the filter's 2 mm steps mostly
+  // A sphere of 2 cm radius in about 20,000 triangles (0.5 mm apart): 64
+  // candidates would reach about 1.1 mm, where the filter's 2 mm steps mostly
   // leave a list, so start-up builds none and the walk answers: every hinted
   // query the unhinted one, bit for bit.
   TempDir dir;
@@ -870,7 +870,7 @@ TEST(LinkSurfaces, HugeTrianglesKeepTheirListsAndTheSameAnswers) {
   for (int t = 0; t < 12; ++t) {
     double reach = 0.0;
     ASSERT_GT(s.localCandidates(0, t, &reach), 1) << "triangle " << t;
-    ASSERT_EQ(reach, 4e-3);
+    ASSERT_EQ(reach, LinkSurfaces::kNearReachMax);
   }
   std::mt19937_64 rng(14);
   std::uniform_real_distribution<double> U(0.0, 1.0);

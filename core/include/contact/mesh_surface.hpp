@@ -141,13 +141,18 @@ class LinkSurfaces {
   /// candidate is at d' with d + d' < 2 *reach and nearer than every other
   /// candidate by a relative 1e-8, is answered from the list alone: the same
   /// answer as the tree walk.  A link whose touchable faces are so fine that
-  /// 48 of them cover a disc of 4 mm radius on average gets no lists, nor
+  /// 64 of them cover a disc of 4 mm radius on average gets no lists, nor
   /// does one of 65,535 triangles or more (a list names its triangles in 16
   /// bits); the walk answers them.  Returns the number of candidates (0 for
   /// a hidden or out-of-range triangle, or without a list) and, if
   /// `candidates` is given, writes them (t first, then by their distance
-  /// bound in steps of 0.25 mm).  For tests and benchmarks; allocates.
+  /// bound in 32 steps of 2 kNearReachMax: 0.3125 mm).  For tests and benchmarks;
+  /// allocates.
   int localCandidates(int link, int tri, double* reach, std::vector<int>* candidates = nullptr) const;
+  /// The lists' bounds: at most this many candidates (t included) ...
+  static constexpr int kNearCandidates = 64;
+  /// ... and a reach of at most this, m (48 and 4 mm until stop 27).
+  static constexpr double kNearReachMax = 5e-3;
   /// Signed distance from p_L to the link's surface, m: negative inside.  On
   /// a single closed piece the sign comes from the angle-weighted
   /// pseudo-normal of the closest feature (face, edge or vertex), so it is
