@@ -417,12 +417,10 @@ void EvidenceWindow::resum() {
   // are made where they are read (windowStats, makeDriftStats), from the
   // snapshots as they stand now: every change to them (a snapshot in or
   // out, forgetting, re-measuring, a new rolling link) ends in a resum.
-  for (int sl = 0; sl < numSlots(); ++sl) {
-    window_made_[sl] = 0;
-    drift_made_[sl] = 0;
-    // Time-weighted sums for the drifting force, about the newest snapshot.
-    if (!drift1_[sl].empty()) drift_epoch_ = win_count_ > 0 ? window_[ring(0)] : 0;
-  }
+  for (int sl = 0; sl < numSlots(); ++sl) window_made_[sl] = drift_made_[sl] = 0;
+  // The drifting force's time-weighted sums are about the newest snapshot
+  // (read only where a slot has them: makeDriftStats, evaluateDrift).
+  drift_epoch_ = win_count_ > 0 ? window_[ring(0)] : 0;
   ++stats_gen_;
 }
 
