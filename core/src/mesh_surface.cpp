@@ -22,6 +22,8 @@
 #include <cassert>
 #include <cmath>
 #include <cstdint>
+#include <exception>
+#include <filesystem>
 #include <limits>
 #include <numeric>
 #include <sstream>
@@ -1330,6 +1332,37 @@ void inOrder(int count, const std::function<void(int)>& task) {
 
 }  // namespace
 
+namespace {
+
+/// After the hidden faces of m: its touchable areas, the tree's touchable
+/// flags and the near lists.
+void finishTouchable(Mesh& m) {
+  m.cum_area.resize(m.size());
+  double sum = 0.0;
+  for (int t = 0; t < m.size(); ++t) {
+    if (m.touchable[t]) {
+      sum += m.area[t];
+      ++m.num_touchable;
+      m.last_touchable = t;
+    }
+    m.cum_area[t] = sum;
+  }
+  m.touchable_area = sum;
+  // Children come after their parent: a reverse sweep sees them first.
+  for (int k = static_cast<int>(m.nodes.size()) - 1; k >= 0; --k) {
+    Node& nd = m.nodes[k];
+    nd.touchable =
+        nd.left < 0 ? m.touchable[nd.second] != 0 : m.nodes[nd.left].touchable || m.nodes[nd.second].touchable;
+    if (nd.left >= 0) {
+      m.child_boxes[k].touchable[0] = m.nodes[nd.left].touchable;
+      m.child_boxes[k].touchable[1] = m.nodes[nd.second].touchable;
+    }
+  }
+  m.buildNearLists();
+}
+
+}  // namespace
+
 LinkSurfaces::LinkSurfaces(const RobotModel& model) : LinkSurfaces(model, SurfaceOptions{}) {}
 
 LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -1340,13 +1373,45 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
   const int n = model.n();
   const ForEachTask forEach = options.for_each ? options.for_each : ForEachTask(inOrder);
   impl_->links.resize(n);
-  // Task 0 is the root link, task i + 1 link i: each writes its own mesh.
-  forEach(n + 1, [&](int k) {
-    if (k == 0)
-      impl_->root = buildMesh(model.root_meshes, "root link '" + model.root_link + "'");
-    else
-      impl_->links[k - 1] = buildMesh(model.links[k - 1].meshes, "link '" + model.links[k - 1].link_name + "'");
+  // Reading and building the meshes: body 0 is the root link, body i + 1
+  // link i; each task writes its own mesh.  The bodies go largest first by
+  // their files' bytes (a guess of the work, for the runner's balance only:
+  // a primitive counts as a small file, a file that cannot be read as none),
+  // and a failure is kept per body and the first body's rethrown, so that
+  // the order changes neither the surfaces nor the error.
+  auto guess = [](const std::vector<LinkMesh>& meshes) {
+    std::uintmax_t bytes = 0;
+    for (const LinkMesh& lm : meshes) {
+      if (lm.kind != GeometryKind::kMesh) {
+        bytes += 4096;
+        continue;
+      }
+      std::error_code ec;
+      const std::uintmax_t size = std::filesystem::file_size(lm.path, ec);
+      if (!ec) bytes += size;
+    }
+    return bytes;
+  };
+  std::vector<std::uintmax_t> work(n + 1);
+  work[0] = guess(model.root_meshes);
+  for (int i = 0; i < n; ++i) work[i + 1] = guess(model.links[i].meshes);
+  std::vector<int> bodies(n + 1);
+  std::iota(bodies.begin(), bodies.end(), 0);
+  std::stable_sort(bodies.begin(), bodies.end(), [&](int a, int b) { return work[a] > work[b]; });
+  std::vector<std::exception_ptr> failed(n + 1);
+  forEach(n + 1, [&](int task) {
+    const int k = bodies[task];
+    try {
+      if (k == 0)
+        impl_->root = buildMesh(model.root_meshes, "root link '" + model.root_link + "'");
+      else
+        impl_->links[k - 1] = buildMesh(model.links[k - 1].meshes, "link '" + model.links[k - 1].link_name + "'");
+    } catch (...) {
+      failed[k] = std::current_exception();
+    }
   });
+  for (const std::exception_ptr& e : failed)
+    if (e) std::rethrow_exception(e);
   // The links with a mesh, largest first (the longest tasks start first, so
   // that runners on several threads end together).
   std::vector<int> order;
@@ -1356,9 +1421,11 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
                    [&](int a, int b) { return impl_->links[a]->size() > impl_->links[b]->size(); });
   const int num_meshes = static_cast<int>(order.size());
 
-  // Hidden faces.  Poses are precomputed per neighbour and angle.  Link i's
-  // task reads its neighbours' meshes (built, not written here) and writes
-  // its own touchable flags.
+  // Hidden faces, then the rest that follows from them (finishTouchable).
+  // Poses are precomputed per neighbour and angle.  Link i's task reads its
+  // neighbours' geometry (vertices, triangles, tree and winding nodes:
+  // built, not written here) and writes its own touchable flags, areas and
+  // near lists.
   forEach(num_meshes, [&](int task) {
     const int i = order[task];
     Mesh* m = impl_->links[i].get();
@@ -1444,31 +1511,9 @@ LinkSurfaces::LinkSurfaces(const RobotModel& model, const SurfaceOptions& option
         m->touchable[t] = hidden ? 0 : 1;
       }
     }
-  });
-  forEach(num_meshes, [&](int task) {
-    Mesh& m = *impl_->links[order[task]];
-    m.cum_area.resize(m.size());
-    double sum = 0.0;
-    for (int t = 0; t < m.size(); ++t) {
-      if (m.touchable[t]) {
-        sum += m.area[t];
-        ++m.num_touchable;
-        m.last_touchable = t;
-      }
-      m.cum_area[t] = sum;
-    }
-    m.touchable_area = sum;
-    // Children come after their parent: a reverse sweep sees them first.
-    for (int k = static_cast<int>(m.nodes.size()) - 1; k >= 0; --k) {
-      Node& nd = m.nodes[k];
-      nd.touchable =
-          nd.left < 0 ? m.touchable[nd.second] != 0 : m.nodes[nd.left].touchable || m.nodes[nd.second].touchable;
-      if (nd.left >= 0) {
-        m.child_boxes[k].touchable[0] = m.nodes[nd.left].touchable;
-        m.child_boxes[k].touchable[1] = m.nodes[nd.second].touchable;
-      }
-    }
-    m.buildNearLists();
+    // The rest reads this link's own flags alone, and the neighbours' tasks
+    // read none of what it writes: the same task, no wait between.
+    finishTouchable(*m);
   });
 }
 

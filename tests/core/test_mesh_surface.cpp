@@ -587,6 +587,49 @@ TEST_F(LwrSurfaces, ClosestTouchablePointMatchesBruteForce) {
   }
 }
 
+TEST(StartUpOrder, TheFirstBadLinkIsNamedWhicheverMeshIsBuiltFirst) {
+  // The meshes are built largest file first, but the error is the first
+  // bad link's, as a loop in link order gives it: link 1's file is missing
+  // (built last), link 2's is a large file that is no mesh (built first).
+  TempDir dir;
+  const std::string missing = dir.file("missing_link1.stl");
+  const std::string garbage = dir.file("garbage_link2.stl");
+  {
+    std::ofstream f(garbage);
+    for (int i = 0; i < 20000; ++i) f << "this is not a mesh\n";
+  }
+  RobotModel model = singleLink(missing);
+  Link second = model.links[0];
+  second.link_name = "link2";
+  second.joint_name = "joint2";
+  second.meshes[0].path = garbage;
+  second.meshes[0].link = "link2";
+  model.links.push_back(second);
+  auto errorWith = [&model](const ForEachTask& runner) {
+    SurfaceOptions options;
+    options.for_each = runner;
+    try {
+      LinkSurfaces s(model, options);
+    } catch (const ModelError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  std::vector<std::string> errors;
+  errors.push_back(errorWith(ForEachTask()));  // in order, on this thread
+  // First to last, stopping at the first task that throws.
+  errors.push_back(errorWith([](int count, const std::function<void(int)>& task) {
+    for (int k = 0; k < count; ++k) task(k);
+  }));
+  errors.push_back(errorWith([](int count, const std::function<void(int)>& task) {
+    for (int k = count - 1; k >= 0; --k) task(k);
+  }));
+  for (const std::string& e : errors) {
+    EXPECT_NE(e.find("missing_link1.stl"), std::string::npos) << e;
+    EXPECT_EQ(e.find("garbage_link2.stl"), std::string::npos) << e;
+  }
+}
+
 TEST_F(LwrSurfaces, AnyOrderOfTheStartUpTasksGivesTheSameSurfaces) {
   // SurfaceOptions::for_each may run the per-link tasks in any order (contactd
   // runs them on threads).  A runner that runs them last first, and records
@@ -602,8 +645,8 @@ TEST_F(LwrSurfaces, AnyOrderOfTheStartUpTasksGivesTheSameSurfaces) {
   const LinkSurfaces reversed(*model_, options);
   const LinkSurfaces& s = *surfaces_;
   // Reading and building the meshes (root and 7 links), then the hidden
-  // faces and the near lists of the 7 links with a mesh.
-  EXPECT_EQ(counts, (std::vector<int>{8, 7, 7}));
+  // faces and, in the same task, the near lists of the 7 links with a mesh.
+  EXPECT_EQ(counts, (std::vector<int>{8, 7}));
   std::mt19937_64 rng(21);
   int hinted = 0, lines = 0;
   for (int b = 0; b < s.numLinks(); ++b) {
@@ -614,7 +657,9 @@ TEST_F(LwrSurfaces, AnyOrderOfTheStartUpTasksGivesTheSameSurfaces) {
       hidden += s.touchable(b, t) ? 0 : 1;
     }
     EXPECT_EQ(reversed.touchableArea(b), s.touchableArea(b));
-    if (b < 6) EXPECT_GT(hidden, 0) << "link " << b;  // each has a joint interface
+    if (b < 6) {
+      EXPECT_GT(hidden, 0) << "link " << b;  // each has a joint interface
+    }
     SurfacePoint prev;
     for (const Vec3& p : queryPoints(s, b, 400, rng, false)) {
       SurfacePoint x, y;
