@@ -6,6 +6,10 @@
 #include <cmath>
 #include <cstring>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace contact {
 namespace {
 
@@ -268,9 +272,25 @@ void PointQuadratic::at(const Vec3& p_L, Mat3* A, Vec3* c, double* s_out) const 
   const double x = p_L[0], y = p_L[1], z = p_L[2];
   const double m[10] = {1.0, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z};
   double e[6];
+#if defined(__SSE2__)
+  // Two entries to a register: per entry the same products, added in the
+  // same order, as the loop below (the compiler's own code for it copies a
+  // to the stack first, at about three times the instructions).
+  __m128d e01 = _mm_loadu_pd(&a[0][0]), e23 = _mm_loadu_pd(&a[0][2]), e45 = _mm_loadu_pd(&a[0][4]);
+  for (int q = 1; q < 10; ++q) {
+    const __m128d mq = _mm_set1_pd(m[q]);
+    e01 = _mm_add_pd(e01, _mm_mul_pd(_mm_loadu_pd(&a[q][0]), mq));
+    e23 = _mm_add_pd(e23, _mm_mul_pd(_mm_loadu_pd(&a[q][2]), mq));
+    e45 = _mm_add_pd(e45, _mm_mul_pd(_mm_loadu_pd(&a[q][4]), mq));
+  }
+  _mm_storeu_pd(&e[0], e01);
+  _mm_storeu_pd(&e[2], e23);
+  _mm_storeu_pd(&e[4], e45);
+#else
   for (int k = 0; k < 6; ++k) e[k] = a[0][k];
   for (int q = 1; q < 10; ++q)
     for (int k = 0; k < 6; ++k) e[k] += a[q][k] * m[q];
+#endif
   *A << e[0], e[1], e[2], e[1], e[3], e[4], e[2], e[4], e[5];
   *c = C * p_L + c0;
   *s_out = s;

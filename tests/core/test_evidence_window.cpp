@@ -742,6 +742,51 @@ TEST_F(EvidenceWindowTest, PointQuadraticAgreesWithQuadraticAt) {
   EXPECT_EQ(compared, 2 * 2 * 7 * 50);
 }
 
+// PointQuadratic::at (two entries to an SSE2 register where the build has
+// them) against its sums written out one entry at a time, in its order:
+// the same bits, for coefficients and points over many magnitudes.
+TEST_F(EvidenceWindowTest, PointQuadraticAtGivesTheBitsOfItsSumsInOrder) {
+  Noise noise{2718};
+  int compared = 0;
+  for (int k = 0; k < 500; ++k) {
+    PointQuadratic pq;
+    const double mag = std::pow(10.0, -6 + (k % 13));
+    for (auto& row : pq.a)
+      for (double& v : row) v = mag * noise();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) pq.C(i, j) = mag * noise();
+      pq.c0[i] = mag * noise();
+    }
+    pq.s = mag;
+    const Vec3 p = std::pow(10.0, -3 + (k % 4)) * Vec3(noise(), noise(), noise());
+    const double x = p[0], y = p[1], z = p[2];
+    const double m[10] = {1.0, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z};
+    double e[6];
+    for (int j = 0; j < 6; ++j) {
+      volatile double sum = pq.a[0][j];  // one rounding per step, in order
+      for (int q = 1; q < 10; ++q) {
+        volatile double prod = pq.a[q][j] * m[q];
+        sum = sum + prod;
+      }
+      e[j] = sum;
+    }
+    Mat3 A;
+    Vec3 c;
+    double s = 0.0;
+    pq.at(p, &A, &c, &s);
+    const int entry[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        ASSERT_EQ(A(i, j), e[entry[i][j]]) << "k " << k << " entry " << i << j;
+        ++compared;
+      }
+    const Vec3 c_ref = pq.C * p + pq.c0;
+    ASSERT_EQ(c, c_ref);
+    ASSERT_EQ(s, pq.s);
+  }
+  EXPECT_EQ(compared, 500 * 9);
+}
+
 // The adjugate solve against Eigen's decomposition (the minimum of
 // f^T A f - 2 c^T f): the same force where it answers, no answer where A is
 // near singular (the decomposition may truncate there).
