@@ -525,8 +525,10 @@ bool Mesh::closestNear(const Vec3& p, int hint, const Vec3& qh, double d2h, int 
   };
   std::int32_t thr = prefilterBound(best.d2);
   // Lane j of blk: past the stop, the end (every later one is past it too,
-  // and the stop only shrinks); else tested against the best.
-  auto visit = [&](const NearBlock& blk, int j) {
+  // and the stop only shrinks); else tested against the best.  Inlined in
+  // both loops below (called out of line, it kept best, second, stop and
+  // thr in memory: 1 % more instructions, 3.5 % more time over the replay).
+  auto visit = [&](const NearBlock& blk, int j) __attribute__((always_inline)) {
     if (blk.gap[j] > stop) return false;
     const int s = blk.tri[j];
     const Tri& t = tris[s];
