@@ -159,6 +159,11 @@ EOF
         bin="$BASELINE_CONTACTD"
         cfg="$BASE_CFG"
       fi
+      # The previous run's output goes first, outside the timing: renamed
+      # over, its 8.7 MB would be freed by the kernel inside the replay's
+      # time (7 ms here, measured with strace), a cost of the file system
+      # and not of the replay, paid by both binaries alike.
+      rm -f "$OUT/replay_out.lcmlog"
       a=$(date +%s.%N)
       "$bin" --config "$cfg" --replay "$LOG" --output "$OUT/replay_out.lcmlog" --force 2>"$OUT/replay_err.txt" ||
         { cat "$OUT/replay_err.txt" >&2; echo "run_all: replay failed: $bin" >&2; exit 1; }
