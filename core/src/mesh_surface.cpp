@@ -1332,10 +1332,6 @@ void inOrder(int count, const std::function<void(int)>& task) {
   for (int k = 0; k < count; ++k) task(k);
 }
 
-}  // namespace
-
-namespace {
-
 /// After the hidden faces of m: its touchable areas, the tree's touchable
 /// flags and the near lists.
 void finishTouchable(Mesh& m) {
