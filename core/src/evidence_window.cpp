@@ -275,7 +275,7 @@ void PointQuadratic::at(const Vec3& p_L, Mat3* A, Vec3* c, double* s_out) const 
 #if defined(__SSE2__)
   // Two entries to a register: per entry the same products, added in the
   // same order, as the loop below (the compiler's own code for it copies a
-  // to the stack first, at about three times the instructions).
+  // to the stack first, at about twice the instructions).
   __m128d e01 = _mm_loadu_pd(&a[0][0]), e23 = _mm_loadu_pd(&a[0][2]), e45 = _mm_loadu_pd(&a[0][4]);
   for (int q = 1; q < 10; ++q) {
     const __m128d mq = _mm_set1_pd(m[q]);
