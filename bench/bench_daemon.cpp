@@ -20,6 +20,15 @@
 //    the machine's (preemption, steal, frequency), so the cycle's p99 is
 //    printed beside the baseline's and as a ratio to it.  The steal time of
 //    /proc/stat over the run is printed too.
+//    1a. The same cycles in 5 runs (section 1's first), each followed by a
+//    1 s scan of the machine's stops of this thread (the monotonic clock
+//    read back to back: steps over 2 us): every run's distribution, steal
+//    and fixed-work tail, the median of the runs' p99, and per cycle the
+//    least of the runs (the work is deterministic, so that is the cycle's
+//    own cost where the machine left it alone at least once), beside the
+//    stops per second and their lengths.  A stop of ~20 us in 0.5-1 % of
+//    the cycles is what moves a p99; the fixed-work loop's p99 misses it
+//    when fewer than 1 % of its cycles are hit.
 //    1b. Contact-free cycles with the detector's model-error term off and on
 //    (a dense 64 x 64 factor: 43 regressor columns, friction and offsets,
 //    the size contact-identify --friction --offsets writes for the LWR4+),
@@ -203,6 +212,82 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
   return r;
 }
 
+/// 1a. The same cycles in kRepeats runs (the first is section 1's), with a
+/// scan of the machine's interruptions after each.  Everything is
+/// deterministic, so cycle k does the same work in every run: per cycle the
+/// least of the runs is its cost where the machine left it alone at least
+/// once, the work's own distribution; a run's excess over it is the
+/// machine's.  A cycle slowed by 5 us or more over its least is counted per
+/// second of filter time, beside the scans' stops of 5 us or more per
+/// second: if the machine's stops are what slows the cycles, the two agree.
+void repeatedRuns(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& scen,
+                  long baseline_iterations, const Run& first) {
+  constexpr int kRepeats = 5;
+  constexpr double kScanSeconds = 1.0;
+  std::vector<Run> runs;
+  runs.push_back(first);
+  std::vector<double> gaps;
+  double scanned = bench_load::scanInterruptions(kScanSeconds, &gaps);
+  for (int k = 1; k < kRepeats; ++k) {
+    runs.push_back(runPipeline(cfg, scen, baseline_iterations));
+    scanned += bench_load::scanInterruptions(kScanSeconds, &gaps);
+  }
+  std::printf(
+      "\n1a. the same cycles in %d runs (run 1 is the one above), each followed by a %.0f s scan of the\n"
+      "    machine's stops of this thread (clock read back to back, steps over 2 us):\n",
+      kRepeats, kScanSeconds);
+  const std::size_t n = runs[0].filter_active.size();
+  std::vector<double> least = runs[0].filter_active;
+  bool same = true;
+  for (const Run& r : runs) {
+    same = same && r.filter_active.size() == n;
+    if (!same) break;
+    for (std::size_t i = 0; i < n; ++i) least[i] = std::min(least[i], r.filter_active[i]);
+  }
+  std::vector<double> p99s;
+  for (int k = 0; k < kRepeats; ++k) {
+    const Run& r = runs[static_cast<std::size_t>(k)];
+    char label[64];
+    std::snprintf(label, sizeof label, "filter running, run %d of %d", k + 1, kRepeats);
+    const Stats f = stats(r.filter_active), b = stats(r.baseline);
+    printStats(label, f);
+    p99s.push_back(f.p99);
+    long slowed = 0;
+    double busy_s = 0.0;
+    for (std::size_t i = 0; same && i < n; ++i) {
+      slowed += r.filter_active[i] >= least[i] + 5.0 ? 1 : 0;
+      busy_s += 1e-6 * r.filter_active[i];
+    }
+    std::printf(
+        "    run %d: steal %.2f %%, fixed work p50 %.1f p99 %.1f us; cycles slowed >= 5 us over their least "
+        "%.2f %% (%.0f per s of filter time)\n",
+        k + 1, r.steal_pct, b.p50, b.p99, same ? 100.0 * static_cast<double>(slowed) / static_cast<double>(n) : -1.0,
+        same && busy_s > 0 ? static_cast<double>(slowed) / busy_s : -1.0);
+  }
+  std::sort(p99s.begin(), p99s.end());
+  std::printf("  filter p99, median of the %d runs: %.1f us (runs %.1f-%.1f)\n", kRepeats, p99s[kRepeats / 2],
+              p99s.front(), p99s.back());
+  if (same)
+    printStats("the work's own: least of the runs", stats(least));
+  else
+    std::printf("  the runs' filter cycles differ in number: no per-cycle least\n");
+  std::sort(gaps.begin(), gaps.end());
+  long over5 = 0;
+  double stopped = 0.0;
+  for (double g : gaps) {
+    over5 += g >= 5.0 ? 1 : 0;
+    stopped += g;
+  }
+  const auto q = [&](double p) {
+    return gaps.empty() ? 0.0 : gaps[static_cast<std::size_t>(p * static_cast<double>(gaps.size() - 1))];
+  };
+  std::printf(
+      "  machine: %.0f stops per s (%.0f of 5 us or more), p50 %.1f p90 %.1f p99 %.1f max %.1f us, %.2f %% of "
+      "the time (%.1f s scanned)\n",
+      static_cast<double>(gaps.size()) / scanned, static_cast<double>(over5) / scanned, q(0.5), q(0.9), q(0.99),
+      gaps.empty() ? 0.0 : gaps.back(), 100.0 * 1e-6 * stopped / scanned, scanned);
+}
+
 /// --collect: callgrind collects only the heavy (or light) filter cycles.
 int collectCycles(const contactd::DaemonConfig& cfg, double seconds, bool want_heavy) {
   const contactd_testing::SyntheticScenario scen(*cfg.model, *cfg.surfaces, link6Scenario(0.5, seconds));
@@ -283,6 +368,7 @@ int main(int argc, char** argv) {
     std::printf("  steal over the run: %.2f %% of CPU time (/proc/stat; -1: unknown)\n", r.steal_pct);
     std::printf("  filter p99 %.1f us; the same ratio to a quiet baseline (p99 = p50): %.1f us\n", f.p99,
                 f.p99 * b.p50 / b.p99);
+    repeatedRuns(cfg, scen, iterations, r);
   }
 
   // 1b. Model-error term off / on, contact-free cycles (the filter is off there).

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <vector>
 
 namespace bench_load {
 
@@ -76,6 +77,25 @@ inline long calibrateFixedWork(double target_us) {
       }
   const double per_iteration = t[100] / static_cast<double>(trial);
   return per_iteration > 0 ? static_cast<long>(target_us / per_iteration) : trial;
+}
+
+/// The machine's interruptions of this thread: for `seconds` it reads the
+/// monotonic clock back to back, and a step over `gap_ns` between two reads
+/// (one read takes about 30 ns here) is time the thread did not run: a timer
+/// tick, an interrupt, the hypervisor.  Steal (/proc/stat) counts only what
+/// the hypervisor reports; this counts every stop.  The gaps are appended
+/// (us) so that several scans spread over a run can be pooled.
+inline double scanInterruptions(double seconds, std::vector<double>* gaps_us, std::int64_t gap_ns = 2000) {
+  const std::int64_t start = monotonicNs();
+  const std::int64_t end = start + static_cast<std::int64_t>(seconds * 1e9);
+  std::int64_t prev = start;
+  for (;;) {
+    const std::int64_t t = monotonicNs();
+    if (t - prev > gap_ns) gaps_us->push_back(1e-3 * static_cast<double>(t - prev));
+    prev = t;
+    if (t >= end) break;
+  }
+  return 1e-9 * static_cast<double>(prev - start);
 }
 
 }  // namespace bench_load

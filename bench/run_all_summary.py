@@ -58,6 +58,24 @@ def daemon(directory):
     }
     m = re.search(r"steal over the run: ([-\d.]+) %", text)
     out["steal_pct"] = float(m.group(1)) if m else None
+    # 1a: the same cycles in several runs, the work's own (least per cycle)
+    # and the machine's stops.
+    runs = []
+    for m in re.finditer(r"filter running, run (\d+) of (\d+)", text):
+        row = stats_line(text[m.start() :], m.group(0))
+        s = re.search(r"run %s: steal ([-\d.]+) %%" % m.group(1), text[m.start() :])
+        runs.append({**row, "steal_pct": float(s.group(1)) if s else None})
+    if runs:
+        out["runs"] = runs
+        out["own"] = stats_line(text, "the work's own: least of the runs")
+        m = re.search(
+            r"machine: (\d+) stops per s \((\d+) of 5 us or more\), p50 ([\d.]+)"
+            r" p90 ([\d.]+) p99 ([\d.]+) max ([\d.]+) us, ([\d.]+) % of the time",
+            text,
+        )
+        if m:
+            keys = ("per_s", "per_s_5us", "p50", "p90", "p99", "max", "share_pct")
+            out["stops"] = {k: float(v) for k, v in zip(keys, m.groups())}
     out["particles"] = []
     for m in re.finditer(r"^\s+(\d+) particles,\s+(\d+) per cycle\s+n=", text, re.M):
         label = m.group(0).strip().split("  n=")[0].rstrip()
@@ -246,6 +264,13 @@ def main(argv=None):
         f, b, st = dm["filter"], dm["baseline"], dm["steal_pct"]
         quiet_p99 = f["p99"] * b["p50"] / b["p99"]
         ok = f["p99"] <= 40.0 if st is not None and st < 1.0 else quiet_p99 <= 40.0
+        runs = dm.get("runs")
+        if runs:
+            # The median of the runs' p99 is judged (each run's steal under
+            # 1 %), rather than one run's.
+            median_p99 = statistics.median(r["p99"] for r in runs)
+            quiet_runs = all(r["steal_pct"] is not None and r["steal_pct"] < 1.0 for r in runs)
+            ok = median_p99 <= 40.0 if quiet_runs else quiet_p99 <= 40.0
         add(
             "filter cycle p50 (us)",
             fmt(f["p50"]),
@@ -260,7 +285,7 @@ def main(argv=None):
             fmt(f["p99"]),
             fmt(b["p99"]) + " fixed work",
             fmt(f["p99"] / b["p99"], "%.2f"),
-            "<= 40 (steal < 1 %) or p99 x base p50/p99 <= 40",
+            "<= 40 (steal < 1 %; the median of the runs where 1a ran) or p99 x base p50/p99 <= 40",
             "PASS" if ok else "FAIL",
             st,
         )
@@ -273,6 +298,38 @@ def main(argv=None):
             "PASS" if quiet_p99 <= 40 else "FAIL",
             st,
         )
+        if runs:
+            p99s = [r["p99"] for r in runs]
+            add(
+                f"  filter p99, median of {len(runs)} runs (us)",
+                fmt(median_p99),
+                f"runs {min(p99s):.1f}-{max(p99s):.1f}",
+                "",
+                "<= 40 (every run's steal < 1 %)",
+                "PASS" if quiet_runs and median_p99 <= 40.0 else "FAIL",
+                max((r["steal_pct"] for r in runs if r["steal_pct"] is not None), default=None),
+            )
+            own = dm["own"]
+            add(
+                "  the work's own p50 / p99 (us)",
+                f"{own['p50']:.1f} / {own['p99']:.1f}",
+                "least of the runs per cycle",
+                "",
+                "reported",
+                "-",
+                st,
+            )
+            if "stops" in dm:
+                sp = dm["stops"]
+                add(
+                    "  machine stops of the thread",
+                    f"{sp['per_s']:.0f}/s, p50 {sp['p50']:.1f} us",
+                    f"p90 {sp['p90']:.1f}, {sp['share_pct']:.2f} % of time",
+                    "",
+                    "reported",
+                    "-",
+                    st,
+                )
         add(
             "contact-free cycle p50 (us)",
             fmt(dm["contact_free"]["p50"]),

@@ -166,3 +166,73 @@ def test_summary_replay_loop_and_start_up(tmp_path):
     (tmp_path / "replay.txt").write_text("new 1 0.40\nbaseline 1 0.60\n")
     rp = summary.replay(tmp_path)
     assert "loop_samples_per_s" not in rp["new"] and rp["new"]["median_s"] == pytest.approx(0.40)
+
+
+def stats_row(label, n, p50, p90, p99, p999, mx, mean):
+    """A line as bench_daemon's printStats writes it."""
+    return (
+        f"  {label:<34} n={n:6d}  p50 {p50:7.1f}  p90 {p90:7.1f}  p99 {p99:7.1f}"
+        f"  p99.9 {p999:7.1f}  max {mx:8.1f}  mean {mean:7.1f} us\n"
+    )
+
+
+def run_note(k, steal):
+    return (
+        f"    run {k}: steal {steal:.2f} %, fixed work p50 18.4 p99 20.7 us; cycles slowed"
+        " >= 5 us over their least 1.13 % (565 per s of filter time)\n"
+    )
+
+
+def daemon_1a(p2, s2):
+    """bench_daemon's sections 1 and 1a over three runs; run 2's p99 and steal given."""
+    return (
+        "1. per-cycle compute, Pipeline::onJointState (decode, checks, estimator, encode):\n"
+        + stats_row("contact-free", 5001, 0.8, 0.8, 0.9, 1.3, 50.0, 0.8)
+        + stats_row("filter running", 2482, 19.0, 23.5, 42.7, 68.2, 456.6, 20.0)
+        + stats_row("baseline: fixed work, same loop", 2482, 18.4, 18.5, 20.7, 61.8, 88.3, 18.6)
+        + "  steal over the run: 0.00 % of CPU time (/proc/stat; -1: unknown)\n\n"
+        + "1a. the same cycles in 3 runs (run 1 is the one above), each followed by a scan\n"
+        + stats_row("filter running, run 1 of 3", 2482, 19.0, 23.5, 42.7, 68.2, 456.6, 20.0)
+        + run_note(1, 0.0)
+        + stats_row("filter running, run 2 of 3", 2482, 19.5, 24.7, p2, 67.0, 488.8, 20.5)
+        + run_note(2, s2)
+        + stats_row("filter running, run 3 of 3", 2482, 21.0, 26.6, 36.5, 112.8, 491.5, 22.0)
+        + run_note(3, 0.0)
+        + "  filter p99, median of the 3 runs: 39.0 us (runs 36.5-42.7)\n"
+        + stats_row("the work's own: least of the runs", 2482, 18.5, 22.7, 29.4, 43.1, 456.6, 19.2)
+        + "  machine: 631 stops per s (473 of 5 us or more), p50 20.5 p90 39.6 p99 59.6"
+        " max 156.7 us, 1.35 % of the time (5.0 s scanned)\n"
+    )
+
+
+def filter_p99_verdict(tmp_path, p2, s2):
+    (tmp_path / "daemon.txt").write_text(daemon_1a(p2, s2))
+    summary.main([str(tmp_path)])
+    rows = json.loads((tmp_path / "summary.json").read_text())["rows"]
+    return next(r["verdict"] for r in rows if r["figure"] == "filter cycle p99 (us)")
+
+
+def test_summary_daemon_runs_the_median_p99_is_judged(tmp_path):
+    (tmp_path / "daemon.txt").write_text(daemon_1a(39.0, 0.0))
+    dm = summary.daemon(tmp_path)
+    assert [r["p99"] for r in dm["runs"]] == [42.7, 39.0, 36.5]
+    assert [r["steal_pct"] for r in dm["runs"]] == [0.0, 0.0, 0.0]
+    assert dm["own"]["p99"] == 29.4 and dm["own"]["p50"] == 18.5
+    assert (
+        dm["stops"]["per_s"] == 631
+        and dm["stops"]["p50"] == 20.5
+        and dm["stops"]["share_pct"] == 1.35
+    )
+    # Run 1 alone (42.7) would fail; the median of the three (39.0) passes,
+    # 40.5 fails it, and so does a run whose steal reaches 1 % (the ratio
+    # rule then: 42.7 x 18.4 / 20.7 = 38.0 <= 40 passes, so the steal case
+    # is told by the median row).
+    assert filter_p99_verdict(tmp_path, 39.0, 0.0) == "PASS"
+    assert filter_p99_verdict(tmp_path, 40.5, 0.0) == "FAIL"
+    rows = json.loads((tmp_path / "summary.json").read_text())["rows"]
+    median_row = next(r for r in rows if r["figure"].startswith("  filter p99, median of 3 runs"))
+    assert median_row["value"] == "40.5" and median_row["verdict"] == "FAIL"
+    filter_p99_verdict(tmp_path, 39.0, 1.2)
+    rows = json.loads((tmp_path / "summary.json").read_text())["rows"]
+    median_row = next(r for r in rows if r["figure"].startswith("  filter p99, median of 3 runs"))
+    assert median_row["verdict"] == "FAIL" and median_row["steal %"] == "1.20"
