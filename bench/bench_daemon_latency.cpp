@@ -7,7 +7,11 @@
 //
 // --answer-channel: the channel answers are timed on (default the config's
 // CONTACT_CPF); --dump: also write one line per sample to FILE, "k latency_us"
-// (latency -1 for a lost sample), for bench/latency_summary.py.
+// (latency -1 for a lost sample), for bench/latency_summary.py;
+// --detection-dump: the same for the detection (the config's
+// CONTACT_RESIDUAL, which contactd publishes before pseudoinversion and the
+// filter run).  With it, the first sample answered with a contact estimate
+// (the filter's start) is printed with both its latencies.
 //
 // Publisher and subscriber are two LCM instances in one process, on one
 // clock (CLOCK_MONOTONIC).  The samples come from the synthetic link-6
@@ -28,6 +32,7 @@
 #include <lcm/lcm.h>
 
 #include "contact_estimation/contact_estimate_t.hpp"
+#include "contact_estimation/residual_t.hpp"
 #include "contactd/config.hpp"
 #include "contactd_testing/synthetic_scenario.hpp"
 
@@ -39,17 +44,23 @@ std::int64_t nowNs() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
+template <class Message>
 struct Receiver {
   std::int64_t first_utime = 0;
   std::vector<std::int64_t> recv_ns;  // by sample index
+  std::int64_t first_contact = -1;    // the first sample answered with a contact (estimates only)
   std::atomic<long> received{0};
   std::atomic<long> unmatched{0};
-  contact_estimation::contact_estimate_t msg;
+  Message msg;
 };
 
-void onCpf(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+bool hasContact(const contact_estimation::contact_estimate_t& m) { return m.num_contacts > 0; }
+bool hasContact(const contact_estimation::residual_t&) { return false; }
+
+template <class Message>
+void onAnswer(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   const std::int64_t t = nowNs();
-  auto* r = static_cast<Receiver*>(user);
+  auto* r = static_cast<Receiver<Message>*>(user);
   if (r->msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
   const std::int64_t k = (r->msg.utime - r->first_utime) / 1000;
   if (k < 0 || k >= static_cast<std::int64_t>(r->recv_ns.size()) || r->recv_ns[static_cast<std::size_t>(k)] != 0) {
@@ -57,7 +68,20 @@ void onCpf(const lcm_recv_buf_t* rbuf, const char*, void* user) {
     return;
   }
   r->recv_ns[static_cast<std::size_t>(k)] = t;
+  if (r->first_contact < 0 && hasContact(r->msg)) r->first_contact = k;
   ++r->received;
+}
+
+/// "k latency_us" per sample (-1: lost).
+bool writeDump(const std::string& path, const std::vector<std::int64_t>& recv_ns,
+               const std::vector<std::int64_t>& sent_ns) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return false;
+  for (std::size_t i = 0; i < recv_ns.size(); ++i) {
+    const double us = recv_ns[i] == 0 ? -1.0 : 1e-3 * static_cast<double>(recv_ns[i] - sent_ns[i]);
+    std::fprintf(f, "%zu %.3f\n", i, us);
+  }
+  return std::fclose(f) == 0;
 }
 
 }  // namespace
@@ -65,7 +89,7 @@ void onCpf(const lcm_recv_buf_t* rbuf, const char*, void* user) {
 int main(int argc, char** argv) {
   std::string url = "udpm://239.255.76.67:7667?ttl=0";
   std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
-  std::string answer_channel, dump;
+  std::string answer_channel, dump, detection_dump;
   double seconds = 60.0, rate = 1000.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
@@ -81,6 +105,8 @@ int main(int argc, char** argv) {
       answer_channel = argv[i + 1];
     else if (a == "--dump")
       dump = argv[i + 1];
+    else if (a == "--detection-dump")
+      detection_dump = argv[i + 1];
     else {
       std::fprintf(stderr, "bench_daemon_latency: unknown option %s\n", a.c_str());
       return 2;
@@ -101,11 +127,20 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_daemon_latency: cannot open %s\n", url.c_str());
     return 1;
   }
-  Receiver rx;
+  Receiver<contact_estimation::contact_estimate_t> rx;
   rx.first_utime = s.sample(0).utime;
   rx.recv_ns.assign(static_cast<std::size_t>(s.size()), 0);
-  lcm_subscription_t* cs = lcm_subscribe(sub, answer_channel.c_str(), &onCpf, &rx);
+  lcm_subscription_t* cs =
+      lcm_subscribe(sub, answer_channel.c_str(), &onAnswer<contact_estimation::contact_estimate_t>, &rx);
   lcm_subscription_set_queue_capacity(cs, 10000);
+  Receiver<contact_estimation::residual_t> det;
+  det.first_utime = rx.first_utime;
+  det.recv_ns.assign(static_cast<std::size_t>(s.size()), 0);
+  if (!detection_dump.empty()) {
+    lcm_subscription_t* ds =
+        lcm_subscribe(sub, cfg.channels.residual.c_str(), &onAnswer<contact_estimation::residual_t>, &det);
+    lcm_subscription_set_queue_capacity(ds, 10000);
+  }
   std::atomic<bool> stop{false};
   std::thread listener([&] {
     while (!stop) lcm_handle_timeout(sub, 50);
@@ -146,19 +181,9 @@ int main(int argc, char** argv) {
     std::printf("  %-24s n=%6zu  p50 %7.1f  p90 %7.1f  p99 %7.1f  p99.9 %8.1f  max %8.1f us\n", what, v.size(), at(0.5),
                 at(0.9), at(0.99), at(0.999), v.back());
   };
-  if (!dump.empty()) {
-    std::FILE* f = std::fopen(dump.c_str(), "w");
-    if (!f) {
-      std::fprintf(stderr, "bench_daemon_latency: cannot write %s\n", dump.c_str());
-      return 1;
-    }
-    for (int k = 0; k < s.size(); ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      const double us = rx.recv_ns[i] == 0 ? -1.0 : 1e-3 * static_cast<double>(rx.recv_ns[i] - sent_ns[i]);
-      std::fprintf(f, "%d %.3f\n", k, us);
-    }
-    if (std::fclose(f) != 0) {
-      std::fprintf(stderr, "bench_daemon_latency: cannot write %s\n", dump.c_str());
+  for (const auto& [path, recv] : {std::make_pair(dump, &rx.recv_ns), std::make_pair(detection_dump, &det.recv_ns)}) {
+    if (!path.empty() && !writeDump(path, *recv, sent_ns)) {
+      std::fprintf(stderr, "bench_daemon_latency: cannot write %s\n", path.c_str());
       return 1;
     }
   }
@@ -169,6 +194,23 @@ int main(int argc, char** argv) {
   std::printf("  sent %d, answered %ld, lost %ld (%.3f %%), unmatched %ld\n", s.size(), rx.received.load(),
               s.size() - rx.received.load(), 100.0 * static_cast<double>(s.size() - rx.received.load()) / s.size(),
               rx.unmatched.load());
+  if (!detection_dump.empty() && det.received > 0) {
+    std::vector<double> d;
+    for (int k = 0; k < s.size(); ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      if (det.recv_ns[i] != 0) d.push_back(1e-3 * static_cast<double>(det.recv_ns[i] - sent_ns[i]));
+    }
+    std::printf("publish JOINT_STATE -> receive %s (the detection):\n", cfg.channels.residual.c_str());
+    report("all samples", d);
+    std::printf("  answered %ld, lost %ld\n", det.received.load(), s.size() - det.received.load());
+    const std::int64_t k = rx.first_contact;
+    if (k >= 0 && rx.recv_ns[static_cast<std::size_t>(k)] != 0 && det.recv_ns[static_cast<std::size_t>(k)] != 0) {
+      const auto i = static_cast<std::size_t>(k);
+      std::printf("  first estimate with a contact (sample %lld): detection %.1f us, estimate %.1f us\n",
+                  static_cast<long long>(k), 1e-3 * static_cast<double>(det.recv_ns[i] - sent_ns[i]),
+                  1e-3 * static_cast<double>(rx.recv_ns[i] - sent_ns[i]));
+    }
+  }
   lcm_destroy(pub);
   lcm_destroy(sub);
   return 0;

@@ -11,7 +11,9 @@
 # stopped after it), so neither loads the machine while the other is timed.
 # The machine's steal time (/proc/stat) is recorded over every block.
 # bench/latency_summary.py prints both distributions, their ratio at p50,
-# p99, p99.9 and max, the steal, and the targets.
+# p99, p99.9 and max, the steal, and the targets; and contactd's
+# detection (CONTACT_RESIDUAL), which goes out before pseudoinversion and the
+# filter, with both latencies of the sample that starts the filter.
 #
 # Usage: bench/bench_latency.sh [SECONDS] [contactd options, e.g. --realtime try --priority 80 --cpu 1]
 #   SECONDS: total per responder (default 60), in BLOCKS blocks each (default 6).
@@ -77,8 +79,13 @@ while [ $b -lt "$blocks" ]; do
       sleep 0.1
     done
     cpu_line >"$out/$who-$b.stat0"
+    # contactd's detection (CONTACT_RESIDUAL, published before the estimates)
+    # is timed too; the echo publishes none.
+    detection=""
+    [ $who = contactd ] && detection="--detection-dump $out/$who-$b.det"
+    # shellcheck disable=SC2086
     $prefix "$build/bench/bench_daemon_latency" --url "$url" --seconds "$block_s" \
-      --dump "$out/$who-$b.lat" >"$out/$who-$b.stdout" 2>>"$out/$who-$b.tool"
+      --dump "$out/$who-$b.lat" $detection >"$out/$who-$b.stdout" 2>>"$out/$who-$b.tool"
     cpu_line >"$out/$who-$b.stat1"
     kill -INT "$pid"
     wait "$pid" || true

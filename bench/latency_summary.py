@@ -8,7 +8,10 @@ after the block) and prints, pooled over the blocks of each responder:
 p50, p99, p99.9 and max latency, lost samples, the machine's steal over
 that responder's blocks, and the ratio contactd / echo at each percentile;
 then the issue's targets (p99 <= 1.5 x echo p99 + 0.2 ms, p50 <= 1.2 x echo
-p50 + 0.1 ms, no message lost).  Writes DIR/latency.json.
+p50 + 0.1 ms, no message lost).  Where contactd's blocks timed the detection
+too (`contactd-B.det`, CONTACT_RESIDUAL), its distribution, and from
+`contactd-B.stdout` both latencies of the sample that started the filter in
+each block.  Writes DIR/latency.json.
 
   python3 bench/latency_summary.py DIR [--blocks N] [--seconds S]
 """
@@ -17,6 +20,7 @@ import argparse
 import json
 import math
 import pathlib
+import re
 import sys
 
 RESPONDERS = ("contactd", "echo")
@@ -57,6 +61,34 @@ def read_block(path):
     return lat, lost
 
 
+START = re.compile(
+    r"first estimate with a contact \(sample (\d+)\): detection ([\d.]+) us, estimate ([\d.]+) us"
+)
+
+
+def detection(directory, blocks):
+    """contactd's detection latency pooled over the blocks, and the filter's
+    starts; None where a block did not time it."""
+    lat, lost, starts = [], 0, []
+    for b in range(blocks):
+        path = directory / f"contactd-{b}.det"
+        if not path.exists():
+            return None
+        block_lat, block_lost = read_block(path)
+        lat += block_lat
+        lost += block_lost
+        stdout = directory / f"contactd-{b}.stdout"
+        m = START.search(stdout.read_text()) if stdout.exists() else None
+        if m:
+            starts.append({"detection_us": float(m.group(2)), "estimate_us": float(m.group(3))})
+    if not lat:
+        return None
+    lat.sort()
+    row = {name: percentile(lat, p) for name, p in PERCENTILES}
+    row.update(max=lat[-1], lost=lost, starts=starts)
+    return row
+
+
 def summarise(directory, blocks):
     out = {}
     for who in RESPONDERS:
@@ -78,6 +110,9 @@ def summarise(directory, blocks):
         steal_pct = 100.0 * steal / total if total else 0.0
         row.update(max=lat[-1], sent=sent, lost=lost, steal_pct=steal_pct)
         out[who] = row
+    det = detection(directory, blocks)
+    if det:
+        out["detection"] = det
     c, e = out["contactd"], out["echo"]
     out["ratio"] = {k: c[k] / e[k] for k in ("p50", "p99", "p99.9", "max")}
     out["targets"] = {
@@ -114,6 +149,12 @@ def main(argv=None):
             f"  {who:9} {x['p50']:8.1f} {x['p99']:8.1f} {x['p99.9']:8.1f} {x['max']:9.1f}"
             f" {x['sent']:7d} {x['lost']:5d} {x['steal_pct']:8.2f}"
         )
+    d = r.get("detection")
+    if d:
+        print(
+            f"  {'detection':9} {d['p50']:8.1f} {d['p99']:8.1f} {d['p99.9']:8.1f} {d['max']:9.1f}"
+            f" {'':7} {d['lost']:5d}   (contactd's CONTACT_RESIDUAL, before the estimates)"
+        )
     q = r["ratio"]
     print(
         f"  {'ratio':9} {q['p50']:8.2f} {q['p99']:8.2f} {q['p99.9']:8.2f} {q['max']:9.2f}"
@@ -126,6 +167,15 @@ def main(argv=None):
         verdict = "PASS" if x["pass"] else "FAIL"
         print(f"  {key} {x['value_us']:.1f} us <= {rule} = {x['bound_us']:.1f} us: {verdict}")
     print(f"  lost {t['lost']['value']} = 0: {'PASS' if t['lost']['pass'] else 'FAIL'}")
+    if d and d["starts"]:
+        det_us = sorted(x["detection_us"] for x in d["starts"])
+        est_us = sorted(x["estimate_us"] for x in d["starts"])
+        mid = len(det_us) // 2
+        print(
+            f"the filter's start ({len(det_us)} blocks): detection {det_us[mid]:.1f} us,"
+            f" estimate {est_us[mid]:.1f} us (medians; ranges"
+            f" {det_us[0]:.1f}-{det_us[-1]:.1f} and {est_us[0]:.1f}-{est_us[-1]:.1f})"
+        )
     (a.directory / "latency.json").write_text(json.dumps(r, indent=2) + "\n")
     return 0
 

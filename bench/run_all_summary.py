@@ -258,6 +258,30 @@ def main(argv=None):
             "PASS" if t["lost"]["pass"] else "FAIL",
             st,
         )
+        det = e2e.get("detection")
+        if det:
+            # The detection leaves before pseudoinversion and the filter.
+            add(
+                "  e2e detection p50 / p99 (us)",
+                f"{det['p50']:.1f} / {det['p99']:.1f}",
+                f"{e['p50']:.1f} / {e['p99']:.1f} echo",
+                f"{det['p50'] / e['p50']:.2f} / {det['p99'] / e['p99']:.2f}",
+                "reported (CONTACT_RESIDUAL)",
+                "-",
+                st,
+            )
+            if det["starts"]:
+                dd = sorted(x["detection_us"] for x in det["starts"])
+                ee = sorted(x["estimate_us"] for x in det["starts"])
+                add(
+                    "  the filter's start: detection / estimate (us)",
+                    f"{dd[len(dd) // 2]:.1f} / {ee[len(ee) // 2]:.1f}",
+                    f"medians of {len(dd)} blocks",
+                    "",
+                    "reported",
+                    "-",
+                    st,
+                )
 
     dm = section("daemon", lambda: daemon(d))
     if dm:

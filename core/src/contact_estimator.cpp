@@ -41,7 +41,7 @@ void ContactEstimator::reset() {
   bias_.setZero();
 }
 
-void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
+void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out, StepListener* listener) {
   const int n = model_.n();
   out.utime = sample.utime;
   out.restarted = false;
@@ -86,6 +86,10 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
     out.candidates = 0;
     out.pinv = PinvResult();
     out.cpf = CpfOutput();
+    if (listener) {
+      listener->onDetection(out);
+      listener->onPinv(out);
+    }
     return;
   }
   StageTimer detector_timer(Stage::kDetector);
@@ -104,16 +108,19 @@ void ContactEstimator::step(const JointSample& sample, EstimatorOutput& out) {
   out.isolated_link = detector_.isolated_link;
   out.candidates = detector_.candidates;
   detector_timer.stop();
+  if (listener) listener->onDetection(out);
   if (detector_.ended) cpf_.reset();
   if (!detector_.in_contact) {
     out.pinv = PinvResult();
     out.cpf = CpfOutput();
+    if (listener) listener->onPinv(out);
     return;
   }
   {
     StageTimer timer(Stage::kPinv);
     pseudoinverseEstimate(model_, surfaces_, cfg_.pinv, ws_, r, detector_.candidates, out.pinv, &pinv_memory_);
   }
+  if (listener) listener->onPinv(out);
   if (!cfg_.enable_cpf) {
     out.cpf = CpfOutput();
     return;

@@ -150,16 +150,15 @@ void Pipeline::onJointState(const void* data, int size, std::int64_t recv_utime)
   counters_.timelines = gate_.timelines();
   counters_.source_changes = gate_.sourceChanges();
   counters_.sequence_gaps = gate_.sequenceGaps();
-  process();
+  early_ns_ = 0;
+  process();  // publishes CONTACT_RESIDUAL and CONTACT_PINV as each is final (Early)
   if (options_.clock) {
-    const double us = 1e-3 * static_cast<double>(options_.clock() - t0);
+    // The estimator's time: publishing is the sink's cost, left out.
+    const double us = 1e-3 * static_cast<double>(options_.clock() - t0 - early_ns_);
     cycle_us_[static_cast<std::size_t>(cycle_next_)] = us;
     cycle_next_ = (cycle_next_ + 1) % static_cast<int>(cycle_us_.size());
     cycle_count_ = std::min(cycle_count_ + 1, static_cast<int>(cycle_us_.size()));
   }
-  // Publishing comes after the timed part: it is the sink's cost, not the estimator's.
-  emit(cfg_.channels.residual, residual_buf_, residual_len_);
-  emit(cfg_.channels.pinv, pinv_buf_, pinv_len_);
   emit(cfg_.channels.cpf, cpf_buf_, cpf_len_);
   if (particles_len_ > 0) emit(cfg_.channels.particles, particles_buf_, particles_len_);
   // The schedule follows the sample clock; a restart (gap, new timeline or
@@ -177,15 +176,34 @@ void Pipeline::process() {
     gap_since_status_ = true;
     force_restart_ = false;
   }
-  estimator_.step(parsed_.sample, out_);
+  estimator_.step(parsed_.sample, out_, &early_);
   if (estimator_.restarts() != last_restarts_) {
     counters_.resets += estimator_.restarts() - last_restarts_;
     last_restarts_ = estimator_.restarts();
     gap_since_status_ = true;
   }
-  encodeResidual();
-  encodeEstimates();
+  encodeCpf();
   encodeParticles();
+}
+
+void Pipeline::Early::onDetection(const contact::EstimatorOutput&) {
+  p_.encodeResidual();
+  p_.emitEarly(p_.cfg_.channels.residual, p_.residual_buf_, p_.residual_len_);
+}
+
+void Pipeline::Early::onPinv(const contact::EstimatorOutput&) {
+  p_.encodePinv();
+  p_.emitEarly(p_.cfg_.channels.pinv, p_.pinv_buf_, p_.pinv_len_);
+}
+
+void Pipeline::emitEarly(const std::string& channel, const std::vector<std::uint8_t>& buf, int len) {
+  if (!options_.clock) {
+    emit(channel, buf, len);
+    return;
+  }
+  const std::int64_t a = options_.clock();
+  emit(channel, buf, len);
+  early_ns_ += options_.clock() - a;
 }
 
 void Pipeline::encodeResidual() {
@@ -213,7 +231,7 @@ void Pipeline::setPoint(contact_estimation::contact_point_t& pt, int link, const
   pt.spread = spread;
 }
 
-void Pipeline::encodeEstimates() {
+void Pipeline::encodePinv() {
   // Pseudoinversion: one answer, or none.
   auto& p = pinv_msg_;
   p.utime = last_utime_;
@@ -225,7 +243,9 @@ void Pipeline::encodeEstimates() {
   p.num_alternatives = 0;
   if (have_pinv) setPoint(p.contacts[0], pr.link, pr.p_L, pr.p_B, pr.f_B, 1.0, 0.0);
   pinv_len_ = p.encode(pinv_buf_.data(), 0, static_cast<int>(pinv_buf_.size()));
+}
 
+void Pipeline::encodeCpf() {
   // Particle filter: the top mode, the others as alternatives.
   auto& c = cpf_msg_;
   c.utime = last_utime_;

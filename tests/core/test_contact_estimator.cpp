@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
+#include <string>
 #include <vector>
 
 #include "contact/contact_estimator.hpp"
@@ -141,6 +143,86 @@ TEST_F(EstimatorTest, ModelErrorAboveHalfTheThresholdNoLongerLatchesAContact) {
   EXPECT_LE(ends[0], 5.0 + 0.1) << (ends[0] - 5.0) * 1e3 << " ms after the ramp-down";
   std::printf("estimator latch: max |r_j| / thr_j after the push %.2f; new rule released %.0f ms after the ramp-down\n",
               after.maxCoeff(), (ends[0] - 5.0) * 1e3);
+}
+
+/// Records, at each StepListener call, the order and what out and the
+/// filter hold then.
+class RecordingListener : public StepListener {
+ public:
+  explicit RecordingListener(const ContactEstimator& est) : est_(est) {}
+  void onDetection(const EstimatorOutput& out) override {
+    calls.push_back('d');
+    detection = out;
+    filter_active_at_detection = est_.filter().active();
+  }
+  void onPinv(const EstimatorOutput& out) override {
+    calls.push_back('p');
+    pinv = out.pinv;
+    filter_active_at_pinv = est_.filter().active();
+  }
+  std::string calls;
+  EstimatorOutput detection;
+  PinvResult pinv;
+  bool filter_active_at_detection = false, filter_active_at_pinv = false;
+
+ private:
+  const ContactEstimator& est_;
+};
+
+bool sameBits(const VecN& a, const VecN& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+bool sameBits(const Vec3& a, const Vec3& b) { return std::memcmp(a.data(), b.data(), sizeof(double) * 3) == 0; }
+
+TEST_F(EstimatorTest, TheListenerHearsTheDetectionAndPinvFinalBeforeTheFilterRuns) {
+  // A wrist push with the filter on, and a gap in the middle of the contact
+  // (a restart: the path that returns early), then the push again.
+  EstimatorConfig cfg = cfg_;
+  cfg.enable_cpf = true;
+  const testing::SyntheticSpec spec = testing::noisyWristPush(0.5, 2.0);
+  auto data = testing::makeSynthetic(model_, spec);
+  for (std::size_t k = 1200; k < data.samples.size(); ++k) data.samples[k].utime += 200000;  // 0.2 s gap
+  ContactEstimator with(model_, surfaces_, cfg), without(model_, surfaces_, cfg);
+  RecordingListener rec(with);
+  EstimatorOutput a, b;
+  int onsets = 0, contact_samples = 0, restarts = 0;
+  bool was_active = false;
+  for (std::size_t k = 0; k < data.samples.size(); ++k) {
+    rec.calls.clear();
+    with.step(data.samples[k], a, &rec);
+    without.step(data.samples[k], b);
+    ASSERT_EQ(rec.calls, "dp") << "sample " << k;
+    // What the listener saw is what the step left.
+    ASSERT_EQ(rec.detection.in_contact, a.in_contact) << k;
+    ASSERT_EQ(rec.detection.isolated_link, a.isolated_link) << k;
+    ASSERT_EQ(rec.detection.candidates, a.candidates) << k;
+    ASSERT_TRUE(sameBits(rec.detection.residual, a.residual)) << k;
+    ASSERT_TRUE(sameBits(rec.detection.threshold, a.threshold)) << k;
+    ASSERT_EQ(rec.pinv.valid, a.pinv.valid) << k;
+    ASSERT_EQ(rec.pinv.link, a.pinv.link) << k;
+    ASSERT_TRUE(sameBits(rec.pinv.p_B, a.pinv.p_B)) << k;
+    ASSERT_TRUE(sameBits(rec.pinv.f_B, a.pinv.f_B)) << k;
+    // And the step's output is that of a step without a listener, bit for bit.
+    ASSERT_EQ(a.in_contact, b.in_contact) << k;
+    ASSERT_TRUE(sameBits(a.residual, b.residual)) << k;
+    ASSERT_EQ(a.cpf.active, b.cpf.active) << k;
+    ASSERT_EQ(a.cpf.num_modes, b.cpf.num_modes) << k;
+    for (int m = 0; m < a.cpf.num_modes; ++m) ASSERT_TRUE(sameBits(a.cpf.modes[m].p_B, b.cpf.modes[m].p_B)) << k;
+    restarts += a.restarted ? 1 : 0;
+    contact_samples += a.in_contact ? 1 : 0;
+    // The filter's start: the detection and pinv were told before it ran.
+    if (a.cpf.active && !was_active) {
+      ++onsets;
+      EXPECT_FALSE(rec.filter_active_at_detection) << k;
+      EXPECT_FALSE(rec.filter_active_at_pinv) << k;
+      EXPECT_TRUE(rec.pinv.valid) << k;
+    }
+    was_active = a.cpf.active;
+  }
+  EXPECT_EQ(restarts, 2);            // the first sample and the gap
+  EXPECT_EQ(onsets, 2);              // the push, and the push again after the gap
+  EXPECT_GT(contact_samples, 1200);  // 1.5 s of push, less the detection delays and the warm-up after the gap
 }
 
 }  // namespace

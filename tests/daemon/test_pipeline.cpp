@@ -450,6 +450,76 @@ TEST(Pipeline, TimedStatusReportsCycleTimes) {
   EXPECT_LT(st.cycle_us_p50, 1e5);  // 0.1 s: a unit error, not a slow machine
 }
 
+/// Notes, at each publish, whether the pipeline's filter was already active.
+class WhenSink : public RecordingSink {
+ public:
+  using RecordingSink::RecordingSink;
+  void publish(const std::string& channel, const std::uint8_t* data, int size, std::int64_t utime) override {
+    RecordingSink::publish(channel, data, size, utime);
+    filter_active.push_back(pipeline != nullptr && pipeline->estimator().filter().active());
+    if (spin_ns > 0 && channel == spin_channel) {
+      const std::int64_t until = contactd::monotonicNanoseconds() + spin_ns;
+      while (contactd::monotonicNanoseconds() < until) {
+      }
+    }
+  }
+  const contactd::Pipeline* pipeline = nullptr;
+  std::vector<bool> filter_active;
+  std::string spin_channel;
+  std::int64_t spin_ns = 0;
+};
+
+TEST(Pipeline, TheDetectionAndPinvGoOutBeforeTheFilterRuns) {
+  const auto& cfg = defaultConfig();
+  const auto& s = contactScenario();
+  WhenSink sink(cfg.channels);
+  contactd::Pipeline p(cfg, sink);
+  sink.pipeline = &p;
+  int starts = 0;
+  bool was_active = false;
+  for (int k = 0; k < s.size(); ++k) {
+    const std::size_t first = sink.order.size();
+    feed(p, s.encoded(k));
+    // Every sample's messages in the contract's order.
+    ASSERT_GE(sink.order.size(), first + 3) << k;
+    EXPECT_EQ(sink.order[first], cfg.channels.residual) << k;
+    EXPECT_EQ(sink.order[first + 1], cfg.channels.pinv) << k;
+    EXPECT_EQ(sink.order[first + 2], cfg.channels.cpf) << k;
+    for (std::size_t i = first + 3; i < sink.order.size(); ++i)
+      EXPECT_TRUE(sink.order[i] == cfg.channels.particles || sink.order[i] == cfg.channels.status) << k;
+    const bool active = p.lastOutput().cpf.active;
+    if (active && !was_active) {
+      // The sample that starts the filter: the detection (in contact) and
+      // pseudoinversion were published before the start.
+      ++starts;
+      EXPECT_EQ(sink.residual.back().in_contact, 1) << k;
+      EXPECT_EQ(sink.pinv.back().num_contacts, 1) << k;
+      EXPECT_FALSE(sink.filter_active[first]) << "CONTACT_RESIDUAL after the filter ran, sample " << k;
+      EXPECT_FALSE(sink.filter_active[first + 1]) << "CONTACT_PINV after the filter ran, sample " << k;
+      EXPECT_TRUE(sink.filter_active[first + 2]) << k;
+    }
+    was_active = active;
+  }
+  EXPECT_EQ(starts, 1);
+}
+
+TEST(Pipeline, PublishingInsideTheStepIsNotCountedAsTheCycle) {
+  const auto& cfg = defaultConfig();
+  const auto& s = contactScenario();
+  WhenSink sink(cfg.channels);
+  sink.spin_channel = cfg.channels.residual;
+  sink.spin_ns = 5000000;  // a sink that takes 5 ms to publish the detection
+  contactd::PipelineOptions opt;
+  opt.clock = &contactd::monotonicNanoseconds;
+  contactd::Pipeline p(cfg, sink, opt);
+  for (int k = 0; k < 250; ++k) feed(p, s.encoded(k));
+  ASSERT_GE(sink.status.size(), 1u);
+  const auto& st = sink.status.back();
+  EXPECT_GT(st.cycle_us_p50, 0.0);
+  // Counted, every cycle would take 5 ms or more.
+  EXPECT_LT(st.cycle_us_p50, 2500.0);
+}
+
 TEST(Pipeline, WaitingUntilTheFirstAcceptedSample) {
   const auto& cfg = defaultConfig();
   RecordingSink sink(cfg.channels);

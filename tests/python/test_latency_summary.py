@@ -46,3 +46,24 @@ def test_summary_refuses_damaged_files(tmp_path):
     (tmp_path / "echo-0.stat1").write_text("intr 1 2 3\n")
     with pytest.raises(ValueError, match="not a /proc/stat cpu line"):
         latency_summary.summarise(tmp_path, 1)
+
+
+def test_summary_adds_the_detection_and_the_filter_starts(tmp_path):
+    for b in range(2):
+        _write(tmp_path, "contactd", b, [100.0] * 10, 0, 1000, 0, 2000)
+        _write(tmp_path, "echo", b, [50.0] * 10, 0, 1000, 0, 2000)
+    # Without .det files (an older run, or the echo): no detection row.
+    assert "detection" not in latency_summary.summarise(tmp_path, 2)
+    (tmp_path / "contactd-0.det").write_text("".join(f"{k} {k + 1}.0\n" for k in range(10)))
+    (tmp_path / "contactd-1.det").write_text("0 -1\n1 20.0\n")
+    (tmp_path / "contactd-0.stdout").write_text(
+        "  first estimate with a contact (sample 2000): detection 12.5 us, estimate 480.0 us\n"
+    )
+    (tmp_path / "contactd-1.stdout").write_text("no start in this block\n")
+    d = latency_summary.summarise(tmp_path, 2)["detection"]
+    # 1..10 and 20 us pooled, one lost: p50 at rank 6 of 11.
+    assert d["p50"] == 6.0 and d["max"] == 20.0 and d["lost"] == 1
+    assert d["starts"] == [{"detection_us": 12.5, "estimate_us": 480.0}]
+    # One block without its .det file: no pooled detection (not a partial one).
+    (tmp_path / "contactd-1.det").unlink()
+    assert "detection" not in latency_summary.summarise(tmp_path, 2)

@@ -44,6 +44,20 @@ struct EstimatorOutput {
   CpfOutput cpf;
 };
 
+/// Told by ContactEstimator::step, within the step, as soon as a part of the
+/// output is final, so that a caller can publish it before the rest is
+/// computed: the detection (residual, threshold, sigma, in_contact,
+/// isolated_link, candidates) before pseudoinversion, pseudoinversion
+/// (pinv) before the particle filter.  Each is called exactly once per step,
+/// detection first, whatever the path (a restart or no contact included);
+/// what they see of out is what step leaves in it.
+class StepListener {
+ public:
+  virtual ~StepListener() = default;
+  virtual void onDetection(const EstimatorOutput& out) = 0;
+  virtual void onPinv(const EstimatorOutput& out) = 0;
+};
+
 /// Owns the per-stage states and workspaces, all sized at construction.
 class ContactEstimator {
  public:
@@ -52,7 +66,9 @@ class ContactEstimator {
   /// Forget everything (next sample starts the residual afresh).
   void reset();
   /// Process one validated sample (timestamps increasing).  No allocation.
-  void step(const JointSample& sample, EstimatorOutput& out);
+  /// A listener, if given, hears of the detection and of pseudoinversion as
+  /// each is final (StepListener); the outputs are the same with or without.
+  void step(const JointSample& sample, EstimatorOutput& out, StepListener* listener = nullptr);
 
   const RobotModel& model() const { return model_; }
   const EstimatorConfig& config() const { return cfg_; }

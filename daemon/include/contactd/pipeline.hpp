@@ -76,7 +76,11 @@ class Pipeline {
   /// counted by reason.  An accepted one produces CONTACT_RESIDUAL,
   /// CONTACT_PINV and CONTACT_CPF, CONTACT_PARTICLES every
   /// channels.particles_decimation samples while the filter is active, and
-  /// CONTACT_STATUS at channels.status_rate Hz of sample time.
+  /// CONTACT_STATUS at channels.status_rate Hz of sample time, in that
+  /// order.  CONTACT_RESIDUAL (the detection) goes out as soon as the
+  /// detector has decided, before pseudoinversion, and CONTACT_PINV before
+  /// the particle filter runs (contact::StepListener): a detection waits
+  /// neither for the estimates nor for the filter's start (0.4 ms here).
   /// Without a receive time (tests, fuzzing): every jump of the sample
   /// clock then waits for confirmation (see InputGate).
   void onJointState(const void* data, int size) { onJointState(data, size, InputGate::kUnknownReceiveTime); }
@@ -101,10 +105,24 @@ class Pipeline {
   std::int64_t statuses() const { return statuses_; }
 
  private:
+  /// The estimator's early parts, published as each is final.
+  class Early : public contact::StepListener {
+   public:
+    explicit Early(Pipeline& p) : p_(p) {}
+    void onDetection(const contact::EstimatorOutput&) override;
+    void onPinv(const contact::EstimatorOutput&) override;
+
+   private:
+    Pipeline& p_;
+  };
+
   void process();
   void encodeResidual();
-  void encodeEstimates();
+  void encodePinv();
+  void encodeCpf();
   void encodeParticles();
+  /// emit() inside the timed step: its time is the sink's, kept out of the cycle time.
+  void emitEarly(const std::string& channel, const std::vector<std::uint8_t>& buf, int len);
   void fillStatus(const char* state);
   void emit(const std::string& channel, const std::vector<std::uint8_t>& buf, int len);
   void setPoint(contact_estimation::contact_point_t& pt, int link, const contact::Vec3& p_L, const contact::Vec3& p_B,
@@ -115,6 +133,8 @@ class Pipeline {
   PipelineOptions options_;
   int num_joints_ = 0;
   contact::ContactEstimator estimator_;
+  Early early_{*this};
+  std::int64_t early_ns_ = 0;  ///< time spent publishing inside this cycle's step (with a clock)
   InputSpec spec_;
   InputGate gate_;
   ParsedSample parsed_;
