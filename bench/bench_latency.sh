@@ -21,6 +21,12 @@
 # per-block raw files and latency.json, default a temporary one, removed);
 # TOOL_PRIORITY=N runs publisher/subscriber and the echo under SCHED_FIFO N
 # (chrt), so that on a loaded machine their own wake-ups do not dominate.
+# RESPONDER_CPU (default 0 where there are two CPUs or more, "" for none):
+# the responder, contactd or the echo alike, runs on that CPU (taskset), as a
+# deployed contactd would (--cpu); the publisher and subscriber stay free.
+# Unpinned on this 2-CPU machine, the subscriber was sometimes woken on the
+# CPU contactd was busy on (the filter's 0.4 ms start) and queued behind it:
+# the onset's detection then arrived with the estimate (3 blocks of 6).
 # PYTHON: the interpreter for the summary (default <repo>/.venv/bin/python, else python3).
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -50,6 +56,12 @@ mkdir -p "$out"
 block_s=$(awk -v s="$seconds" -v b="$blocks" 'BEGIN { printf "%.3f", s / b }')
 prefix=""
 [ -n "${TOOL_PRIORITY:-}" ] && prefix="chrt -f $TOOL_PRIORITY"
+if [ -z "${RESPONDER_CPU+set}" ]; then
+  RESPONDER_CPU=""
+  [ "$(nproc)" -ge 2 ] && RESPONDER_CPU=0
+fi
+pin=""
+[ -n "$RESPONDER_CPU" ] && pin="taskset -c $RESPONDER_CPU"
 
 cpu_line() { head -n 1 /proc/stat; }
 
@@ -62,9 +74,9 @@ while [ $b -lt "$blocks" ]; do
     if [ $who = contactd ]; then
       # shellcheck disable=SC2086
       set -- $contactd_args
-      "$build/daemon/contactd" --config "$root/config/lwr4plus.yaml" --lcm-url "$url" "$@" 2>"$log" &
+      $pin "$build/daemon/contactd" --config "$root/config/lwr4plus.yaml" --lcm-url "$url" "$@" 2>"$log" &
     else
-      $prefix "$build/bench/lcm_echo" --url "$url" 2>"$log" &
+      $pin $prefix "$build/bench/lcm_echo" --url "$url" 2>"$log" &
     fi
     pid=$!
     i=0
