@@ -21,12 +21,14 @@
 # per-block raw files and latency.json, default a temporary one, removed);
 # TOOL_PRIORITY=N runs publisher/subscriber and the echo under SCHED_FIFO N
 # (chrt), so that on a loaded machine their own wake-ups do not dominate.
-# RESPONDER_CPU (default 0 where there are two CPUs or more, "" for none):
-# the responder, contactd or the echo alike, runs on that CPU (taskset), as a
-# deployed contactd would (--cpu); the publisher and subscriber stay free.
-# Unpinned on this 2-CPU machine, the subscriber was sometimes woken on the
-# CPU contactd was busy on (the filter's 0.4 ms start) and queued behind it:
-# the onset's detection then arrived with the estimate (3 blocks of 6).
+# RESPONDER_CPU and TOOL_CPU (defaults 0 and 1 where there are two CPUs or
+# more, "" for none): the responder, contactd or the echo alike, runs on one
+# CPU (taskset), as a deployed contactd would (--cpu), and the publisher and
+# subscriber on the other, as a controller would.  Unpinned on this 2-CPU
+# machine (and with the responder alone pinned), the subscriber was sometimes
+# woken on the CPU contactd was busy on (the filter's 0.4 ms start) and
+# queued behind it: the onset's detection then arrived with the estimate
+# (3 blocks of 6, and 2 of 6).
 # PYTHON: the interpreter for the summary (default <repo>/.venv/bin/python, else python3).
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -56,12 +58,20 @@ mkdir -p "$out"
 block_s=$(awk -v s="$seconds" -v b="$blocks" 'BEGIN { printf "%.3f", s / b }')
 prefix=""
 [ -n "${TOOL_PRIORITY:-}" ] && prefix="chrt -f $TOOL_PRIORITY"
+two=0
+[ "$(nproc)" -ge 2 ] && two=1
 if [ -z "${RESPONDER_CPU+set}" ]; then
   RESPONDER_CPU=""
-  [ "$(nproc)" -ge 2 ] && RESPONDER_CPU=0
+  [ $two = 1 ] && RESPONDER_CPU=0
+fi
+if [ -z "${TOOL_CPU+set}" ]; then
+  TOOL_CPU=""
+  [ $two = 1 ] && TOOL_CPU=1
 fi
 pin=""
 [ -n "$RESPONDER_CPU" ] && pin="taskset -c $RESPONDER_CPU"
+toolpin=""
+[ -n "$TOOL_CPU" ] && toolpin="taskset -c $TOOL_CPU"
 
 cpu_line() { head -n 1 /proc/stat; }
 
@@ -96,7 +106,7 @@ while [ $b -lt "$blocks" ]; do
     detection=""
     [ $who = contactd ] && detection="--detection-dump $out/$who-$b.det"
     # shellcheck disable=SC2086
-    $prefix "$build/bench/bench_daemon_latency" --url "$url" --seconds "$block_s" \
+    $toolpin $prefix "$build/bench/bench_daemon_latency" --url "$url" --seconds "$block_s" \
       --dump "$out/$who-$b.lat" $detection >"$out/$who-$b.stdout" 2>>"$out/$who-$b.tool"
     cpu_line >"$out/$who-$b.stat1"
     kill -INT "$pid"
