@@ -434,14 +434,17 @@ TEST(Pipeline, RepeatedOldSamplesNeverStartANewTimeline) {
   EXPECT_EQ(p.counters().resets, 0);
 }
 
-TEST(Pipeline, TimedStatusReportsCycleTimes) {
-  const auto& cfg = defaultConfig();
-  const auto& s = contactScenario();
-  RecordingSink sink(cfg.channels);
+/// The contact scenario's first `samples` through a pipeline timed by the monotonic clock.
+void feedTimed(contactd::Sink& sink, int samples) {
   contactd::PipelineOptions opt;
   opt.clock = &contactd::monotonicNanoseconds;
-  contactd::Pipeline p(cfg, sink, opt);
-  for (int k = 0; k < 1000; ++k) feed(p, s.encoded(k));
+  contactd::Pipeline p(defaultConfig(), sink, opt);
+  for (int k = 0; k < samples; ++k) feed(p, contactScenario().encoded(k));
+}
+
+TEST(Pipeline, TimedStatusReportsCycleTimes) {
+  RecordingSink sink(defaultConfig().channels);
+  feedTimed(sink, 1000);
   ASSERT_GE(sink.status.size(), 5u);
   const auto& st = sink.status.back();
   EXPECT_GT(st.cycle_us_p50, 0.0);
@@ -505,14 +508,10 @@ TEST(Pipeline, TheDetectionAndPinvGoOutBeforeTheFilterRuns) {
 
 TEST(Pipeline, PublishingInsideTheStepIsNotCountedAsTheCycle) {
   const auto& cfg = defaultConfig();
-  const auto& s = contactScenario();
   WhenSink sink(cfg.channels);
   sink.spin_channel = cfg.channels.residual;
   sink.spin_ns = 5000000;  // a sink that takes 5 ms to publish the detection
-  contactd::PipelineOptions opt;
-  opt.clock = &contactd::monotonicNanoseconds;
-  contactd::Pipeline p(cfg, sink, opt);
-  for (int k = 0; k < 250; ++k) feed(p, s.encoded(k));
+  feedTimed(sink, 250);
   ASSERT_GE(sink.status.size(), 1u);
   const auto& st = sink.status.back();
   EXPECT_GT(st.cycle_us_p50, 0.0);
