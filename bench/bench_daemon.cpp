@@ -271,21 +271,13 @@ void repeatedRuns(const contactd::DaemonConfig& cfg, const contactd_testing::Syn
     printStats("the work's own: least of the runs", stats(least));
   else
     std::printf("  the runs' filter cycles differ in number: no per-cycle least\n");
-  std::sort(gaps.begin(), gaps.end());
-  long over5 = 0;
-  double stopped = 0.0;
-  for (double g : gaps) {
-    over5 += g >= 5.0 ? 1 : 0;
-    stopped += g;
-  }
-  const auto q = [&](double p) {
-    return gaps.empty() ? 0.0 : gaps[static_cast<std::size_t>(p * static_cast<double>(gaps.size() - 1))];
-  };
+  const long over5 = std::count_if(gaps.begin(), gaps.end(), [](double g) { return g >= 5.0; });
+  const Stats g = stats(gaps);  // the same percentiles as every other line
   std::printf(
       "  machine: %.0f stops per s (%.0f of 5 us or more), p50 %.1f p90 %.1f p99 %.1f max %.1f us, %.2f %% of "
       "the time (%.1f s scanned)\n",
-      static_cast<double>(gaps.size()) / scanned, static_cast<double>(over5) / scanned, q(0.5), q(0.9), q(0.99),
-      gaps.empty() ? 0.0 : gaps.back(), 100.0 * 1e-6 * stopped / scanned, scanned);
+      static_cast<double>(g.n) / scanned, static_cast<double>(over5) / scanned, g.p50, g.p90, g.p99, g.max,
+      100.0 * 1e-6 * g.mean * static_cast<double>(g.n) / scanned, scanned);
 }
 
 /// --collect: callgrind collects only the heavy (or light) filter cycles.

@@ -86,6 +86,11 @@ def detection(directory, blocks):
     lat.sort()
     row = {name: percentile(lat, p) for name, p in PERCENTILES}
     row.update(max=lat[-1], lost=lost, starts=starts)
+    if starts:
+        # Per latency over the blocks: the median (upper, for an even count) and the range.
+        for key in ("detection_us", "estimate_us"):
+            v = sorted(x[key] for x in starts)
+            row[f"start_{key}"] = {"median": v[len(v) // 2], "min": v[0], "max": v[-1]}
     return row
 
 
@@ -168,13 +173,11 @@ def main(argv=None):
         print(f"  {key} {x['value_us']:.1f} us <= {rule} = {x['bound_us']:.1f} us: {verdict}")
     print(f"  lost {t['lost']['value']} = 0: {'PASS' if t['lost']['pass'] else 'FAIL'}")
     if d and d["starts"]:
-        det_us = sorted(x["detection_us"] for x in d["starts"])
-        est_us = sorted(x["estimate_us"] for x in d["starts"])
-        mid = len(det_us) // 2
+        dt, es = d["start_detection_us"], d["start_estimate_us"]
         print(
-            f"the filter's start ({len(det_us)} blocks): detection {det_us[mid]:.1f} us,"
-            f" estimate {est_us[mid]:.1f} us (medians; ranges"
-            f" {det_us[0]:.1f}-{det_us[-1]:.1f} and {est_us[0]:.1f}-{est_us[-1]:.1f})"
+            f"the filter's start ({len(d['starts'])} blocks): detection {dt['median']:.1f} us,"
+            f" estimate {es['median']:.1f} us (medians; ranges"
+            f" {dt['min']:.1f}-{dt['max']:.1f} and {es['min']:.1f}-{es['max']:.1f})"
         )
     (a.directory / "latency.json").write_text(json.dumps(r, indent=2) + "\n")
     return 0

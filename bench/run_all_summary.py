@@ -271,12 +271,11 @@ def main(argv=None):
                 st,
             )
             if det["starts"]:
-                dd = sorted(x["detection_us"] for x in det["starts"])
-                ee = sorted(x["estimate_us"] for x in det["starts"])
+                dt, es = det["start_detection_us"], det["start_estimate_us"]
                 add(
                     "  the filter's start: detection / estimate (us)",
-                    f"{dd[len(dd) // 2]:.1f} / {ee[len(ee) // 2]:.1f}",
-                    f"medians of {len(dd)} blocks",
+                    f"{dt['median']:.1f} / {es['median']:.1f}",
+                    f"medians of {len(det['starts'])} blocks",
                     "",
                     "reported",
                     "-",

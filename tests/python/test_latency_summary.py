@@ -64,6 +64,7 @@ def test_summary_adds_the_detection_and_the_filter_starts(tmp_path):
     # 1..10 and 20 us pooled, one lost: p50 at rank 6 of 11.
     assert d["p50"] == 6.0 and d["max"] == 20.0 and d["lost"] == 1
     assert d["starts"] == [{"detection_us": 12.5, "estimate_us": 480.0}]
+    assert d["start_estimate_us"] == {"median": 480.0, "min": 480.0, "max": 480.0}
     # One block without its .det file: no pooled detection (not a partial one).
     (tmp_path / "contactd-1.det").unlink()
     assert "detection" not in latency_summary.summarise(tmp_path, 2)
