@@ -112,3 +112,67 @@ def test_write_log_in_chunks_is_byte_identical(tmp_path, name, force, start):
         assert 0 < forced < len(data.truth)
     else:
         assert forced == 0
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--source-id", "7"],
+        ["--source-id", "-3", "--auth-key", "KEY"],
+        ["--legacy-joint-state"],
+        ["--source-id", "9", "--joint-channel", "ARM_JS", "--truth-channel", "ARM_TRUTH"],
+        ["--source-id", "5", "--start-utime", "1700000000123457"],
+    ],
+)
+def test_contact_sim_log_in_chunks_is_byte_identical(tmp_path, monkeypatch, capsys, extra):
+    """contact-sim to a file writes a chunk at a time (_chunk_events, also
+    for joint_state_v2_t: source, sequence, MAC, channels): the same bytes
+    and the same summary line as a sample at a time (_encode_sample)."""
+    scen = tmp_path / "s.yaml"
+    with open(os.path.join(SCEN, "paper_link6.yaml")) as f:
+        d = yaml.safe_load(f)
+    # On and off inside chunks, and a last chunk that is not full.
+    d.update({"duration": 1.7})
+    d["force"].update({"onset": 0.61, "ramp": 0.2, "end": 1.33})
+    d["model"]["urdf"] = os.path.join(SCEN, d["model"]["urdf"])
+    scen.write_text(yaml.safe_dump(d))
+    if "KEY" in extra:
+        key = tmp_path / "key"
+        key.write_bytes(b"k" * 32)
+        os.chmod(key, 0o600)
+        extra = [str(key) if x == "KEY" else x for x in extra]
+    out = {}
+    for bulk in (True, False):
+        monkeypatch.setattr(simmod, "BULK_LOG", bulk)
+        log = tmp_path / f"{bulk}.lcmlog"
+        capsys.readouterr()
+        assert simmod.main([str(scen), "-o", str(log), "-q", *extra]) == 0
+        line = capsys.readouterr().err
+        out[bulk] = (log.read_bytes(), line.split(";")[0])
+    assert out[True][1] == out[False][1] and "1701 samples" in out[True][1]
+    a, b = out[True][0], out[False][0]
+    assert len(a) == len(b) and a == b
+    from contact_tools import logdata
+
+    events = list(logdata.read_events(tmp_path / "True.lcmlog"))
+    channels = {ch for _, ch, _ in events}
+    want = {"ARM_JS", "ARM_TRUTH"} if "ARM_JS" in extra else {"JOINT_STATE", "CONTACT_TRUTH"}
+    assert channels == want and len(events) == 2 * 1701
+
+
+def test_collect_chunks_is_collect():
+    """sim.collect_chunks (contact-sim's result from its chunks) equals
+    collect over the samples of the same chunks, field by field."""
+    sim = simmod.build_simulation(_scenario("paper_link6", onset=0.5, ramp=0.2, end=1.4))
+    chunks = list(sim.sample_chunks())
+    a = simmod.collect_chunks(sim, chunks)
+    other = simmod.build_simulation(_scenario("paper_link6", onset=0.5, ramp=0.2, end=1.4))
+    b = simmod.collect(other, other.samples())
+    fields = ("t", "q", "v", "tau_meas", "q_true", "v_true", "q_des", "tau_cmd")
+    fields += ("tau_ext_true", "force_base", "point_base", "qdd_true", "tau_sensor")
+    for field in fields:
+        x, y = getattr(a, field), getattr(b, field)
+        assert x.shape == y.shape and np.array_equal(x, y), field
+    assert a.link_index == b.link_index and a.link_name == b.link_name
+    assert np.array_equal(a.point_link, b.point_link)
+    assert simmod.collect_chunks(sim, []).q.shape == (0, sim.n)

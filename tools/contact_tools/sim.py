@@ -16,6 +16,8 @@ needs no LCM, so evaluation and benchmark scripts can call it directly.
 
 import argparse
 import dataclasses
+import hashlib
+import hmac
 import math
 import os
 import pathlib
@@ -430,6 +432,38 @@ def collect(simulation, samples):
     )
 
 
+def collect_chunks(simulation, chunks):
+    """collect() of the samples of sample_chunks() chunks, from the chunks'
+    arrays (the same SimResult, without a Sample per sample)."""
+    chunks = list(chunks)
+    n = simulation.n
+
+    def stack(key, width):
+        if not chunks:
+            return np.zeros((0, width))
+        return np.concatenate([c[key] for c in chunks])
+
+    force = simulation.force
+    return SimResult(
+        t=np.concatenate([c["times"] for c in chunks]) if chunks else np.zeros(0),
+        q=stack("q_meas", n),
+        v=stack("v_meas", n),
+        tau_meas=stack("tau_meas", n),
+        q_true=stack("q_true", n),
+        v_true=stack("v_true", n),
+        q_des=stack("q_des", n),
+        tau_cmd=stack("tau_cmd", n),
+        tau_ext_true=stack("tau_ext", n),
+        force_base=stack("force_base", 3),
+        point_base=stack("point_base", 3),
+        point_link=None if force is None else force.point_L.copy(),
+        link_name="" if force is None else force.link_name,
+        link_index=simulation.link_index,
+        qdd_true=stack("qdd", n),
+        tau_sensor=stack("tau_sensor", n),
+    )
+
+
 def run_simulation(scenario_or_path, duration=None, seed=None, noise=True):
     """Run a scenario to the end and return its SimResult (no LCM)."""
     sim = build_simulation(scenario_or_path, duration=duration, seed=seed, noise=noise)
@@ -470,12 +504,27 @@ def write_log(sim, path, start=0.0, generated=False):
     return path
 
 
-def _chunk_events(sim, chunk, keep, number):
+def _chunk_events(
+    sim,
+    chunk,
+    keep,
+    number,
+    joint=None,
+    joint_channel=None,
+    truth_channel=None,
+    start_utime=0,
+):
     """(bytes, channels) of the JOINT_STATE and CONTACT_TRUTH events of the
     rows `keep` of a sample_chunks() chunk, event numbers from `number`:
     what write_event(utime, ..., _encode_sample(...)) writes for each of
     those samples, built as numpy records (one per sample and kind: with a
-    contact or without) instead of message by message."""
+    contact or without) instead of message by message.
+
+    joint: None for joint_state_t (contract.pack_joint_state's bytes), or a
+    JointStateV2Encoder (its bytes: its source, its next sequence numbers,
+    which it advances by the rows written, its MAC key); joint_channel,
+    truth_channel: the channels (default JOINT_STATE, CONTACT_TRUTH);
+    start_utime: added to every utime and log timestamp (us)."""
     from contact_tools import contract, logdata
 
     types = contract.lcm_types()
@@ -484,12 +533,16 @@ def _chunk_events(sim, chunk, keep, number):
         return b"", []
     n = sim.n
     # utime as int(round(t * 1e6)) of t = (k0 + j) * dt: both round half to even.
-    utime = np.round(chunk["times"][rows] * 1e6).astype(np.int64)
+    utime = np.round(chunk["times"][rows] * 1e6).astype(np.int64) + np.int64(start_utime)
     contact = np.zeros(rows.size, dtype=bool)
     if sim.force is not None:
         contact = np.linalg.norm(chunk["force_base"][rows], axis=1) > 0.0
-    joint_ch, truth_ch = contract.JOINT_STATE.encode(), contract.CONTACT_TRUTH.encode()
-    joint_data = 8 + 8 + 4 + 24 * n
+    joint_name = joint_channel or contract.JOINT_STATE
+    truth_name = truth_channel or contract.CONTACT_TRUTH
+    joint_ch, truth_ch = joint_name.encode("ascii"), truth_name.encode("ascii")
+    v2 = joint is not None
+    mac_size = 32 if v2 and joint.key is not None else 0
+    joint_data = 8 + 8 + 4 + 24 * n + (8 + 8 + 4 + mac_size if v2 else 0)
 
     def header(prefix, channel, datalen):
         fields = [
@@ -514,14 +567,17 @@ def _chunk_events(sim, chunk, keep, number):
         truth_data = 8 + 29 + (8 + len(name) + 1 + 88 if with_contact else 0) + 4
         jf, jc = header("j_", joint_ch, joint_data)
         tf, tc = header("t_", truth_ch, truth_data)
-        fields = jf + [
-            ("j_fp", "S8"),
-            ("j_utime", ">i8"),
+        fields = jf + [("j_fp", "S8"), ("j_utime", ">i8")]
+        if v2:
+            fields += [("source_id", ">i8"), ("sequence", ">i8")]
+        fields += [
             ("num_joints", ">i4"),
             ("q", ">f8", (n,)),
             ("v", ">f8", (n,)),
             ("tau", ">f8", (n,)),
         ]
+        if v2:
+            fields += [("mac_length", ">i4")] + ([("mac", "S32")] if mac_size else [])
         fields += tf + [
             ("t_fp", "S8"),
             ("t_utime", ">i8"),
@@ -547,13 +603,21 @@ def _chunk_events(sim, chunk, keep, number):
         rec["j_number"], rec["t_number"] = ids, ids + 1
         rec["j_stamp"] = rec["t_stamp"] = rec["j_utime"] = rec["t_utime"] = utime[a:b]
         rec["j_channel"], rec["t_channel"] = joint_ch, truth_ch
-        rec["j_fp"] = types.joint_state_t._get_packed_fingerprint()
         rec["num_joints"] = n
         rec["q"], rec["v"], rec["tau"] = (
             chunk["q_meas"][at],
             chunk["v_meas"][at],
             chunk["tau_meas"][at],
         )
+        if v2:
+            rec["j_fp"] = types.joint_state_v2_t._get_packed_fingerprint()
+            rec["source_id"] = joint.source_id
+            rec["sequence"] = joint.sequence + 1 + np.arange(a, b, dtype=np.int64)
+            rec["mac_length"] = mac_size
+            if mac_size:
+                _sign_records(rec, joint.key, joint_ch)
+        else:
+            rec["j_fp"] = types.joint_state_t._get_packed_fingerprint()
         rec["t_fp"] = types.contact_estimate_t._get_packed_fingerprint()
         rec["method"] = types.contact_estimate_t.METHOD_GROUND_TRUTH
         if with_contact:
@@ -568,8 +632,26 @@ def _chunk_events(sim, chunk, keep, number):
             values[:, 9] = 1.0  # probability
             values[:, 10] = 0.0  # spread
         parts.append(rec.tobytes())
-    channels = [contract.JOINT_STATE, contract.CONTACT_TRUTH] * rows.size
+    if v2:
+        joint.sequence += int(rows.size)
+    channels = [joint_name, truth_name] * rows.size
     return b"".join(parts), channels
+
+
+def _sign_records(rec, key, channel):
+    """Fill rec["mac"] of _chunk_events' joint_state_v2_t records: the
+    HMAC-SHA256 of channel || 0x00 || each message's bytes before
+    mac_length (contract.joint_state_mac), one record at a time."""
+    dtype = rec.dtype
+    start = dtype.fields["j_fp"][1]
+    end = dtype.fields["mac_length"][1]
+    size = dtype.itemsize
+    raw = rec.tobytes()
+    prefix = channel + b"\0"
+    mac = rec["mac"]
+    for i in range(rec.size):
+        base = i * size
+        mac[i] = hmac.new(key, prefix + raw[base + start : base + end], hashlib.sha256).digest()
 
 
 def _encode_sample(sim, sample, utime, encode_joint=None, generated=False):
@@ -762,6 +844,11 @@ def parse_args(argv=None):
     return args
 
 
+#: contact-sim writes a log in chunks (_chunk_events) where it can; False:
+#: a sample at a time (_encode_sample), the reference the tests hold it to.
+BULK_LOG = True
+
+
 def main(argv=None):
     """Entry point of contact-sim; returns the exit status."""
     args = parse_args(argv)
@@ -815,8 +902,28 @@ def main(argv=None):
     wall0 = time.perf_counter()
     next_report = 1.0
     failed = False
+    # To a file with the C++ plant: the same events a chunk at a time
+    # (_chunk_events), without a Sample per sample.
+    bulk = BULK_LOG and not args.live and getattr(sim, "fast_plant", None) is not None
     try:
-        for sample in sim.samples():
+        for chunk in sim.sample_chunks() if bulk else ():
+            data, channels = _chunk_events(
+                sim,
+                chunk,
+                np.ones(len(chunk["times"]), dtype=bool),
+                sink.next_number,
+                joint=encode_joint,
+                joint_channel=args.joint_channel,
+                truth_channel=args.truth_channel,
+                start_utime=args.start_utime,
+            )
+            sink.write_encoded(data, channels)
+            kept.append(chunk)
+            t_last = float(chunk["times"][-1])
+            if t_last >= next_report:
+                say(f"{t_last:.1f} / {sc.duration:g} s simulated ({time.perf_counter() - wall0:.1f} s wall)")
+                next_report = math.floor(t_last) + 1.0
+        for sample in () if bulk else sim.samples():
             utime = args.start_utime + int(round(sample.t * 1e6))
             joint, truth = _encode_sample(sim, sample, utime, encode_joint)
             if args.live:
@@ -848,7 +955,7 @@ def main(argv=None):
             failed = True
     if failed:
         return 1
-    result = collect(sim, kept)
+    result = collect_chunks(sim, kept) if bulk else collect(sim, kept)
     wall = time.perf_counter() - wall0
     where = args.lcm_url if args.live else args.output
     if late:
