@@ -1,6 +1,6 @@
 // contactd's per-cycle compute and replay throughput (no timing asserts).
 //
-//   bench_daemon [--config FILE] [--seconds S] [--joints-config FILE]
+//   bench_daemon [--config FILE] [--seconds S] [--joints-config FILE] [--least-dump FILE]
 //   valgrind --tool=callgrind --collect-atstart=no bench_daemon --collect heavy|light [--seconds S] [--config FILE]
 //
 // --collect: instructions per filter-running cycle, heavy (ends an iteration
@@ -27,6 +27,8 @@
 //    least of the runs (the work is deterministic, so that is the cycle's
 //    own cost where the machine left it alone at least once), beside the
 //    stops per second and their lengths.  A stop of ~20 us in 0.5-1 % of
+//    --least-dump FILE writes 1a's per-cycle times (cycle, least, each run's), to see which
+//    cycles of the work are the slow ones.
 //    the cycles is what moves a p99; the fixed-work loop's p99 misses it
 //    when fewer than 1 % of its cycles are hit.
 //    1b. Contact-free cycles with the detector's model-error term off and on
@@ -221,7 +223,7 @@ Run runPipeline(const contactd::DaemonConfig& cfg, const contactd_testing::Synth
 /// second of filter time, beside the scans' stops of 5 us or more per
 /// second: if the machine's stops are what slows the cycles, the two agree.
 void repeatedRuns(const contactd::DaemonConfig& cfg, const contactd_testing::SyntheticScenario& scen,
-                  long baseline_iterations, const Run& first) {
+                  long baseline_iterations, const Run& first, const std::string& least_dump) {
   constexpr int kRepeats = 5;
   constexpr double kScanSeconds = 1.0;
   std::vector<Run> runs;
@@ -267,9 +269,24 @@ void repeatedRuns(const contactd::DaemonConfig& cfg, const contactd_testing::Syn
   std::sort(p99s.begin(), p99s.end());
   std::printf("  filter p99, median of the %d runs: %.1f us (runs %.1f-%.1f)\n", kRepeats, p99s[kRepeats / 2],
               p99s.front(), p99s.back());
-  if (same)
+  if (same) {
     printStats("the work's own: least of the runs", stats(least));
-  else
+    if (!least_dump.empty()) {
+      FILE* f = std::fopen(least_dump.c_str(), "w");
+      if (f == nullptr) {
+        std::fprintf(stderr, "bench_daemon: cannot write %s\n", least_dump.c_str());
+      } else {
+        std::fprintf(f, "# filter-running cycle, its least over the runs (us), then each run's (us)\n");
+        for (std::size_t i = 0; i < n; ++i) {
+          std::fprintf(f, "%zu %.3f", i, least[i]);
+          for (const Run& r : runs) std::fprintf(f, " %.3f", r.filter_active[i]);
+          std::fprintf(f, "\n");
+        }
+        std::fclose(f);
+        std::printf("  per-cycle times written to %s\n", least_dump.c_str());
+      }
+    }
+  } else
     std::printf("  the runs' filter cycles differ in number: no per-cycle least\n");
   const long over5 = std::count_if(gaps.begin(), gaps.end(), [](double g) { return g >= 5.0; });
   const Stats g = stats(gaps);  // the same percentiles as every other line
@@ -319,6 +336,7 @@ int main(int argc, char** argv) {
   double seconds = 60.0;
   std::string joints_config = std::string(CONTACT_SOURCE_DIR) + "/config/serial12/contactd.yaml";
   std::string collect;  // heavy | light: callgrind instructions per cycle of that kind (collectCycles)
+  std::string least_dump;  // section 1a's per-cycle times (the least and every run's), one line per cycle
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--config")
@@ -329,6 +347,8 @@ int main(int argc, char** argv) {
       joints_config = argv[i + 1];
     else if (a == "--collect")
       collect = argv[i + 1];
+    else if (a == "--least-dump")
+      least_dump = argv[i + 1];
   }
   if (!collect.empty() && collect != "heavy" && collect != "light") {
     std::fprintf(stderr, "bench_daemon: --collect must be heavy or light, got '%s'\n", collect.c_str());
@@ -360,7 +380,7 @@ int main(int argc, char** argv) {
     std::printf("  steal over the run: %.2f %% of CPU time (/proc/stat; -1: unknown)\n", r.steal_pct);
     std::printf("  filter p99 %.1f us; the same ratio to a quiet baseline (p99 = p50): %.1f us\n", f.p99,
                 f.p99 * b.p50 / b.p99);
-    repeatedRuns(cfg, scen, iterations, r);
+    repeatedRuns(cfg, scen, iterations, r, least_dump);
   }
 
   // 1b. Model-error term off / on, contact-free cycles (the filter is off there).
