@@ -27,10 +27,10 @@
 //    least of the runs (the work is deterministic, so that is the cycle's
 //    own cost where the machine left it alone at least once), beside the
 //    stops per second and their lengths.  A stop of ~20 us in 0.5-1 % of
-//    --least-dump FILE writes 1a's per-cycle times (cycle, least, each run's), to see which
-//    cycles of the work are the slow ones.
 //    the cycles is what moves a p99; the fixed-work loop's p99 misses it
-//    when fewer than 1 % of its cycles are hit.
+//    when fewer than 1 % of its cycles are hit.  --least-dump FILE writes
+//    1a's per-cycle times (cycle, least, each run's), to see which cycles
+//    of the work are the slow ones.
 //    1b. Contact-free cycles with the detector's model-error term off and on
 //    (a dense 64 x 64 factor: 43 regressor columns, friction and offsets,
 //    the size contact-identify --friction --offsets writes for the LWR4+),
