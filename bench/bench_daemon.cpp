@@ -335,7 +335,7 @@ int main(int argc, char** argv) {
   std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
   double seconds = 60.0;
   std::string joints_config = std::string(CONTACT_SOURCE_DIR) + "/config/serial12/contactd.yaml";
-  std::string collect;  // heavy | light: callgrind instructions per cycle of that kind (collectCycles)
+  std::string collect;     // heavy | light: callgrind instructions per cycle of that kind (collectCycles)
   std::string least_dump;  // section 1a's per-cycle times (the least and every run's), one line per cycle
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];

@@ -902,6 +902,10 @@ def main(argv=None):
     wall0 = time.perf_counter()
     next_report = 1.0
     failed = False
+
+    def progress(t):
+        say(f"{t:.1f} / {sc.duration:g} s simulated ({time.perf_counter() - wall0:.1f} s wall)")
+
     # To a file with the C++ plant: the same events a chunk at a time
     # (_chunk_events), without a Sample per sample.
     bulk = BULK_LOG and not args.live and getattr(sim, "fast_plant", None) is not None
@@ -921,7 +925,7 @@ def main(argv=None):
             kept.append(chunk)
             t_last = float(chunk["times"][-1])
             if t_last >= next_report:
-                say(f"{t_last:.1f} / {sc.duration:g} s simulated ({time.perf_counter() - wall0:.1f} s wall)")
+                progress(t_last)
                 next_report = math.floor(t_last) + 1.0
         for sample in () if bulk else sim.samples():
             utime = args.start_utime + int(round(sample.t * 1e6))
@@ -937,10 +941,7 @@ def main(argv=None):
             sink.publish(args.truth_channel, utime, truth)
             kept.append(sample)
             if sample.t >= next_report:
-                say(
-                    f"{sample.t:.1f} / {sc.duration:g} s simulated "
-                    f"({time.perf_counter() - wall0:.1f} s wall)"
-                )
+                progress(sample.t)
                 next_report += 1.0
     except KeyboardInterrupt:
         say("interrupted")
