@@ -9,10 +9,12 @@ estimates with the shipped config/lwr4plus.yaml, and the per-sample errors
 of the published estimate (CONTACT_CPF contacts[0]) against the MuJoCo truth
 are summarised per family:
 
-  press    press and hold, fingertip radius 2 mm / 1 cm / 2 cm, random points
-           on links 4-7, 20-35 N tilted 10-35 deg, paper trajectory; last
-           0.5 s of full force; and 1 cm on random points of links 2-3
-           (truth within max(2 cm, 2 x spread) of a reported mode)
+  press    press and hold, random points, 20-35 N tilted 10-35 deg, paper
+           trajectory; last 0.5 s of full force: fingertip radius 2 mm and
+           2 cm at 8 points of links 4-7, 1 cm at 50 points of links 2-7
+           (the issue's 50 pushes: 34 on links 4-7, press_r10, the first 8
+           at the other radii's points, and 16 on links 2-3, press_l23,
+           truth within max(2 cm, 2 x spread) of a reported mode)
   slide    links 4-7 along the link at 1, 2, 5 cm/s (links 6 and 7: at most
            6 and 3 cm of path); over the slide after its first 0.5 s
   varying  10-40 N at 0.2 and 1 Hz, links 4-7; over the plateau after 1 s
@@ -257,6 +259,40 @@ def cases(quick):
     d["pushes"] = []
     d["duration"] = 10.0 if quick else 60.0
     out.append(("fast_contact_free", "fast_contact_free", d, {}))
+    if not quick:
+        out += more_presses()
+    return out
+
+
+#: The issue's probe targets are over 50 pushes of the 1 cm fingertip on
+#: links 2-7; cases() draws 8 on links 4-7 and 8 on links 2-3 first (the
+#: cases of stops 16-29), more_presses the other 34 after every other case,
+#: from a generator of their own, so that no earlier case changes.
+PRESS_R10_CASES = 34  # links 4-7 (press_r10), 8.5 per link
+PRESS_L23_CASES = 16  # links 2-3 (press_l23), 8 per link
+
+
+def more_presses():
+    """The press_r10 cases 8-33 and press_l23 cases 8-15: the same draws as
+    cases() makes for cases 0-7 (link by case number, point from the seeded
+    surface sampler, 20-35 N tilted 10-35 degrees either way), from
+    numpy.random.default_rng(90)."""
+    rng = np.random.default_rng(90)
+    out = []
+    for family, links, first, count, seed, point_seed in (
+        ("press_r10", DISTAL, 8, PRESS_R10_CASES, 100, 9000),
+        ("press_l23", PROXIMAL, 8, PRESS_L23_CASES, 150, 9500),
+    ):
+        for k in range(first, count):
+            d = base()
+            d["probe"]["radius"] = 0.01
+            d["seed"] = seed + k
+            link = links[k % len(links)]
+            tilt = float(rng.uniform(10, 35)) * float(rng.choice([-1, 1]))
+            magnitude = float(rng.uniform(20, 35))
+            pt = surface_point(link, point_seed + k)
+            d["pushes"] = [push(link, pt, magnitude, 2.0, 10.0, tilt)]
+            out.append((f"{family}_{k}", family, d, {"span": (9.3, 9.8)}))
     return out
 
 
