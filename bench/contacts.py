@@ -140,13 +140,17 @@ def cases(quick):
             d["seed"] = 100 + k
             link, pt, mag, tilt = rand_push(k, 9000 + k)
             d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt)]
-            out.append((f"press_{tag}_{k}", f"press_{tag}", d, {"span": (9.3, 9.8)}))
+            spec = {"span": (9.3, 9.8)}
+            if tag == "r10":  # the issue's 50 pushes: redrawn points of their own
+                spec["redraw_seed"] = 10 * (9000 + k)
+            out.append((f"press_{tag}_{k}", f"press_{tag}", d, spec))
     for k in range(2 if quick else 8):
         d = base()
         d["seed"] = 150 + k
         link, pt, mag, tilt = rand_push(k, 9500 + k, PROXIMAL)
         d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt)]
-        out.append((f"press_l23_{k}", "press_l23", d, {"span": (9.3, 9.8)}))
+        spec = {"span": (9.3, 9.8), "redraw_seed": 10 * (9500 + k)}
+        out.append((f"press_l23_{k}", "press_l23", d, spec))
     # The paper's points (its link-6 and link-3 cases, 1 cm fingertip).
     d = base()
     out.append(("press_paper6", "press_paper6", d, {"span": (9.3, 9.8)}))
@@ -292,7 +296,10 @@ def more_presses():
             magnitude = float(rng.uniform(20, 35))
             pt = surface_point(link, point_seed + k)
             d["pushes"] = [push(link, pt, magnitude, 2.0, 10.0, tilt)]
-            out.append((f"{family}_{k}", family, d, {"span": (9.3, 9.8)}))
+            # Redrawn points of their own (at most 5 per case), as cases 0-7:
+            # two cases on one link must not share a redrawn point.
+            spec = {"span": (9.3, 9.8), "redraw_seed": 10 * (point_seed + k)}
+            out.append((f"{family}_{k}", family, d, spec))
     return out
 
 
@@ -331,7 +338,22 @@ def not_held(path, pushes, span):
     return why
 
 
-def simulate(name, d, out_dir, hold_span=None):
+#: Seeds of the points a redrawn push gets: 77000 + 1000 x (the redraw) + 10
+#: x (the onset, s), the same for every case on a link (so two cases redrawn
+#: on one link at one onset got one point), unless the case has its own (spec
+#: "redraw_seed": its k-th redraw is that + k), as the 50 pushes of the 1 cm
+#: fingertip have since stop 30; the other families keep theirs, so that their
+#: logs stay comparable.
+REDRAW_SEED = 77000
+
+
+def redraw_point_seed(redraw_seed, redrawn, onset):
+    if redraw_seed is None:
+        return REDRAW_SEED + 1000 * redrawn + int(onset * 10)
+    return redraw_seed + redrawn
+
+
+def simulate(name, d, out_dir, hold_span=None, redraw_seed=None):
     """The case's log in OUT/sim, simulated unless one of the same scenario
     is there. With hold_span (press and hold), a fingertip that does not hold
     its link over it (not_held) gets another point like an unreachable one.
@@ -341,6 +363,8 @@ def simulate(name, d, out_dir, hold_span=None):
     path = sim_dir / (name + ".lcmlog")
     meta_path = sim_dir / (name + ".json")
     key = _digest(d, {"hold_span": hold_span}) if hold_span else _digest(d)
+    if redraw_seed is not None:
+        key = _digest(key, {"redraw_seed": redraw_seed})
     if path.exists() and meta_path.exists():
         meta = json.loads(meta_path.read_text())
         if meta.get("key") == key:
@@ -366,7 +390,8 @@ def simulate(name, d, out_dir, hold_span=None):
                 raise
             redrawn += 1
             for p in hit:
-                p["point"] = surface_point(p["link"], 77000 + 1000 * redrawn + int(p["onset"] * 10))
+                seed = redraw_point_seed(redraw_seed, redrawn, p["onset"])
+                p["point"] = surface_point(p["link"], seed)
     pushes = [
         {"link": p.cfg.link, "onset": p.cfg.onset, "end": p.cfg.end, "ramp": p.cfg.ramp}
         for p in s.pushes
@@ -383,6 +408,8 @@ def job(task):
     # configuration and contactd are unchanged.
     hold = spec["span"] if family.startswith("press") else None
     key = _digest(d, cfg_key, {"hold_span": hold}) if hold else _digest(d, cfg_key)
+    if spec.get("redraw_seed") is not None:
+        key = _digest(key, {"redraw_seed": spec["redraw_seed"]})
     cached = out_dir / ("results" + tag) / (name + ".json")
     if cached.exists():
         res = json.loads(cached.read_text())
@@ -390,7 +417,9 @@ def job(task):
             return res
     t0 = time.time()
     try:
-        sim_log, surface, pushes, redrawn = simulate(name, d, out_dir, hold)
+        sim_log, surface, pushes, redrawn = simulate(
+            name, d, out_dir, hold, spec.get("redraw_seed")
+        )
     except scn.ScenarioError as exc:
         log(f"{name}: left out: {exc}")
         return {"name": name, "family": family, "unreachable": str(exc), "key": key}
