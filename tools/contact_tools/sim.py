@@ -401,67 +401,65 @@ def build_simulation(scenario_or_path, duration=None, seed=None, noise=True, ref
     return Simulation(scenario, reference=reference)
 
 
+#: SimResult's per-sample arrays: (field, Sample attribute, sample_chunks()
+#: key, width: None for one per joint).
+_RESULT_ARRAYS = (
+    ("q", "q", "q_meas", None),
+    ("v", "v", "v_meas", None),
+    ("tau_meas", "tau_meas", "tau_meas", None),
+    ("q_true", "q_true", "q_true", None),
+    ("v_true", "v_true", "v_true", None),
+    ("q_des", "q_des", "q_des", None),
+    ("tau_cmd", "tau_cmd", "tau_cmd", None),
+    ("tau_ext_true", "tau_ext", "tau_ext", None),
+    ("force_base", "force_base", "force_base", 3),
+    ("point_base", "point_base", "point_base", 3),
+    ("qdd_true", "qdd_true", "qdd", None),
+    ("tau_sensor", "tau_sensor", "tau_sensor", None),
+)
+
+
+def _sim_result(simulation, t, column):
+    """The SimResult of times t whose arrays column(Sample attribute,
+    sample_chunks() key, width) gives."""
+    force = simulation.force
+    arrays = {
+        field: column(attr, key, simulation.n if width is None else width)
+        for field, attr, key, width in _RESULT_ARRAYS
+    }
+    return SimResult(
+        t=t,
+        point_link=None if force is None else force.point_L.copy(),
+        link_name="" if force is None else force.link_name,
+        link_index=simulation.link_index,
+        **arrays,
+    )
+
+
 def collect(simulation, samples):
     """Stack an iterable of Sample into a SimResult."""
     samples = list(samples)
 
-    def stack(name, width):
+    def stack(attr, _key, width):
         if not samples:
             return np.zeros((0, width))
-        return np.array([getattr(s, name) for s in samples])
+        return np.array([getattr(s, attr) for s in samples])
 
-    n = simulation.n
-    force = simulation.force
-    return SimResult(
-        t=np.array([s.t for s in samples]),
-        q=stack("q", n),
-        v=stack("v", n),
-        tau_meas=stack("tau_meas", n),
-        q_true=stack("q_true", n),
-        v_true=stack("v_true", n),
-        q_des=stack("q_des", n),
-        tau_cmd=stack("tau_cmd", n),
-        tau_ext_true=stack("tau_ext", n),
-        force_base=stack("force_base", 3),
-        point_base=stack("point_base", 3),
-        point_link=None if force is None else force.point_L.copy(),
-        link_name="" if force is None else force.link_name,
-        link_index=simulation.link_index,
-        qdd_true=stack("qdd_true", n),
-        tau_sensor=stack("tau_sensor", n),
-    )
+    return _sim_result(simulation, np.array([s.t for s in samples]), stack)
 
 
 def collect_chunks(simulation, chunks):
     """collect() of the samples of sample_chunks() chunks, from the chunks'
     arrays (the same SimResult, without a Sample per sample)."""
     chunks = list(chunks)
-    n = simulation.n
 
-    def stack(key, width):
+    def stack(_attr, key, width):
         if not chunks:
             return np.zeros((0, width))
         return np.concatenate([c[key] for c in chunks])
 
-    force = simulation.force
-    return SimResult(
-        t=np.concatenate([c["times"] for c in chunks]) if chunks else np.zeros(0),
-        q=stack("q_meas", n),
-        v=stack("v_meas", n),
-        tau_meas=stack("tau_meas", n),
-        q_true=stack("q_true", n),
-        v_true=stack("v_true", n),
-        q_des=stack("q_des", n),
-        tau_cmd=stack("tau_cmd", n),
-        tau_ext_true=stack("tau_ext", n),
-        force_base=stack("force_base", 3),
-        point_base=stack("point_base", 3),
-        point_link=None if force is None else force.point_L.copy(),
-        link_name="" if force is None else force.link_name,
-        link_index=simulation.link_index,
-        qdd_true=stack("qdd", n),
-        tau_sensor=stack("tau_sensor", n),
-    )
+    t = np.concatenate([c["times"] for c in chunks]) if chunks else np.zeros(0)
+    return _sim_result(simulation, t, stack)
 
 
 def run_simulation(scenario_or_path, duration=None, seed=None, noise=True):
