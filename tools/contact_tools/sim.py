@@ -16,8 +16,6 @@ needs no LCM, so evaluation and benchmark scripts can call it directly.
 
 import argparse
 import dataclasses
-import hashlib
-import hmac
 import math
 import os
 import pathlib
@@ -613,7 +611,7 @@ def _chunk_events(
             rec["sequence"] = joint.sequence + 1 + np.arange(a, b, dtype=np.int64)
             rec["mac_length"] = mac_size
             if mac_size:
-                _sign_records(rec, joint.key, joint_ch)
+                _sign_records(rec, joint.key, joint_name)
         else:
             rec["j_fp"] = types.joint_state_t._get_packed_fingerprint()
         rec["t_fp"] = types.contact_estimate_t._get_packed_fingerprint()
@@ -637,19 +635,20 @@ def _chunk_events(
 
 
 def _sign_records(rec, key, channel):
-    """Fill rec["mac"] of _chunk_events' joint_state_v2_t records: the
-    HMAC-SHA256 of channel || 0x00 || each message's bytes before
-    mac_length (contract.joint_state_mac), one record at a time."""
+    """Fill rec["mac"] of _chunk_events' joint_state_v2_t records:
+    contract.joint_state_mac of each message's bytes before mac_length, one
+    record at a time."""
+    from contact_tools import contract
+
     dtype = rec.dtype
     start = dtype.fields["j_fp"][1]
     end = dtype.fields["mac_length"][1]
     size = dtype.itemsize
     raw = rec.tobytes()
-    prefix = channel + b"\0"
     mac = rec["mac"]
     for i in range(rec.size):
         base = i * size
-        mac[i] = hmac.new(key, prefix + raw[base + start : base + end], hashlib.sha256).digest()
+        mac[i] = contract.joint_state_mac(key, channel, raw[base + start : base + end])
 
 
 def _encode_sample(sim, sample, utime, encode_joint=None, generated=False):
