@@ -1,6 +1,6 @@
 // contactd's per-cycle compute and replay throughput (no timing asserts).
 //
-//   bench_daemon [--config FILE] [--seconds S] [--joints-config FILE] [--least-dump FILE]
+//   bench_daemon [--config FILE] [--seconds S] [--joints-config FILE] [--least-dump FILE] [--sections LIST]
 //   valgrind --tool=callgrind --collect-atstart=no bench_daemon --collect heavy|light [--seconds S] [--config FILE]
 //
 // --collect: instructions per filter-running cycle, heavy (ends an iteration
@@ -52,6 +52,9 @@
 //    alternately 3 times each: contact-free and filter-running cycles.
 // Times come from CLOCK_MONOTONIC (wall): on a loaded machine they include
 // preemption; the CPU-time figure of the replay does not.
+// --sections LIST runs only the sections named (e.g. --sections 1 for the
+// filter cycle's p99 alone, about 7 x S s); an unknown option, a missing
+// value or a --seconds outside [0.1, 3600] stops with a message (exit 2).
 
 #include <time.h>
 #include <unistd.h>
@@ -331,24 +334,75 @@ int collectCycles(const contactd::DaemonConfig& cfg, double seconds, bool want_h
 
 }  // namespace
 
+constexpr const char* kUsage =
+    "usage: bench_daemon [--config FILE] [--seconds S] [--joints-config FILE] [--least-dump FILE]\n"
+    "                    [--sections LIST]\n"
+    "       bench_daemon --collect heavy|light [--seconds S] [--config FILE]   (under callgrind)\n"
+    "  --config FILE         contactd configuration (default: config/lwr4plus.yaml)\n"
+    "  --seconds S           seconds of contact in sections 1 and 1a (default 60; 0.1-3600)\n"
+    "  --joints-config FILE  the second arm of section 4 (default: config/serial12/contactd.yaml)\n"
+    "  --least-dump FILE     section 1a's per-cycle times, one line per cycle\n"
+    "  --sections LIST       the sections to run, comma-separated, of 1 (with 1a), 1b, 2, 3, 4 (default: all)\n";
+
 int main(int argc, char** argv) {
   std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
   double seconds = 60.0;
   std::string joints_config = std::string(CONTACT_SOURCE_DIR) + "/config/serial12/contactd.yaml";
   std::string collect;     // heavy | light: callgrind instructions per cycle of that kind (collectCycles)
   std::string least_dump;  // section 1a's per-cycle times (the least and every run's), one line per cycle
-  for (int i = 1; i + 1 < argc; i += 2) {
+  std::string sections = "1,1b,2,3,4";
+  for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--config")
-      config = argv[i + 1];
-    else if (a == "--seconds")
-      seconds = std::atof(argv[i + 1]);
-    else if (a == "--joints-config")
-      joints_config = argv[i + 1];
-    else if (a == "--collect")
-      collect = argv[i + 1];
-    else if (a == "--least-dump")
-      least_dump = argv[i + 1];
+    if (a == "--help" || a == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    }
+    if (a != "--config" && a != "--seconds" && a != "--joints-config" && a != "--collect" && a != "--least-dump" &&
+        a != "--sections") {
+      std::fprintf(stderr, "bench_daemon: unknown option '%s'\n%s", a.c_str(), kUsage);
+      return 2;
+    }
+    if (i + 1 >= argc) {
+      std::fprintf(stderr, "bench_daemon: %s needs a value\n%s", a.c_str(), kUsage);
+      return 2;
+    }
+    const std::string v = argv[i + 1];
+    if (a == "--config") {
+      config = v;
+    } else if (a == "--seconds") {
+      char* end = nullptr;
+      seconds = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(seconds >= 0.1 && seconds <= 3600.0)) {
+        std::fprintf(stderr, "bench_daemon: --seconds must be a number in [0.1, 3600], got '%s'\n", v.c_str());
+        return 2;
+      }
+    } else if (a == "--joints-config") {
+      joints_config = v;
+    } else if (a == "--collect") {
+      collect = v;
+    } else if (a == "--least-dump") {
+      least_dump = v;
+    } else {
+      sections = v;
+    }
+  }
+  bool run_section[5] = {false, false, false, false, false};  // 1, 1b, 2, 3, 4
+  {
+    static const char* const kNames[5] = {"1", "1b", "2", "3", "4"};
+    std::size_t from = 0;
+    while (from <= sections.size()) {
+      const std::size_t comma = std::min(sections.find(',', from), sections.size());
+      const std::string name = sections.substr(from, comma - from);
+      const int k =
+          static_cast<int>(std::find_if(kNames, kNames + 5, [&](const char* n) { return name == n; }) - kNames);
+      if (k == 5) {
+        std::fprintf(stderr, "bench_daemon: --sections: unknown section '%s' (of 1, 1b, 2, 3, 4, comma-separated)\n",
+                     name.c_str());
+        return 2;
+      }
+      run_section[k] = true;
+      from = comma + 1;
+    }
   }
   if (!collect.empty() && collect != "heavy" && collect != "light") {
     std::fprintf(stderr, "bench_daemon: --collect must be heavy or light, got '%s'\n", collect.c_str());
@@ -362,7 +416,7 @@ int main(int argc, char** argv) {
   // 1. Default config: 5 s contact-free, then `seconds` of contact.
   const contactd_testing::SyntheticConfig sc = link6Scenario(5.0, seconds);
   const contactd_testing::SyntheticScenario scen(*cfg.model, *cfg.surfaces, sc);
-  {
+  if (run_section[0]) {
     const Run warm = runPipeline(cfg, scen);  // page in code and data once
     const double target_us = stats(warm.filter_active).p50;
     const long iterations = bench_load::calibrateFixedWork(target_us);
@@ -384,7 +438,7 @@ int main(int argc, char** argv) {
   }
 
   // 1b. Model-error term off / on, contact-free cycles (the filter is off there).
-  {
+  if (run_section[1]) {
     contactd::DaemonConfig on = cfg;
     contact::ModelErrorConfig& me = on.estimator.detector.model_error;
     me.columns.clear();
@@ -414,151 +468,157 @@ int main(int argc, char** argv) {
   }
 
   // 2. Particle count.
-  std::printf("\n2. filter running, by number of particles (10 s of contact each):\n");
-  contactd_testing::SyntheticConfig sc2 = sc;
-  sc2.onset = 0.5;
-  sc2.duration = 10.5;
-  const contactd_testing::SyntheticScenario scen2(*cfg.model, *cfg.surfaces, sc2);
-  for (bool all_per_cycle : {false, true}) {
-    for (int particles : {50, 100, 200, 500, 1000}) {
-      contactd::DaemonConfig c = cfg;
-      c.estimator.cpf.num_particles = particles;
-      if (all_per_cycle)
-        c.estimator.cpf.particles_per_cycle = particles;
-      else
-        c.estimator.cpf.particles_per_cycle = std::min(cfg.estimator.cpf.particles_per_cycle, particles);
-      const Run r = runPipeline(c, scen2);
-      char label[96];
-      std::snprintf(label, sizeof label, "%4d particles, %4d per cycle", particles,
-                    c.estimator.cpf.particles_per_cycle);
-      printStats(label, stats(r.filter_active));
-    }
-  }
-
-  // Where the cycle goes, per particle count (configured particles per cycle).
-  {
-    const int counts[] = {50, 100, 200, 500, 1000};
-    constexpr int kCounts = 5;
-    Run runs[kCounts];
-    for (int c = 0; c < kCounts; ++c) {
-      contactd::DaemonConfig cc = cfg;
-      cc.estimator.cpf.num_particles = counts[c];
-      cc.estimator.cpf.particles_per_cycle = std::min(cfg.estimator.cpf.particles_per_cycle, counts[c]);
-      runs[c] = runPipeline(cc, scen2, 0, true);
-    }
-    std::printf("\n   where a filter-running cycle goes, mean us per cycle (%d per cycle; timers on):\n",
-                cfg.estimator.cpf.particles_per_cycle);
-    std::printf("  %-26s", "stage");
-    for (int c = 0; c < kCounts; ++c) std::printf(" %7d", counts[c]);
-    std::printf("   (particles)\n");
-    for (int i = 0; i <= contact::StageProfile::kStages; ++i) {
-      const bool other = i == contact::StageProfile::kStages;
-      std::printf("  %-26s",
-                  other ? "other (decode, encode, ...)" : contact::stageName(static_cast<contact::Stage>(i)));
-      for (int c = 0; c < kCounts; ++c) {
-        const Run& r = runs[c];
-        double ns = 0.0;
-        if (other) {
-          ns = r.active_ns;
-          for (int k = 0; k < contact::StageProfile::kStages; ++k) ns -= static_cast<double>(r.stages.ns[k]);
-        } else {
-          ns = static_cast<double>(r.stages.ns[i]);
-        }
-        std::printf(" %7.2f", r.filter_active.empty() ? 0.0 : 1e-3 * ns / static_cast<double>(r.filter_active.size()));
+  if (run_section[2]) {
+    std::printf("\n2. filter running, by number of particles (10 s of contact each):\n");
+    contactd_testing::SyntheticConfig sc2 = sc;
+    sc2.onset = 0.5;
+    sc2.duration = 10.5;
+    const contactd_testing::SyntheticScenario scen2(*cfg.model, *cfg.surfaces, sc2);
+    for (bool all_per_cycle : {false, true}) {
+      for (int particles : {50, 100, 200, 500, 1000}) {
+        contactd::DaemonConfig c = cfg;
+        c.estimator.cpf.num_particles = particles;
+        if (all_per_cycle)
+          c.estimator.cpf.particles_per_cycle = particles;
+        else
+          c.estimator.cpf.particles_per_cycle = std::min(cfg.estimator.cpf.particles_per_cycle, particles);
+        const Run r = runPipeline(c, scen2);
+        char label[96];
+        std::snprintf(label, sizeof label, "%4d particles, %4d per cycle", particles,
+                      c.estimator.cpf.particles_per_cycle);
+        printStats(label, stats(r.filter_active));
       }
-      std::printf("\n");
     }
-    std::printf("  %-26s", "total");
-    for (int c = 0; c < kCounts; ++c)
-      std::printf(" %7.2f", runs[c].filter_active.empty()
-                                ? 0.0
-                                : 1e-3 * runs[c].active_ns / static_cast<double>(runs[c].filter_active.size()));
-    std::printf("\n");
 
-    // The configured count alone, light and heavy cycles apart (3 runs
-    // pooled): the heavy one (every ceil(M / per cycle)-th) sets the tail.
-    std::vector<Run::StageTimes> light, heavy;
-    std::vector<double> light_us, heavy_us;
-    for (int rep = 0; rep < 3; ++rep) {
-      const Run r = runPipeline(cfg, scen2, 0, true);
-      light.insert(light.end(), r.light_stages.begin(), r.light_stages.end());
-      heavy.insert(heavy.end(), r.heavy_stages.begin(), r.heavy_stages.end());
-      light_us.insert(light_us.end(), r.light.begin(), r.light.end());
-      heavy_us.insert(heavy_us.end(), r.heavy.begin(), r.heavy.end());
-    }
-    std::printf(
-        "\n   the same at %d particles (%d per cycle), light and heavy cycles apart, us per cycle, 3 runs pooled "
-        "(timers on;\n   heavy: the cycle that ends an iteration or starts the filter; medians are per stage and "
-        "do not add up;\n   tail: the mean over the cycles at or above their kind's p99, which stage makes the "
-        "slowest 1 %%):\n",
-        cfg.estimator.cpf.num_particles, cfg.estimator.cpf.particles_per_cycle);
-    std::printf("  %-28s %10s %10s %10s %10s %10s %10s\n", "stage", "light mean", "light p50", "light tail",
-                "heavy mean", "heavy p50", "heavy tail");
-    // The mean of stage i over the cycles whose whole time is at or above p99.
-    auto tail = [](const std::vector<Run::StageTimes>& v, const std::vector<double>& whole, double p99, std::size_t i) {
-      double sum = 0.0;
-      int n = 0;
-      for (std::size_t k = 0; k < v.size() && k < whole.size(); ++k)
-        if (whole[k] >= p99) {
-          sum += v[k][i];
-          ++n;
+    // Where the cycle goes, per particle count (configured particles per cycle).
+    {
+      const int counts[] = {50, 100, 200, 500, 1000};
+      constexpr int kCounts = 5;
+      Run runs[kCounts];
+      for (int c = 0; c < kCounts; ++c) {
+        contactd::DaemonConfig cc = cfg;
+        cc.estimator.cpf.num_particles = counts[c];
+        cc.estimator.cpf.particles_per_cycle = std::min(cfg.estimator.cpf.particles_per_cycle, counts[c]);
+        runs[c] = runPipeline(cc, scen2, 0, true);
+      }
+      std::printf("\n   where a filter-running cycle goes, mean us per cycle (%d per cycle; timers on):\n",
+                  cfg.estimator.cpf.particles_per_cycle);
+      std::printf("  %-26s", "stage");
+      for (int c = 0; c < kCounts; ++c) std::printf(" %7d", counts[c]);
+      std::printf("   (particles)\n");
+      for (int i = 0; i <= contact::StageProfile::kStages; ++i) {
+        const bool other = i == contact::StageProfile::kStages;
+        std::printf("  %-26s",
+                    other ? "other (decode, encode, ...)" : contact::stageName(static_cast<contact::Stage>(i)));
+        for (int c = 0; c < kCounts; ++c) {
+          const Run& r = runs[c];
+          double ns = 0.0;
+          if (other) {
+            ns = r.active_ns;
+            for (int k = 0; k < contact::StageProfile::kStages; ++k) ns -= static_cast<double>(r.stages.ns[k]);
+          } else {
+            ns = static_cast<double>(r.stages.ns[i]);
+          }
+          std::printf(" %7.2f",
+                      r.filter_active.empty() ? 0.0 : 1e-3 * ns / static_cast<double>(r.filter_active.size()));
         }
-      return n > 0 ? sum / n : 0.0;
-    };
-    const Stats sl = stats(light_us), sh = stats(heavy_us);
-    auto column = [](const std::vector<Run::StageTimes>& v, std::size_t i, double* mean) {
-      std::vector<double> x(v.size());
-      for (std::size_t k = 0; k < v.size(); ++k) x[k] = v[k][i];
-      const Stats s = stats(x);
-      *mean = s.mean;
-      return s.p50;
-    };
-    for (std::size_t i = 0; i <= static_cast<std::size_t>(contact::StageProfile::kStages); ++i) {
-      const bool other = i == static_cast<std::size_t>(contact::StageProfile::kStages);
-      double lm = 0.0, hm = 0.0;
-      const double lp = column(light, i, &lm), hp = column(heavy, i, &hm);
-      std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f %10.2f %10.2f\n",
-                  other ? "other (decode, encode, ...)" : contact::stageName(static_cast<contact::Stage>(i)), lm, lp,
-                  tail(light, light_us, sl.p99, i), hm, hp, tail(heavy, heavy_us, sh.p99, i));
+        std::printf("\n");
+      }
+      std::printf("  %-26s", "total");
+      for (int c = 0; c < kCounts; ++c)
+        std::printf(" %7.2f", runs[c].filter_active.empty()
+                                  ? 0.0
+                                  : 1e-3 * runs[c].active_ns / static_cast<double>(runs[c].filter_active.size()));
+      std::printf("\n");
+
+      // The configured count alone, light and heavy cycles apart (3 runs
+      // pooled): the heavy one (every ceil(M / per cycle)-th) sets the tail.
+      std::vector<Run::StageTimes> light, heavy;
+      std::vector<double> light_us, heavy_us;
+      for (int rep = 0; rep < 3; ++rep) {
+        const Run r = runPipeline(cfg, scen2, 0, true);
+        light.insert(light.end(), r.light_stages.begin(), r.light_stages.end());
+        heavy.insert(heavy.end(), r.heavy_stages.begin(), r.heavy_stages.end());
+        light_us.insert(light_us.end(), r.light.begin(), r.light.end());
+        heavy_us.insert(heavy_us.end(), r.heavy.begin(), r.heavy.end());
+      }
+      std::printf(
+          "\n   the same at %d particles (%d per cycle), light and heavy cycles apart, us per cycle, 3 runs pooled "
+          "(timers on;\n   heavy: the cycle that ends an iteration or starts the filter; medians are per stage and "
+          "do not add up;\n   tail: the mean over the cycles at or above their kind's p99, which stage makes the "
+          "slowest 1 %%):\n",
+          cfg.estimator.cpf.num_particles, cfg.estimator.cpf.particles_per_cycle);
+      std::printf("  %-28s %10s %10s %10s %10s %10s %10s\n", "stage", "light mean", "light p50", "light tail",
+                  "heavy mean", "heavy p50", "heavy tail");
+      // The mean of stage i over the cycles whose whole time is at or above p99.
+      auto tail = [](const std::vector<Run::StageTimes>& v, const std::vector<double>& whole, double p99,
+                     std::size_t i) {
+        double sum = 0.0;
+        int n = 0;
+        for (std::size_t k = 0; k < v.size() && k < whole.size(); ++k)
+          if (whole[k] >= p99) {
+            sum += v[k][i];
+            ++n;
+          }
+        return n > 0 ? sum / n : 0.0;
+      };
+      const Stats sl = stats(light_us), sh = stats(heavy_us);
+      auto column = [](const std::vector<Run::StageTimes>& v, std::size_t i, double* mean) {
+        std::vector<double> x(v.size());
+        for (std::size_t k = 0; k < v.size(); ++k) x[k] = v[k][i];
+        const Stats s = stats(x);
+        *mean = s.mean;
+        return s.p50;
+      };
+      for (std::size_t i = 0; i <= static_cast<std::size_t>(contact::StageProfile::kStages); ++i) {
+        const bool other = i == static_cast<std::size_t>(contact::StageProfile::kStages);
+        double lm = 0.0, hm = 0.0;
+        const double lp = column(light, i, &lm), hp = column(heavy, i, &hm);
+        std::printf("  %-28s %10.2f %10.2f %10.2f %10.2f %10.2f %10.2f\n",
+                    other ? "other (decode, encode, ...)" : contact::stageName(static_cast<contact::Stage>(i)), lm, lp,
+                    tail(light, light_us, sl.p99, i), hm, hp, tail(heavy, heavy_us, sh.p99, i));
+      }
+      std::printf("  %-28s %10.2f %10.2f %10s %10.2f %10.2f %10s   (p99: light %.1f, heavy %.1f; %zu and %zu cycles)\n",
+                  "whole cycle", sl.mean, sl.p50, "", sh.mean, sh.p50, "", sl.p99, sh.p99, sl.n, sh.n);
     }
-    std::printf("  %-28s %10.2f %10.2f %10s %10.2f %10.2f %10s   (p99: light %.1f, heavy %.1f; %zu and %zu cycles)\n",
-                "whole cycle", sl.mean, sl.p50, "", sh.mean, sh.p50, "", sl.p99, sh.p99, sl.n, sh.n);
   }
 
   // 3. Replay throughput.
-  const std::string in = "/tmp/bench_daemon_" + std::to_string(::getpid()) + "_in.lcmlog";
-  const std::string out = "/tmp/bench_daemon_" + std::to_string(::getpid()) + "_out.lcmlog";
-  {
-    lcm::LogFile log(in, "w");
-    for (int k = 0; k < scen.size(); ++k) {
-      lcm::LogEvent ev;
-      ev.eventnum = 0;
-      ev.timestamp = scen.sample(k).utime;
-      ev.channel = cfg.channels.joint_state;
-      ev.datalen = static_cast<std::int32_t>(scen.encoded(k).size());
-      ev.data = const_cast<std::uint8_t*>(scen.encoded(k).data());
-      log.writeEvent(&ev);
+  if (run_section[3]) {
+    const std::string in = "/tmp/bench_daemon_" + std::to_string(::getpid()) + "_in.lcmlog";
+    const std::string out = "/tmp/bench_daemon_" + std::to_string(::getpid()) + "_out.lcmlog";
+    {
+      lcm::LogFile log(in, "w");
+      for (int k = 0; k < scen.size(); ++k) {
+        lcm::LogEvent ev;
+        ev.eventnum = 0;
+        ev.timestamp = scen.sample(k).utime;
+        ev.channel = cfg.channels.joint_state;
+        ev.datalen = static_cast<std::int32_t>(scen.encoded(k).size());
+        ev.data = const_cast<std::uint8_t*>(scen.encoded(k).data());
+        log.writeEvent(&ev);
+      }
     }
+    std::printf("\n3. replay throughput (%d samples, %.1f s of data, %.1f s with the filter running):\n", scen.size(),
+                1e-3 * scen.size(), seconds);
+    contactd::ReplayOptions replay_options;
+    replay_options.force = true;  // the second run replaces the first's output
+    for (int rep = 0; rep < 2; ++rep) {
+      const std::int64_t cpu0 = nowNs(CLOCK_PROCESS_CPUTIME_ID);
+      const contactd::ReplayResult r = contactd::runReplay(cfg, in, out, replay_options);
+      const double cpu = 1e-9 * static_cast<double>(nowNs(CLOCK_PROCESS_CPUTIME_ID) - cpu0);
+      const double data_s = 1e-6 * static_cast<double>(r.last_utime - r.first_utime);
+      std::printf(
+          "  run %d: %.2f s wall, %.2f s CPU: %.0f samples/s wall (%.1fx real time), %.0f samples/s CPU (%.1fx)\n",
+          rep + 1, r.wall_seconds, cpu, static_cast<double>(r.joint_states) / r.wall_seconds, data_s / r.wall_seconds,
+          static_cast<double>(r.joint_states) / cpu, data_s / cpu);
+    }
+    std::remove(in.c_str());
+    std::remove(out.c_str());
   }
-  std::printf("\n3. replay throughput (%d samples, %.1f s of data, %.1f s with the filter running):\n", scen.size(),
-              1e-3 * scen.size(), seconds);
-  contactd::ReplayOptions replay_options;
-  replay_options.force = true;  // the second run replaces the first's output
-  for (int rep = 0; rep < 2; ++rep) {
-    const std::int64_t cpu0 = nowNs(CLOCK_PROCESS_CPUTIME_ID);
-    const contactd::ReplayResult r = contactd::runReplay(cfg, in, out, replay_options);
-    const double cpu = 1e-9 * static_cast<double>(nowNs(CLOCK_PROCESS_CPUTIME_ID) - cpu0);
-    const double data_s = 1e-6 * static_cast<double>(r.last_utime - r.first_utime);
-    std::printf(
-        "  run %d: %.2f s wall, %.2f s CPU: %.0f samples/s wall (%.1fx real time), %.0f samples/s CPU (%.1fx)\n",
-        rep + 1, r.wall_seconds, cpu, static_cast<double>(r.joint_states) / r.wall_seconds, data_s / r.wall_seconds,
-        static_cast<double>(r.joint_states) / cpu, data_s / cpu);
-  }
-  std::remove(in.c_str());
-  std::remove(out.c_str());
 
   // 4. Cost against joint count.
-  {
+  if (run_section[4]) {
     const contactd::DaemonConfig cfg12 = contactd::loadConfig(joints_config);
     const contactd::DaemonConfig* cfgs[2] = {&cfg, &cfg12};
     std::vector<contactd_testing::SyntheticScenario> scens;

@@ -1,0 +1,58 @@
+"""bench_daemon's command line: a mistyped option stops it with a message
+(until stop 31 an unknown option or a missing value was ignored and the whole
+benchmark ran with the defaults), and --sections runs only the sections asked
+for."""
+
+import os
+import pathlib
+import subprocess
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR") or REPO / "build")
+BENCH = BUILD / "bench" / "bench_daemon"
+
+
+def run(*args, timeout=120):
+    assert BENCH.is_file(), f"{BENCH} not built (build the project first)"
+    return subprocess.run(
+        [str(BENCH), *args], capture_output=True, text=True, timeout=timeout
+    )
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--bogus", "1"], "unknown option '--bogus'"),
+        (["--seconds"], "--seconds needs a value"),
+        (["--seconds", "abc"], "--seconds must be a number in [0.1, 3600], got 'abc'"),
+        (["--seconds", "0"], "--seconds must be a number in [0.1, 3600], got '0'"),
+        (["--sections", "1,9"], "unknown section '9'"),
+        (["--sections", ""], "unknown section ''"),
+        (["--collect", "medium"], "--collect must be heavy or light, got 'medium'"),
+    ],
+)
+def test_bad_arguments_stop_with_a_message(args, message):
+    r = run(*args, timeout=30)
+    assert r.returncode == 2, (r.returncode, r.stdout[-500:])
+    assert message in r.stderr
+    assert r.stdout == ""  # nothing was measured
+
+
+def test_help_prints_usage():
+    r = run("--help", timeout=30)
+    assert r.returncode == 0
+    assert r.stdout.startswith("usage: bench_daemon")
+    assert "--sections LIST" in r.stdout
+
+
+def test_sections_runs_only_those_asked_for():
+    r = run("--sections", "3", "--seconds", "1")
+    assert r.returncode == 0, r.stderr
+    out = r.stdout
+    assert "\n3. replay throughput" in out
+    for other in ("\n1. per-cycle", "\n1b. ", "\n2. filter running", "\n4. cost against"):
+        assert other not in out
+    runs = [line for line in out.splitlines() if line.strip().startswith("run ")]
+    assert len(runs) == 2  # the replay's two timed runs
