@@ -1,7 +1,8 @@
-"""bench_daemon's command line: a mistyped option stops it with a message
-(until stop 31 an unknown option or a missing value was ignored and the whole
-benchmark ran with the defaults), and --sections runs only the sections asked
-for."""
+"""The benchmarks' command lines: a mistyped option stops bench_daemon and
+bench_daemon_latency with a message (until stop 31 bench_daemon ignored an
+unknown option or a missing value and ran the whole benchmark with the
+defaults, and bench_daemon_latency a missing last value or a number it could
+not read), and bench_daemon --sections runs only the sections asked for."""
 
 import os
 import pathlib
@@ -12,13 +13,12 @@ import pytest
 REPO = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get("CONTACT_BUILD_DIR") or REPO / "build")
 BENCH = BUILD / "bench" / "bench_daemon"
+LATENCY = BUILD / "bench" / "bench_daemon_latency"
 
 
-def run(*args, timeout=120):
-    assert BENCH.is_file(), f"{BENCH} not built (build the project first)"
-    return subprocess.run(
-        [str(BENCH), *args], capture_output=True, text=True, timeout=timeout
-    )
+def run(*args, timeout=120, exe=BENCH):
+    assert exe.is_file(), f"{exe} not built (build the project first)"
+    return subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.mark.parametrize(
@@ -56,3 +56,22 @@ def test_sections_runs_only_those_asked_for():
         assert other not in out
     runs = [line for line in out.splitlines() if line.strip().startswith("run ")]
     assert len(runs) == 2  # the replay's two timed runs
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--bogus", "1"], "unknown option --bogus"),
+        (["--seconds"], "--seconds needs a value"),
+        (["--url", "udpm://239.255.76.67:7667?ttl=0", "--rate"], "--rate needs a value"),
+        (["--seconds", "ten"], "--seconds must be a number in [0.1, 3600], got 'ten'"),
+        (["--rate", "0"], "--rate must be a number in [1, 100000], got '0'"),
+        (["--rate", "1e3x"], "--rate must be a number in [1, 100000], got '1e3x'"),
+    ],
+)
+def test_latency_tool_bad_arguments_stop_with_a_message(args, message):
+    # Stopped before any LCM is created: nothing is sent.
+    r = run(*args, timeout=30, exe=LATENCY)
+    assert r.returncode == 2, (r.returncode, r.stdout[-500:])
+    assert message in r.stderr
+    assert r.stdout == ""
