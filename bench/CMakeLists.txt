@@ -18,3 +18,13 @@ target_link_libraries(bench_daemon_latency PRIVATE contactd_testing)
 add_executable(lcm_echo lcm_echo.cpp)
 target_link_libraries(lcm_echo PRIVATE contactd_lib)
 target_compile_options(lcm_echo PRIVATE ${CONTACT_WARNINGS})
+
+# The benchmarks' command lines (tests/bench): registered here, where the
+# benchmarks are built (the sanitizer build has them off).
+if(CONTACT_PYTHON AND CONTACT_BUILD_TESTS)
+  add_test(NAME bench_cli
+    COMMAND ${CONTACT_PYTHON} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/bench)
+  set_tests_properties(bench_cli PROPERTIES
+    LABELS python TIMEOUT 300
+    ENVIRONMENT "CONTACT_BUILD_DIR=${CMAKE_BINARY_DIR}")
+endif()
