@@ -351,6 +351,7 @@ int main(int argc, char** argv) {
   std::string collect;     // heavy | light: callgrind instructions per cycle of that kind (collectCycles)
   std::string least_dump;  // section 1a's per-cycle times (the least and every run's), one line per cycle
   std::string sections = "1,1b,2,3,4";
+  bool sections_given = false;
   for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -384,6 +385,7 @@ int main(int argc, char** argv) {
       least_dump = v;
     } else {
       sections = v;
+      sections_given = true;
     }
   }
   bool run_section[5] = {false, false, false, false, false};  // 1, 1b, 2, 3, 4
@@ -403,6 +405,15 @@ int main(int argc, char** argv) {
       run_section[k] = true;
       from = comma + 1;
     }
+  }
+  if (!least_dump.empty() && !run_section[0]) {
+    std::fprintf(stderr, "bench_daemon: --least-dump writes section 1a's times, but --sections '%s' leaves out 1\n",
+                 sections.c_str());
+    return 2;
+  }
+  if (!collect.empty() && sections_given) {
+    std::fprintf(stderr, "bench_daemon: --collect runs no section; leave out --sections '%s'\n", sections.c_str());
+    return 2;
   }
   if (!collect.empty() && collect != "heavy" && collect != "light") {
     std::fprintf(stderr, "bench_daemon: --collect must be heavy or light, got '%s'\n", collect.c_str());

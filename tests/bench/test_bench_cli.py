@@ -31,6 +31,8 @@ def run(*args, timeout=120, exe=BENCH):
         (["--sections", "1,9"], "unknown section '9'"),
         (["--sections", ""], "unknown section ''"),
         (["--collect", "medium"], "--collect must be heavy or light, got 'medium'"),
+        (["--sections", "2", "--least-dump", "/tmp/x"], "--least-dump writes section 1a's times"),
+        (["--collect", "light", "--sections", "1"], "--collect runs no section"),
     ],
 )
 def test_bad_arguments_stop_with_a_message(args, message):
