@@ -319,6 +319,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
         window_.remeasure();
         window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
       }
+      if (in.candidates != 0) window_.setIsolatedLink(lowestLink(in.candidates, num_joints_));
       window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
     }
   }

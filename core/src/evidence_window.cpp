@@ -363,6 +363,7 @@ void EvidenceWindow::reset() {
   roll_shift_.setZero();
   roll_live_made_ = 0;
   roll_choice_link_ = -1;
+  have_isolated_ = false;
   // The sums are made where read, of the now empty window: zero.
   for (int sl = 0; sl < numSlots(); ++sl) window_made_[sl] = drift_made_[sl] = 0;
   ++stats_gen_;
@@ -749,10 +750,15 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // Charged its expected drop (3) plus 3 standard deviations.  Only where
     // at least drift_min_joints see the link (links 1-3 are located by the
     // window's force holding still: with a drift, three torques per snapshot
-    // leave the point to the motion alone) and the window holds
-    // drift_min_terms terms (a rate from fewer is their noise).
+    // leave the point to the motion alone), where the residual has isolated
+    // such a link since the reset (a push on link 3 leaves joints 4-7 at
+    // zero; published on link 4 or 5 meanwhile, a drift there would hold the
+    // wrong link: links 2-3 of the MuJoCo plant 76 % within before this
+    // condition, 86 % with it) and the window holds drift_min_terms terms
+    // (a rate from fewer is their noise).
     const double charge_drift = 3.0 + 3.0 * std::sqrt(6.0);
-    const bool drift_allowed = opts_.force_drift && manyJointsSee(link) && terms >= opts_.drift_min_terms;
+    const bool drift_allowed = opts_.force_drift && manyJointsSee(link) &&
+                               (!have_isolated_ || manyJointsSee(isolated_link_)) && terms >= opts_.drift_min_terms;
     if (!drift_allowed) drift_ = false;
     if (drift_allowed)
       for (int fi = 0; fi < numFrames(); ++fi) {

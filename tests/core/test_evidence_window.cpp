@@ -482,6 +482,50 @@ TEST_F(EvidenceWindowTest, ADriftingForceFollowsAFingertipHeldByFriction) {
   EXPECT_GT(drift.evaluate(kLink, off, sp_.normal, &fd), 10.0);
 }
 
+TEST_F(EvidenceWindowTest, ADriftWaitsForTheResidualToSeeEnoughJoints) {
+  // The friction-held fingertip of the test above, with the detector's
+  // isolated link given at every iteration.  While the residual isolates
+  // link 3 (joints 4-7 see nothing: a push on link 3 that the filter
+  // publishes on a distal link), no drift; once it has isolated link 6 the
+  // drift is chosen and stays although a later sample isolates link 3 (the
+  // most distal isolation since the reset counts); after a reset, no
+  // isolation known, no limit.
+  EvidenceOptions o = sixSecondModels();
+  o.force_drift = true;
+  EvidenceWindow proximal(7, o), distal(7, o);
+  const Vec3 t = n_B_.unitOrthogonal();
+  auto force = [&](int k) { return Vec3(-25.0 * n_B_ + 3.0 * (k * 1e-3) * t); };
+  int proximal_drifting = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const VecN r = residual(force(k));
+    for (EvidenceWindow* w : {&proximal, &distal}) {
+      w->push(ws_, 1000 + 1000 * k, r, sigma_);
+      if (k % 8 == 0) {
+        Vec3 f;
+        w->evaluate(kLink, sp_.point, sp_.normal, &f);
+        w->setIsolatedLink(w == &proximal || k >= 3000 ? 2 : kLink);
+        w->setReference(kLink, sp_.point, sp_.normal, f, true);
+      }
+    }
+    proximal_drifting += proximal.drifting() ? 1 : 0;
+  }
+  EXPECT_GE(proximal.snapshots(), 35);
+  EXPECT_EQ(proximal_drifting, 0);
+  EXPECT_TRUE(distal.drifting());
+  Vec3 f;
+  EXPECT_GT(proximal.evaluate(kLink, sp_.point, sp_.normal, &f), 100.0);  // the fixed model's misfit
+  EXPECT_LT(distal.evaluate(kLink, sp_.point, sp_.normal, &f), 1e-3);
+  proximal.reset();
+  for (int k = 0; k < 4000; ++k) {
+    proximal.push(ws_, 10000000 + 1000 * k, residual(force(k)), sigma_);
+    if (k % 8 == 0) {
+      proximal.evaluate(kLink, sp_.point, sp_.normal, &f);
+      proximal.setReference(kLink, sp_.point, sp_.normal, f, true);
+    }
+  }
+  EXPECT_TRUE(proximal.drifting());
+}
+
 TEST_F(EvidenceWindowTest, AStillForceKeepsTheFixedModel) {
   // A steady 20 N push with noise of the assumed sigma: a drift would only
   // fit the noise (its expected drop of 3 is charged), so it is not used
