@@ -84,6 +84,17 @@ class EvidenceWindowTest : public ::testing::Test {
     pointJacobian(model_, ws_, kLink, ws_.T_B_L[kLink] * sp_.point, J);
     return J.transpose() * f;
   }
+  /// Sample k of a contact at the surface point (utime t0 + k ms): pushed,
+  /// and at every 8th the window's reference set to the point and its fit
+  /// there (the filter's iteration end).
+  void pushAtPoint(EvidenceWindow& w, std::int64_t t0, int k, const VecN& r, const VecN& sigma) const {
+    w.push(ws_, t0 + 1000 * k, r, sigma);
+    if (k % 8 == 0) {
+      Vec3 f;
+      w.evaluate(kLink, sp_.point, sp_.normal, &f);
+      w.setReference(kLink, sp_.point, sp_.normal, f, true);
+    }
+  }
   static EvidenceOptions currentOnly() {
     EvidenceOptions o;
     o.window = 0.0;
@@ -456,14 +467,7 @@ TEST_F(EvidenceWindowTest, ADriftingForceFollowsAFingertipHeldByFriction) {
   auto force = [&](int k) { return Vec3(-25.0 * n_B_ + 3.0 * (k * 1e-3) * t); };
   for (int k = 0; k < 4000; ++k) {
     const VecN r = residual(force(k));
-    for (EvidenceWindow* w : {&fixed, &drift}) {
-      w->push(ws_, 1000 + 1000 * k, r, sigma_);
-      if (k % 8 == 0) {
-        Vec3 f;
-        w->evaluate(kLink, sp_.point, sp_.normal, &f);
-        w->setReference(kLink, sp_.point, sp_.normal, f, true);
-      }
-    }
+    for (EvidenceWindow* w : {&fixed, &drift}) pushAtPoint(*w, 1000, k, r, sigma_);
   }
   EXPECT_GE(drift.snapshots(), 35);
   EXPECT_TRUE(drift.drifting());
@@ -498,15 +502,9 @@ TEST_F(EvidenceWindowTest, ADriftWaitsForTheResidualToSeeEnoughJoints) {
   int proximal_drifting = 0;
   for (int k = 0; k < 4000; ++k) {
     const VecN r = residual(force(k));
-    for (EvidenceWindow* w : {&proximal, &distal}) {
-      w->push(ws_, 1000 + 1000 * k, r, sigma_);
-      if (k % 8 == 0) {
-        Vec3 f;
-        w->evaluate(kLink, sp_.point, sp_.normal, &f);
-        w->setIsolatedLink(w == &proximal || k >= 3000 ? 2 : kLink);
-        w->setReference(kLink, sp_.point, sp_.normal, f, true);
-      }
-    }
+    proximal.setIsolatedLink(2);
+    distal.setIsolatedLink(k >= 3000 ? 2 : kLink);
+    for (EvidenceWindow* w : {&proximal, &distal}) pushAtPoint(*w, 1000, k, r, sigma_);
     proximal_drifting += proximal.drifting() ? 1 : 0;
   }
   EXPECT_GE(proximal.snapshots(), 35);
@@ -516,13 +514,7 @@ TEST_F(EvidenceWindowTest, ADriftWaitsForTheResidualToSeeEnoughJoints) {
   EXPECT_GT(proximal.evaluate(kLink, sp_.point, sp_.normal, &f), 100.0);  // the fixed model's misfit
   EXPECT_LT(distal.evaluate(kLink, sp_.point, sp_.normal, &f), 1e-3);
   proximal.reset();
-  for (int k = 0; k < 4000; ++k) {
-    proximal.push(ws_, 10000000 + 1000 * k, residual(force(k)), sigma_);
-    if (k % 8 == 0) {
-      proximal.evaluate(kLink, sp_.point, sp_.normal, &f);
-      proximal.setReference(kLink, sp_.point, sp_.normal, f, true);
-    }
-  }
+  for (int k = 0; k < 4000; ++k) pushAtPoint(proximal, 10000000, k, residual(force(k)), sigma_);
   EXPECT_TRUE(proximal.drifting());
 }
 
@@ -539,15 +531,10 @@ TEST_F(EvidenceWindowTest, AStillForceKeepsTheFixedModel) {
   for (int k = 0; k < 6000; ++k) {
     VecN r = r0;
     for (int j = 0; j < 7; ++j) r[j] += 0.05 * noise();
-    w.push(ws_, 1000 + 1000 * k, r, VecN::Constant(7, 0.05));
-    if (k % 8 == 0) {
-      Vec3 f;
-      w.evaluate(kLink, sp_.point, sp_.normal, &f);
-      w.setReference(kLink, sp_.point, sp_.normal, f, true);
-      if (k >= 1000) {
-        ++checks;
-        drifting += w.drifting() ? 1 : 0;
-      }
+    pushAtPoint(w, 1000, k, r, VecN::Constant(7, 0.05));
+    if (k % 8 == 0 && k >= 1000) {
+      ++checks;
+      drifting += w.drifting() ? 1 : 0;
     }
   }
   EXPECT_GE(w.snapshots(), 50);
