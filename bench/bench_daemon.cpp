@@ -72,6 +72,7 @@
 #include <valgrind/callgrind.h>
 #include <lcm/lcm-cpp.hpp>
 
+#include "bench_args.hpp"
 #include "contact/stage_profile.hpp"
 #include "contactd/config.hpp"
 #include "contactd/pipeline.hpp"
@@ -371,12 +372,7 @@ int main(int argc, char** argv) {
     if (a == "--config") {
       config = v;
     } else if (a == "--seconds") {
-      char* end = nullptr;
-      seconds = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(seconds >= 0.1 && seconds <= 3600.0)) {
-        std::fprintf(stderr, "bench_daemon: --seconds must be a number in [0.1, 3600], got '%s'\n", v.c_str());
-        return 2;
-      }
+      if (!bench_args::number("bench_daemon", "--seconds", v.c_str(), 0.1, 3600.0, &seconds)) return 2;
     } else if (a == "--joints-config") {
       joints_config = v;
     } else if (a == "--collect") {

@@ -31,6 +31,7 @@
 
 #include <lcm/lcm.h>
 
+#include "bench_args.hpp"
 #include "contact_estimation/contact_estimate_t.hpp"
 #include "contact_estimation/residual_t.hpp"
 #include "contactd/config.hpp"
@@ -91,17 +92,6 @@ int main(int argc, char** argv) {
   std::string config = std::string(CONTACT_SOURCE_DIR) + "/config/lwr4plus.yaml";
   std::string answer_channel, dump, detection_dump;
   double seconds = 60.0, rate = 1000.0;
-  // A positive number, or a message naming the option (exit 2).
-  auto number = [](const std::string& opt, const char* v, double lo, double hi, double* out) {
-    char* end = nullptr;
-    const double x = std::strtod(v, &end);
-    if (end == v || *end != '\0' || !(x >= lo && x <= hi)) {
-      std::fprintf(stderr, "bench_daemon_latency: %s must be a number in [%g, %g], got '%s'\n", opt.c_str(), lo, hi, v);
-      return false;
-    }
-    *out = x;
-    return true;
-  };
   for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
     if (i + 1 >= argc) {
@@ -111,9 +101,9 @@ int main(int argc, char** argv) {
     if (a == "--url") {
       url = argv[i + 1];
     } else if (a == "--seconds") {
-      if (!number(a, argv[i + 1], 0.1, 3600.0, &seconds)) return 2;
+      if (!bench_args::number("bench_daemon_latency", "--seconds", argv[i + 1], 0.1, 3600.0, &seconds)) return 2;
     } else if (a == "--rate") {
-      if (!number(a, argv[i + 1], 1.0, 100000.0, &rate)) return 2;
+      if (!bench_args::number("bench_daemon_latency", "--rate", argv[i + 1], 1.0, 100000.0, &rate)) return 2;
     } else if (a == "--config") {
       config = argv[i + 1];
     } else if (a == "--answer-channel") {
