@@ -363,7 +363,7 @@ void EvidenceWindow::reset() {
   roll_shift_.setZero();
   roll_live_made_ = 0;
   roll_choice_link_ = -1;
-  have_isolated_ = false;
+  isolated_link_ = -1;
   // The sums are made where read, of the now empty window: zero.
   for (int sl = 0; sl < numSlots(); ++sl) window_made_[sl] = drift_made_[sl] = 0;
   ++stats_gen_;
@@ -758,7 +758,7 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // (a rate from fewer is their noise).
     const double charge_drift = 3.0 + 3.0 * std::sqrt(6.0);
     const bool drift_allowed = opts_.force_drift && manyJointsSee(link) &&
-                               (!have_isolated_ || manyJointsSee(isolated_link_)) && terms >= opts_.drift_min_terms;
+                               (isolated_link_ < 0 || manyJointsSee(isolated_link_)) && terms >= opts_.drift_min_terms;
     if (!drift_allowed) drift_ = false;
     if (drift_allowed)
       for (int fi = 0; fi < numFrames(); ++fi) {

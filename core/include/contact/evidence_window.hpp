@@ -164,10 +164,7 @@ class EvidenceWindow {
   /// force): a drift is only chosen once the residual itself has said, since
   /// the last reset, that at least drift_min_joints joints see the contact
   /// (the most distal isolation so far; no limit before the first call).
-  void setIsolatedLink(int link) {
-    isolated_link_ = have_isolated_ ? std::max(isolated_link_, link) : link;
-    have_isolated_ = true;
-  }
+  void setIsolatedLink(int link) { isolated_link_ = std::max(isolated_link_, link); }
   /// Every snapshot's magnitude measured again against the current
   /// reference (its weighted least-squares magnitude along the reference's
   /// direction at the reference's point, as when it was taken): for a
@@ -357,8 +354,7 @@ class EvidenceWindow {
   Mat3 prev_R_[kMaxJoints];
   bool have_prev_R_ = false;
   std::vector<Vec3> snap_theta_;               ///< per snapshot and link, W x n: Theta then
-  int isolated_link_ = 0;                      ///< the most distal isolation since the reset
-  bool have_isolated_ = false;                 ///< setIsolatedLink called since the reset
+  int isolated_link_ = -1;                     ///< the most distal isolation since the reset (-1: none given)
   int roll_link_ = -1;                         ///< the link whose point rolls (-1: none)
   double roll_rho_ = 0.0;                      ///< m
   Vec3 roll_n_ = Vec3::UnitZ();                ///< the normal (link frame) the roll is about
