@@ -39,6 +39,12 @@ estimator configuration (--set, --config) only replays: that is how each of
 the filter's options is measured on and off. Per case the point error over
 time (from the push's onset) is kept for the figures (bench/contacts_plot.py).
 
+--draw K (K > 0) measures another draw of the same families, in OUT/draw-K:
+every seed (the plant's noise, the points, magnitudes and tilts, the redrawn
+points) moved by K x 100000. Draw 0 is the set every stop has measured and
+the estimator's choices were made on; another draw tells whether they hold
+on pushes nobody looked at.
+
 Writes OUT/contacts.{md,json}; needs the build (build/daemon/contactd,
 build/tests/surface_probe or $CONTACT_BUILD_DIR) and mujoco (requirements).
 """
@@ -97,11 +103,11 @@ def log(msg):
     print("contacts: " + msg, file=sys.stderr, flush=True)
 
 
-def base():
+def _base():
     return yaml.safe_load((SCENARIOS / "mujoco_press_link6.yaml").read_text())
 
 
-def surface_point(link, seed):
+def _surface_point(link, seed):
     out = subprocess.run(
         [str(PROBE), str(URDF), link, "1", str(seed)], capture_output=True, text=True, check=True
     ).stdout
@@ -122,9 +128,27 @@ def push(link, point, magnitude, onset, end, tilt, ramp=0.2, **extra):
     return p
 
 
-def cases(quick):
-    """(name, family, scenario dict, evaluation spec) of every case."""
-    rng = np.random.default_rng(9)
+#: Seeds of draw K (--draw K): every seed of draw 0 plus K x DRAW_STRIDE.
+DRAW_STRIDE = 100000
+
+
+def cases(quick, draw=0):
+    """(name, family, scenario dict, evaluation spec) of every case. Draw 0
+    is the set every stop has measured; draw K > 0 is another of the same
+    families, every seed (the plant's noise, the points, the magnitudes and
+    tilts, the redrawn points) moved by K x DRAW_STRIDE: pushes that no
+    choice of the estimator was tuned on."""
+    off = DRAW_STRIDE * draw
+    rng = np.random.default_rng(9 + off)
+
+    def surface_point(link, seed):
+        return _surface_point(link, seed + off)
+
+    def base():
+        d = _base()
+        d["seed"] = off + d.get("seed", 0)  # the cases that keep the base's noise
+        return d
+
     out = []
     n_press = 2 if quick else 8
 
@@ -137,25 +161,25 @@ def cases(quick):
         for k in range(n_press):
             d = base()
             d["probe"]["radius"] = radius
-            d["seed"] = 100 + k
+            d["seed"] = off + 100 + k
             link, pt, mag, tilt = rand_push(k, 9000 + k)
             d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt)]
             spec = {"span": (9.3, 9.8)}
             if tag == "r10":  # the issue's 50 pushes: redrawn points of their own
-                spec["redraw_seed"] = 10 * (9000 + k)
+                spec["redraw_seed"] = off + 10 * (9000 + k)
             out.append((f"press_{tag}_{k}", f"press_{tag}", d, spec))
     for k in range(2 if quick else 8):
         d = base()
-        d["seed"] = 150 + k
+        d["seed"] = off + 150 + k
         link, pt, mag, tilt = rand_push(k, 9500 + k, PROXIMAL)
         d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt)]
-        spec = {"span": (9.3, 9.8), "redraw_seed": 10 * (9500 + k)}
+        spec = {"span": (9.3, 9.8), "redraw_seed": off + 10 * (9500 + k)}
         out.append((f"press_l23_{k}", "press_l23", d, spec))
     # The paper's points (its link-6 and link-3 cases, 1 cm fingertip).
     d = base()
     out.append(("press_paper6", "press_paper6", d, {"span": (9.3, 9.8)}))
     d = base()
-    d["seed"] = 3
+    d["seed"] = off + 3
     d["pushes"] = [push("lwr_link_3", [-0.032, -0.052, 0.061], 30.0, 2.0, 10.0, 25.0)]
     out.append(("press_paper3", "press_paper3", d, {"span": (9.3, 9.8)}))
     for speed in (0.01, 0.02, 0.05):
@@ -163,7 +187,7 @@ def cases(quick):
         # wrist links take at most 6 and 3 cm of path.
         for k, link in enumerate(DISTAL[: 1 if quick else 4]):
             d = base()
-            d["seed"] = 200 + k
+            d["seed"] = off + 200 + k
             if link == "lwr_link_4":
                 pt = [0.06, 0.0, 0.05]
             elif link == "lwr_link_5":
@@ -202,7 +226,7 @@ def cases(quick):
     for freq in (0.2, 1.0):
         for k in range(1 if quick else 4):
             d = base()
-            d["seed"] = 300 + k
+            d["seed"] = off + 300 + k
             link, pt, _, tilt = rand_push(k, 9100 + k)
             d["pushes"] = [
                 push(
@@ -218,7 +242,7 @@ def cases(quick):
             out.append((f"varying_{freq:g}_{k}", "varying", d, {"span": (3.2, 9.8)}))
     for k in range(1 if quick else 4):
         d = base()
-        d["seed"] = 400 + k
+        d["seed"] = off + 400 + k
         d["probe"]["gap"] = 0.0
         link, pt, _, tilt = rand_push(k, 9200 + k)
         taps, t = [], 2.0
@@ -232,7 +256,7 @@ def cases(quick):
         out.append((f"taps_{k}", "taps", d, {}))
     for k in range(1 if quick else 3):
         d = base()
-        d["seed"] = 500 + k
+        d["seed"] = off + 500 + k
         pushes, t = [], 2.0
         for j in range(4):
             link = DISTAL[(j * 2 + k) % 4]
@@ -253,7 +277,7 @@ def cases(quick):
     }
     for k in range(1 if quick else 4):
         d = base()
-        d["seed"] = 600 + k
+        d["seed"] = off + 600 + k
         d["trajectory"] = fast_traj
         link, pt, mag, tilt = rand_push(k, 9400 + k)
         d["pushes"] = [push(link, pt, mag, 2.0, 10.0, tilt, path={"type": "follow"})]
@@ -264,7 +288,13 @@ def cases(quick):
     d["duration"] = 10.0 if quick else 60.0
     out.append(("fast_contact_free", "fast_contact_free", d, {}))
     if not quick:
-        out += more_presses()
+        out += more_presses(off)
+    if off:
+        # The families without redrawn points of their own redraw from
+        # REDRAW_SEED: moved too, so that no point of draw 0 comes back.
+        for _, _, _, spec in out:
+            if spec.get("redraw_seed") is None:
+                spec["redraw_offset"] = off
     return out
 
 
@@ -276,29 +306,30 @@ PRESS_R10_CASES = 34  # links 4-7 (press_r10), 8.5 per link
 PRESS_L23_CASES = 16  # links 2-3 (press_l23), 8 per link
 
 
-def more_presses():
+def more_presses(off=0):
     """The press_r10 cases 8-33 and press_l23 cases 8-15: the same draws as
     cases() makes for cases 0-7 (link by case number, point from the seeded
     surface sampler, 20-35 N tilted 10-35 degrees either way), from
-    numpy.random.default_rng(90)."""
-    rng = np.random.default_rng(90)
+    numpy.random.default_rng(90); every seed moved by off (draw K: K x
+    DRAW_STRIDE)."""
+    rng = np.random.default_rng(90 + off)
     out = []
     for family, links, first, count, seed, point_seed in (
         ("press_r10", DISTAL, 8, PRESS_R10_CASES, 100, 9000),
         ("press_l23", PROXIMAL, 8, PRESS_L23_CASES, 150, 9500),
     ):
         for k in range(first, count):
-            d = base()
+            d = _base()
             d["probe"]["radius"] = 0.01
-            d["seed"] = seed + k
+            d["seed"] = off + seed + k
             link = links[k % len(links)]
             tilt = float(rng.uniform(10, 35)) * float(rng.choice([-1, 1]))
             magnitude = float(rng.uniform(20, 35))
-            pt = surface_point(link, point_seed + k)
+            pt = _surface_point(link, off + point_seed + k)
             d["pushes"] = [push(link, pt, magnitude, 2.0, 10.0, tilt)]
             # Redrawn points of their own (at most 5 per case), as cases 0-7:
             # two cases on one link must not share a redrawn point.
-            spec = {"span": (9.3, 9.8), "redraw_seed": 10 * (point_seed + k)}
+            spec = {"span": (9.3, 9.8), "redraw_seed": off + 10 * (point_seed + k)}
             out.append((f"{family}_{k}", family, d, spec))
     return out
 
@@ -347,13 +378,13 @@ def not_held(path, pushes, span):
 REDRAW_SEED = 77000
 
 
-def redraw_point_seed(redraw_seed, redrawn, onset):
+def redraw_point_seed(redraw_seed, redrawn, onset, offset=0):
     if redraw_seed is None:
-        return REDRAW_SEED + 1000 * redrawn + int(onset * 10)
+        return offset + REDRAW_SEED + 1000 * redrawn + int(onset * 10)
     return redraw_seed + redrawn
 
 
-def simulate(name, d, out_dir, hold_span=None, redraw_seed=None):
+def simulate(name, d, out_dir, hold_span=None, redraw_seed=None, redraw_offset=0):
     """The case's log in OUT/sim, simulated unless one of the same scenario
     is there. With hold_span (press and hold), a fingertip that does not hold
     its link over it (not_held) gets another point like an unreachable one.
@@ -365,6 +396,8 @@ def simulate(name, d, out_dir, hold_span=None, redraw_seed=None):
     key = _digest(d, {"hold_span": hold_span}) if hold_span else _digest(d)
     if redraw_seed is not None:
         key = _digest(key, {"redraw_seed": redraw_seed})
+    if redraw_offset:
+        key = _digest(key, {"redraw_offset": redraw_offset})
     if path.exists() and meta_path.exists():
         meta = json.loads(meta_path.read_text())
         if meta.get("key") == key:
@@ -390,8 +423,8 @@ def simulate(name, d, out_dir, hold_span=None, redraw_seed=None):
                 raise
             redrawn += 1
             for p in hit:
-                seed = redraw_point_seed(redraw_seed, redrawn, p["onset"])
-                p["point"] = surface_point(p["link"], seed)
+                seed = redraw_point_seed(redraw_seed, redrawn, p["onset"], redraw_offset)
+                p["point"] = _surface_point(p["link"], seed)
     pushes = [
         {"link": p.cfg.link, "onset": p.cfg.onset, "end": p.cfg.end, "ramp": p.cfg.ramp}
         for p in s.pushes
@@ -410,6 +443,8 @@ def job(task):
     key = _digest(d, cfg_key, {"hold_span": hold}) if hold else _digest(d, cfg_key)
     if spec.get("redraw_seed") is not None:
         key = _digest(key, {"redraw_seed": spec["redraw_seed"]})
+    if spec.get("redraw_offset"):
+        key = _digest(key, {"redraw_offset": spec["redraw_offset"]})
     cached = out_dir / ("results" + tag) / (name + ".json")
     if cached.exists():
         res = json.loads(cached.read_text())
@@ -418,7 +453,7 @@ def job(task):
     t0 = time.time()
     try:
         sim_log, surface, pushes, redrawn = simulate(
-            name, d, out_dir, hold, spec.get("redraw_seed")
+            name, d, out_dir, hold, spec.get("redraw_seed"), spec.get("redraw_offset", 0)
         )
     except scn.ScenarioError as exc:
         log(f"{name}: left out: {exc}")
@@ -720,7 +755,14 @@ def main(argv=None):
     ap.add_argument(
         "--families", nargs="+", default=None, help="prefixes: press slide varying taps make fast"
     )
-    ap.add_argument("--out", default=str(ROOT / "out" / "contacts"))
+    ap.add_argument(
+        "--draw",
+        type=int,
+        default=0,
+        help="0: the cases every stop has measured; K > 0: another draw of the same families "
+        "(every seed moved by K x 100000), in OUT/draw-K unless --out is given",
+    )
+    ap.add_argument("--out", default=None, help="default out/contacts")
     ap.add_argument(
         "--config", default=str(CONFIG), help="contactd configuration (default: the shipped one)"
     )
@@ -744,7 +786,14 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
-    out_dir = pathlib.Path(args.out)
+    if args.draw < 0 or args.draw > 20000:
+        ap.error("--draw must be 0-20000")
+    if args.out is not None:
+        out_dir = pathlib.Path(args.out)
+    else:
+        out_dir = ROOT / "out" / "contacts"
+        if args.draw:
+            out_dir = out_dir / f"draw-{args.draw}"
     out_dir.mkdir(parents=True, exist_ok=True)
     tag = "-" + args.tag if args.tag else ""
     config = pathlib.Path(args.config)
@@ -766,7 +815,7 @@ def main(argv=None):
     # A result is reused while the scenario, the configuration, contactd and
     # the scoring (SCORING) are unchanged.
     cfg_key = [cfg, st.st_size, st.st_mtime_ns, SCORING]
-    all_cases = cases(args.quick)
+    all_cases = cases(args.quick, args.draw)
     if args.families:
         all_cases = [c for c in all_cases if any(c[1].startswith(f) for f in args.families)]
     tasks = [(n, f, d, s, str(out_dir), tag, cfg_key) for n, f, d, s in all_cases]

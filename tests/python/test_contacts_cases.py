@@ -54,3 +54,46 @@ def test_no_two_cases_share_a_redrawn_point(presses):
     assert not {s for _, s in own} & set(range(77000, 83000))
     # A seed of its own is also no first point's seed (9000 + k, 9500 + k).
     assert min(s for _, s in own) > 9600
+
+
+def test_another_draw_shares_no_seed_and_no_point_with_draw_0(presses):
+    """--draw 1: the same families and counts, no plant seed, point or
+    redrawn point of draw 0 (the pushes no estimator choice was tuned on)."""
+    every0 = contacts.cases(False)
+    every1 = contacts.cases(False, 1)
+    assert [(n, f) for n, f, _, _ in every1] == [(n, f) for n, f, _, _ in every0]
+    noise0 = {d["seed"] for _, _, d, _ in every0}
+    noise1 = {d["seed"] for _, _, d, _ in every1}
+    assert not noise0 & noise1
+
+    def drawn(every):
+        # The points of the drawn pushes (the paper's two and the slides on
+        # links 4-5 are fixed points in every draw).
+        return {
+            tuple(np.round(p["point"], 9))
+            for name, _, d, _ in every
+            if not name.startswith(("press_paper", "slide_"))
+            for p in d["pushes"]
+        }
+
+    assert len(drawn(every1)) == len(drawn(every0))
+    assert not drawn(every0) & drawn(every1)
+
+    def redraws(every):
+        out = set()
+        for _, _, d, spec in every:
+            for p in d["pushes"]:
+                for r in range(1, 6):
+                    s = contacts.redraw_point_seed(
+                        spec.get("redraw_seed"), r, p["onset"], spec.get("redraw_offset", 0)
+                    )
+                    out.add((p["link"], s))
+        return out
+
+    assert not redraws(every0) & redraws(every1)
+    presses1 = [c for c in every1 if c[1] in ("press_r10", "press_l23")]
+    assert len(presses1) == len(presses) == 50
+    for _, _, d, _spec in presses1:
+        (p,) = d["pushes"]
+        assert 20.0 <= p["magnitude"] <= 35.0
+        assert 10.0 <= abs(p["direction"]["tilt_deg"]) <= 35.0
