@@ -83,6 +83,7 @@ OPTIONS = {  # name -> cpf overrides
         "force_frame": "base",
         "settle_time": 0.0,
         "force_drift": False,
+        "scale_challenge": False,
     },
     "no_force_scale": {"force_scale": False},
     "no_forgetting": {"forgetting": False},
@@ -90,6 +91,7 @@ OPTIONS = {  # name -> cpf overrides
     "no_settle_time": {"settle_time": 0.0},
     "force_free": {"force_free": True},
     "no_force_drift": {"force_drift": False},
+    "no_scale_challenge": {"scale_challenge": False},
 }
 
 

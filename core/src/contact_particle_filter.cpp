@@ -45,6 +45,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
   o.motion_std = cfg.motion_std;
   o.neighbour_links = cfg.neighbour_links;
   o.remeasure_ruled_out = cfg.remeasure_ruled_out;
+  o.scale_challenge = cfg.scale_challenge;
   o.mixture_spread = cfg.mixture_spread;
   o.seed = cfg.seed;
 
@@ -102,6 +103,7 @@ CpfUnitOptions cpfUnitOptions(const CpfConfig& cfg) {
     e.friction_coefficient = 0.0;
     o.neighbour_links = false;
     o.remeasure_ruled_out = false;
+    o.scale_challenge = false;
     o.mixture_spread = false;
     r.uniform_share = 0.0;
     r.structure_hypotheses = false;
@@ -150,6 +152,7 @@ void ContactParticleFilter::planBatches() {
   const int nb = (M + ppc - 1) / ppc;  // samples per iteration
   batch_end_.resize(nb);
   slot_.resize(M);
+  fresh_.assign(M, 0);
   std::iota(slot_.begin(), slot_.end(), 0);
   for (int c = 0; c < nb; ++c) batch_end_[c] = std::min(M, (c + 1) * ppc);
   if (!opts_.balanced_batches || nb < 2) return;
@@ -196,6 +199,7 @@ void ContactParticleFilter::reset() {
   num_particles_ = 0;
   batch_ = 0;
   iteration_ = 0;
+  challenges_ = 0;
   modes_.reset();
 }
 
@@ -208,6 +212,7 @@ void ContactParticleFilter::adopt(int M) {
     particles_.point_L[i] = next_.point_L[k];
     particles_.normal_L[i] = next_.normal_L[k];
     particles_.triangle[i] = next_.triangle[k];
+    fresh_[i] = k >= injected_from_ ? 1 : 0;
   }
 }
 
@@ -234,6 +239,7 @@ void ContactParticleFilter::start(const DynamicsWorkspace& ws, const CpfInput& i
       resampler_.placeUniform(next_, i, candidates_, rng_);
     if (next_.link[i] < 0) resampler_.placeAround(next_, i, in.seed_link, in.seed_p_L, opts_.init_std, rng_, hint);
   }
+  injected_from_ = num_particles_ - uniform_count;
   adopt(num_particles_);
   for (int i = 0; i < num_particles_; ++i) particles_.weight[i] = 1.0 / num_particles_;
   window_.push(ws, in.utime, *in.r, *in.sigma, in.lag);
@@ -282,6 +288,65 @@ void ContactParticleFilter::meanAnswer() {
   answer_.link = P.link[P.order[0]];
 }
 
+namespace {
+/// A challenger's cost must be below the published mode's by this (e^5).
+constexpr double kChallengeMargin = 10.0;
+/// ... and, on the published mode's link, this far from it (m).
+constexpr double kChallengeDistance = 0.02;
+}  // namespace
+
+bool ContactParticleFilter::scaleChallenge(const Track& tr, double in_use) {
+  // The challenger: the iteration's best fresh particle (drawn over the
+  // candidate surfaces, not from the published mode) under one shared
+  // magnitude, a cost free of the reference the per-snapshot magnitudes
+  // were measured against. It takes the reference where
+  //  - both it and the published mode are on links drift_min_joints joints
+  //    see (on links 1-3 the point is not pinned down by the torques of one
+  //    snapshot: a better fit elsewhere is no evidence);
+  //  - it is another link's or 2 cm or more away (nearby, the particles
+  //    find it by themselves);
+  //  - its fit is what the noise leaves (fitBound): while a ramp's
+  //    snapshots are in the window one magnitude fits nowhere, and the
+  //    least misfit says nothing;
+  //  - it is better by e^5 than the published mode both with the model in
+  //    use (per-snapshot magnitudes, charged) and with one shared magnitude.
+  if (!opts_.scale_challenge || !window_.windowed() || !window_.scaledInUse()) return false;
+  const int few = window_.options().drift_min_joints - 1;  // links 0..few-1 are seen by fewer joints
+  if (tr.link < few) return false;
+  // The fresh particles' shared costs at the iteration's end (one shared
+  // polynomial per link and iteration, the statistics the published mode's
+  // costs below are of).
+  const Particles& P = particles_;
+  int best = -1;
+  double cost = 0.0;
+  Vec3 f;
+  for (int i = 0; i < num_particles_; ++i) {
+    if (!fresh_[i] || P.link[i] < few) continue;
+    const double c = window_.evaluateShared(P.link[i], P.point_L[i], P.normal_L[i], &f);
+    if (best < 0 || c < cost) {
+      best = i;
+      cost = c;
+    }
+  }
+  if (best < 0) return false;
+  const int link = P.link[best];
+  const Vec3 p_L = P.point_L[best], n_L = P.normal_L[best];
+  if (link == tr.link && (p_L - tr.p_L).norm() < kChallengeDistance) return false;
+  if (cost > window_.fitBound(link)) return false;
+  if (cost + kChallengeMargin >= in_use + window_.scaleCharge()) return false;
+  if (cost + kChallengeMargin >= window_.evaluateShared(tr.link, tr.p_L, tr.n_L, &f)) return false;
+  // The magnitudes measured again against the challenger, which then takes
+  // the reference (and the model's choice) this iteration; the particles
+  // weigh the next one in its unit.
+  window_.evaluateShared(link, p_L, n_L, &f);
+  window_.setReference(link, p_L, n_L, f, false);
+  window_.remeasure();
+  window_.evaluate(link, p_L, n_L, &f);
+  window_.setReference(link, p_L, n_L, f, true);
+  ++challenges_;
+  return true;
+}
+
 void ContactParticleFilter::finishIteration(const CpfInput& in) {
   const int M = num_particles_;
   {
@@ -304,7 +369,7 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
       const Vec3& n_L = tr.n_L;
       Vec3 f_B;
       const int prev = window_.referenceLink();
-      window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
+      double in_use = window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
       // The snapshots' magnitudes were measured against the reference of
       // their moment. When the reference leaves a link the residual has
       // since ruled out (a joint beyond it sees the force: the distal
@@ -317,10 +382,10 @@ void ContactParticleFilter::finishIteration(const CpfInput& in) {
           prev < lowestLink(in.candidates, num_joints_)) {
         window_.setReference(tr.link, tr.p_L, n_L, f_B, false);
         window_.remeasure();
-        window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
+        in_use = window_.evaluate(tr.link, tr.p_L, n_L, &f_B);
       }
       if (in.candidates != 0) window_.setIsolatedLink(lowestLink(in.candidates, num_joints_));
-      window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
+      if (!scaleChallenge(tr, in_use)) window_.setReference(tr.link, tr.p_L, n_L, f_B, true);
     }
   }
   if (opts_.neighbour_links) candidates_ |= in.candidates;
@@ -335,7 +400,7 @@ void ContactParticleFilter::resampleDue() {
   StageTimer timer(Stage::kResample);
   resample_due_ = false;
   const ModeSet modes{modes_.tracks(), modes_.trackClusters(), modes_.numTracks()};
-  resampler_.resample(particles_, num_particles_, modes, candidates_, rng_, next_);  // eq. 12
+  injected_from_ = resampler_.resample(particles_, num_particles_, modes, candidates_, rng_, next_);  // eq. 12
   adopt(num_particles_);
 }
 

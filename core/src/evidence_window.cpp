@@ -597,6 +597,22 @@ double EvidenceWindow::evaluate(int link, const Vec3& p_L, const Vec3& n_L, Vec3
   return fitSlot(sl, link, n_L, A, c, s, f_B);
 }
 
+double EvidenceWindow::evaluateShared(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const {
+  // Direct, not through the slot's point polynomial: a few points per
+  // iteration, where the polynomial would be made for them alone.
+  return evaluateSlot(slot(frame_, false), link, p_L, n_L, f_B);
+}
+
+double EvidenceWindow::scaleCharge() const {
+  const int terms = win_count_ + (live_in_window_ ? 0 : 1);
+  return terms + 3.0 * std::sqrt(2.0 * terms);
+}
+
+double EvidenceWindow::fitBound(int link) const {
+  const double n = static_cast<double>(win_count_ + (live_in_window_ ? 0 : 1)) * (link + 1);
+  return n + 3.0 * std::sqrt(2.0 * n);
+}
+
 double EvidenceWindow::evaluateIn(ForceFrame frame, bool scaled, int link, const Vec3& p_L, const Vec3& n_L,
                                   Vec3* f_B) const {
   return evaluateSlot(slot(frame, scaled), link, p_L, n_L, f_B);

@@ -257,8 +257,8 @@ void Resampler::inject(const Particles& cur, int M, unsigned candidates, Sampler
   }
 }
 
-void Resampler::resample(const Particles& cur, int M, const ModeSet& modes, unsigned candidates, Sampler& rng,
-                         Particles& next) const {
+int Resampler::resample(const Particles& cur, int M, const ModeSet& modes, unsigned candidates, Sampler& rng,
+                        Particles& next) const {
   int filled = 0;
   if (!opts_.mode_preserving || modes.count == 0) {
     lowVariance(cur, M, -1, M - static_cast<int>(std::floor(opts_.uniform_share * M)), rng, next, &filled);
@@ -267,6 +267,7 @@ void Resampler::resample(const Particles& cur, int M, const ModeSet& modes, unsi
     hypotheses(M, modes, reserve, rng, next, &filled);
   }
   inject(cur, M, candidates, rng, next, filled);
+  return filled;
 }
 
 }  // namespace contact

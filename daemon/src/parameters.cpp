@@ -215,6 +215,11 @@ const std::vector<Parameter>& table() {
        "when the published mode leaves a link the residual has ruled out (a joint beyond it sees the force), the "
        "window's per-snapshot magnitudes, measured against that mode, are measured again against the new one; "
        "with force_scale"),
+  flag("cpf.scale_challenge", CONTACTD_FIELD(estimator.cpf.scale_challenge),
+       "a point drawn over the candidate links (those drift_min_joints joints see) that explains the window with one shared magnitude, "
+       "within the noise and by e^5 better than the published mode with its per-snapshot magnitudes or one, takes "
+       "the reference, and the magnitudes are measured again against it (a wrong first point held by the "
+       "magnitudes measured against it); with force_scale"),
   flag("cpf.mixture_spread", CONTACTD_FIELD(estimator.cpf.mixture_spread),
        "a mode's spread is at least the RMS distance from its point to the contact under the mixture of the "
        "modes on its link (several modes on one link: its point is that uncertain); false: its own (its "

@@ -3,6 +3,7 @@
 // for a short run and tight enough to fail a broken filter.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -255,6 +256,82 @@ TEST_F(CpfTest, ThePapersPlainFilterStillConvergesOnTheWrist) {
   EXPECT_EQ(f.cpf.modes[0].link, 5);
   EXPECT_LT((f.cpf.modes[0].p_L - spec.p_L).norm(), 0.02);
   EXPECT_EQ(f.cpf.modes[0].probability, 1.0);
+}
+
+/// A press on link 6 whose filter starts from a wrong point (pseudoinversion's
+/// seed wrong_L, 5-9 cm from the truth), the force ramping to 20 N in 0.2 s
+/// while the arm moves at up to 0.15 rad/s; the exact residual with 0.02 N m
+/// of noise. The published mode (link, point) after `seconds`, and the
+/// scale challenges taken.
+struct LockIn {
+  int link = -1;
+  Vec3 p_L = Vec3::Zero();
+  int challenges = 0;
+  Vec3 truth = Vec3::Zero();
+};
+LockIn wrongStart(const RobotModel& model, const LinkSurfaces& surfaces, bool challenge, double seconds,
+                  const Vec3& wrong_L) {
+  DynamicsWorkspace ws(model);
+  VecN q0(7);
+  q0 << 0.1, 0.3, -0.2, 1.6, 0.2, 0.4, 0.8;
+  SurfacePoint truth, wrong;
+  surfaces.closestTouchablePoint(5, Vec3(-0.05, -0.05, -0.02), &truth);
+  surfaces.closestTouchablePoint(5, wrong_L, &wrong);
+  forwardKinematics(model, q0, ws);
+  const Vec3 f_dir = -(ws.T_B_L[5].R * truth.normal);  // fixed in the base frame
+  const VecN sigma = VecN::Constant(7, 0.05);
+  CpfConfig cfg;
+  cfg.scale_challenge = challenge;
+  ContactParticleFilter cpf(model, surfaces, cfg);
+  Sampler noise(7);
+  CpfOutput out;
+  Mat3N J;
+  const int samples = static_cast<int>(seconds * 1000);
+  for (int k = 0; k < samples; ++k) {
+    const double t = 1e-3 * k;
+    VecN q = q0;
+    for (int j = 0; j < 7; ++j) q[j] += 0.3 * std::sin(0.5 * t + j);  // up to 0.15 rad/s
+    forwardKinematics(model, q, ws);
+    pointJacobian(model, ws, 5, ws.T_B_L[5] * truth.point, J);
+    const double mag = 20.0 * std::min(1.0, t / 0.2 + 0.05);
+    VecN r = J.transpose() * (mag * f_dir);
+    for (int j = 0; j < 7; ++j) r[j] += 0.02 * noise.normal();
+    CpfInput in;
+    in.utime = 1000000 + 1000 * k;
+    in.r = &r;
+    in.sigma = &sigma;
+    in.have_seed = true;
+    in.seed_link = 5;
+    in.seed_p_L = wrong.point;
+    in.seed_f_B = mag * f_dir;
+    in.candidates = 0b1100000u;
+    cpf.step(ws, in, out);
+  }
+  LockIn res;
+  res.truth = truth.point;
+  res.challenges = cpf.scaleChallenges();
+  if (out.active && out.num_modes > 0) {
+    res.link = out.modes[0].link;
+    res.p_L = out.modes[0].p_L;
+  }
+  return res;
+}
+
+TEST_F(CpfTest, AScaleChallengeLeavesAFilterThatFoundThePointAlone) {
+  // On exact data the filter leaves the wrong start by itself: no challenge
+  // may fire (every condition of one holds only against a published mode the
+  // data rule out), so the estimate is the same to the bit. The challenge's
+  // gain, on the MuJoCo plant's pushes that stayed where they started, is
+  // tests/python/test_scale_challenge.py's.
+  for (const Vec3& w : {Vec3(-0.05, 0.0, 0.02), Vec3(0.05, -0.05, 0.03), Vec3(0.0, -0.06, 0.05)}) {
+    const LockIn off = wrongStart(model_, surfaces_, false, 9.0, w);
+    const LockIn on = wrongStart(model_, surfaces_, true, 9.0, w);
+    EXPECT_EQ(off.challenges, 0);
+    EXPECT_EQ(on.challenges, 0) << w.transpose();
+    EXPECT_EQ(on.link, 5);
+    EXPECT_EQ(on.p_L, off.p_L) << w.transpose();
+    EXPECT_LT((on.p_L - on.truth).norm(), 0.001) << w.transpose();
+  }
 }
 
 TEST(WidenByMixture, ASpreadCoversTheModesOnItsLinkAndNoOther) {

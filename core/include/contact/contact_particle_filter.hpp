@@ -73,6 +73,9 @@ struct CpfConfig {
   bool remeasure_ruled_out = true;     ///< when the published mode leaves a link the residual has ruled out
                                        ///< (a joint beyond it sees the force), the window's per-snapshot
                                        ///< magnitudes, measured against it, are measured again against the new one
+  bool scale_challenge = true;         ///< a point drawn over the candidates that explains the window with one
+                                       ///< shared magnitude better than the published mode (with its own
+                                       ///< magnitudes or one), within the noise, takes the reference
   bool mixture_spread = true;          ///< a mode's reported spread covers the mixture of the modes on its link
                                        ///< (widenByMixture)
   double uniform_share = 0.05;         ///< share of particles re-drawn over the candidate surfaces each iteration
@@ -147,6 +150,7 @@ struct CpfUnitOptions {
   double motion_std = 0.002;
   bool neighbour_links = true;
   bool remeasure_ruled_out = true;
+  bool scale_challenge = true;
   bool mixture_spread = true;
   bool mean_answer = false;  ///< report the weighted mean of all particles, not the tracked modes
   std::uint64_t seed = 1;
@@ -194,6 +198,8 @@ class ContactParticleFilter {
   /// Concurrency point of joints 1..b+1 in link b's frame, if those axes meet in one point.
   bool concurrencyPoint(int link, Vec3* O_L) const { return structure_.concurrencyPoint(link, O_L); }
   const CpfConfig& config() const { return cfg_; }
+  /// Scale challenges taken since the filter started (cpf.scale_challenge).
+  int scaleChallenges() const { return challenges_; }
 
  private:
   /// The tracker's view of surfaces and evidence.
@@ -220,6 +226,11 @@ class ContactParticleFilter {
   void start(const DynamicsWorkspace& ws, const CpfInput& in);
   void moveAndWeigh(int i);
   void finishIteration(const CpfInput& in);
+  /// The scale challenge at an iteration's end (cpf.scale_challenge): true
+  /// where the iteration's best fresh particle under one shared magnitude
+  /// took the window's reference instead of the published mode tr (in_use:
+  /// tr's cost under the model in use).
+  bool scaleChallenge(const Track& tr, double in_use);
   /// The resampling of the iteration that ended the cycle before.
   void resampleDue();
   void meanAnswer();
@@ -255,10 +266,13 @@ class ContactParticleFilter {
   Surface surface_;
   ModeTracker modes_;
   Resampler resampler_;
-  Particles particles_;         ///< capacity num_particles, fixed at construction
-  Particles next_;              ///< the next generation's placement, while resampling
-  std::vector<int> batch_end_;  ///< per sample of an iteration, the end of its share of the particles
-  std::vector<int> slot_;       ///< per particle of a drawn generation (in draw order), its slot
+  Particles particles_;               ///< capacity num_particles, fixed at construction
+  Particles next_;                    ///< the next generation's placement, while resampling
+  std::vector<int> batch_end_;        ///< per sample of an iteration, the end of its share of the particles
+  std::vector<int> slot_;             ///< per particle of a drawn generation (in draw order), its slot
+  std::vector<unsigned char> fresh_;  ///< per slot: drawn over the whole candidate surface this generation
+  int injected_from_ = 0;             ///< the drawn generation's first such particle (draw order)
+  int challenges_ = 0;                ///< challenges taken since the filter started
   MeanAnswer answer_;
   Sampler rng_;
 };

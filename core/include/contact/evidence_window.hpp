@@ -160,6 +160,18 @@ class EvidenceWindow {
   /// force_scale) that explains the window best, a per-snapshot magnitude
   /// charged for its extra freedom.
   void setReference(int link, const Vec3& p_L, const Vec3& n_L, const Vec3& f_B, bool adapt);
+  /// Per-snapshot magnitudes (measured against the reference) in use, with
+  /// no drift and no force per snapshot: where scaleChallenge applies.
+  bool scaledInUse() const { return scaled_ && !drift_ && !free_; }
+  /// The cost with the magnitudes shared (the frame in use): free of the
+  /// reference the per-snapshot magnitudes were measured against.
+  double evaluateShared(int link, const Vec3& p_L, const Vec3& n_L, Vec3* f_B) const;
+  /// The per-snapshot magnitudes' charge, as setReference's model choice has it.
+  double scaleCharge() const;
+  /// What a model that holds leaves of the cost on a link, at most: the
+  /// window's residual components there (terms x the joints that see the
+  /// link) plus three standard deviations of their chi-square.
+  double fitBound(int link) const;
   /// The detector's isolated link now (the most distal joint that sees the
   /// force): a drift is only chosen once the residual itself has said, since
   /// the last reset, that at least drift_min_joints joints see the contact

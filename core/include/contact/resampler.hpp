@@ -51,9 +51,11 @@ class Resampler {
             const ResamplerOptions& opts);
 
   /// The next generation of M particles (placement only) from cur's weights
-  /// (and cur.cluster when resampling within modes).
-  void resample(const Particles& cur, int M, const ModeSet& modes, unsigned candidates, Sampler& rng,
-                Particles& next) const;
+  /// (and cur.cluster when resampling within modes). Returns the first of
+  /// the particles drawn over the whole candidate surface (inject): they
+  /// are next[first..M).
+  int resample(const Particles& cur, int M, const ModeSet& modes, unsigned candidates, Sampler& rng,
+               Particles& next) const;
 
   /// A candidate link with probability proportional to its touchable area (-1: none).
   int drawCandidate(unsigned candidates, Sampler& rng) const;
