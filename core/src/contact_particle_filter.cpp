@@ -313,13 +313,18 @@ bool ContactParticleFilter::scaleChallenge(const Track& tr, double in_use) {
   if (!opts_.scale_challenge || !window_.windowed() || !window_.scaledInUse()) return false;
   const int few = window_.options().drift_min_joints - 1;  // links 0..few-1 are seen by fewer joints
   if (tr.link < few) return false;
-  // The fresh particles' shared costs at the iteration's end (one shared
-  // polynomial per link and iteration, the statistics the published mode's
-  // costs below are of).
+  // Nothing holds a published mode that one shared magnitude explains within
+  // the noise (most of a steady press, where the fresh particles are then
+  // not costed at all).
+  Vec3 f;
+  const double published_shared = window_.evaluateShared(tr.link, tr.p_L, tr.n_L, &f);
+  if (published_shared <= window_.fitBound(tr.link)) return false;
+  const double beat = std::min(in_use + window_.scaleCharge(), published_shared) - kChallengeMargin;
+  // The fresh particles' shared costs, at the iteration's end: the
+  // statistics the published mode's costs are of.
   const Particles& P = particles_;
   int best = -1;
   double cost = 0.0;
-  Vec3 f;
   for (int i = 0; i < num_particles_; ++i) {
     if (!fresh_[i] || P.link[i] < few) continue;
     const double c = window_.evaluateShared(P.link[i], P.point_L[i], P.normal_L[i], &f);
@@ -332,9 +337,7 @@ bool ContactParticleFilter::scaleChallenge(const Track& tr, double in_use) {
   const int link = P.link[best];
   const Vec3 p_L = P.point_L[best], n_L = P.normal_L[best];
   if (link == tr.link && (p_L - tr.p_L).norm() < kChallengeDistance) return false;
-  if (cost > window_.fitBound(link)) return false;
-  if (cost + kChallengeMargin >= in_use + window_.scaleCharge()) return false;
-  if (cost + kChallengeMargin >= window_.evaluateShared(tr.link, tr.p_L, tr.n_L, &f)) return false;
+  if (cost > window_.fitBound(link) || cost >= beat) return false;
   // The magnitudes measured again against the challenger, which then takes
   // the reference (and the model's choice) this iteration; the particles
   // weigh the next one in its unit.
