@@ -308,14 +308,14 @@ bool ContactParticleFilter::scaleChallenge(const Track& tr, double in_use) {
   //  - its fit is what the noise leaves (fitBound): while a ramp's
   //    snapshots are in the window one magnitude fits nowhere, and the
   //    least misfit says nothing;
-  //  - it is better by e^5 than the published mode both with the model in
-  //    use (per-snapshot magnitudes, charged) and with one shared magnitude.
+  //  - the published mode misfits beyond that same bound with one shared
+  //    magnitude (nothing holds a mode that one magnitude explains), and the
+  //    challenger beats it by e^5 both so and with the model in use (its
+  //    per-snapshot magnitudes, charged).
   if (!opts_.scale_challenge || !window_.windowed() || !window_.scaledInUse()) return false;
   const int few = window_.options().drift_min_joints - 1;  // links 0..few-1 are seen by fewer joints
   if (tr.link < few) return false;
-  // Nothing holds a published mode that one shared magnitude explains within
-  // the noise (most of a steady press, where the fresh particles are then
-  // not costed at all).
+  // Most of a steady press ends here: the fresh particles are not costed.
   Vec3 f;
   const double published_shared = window_.evaluateShared(tr.link, tr.p_L, tr.n_L, &f);
   if (published_shared <= window_.fitBound(tr.link)) return false;
