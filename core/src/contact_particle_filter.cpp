@@ -325,12 +325,14 @@ bool ContactParticleFilter::scaleChallenge(const Track& tr, double in_use) {
   const Particles& P = particles_;
   int best = -1;
   double cost = 0.0;
+  Vec3 f_best = Vec3::Zero();
   for (int i = 0; i < num_particles_; ++i) {
     if (!fresh_[i] || P.link[i] < few) continue;
     const double c = window_.evaluateShared(P.link[i], P.point_L[i], P.normal_L[i], &f);
     if (best < 0 || c < cost) {
       best = i;
       cost = c;
+      f_best = f;
     }
   }
   if (best < 0) return false;
@@ -341,8 +343,7 @@ bool ContactParticleFilter::scaleChallenge(const Track& tr, double in_use) {
   // The magnitudes measured again against the challenger, which then takes
   // the reference (and the model's choice) this iteration; the particles
   // weigh the next one in its unit.
-  window_.evaluateShared(link, p_L, n_L, &f);
-  window_.setReference(link, p_L, n_L, f, false);
+  window_.setReference(link, p_L, n_L, f_best, false);
   window_.remeasure();
   window_.evaluate(link, p_L, n_L, &f);
   window_.setReference(link, p_L, n_L, f, true);

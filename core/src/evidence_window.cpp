@@ -604,12 +604,12 @@ double EvidenceWindow::evaluateShared(int link, const Vec3& p_L, const Vec3& n_L
 }
 
 double EvidenceWindow::scaleCharge() const {
-  const int terms = win_count_ + (live_in_window_ ? 0 : 1);
+  const int terms = windowTerms();
   return terms + 3.0 * std::sqrt(2.0 * terms);
 }
 
 double EvidenceWindow::fitBound(int link) const {
-  const double n = static_cast<double>(win_count_ + (live_in_window_ ? 0 : 1)) * (link + 1);
+  const double n = static_cast<double>(windowTerms()) * (link + 1);
   return n + 3.0 * std::sqrt(2.0 * n);
 }
 
@@ -740,10 +740,11 @@ void EvidenceWindow::setReference(int link, const Vec3& p_L, const Vec3& n_L, co
     // the choice does not flicker.
     // The models are compared at this link only: the other models' live
     // statistics are made for it alone (liveTerm).
-    const int terms = win_count_ + (live_in_window_ ? 0 : 1);
-    // Expected drop of H under a steady force: one per term for a magnitude,
-    // three per term (less the shared model's three) for a whole force.
-    const double charge = terms + 3.0 * std::sqrt(2.0 * terms);
+    const int terms = windowTerms();
+    // Expected drop of H under a steady force: one per term for a magnitude
+    // (scaleCharge), three per term (less the shared model's three) for a
+    // whole force.
+    const double charge = scaleCharge();
     const double charge_free = 3.0 * (terms - 1) + 3.0 * std::sqrt(6.0 * terms);
     double cost[kSlots + 3];
     double raw[kSlots + 3];  // the costs before their charges
@@ -930,7 +931,7 @@ void EvidenceWindow::chooseRolling(int link, const Vec3& p_L, const Vec3& n_L) {
   // on or off (a step of the radius: e^0.5), so the choice does not flicker.
   constexpr double kMaxRadius = 0.05;  // m
   constexpr int kMinTerms = 5;
-  const int terms = win_count_ + (live_in_window_ ? 0 : 1);
+  const int terms = windowTerms();
   const double cur = link == roll_link_ ? roll_rho_ : 0.0;
   // Only where at least drift_min_joints see the link, as the drift: links
   // 1-3 are located by the window's point holding still while the arm moves
@@ -1065,7 +1066,7 @@ double EvidenceWindow::laplaceSpread(int link, const Vec3& p_L, const Vec3& n_L)
   Vec3 f;
   // Degrees of freedom of the fit: every joint of every term, less the
   // force's three and the point's two (a force per snapshot: three per term).
-  const int terms = window_.empty() ? 1 : win_count_ + (live_in_window_ ? 0 : 1);
+  const int terms = window_.empty() ? 1 : windowTerms();
   const double dof = std::max(1.0, terms * num_joints_ -
                                        (free_                           ? 3.0 * terms
                                         : drift_ && manyJointsSee(link) ? 6.0

@@ -279,6 +279,9 @@ class EvidenceWindow {
   /// At least drift_min_joints joints see the link: where a drift or a
   /// rolling radius may be chosen.
   bool manyJointsSee(int link) const { return link + 1 >= opts_.drift_min_joints; }
+  /// The terms of the window's cost: its snapshots, and the live sample
+  /// unless it is the newest of them.
+  int windowTerms() const { return win_count_ + (live_in_window_ ? 0 : 1); }
   /// The rolling radius for the reference (link, p_L, n_L): the candidates'
   /// windowed costs at the point, a radius charged for its freedom; rebuilds
   /// the rolling statistics when it changes.
