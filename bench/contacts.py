@@ -43,7 +43,11 @@ time (from the push's onset) is kept for the figures (bench/contacts_plot.py).
 every seed (the plant's noise, the points, magnitudes and tilts, the redrawn
 points) moved by K x 100000. Draw 0 is the set every stop has measured and
 the estimator's choices were made on; another draw tells whether they hold
-on pushes nobody looked at.
+on pushes nobody looked at. --draws K1 K2 ... runs several draws (each in
+its own directory, as --draw K) and prints, after each draw's table, one
+table over all their cases pooled (OUT/pooled-K1-K2-.../contacts.{md,json}):
+with 4-16 cases a family one push decides a draw's verdict, the pooled one
+is over every draw's pushes.
 
 Writes OUT/contacts.{md,json}; needs the build (build/daemon/contactd,
 build/tests/surface_probe or $CONTACT_BUILD_DIR) and mujoco (requirements).
@@ -762,6 +766,15 @@ def main(argv=None):
         help="0: the cases every stop has measured; K > 0: another draw of the same families "
         "(every seed moved by K x 100000), in OUT/draw-K unless --out is given",
     )
+    ap.add_argument(
+        "--draws",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="K",
+        help="several draws, each as --draw K (in OUT/draw-K), then one table over all their "
+        "cases pooled (in OUT/pooled-K1-K2-...)",
+    )
     ap.add_argument("--out", default=None, help="default out/contacts")
     ap.add_argument(
         "--config", default=str(CONFIG), help="contactd configuration (default: the shipped one)"
@@ -786,15 +799,18 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
-    if args.draw < 0 or args.draw > 20000:
-        ap.error("--draw must be 0-20000")
-    if args.out is not None:
-        out_dir = pathlib.Path(args.out)
-    else:
-        out_dir = ROOT / "out" / "contacts"
-        if args.draw:
-            out_dir = out_dir / f"draw-{args.draw}"
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if args.draws is not None and args.draw:
+        ap.error("--draws goes without --draw")
+    draws = args.draws if args.draws is not None else [args.draw]
+    for k in draws:
+        if k < 0 or k > 20000:
+            ap.error("--draw must be 0-20000")
+    if len(set(draws)) != len(draws):
+        ap.error("--draws: a draw given twice")
+    base_dir = pathlib.Path(args.out) if args.out is not None else ROOT / "out" / "contacts"
+    # Draw K's directory: base/draw-K (draw 0: base itself; --draw K --out DIR: DIR).
+    one = args.draws is None and args.out is not None
+    out_dirs = [base_dir / f"draw-{k}" if k and not one else base_dir for k in draws]
     tag = "-" + args.tag if args.tag else ""
     config = pathlib.Path(args.config)
     cfg = yaml.safe_load(config.read_text())
@@ -810,24 +826,27 @@ def main(argv=None):
             if not isinstance(node, dict):
                 ap.error(f"--set {item}: {k} is not a section")
         node[leaf] = yaml.safe_load(value)
-    (out_dir / f"contactd{tag}.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     st = CONTACTD.stat()
     # A result is reused while the scenario, the configuration, contactd and
     # the scoring (SCORING) are unchanged.
     cfg_key = [cfg, st.st_size, st.st_mtime_ns, SCORING]
-    all_cases = cases(args.quick, args.draw)
-    if args.families:
-        all_cases = [c for c in all_cases if any(c[1].startswith(f) for f in args.families)]
-    tasks = [(n, f, d, s, str(out_dir), tag, cfg_key) for n, f, d, s in all_cases]
+    tasks = []  # every draw's, run in one pool
+    owner = []  # the index of each task's draw
+    for d, (k, out_dir) in enumerate(zip(draws, out_dirs)):
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / f"contactd{tag}.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        all_cases = cases(args.quick, k)
+        if args.families:
+            all_cases = [c for c in all_cases if any(c[1].startswith(f) for f in args.families)]
+        tasks += [(n, f, dd, sp, str(out_dir), tag, cfg_key) for n, f, dd, sp in all_cases]
+        owner += [d] * len(all_cases)
     t0 = time.time()
     if args.report_only:
-        have = out_dir / ("results" + tag)
-        results = [
-            json.loads((have / (t[0] + ".json")).read_text())
-            for t in tasks
-            if (have / (t[0] + ".json")).exists()
-        ]
-        log(f"{len(results)} of {len(tasks)} cases measured")
+        results = []
+        for t in tasks:
+            have = pathlib.Path(t[4]) / ("results" + tag) / (t[0] + ".json")
+            results.append(json.loads(have.read_text()) if have.exists() else None)
+        log(f"{sum(r is not None for r in results)} of {len(tasks)} cases measured")
     elif args.jobs > 1:
         with multiprocessing.Pool(args.jobs) as pool:
             results = pool.map(job, tasks, chunksize=1)
@@ -835,11 +854,28 @@ def main(argv=None):
         results = [job(t) for t in tasks]
     if not args.report_only:
         log(f"{len(tasks)} cases on {args.jobs} processes")
-    table = summarise(results)
-    text = markdown(table)
-    print(text)
-    (out_dir / f"contacts{tag}.md").write_text(text + "\n")
-    (out_dir / f"contacts{tag}.json").write_text(json.dumps(table, indent=1, default=str) + "\n")
+
+    def write(out_dir, rs, title):
+        table = summarise(rs)
+        text = markdown(table)
+        if title:
+            print(title)
+        print(text)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / f"contacts{tag}.md").write_text(text + "\n")
+        js = json.dumps(table, indent=1, default=str)
+        (out_dir / f"contacts{tag}.json").write_text(js + "\n")
+
+    for d, (k, out_dir) in enumerate(zip(draws, out_dirs)):
+        rs = [r for r, o in zip(results, owner) if o == d and r is not None]
+        write(out_dir, rs, f"draw {k} ({len(rs)} cases)" if len(draws) > 1 else "")
+    if len(draws) > 1:
+        pooled = [r for r in results if r is not None]
+        write(
+            base_dir / ("pooled-" + "-".join(str(k) for k in draws)),
+            pooled,
+            f"draws {' '.join(str(k) for k in draws)} pooled ({len(pooled)} cases)",
+        )
     log(f"wall {time.time() - t0:.0f} s; surface tolerance {SURFACE_TOLERANCE * 1e3:g} mm")
     return 0
 

@@ -5,6 +5,7 @@ stop 30 every case redrawn on the same link at the same onset got the same
 point)."""
 
 import collections
+import json
 
 import bench_modules
 import numpy as np
@@ -13,11 +14,21 @@ import pytest
 contacts = bench_modules.load("contacts", "contacts_bench")
 
 
+_DRAWN = {}
+
+
+def _cases(draw):
+    """contacts.cases(False, draw), made once per draw (about 10 s each)."""
+    if draw not in _DRAWN:
+        _DRAWN[draw] = contacts.cases(False, draw)
+    return _DRAWN[draw]
+
+
 @pytest.fixture(scope="module")
 def presses():
     if not contacts.PROBE.exists():
         pytest.fail(f"{contacts.PROBE} is missing: build the project first")
-    return [c for c in contacts.cases(False) if c[1] in ("press_r10", "press_l23")]
+    return [c for c in _cases(0) if c[1] in ("press_r10", "press_l23")]
 
 
 def test_the_issues_fifty_pushes(presses):
@@ -56,11 +67,13 @@ def test_no_two_cases_share_a_redrawn_point(presses):
     assert min(s for _, s in own) > 9600
 
 
-def test_another_draw_shares_no_seed_and_no_point_with_draw_0(presses):
-    """--draw 1: the same families and counts, no plant seed, point or
-    redrawn point of draw 0 (the pushes no estimator choice was tuned on)."""
-    every0 = contacts.cases(False)
-    every1 = contacts.cases(False, 1)
+@pytest.mark.parametrize("a,b", [(0, 1), (0, 2), (1, 2)])
+def test_another_draw_shares_no_seed_and_no_point_with_draw_0(presses, a, b):
+    """--draw 1 and 2: the same families and counts, no plant seed, point or
+    redrawn point of draw 0 (the pushes no estimator choice was tuned on)
+    nor of each other."""
+    every0 = _cases(a)
+    every1 = _cases(b)
     assert [(n, f) for n, f, _, _ in every1] == [(n, f) for n, f, _, _ in every0]
     noise0 = {d["seed"] for _, _, d, _ in every0}
     noise1 = {d["seed"] for _, _, d, _ in every1}
@@ -97,3 +110,57 @@ def test_another_draw_shares_no_seed_and_no_point_with_draw_0(presses):
         (p,) = d["pushes"]
         assert 20.0 <= p["magnitude"] <= 35.0
         assert 10.0 <= abs(p["direction"]["tilt_deg"]) <= 35.0
+
+
+def _result(family, name, err_cm):
+    n = len(err_cm)
+    return {
+        "name": name,
+        "family": family,
+        "surface": {"over": 0, "max_mm": 0.03},
+        "unanswered": 0,
+        "err": [e / 100.0 for e in err_cm],
+        "ferr": [0.01] * n,
+        "right": [True] * n,
+        "alt": [e / 100.0 for e in err_cm],
+        "within": [True] * n,
+    }
+
+
+def test_draws_pooled_over_their_cases(tmp_path, capsys):
+    """--draws 0 1: each draw's table over its own cases, then one over both
+    draws' cases together (not the median of the two medians)."""
+    errs = {
+        0: {"press_r10_0": [0.1, 0.2, 0.3], "press_r10_1": [0.4]},
+        1: {"press_r10_0": [5.0, 6.0]},
+    }
+    for k, per_case in errs.items():
+        d = tmp_path / (f"draw-{k}" if k else "") / "results-t"
+        d.mkdir(parents=True)
+        for name, e in per_case.items():
+            (d / f"{name}.json").write_text(json.dumps(_result("press_r10", name, e)))
+    rc = contacts.main(
+        [
+            "--draws",
+            "0",
+            "1",
+            "--report-only",
+            "--quick",
+            "--families",
+            "press_r10",
+            "--tag",
+            "t",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert rc == 0
+    table0 = json.loads((tmp_path / "contacts-t.json").read_text())["press_r10"]
+    table1 = json.loads((tmp_path / "draw-1" / "contacts-t.json").read_text())["press_r10"]
+    pooled = json.loads((tmp_path / "pooled-0-1" / "contacts-t.json").read_text())["press_r10"]
+    assert table0["cases"] == 2 and table1["cases"] == 1 and pooled["cases"] == 3
+    assert table0["median_cm"] == pytest.approx(0.25)
+    assert table1["median_cm"] == pytest.approx(5.5)
+    # The six samples' median (0.3 and 0.4), not (0.25 + 5.5) / 2.
+    assert pooled["median_cm"] == pytest.approx(0.35)
+    assert "draws 0 1 pooled (3 cases)" in capsys.readouterr().out
