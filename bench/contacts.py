@@ -703,6 +703,23 @@ def summarise(results):
             within = np.array([x for r in ok for x in r.get("within", [])], bool)
             row["within_pct"] = 100.0 * float(np.mean(within)) if within.size else float("nan")
             row["case_medians_cm"] = [round(100.0 * x, 3) for x in per_case]
+            # Per link of the push (the case's first push: a family's median
+            # pools its samples, so the links with the longest paths weigh most).
+            by_link = {}
+            for r in ok:
+                if r.get("link"):
+                    by_link.setdefault(r["link"], ([], []))
+                    by_link[r["link"]][0].extend(r["err"])
+                    by_link[r["link"]][1].extend(r["right"])
+            row["by_link"] = {
+                link: {
+                    "median_cm": 100.0 * float(np.nanmedian(np.array(e, float)))
+                    if np.any(np.isfinite(np.array(e, float)))
+                    else float("nan"),
+                    "right_link_pct": 100.0 * float(np.mean(np.array(rt, bool))),
+                }
+                for link, (e, rt) in sorted(by_link.items())
+            }
         verdicts = []
         for metric, (bound, op) in TARGETS.get(fam, {}).items():
             v = row.get(metric)
@@ -747,6 +764,22 @@ def markdown(table):
             + " | ".join(cells)
             + f" | {row['max_surface_mm']:.3f} | {row['verdict']} |"
         )
+    links = sorted({link for row in table.values() for link in row.get("by_link", {})})
+    if links:
+        lines += [
+            "",
+            "| family: median_cm (right_link_pct) per link | " + " | ".join(links) + " |",
+            "|" + "---|" * (len(links) + 1),
+        ]
+        for fam, row in table.items():
+            per = row.get("by_link")
+            if not per:
+                continue
+            cells = [
+                f"{per[k]['median_cm']:.2f} ({per[k]['right_link_pct']:.0f})" if k in per else ""
+                for k in links
+            ]
+            lines.append(f"| {fam} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -854,6 +887,9 @@ def main(argv=None):
         results = [job(t) for t in tasks]
     if not args.report_only:
         log(f"{len(tasks)} cases on {args.jobs} processes")
+    for r, t in zip(results, tasks):
+        if r is not None and t[2].get("pushes"):
+            r["link"] = t[2]["pushes"][0]["link"]  # redrawn points stay on it
 
     def write(out_dir, rs, title):
         table = summarise(rs)

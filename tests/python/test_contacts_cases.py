@@ -163,4 +163,12 @@ def test_draws_pooled_over_their_cases(tmp_path, capsys):
     assert table1["median_cm"] == pytest.approx(5.5)
     # The six samples' median (0.3 and 0.4), not (0.25 + 5.5) / 2.
     assert pooled["median_cm"] == pytest.approx(0.35)
-    assert "draws 0 1 pooled (3 cases)" in capsys.readouterr().out
+    # Per link of the push: case 0 of both draws on one link, case 1 on the next.
+    links = {n: d["pushes"][0]["link"] for n, f, d, _ in contacts.cases(True) if f == "press_r10"}
+    assert links["press_r10_0"] != links["press_r10_1"]
+    by_link = pooled["by_link"]
+    assert by_link[links["press_r10_0"]]["median_cm"] == pytest.approx(0.3)
+    assert by_link[links["press_r10_1"]]["median_cm"] == pytest.approx(0.4)
+    out = capsys.readouterr().out
+    assert "draws 0 1 pooled (3 cases)" in out
+    assert "per link" in out
