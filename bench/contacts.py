@@ -708,18 +708,17 @@ def summarise(results):
             by_link = {}
             for r in ok:
                 if r.get("link"):
-                    by_link.setdefault(r["link"], ([], []))
-                    by_link[r["link"]][0].extend(r["err"])
-                    by_link[r["link"]][1].extend(r["right"])
-            row["by_link"] = {
-                link: {
-                    "median_cm": 100.0 * float(np.nanmedian(np.array(e, float)))
-                    if np.any(np.isfinite(np.array(e, float)))
+                    by_link.setdefault(r["link"], []).append(r)
+            row["by_link"] = {}
+            for link, rs_link in sorted(by_link.items()):
+                e = np.array([x for r in rs_link for x in r["err"]], float)
+                rt = np.array([x for r in rs_link for x in r["right"]], bool)
+                row["by_link"][link] = {
+                    "median_cm": 100.0 * float(np.nanmedian(e))
+                    if np.any(np.isfinite(e))
                     else float("nan"),
-                    "right_link_pct": 100.0 * float(np.mean(np.array(rt, bool))),
+                    "right_link_pct": 100.0 * float(np.mean(rt)),
                 }
-                for link, (e, rt) in sorted(by_link.items())
-            }
         verdicts = []
         for metric, (bound, op) in TARGETS.get(fam, {}).items():
             v = row.get(metric)

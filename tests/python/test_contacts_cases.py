@@ -5,6 +5,7 @@ stop 30 every case redrawn on the same link at the same onset got the same
 point)."""
 
 import collections
+import functools
 import json
 
 import bench_modules
@@ -14,14 +15,10 @@ import pytest
 contacts = bench_modules.load("contacts", "contacts_bench")
 
 
-_DRAWN = {}
-
-
+@functools.cache
 def _cases(draw):
     """contacts.cases(False, draw), made once per draw (about 10 s each)."""
-    if draw not in _DRAWN:
-        _DRAWN[draw] = contacts.cases(False, draw)
-    return _DRAWN[draw]
+    return contacts.cases(False, draw)
 
 
 @pytest.fixture(scope="module")
@@ -68,16 +65,16 @@ def test_no_two_cases_share_a_redrawn_point(presses):
 
 
 @pytest.mark.parametrize("a,b", [(0, 1), (0, 2), (1, 2)])
-def test_another_draw_shares_no_seed_and_no_point_with_draw_0(presses, a, b):
+def test_two_draws_share_no_seed_and_no_point(presses, a, b):
     """--draw 1 and 2: the same families and counts, no plant seed, point or
     redrawn point of draw 0 (the pushes no estimator choice was tuned on)
     nor of each other."""
-    every0 = _cases(a)
-    every1 = _cases(b)
-    assert [(n, f) for n, f, _, _ in every1] == [(n, f) for n, f, _, _ in every0]
-    noise0 = {d["seed"] for _, _, d, _ in every0}
-    noise1 = {d["seed"] for _, _, d, _ in every1}
-    assert not noise0 & noise1
+    every_a = _cases(a)
+    every_b = _cases(b)
+    assert [(n, f) for n, f, _, _ in every_b] == [(n, f) for n, f, _, _ in every_a]
+    noise_a = {d["seed"] for _, _, d, _ in every_a}
+    noise_b = {d["seed"] for _, _, d, _ in every_b}
+    assert not noise_a & noise_b
 
     def drawn(every):
         # The points of the drawn pushes (the paper's two and the slides on
@@ -89,8 +86,8 @@ def test_another_draw_shares_no_seed_and_no_point_with_draw_0(presses, a, b):
             for p in d["pushes"]
         }
 
-    assert len(drawn(every1)) == len(drawn(every0))
-    assert not drawn(every0) & drawn(every1)
+    assert len(drawn(every_b)) == len(drawn(every_a))
+    assert not drawn(every_a) & drawn(every_b)
 
     def redraws(every):
         out = set()
@@ -103,10 +100,10 @@ def test_another_draw_shares_no_seed_and_no_point_with_draw_0(presses, a, b):
                     out.add((p["link"], s))
         return out
 
-    assert not redraws(every0) & redraws(every1)
-    presses1 = [c for c in every1 if c[1] in ("press_r10", "press_l23")]
-    assert len(presses1) == len(presses) == 50
-    for _, _, d, _spec in presses1:
+    assert not redraws(every_a) & redraws(every_b)
+    presses_b = [c for c in every_b if c[1] in ("press_r10", "press_l23")]
+    assert len(presses_b) == len(presses) == 50
+    for _, _, d, _spec in presses_b:
         (p,) = d["pushes"]
         assert 20.0 <= p["magnitude"] <= 35.0
         assert 10.0 <= abs(p["direction"]["tilt_deg"]) <= 35.0
